@@ -1,0 +1,22 @@
+# Harness library (evaluation, run outputs, benchmark tables) and one executable per *_bench.cc.
+file(GLOB harness_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/harness/*.cc)
+if(harness_srcs)
+  add_library(dvio_harness STATIC ${harness_srcs})
+  target_include_directories(dvio_harness PUBLIC ${CMAKE_SOURCE_DIR})
+  target_link_libraries(dvio_harness PUBLIC dvio_io dvio_graph PRIVATE dvio_warnings)
+else()
+  add_library(dvio_harness INTERFACE)
+  target_link_libraries(dvio_harness INTERFACE dvio_io dvio_graph)
+endif()
+
+if(DVIO_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc)
+  foreach(src ${bench_srcs})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE dvio_harness dvio_frontend dvio_backend dvio_solvers
+                          dvio_factors dvio_io dvio_graph benchmark::benchmark dvio_warnings)
+    target_compile_definitions(${name} PRIVATE DVIO_DEFAULT_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data")
+  endforeach()
+endif()

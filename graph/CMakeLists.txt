@@ -1,0 +1,1 @@
+dvio_add_library(dvio_graph graph DEPS Eigen3::Eigen)

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs exactly the Debian packages dvio builds, tests and plots with.
+# Idempotent: packages already present are skipped, so a second run is a no-op.
+# Plot scripts use Debian's /usr/bin/python3 with python3-numpy and python3-matplotlib.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake pkg-config git
+  libeigen3-dev            # linear algebra (graph/, everything)
+  libceres-dev             # Ceres bridge, benchmarks baseline
+  libsuitesparse-dev       # CHOLMOD sparse Cholesky
+  liburdfdom-dev           # rig extrinsics from URDF
+  libyaml-cpp-dev          # EuRoC sensor.yaml, Kalibr, Options files
+  libcli11-dev             # dvio command line
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+  opencv-doc               # real photographs used as synthetic-scene textures
+  python3-numpy python3-matplotlib   # scripts/plot_*.py (run with /usr/bin/python3)
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install_deps: all ${#PACKAGES[@]} packages present"
+  exit 0
+fi
+SUDO=""
+[ "$(id -u)" -ne 0 ] && SUDO="sudo"
+echo "install_deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
