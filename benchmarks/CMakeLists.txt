@@ -15,7 +15,7 @@ if(DVIO_BUILD_BENCHMARKS)
   foreach(src ${bench_srcs})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE dvio_harness dvio_frontend dvio_backend dvio_solvers
+    target_link_libraries(${name} PRIVATE dvio_harness dvio_synth dvio_frontend dvio_backend dvio_solvers
                           dvio_factors dvio_io dvio_graph benchmark::benchmark dvio_warnings)
     target_compile_definitions(${name} PRIVATE DVIO_DEFAULT_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data")
   endforeach()
