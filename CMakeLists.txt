@@ -35,7 +35,8 @@ target_link_libraries(dvio_cholmod INTERFACE ${DVIO_CHOLMOD_LIBRARY})
 
 # Warnings on every dvio target, never on third-party headers (included as SYSTEM).
 add_library(dvio_warnings INTERFACE)
-target_compile_options(dvio_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-deprecated-copy)
+# -Wno-restrict: GCC 12 false positive on std::string operator+ (GCC bug 105329).
+target_compile_options(dvio_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-deprecated-copy -Wno-restrict)
 if(DVIO_WERROR)
   target_compile_options(dvio_warnings INTERFACE -Werror)
 endif()

@@ -22,7 +22,7 @@ function(dvio_add_test_folder folder)
                        PROPERTIES ENVIRONMENT "DVIO_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
 endfunction()
 
-dvio_add_test_folder(graph dvio_graph)
+dvio_add_test_folder(graph dvio_factors dvio_graph)
 dvio_add_test_folder(factors dvio_factors dvio_graph)
 dvio_add_test_folder(solvers dvio_solvers dvio_factors dvio_graph)
 dvio_add_test_folder(io dvio_io dvio_graph)
