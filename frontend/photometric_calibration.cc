@@ -1,0 +1,93 @@
+// Photometric correction I' = G^-1(I) / V (DSO TPAMI 2018, eq. 1; pcalib format of the
+// TUM monoVO dataset).
+#include "frontend/photometric_calibration.h"
+
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <stdexcept>
+#include <vector>
+
+namespace dvio {
+
+PhotometricCalibration::PhotometricCalibration() {
+  for (int i = 0; i < 256; ++i) inverse_response_[i] = static_cast<float>(i);
+}
+
+PhotometricCalibration PhotometricCalibration::Load(const std::string& pcalib_path,
+                                                    const std::string& vignette_path) {
+  PhotometricCalibration calib;
+  if (!pcalib_path.empty()) {
+    std::ifstream in(pcalib_path);
+    if (!in) throw std::runtime_error(pcalib_path + ": cannot open photometric calibration");
+    std::vector<double> values;
+    std::string token;
+    while (in >> token) {
+      try {
+        size_t used = 0;
+        values.push_back(std::stod(token, &used));
+        if (used != token.size()) throw std::invalid_argument(token);
+      } catch (const std::exception&) {
+        throw std::runtime_error(pcalib_path + ": value " + std::to_string(values.size() + 1) +
+                                 " '" + token + "' is not a number");
+      }
+    }
+    if (values.size() != 256) {
+      throw std::runtime_error(pcalib_path + ": expected 256 inverse-response values, got " +
+                               std::to_string(values.size()));
+    }
+    for (int i = 0; i < 256; ++i) {
+      if (i > 0 && !(values[i] >= values[i - 1])) {
+        throw std::runtime_error(pcalib_path + ": inverse response not monotonic at value " +
+                                 std::to_string(i + 1));
+      }
+    }
+    // Rescale to [0, 255] as DSO does.
+    const double lo = values.front(), hi = values.back();
+    if (!(hi > lo)) throw std::runtime_error(pcalib_path + ": constant inverse response");
+    for (int i = 0; i < 256; ++i) {
+      calib.inverse_response_[i] = static_cast<float>(255.0 * (values[i] - lo) / (hi - lo));
+    }
+    calib.has_response_ = true;
+  }
+  if (!vignette_path.empty()) {
+    const cv::Mat v = cv::imread(vignette_path, cv::IMREAD_UNCHANGED);
+    if (v.empty() || v.channels() != 1) {
+      throw std::runtime_error(vignette_path + ": cannot read a single-channel vignette image");
+    }
+    cv::Mat vf;
+    v.convertTo(vf, CV_32F);
+    double max_value = 0.0;
+    cv::minMaxLoc(vf, nullptr, &max_value);
+    if (!(max_value > 0.0)) throw std::runtime_error(vignette_path + ": vignette is all zero");
+    vf /= max_value;
+    cv::max(vf, 1e-3, vf);  // avoid division blow-up in black corners
+    calib.vignette_ = vf;
+  }
+  return calib;
+}
+
+cv::Mat PhotometricCalibration::Apply(const cv::Mat& image_8u) const {
+  if (image_8u.type() != CV_8UC1) {
+    throw std::invalid_argument("PhotometricCalibration::Apply: expected an 8-bit grey image");
+  }
+  if (!vignette_.empty() && vignette_.size() != image_8u.size()) {
+    throw std::invalid_argument("PhotometricCalibration::Apply: vignette is " +
+                                std::to_string(vignette_.cols) + "x" + std::to_string(vignette_.rows) +
+                                ", image is " + std::to_string(image_8u.cols) + "x" +
+                                std::to_string(image_8u.rows));
+  }
+  cv::Mat out(image_8u.size(), CV_32F);
+  for (int y = 0; y < image_8u.rows; ++y) {
+    const uint8_t* in = image_8u.ptr<uint8_t>(y);
+    float* o = out.ptr<float>(y);
+    const float* vig = vignette_.empty() ? nullptr : vignette_.ptr<float>(y);
+    for (int x = 0; x < image_8u.cols; ++x) {
+      o[x] = inverse_response_[in[x]];
+      if (vig) o[x] /= vig[x];
+    }
+  }
+  return out;
+}
+
+}  // namespace dvio

@@ -1,0 +1,174 @@
+// DSO candidate point selection (TPAMI 2018, sec. IV-D; see pixel_selector.h).
+#include "frontend/pixel_selector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+namespace dvio {
+
+void PixelSelector::ComputeThresholds(const PyramidLevel& l0) const {
+  const int b = options_.histogram_block;
+  blocks_x_ = std::max(1, l0.width / b);
+  blocks_y_ = std::max(1, l0.height / b);
+  std::vector<float> raw(blocks_x_ * blocks_y_);
+  std::vector<int> hist(50);
+  for (int by = 0; by < blocks_y_; ++by) {
+    for (int bx = 0; bx < blocks_x_; ++bx) {
+      std::fill(hist.begin(), hist.end(), 0);
+      int count = 0;
+      const int x1 = (bx == blocks_x_ - 1) ? l0.width - 1 : (bx + 1) * b;
+      const int y1 = (by == blocks_y_ - 1) ? l0.height - 1 : (by + 1) * b;
+      for (int y = std::max(1, by * b); y < y1; ++y) {
+        for (int x = std::max(1, bx * b); x < x1; ++x) {
+          const int g = std::min(49, static_cast<int>(std::sqrt(l0.grad_sq[y * l0.width + x])));
+          ++hist[g];
+          ++count;
+        }
+      }
+      const int wanted = static_cast<int>(count * options_.gradient_quantile + 0.5);
+      int acc = 0, q = 49;
+      for (int i = 0; i < 50; ++i) {
+        acc += hist[i];
+        if (acc > wanted) {
+          q = i;
+          break;
+        }
+      }
+      raw[by * blocks_x_ + bx] = static_cast<float>(q + options_.gradient_offset);
+    }
+  }
+  thresholds_.assign(raw.size(), 0.f);
+  for (int by = 0; by < blocks_y_; ++by) {
+    for (int bx = 0; bx < blocks_x_; ++bx) {
+      float sum = 0.f;
+      int n = 0;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int x = bx + dx, y = by + dy;
+          if (x < 0 || y < 0 || x >= blocks_x_ || y >= blocks_y_) continue;
+          sum += raw[y * blocks_x_ + x];
+          ++n;
+        }
+      }
+      thresholds_[by * blocks_x_ + bx] = sum / n;
+    }
+  }
+}
+
+std::vector<SelectedPixel> PixelSelector::SelectWithPotential(const ImagePyramid& pyramid,
+                                                              int d) const {
+  const PyramidLevel& l0 = pyramid.level(0);
+  const int w = l0.width, h = l0.height, bs = options_.histogram_block;
+  std::mt19937 rng(options_.seed);
+  std::uniform_real_distribution<float> angle(0.f, 2.f * static_cast<float>(M_PI));
+  auto threshold_at = [&](int x, int y) {
+    const int bx = std::min(blocks_x_ - 1, x / bs), by = std::min(blocks_y_ - 1, y / bs);
+    return thresholds_[by * blocks_x_ + bx];
+  };
+  const float f1 = static_cast<float>(options_.coarse_factor),
+              f2 = static_cast<float>(options_.coarse_factor * options_.coarse_factor);
+  std::vector<SelectedPixel> out;
+  const int border = options_.border;
+  // Best candidate of one cell at level 0 (cell [x0, x0 + d) x [y0, y0 + d)).
+  auto best_in_cell = [&](int level, int x0, int y0, int side, float factor, const Eigen::Vector2f& dir,
+                          SelectedPixel* best) {
+    const PyramidLevel& lv = pyramid.level(level);
+    float best_score = 0.f;
+    bool found = false;
+    const int step = 1 << level;
+    for (int y = y0; y < y0 + side; y += step) {
+      for (int x = x0; x < x0 + side; x += step) {
+        if (x < border || y < border || x >= w - border || y >= h - border) continue;
+        const int lx = x >> level, ly = y >> level;
+        if (lx >= lv.width - 1 || ly >= lv.height - 1) continue;
+        const float t = threshold_at(x, y) * factor;
+        const float g2 = lv.grad_sq[ly * lv.width + lx];
+        if (g2 <= t * t) continue;
+        const Eigen::Vector3f& v = lv.data[ly * lv.width + lx];
+        const float score = std::abs(v[1] * dir.x() + v[2] * dir.y()) + 1e-3f * std::sqrt(g2);
+        if (score > best_score) {
+          best_score = score;
+          best->x = x;
+          best->y = y;
+          best->level = level;
+          best->grad_norm = std::sqrt(l0.grad_sq[y * w + x]);
+          found = true;
+        }
+      }
+    }
+    return found;
+  };
+  const int num_levels = pyramid.num_levels();
+  for (int y4 = 0; y4 < h; y4 += 4 * d) {
+    for (int x4 = 0; x4 < w; x4 += 4 * d) {
+      bool any4 = false;
+      for (int y2 = y4; y2 < std::min(h, y4 + 4 * d); y2 += 2 * d) {
+        for (int x2 = x4; x2 < std::min(w, x4 + 4 * d); x2 += 2 * d) {
+          bool any2 = false;
+          for (int y1 = y2; y1 < std::min(h, y2 + 2 * d); y1 += d) {
+            for (int x1 = x2; x1 < std::min(w, x2 + 2 * d); x1 += d) {
+              const float a = angle(rng);
+              SelectedPixel p;
+              if (best_in_cell(0, x1, y1, d, 1.f, Eigen::Vector2f(std::cos(a), std::sin(a)), &p)) {
+                out.push_back(p);
+                any2 = true;
+              }
+            }
+          }
+          if (!any2 && num_levels > 1) {
+            const float a = angle(rng);
+            SelectedPixel p;
+            if (best_in_cell(1, x2, y2, 2 * d, f1, Eigen::Vector2f(std::cos(a), std::sin(a)), &p)) {
+              out.push_back(p);
+              any2 = true;
+            }
+          }
+          any4 = any4 || any2;
+        }
+      }
+      if (!any4 && num_levels > 2) {
+        const float a = angle(rng);
+        SelectedPixel p;
+        if (best_in_cell(2, x4, y4, 4 * d, f2, Eigen::Vector2f(std::cos(a), std::sin(a)), &p)) {
+          out.push_back(p);
+        }
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<SelectedPixel> PixelSelector::Select(const ImagePyramid& pyramid, int target) const {
+  if (target <= 0) target = options_.target_points;
+  ComputeThresholds(pyramid.level(0));
+  double d = options_.initial_potential;
+  std::vector<SelectedPixel> pts = SelectWithPotential(pyramid, static_cast<int>(d));
+  for (int r = 0; r < options_.max_recursions; ++r) {
+    const double have = static_cast<double>(pts.size());
+    if (have > 0.8 * target && have < 1.25 * target) break;
+    // count ~ area / d^2  ->  d' = d sqrt(have / target).
+    double next = have > 0 ? d * std::sqrt(have / target) : d * 0.5;
+    next = std::max(1.0, next);
+    if (static_cast<int>(std::lround(next)) == static_cast<int>(std::lround(d))) {
+      if (have < target && d > 1.0) next = d - 1.0;
+      else if (have > target) next = d + 1.0;
+      else break;
+    }
+    d = next;
+    pts = SelectWithPotential(pyramid, static_cast<int>(std::lround(d)));
+  }
+  last_potential_ = static_cast<int>(std::lround(d));
+  if (pts.size() > 1.25 * target) {
+    // Deterministic thinning that keeps the spatial spread (random subset).
+    std::mt19937 rng(options_.seed + 17);
+    std::shuffle(pts.begin(), pts.end(), rng);
+    pts.resize(target);
+    std::sort(pts.begin(), pts.end(), [](const SelectedPixel& a, const SelectedPixel& b) {
+      return a.y != b.y ? a.y < b.y : a.x < b.x;
+    });
+  }
+  return pts;
+}
+
+}  // namespace dvio

@@ -1,0 +1,61 @@
+// DSO pixel selection (Engel et al., TPAMI 2018, sec. IV-D "Candidate Point Selection"):
+//  1. The image is split into blocks of `histogram_block` pixels; in each block the
+//     threshold is the `gradient_quantile` of |grad I| plus `gradient_offset`, then
+//     smoothed over the 3x3 neighbouring blocks (adaptive to local contrast).
+//  2. The image is split into cells of d x d pixels (d = the "potential"); in each cell the
+//     pixel with the largest gradient component along a random direction that exceeds the
+//     threshold is selected. A cell with none tries pyramid level 1 on 2d x 2d cells with
+//     a lower threshold, then level 2 on 4d x 4d cells (points on weak edges, spread out).
+//  3. Density control: d is adapted from the obtained count (count ~ 1/d^2) and the
+//     selection repeated, up to `max_recursions` times; if still more than 1.25x the
+//     target, a deterministic random subset is kept.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "frontend/image_pyramid.h"
+
+namespace dvio {
+
+struct PixelSelectorOptions {
+  int target_points = 2000;        // wanted number of points (count)
+  int histogram_block = 32;        // block side of the adaptive threshold (pixels)
+  double gradient_quantile = 0.5;  // quantile of |grad| per block (0..1)
+  double gradient_offset = 7.0;    // added to the quantile (intensity units per pixel)
+  double coarse_factor = 0.75;     // threshold factor per coarser level (DSO: 0.75)
+  int initial_potential = 3;       // initial cell side d (pixels)
+  int max_recursions = 2;          // density-control iterations
+  int border = 4;                  // pixels kept free at the image border
+  uint32_t seed = 1;               // random directions and thinning (deterministic)
+};
+
+struct SelectedPixel {
+  int x = 0;              // level-0 pixel
+  int y = 0;
+  int level = 0;          // pyramid level whose test selected it (0, 1 or 2)
+  float grad_norm = 0.f;  // |grad I| at level 0
+};
+
+class PixelSelector {
+ public:
+  explicit PixelSelector(const PixelSelectorOptions& options = {}) : options_(options) {}
+
+  // Selects about `target` (<= 0: options.target_points) pixels of pyramid level 0.
+  std::vector<SelectedPixel> Select(const ImagePyramid& pyramid, int target = 0) const;
+
+  // Per-block smoothed thresholds of the last call (row major, for tests and plots).
+  const std::vector<float>& thresholds() const { return thresholds_; }
+  int last_potential() const { return last_potential_; }
+
+ private:
+  void ComputeThresholds(const PyramidLevel& level0) const;
+  std::vector<SelectedPixel> SelectWithPotential(const ImagePyramid& pyramid, int potential) const;
+
+  PixelSelectorOptions options_;
+  mutable std::vector<float> thresholds_;
+  mutable int blocks_x_ = 0, blocks_y_ = 0;
+  mutable int last_potential_ = 0;
+};
+
+}  // namespace dvio

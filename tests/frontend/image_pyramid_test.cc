@@ -1,0 +1,139 @@
+// Tests of frontend/image_pyramid.h, pixel_selector.h, photometric_calibration.h and
+// undistorter.h.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "frontend/image_pyramid.h"
+#include "frontend/photometric_calibration.h"
+#include "frontend/pixel_selector.h"
+#include "frontend/undistorter.h"
+#include "tests/frontend/test_scene.h"
+#include "tests/support/test_data.h"
+
+namespace dvio {
+namespace {
+
+TEST(ImagePyramidTest, SizesGradientsAndInterpolationOfARamp) {
+  cv::Mat ramp(120, 160, CV_32F);
+  for (int y = 0; y < ramp.rows; ++y)
+    for (int x = 0; x < ramp.cols; ++x) ramp.at<float>(y, x) = 2.0f * x + 0.5f * y;
+  const ImagePyramid pyr(ramp, 6);
+  ASSERT_EQ(pyr.num_levels(), 4);  // 160x120, 80x60, 40x30, 20x15 (next would be < 8 high)
+  EXPECT_EQ(pyr.level(3).width, 20);
+  for (int l = 0; l < pyr.num_levels(); ++l) {
+    const PyramidLevel& lv = pyr.level(l);
+    const float s = static_cast<float>(1 << l);
+    const Eigen::Vector3f v = lv.Interpolate(5.25f, 6.5f);
+    EXPECT_NEAR(v[1], 2.0f * s, 1e-3) << l;
+    EXPECT_NEAR(v[2], 0.5f * s, 1e-3) << l;
+    // Pixel centre convention: level-l pixel u_l is level-0 (u_l + 0.5) 2^l - 0.5.
+    const float x0 = (5.25f + 0.5f) * s - 0.5f, y0 = (6.5f + 0.5f) * s - 0.5f;
+    EXPECT_NEAR(v[0], 2.0f * x0 + 0.5f * y0, 1e-3) << l;
+  }
+  EXPECT_THROW(ImagePyramid(cv::Mat(), 3), std::invalid_argument);
+}
+
+TEST(PixelSelectorTest, ReachesTargetSpreadAndDeterministic) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  const cv::Mat img = room.Render(cam, SE3(SO3::Exp(Eigen::Vector3d(0.1, -0.2, 0.05)),
+                                           Eigen::Vector3d(0.3, 0.2, 0.5)));
+  const ImagePyramid pyr(img, 5);
+  PixelSelector selector;
+  const std::vector<SelectedPixel> pts = selector.Select(pyr, 2000);
+  EXPECT_GT(pts.size(), 0.8 * 2000);
+  EXPECT_LT(pts.size(), 1.25 * 2000);
+  // Spread: every cell of a 4x4 grid holds at least 2% of the points.
+  int cells[4][4] = {};
+  for (const SelectedPixel& p : pts) {
+    EXPECT_GE(p.x, 4);
+    EXPECT_LT(p.x, 752 - 4);
+    ++cells[p.y * 4 / 480][p.x * 4 / 752];
+  }
+  for (auto& row : cells)
+    for (int c : row) EXPECT_GT(c, 0.02 * pts.size());
+  const std::vector<SelectedPixel> again = selector.Select(pyr, 2000);
+  ASSERT_EQ(again.size(), pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) EXPECT_EQ(again[i].x, pts[i].x);
+  // A smaller target gives fewer points.
+  EXPECT_LT(selector.Select(pyr, 500).size(), 0.7 * pts.size());
+  // Flat image: no points at all.
+  EXPECT_TRUE(selector.Select(ImagePyramid(cv::Mat(480, 752, CV_32F, cv::Scalar(100)), 5)).empty());
+}
+
+TEST(PhotometricCalibrationTest, IdentityFileAndErrors) {
+  const PhotometricCalibration identity;
+  cv::Mat img(4, 5, CV_8U, cv::Scalar(77));
+  EXPECT_FLOAT_EQ(identity.Apply(img).at<float>(2, 3), 77.0f);
+
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "dvio_pcalib_test";
+  std::filesystem::create_directories(dir);
+  {  // gamma-like inverse response, and a vignette darker on the left.
+    std::ofstream f(dir / "pcalib.txt");
+    for (int i = 0; i < 256; ++i) f << 255.0 * std::pow(i / 255.0, 2.0) << " ";
+    cv::Mat v(4, 5, CV_16U);
+    for (int x = 0; x < 5; ++x) v.col(x).setTo(10000 * (x + 1));
+    cv::imwrite((dir / "vignette.png").string(), v);
+  }
+  const PhotometricCalibration calib =
+      PhotometricCalibration::Load((dir / "pcalib.txt").string(), (dir / "vignette.png").string());
+  EXPECT_TRUE(calib.has_response());
+  EXPECT_TRUE(calib.has_vignette());
+  const cv::Mat out = calib.Apply(img);
+  const float g = static_cast<float>(255.0 * std::pow(77 / 255.0, 2.0));
+  EXPECT_NEAR(out.at<float>(0, 4), g, 1e-3);
+  EXPECT_NEAR(out.at<float>(0, 0), g * 5.0f, 1e-2);
+  EXPECT_THROW(calib.Apply(cv::Mat(3, 3, CV_8U, cv::Scalar(1))), std::invalid_argument);
+  {
+    std::ofstream f(dir / "bad.txt");
+    f << "0 1 2 x";
+  }
+  try {
+    PhotometricCalibration::Load((dir / "bad.txt").string(), "");
+    FAIL() << "no throw";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.txt"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(PhotometricCalibration::Load((dir / "missing.txt").string(), ""), std::runtime_error);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(PhotometricCalibrationTest, SharedLinearResponseIsIdentity) {
+  DVIO_REQUIRE_DATA(path, "euroc/calibration/pcalib_linear_8bit.txt");
+  const PhotometricCalibration calib = PhotometricCalibration::Load(path, "");
+  for (int i = 0; i < 256; ++i) EXPECT_NEAR(calib.inverse_response()[i], i, 1e-4);
+}
+
+TEST(UndistorterTest, CroppedEurocTargetRecoversTheScene) {
+  const PinholeRadtanCamera src(752, 480, 458.654, 457.296, 367.215, 248.375, -0.28340811,
+                                0.07395907, 0.00019359, 1.76187114e-05);
+  const PinholeCamera target = MakeCroppedPinhole(src, 640, 480);
+  const Undistorter undistorter(src, target);
+  EXPECT_DOUBLE_EQ(undistorter.valid_fraction(), 1.0);
+  EXPECT_GT(target.fx(), 300.0);
+  EXPECT_LT(target.fx(), 460.0);
+  // The same room seen through the distorted camera and through the ideal target.
+  const testing::TestRoom room(5, 0.3);
+  const SE3 T_w_c(SO3(), Eigen::Vector3d(0.2, 0.1, 0.0));
+  const cv::Mat distorted = room.Render(src, T_w_c);
+  const cv::Mat ideal = room.Render(target, T_w_c);
+  const cv::Mat undistorted = undistorter.Undistort(distorted);
+  ASSERT_EQ(undistorted.size(), ideal.size());
+  double sum_abs = 0.0;
+  for (int y = 0; y < ideal.rows; ++y)
+    for (int x = 0; x < ideal.cols; ++x) sum_abs += std::abs(undistorted.at<float>(y, x) - ideal.at<float>(y, x));
+  EXPECT_LT(sum_abs / ideal.total(), 1.0);  // intensity units (bilinear resampling error)
+  // A wrong map (no distortion) is clearly worse: the test can fail.
+  const Undistorter wrong(PinholeCamera(752, 480, 458.654, 457.296, 367.215, 248.375), target);
+  const cv::Mat bad = wrong.Undistort(distorted);
+  double sum_bad = 0.0;
+  for (int y = 0; y < ideal.rows; ++y)
+    for (int x = 0; x < ideal.cols; ++x) sum_bad += std::abs(bad.at<float>(y, x) - ideal.at<float>(y, x));
+  EXPECT_GT(sum_bad / ideal.total(), 5.0);
+}
+
+}  // namespace
+}  // namespace dvio
