@@ -1,0 +1,128 @@
+// First-estimate marginal prior (PAPER.md eq. 19); see the header for the maths.
+#include "factors/marginal_prior_factor.h"
+
+#include <Eigen/Eigenvalues>
+#include <sstream>
+#include <stdexcept>
+#include <type_traits>
+
+namespace dvio {
+namespace {
+
+// d Local(from, x) / d delta at x (right perturbation of x), a d x d matrix.
+Eigen::MatrixXd LocalJacobian(const Variable& from, const Variable& x) {
+  return std::visit(
+      [&from](const auto& value) -> Eigen::MatrixXd {
+        using T = std::decay_t<decltype(value)>;
+        if constexpr (std::is_same_v<T, SE3>) {
+          const SE3& x0 = std::get<SE3>(from);
+          const SO3 R_0_x = x0.rotation().inverse() * value.rotation();
+          Eigen::MatrixXd J = Eigen::MatrixXd::Zero(6, 6);
+          J.topLeftCorner(3, 3) = SO3::RightJacobianInverse(R_0_x.Log());
+          J.bottomRightCorner(3, 3) = R_0_x.matrix();
+          return J;
+        } else if constexpr (std::is_same_v<T, SE2>) {
+          const SE2& x0 = std::get<SE2>(from);
+          Eigen::MatrixXd J = Eigen::MatrixXd::Identity(3, 3);
+          J.bottomRightCorner(2, 2) = x0.rotation_matrix().transpose() * value.rotation_matrix();
+          return J;
+        } else {
+          const int d = TangentDim(Variable(value));
+          return Eigen::MatrixXd::Identity(d, d);
+        }
+      },
+      x);
+}
+
+}  // namespace
+
+MarginalPriorFactor::MarginalPriorFactor(std::vector<Key> keys, const Values& linearization_point,
+                                         Eigen::MatrixXd sqrt_information, Eigen::VectorXd r0)
+    : Factor(keys, NoiseModel::Unit(static_cast<int>(r0.size()))),
+      S_(std::move(sqrt_information)),
+      r0_(std::move(r0)) {
+  int offset = 0;
+  for (Key key : keys) {
+    const Variable& v = linearization_point.variable(key);
+    x0_.Insert(key, v);
+    offsets_.push_back(offset);
+    dims_.push_back(TangentDim(v));
+    offset += dims_.back();
+  }
+  if (S_.cols() != offset || S_.rows() != r0_.size() || r0_.size() == 0) {
+    std::ostringstream os;
+    os << "MarginalPriorFactor: sqrt information is " << S_.rows() << "x" << S_.cols()
+       << ", r0 has " << r0_.size() << " rows, variables have total dim " << offset;
+    throw std::invalid_argument(os.str());
+  }
+  if (!S_.allFinite() || !r0_.allFinite()) {
+    throw std::invalid_argument("MarginalPriorFactor: non-finite sqrt information or r0");
+  }
+  FixLinearizationPoint(x0_);
+}
+
+std::shared_ptr<MarginalPriorFactor> MarginalPriorFactor::FromHessian(
+    std::vector<Key> keys, const Values& linearization_point, const Eigen::MatrixXd& H,
+    const Eigen::VectorXd& b, double rank_tolerance, double indefinite_tolerance) {
+  if (H.rows() != H.cols() || H.rows() != b.size()) {
+    throw std::invalid_argument("MarginalPriorFactor::FromHessian: H and b sizes differ");
+  }
+  if (!H.allFinite() || !b.allFinite()) {
+    throw std::invalid_argument("MarginalPriorFactor::FromHessian: non-finite H or b");
+  }
+  const Eigen::MatrixXd sym = 0.5 * (H + H.transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(sym);
+  const Eigen::VectorXd& lambda = eig.eigenvalues();
+  const double max_lambda = lambda.size() > 0 ? lambda.maxCoeff() : 0.0;
+  if (!(max_lambda > 0.0)) return nullptr;
+  if (lambda.minCoeff() < -indefinite_tolerance * max_lambda) {
+    std::ostringstream os;
+    os << "MarginalPriorFactor::FromHessian: H is indefinite (eigenvalue " << lambda.minCoeff()
+       << ", largest " << max_lambda << ")";
+    throw std::invalid_argument(os.str());
+  }
+  std::vector<int> kept;
+  for (int i = 0; i < lambda.size(); ++i) {
+    if (lambda(i) > rank_tolerance * max_lambda) kept.push_back(i);
+  }
+  const int m = static_cast<int>(kept.size());
+  Eigen::MatrixXd S(m, H.cols());
+  Eigen::VectorXd r0(m);
+  for (int k = 0; k < m; ++k) {
+    const double sqrt_lambda = std::sqrt(lambda(kept[k]));
+    const auto u = eig.eigenvectors().col(kept[k]);
+    S.row(k) = sqrt_lambda * u.transpose();
+    r0(k) = u.dot(b) / sqrt_lambda;
+  }
+  auto factor = std::make_shared<MarginalPriorFactor>(std::move(keys), linearization_point,
+                                                      std::move(S), std::move(r0));
+  factor->dropped_gradient_norm_ = (b - factor->Gradient()).norm();
+  return factor;
+}
+
+void MarginalPriorFactor::EvaluateUnwhitened(const Values& values, double* residual,
+                                             double* const* jacobians) const {
+  const int m = static_cast<int>(r0_.size());
+  Eigen::VectorXd dx(S_.cols());
+  for (size_t i = 0; i < keys().size(); ++i) {
+    const Key key = keys()[i];
+    const Variable& x = values.variable(key);
+    const Variable& x0 = x0_.variable(key);
+    if (x.index() != x0.index() || TangentDim(x) != dims_[i]) {
+      throw std::invalid_argument("MarginalPriorFactor: " + key.ToString() + " holds " +
+                                  TypeName(x) + ", the prior was built on " + TypeName(x0));
+    }
+    dx.segment(offsets_[i], dims_[i]) = Local(x0, x);
+  }
+  Eigen::Map<Eigen::VectorXd>(residual, m) = S_ * dx + r0_;
+  if (jacobians == nullptr) return;
+  for (size_t i = 0; i < keys().size(); ++i) {
+    if (jacobians[i] == nullptr) continue;
+    const Key key = keys()[i];
+    Eigen::Map<Eigen::MatrixXd>(jacobians[i], m, dims_[i]) =
+        S_.middleCols(offsets_[i], dims_[i]) *
+        LocalJacobian(x0_.variable(key), values.variable(key));
+  }
+}
+
+}  // namespace dvio
