@@ -16,11 +16,11 @@ class TestRoom {
  public:
   explicit TestRoom(uint32_t seed = 5, double min_wavelength_m = 0.12) {
     std::mt19937 rng(seed);
-    std::uniform_real_distribution<double> phase(0, 2 * M_PI), ang(0, M_PI),
-        wl(min_wavelength_m, 5 * min_wavelength_m);
+    // Wavelengths log-uniform in [min, 16 min]: fine detail and coarse structure.
+    std::uniform_real_distribution<double> phase(0, 2 * M_PI), ang(0, M_PI), lwl(0.0, std::log(16.0));
     for (auto& wall : waves_) {
       for (auto& w : wall) {
-        const double a = ang(rng), k = 2 * M_PI / wl(rng);
+        const double a = ang(rng), k = 2 * M_PI / (min_wavelength_m * std::exp(lwl(rng)));
         w = {k * std::cos(a), k * std::sin(a), phase(rng)};
       }
     }

@@ -1,0 +1,235 @@
+// Coarse-to-fine direct alignment (PAPER.md eq. 12-13; DSO TPAMI 2018, sec. IV-A).
+#include "frontend/coarse_tracker.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+namespace dvio {
+
+const char* ToString(TrackingStatus status) {
+  switch (status) {
+    case TrackingStatus::kOk: return "ok";
+    case TrackingStatus::kNoReference: return "no_reference";
+    case TrackingStatus::kTooFewPoints: return "too_few_points";
+    case TrackingStatus::kDiverged: return "diverged";
+  }
+  return "unknown";
+}
+
+SE3 ConstantVelocityStart(const SE3& T_last_ref, const SE3& T_prev_ref) {
+  return (T_last_ref * T_prev_ref.inverse()) * T_last_ref;
+}
+
+void CoarseTracker::SetReference(const ImagePyramid& reference, const PinholeCamera& camera,
+                                 const std::vector<ReferencePoint>& points) {
+  levels_.clear();
+  const int n = std::min(options_.num_levels, reference.num_levels());
+  const float border = kPatternRadius + 1.0f;
+  for (int l = 0; l < n; ++l) {
+    Level level;
+    level.camera = camera.AtLevel(l);
+    const PyramidLevel& img = reference.level(l);
+    // Cell averages (weighted) of pixel and inverse depth; level 0 keeps every point.
+    struct Acc { double w = 0, x = 0, y = 0, idepth = 0; };
+    std::map<std::pair<int, int>, Acc> cells;
+    std::vector<Acc> singles;
+    const double s = std::ldexp(1.0, -l);
+    for (const ReferencePoint& p : points) {
+      if (!(p.idepth > 0.0) || !std::isfinite(p.idepth) || !(p.weight > 0.0)) continue;
+      const double x = (p.pixel.x() + 0.5) * s - 0.5, y = (p.pixel.y() + 0.5) * s - 0.5;
+      Acc a{p.weight, p.weight * x, p.weight * y, p.weight * p.idepth};
+      if (l == 0) {
+        singles.push_back(a);
+        continue;
+      }
+      Acc& c = cells[{static_cast<int>(std::lround(y)), static_cast<int>(std::lround(x))}];
+      c.w += a.w;
+      c.x += a.x;
+      c.y += a.y;
+      c.idepth += a.idepth;
+    }
+    if (l > 0) {
+      for (const auto& [key, acc] : cells) singles.push_back(acc);
+    }
+    for (const Acc& a : singles) {
+      LevelPoint lp;
+      lp.pixel = Eigen::Vector2d(a.x / a.w, a.y / a.w);
+      lp.idepth = a.idepth / a.w;
+      if (!img.Inside(static_cast<float>(lp.pixel.x()), static_cast<float>(lp.pixel.y()), border)) continue;
+      lp.ray = Eigen::Vector3d((lp.pixel.x() - level.camera.cx()) / level.camera.fx(),
+                               (lp.pixel.y() - level.camera.cy()) / level.camera.fy(), 1.0);
+      for (int k = 0; k < kPatternSize; ++k) {
+        lp.ref_intensity[k] = img.InterpolateIntensity(
+            static_cast<float>(lp.pixel.x() + kResidualPattern[k][0]),
+            static_cast<float>(lp.pixel.y() + kResidualPattern[k][1]));
+      }
+      level.points.push_back(lp);
+    }
+    levels_.push_back(std::move(level));
+  }
+}
+
+double CoarseTracker::Linearize(const ImagePyramid& current, int level_index, const SE3& T_cur_ref,
+                                const AffineBrightness& ab, double cutoff,
+                                Eigen::Matrix<double, 8, 8>* H, Eigen::Matrix<double, 8, 1>* g,
+                                int* num_residuals, int* num_outliers) const {
+  const Level& level = levels_.at(level_index);
+  const PyramidLevel& img = current.level(level_index);
+  H->setZero();
+  g->setZero();
+  *num_residuals = 0;
+  *num_outliers = 0;
+  double energy = 0.0;
+  const double ea = std::exp(ab.a), k = options_.huber_threshold;
+  const float border = kPatternRadius + 1.0f;
+  Eigen::Matrix<double, 8, 1> J;
+  for (const LevelPoint& p : level.points) {
+    Eigen::Vector2d u;
+    Matrix26 d_u_d_xi;
+    if (!ProjectReferencePoint(level.camera, T_cur_ref, p.ray, p.idepth, &u, &d_u_d_xi)) continue;
+    if (!img.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), border)) continue;
+    for (int i = 0; i < kPatternSize; ++i) {
+      const Eigen::Vector3f s = img.Interpolate(static_cast<float>(u.x() + kResidualPattern[i][0]),
+                                                static_cast<float>(u.y() + kResidualPattern[i][1]));
+      const double r = s[0] - (ea * p.ref_intensity[i] + ab.b);
+      ++*num_residuals;
+      const double abs_r = std::abs(r);
+      if (abs_r > cutoff) {
+        ++*num_outliers;
+        energy += cutoff * cutoff;
+        continue;
+      }
+      const double w = abs_r <= k ? 1.0 : k / abs_r;
+      energy += abs_r <= k ? r * r : k * (2.0 * abs_r - k);
+      // Factored Jacobian: image gradient (1x2) times the point's shared 2x6 block.
+      J.head<6>() = s[1] * d_u_d_xi.row(0).transpose() + s[2] * d_u_d_xi.row(1).transpose();
+      J[6] = options_.estimate_a ? -ea * p.ref_intensity[i] : 0.0;
+      J[7] = options_.estimate_b ? -1.0 : 0.0;
+      H->selfadjointView<Eigen::Upper>().rankUpdate(J, w);
+      *g += (w * r) * J;
+    }
+  }
+  *H = H->selfadjointView<Eigen::Upper>();
+  if (!options_.estimate_a) (*H)(6, 6) = 1.0;
+  if (!options_.estimate_b) (*H)(7, 7) = 1.0;
+  return energy;
+}
+
+TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cur_ref_init,
+                                    const AffineBrightness& brightness_init) const {
+  TrackingResult result;
+  result.T_cur_ref = T_cur_ref_init;
+  result.brightness = brightness_init;
+  if (levels_.empty()) return result;
+  const int num_levels = std::min<int>(levels_.size(), current.num_levels());
+  result.level_rmse.assign(num_levels, 0.0);
+  SE3 T = T_cur_ref_init;
+  AffineBrightness ab = brightness_init;
+  const double wp = options_.brightness_prior;
+  auto add_prior = [&](const AffineBrightness& x, double* E, Eigen::Matrix<double, 8, 8>* H,
+                       Eigen::Matrix<double, 8, 1>* g) {
+    if (wp <= 0.0) return;
+    const double da = x.a - brightness_init.a, db = x.b - brightness_init.b;
+    *E += wp * (da * da + db * db);
+    (*H)(6, 6) += wp;
+    (*H)(7, 7) += wp;
+    (*g)(6) += wp * da;
+    (*g)(7) += wp * db;
+  };
+  Eigen::Matrix<double, 8, 8> H;
+  Eigen::Matrix<double, 8, 1> g;
+  int n = 0, n_out = 0;
+  double cutoff = options_.outlier_cutoff;
+  for (int level = num_levels - 1; level >= 0; --level) {
+    cutoff = options_.outlier_cutoff;
+    double E = Linearize(current, level, T, ab, cutoff, &H, &g, &n, &n_out);
+    for (int tries = 0; tries < 3 && n > 0 && n_out > options_.max_outlier_fraction * n; ++tries) {
+      cutoff *= 2.0;
+      E = Linearize(current, level, T, ab, cutoff, &H, &g, &n, &n_out);
+    }
+    add_prior(ab, &E, &H, &g);
+    double lambda = options_.lambda_initial;
+    const int max_it = level < static_cast<int>(options_.max_iterations.size())
+                           ? options_.max_iterations[level] : options_.max_iterations.back();
+    for (int it = 0; it < max_it && n >= 6; ++it) {
+      ++result.iterations;
+      Eigen::Matrix<double, 8, 8> Hl = H;
+      for (int i = 0; i < 8; ++i) Hl(i, i) *= (1.0 + lambda);
+      const Eigen::Matrix<double, 8, 1> inc = -Hl.ldlt().solve(g);
+      if (!inc.allFinite()) break;
+      const SE3 T_new = SE3(SO3::Exp(inc.head<3>()), inc.segment<3>(3)) * T;
+      AffineBrightness ab_new{ab.a + (options_.estimate_a ? inc[6] : 0.0),
+                              ab.b + (options_.estimate_b ? inc[7] : 0.0)};
+      Eigen::Matrix<double, 8, 8> H_new;
+      Eigen::Matrix<double, 8, 1> g_new;
+      int n_new = 0, out_new = 0;
+      double E_new = Linearize(current, level, T_new, ab_new, cutoff, &H_new, &g_new, &n_new, &out_new);
+      add_prior(ab_new, &E_new, &H_new, &g_new);
+      if (n_new >= 6 && E_new / n_new < E / std::max(1, n)) {
+        T = T_new;
+        ab = ab_new;
+        H = H_new;
+        g = g_new;
+        E = E_new;
+        n = n_new;
+        n_out = out_new;
+        lambda = std::max(1e-6, lambda * 0.5);
+      } else {
+        lambda *= 4.0;
+        if (lambda > 1e6) break;
+      }
+      if (inc.norm() < options_.convergence_step) break;
+    }
+    result.level_rmse[level] = n > 0 ? std::sqrt(E / n) : 0.0;
+  }
+  result.T_cur_ref = T;
+  result.brightness = ab;
+  result.num_residuals = n;
+  result.num_outliers = n_out;
+  result.inlier_fraction = n > 0 ? 1.0 - static_cast<double>(n_out) / n : 0.0;
+  result.rmse = result.level_rmse.empty() ? 0.0 : result.level_rmse[0];
+  // Pose information: Schur complement of the brightness block.
+  const Eigen::Matrix<double, 6, 6> Hpp = H.topLeftCorner<6, 6>();
+  const Eigen::Matrix<double, 6, 2> Hpb = H.topRightCorner<6, 2>();
+  const Eigen::Matrix2d Hbb = H.bottomRightCorner<2, 2>();
+  result.information_left = (Hpp - Hpb * Hbb.ldlt().solve(Hpb.transpose())) /
+                            (options_.photometric_sigma * options_.photometric_sigma);
+  result.information_right = InformationRightOfCurRef(T, result.information_left);
+  result.information_ref_cur = InformationRightOfRefCur(T, result.information_left);
+  // Flow statistics on level 0.
+  const Level& l0 = levels_[0];
+  double sf = 0, st = 0, sr = 0;
+  int nf = 0;
+  const SE3 T_trans(SO3(), T.translation()), T_rot(T.rotation(), Eigen::Vector3d::Zero());
+  for (const LevelPoint& p : l0.points) {
+    Eigen::Vector2d uf, ut, ur;
+    if (!ProjectReferencePoint(l0.camera, T, p.ray, p.idepth, &uf) ||
+        !ProjectReferencePoint(l0.camera, T_trans, p.ray, p.idepth, &ut) ||
+        !ProjectReferencePoint(l0.camera, T_rot, p.ray, p.idepth, &ur)) {
+      continue;
+    }
+    sf += (uf - p.pixel).squaredNorm();
+    st += (ut - p.pixel).squaredNorm();
+    sr += (ur - p.pixel).squaredNorm();
+    ++nf;
+  }
+  if (nf > 0) {
+    result.flow_full = std::sqrt(sf / nf);
+    result.flow_translation = std::sqrt(st / nf);
+    result.flow_rotation = std::sqrt(sr / nf);
+  }
+  if (n < options_.min_residuals) {
+    result.status = TrackingStatus::kTooFewPoints;
+  } else if (!T.translation().allFinite() || result.rmse > options_.max_rmse ||
+             result.inlier_fraction < options_.min_inlier_fraction ||
+             std::abs(ab.a) > options_.max_abs_log_gain) {
+    result.status = TrackingStatus::kDiverged;
+  } else {
+    result.status = TrackingStatus::kOk;
+  }
+  return result;
+}
+
+}  // namespace dvio

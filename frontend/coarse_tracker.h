@@ -1,0 +1,115 @@
+// Coarse-to-fine direct image alignment of a frame against a reference keyframe
+// (PAPER.md eq. 12-13; DSO TPAMI 2018 sec. IV-A "Frame Tracking").
+//
+// Minimizes sum_points sum_pattern huber(r_k) with r_k from photometric_residual.h over
+// T_cur_ref (frontend left tangent, converted to the graph convention in the result) and
+// the affine brightness (a, b), by Levenberg-Marquardt (multiplicative diagonal damping) on
+// each pyramid level from coarse to fine. Reference points are level-0 pixels with
+// inverse depth; coarser levels use cell-averaged inverse depths (DSO's
+// makeCoarseDepthL0). Pixels with |r| above the cutoff count as outliers (energy
+// cutoff^2); if more than `max_outlier_fraction` are outliers the cutoff is doubled and
+// the level re-linearized, as DSO does.
+//
+// Start: any initial T_cur_ref. ConstantVelocityStart() gives DSO's constant-velocity
+// guess; the IMU-predicted T_cur_ref goes in the same argument.
+#pragma once
+
+#include <vector>
+
+#include "frontend/camera_model.h"
+#include "frontend/image_pyramid.h"
+#include "frontend/photometric_residual.h"
+#include "graph/se3.h"
+
+namespace dvio {
+
+struct CoarseTrackerOptions {
+  int num_levels = 5;                                 // pyramid levels used (<= pyramid's)
+  std::vector<int> max_iterations = {10, 20, 50, 50, 50};  // per level (index = level)
+  double huber_threshold = 9.0;      // intensity units (DSO setting_huberTH)
+  double outlier_cutoff = 20.0;      // |r| above it: outlier (intensity units)
+  double max_outlier_fraction = 0.6; // above it the cutoff is doubled (up to 3 times)
+  double lambda_initial = 0.01;      // LM damping (dimensionless, multiplies diag(H))
+  double convergence_step = 1e-6;    // stop when |increment| falls below it (rad / m / 1)
+  bool estimate_a = true;            // optimize exp(a); else keep the initial a
+  bool estimate_b = true;            // optimize b; else keep the initial b
+  double brightness_prior = 0.0;     // weight on (a - a0)^2 + (b - b0)^2 (0: none)
+  double photometric_sigma = 1.0;    // information = H / sigma^2 (intensity units)
+  int min_residuals = 100;           // fewer valid pattern pixels: kTooFewPoints
+  double max_rmse = 30.0;            // final RMSE above it: kDiverged (intensity units)
+  double min_inlier_fraction = 0.3;  // final inlier fraction below it: kDiverged
+  double max_abs_log_gain = 1.0;     // |a| above it (gain outside [1/e, e]): kDiverged
+};
+
+struct ReferencePoint {
+  Eigen::Vector2d pixel;  // level-0 pixel in the reference image
+  double idepth = 0.0;    // inverse depth of the z = 1 ray (1/m in the run's scale)
+  double weight = 1.0;    // relative weight when averaging to coarse levels
+};
+
+enum class TrackingStatus { kOk, kNoReference, kTooFewPoints, kDiverged };
+const char* ToString(TrackingStatus status);
+
+struct TrackingResult {
+  TrackingStatus status = TrackingStatus::kNoReference;
+  SE3 T_cur_ref;
+  AffineBrightness brightness;  // I_cur ~ exp(a) I_ref + b
+  // 6x6 pose information (brightness marginalized by a Schur complement), at level 0:
+  Matrix6d information_left;       // frontend left tangent of T_cur_ref
+  Matrix6d information_right;      // graph convention, right perturbation of T_cur_ref
+  Matrix6d information_ref_cur;    // graph convention, right perturbation of T_ref_cur
+  double rmse = 0.0;               // sqrt(mean huber energy) at level 0 (intensity units)
+  int num_residuals = 0;           // valid pattern pixels at level 0
+  int num_outliers = 0;            // of those, above the cutoff
+  double inlier_fraction = 0.0;
+  int iterations = 0;              // summed over levels
+  std::vector<double> level_rmse;  // final RMSE per level (index = level)
+  // Flow of the level-0 points from ref to cur (pixels, RMS): full motion, translation
+  // only (rotation-compensated, DSO's keyframe criterion), rotation only.
+  double flow_full = 0.0;
+  double flow_translation = 0.0;
+  double flow_rotation = 0.0;
+};
+
+// T_cur_ref for frame k+1 from the last two: T_{k+1,ref} = (T_{k,ref} T_{k-1,ref}^-1) T_{k,ref}.
+SE3 ConstantVelocityStart(const SE3& T_last_ref, const SE3& T_prev_ref);
+
+class CoarseTracker {
+ public:
+  explicit CoarseTracker(const CoarseTrackerOptions& options = {}) : options_(options) {}
+
+  const CoarseTrackerOptions& options() const { return options_; }
+
+  // The reference keyframe: its pyramid (copied), the level-0 pinhole camera and points.
+  void SetReference(const ImagePyramid& reference, const PinholeCamera& camera,
+                    const std::vector<ReferencePoint>& points);
+  bool has_reference() const { return !levels_.empty(); }
+  int num_reference_points(int level) const { return static_cast<int>(levels_.at(level).points.size()); }
+
+  // Aligns `current` (same camera) starting at T_cur_ref_init and brightness_init.
+  TrackingResult Track(const ImagePyramid& current, const SE3& T_cur_ref_init,
+                       const AffineBrightness& brightness_init = {}) const;
+
+  // Gauss-Newton system at one level (8x8, order [dtheta, dp, a, b], frontend tangent),
+  // for tests and for the photometric BA's reuse. Returns the huber energy.
+  double Linearize(const ImagePyramid& current, int level, const SE3& T_cur_ref,
+                   const AffineBrightness& ab, double cutoff, Eigen::Matrix<double, 8, 8>* H,
+                   Eigen::Matrix<double, 8, 1>* g, int* num_residuals, int* num_outliers) const;
+
+ private:
+  struct LevelPoint {
+    Eigen::Vector2d pixel;  // level-l pixel in the reference
+    Eigen::Vector3d ray;    // K_l^-1 [pixel; 1]
+    double idepth;
+    std::array<float, kPatternSize> ref_intensity;
+  };
+  struct Level {
+    PinholeCamera camera{1, 1, 1, 1, 0, 0};
+    std::vector<LevelPoint> points;
+  };
+
+  CoarseTrackerOptions options_;
+  std::vector<Level> levels_;
+};
+
+}  // namespace dvio

@@ -1,0 +1,125 @@
+// Coarse tracker on noise-free rendered frames (tests/frontend/test_scene.h): recovers a
+// known motion to < 1 mm and < 0.05 deg, converges from 5 cm / 3 deg away, estimates the
+// brightness change, and reports failure on a black frame.
+#include "frontend/coarse_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+
+#include "frontend/pixel_selector.h"
+#include "tests/frontend/test_scene.h"
+
+namespace dvio {
+namespace {
+
+struct Errors {
+  double trans_m, rot_deg;
+};
+Errors PoseError(const SE3& estimate, const SE3& truth) {
+  const SE3 d = estimate.inverse() * truth;
+  return {d.translation().norm(), d.rotation().Log().norm() * 180.0 / M_PI};
+}
+
+class CoarseTrackerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    cv::Mat depth;
+    ref_img_ = room_.Render(cam_, T_w_ref_, &depth);
+    ref_ = ImagePyramid(ref_img_, 5);
+    for (const SelectedPixel& p : PixelSelector().Select(ref_, 2000)) {
+      points_.push_back({Eigen::Vector2d(p.x, p.y), 1.0 / depth.at<float>(p.y, p.x), 1.0});
+    }
+  }
+  TrackingResult TrackTo(const SE3& T_w_cur, const SE3& T_cur_ref_init, double gain = 1.0,
+                         double offset = 0.0, CoarseTrackerOptions opt = {}) {
+    cv::Mat cur = room_.Render(cam_, T_w_cur) * gain + offset;
+    CoarseTracker tracker(opt);
+    tracker.SetReference(ref_, cam_, points_);
+    return tracker.Track(ImagePyramid(cur, 5), T_cur_ref_init);
+  }
+
+  testing::TestRoom room_;
+  PinholeCamera cam_ = testing::TestPinhole();
+  SE3 T_w_ref_{SO3::Exp(Eigen::Vector3d(0.05, 0.1, 0.0)), Eigen::Vector3d(0.2, -0.1, 0.3)};
+  cv::Mat ref_img_;
+  ImagePyramid ref_;
+  std::vector<ReferencePoint> points_;
+};
+
+TEST_F(CoarseTrackerTest, RecoversKnownMotionFromIdentity) {
+  ASSERT_GT(points_.size(), 1500u);
+  const SE3 T_w_cur = T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.015, 0.02)), Eigen::Vector3d(0.03, -0.02, 0.04));
+  const SE3 truth = T_w_cur.inverse() * T_w_ref_;
+  const TrackingResult res = TrackTo(T_w_cur, SE3());
+  const Errors e = PoseError(res.T_cur_ref, truth);
+  EXPECT_EQ(res.status, TrackingStatus::kOk);
+  EXPECT_LT(e.trans_m, 1e-3) << "rmse " << res.rmse;
+  EXPECT_LT(e.rot_deg, 0.05);
+  // a and b are correlated; compare the predicted intensity over the image's range.
+  for (double I : {60.0, 128.0, 200.0}) EXPECT_NEAR(std::exp(res.brightness.a) * I + res.brightness.b, I, 1.5);
+  EXPECT_LT(res.rmse, 3.0);
+  EXPECT_GT(res.inlier_fraction, 0.95);
+  // Information is symmetric positive definite.
+  EXPECT_LT((res.information_right - res.information_right.transpose()).norm(), 1e-6 * res.information_right.norm());
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix6d>(res.information_right).eigenvalues().minCoeff(), 0.0);
+  EXPECT_GT(res.flow_full, 5.0);
+  std::printf("known motion: err %.3g mm %.3g deg, rmse %.3f, iterations %d\n", e.trans_m * 1e3,
+              e.rot_deg, res.rmse, res.iterations);
+}
+
+TEST_F(CoarseTrackerTest, ConvergesFromFiveCentimetresThreeDegrees) {
+  const SE3 T_w_cur = T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.01, 0.0)), Eigen::Vector3d(0.05, 0.0, 0.05));
+  const SE3 truth = T_w_cur.inverse() * T_w_ref_;
+  const double deg3 = 3.0 * M_PI / 180.0;
+  int n = 0;
+  for (const Eigen::Vector3d& axis : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0),
+                                      Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, -1, 1).normalized()}) {
+    for (const Eigen::Vector3d& dir : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0),
+                                       Eigen::Vector3d(0, 0, -1)}) {
+      const SE3 init = SE3(SO3::Exp(deg3 * axis), 0.05 * dir) * truth;
+      ASSERT_NEAR(PoseError(init, truth).rot_deg, 3.0, 0.3);
+      const TrackingResult res = TrackTo(T_w_cur, init);
+      const Errors e = PoseError(res.T_cur_ref, truth);
+      EXPECT_EQ(res.status, TrackingStatus::kOk);
+      EXPECT_LT(e.trans_m, 1e-3) << "axis " << axis.transpose() << " dir " << dir.transpose();
+      EXPECT_LT(e.rot_deg, 0.05) << "axis " << axis.transpose() << " dir " << dir.transpose();
+      ++n;
+    }
+  }
+  EXPECT_EQ(n, 12);
+}
+
+TEST_F(CoarseTrackerTest, EstimatesBrightnessChange) {
+  const SE3 T_w_cur = T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.01, 0.0)), Eigen::Vector3d(0.02, 0.0, 0.0));
+  const SE3 truth = T_w_cur.inverse() * T_w_ref_;
+  const TrackingResult res = TrackTo(T_w_cur, SE3(), std::exp(0.2), -10.0);
+  EXPECT_EQ(res.status, TrackingStatus::kOk);
+  for (double I : {60.0, 128.0, 200.0}) {
+    EXPECT_NEAR(std::exp(res.brightness.a) * I + res.brightness.b, std::exp(0.2) * I - 10.0, 1.5);
+  }
+  EXPECT_LT(PoseError(res.T_cur_ref, truth).trans_m, 1e-3);
+  // With brightness estimation off the same frame tracks worse.
+  CoarseTrackerOptions fixed;
+  fixed.estimate_a = fixed.estimate_b = false;
+  const TrackingResult bad = TrackTo(T_w_cur, SE3(), std::exp(0.2), -10.0, fixed);
+  EXPECT_GT(bad.rmse, 3.0 * res.rmse);
+}
+
+TEST_F(CoarseTrackerTest, BlackFrameIsReportedAndNoReferenceToo) {
+  CoarseTracker tracker;
+  EXPECT_EQ(tracker.Track(ref_, SE3()).status, TrackingStatus::kNoReference);
+  tracker.SetReference(ref_, cam_, points_);
+  const TrackingResult res = tracker.Track(ImagePyramid(cv::Mat(480, 752, CV_32F, cv::Scalar(0)), 5), SE3());
+  EXPECT_NE(res.status, TrackingStatus::kOk) << "rmse " << res.rmse << " inliers " << res.inlier_fraction;
+}
+
+TEST(ConstantVelocityTest, ExtrapolatesUniformMotion) {
+  const SE3 step(SO3::Exp(Eigen::Vector3d(0.01, 0.02, -0.01)), Eigen::Vector3d(0.1, 0, 0.02));
+  const SE3 T0_ref = step, T1_ref = step * step;
+  const SE3 T2 = ConstantVelocityStart(T1_ref, T0_ref);
+  EXPECT_LT(PoseError(T2, step * step * step).trans_m, 1e-12);
+}
+
+}  // namespace
+}  // namespace dvio
