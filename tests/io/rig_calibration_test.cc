@@ -1,0 +1,174 @@
+// All calibration sources (EuRoC sensor.yaml, Kalibr camchain+imu, DSO camera.txt+pcalib,
+// the shipped URDF) give the same EuRoC rig to 1e-12; malformed inputs are located.
+#include "io/rig_calibration.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "io/text_parsing.h"
+#include "tests/io/temp_files.h"
+#include "tests/support/test_data.h"
+
+namespace dvio {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string F17(double v) {
+  char b[40];
+  std::snprintf(b, sizeof(b), "%.17g", v);
+  return b;
+}
+
+// The raw 4x4 T_BS of a EuRoC sensor.yaml (no projection), as Kalibr would have printed it.
+Eigen::Matrix4d RawTbs(const std::string& path) {
+  const YAML::Node root = LoadYamlFile(path);
+  const std::vector<double> d = YamlDoubles(root["T_BS"], "data", path, 16);
+  Eigen::Matrix4d T;
+  for (int i = 0; i < 16; ++i) T(i / 4, i % 4) = d[i];
+  return T;
+}
+
+std::string KalibrMatrix(const Eigen::Matrix4d& T, const std::string& indent) {
+  std::string s;
+  for (int r = 0; r < 4; ++r) {
+    s += indent + "- [";
+    for (int c = 0; c < 4; ++c) s += (c ? ", " : "") + F17(T(r, c));
+    s += "]\n";
+  }
+  return s;
+}
+
+std::string KalibrCamera(const std::string& name, const CameraCalibration& cam, const Eigen::Matrix4d& T_BS) {
+  std::string s = name + ":\n  T_cam_imu:\n" + KalibrMatrix(T_BS.inverse(), "  ");
+  s += "  cam_overlaps: []\n  camera_model: pinhole\n  distortion_coeffs: [";
+  for (size_t i = 0; i < cam.distortion.size(); ++i) s += (i ? ", " : "") + F17(cam.distortion[i]);
+  s += "]\n  distortion_model: radtan\n  intrinsics: [" + F17(cam.intrinsics[0]) + ", " + F17(cam.intrinsics[1]) + ", " +
+       F17(cam.intrinsics[2]) + ", " + F17(cam.intrinsics[3]) + "]\n  resolution: [" + std::to_string(cam.width) + ", " +
+       std::to_string(cam.height) + "]\n  rostopic: /" + name + "/image_raw\n  timeshift_cam_imu: 0.0\n";
+  return s;
+}
+
+class RigSources : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string calib = testing::DataPath("euroc/calibration");
+    if (calib.empty()) GTEST_SKIP() << "shared data euroc/calibration not found";
+    calib_ = calib;
+    for (const char* s : {"cam0", "cam1", "imu0"}) {
+      fs::create_directories(dir_.Path(std::string("seq/mav0/") + s));
+      fs::copy_file(calib_ + "/" + s + "_sensor.yaml", dir_.Path(std::string("seq/mav0/") + s + "/sensor.yaml"));
+    }
+    euroc_ = LoadRigFromEuroc(dir_.Path("seq"));
+  }
+  testing::TempDir dir_;
+  std::string calib_;
+  RigCalibration euroc_;
+};
+
+TEST_F(RigSources, EurocFolderMatchesItsFiles) {
+  ASSERT_EQ(euroc_.cameras.size(), 2u);
+  EXPECT_EQ(euroc_.cameras[0].name, "cam0");
+  EXPECT_EQ(euroc_.cameras[1].name, "cam1");
+  ASSERT_TRUE(euroc_.imu.has_value());
+  EXPECT_EQ(euroc_.imu->noise.gyro_noise_density, 1.6968e-04);
+  EXPECT_EQ(euroc_.Camera("cam0").intrinsics, Eigen::Vector4d(458.654, 457.296, 367.215, 248.375));
+  EXPECT_THROW(euroc_.Camera("cam7"), std::out_of_range);
+  // The projected rotation is within 1e-11 of the file's 12-digit matrix.
+  const Eigen::Matrix4d raw = RawTbs(calib_ + "/cam0_sensor.yaml");
+  EXPECT_LT((euroc_.cameras[0].T_b_c.matrix() - raw).cwiseAbs().maxCoeff(), 1e-11);
+}
+
+TEST_F(RigSources, KalibrGivesTheSameRigTo1e12) {
+  const std::string camchain =
+      dir_.Write("camchain-imucam.yaml", KalibrCamera("cam0", euroc_.cameras[0], RawTbs(calib_ + "/cam0_sensor.yaml")) +
+                                             KalibrCamera("cam1", euroc_.cameras[1], RawTbs(calib_ + "/cam1_sensor.yaml")));
+  const ImuNoise& n = euroc_.imu->noise;
+  const std::string flat = dir_.Write("imu.yaml", "rostopic: /imu0\nupdate_rate: 200.0\naccelerometer_noise_density: " +
+                                                      F17(n.accel_noise_density) + "\naccelerometer_random_walk: " +
+                                                      F17(n.accel_random_walk) + "\ngyroscope_noise_density: " +
+                                                      F17(n.gyro_noise_density) + "\ngyroscope_random_walk: " +
+                                                      F17(n.gyro_random_walk) + "\n");
+  const RigCalibration kalibr = LoadRigFromKalibr(camchain, flat);
+  const double diff = RigMaxDifference(euroc_, kalibr);
+  EXPECT_LT(diff, 1e-12);
+  std::printf("EuRoC vs Kalibr rig: max difference %.3e\n", diff);
+  // Kalibr's results file nests the IMU under imu0 with T_i_b.
+  const std::string nested = dir_.Write("imu-results.yaml", "imu0:\n  T_i_b:\n" + KalibrMatrix(Eigen::Matrix4d::Identity(), "  ") +
+                                                                "  accelerometer_noise_density: 2.0e-3\n  accelerometer_random_walk: 3.0e-3\n"
+                                                                "  gyroscope_noise_density: 1.6968e-04\n  gyroscope_random_walk: 1.9393e-05\n"
+                                                                "  model: calibrated\n  update_rate: 200.0\n");
+  EXPECT_LT(RigMaxDifference(euroc_, LoadRigFromKalibr(camchain, nested)), 1e-12);
+}
+
+TEST_F(RigSources, DsoCameraFileGivesTheSameCameraTo1e12) {
+  // The shared DSO file: bare 8 numbers (implicit RadTan), absolute pixels.
+  RigCalibration dso = LoadRigFromDso(calib_ + "/dso_camera.txt", calib_ + "/pcalib_linear_8bit.txt",
+                                      euroc_.cameras[0].T_b_c, euroc_.imu);
+  RigCalibration cam0_only = euroc_;
+  cam0_only.cameras.resize(1);
+  EXPECT_LT(RigMaxDifference(cam0_only, dso), 1e-12);
+  ASSERT_EQ(dso.inverse_response.size(), 256u);
+  EXPECT_EQ(dso.inverse_response[255], 255.0);
+  const DsoCameraFile file = LoadDsoCameraFile(calib_ + "/dso_camera.txt");
+  EXPECT_EQ(file.output_mode, "crop");
+  EXPECT_EQ(file.output_width, 640);
+  // Named model with DSO's relative intrinsics (cx, cy < 1): scaled and shifted by -0.5.
+  const CameraCalibration& c = euroc_.cameras[0];
+  const std::string relative = dir_.Write(
+      "camera.txt", "RadTan " + F17(c.intrinsics[0] / 752) + " " + F17(c.intrinsics[1] / 480) + " " +
+                        F17((c.intrinsics[2] + 0.5) / 752) + " " + F17((c.intrinsics[3] + 0.5) / 480) + " " +
+                        F17(c.distortion[0]) + " " + F17(c.distortion[1]) + " " + F17(c.distortion[2]) + " " +
+                        F17(c.distortion[3]) + "\n752 480\ncrop\n640 480\n");
+  EXPECT_LT(RigMaxDifference(cam0_only, LoadRigFromDso(relative, "", c.T_b_c, euroc_.imu)), 1e-12);
+}
+
+TEST_F(RigSources, ShippedUrdfGivesTheSameRigTo1e12) {
+  // The repository root from this file's path (CMake compiles it by absolute path).
+  const std::string urdf = fs::path(__FILE__).parent_path().parent_path().parent_path().string() + "/urdf/euroc_rig.urdf";
+  ASSERT_TRUE(fs::exists(urdf)) << urdf;
+  const RigCalibration from_urdf = LoadRigFromUrdf(urdf, euroc_);
+  const double diff = RigMaxDifference(euroc_, from_urdf);
+  EXPECT_LT(diff, 1e-12);
+  std::printf("EuRoC vs shipped URDF rig: max difference %.3e\n", diff);
+  // And the writer round-trips.
+  WriteUrdf(dir_.Path("rig.urdf"), euroc_);
+  EXPECT_LT(RigMaxDifference(euroc_, LoadRigFromUrdf(dir_.Path("rig.urdf"), euroc_)), 1e-12);
+  // A perturbed rig is detected (the comparison can fail).
+  RigCalibration moved = euroc_;
+  moved.cameras[1].T_b_c = SE3(moved.cameras[1].T_b_c.rotation(), moved.cameras[1].T_b_c.translation() + Eigen::Vector3d(1e-9, 0, 0));
+  EXPECT_GT(RigMaxDifference(euroc_, moved), 5e-10);
+}
+
+TEST(RigBadInput, KalibrDsoUrdfErrorsAreLocated) {
+  testing::TempDir dir;
+  DVIO_EXPECT_THROW_WITH(LoadRigFromKalibr(dir.Write("a.yaml", "foo: 1\n")), "a.yaml", "no 'cam0'");
+  DVIO_EXPECT_THROW_WITH(LoadRigFromKalibr(dir.Write("b.yaml", "cam0:\n  camera_model: omni\n")), "b.yaml:2", "omni");
+  DVIO_EXPECT_THROW_WITH(
+      LoadRigFromKalibr(dir.Write("c.yaml", "cam0:\n  camera_model: pinhole\n  intrinsics: [1, 2, 3]\n")), "c.yaml:3",
+      "'intrinsics' has 3 values");
+  DVIO_EXPECT_THROW_WITH(LoadRigFromKalibr(dir.Write("d.yaml", "cam0: [1, 2\n")), "d.yaml:", "YAML syntax error");
+  DVIO_EXPECT_THROW_WITH(LoadDsoCameraFile(dir.Write("e.txt", "1 2 3\n")), "e.txt", "needs 4 lines");
+  DVIO_EXPECT_THROW_WITH(LoadDsoCameraFile(dir.Write("f.txt", "Weird 1 2 3 4\n10 10\ncrop\n10 10\n")), "f.txt:1", "Weird");
+  DVIO_EXPECT_THROW_WITH(LoadDsoCameraFile(dir.Write("g.txt", "RadTan 1 2 3 4 5 6 7 x\n10 10\ncrop\n10 10\n")), "g.txt:1",
+                         "'x'");
+  DVIO_EXPECT_THROW_WITH(LoadDsoCameraFile(dir.Write("h.txt", "1 2 3 4 5 6 7 8\n10\ncrop\n10 10\n")), "h.txt:2", "size");
+  DVIO_EXPECT_THROW_WITH(LoadDsoPhotometricResponse(dir.Write("p.txt", "0 1 2 1.5 4\n")), "p.txt:1", "non-decreasing");
+  DVIO_EXPECT_THROW_WITH(LoadDsoPhotometricResponse(dir.Write("q.txt", "0 nan\n")), "q.txt:1", "'nan'");
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(dir.Write("u.urdf", "<robot name=\"x\"><link name=\"body\"/>")), "u.urdf",
+                         "could not parse");
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(dir.Write("v.urdf", "<robot name=\"x\"><link name=\"base\"/></robot>")), "v.urdf",
+                         "no link 'body'");
+  const std::string revolute =
+      "<robot name=\"x\"><link name=\"body\"/><link name=\"cam0\"/><joint name=\"j\" type=\"revolute\"><parent "
+      "link=\"body\"/><child link=\"cam0\"/><axis xyz=\"0 0 1\"/><limit lower=\"0\" upper=\"1\" effort=\"1\" "
+      "velocity=\"1\"/></joint></robot>";
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(dir.Write("w.urdf", revolute)), "w.urdf", "not fixed");
+  DVIO_EXPECT_THROW_WITH(LoadRigFromEuroc(dir.Path("nothing")), "nothing", "no such folder");
+}
+
+}  // namespace
+}  // namespace dvio
