@@ -1,0 +1,90 @@
+// Immature points: the inverse-depth filter of DSO (TPAMI 2018, sec. IV-D "Candidate Point
+// Tracking"; PAPER.md eq. 16-17, after LSD-SLAM's stereo search).
+//
+// A candidate pixel of a host keyframe keeps an inverse-depth interval [idepth_min,
+// idepth_max] (initially [0, inf)). Tracing it on a later frame with known T_frame_host:
+//  1. the interval projects to a segment of the epipolar line (clipped to max_search_px
+//     when idepth_max is infinite);
+//  2. the 8-pixel pattern (rotated by the homography K R K^-1) is compared at 1-pixel steps
+//     along the segment (huber energy); quality = second best / best energy, the second
+//     best taken outside +-2 steps of the best;
+//  3. Gauss-Newton along the line refines the best position to sub-pixel;
+//  4. the interval becomes the inverse depths of best +- e, where the pixel error
+//     e = 0.2 + 0.2 (a + b) / a grows when the image gradient is perpendicular to the
+//     epipolar line (a: squared gradient along it, b: across it; DSO's bound).
+// The variance of the estimate is ((idepth_max - idepth_min) / 4)^2 (interval = +-2 sigma).
+#pragma once
+
+#include <array>
+#include <limits>
+
+#include "frontend/camera_model.h"
+#include "frontend/image_pyramid.h"
+#include "frontend/photometric_residual.h"
+#include "graph/se3.h"
+
+namespace dvio {
+
+struct ImmaturePointOptions {
+  double max_search_px = 33.0;       // search length when idepth_max = inf (DSO 0.027 (w+h))
+  double step_px = 1.0;              // discrete search step (pixels)
+  double slack_px = 1.5;             // segment shorter than this: skipped (already precise)
+  double min_improvement = 2.0;      // skip unless e * this < segment length (bad condition)
+  double huber_threshold = 9.0;      // intensity units
+  double outlier_energy = 12.0 * 12.0 * kPatternSize;  // best energy above it: outlier
+  int gn_iterations = 3;             // sub-pixel refinement iterations
+  int border = 4;                    // pixels; projections nearer the border are out of bounds
+  // Activation (ready to become an active point with a depth):
+  double min_quality = 3.0;          // second best / best energy
+  double max_pixel_interval = 8.0;   // 2 e (pixels)
+  double max_relative_interval = 0.4;  // (idepth_max - idepth_min) / idepth
+};
+
+enum class ImmatureStatus { kUninitialized, kGood, kOutOfBounds, kOutlier, kSkipped, kBadCondition };
+const char* ToString(ImmatureStatus status);
+
+class ImmaturePoint {
+ public:
+  // Host pyramid level 0 and the level-0 pinhole camera; pixel is a level-0 pixel at
+  // least kPatternRadius + 1 inside the image.
+  ImmaturePoint(const PyramidLevel& host, const Eigen::Vector2d& pixel);
+
+  // One trace on `frame` (level 0). T_frame_host maps host to frame coordinates;
+  // frame_host: I_frame ~ exp(a) I_host + b. Updates the interval and returns the status
+  // of this trace (also kept in last_status()).
+  ImmatureStatus TraceOn(const PyramidLevel& frame, const PinholeCamera& camera,
+                         const SE3& T_frame_host, const AffineBrightness& frame_host,
+                         const ImmaturePointOptions& options);
+
+  const Eigen::Vector2d& pixel() const { return pixel_; }
+  double idepth_min() const { return idepth_min_; }
+  double idepth_max() const { return idepth_max_; }
+  bool has_upper_bound() const { return std::isfinite(idepth_max_); }
+  // Mid-interval estimate (0 while unbounded) and its variance.
+  double idepth() const { return has_upper_bound() ? 0.5 * (idepth_min_ + idepth_max_) : 0.0; }
+  double idepth_variance() const;
+  double quality() const { return quality_; }
+  double last_pixel_interval() const { return last_pixel_interval_; }
+  ImmatureStatus last_status() const { return last_status_; }
+  int num_good_traces() const { return num_good_; }
+  // True when the point should be deleted (out of bounds, or an outlier twice in a row).
+  bool ShouldDelete() const;
+  // Activation criteria (ImmaturePointOptions).
+  bool CanActivate(const ImmaturePointOptions& options) const;
+  // Host pattern intensities (pattern order of kResidualPattern).
+  const std::array<float, kPatternSize>& host_intensity() const { return host_intensity_; }
+
+ private:
+  Eigen::Vector2d pixel_;
+  std::array<float, kPatternSize> host_intensity_;
+  Eigen::Matrix2d gradient_outer_;  // sum over the pattern of grad grad^T (host)
+  double idepth_min_ = 0.0;
+  double idepth_max_ = std::numeric_limits<double>::infinity();
+  double quality_ = 0.0;
+  double last_pixel_interval_ = std::numeric_limits<double>::infinity();
+  ImmatureStatus last_status_ = ImmatureStatus::kUninitialized;
+  int num_outliers_in_row_ = 0;
+  int num_good_ = 0;
+};
+
+}  // namespace dvio
