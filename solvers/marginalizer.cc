@@ -1,0 +1,144 @@
+// Schur-complement marginalization into a first-estimate prior (PAPER.md eq. 19); see the
+// header. Dense throughout: the sliding windows it serves are small.
+#include "solvers/marginalizer.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <set>
+#include <stdexcept>
+
+namespace dvio {
+
+int DenseLinearSystem::OffsetOf(Key key) const {
+  const auto it = std::find(keys.begin(), keys.end(), key);
+  return it == keys.end() ? -1 : offsets[it - keys.begin()];
+}
+
+DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>>& factors,
+                                 const Values& values, const std::vector<Key>& ordering) {
+  DenseLinearSystem sys;
+  sys.keys = ordering;
+  int n = 0;
+  for (Key key : ordering) {
+    sys.offsets.push_back(n);
+    sys.dims.push_back(values.Dim(key));
+    n += sys.dims.back();
+  }
+  sys.H.setZero(n, n);
+  sys.b.setZero(n);
+  std::vector<Eigen::MatrixXd> J;
+  std::vector<double*> ptr;
+  std::vector<int> col;
+  for (const auto& factor : factors) {
+    const int m = factor->residual_dim();
+    const size_t k = factor->size();
+    J.resize(k);
+    ptr.resize(k);
+    col.resize(k);
+    for (size_t i = 0; i < k; ++i) {
+      col[i] = sys.OffsetOf(factor->keys()[i]);
+      if (col[i] < 0) {
+        throw std::invalid_argument("LinearizeDense: " + factor->Name() + " touches " +
+                                    factor->keys()[i].ToString() + ", not in the ordering");
+      }
+      J[i].resize(m, factor->variable_dim(i));
+      ptr[i] = J[i].data();
+    }
+    Eigen::VectorXd r(m);
+    sys.cost += factor->Linearize(values, r.data(), ptr.data());
+    if (!r.allFinite()) {
+      throw std::runtime_error("LinearizeDense: " + factor->Name() + " on " +
+                               factor->keys()[0].ToString() + " has a non-finite residual");
+    }
+    for (size_t i = 0; i < k; ++i) {
+      if (!J[i].allFinite()) {
+        throw std::runtime_error("LinearizeDense: " + factor->Name() + " has a non-finite " +
+                                 "Jacobian for " + factor->keys()[i].ToString());
+      }
+      const int di = static_cast<int>(J[i].cols());
+      sys.b.segment(col[i], di) += J[i].transpose() * r;
+      for (size_t j = 0; j < k; ++j) {
+        sys.H.block(col[i], col[j], di, J[j].cols()) += J[i].transpose() * J[j];
+      }
+    }
+  }
+  return sys;
+}
+
+SchurResult SchurComplementDense(const Eigen::MatrixXd& H, const Eigen::VectorXd& b, int m,
+                                 double rank_tolerance) {
+  const int n = static_cast<int>(H.rows()) - m;
+  if (m < 0 || n < 0 || H.cols() != H.rows() || b.size() != H.rows()) {
+    throw std::invalid_argument("SchurComplementDense: bad sizes");
+  }
+  SchurResult out;
+  if (m == 0) {
+    out.H = H;
+    out.b = b;
+    return out;
+  }
+  const Eigen::MatrixXd H_mm = 0.5 * (H.topLeftCorner(m, m) + H.topLeftCorner(m, m).transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H_mm);
+  const Eigen::VectorXd& lambda = eig.eigenvalues();
+  const double max_lambda = std::max(lambda.maxCoeff(), 0.0);
+  Eigen::VectorXd inv_lambda = Eigen::VectorXd::Zero(m);
+  for (int i = 0; i < m; ++i) {
+    if (lambda(i) > rank_tolerance * max_lambda && lambda(i) > 0.0) {
+      inv_lambda(i) = 1.0 / lambda(i);
+      ++out.eliminated_rank;
+    }
+  }
+  const Eigen::MatrixXd& U = eig.eigenvectors();
+  // H_km H_mm^+ = (H_km U) diag(1/lambda) U^T.
+  const Eigen::MatrixXd H_km_U = H.bottomLeftCorner(n, m) * U;
+  const Eigen::MatrixXd gain = H_km_U * inv_lambda.asDiagonal() * U.transpose();
+  out.H = H.bottomRightCorner(n, n) - gain * H.topRightCorner(m, n);
+  out.H = 0.5 * (out.H + out.H.transpose());
+  out.b = b.tail(n) - gain * b.head(m);
+  return out;
+}
+
+MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values,
+                                  const std::vector<Key>& keys_to_remove,
+                                  const MarginalizerOptions& options) {
+  const std::set<Key> removed(keys_to_remove.begin(), keys_to_remove.end());
+  for (Key key : removed) {
+    if (!values.contains(key)) {
+      throw std::invalid_argument("Marginalize: " + key.ToString() + " is not in the values");
+    }
+  }
+  MarginalizationResult out;
+  std::vector<std::shared_ptr<const Factor>> touching;
+  std::set<Key> neighbours;
+  for (size_t i = 0; i < graph.size(); ++i) {
+    const auto& factor = graph[i];
+    const bool touches = std::any_of(factor->keys().begin(), factor->keys().end(),
+                                     [&](Key k) { return removed.count(k) > 0; });
+    if (!touches) {
+      out.remaining.Add(factor);
+      continue;
+    }
+    out.marginalized_factors.push_back(i);
+    touching.push_back(factor);
+    for (Key k : factor->keys()) {
+      if (!removed.count(k)) neighbours.insert(k);
+    }
+  }
+  std::vector<Key> ordering(removed.begin(), removed.end());
+  out.neighbour_keys.assign(neighbours.begin(), neighbours.end());
+  ordering.insert(ordering.end(), out.neighbour_keys.begin(), out.neighbour_keys.end());
+  const DenseLinearSystem sys = LinearizeDense(touching, values, ordering);
+  int m = 0;
+  for (Key key : removed) m += values.Dim(key);
+  out.eliminated_dim = m;
+  const SchurResult schur = SchurComplementDense(sys.H, sys.b, m, options.rank_tolerance);
+  out.eliminated_rank = schur.eliminated_rank;
+  if (!out.neighbour_keys.empty()) {
+    out.prior = MarginalPriorFactor::FromHessian(out.neighbour_keys, values, schur.H, schur.b,
+                                                 options.rank_tolerance);
+    if (out.prior) out.remaining.Add(out.prior);
+  }
+  return out;
+}
+
+}  // namespace dvio

@@ -1,0 +1,82 @@
+// Marginalization by the Schur complement (PAPER.md eq. 19; DSO, Engel et al. TPAMI 2018,
+// sec. 2.3; Sibley et al., "Sliding window filter", JFR 2010).
+//
+// To remove a set of variables M from a factor graph: every factor touching M is
+// linearized at the current estimate (whitened, robust-reweighted, with its own
+// first-estimate Jacobian if it has one, graph/factor.h), giving over M and its
+// neighbours K the Gauss-Newton system
+//     H = sum J^T J,   b = sum J^T r     (cost ~ c + b^T dx + 0.5 dx^T H dx)
+// ordered [M, K]. Eliminating M:
+//     H_K = H_KK - H_KM H_MM^+ H_MK,     b_K = b_K - H_KM H_MM^+ b_M
+// (H_MM^+ the pseudo-inverse: removed directions that no factor constrains are dropped and
+// counted, not inverted), which becomes ONE MarginalPriorFactor on K linearized at the
+// current estimate of K (factors/marginal_prior_factor.h). Factors not touching M are
+// kept unchanged.
+//
+// The Schur complement is the private dense one in marginalizer.cc (the windows this
+// serves have at most a few hundred unknowns).
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "factors/marginal_prior_factor.h"
+#include "graph/factor_graph.h"
+
+namespace dvio {
+
+// A dense Gauss-Newton system over an ordered list of keys.
+struct DenseLinearSystem {
+  std::vector<Key> keys;      // the ordering
+  std::vector<int> offsets;   // column offset of each key
+  std::vector<int> dims;      // tangent dim of each key
+  Eigen::MatrixXd H;          // sum J^T J (whitened, reweighted)
+  Eigen::VectorXd b;          // sum J^T r (the cost gradient)
+  double cost = 0.0;          // sum of factor costs 0.5 rho(|S r|^2) at the values
+  int dim() const { return static_cast<int>(b.size()); }
+  // Offset of a key, or -1 if it is not in the ordering.
+  int OffsetOf(Key key) const;
+};
+
+// Linearizes `factors` at `values` into a dense system over `ordering` (every key of
+// every factor must be in it: std::invalid_argument naming the factor and key otherwise).
+// Non-finite residuals or Jacobians throw std::runtime_error naming the factor.
+DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>>& factors,
+                                 const Values& values, const std::vector<Key>& ordering);
+
+struct SchurResult {
+  Eigen::MatrixXd H;        // reduced Hessian over the kept block
+  Eigen::VectorXd b;        // reduced gradient
+  int eliminated_rank = 0;  // rank of H_MM used (== m unless some directions were free)
+};
+
+// Eliminates the first m unknowns of (H, b) by the Schur complement, with the
+// eigen-decomposition pseudo-inverse of H_MM (eigenvalues <= rank_tolerance * max dropped).
+SchurResult SchurComplementDense(const Eigen::MatrixXd& H, const Eigen::VectorXd& b, int m,
+                                 double rank_tolerance = 1e-12);
+
+struct MarginalizerOptions {
+  // Relative eigenvalue tolerance for the pseudo-inverse of H_MM and for the rank of the
+  // resulting prior (MarginalPriorFactor::FromHessian) [-].
+  double rank_tolerance = 1e-12;
+};
+
+struct MarginalizationResult {
+  // The prior on the neighbours, or nullptr if the removed variables had no neighbour or
+  // the reduced Hessian is zero.
+  std::shared_ptr<MarginalPriorFactor> prior;
+  std::vector<Key> neighbour_keys;              // keys of the prior (sorted)
+  std::vector<size_t> marginalized_factors;     // indices into the input graph
+  FactorGraph remaining;                        // untouched factors, then the prior
+  int eliminated_rank = 0;                      // rank of H_MM
+  int eliminated_dim = 0;                       // total tangent dim of the removed keys
+};
+
+// Removes `keys_to_remove` (each must be in `values`) from `graph`. Throws
+// std::invalid_argument if a key to remove is not in values.
+MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values,
+                                  const std::vector<Key>& keys_to_remove,
+                                  const MarginalizerOptions& options = {});
+
+}  // namespace dvio
