@@ -1,0 +1,87 @@
+// ImuParams: every tunable of IMU preintegration (noise model, gravity, integration
+// scheme, covariance inflation, re-integration threshold, input validation), with
+// loaders for EuRoC imu0/sensor.yaml, Kalibr imu.yaml and dvio's own options YAML.
+//
+// Noise model: Forster et al., "On-Manifold Preintegration for Real-Time Visual-Inertial
+// Odometry" (T-RO 2017), sec. IV-A and eq. 62-63: continuous-time white-noise densities
+// (sigma_c) and bias random-walk densities. The discrete-time sigma of one sample over an
+// interval dt is sigma_c / sqrt(dt) (= density * sqrt(rate) at the nominal rate), the
+// Kalibr/EuRoC convention; a bias random walk over an interval dt has sigma_rw * sqrt(dt).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+
+namespace dvio {
+
+struct ImuCalibration;
+struct ImuNoise;
+
+enum class ImuIntegrationScheme {
+  // Sample k held constant over [t_k, t_k+1) (Forster eq. 37-38; GTSAM's convention).
+  kEuler,
+  // Gyro averaged over the interval, accelerometer averaged in the rotated frame (the
+  // trapezoid rule on the rotated specific force; VINS-Mono's midpoint integration).
+  kMidpoint,
+};
+const char* ImuIntegrationSchemeName(ImuIntegrationScheme scheme);
+// "euler" / "midpoint"; throws std::invalid_argument otherwise.
+ImuIntegrationScheme ParseImuIntegrationScheme(const std::string& name);
+
+struct ImuParams {
+  // Continuous-time noise densities (EuRoC ADIS16448 defaults from imu0/sensor.yaml).
+  double gyro_noise_density = 1.6968e-04;  // [rad/s/sqrt(Hz)]
+  double accel_noise_density = 2.0e-3;     // [m/s^2/sqrt(Hz)]
+  double gyro_random_walk = 1.9393e-05;    // [rad/s^2/sqrt(Hz)]
+  double accel_random_walk = 3.0e-3;       // [m/s^3/sqrt(Hz)]
+  double rate_hz = 200.0;                  // nominal sample rate [Hz] (informational)
+
+  // Gravity in the world frame [m/s^2] (EuRoC world: z up).
+  Eigen::Vector3d gravity_w = Eigen::Vector3d(0.0, 0.0, -9.81);
+
+  ImuIntegrationScheme scheme = ImuIntegrationScheme::kMidpoint;
+
+  // Covariance inflation (documented, all default 1 = the datasheet model as is):
+  // the white-noise densities are multiplied by these factors before propagation (so the
+  // preintegrated covariance scales with their square), the random walks likewise in
+  // BiasRandomWalkFactor. Real EuRoC data needs > 1 for consistency (see the report in
+  // factors/imu_consistency.h); VINS-Mono and OKVIS ship densities ~5-20x the datasheet.
+  double gyro_noise_inflation = 1.0;    // [-]
+  double accel_noise_inflation = 1.0;   // [-]
+  double random_walk_inflation = 1.0;   // [-]
+  // Extra white noise on the position integration (GTSAM's integrationCovariance),
+  // [m/s^2/sqrt(Hz)]-like density added to the dp block as sigma^2 * dt per step. 0 = none.
+  double integration_noise_density = 0.0;
+
+  // Re-integration: when the bias estimate moves away from the linearization point by
+  // more than these (max abs component), ImuPreintegration::MaybeReintegrate integrates
+  // again from the stored samples instead of relying on the first-order correction.
+  double reintegrate_gyro_bias_threshold = 1e-3;   // [rad/s]
+  double reintegrate_accel_bias_threshold = 5e-2;  // [m/s^2]
+
+  // Input validation: a gap between consecutive samples longer than this is an error
+  // (std::invalid_argument naming both timestamps). 0 = no limit.
+  int64_t max_sample_gap_ns = 50'000'000;  // [ns] (10 samples at 200 Hz)
+
+  // Discrete sigmas for an interval dt [s] (inflation applied).
+  double GyroSigma(double dt) const;    // [rad/s]
+  double AccelSigma(double dt) const;   // [m/s^2]
+  // Checks every field (positive densities, finite gravity ...); throws
+  // std::invalid_argument naming the field.
+  void Validate() const;
+
+  // Loaders. Each throws ParseError (file:line) for missing/ill-typed keys.
+  // EuRoC mav0/imu0/sensor.yaml (via io/calibration.h's loader); other fields default.
+  static ImuParams FromEurocSensorYaml(const std::string& path);
+  // Kalibr imu.yaml: imu0: {accelerometer_noise_density, accelerometer_random_walk,
+  // gyroscope_noise_density, gyroscope_random_walk, update_rate}. `imu_name` "imu0".
+  static ImuParams FromKalibrYaml(const std::string& path, const std::string& imu_name = "imu0");
+  static ImuParams FromNoise(const ImuNoise& noise);
+  // dvio's own options file: every field above by name (any subset; missing = default).
+  static ImuParams FromOptionsYaml(const std::string& path);
+  // The options as YAML (the format FromOptionsYaml reads), written next to results.
+  std::string ToYaml() const;
+};
+
+}  // namespace dvio
