@@ -1,0 +1,239 @@
+// Monocular two-view direct initialization with Schur-eliminated inverse depths (after
+// DSO's CoarseInitializer; see monocular_initializer.h).
+#include "frontend/monocular_initializer.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+
+namespace dvio {
+
+bool MonocularInitializer::SetFirstFrame(const ImagePyramid& first, const PinholeCamera& camera) {
+  state_ = State::kNoFirstFrame;
+  first_ = first;
+  camera_ = camera;
+  points_.clear();
+  poses_.clear();
+  brightnesses_.clear();
+  T_cur_first_ = SE3();
+  brightness_ = {};
+  const int border = (kPatternRadius + 2) << std::max(0, options_.num_levels - 1);
+  for (const SelectedPixel& p : selector_.Select(first, options_.num_points)) {
+    if (p.x < border || p.y < border || p.x >= camera.width() - border || p.y >= camera.height() - border) continue;
+    Point pt;
+    pt.pixel = Eigen::Vector2d(p.x, p.y);
+    points_.push_back(pt);
+  }
+  if (points_.size() < 100) {
+    message_ = "too few gradient pixels in the first frame (" + std::to_string(points_.size()) + ")";
+    return false;
+  }
+  state_ = State::kNeedMore;
+  message_ = "waiting for parallax";
+  return true;
+}
+
+double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, const SE3& T,
+                                      const AffineBrightness& ab, const std::vector<double>& idepths,
+                                      Eigen::Matrix<double, 8, 8>* H_xx, Eigen::Matrix<double, 8, 1>* g_x,
+                                      std::vector<Eigen::Matrix<double, 8, 1>>* H_xr,
+                                      std::vector<double>* H_rr, std::vector<double>* g_r, int* n,
+                                      int* n_out) {
+  const PinholeCamera cam = camera_.AtLevel(level);
+  const PyramidLevel& cur = frame.level(level);
+  const PyramidLevel& ref = first_.level(level);
+  const double s = std::ldexp(1.0, -level), ea = std::exp(ab.a), k = options_.huber_threshold;
+  const double cutoff = options_.outlier_cutoff, wp = options_.idepth_prior_weight;
+  if (H_xx) {
+    H_xx->setZero();
+    g_x->setZero();
+    H_xr->assign(points_.size(), Eigen::Matrix<double, 8, 1>::Zero());
+    H_rr->assign(points_.size(), 0.0);
+    g_r->assign(points_.size(), 0.0);
+  }
+  *n = 0;
+  *n_out = 0;
+  double energy = 0.0;
+  for (size_t i = 0; i < points_.size(); ++i) {
+    Point& p = points_[i];
+    const double rho = idepths[i];
+    energy += wp * (rho - 1.0) * (rho - 1.0);
+    if (H_xx) {
+      (*H_rr)[i] += wp;
+      (*g_r)[i] += wp * (rho - 1.0);
+    }
+    const Eigen::Vector2d u_ref((p.pixel.x() + 0.5) * s - 0.5, (p.pixel.y() + 0.5) * s - 0.5);
+    const Eigen::Vector3d ray((u_ref.x() - cam.cx()) / cam.fx(), (u_ref.y() - cam.cy()) / cam.fy(), 1.0);
+    Eigen::Vector2d u;
+    Matrix26 d_u_d_xi;
+    Eigen::Vector2d d_u_d_rho;
+    double e_point = 0.0;
+    int n_point = 0;
+    double h_data = 0.0;
+    const bool ok = ProjectReferencePoint(cam, T, ray, rho, &u, &d_u_d_xi, &d_u_d_rho) &&
+                    cur.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), kPatternRadius + 1.0f);
+    if (!ok) {
+      // Out of view: a constant penalty keeps the energy comparable between iterations.
+      energy += kPatternSize * cutoff * cutoff;
+      *n += kPatternSize;
+      *n_out += kPatternSize;
+      continue;
+    }
+    for (int kk = 0; kk < kPatternSize; ++kk) {
+      const float ox = static_cast<float>(kResidualPattern[kk][0]), oy = static_cast<float>(kResidualPattern[kk][1]);
+      const float Iref = ref.InterpolateIntensity(static_cast<float>(u_ref.x()) + ox, static_cast<float>(u_ref.y()) + oy);
+      const Eigen::Vector3f c = cur.Interpolate(static_cast<float>(u.x()) + ox, static_cast<float>(u.y()) + oy);
+      const double r = c[0] - (ea * Iref + ab.b);
+      const double ar = std::abs(r);
+      ++*n;
+      ++n_point;
+      if (ar > cutoff) {
+        ++*n_out;
+        energy += cutoff * cutoff;
+        e_point += cutoff * cutoff;
+        continue;
+      }
+      const double w = ar <= k ? 1.0 : k / ar;
+      const double e = ar <= k ? r * r : k * (2 * ar - k);
+      energy += e;
+      e_point += e;
+      const Eigen::RowVector2d grad(c[1], c[2]);
+      const double j_rho = grad * d_u_d_rho;
+      h_data += w * j_rho * j_rho;
+      if (H_xx) {
+        Eigen::Matrix<double, 8, 1> J;
+        J.head<6>() = (grad * d_u_d_xi).transpose();
+        J[6] = -ea * Iref;
+        J[7] = -1.0;
+        H_xx->selfadjointView<Eigen::Upper>().rankUpdate(J, w);
+        *g_x += (w * r) * J;
+        (*H_xr)[i] += (w * j_rho) * J;
+        (*H_rr)[i] += w * j_rho * j_rho;
+        (*g_r)[i] += w * r * j_rho;
+      }
+    }
+    if (level == 0) {
+      p.hessian = h_data;
+      p.energy = e_point;
+      p.residuals = n_point;
+    }
+  }
+  if (H_xx) *H_xx = H_xx->selfadjointView<Eigen::Upper>();
+  return energy;
+}
+
+MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& frame) {
+  if (state_ == State::kNoFirstFrame) return state_;
+  if (state_ == State::kSuccess || state_ == State::kFailed) return state_;
+  // Constant-velocity start from the last two poses.
+  SE3 T = T_cur_first_;
+  if (poses_.size() >= 2) T = ConstantVelocityStart(poses_.back(), poses_[poses_.size() - 2]);
+  AffineBrightness ab = brightness_;
+  std::vector<double> idepths(points_.size());
+  for (size_t i = 0; i < points_.size(); ++i) idepths[i] = points_[i].idepth;
+  const int levels = std::min(options_.num_levels, std::min(first_.num_levels(), frame.num_levels()));
+  Eigen::Matrix<double, 8, 8> H;
+  Eigen::Matrix<double, 8, 1> g;
+  std::vector<Eigen::Matrix<double, 8, 1>> H_xr;
+  std::vector<double> H_rr, g_r;
+  int n = 0, n_out = 0;
+  double E = 0.0;
+  for (int level = levels - 1; level >= 0; --level) {
+    E = Evaluate(frame, level, T, ab, idepths, &H, &g, &H_xr, &H_rr, &g_r, &n, &n_out);
+    double lambda = 0.1;
+    for (int it = 0; it < options_.iterations_per_level; ++it) {
+      // Schur complement of the inverse depths (damped).
+      Eigen::Matrix<double, 8, 8> S = H;
+      Eigen::Matrix<double, 8, 1> gs = g;
+      for (int d = 0; d < 8; ++d) S(d, d) *= (1.0 + lambda);
+      for (size_t i = 0; i < points_.size(); ++i) {
+        const double hrr = H_rr[i] * (1.0 + lambda);
+        S -= H_xr[i] * H_xr[i].transpose() / hrr;
+        gs -= H_xr[i] * (g_r[i] / hrr);
+      }
+      const Eigen::Matrix<double, 8, 1> dx = -S.ldlt().solve(gs);
+      if (!dx.allFinite()) break;
+      std::vector<double> idepths_new(points_.size());
+      for (size_t i = 0; i < points_.size(); ++i) {
+        const double hrr = H_rr[i] * (1.0 + lambda);
+        const double dr = -(g_r[i] + H_xr[i].dot(dx)) / hrr;
+        idepths_new[i] = std::clamp(idepths[i] + dr, 1e-3, 50.0);
+      }
+      const SE3 T_new = SE3(SO3::Exp(dx.head<3>()), dx.segment<3>(3)) * T;
+      const AffineBrightness ab_new{ab.a + dx[6], ab.b + dx[7]};
+      Eigen::Matrix<double, 8, 8> H_new;
+      Eigen::Matrix<double, 8, 1> g_new;
+      std::vector<Eigen::Matrix<double, 8, 1>> H_xr_new;
+      std::vector<double> H_rr_new, g_r_new;
+      int n_new = 0, out_new = 0;
+      const double E_new = Evaluate(frame, level, T_new, ab_new, idepths_new, &H_new, &g_new, &H_xr_new,
+                                    &H_rr_new, &g_r_new, &n_new, &out_new);
+      if (E_new < E) {
+        T = T_new;
+        ab = ab_new;
+        idepths.swap(idepths_new);
+        H = H_new;
+        g = g_new;
+        H_xr.swap(H_xr_new);
+        H_rr.swap(H_rr_new);
+        g_r.swap(g_r_new);
+        E = E_new;
+        n = n_new;
+        n_out = out_new;
+        lambda = std::max(1e-5, 0.5 * lambda);
+      } else {
+        lambda *= 4.0;
+        if (lambda > 1e5) break;
+      }
+      if (dx.norm() < 1e-7) break;
+    }
+  }
+  for (size_t i = 0; i < points_.size(); ++i) points_[i].idepth = idepths[i];
+  T_cur_first_ = T;
+  brightness_ = ab;
+  poses_.push_back(T);
+  brightnesses_.push_back(ab);
+  // RMSE of the data part only (the prior is excluded).
+  double prior = 0.0;
+  for (double r : idepths) prior += options_.idepth_prior_weight * (r - 1.0) * (r - 1.0);
+  last_rmse_ = n > 0 ? std::sqrt(std::max(0.0, E - prior) / n) : 1e9;
+  std::vector<double> sorted = idepths;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  last_parallax_ = T.translation().norm() * median;
+  const double inliers = n > 0 ? 1.0 - static_cast<double>(n_out) / n : 0.0;
+  if (static_cast<int>(poses_.size()) >= options_.min_frames && last_parallax_ > options_.min_parallax &&
+      last_rmse_ < options_.max_rmse && inliers > options_.min_inlier_fraction) {
+    // Normalize: median inverse depth 1 -> idepth / m, translation * m.
+    for (Point& p : points_) p.idepth /= median;
+    for (SE3& P : poses_) P = SE3(P.rotation(), P.translation() * median);
+    T_cur_first_ = poses_.back();
+    state_ = State::kSuccess;
+    message_ = "initialized after " + std::to_string(poses_.size()) + " frames, parallax " +
+               std::to_string(last_parallax_) + ", rmse " + std::to_string(last_rmse_);
+    return state_;
+  }
+  if (static_cast<int>(poses_.size()) >= options_.max_frames) {
+    state_ = State::kFailed;
+    message_ = "no sufficient parallax after " + std::to_string(poses_.size()) + " frames (parallax " +
+               std::to_string(last_parallax_) + ", need " + std::to_string(options_.min_parallax) +
+               "; rmse " + std::to_string(last_rmse_) + ")";
+  } else {
+    message_ = "waiting for parallax (" + std::to_string(last_parallax_) + " of " +
+               std::to_string(options_.min_parallax) + ")";
+  }
+  return state_;
+}
+
+std::vector<ReferencePoint> MonocularInitializer::points() const {
+  std::vector<ReferencePoint> out;
+  for (const Point& p : points_) {
+    // Well constrained (data curvature dominates the prior) and photometrically consistent.
+    if (p.residuals == 0 || p.hessian < 10.0 * options_.idepth_prior_weight) continue;
+    if (p.energy / p.residuals > options_.huber_threshold * options_.huber_threshold) continue;
+    out.push_back({p.pixel, p.idepth, 1.0});
+  }
+  return out;
+}
+
+}  // namespace dvio

@@ -1,0 +1,71 @@
+// Monocular initialization (frontend/monocular_initializer.h) on rendered frames: succeeds
+// once there is parallax, recovers the motion direction and the depths up to scale; fails
+// clearly without motion.
+#include "frontend/monocular_initializer.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "tests/frontend/test_scene.h"
+
+namespace dvio {
+namespace {
+
+TEST(MonocularInitializerTest, RecoversStructureUpToScale) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  const SE3 T_w_0(SO3::Exp(Eigen::Vector3d(0.0, 0.1, 0.0)), Eigen::Vector3d(0.0, 0.0, 0.5));
+  cv::Mat depth;
+  MonocularInitializer init;
+  ASSERT_TRUE(init.SetFirstFrame(ImagePyramid(room.Render(cam, T_w_0, &depth), 5), cam));
+  SE3 T_w_k;
+  int k = 0;
+  while (init.state() == MonocularInitializer::State::kNeedMore && k < 40) {
+    ++k;
+    T_w_k = T_w_0 * SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.002 * k, 0.001 * k)), Eigen::Vector3d(0.02 * k, 0.004 * k, 0.005 * k));
+    init.AddFrame(ImagePyramid(room.Render(cam, T_w_k), 5));
+  }
+  ASSERT_EQ(init.state(), MonocularInitializer::State::kSuccess) << init.message();
+  std::printf("%s\n", init.message().c_str());
+  const SE3 truth = T_w_k.inverse() * T_w_0;
+  const SE3& est = init.T_cur_first();
+  const double rot_err_deg = (est.rotation().inverse() * truth.rotation()).Log().norm() * 180 / M_PI;
+  const double dir_err_deg = std::acos(std::clamp(est.translation().normalized().dot(truth.translation().normalized()), -1.0, 1.0)) * 180 / M_PI;
+  EXPECT_LT(rot_err_deg, 0.2);
+  EXPECT_LT(dir_err_deg, 2.0);
+  const std::vector<ReferencePoint> pts = init.points();
+  ASSERT_GT(pts.size(), 300u);
+  // Scale: estimated idepth * s = true idepth with s from the medians.
+  std::vector<double> ratio;
+  for (const ReferencePoint& p : pts) ratio.push_back((1.0 / depth.at<float>(static_cast<int>(p.pixel.y()), static_cast<int>(p.pixel.x()))) / p.idepth);
+  std::vector<double> sorted = ratio;
+  std::sort(sorted.begin(), sorted.end());
+  const double s = sorted[sorted.size() / 2];
+  std::vector<double> rel;
+  for (double r : ratio) rel.push_back(std::abs(r / s - 1.0));
+  std::sort(rel.begin(), rel.end());
+  std::printf("init: %zu points, median rel idepth err %.4f, p90 %.4f, rot err %.3f deg, dir err %.3f deg\n",
+              pts.size(), rel[rel.size() / 2], rel[rel.size() * 9 / 10], rot_err_deg, dir_err_deg);
+  EXPECT_LT(rel[rel.size() / 2], 0.03);
+  EXPECT_LT(rel[rel.size() * 9 / 10], 0.15);
+  // Translation scale consistent with the depth scale: |t_est| / s = |t_true|.
+  EXPECT_NEAR(est.translation().norm() / s, truth.translation().norm(), 0.05 * truth.translation().norm());
+}
+
+TEST(MonocularInitializerTest, NoMotionNeverSucceedsAndSaysWhy) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  MonocularInitializerOptions opt;
+  opt.max_frames = 5;
+  MonocularInitializer init(opt);
+  const cv::Mat img = room.Render(cam, SE3());
+  ASSERT_TRUE(init.SetFirstFrame(ImagePyramid(img, 5), cam));
+  for (int i = 0; i < 5; ++i) init.AddFrame(ImagePyramid(img, 5));
+  EXPECT_EQ(init.state(), MonocularInitializer::State::kFailed);
+  EXPECT_NE(init.message().find("parallax"), std::string::npos) << init.message();
+  EXPECT_FALSE(init.SetFirstFrame(ImagePyramid(cv::Mat(480, 752, CV_32F, cv::Scalar(0)), 5), cam));
+}
+
+}  // namespace
+}  // namespace dvio
