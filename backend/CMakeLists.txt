@@ -1,1 +1,1 @@
-dvio_add_library(dvio_backend backend DEPS dvio_graph dvio_factors dvio_solvers)
+dvio_add_library(dvio_backend backend DEPS dvio_graph dvio_factors dvio_solvers dvio_io)

@@ -15,7 +15,8 @@ int DenseLinearSystem::OffsetOf(Key key) const {
 }
 
 DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>>& factors,
-                                 const Values& values, const std::vector<Key>& ordering) {
+                                 const Values& values, const std::vector<Key>& ordering,
+                                 bool hold_others_constant) {
   DenseLinearSystem sys;
   sys.keys = ordering;
   int n = 0;
@@ -37,6 +38,10 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
     col.resize(k);
     for (size_t i = 0; i < k; ++i) {
       col[i] = sys.OffsetOf(factor->keys()[i]);
+      if (col[i] < 0 && hold_others_constant) {
+        ptr[i] = nullptr;
+        continue;
+      }
       if (col[i] < 0) {
         throw std::invalid_argument("LinearizeDense: " + factor->Name() + " touches " +
                                     factor->keys()[i].ToString() + ", not in the ordering");
@@ -51,6 +56,7 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
                                factor->keys()[0].ToString() + " has a non-finite residual");
     }
     for (size_t i = 0; i < k; ++i) {
+      if (col[i] < 0) continue;
       if (!J[i].allFinite()) {
         throw std::runtime_error("LinearizeDense: " + factor->Name() + " has a non-finite " +
                                  "Jacobian for " + factor->keys()[i].ToString());
@@ -58,6 +64,7 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
       const int di = static_cast<int>(J[i].cols());
       sys.b.segment(col[i], di) += J[i].transpose() * r;
       for (size_t j = 0; j < k; ++j) {
+        if (col[j] < 0) continue;
         sys.H.block(col[i], col[j], di, J[j].cols()) += J[i].transpose() * J[j];
       }
     }

@@ -40,10 +40,12 @@ struct DenseLinearSystem {
 };
 
 // Linearizes `factors` at `values` into a dense system over `ordering` (every key of
-// every factor must be in it: std::invalid_argument naming the factor and key otherwise).
+// every factor must be in it: std::invalid_argument naming the factor and key otherwise;
+// with hold_others_constant, keys outside the ordering are held constant instead).
 // Non-finite residuals or Jacobians throw std::runtime_error naming the factor.
 DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>>& factors,
-                                 const Values& values, const std::vector<Key>& ordering);
+                                 const Values& values, const std::vector<Key>& ordering,
+                                 bool hold_others_constant = false);
 
 struct SchurResult {
   Eigen::MatrixXd H;        // reduced Hessian over the kept block

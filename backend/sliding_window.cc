@@ -1,0 +1,524 @@
+// Sliding-window VIO backend (PAPER.md system paragraph, eq. 14-15, 18, 19); the policy and
+// its documentation are in the header. The window solve is a small dense Gauss-Newton
+// written here (45-60 unknowns: dense LDLT is the right tool); batch mode uses the solvers
+// Gauss-Newton on Eigen's sparse Cholesky (SimplicialLDLT), written here because the
+// solvers engineer's optimizer was not committed when this was (see the report).
+#include "backend/sliding_window.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "factors/between_factor.h"
+#include "factors/imu_factor.h"
+#include "factors/prior_factor.h"
+#include "graph/conventions.h"
+#include "solvers/marginalizer.h"
+
+namespace dvio {
+namespace {
+
+std::string TimeTag(int64_t t_ns) { return "t=" + std::to_string(t_ns) + " ns"; }
+
+bool AllFinite(const BackendState& s) {
+  return s.T_w_b.translation().allFinite() && s.T_w_b.rotation().quaternion().coeffs().allFinite() &&
+         s.v_w.allFinite() && s.bias.vector().allFinite();
+}
+
+}  // namespace
+
+std::string BackendOptionsToYaml(const BackendOptions& o) {
+  std::ostringstream os;
+  os.precision(17);
+  os << "# dvio backend window options (backend/sliding_window.h)\n"
+     << "num_recent_frames: " << o.num_recent_frames << "  # regular frames besides the keyframe\n"
+     << "use_imu: " << (o.use_imu ? "true" : "false") << "\n"
+     << "marginalize: " << (o.marginalize ? "true" : "false") << "  # false = batch\n"
+     << "front_translation_scale_m: " << o.front_translation_scale_m << "\n"
+     << "front_rotation_scale_rad: " << o.front_rotation_scale_rad << "\n"
+     << "max_frames_per_keyframe: " << o.max_frames_per_keyframe << "  # 0 = no limit\n"
+     << "max_iterations: " << o.max_iterations << "\n"
+     << "step_tolerance: " << o.step_tolerance << "\n"
+     << "relative_pose_huber: " << o.relative_pose_huber << "  # [sigma], 0 = none\n"
+     << "imu_huber: " << o.imu_huber << "\n"
+     << "relative_pose_information_scale: " << o.relative_pose.information_scale << "\n"
+     << "min_information_eigenvalue: " << o.relative_pose.min_eigenvalue << "\n"
+     << "prior_rotation_sigma_rad: " << o.prior_rotation_sigma_rad << "\n"
+     << "prior_position_sigma_m: " << o.prior_position_sigma_m << "\n"
+     << "prior_velocity_sigma_m_s: " << o.prior_velocity_sigma_m_s << "\n"
+     << "prior_gyro_bias_sigma: " << o.prior_gyro_bias_sigma << "\n"
+     << "prior_accel_bias_sigma: " << o.prior_accel_bias_sigma << "\n"
+     << "fallback_rotation_sigma_rad: " << o.fallback_rotation_sigma_rad << "\n"
+     << "fallback_position_sigma_m: " << o.fallback_position_sigma_m << "\n"
+     << "fallback_velocity_sigma_m_s: " << o.fallback_velocity_sigma_m_s << "\n"
+     << "T_b_c_translation: [" << o.T_b_c.translation().transpose() << "]\n"
+     << "T_b_c_quaternion_xyzw: [" << o.T_b_c.rotation().quaternion().coeffs().transpose() << "]\n"
+     << "imu:\n";
+  std::istringstream imu(o.imu.ToYaml());
+  for (std::string line; std::getline(imu, line);) os << "  " << line << "\n";
+  return os.str();
+}
+
+SlidingWindowBackend::SlidingWindowBackend(BackendOptions options, WarningSink warn)
+    : options_(std::move(options)), warn_(std::move(warn)) {
+  if (options_.num_recent_frames < 1) {
+    throw std::invalid_argument("BackendOptions: num_recent_frames must be >= 1");
+  }
+  if (options_.max_iterations < 1) throw std::invalid_argument("BackendOptions: max_iterations < 1");
+  if (!(options_.front_translation_scale_m > 0) || !(options_.front_rotation_scale_rad > 0)) {
+    throw std::invalid_argument("BackendOptions: front_*_scale must be > 0");
+  }
+  if (options_.use_imu) options_.imu.Validate();
+  if (options_.relative_pose_huber > 0) {
+    rel_kernel_ = MakeRobustKernel("huber", options_.relative_pose_huber);
+  }
+  if (options_.imu_huber > 0) imu_kernel_ = MakeRobustKernel("huber", options_.imu_huber);
+  if (!warn_) warn_ = [](const std::string& m) { std::cerr << "backend: " << m << "\n"; };
+}
+
+void SlidingWindowBackend::Warn(const std::string& message, UpdateReport* report) {
+  if (report) report->warnings.push_back(message);
+  warn_(message);
+}
+
+std::vector<Key> SlidingWindowBackend::StateKeys(uint64_t id) const {
+  if (options_.use_imu) return {X(id), V(id), B(id)};
+  return {X(id)};
+}
+
+void SlidingWindowBackend::AddStateVariables(const BackendState& s) {
+  values_.Insert(X(s.frame_id), s.T_w_b);
+  if (options_.use_imu) {
+    values_.Insert(V(s.frame_id), s.v_w);
+    values_.Insert(B(s.frame_id), s.bias);
+  }
+}
+
+uint64_t SlidingWindowBackend::reference_keyframe_id() const {
+  if (states_.empty()) throw std::logic_error("SlidingWindowBackend: not initialized");
+  return states_.front().frame_id;
+}
+
+void SlidingWindowBackend::Initialize(int64_t t_ns, const SE3& T_w_b, const Eigen::Vector3d& v_w,
+                                      const ImuBias& bias) {
+  if (!states_.empty()) throw std::logic_error("SlidingWindowBackend: initialized twice");
+  BackendState s;
+  s.frame_id = next_id_++;
+  s.t_ns = t_ns;
+  s.T_w_b = T_w_b;
+  s.v_w = v_w;
+  s.bias = bias;
+  s.keyframe = true;
+  if (!AllFinite(s)) throw std::invalid_argument("SlidingWindowBackend: non-finite initial state");
+  states_.push_back(s);
+  history_index_[s.frame_id] = history_.size();
+  history_.push_back(s);
+  tracking_good_.push_back(true);
+  AddStateVariables(s);
+  Eigen::VectorXd pose_sigmas(6);
+  pose_sigmas << Eigen::Vector3d::Constant(options_.prior_rotation_sigma_rad),
+      Eigen::Vector3d::Constant(options_.prior_position_sigma_m);
+  graph_.Emplace<PriorFactor<SE3>>(X(s.frame_id), T_w_b, NoiseModel::Diagonal(pose_sigmas));
+  if (options_.use_imu) {
+    graph_.Emplace<PriorFactor<Eigen::Vector3d>>(
+        V(s.frame_id), v_w, NoiseModel::Isotropic(3, options_.prior_velocity_sigma_m_s));
+    Eigen::VectorXd bias_sigmas(6);
+    bias_sigmas << Eigen::Vector3d::Constant(options_.prior_gyro_bias_sigma),
+        Eigen::Vector3d::Constant(options_.prior_accel_bias_sigma);
+    graph_.Emplace<PriorFactor<ImuBias>>(B(s.frame_id), bias, NoiseModel::Diagonal(bias_sigmas));
+  }
+}
+
+bool SlidingWindowBackend::AddImuFactors(const BackendState& from, int64_t t_ns,
+                                         const std::vector<ImuSample>& imu,
+                                         BackendState* predicted, UpdateReport* report) {
+  const uint64_t i = from.frame_id, j = predicted->frame_id;
+  const double dt = NsToSeconds(t_ns - from.t_ns);
+  graph_.Emplace<BiasRandomWalkFactor>(B(i), B(j), dt, options_.imu);
+  try {
+    ImuPreintegration pim =
+        ImuPreintegration::Integrate(options_.imu, from.bias, imu, from.t_ns, t_ns, "IMU stream");
+    NavState nav_i;
+    nav_i.R_w_b = from.T_w_b.rotation();
+    nav_i.p_w_b = from.T_w_b.translation();
+    nav_i.v_w_b = from.v_w;
+    const NavState nav_j = pim.Predict(nav_i, from.bias);
+    if (!nav_j.p_w_b.allFinite() || !nav_j.v_w_b.allFinite()) {
+      throw std::invalid_argument("IMU prediction is not finite");
+    }
+    predicted->T_w_b = SE3(nav_j.R_w_b, nav_j.p_w_b);
+    predicted->v_w = nav_j.v_w_b;
+    graph_.Add(std::make_shared<ImuFactor>(X(i), V(i), X(j), V(j), B(i), std::move(pim),
+                                           imu_kernel_));
+    return true;
+  } catch (const std::exception& e) {
+    Warn(TimeTag(t_ns) + ": no IMU factor for [" + std::to_string(from.t_ns) + ", " +
+             std::to_string(t_ns) + "] ns (" + e.what() +
+             "); using a weak constant-velocity motion prior",
+         report);
+    return false;
+  }
+}
+
+void SlidingWindowBackend::AddMotionPrior(const BackendState& from, const BackendState& to,
+                                          UpdateReport* report) {
+  (void)report;
+  const double dt = std::max(NsToSeconds(to.t_ns - from.t_ns), 1e-3);
+  const double sq = std::sqrt(dt);
+  Eigen::VectorXd sigmas(6);
+  sigmas << Eigen::Vector3d::Constant(options_.fallback_rotation_sigma_rad * sq),
+      Eigen::Vector3d::Constant(options_.fallback_position_sigma_m * sq);
+  graph_.Emplace<BetweenFactor<SE3>>(X(from.frame_id), X(to.frame_id),
+                                     from.T_w_b.inverse() * to.T_w_b, NoiseModel::Diagonal(sigmas));
+  if (options_.use_imu) {
+    graph_.Emplace<BetweenFactor<Eigen::Vector3d>>(
+        V(from.frame_id), V(to.frame_id), Eigen::Vector3d::Zero(),
+        NoiseModel::Isotropic(3, options_.fallback_velocity_sigma_m_s * sq));
+  }
+}
+
+uint64_t SlidingWindowBackend::AddFrame(int64_t t_ns, const std::vector<ImuSample>& imu,
+                                        const std::optional<RelativePoseMeasurement>& measurement,
+                                        UpdateReport* report) {
+  UpdateReport local;
+  if (!report) report = &local;
+  *report = UpdateReport();
+  if (states_.empty()) throw std::invalid_argument("SlidingWindowBackend: AddFrame before Initialize");
+  const BackendState prev = states_.back();
+  if (t_ns <= prev.t_ns) {
+    throw std::invalid_argument("SlidingWindowBackend: frame " + TimeTag(t_ns) +
+                                " is not after the newest state (t=" + std::to_string(prev.t_ns) +
+                                " ns)");
+  }
+  if (measurement && measurement->ref_frame_id != reference_keyframe_id()) {
+    throw std::invalid_argument("SlidingWindowBackend: frame " + TimeTag(t_ns) +
+                                " measured against frame " +
+                                std::to_string(measurement->ref_frame_id) +
+                                ", the reference keyframe is " +
+                                std::to_string(reference_keyframe_id()));
+  }
+  BackendState s;
+  s.frame_id = next_id_++;
+  s.t_ns = t_ns;
+  s.bias = prev.bias;
+  // Constant-velocity prediction (overwritten by the IMU or the measurement).
+  const double dt = NsToSeconds(t_ns - prev.t_ns);
+  s.v_w = prev.v_w;
+  s.T_w_b = SE3(prev.T_w_b.rotation(), prev.T_w_b.translation() + prev.v_w * dt);
+  if (!options_.use_imu && states_.size() >= 2) {
+    const BackendState& pp = states_[states_.size() - 2];
+    const double dt_prev = NsToSeconds(prev.t_ns - pp.t_ns);
+    const Eigen::Vector3d v = (prev.T_w_b.translation() - pp.T_w_b.translation()) / dt_prev;
+    s.T_w_b = SE3(prev.T_w_b.rotation(), prev.T_w_b.translation() + v * dt);
+  }
+
+  bool have_imu = false;
+  if (options_.use_imu) have_imu = AddImuFactors(prev, t_ns, imu, &s, report);
+
+  // The relative-pose factor, after checking its information.
+  bool have_measurement = false;
+  if (measurement) {
+    Matrix6d info = options_.relative_pose.information_scale * measurement->information;
+    Matrix6d fixed;
+    int raised = 0;
+    const bool finite_pose = measurement->T_ref_cur.translation().allFinite() &&
+                             measurement->T_ref_cur.rotation().quaternion().coeffs().allFinite();
+    if (!finite_pose || !RegularizeInformation(info, options_.relative_pose.min_eigenvalue, &fixed,
+                                               &raised)) {
+      Warn(TimeTag(t_ns) + ": relative pose or its information is not finite; measurement dropped",
+           report);
+    } else {
+      if (raised > 0) {
+        Warn(TimeTag(t_ns) + ": relative-pose information not positive definite; " +
+                 std::to_string(raised) + " eigenvalue(s) raised to " +
+                 std::to_string(options_.relative_pose.min_eigenvalue),
+             report);
+      }
+      const uint64_t ref = measurement->ref_frame_id;
+      graph_.Add(std::make_shared<RelativePoseFactor>(X(ref), X(s.frame_id), measurement->T_ref_cur,
+                                                      fixed, options_.T_b_c, rel_kernel_));
+      have_measurement = true;
+      if (!have_imu) {
+        const SE3& T_w_b_ref = states_.front().T_w_b;
+        s.T_w_b = T_w_b_ref * options_.T_b_c * measurement->T_ref_cur * options_.T_b_c.inverse();
+        if (options_.use_imu) s.v_w = (s.T_w_b.translation() - prev.T_w_b.translation()) / dt;
+      }
+    }
+  }
+  if (!have_imu && (options_.use_imu || !have_measurement)) {
+    if (!options_.use_imu) {
+      Warn(TimeTag(t_ns) + ": no measurement; using a weak constant-velocity motion prior", report);
+    }
+    AddMotionPrior(prev, s, report);
+  }
+  if (!AllFinite(s)) {
+    Warn(TimeTag(t_ns) + ": prediction not finite; starting from the previous state", report);
+    s.T_w_b = prev.T_w_b;
+    s.v_w = prev.v_w;
+    s.bias = prev.bias;
+  }
+  states_.push_back(s);
+  history_index_[s.frame_id] = history_.size();
+  history_.push_back(s);
+  tracking_good_.push_back(have_measurement && measurement->tracking_good);
+  AddStateVariables(s);
+  ++frames_since_keyframe_;
+
+  Solve(report);
+  if (static_cast<int>(states_.size()) > 1 + options_.num_recent_frames) MarginalizeOne(report);
+  return s.frame_id;
+}
+
+void SlidingWindowBackend::Solve(UpdateReport* report) {
+  std::vector<Key> ordering;
+  std::set<Key> active;
+  for (const BackendState& s : states_) {
+    for (Key k : StateKeys(s.frame_id)) {
+      ordering.push_back(k);
+      active.insert(k);
+    }
+  }
+  std::vector<std::shared_ptr<const Factor>> factors;
+  std::vector<size_t> factor_index;
+  for (size_t i = 0; i < graph_.size(); ++i) {
+    const auto& keys = graph_[i]->keys();
+    if (std::any_of(keys.begin(), keys.end(), [&](Key k) { return active.count(k) > 0; })) {
+      factors.push_back(graph_[i]);
+      factor_index.push_back(i);
+    }
+  }
+  const bool batch = !options_.marginalize;
+  double lambda = 0.0;
+  bool converged = false;
+  for (int it = 0; it <= options_.max_iterations; ++it) {
+    DenseLinearSystem sys = LinearizeDense(factors, values_, ordering, batch);
+    if (it == 0) report->initial_cost = sys.cost;
+    report->final_cost = sys.cost;
+    last_H_ = sys.H;
+    last_ordering_ = ordering;
+    last_dims_ = sys.dims;
+    if (converged || it == options_.max_iterations) break;
+    // Gauss-Newton step; damped only if the system is singular or the step does not descend.
+    Eigen::VectorXd dx;
+    Values trial;
+    bool accepted = false;
+    for (int attempt = 0; attempt < 8 && !accepted; ++attempt) {
+      Eigen::MatrixXd A = sys.H;
+      if (lambda > 0) A.diagonal().array() += lambda * (1.0 + sys.H.diagonal().array());
+      Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
+      dx = -ldlt.solve(sys.b);
+      const bool ok = ldlt.info() == Eigen::Success && ldlt.isPositive() && dx.allFinite();
+      if (ok) {
+        trial = values_;
+        for (size_t k = 0; k < ordering.size(); ++k) {
+          trial.RetractInPlace(ordering[k], dx.data() + sys.offsets[k]);
+        }
+        double cost = 0.0;
+        for (const auto& f : factors) cost += f->Error(trial);
+        if (std::isfinite(cost) && cost <= sys.cost * (1.0 + 1e-12) + 1e-12) {
+          accepted = true;
+          break;
+        }
+      }
+      lambda = lambda == 0.0 ? 1e-6 : lambda * 10.0;
+    }
+    if (!accepted && dx.allFinite() && dx.cwiseAbs().maxCoeff() < 1e-5) {
+      break;  // at the minimum: rounding (or the first-estimate prior) stops the descent
+    }
+    if (!accepted) {
+      Warn("Gauss-Newton could not find a descent step (window of " +
+               std::to_string(states_.size()) + " states); keeping the estimate",
+           report);
+      break;
+    }
+    lambda = lambda > 0 ? lambda / 10.0 : 0.0;
+    if (lambda < 1e-6) lambda = 0.0;
+    values_ = std::move(trial);
+    ++report->iterations;
+    converged = dx.cwiseAbs().maxCoeff() < options_.step_tolerance;
+    // Re-integrate IMU factors whose bias moved past the thresholds.
+    if (options_.use_imu) {
+      bool changed = false;
+      FactorGraph rebuilt;
+      for (size_t i = 0; i < graph_.size(); ++i) {
+        const auto* imu = dynamic_cast<const ImuFactor*>(graph_[i].get());
+        std::shared_ptr<const Factor> replacement;
+        if (imu && active.count(imu->keys()[4])) {
+          std::unique_ptr<ImuFactor> re =
+              imu->Reintegrated(values_.at<ImuBias>(imu->keys()[4]));
+          if (re) replacement = std::move(re);
+        }
+        if (replacement) {
+          changed = true;
+          rebuilt.Add(replacement);
+          const auto pos = std::find(factor_index.begin(), factor_index.end(), i);
+          if (pos != factor_index.end()) factors[pos - factor_index.begin()] = replacement;
+        } else {
+          rebuilt.Add(graph_[i]);
+        }
+      }
+      if (changed) graph_ = std::move(rebuilt);
+    }
+  }
+  RefreshStatesFromValues();
+}
+
+void SlidingWindowBackend::RefreshStatesFromValues() {
+  for (BackendState& s : states_) {
+    s.T_w_b = values_.at<SE3>(X(s.frame_id));
+    if (options_.use_imu) {
+      s.v_w = values_.at<Eigen::Vector3d>(V(s.frame_id));
+      s.bias = values_.at<ImuBias>(B(s.frame_id));
+    }
+    history_[history_index_.at(s.frame_id)] = s;
+  }
+}
+
+void SlidingWindowBackend::MarginalizeOne(UpdateReport* report) {
+  const size_t cand = states_.size() - 2;
+  const BackendState& kf = states_.front();
+  const BackendState& c = states_[cand];
+  const SE3 T_kf_c = kf.T_w_b.inverse() * c.T_w_b;
+  const double distance = T_kf_c.translation().norm() / options_.front_translation_scale_m +
+                          T_kf_c.rotation().Log().norm() / options_.front_rotation_scale_rad;
+  const bool kf_too_old = options_.max_frames_per_keyframe > 0 &&
+                          frames_since_keyframe_ >= options_.max_frames_per_keyframe;
+  const bool front = cand >= 1 && tracking_good_[cand] && distance < 1.0 && !kf_too_old;
+  const size_t remove = front ? cand : 0;
+  const uint64_t id = states_[remove].frame_id;
+  if (options_.marginalize) {
+    const std::vector<Key> keys = StateKeys(id);
+    MarginalizationResult res = Marginalize(graph_, values_, keys);
+    if (res.eliminated_rank < res.eliminated_dim) {
+      Warn("marginalizing frame " + std::to_string(id) + ": " +
+               std::to_string(res.eliminated_dim - res.eliminated_rank) +
+               " unconstrained direction(s) dropped",
+           report);
+    }
+    graph_ = std::move(res.remaining);
+    for (Key k : keys) values_.Erase(k);
+  }
+  states_.erase(states_.begin() + static_cast<long>(remove));
+  tracking_good_.erase(tracking_good_.begin() + static_cast<long>(remove));
+  if (!front) {
+    states_.front().keyframe = true;
+    history_[history_index_.at(states_.front().frame_id)].keyframe = true;
+    frames_since_keyframe_ = 0;
+  }
+  report->marginalized = true;
+  report->front_marginalization = front;
+}
+
+Eigen::MatrixXd SlidingWindowBackend::NewestCovariance() const {
+  if (last_H_.size() == 0) throw std::logic_error("NewestCovariance: no solve yet");
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(last_H_);
+  const std::vector<Key> keys = StateKeys(states_.back().frame_id);
+  // Offsets of the newest state's keys in the last ordering.
+  std::vector<int> offsets;
+  int offset = 0;
+  for (size_t i = 0; i < last_ordering_.size(); ++i) {
+    if (std::find(keys.begin(), keys.end(), last_ordering_[i]) != keys.end()) {
+      for (int d = 0; d < last_dims_[i]; ++d) offsets.push_back(offset + d);
+    }
+    offset += last_dims_[i];
+  }
+  const int n = static_cast<int>(offsets.size());
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(last_H_.rows(), n);
+  for (int i = 0; i < n; ++i) E(offsets[i], i) = 1.0;
+  const Eigen::MatrixXd X_cols = ldlt.solve(E);
+  Eigen::MatrixXd cov(n, n);
+  for (int i = 0; i < n; ++i) cov.row(i) = X_cols.row(offsets[i]);
+  return 0.5 * (cov + cov.transpose());
+}
+
+std::vector<BackendState> SlidingWindowBackend::SolveBatch(std::string* report) {
+  if (options_.marginalize) throw std::logic_error("SolveBatch: only in batch mode");
+  // Sparse Gauss-Newton with Levenberg damping on failure, from the per-frame estimates.
+  std::map<Key, int> offset;
+  int n = 0;
+  for (const auto& [key, v] : values_) {
+    offset[key] = n;
+    n += TangentDim(v);
+  }
+  std::ostringstream log;
+  double lambda = 0.0;
+  for (int it = 0; it < 30; ++it) {
+    std::vector<Eigen::Triplet<double>> triplets;
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
+    double cost = 0.0;
+    for (const auto& factor : graph_) {
+      const int m = factor->residual_dim();
+      std::vector<Eigen::MatrixXd> J(factor->size());
+      std::vector<double*> ptr(factor->size());
+      for (size_t i = 0; i < factor->size(); ++i) {
+        J[i].resize(m, factor->variable_dim(i));
+        ptr[i] = J[i].data();
+      }
+      Eigen::VectorXd r(m);
+      cost += factor->Linearize(values_, r.data(), ptr.data());
+      for (size_t i = 0; i < factor->size(); ++i) {
+        const int oi = offset.at(factor->keys()[i]);
+        b.segment(oi, J[i].cols()) += J[i].transpose() * r;
+        for (size_t j = 0; j < factor->size(); ++j) {
+          const int oj = offset.at(factor->keys()[j]);
+          const Eigen::MatrixXd block = J[i].transpose() * J[j];
+          for (int c = 0; c < block.cols(); ++c) {
+            for (int rr = 0; rr < block.rows(); ++rr) {
+              if (block(rr, c) != 0.0) triplets.emplace_back(oi + rr, oj + c, block(rr, c));
+            }
+          }
+        }
+      }
+    }
+    Eigen::SparseMatrix<double> H(n, n);
+    H.setFromTriplets(triplets.begin(), triplets.end());
+    bool accepted = false;
+    Eigen::VectorXd dx;
+    for (int attempt = 0; attempt < 8 && !accepted; ++attempt) {
+      Eigen::SparseMatrix<double> A = H;
+      if (lambda > 0) {
+        for (int k = 0; k < n; ++k) A.coeffRef(k, k) += lambda * (1.0 + H.coeff(k, k));
+      }
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
+      if (ldlt.info() == Eigen::Success) {
+        dx = -ldlt.solve(b);
+        if (dx.allFinite()) {
+          Values trial = values_;
+          for (const auto& [key, o] : offset) trial.RetractInPlace(key, dx.data() + o);
+          const double new_cost = graph_.Error(trial);
+          if (new_cost <= cost * (1.0 + 1e-12)) {
+            values_ = std::move(trial);
+            accepted = true;
+            log << "batch GN iteration " << it << ": cost " << cost << " -> " << new_cost
+                << ", |dx|_max " << dx.cwiseAbs().maxCoeff() << "\n";
+            break;
+          }
+        }
+      }
+      lambda = lambda == 0.0 ? 1e-6 : lambda * 10.0;
+    }
+    if (!accepted) {
+      log << "batch GN iteration " << it << ": no descent step, stopping at cost " << cost << "\n";
+      break;
+    }
+    lambda = lambda > 1e-6 ? lambda / 10.0 : 0.0;
+    if (dx.cwiseAbs().maxCoeff() < options_.step_tolerance) break;
+  }
+  if (report) *report = log.str();
+  for (BackendState& s : history_) {
+    s.T_w_b = values_.at<SE3>(X(s.frame_id));
+    if (options_.use_imu) {
+      s.v_w = values_.at<Eigen::Vector3d>(V(s.frame_id));
+      s.bias = values_.at<ImuBias>(B(s.frame_id));
+    }
+  }
+  return history_;
+}
+
+}  // namespace dvio

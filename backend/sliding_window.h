@@ -1,0 +1,192 @@
+// The tightly coupled visual-inertial backend window of PAPER.md (system paragraph and
+// eq. 14-15, 18, 19): a small window of body states [T_w_b, v_w, b] (15 error dims each),
+// solved by Huber-weighted Gauss-Newton over
+//   * IMU preintegration factors + bias random-walk factors between consecutive states
+//     (factors/imu_factor.h, Forster et al. T-RO 2017),
+//   * dense-tracking relative-pose factors from each frame to its reference keyframe
+//     (factors/relative_pose_factor.h),
+//   * one marginal prior (factors/marginal_prior_factor.h, solvers/marginalizer.h),
+// and bounded by two-way marginalization.
+//
+// Window layout and policy (the oldest state of the window is always the reference keyframe
+// the frontend tracks against; reference_keyframe_id()):
+//   capacity = 1 keyframe + num_recent_frames (paper: 1 + 2 = 3 states, 45 unknowns).
+//   AddFrame inserts the new state, solves the window of capacity + 1 states, then removes
+//   one state:
+//     front: the second-newest state, if it is not the keyframe, its tracking was good and
+//            it is close to the keyframe:  |p_kf_f| / front_translation_scale_m +
+//            |Log(R_kf_f)| / front_rotation_scale_rad < 1  (and the keyframe is younger than
+//            max_frames_per_keyframe);
+//     back:  otherwise the oldest keyframe; the next-oldest state becomes the keyframe.
+//   The removed state's factors become the marginal prior (Schur complement, eq. 19) with
+//   first-estimate Jacobians. Per update the cost is bounded: capacity+1 states, a fixed
+//   number of Gauss-Newton iterations, one dense (15 (capacity+1))^2 system.
+//
+// Gauge and gravity: the world frame is gravity-aligned (ImuParams::gravity_w, fixed, not
+// estimated); the 4 unobservable directions of VIO (position, yaw) and, without IMU, all 6
+// pose directions are fixed by the prior on the first state (Initialize), which the
+// marginal prior carries forward. Visual-inertial initialization (gravity direction, scale,
+// velocity and biases from the first seconds) is NOT done here: Initialize takes them.
+//
+// Consistency (first-estimate Jacobians): only the marginal prior keeps its linearization
+// point; the IMU and relative-pose factors on the prior's variables are relinearized at the
+// current estimate (the DSO choice that keeps them exact, at a small consistency cost).
+//
+// Degenerate input never produces NaN states: a missing / broken IMU interval (gap, no
+// coverage, non-finite sample) is logged and replaced by a weak constant-velocity motion
+// prior plus the bias random walk; relative-pose information that is non-finite is dropped
+// (logged), one that is not positive definite has its eigenvalues raised to
+// min_information_eigenvalue (logged); a frame without measurement gets the motion prior; a
+// Gauss-Newton step that is not finite or not a descent is rejected (damped, logged).
+//
+// batch mode (marginalize = false): no state is removed; every factor is kept and
+// SolveBatch() optimizes the whole history (sparse Gauss-Newton on Eigen's
+// SimplicialLDLT), starting from the per-frame estimates. Per frame, batch mode solves the
+// newest 1 + num_recent_frames + 1 active states with all older states held constant.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "factors/imu_params.h"
+#include "factors/relative_pose_factor.h"
+#include "graph/factor_graph.h"
+#include "graph/values.h"
+#include "io/imu_data.h"
+
+namespace dvio {
+
+struct BackendOptions {
+  // Window: regular frames besides the keyframe (paper: 2) [states].
+  int num_recent_frames = 2;
+  // false: pose-only window, relative-pose factors alone (the --no-imu ablation).
+  bool use_imu = true;
+  // false: batch mode (no marginalization; SolveBatch at the end).
+  bool marginalize = true;
+  // Front-marginalization closeness (see the file comment) [m], [rad].
+  double front_translation_scale_m = 0.20;
+  double front_rotation_scale_rad = 0.10;
+  // > 0: force a new keyframe (back marginalization) once the keyframe is this many frames
+  // old (the replay's --kf-every). 0: no limit [frames].
+  int max_frames_per_keyframe = 0;
+  // Gauss-Newton per update: at most this many iterations [-]; stop when the max-norm of
+  // the step is below step_tolerance [tangent units].
+  int max_iterations = 6;
+  double step_tolerance = 1e-7;
+  // Huber threshold on whitened residuals (PAPER.md eq. 18 corrected) [sigma]; 0 = no kernel.
+  double relative_pose_huber = 3.0;
+  double imu_huber = 0.0;
+  // Relative-pose information = information_scale * tracker Hessian; eigenvalue floor.
+  RelativePoseOptions relative_pose;
+  // Prior on the first state (the gauge, and the initializer's uncertainty).
+  double prior_rotation_sigma_rad = 1e-3;   // [rad]
+  double prior_position_sigma_m = 1e-3;     // [m]
+  double prior_velocity_sigma_m_s = 0.1;    // [m/s]
+  double prior_gyro_bias_sigma = 0.05;      // [rad/s]
+  double prior_accel_bias_sigma = 0.2;      // [m/s^2]
+  // Weak motion prior used when an IMU interval or a measurement is missing: constant
+  // velocity, per second of the interval [rad/sqrt(s)]-like, [m/sqrt(s)], [m/s/sqrt(s)].
+  double fallback_rotation_sigma_rad = 0.5;
+  double fallback_position_sigma_m = 0.5;
+  double fallback_velocity_sigma_m_s = 1.0;
+  ImuParams imu;
+  SE3 T_b_c;  // camera in body (EuRoC cam0 T_BS)
+};
+
+// Documented YAML dump of the options (written next to results).
+std::string BackendOptionsToYaml(const BackendOptions& options);
+
+// The frontend's dense-tracking output for one frame.
+struct RelativePoseMeasurement {
+  uint64_t ref_frame_id = 0;   // must be reference_keyframe_id() at AddFrame time
+  SE3 T_ref_cur;               // CAMERA pose of the frame in the reference keyframe's camera
+  Matrix6d information = Matrix6d::Identity();  // tracker Hessian, [dtheta, dp] tangent
+  bool tracking_good = true;
+};
+
+struct BackendState {
+  uint64_t frame_id = 0;
+  int64_t t_ns = 0;
+  SE3 T_w_b;
+  Eigen::Vector3d v_w = Eigen::Vector3d::Zero();
+  ImuBias bias;
+  bool keyframe = false;
+};
+
+struct UpdateReport {
+  int iterations = 0;
+  double initial_cost = 0.0;
+  double final_cost = 0.0;
+  bool front_marginalization = false;  // else back (or none while filling)
+  bool marginalized = false;
+  std::vector<std::string> warnings;   // logged recoveries during this update
+};
+
+class SlidingWindowBackend {
+ public:
+  using WarningSink = std::function<void(const std::string&)>;
+  explicit SlidingWindowBackend(BackendOptions options, WarningSink warn = nullptr);
+
+  // The first state (frame id 0), a keyframe, with the prior of the options.
+  void Initialize(int64_t t_ns, const SE3& T_w_b, const Eigen::Vector3d& v_w, const ImuBias& bias);
+
+  // A new frame at t_ns > the newest state's time. `imu`: a time-sorted stream covering
+  // [t_newest, t_ns] (the whole stream may be passed). Returns the new frame's id.
+  // Throws std::invalid_argument (naming the timestamp) if not initialized or t_ns is not
+  // increasing, or if measurement->ref_frame_id is not reference_keyframe_id().
+  uint64_t AddFrame(int64_t t_ns, const std::vector<ImuSample>& imu,
+                    const std::optional<RelativePoseMeasurement>& measurement,
+                    UpdateReport* report = nullptr);
+
+  uint64_t reference_keyframe_id() const;
+  const BackendState& Newest() const { return states_.back(); }
+  // States in the window, oldest (the keyframe) first.
+  const std::vector<BackendState>& window() const { return states_; }
+  int window_size() const { return static_cast<int>(states_.size()); }
+  // Marginal covariance of the newest state from the last solve, 15x15 in the order
+  // [dtheta, dp, dv, db_g, db_a] (pose tangent first), or 6x6 without IMU.
+  Eigen::MatrixXd NewestCovariance() const;
+  const FactorGraph& graph() const { return graph_; }
+  const Values& values() const { return values_; }
+
+  // Every state ever added with its latest estimate (window mode: frozen when it left).
+  const std::vector<BackendState>& history() const { return history_; }
+  // Batch mode: optimize every state with every factor; returns the states in time order.
+  std::vector<BackendState> SolveBatch(std::string* report = nullptr);
+
+  const BackendOptions& options() const { return options_; }
+
+ private:
+  void Warn(const std::string& message, UpdateReport* report);
+  void AddStateVariables(const BackendState& s);
+  std::vector<Key> StateKeys(uint64_t id) const;
+  bool AddImuFactors(const BackendState& from, int64_t t_ns, const std::vector<ImuSample>& imu,
+                     BackendState* predicted, UpdateReport* report);
+  void AddMotionPrior(const BackendState& from, const BackendState& to, UpdateReport* report);
+  void Solve(UpdateReport* report);
+  void MarginalizeOne(UpdateReport* report);
+  void RefreshStatesFromValues();
+
+  BackendOptions options_;
+  WarningSink warn_;
+  std::shared_ptr<const RobustKernel> rel_kernel_, imu_kernel_;
+  std::vector<BackendState> states_;   // the window, oldest (the keyframe) first
+  std::vector<BackendState> history_;  // every state ever added, latest estimate
+  std::map<uint64_t, size_t> history_index_;  // frame id -> index in history_
+  std::vector<bool> tracking_good_;    // per state in states_
+  FactorGraph graph_;                  // factors of the window
+  Values values_;
+  uint64_t next_id_ = 0;
+  int frames_since_keyframe_ = 0;
+  Eigen::MatrixXd last_H_;             // Hessian of the last solve
+  std::vector<Key> last_ordering_;
+  std::vector<int> last_dims_;
+};
+
+}  // namespace dvio
