@@ -43,6 +43,8 @@ struct AffineBrightness {
   static AffineBrightness Compose(const AffineBrightness& cur_mid, const AffineBrightness& mid_ref) {
     return {cur_mid.a + mid_ref.a, std::exp(cur_mid.a) * mid_ref.b + cur_mid.b};
   }
+  // The inverse map: I_ref = exp(-a) (I_cur - b).
+  AffineBrightness Inverse() const { return {-a, -std::exp(-a) * b}; }
 };
 
 using Matrix26 = Eigen::Matrix<double, 2, 6>;

@@ -1,0 +1,30 @@
+// Keyframe decision (DSO TPAMI 2018, sec. IV-C "Keyframe Creation"): a new keyframe when
+//   flow_t / flow_translation_px + flow_rt / flow_full_px + |a| / max_log_gain > 1
+// where flow_t is the RMS optical flow of the reference points under the translation only
+// (rotation-compensated: pure rotation creates no parallax for the depth filter), flow_rt
+// the flow under the full motion and a the log exposure change against the reference; or
+// when the tracking RMSE grew by rmse_factor against the first frame tracked on the
+// reference (the scene changed), or when max_interval_s passed.
+#pragma once
+
+#include <string>
+
+#include "frontend/coarse_tracker.h"
+
+namespace dvio {
+
+struct KeyframePolicyOptions {
+  double flow_translation_px = 20.0;  // RMS translation-only flow (pixels, level 0)
+  double flow_full_px = 60.0;         // RMS full flow (pixels, level 0)
+  double max_log_gain = 0.7;          // |a| against the reference (log brightness ratio)
+  double rmse_factor = 2.0;           // RMSE / first RMSE after the keyframe
+  double max_interval_s = 1.0;        // seconds since the last keyframe
+  double min_interval_s = 0.0;        // never sooner (seconds)
+};
+
+// Returns true with `reason` ("flow", "brightness", "rmse", "time") when a keyframe is due.
+bool NeedKeyframe(const TrackingResult& tracking, double seconds_since_keyframe,
+                  double first_rmse_on_reference, const KeyframePolicyOptions& options,
+                  std::string* reason);
+
+}  // namespace dvio

@@ -1,0 +1,329 @@
+// Monocular direct VO orchestration (see visual_odometry.h; DSO TPAMI 2018 sec. IV without
+// the windowed BA).
+#include "frontend/visual_odometry.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace dvio {
+namespace {
+
+double MedianDepth(const std::vector<double>& idepths) {
+  if (idepths.empty()) return 0.0;
+  std::vector<double> d = idepths;
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return d[d.size() / 2] > 0 ? 1.0 / d[d.size() / 2] : 0.0;
+}
+
+}  // namespace
+
+VisualOdometry::VisualOdometry(const PinholeCamera& camera, const VisualOdometryOptions& options)
+    : camera_(camera),
+      options_(options),
+      selector_(options.selector),
+      tracker_(options.tracker),
+      initializer_(options.initializer, options.selector) {}
+
+FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
+                                     const std::optional<SE3>& prediction) {
+  if (image.cols != camera_.width() || image.rows != camera_.height()) {
+    throw std::invalid_argument("VisualOdometry::AddFrame: image at t_ns " + std::to_string(t_ns) + " is " +
+                                std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                                ", camera is " + std::to_string(camera_.width()) + "x" +
+                                std::to_string(camera_.height()));
+  }
+  const ImagePyramid pyramid(image, options_.pyramid_levels);
+  FrameOutput out;
+  out.t_ns = t_ns;
+  frames_.push_back(out);
+  const size_t index = frames_.size() - 1;
+  if (!tracking_) {
+    HandleInitialization(pyramid, index);
+  } else {
+    TrackFrame(pyramid, index, prediction);
+  }
+  return frames_[index];
+}
+
+void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t index) {
+  FrameOutput& out = frames_[index];
+  out.state = "initializing";
+  if (initializer_.state() == MonocularInitializer::State::kNoFirstFrame ||
+      initializer_.state() == MonocularInitializer::State::kFailed) {
+    const bool restarted = initializer_.state() == MonocularInitializer::State::kFailed;
+    const std::string why = initializer_.message();
+    init_frames_.clear();
+    if (initializer_.SetFirstFrame(pyramid, camera_)) {
+      init_frames_.push_back(index);
+      out.detail = restarted ? "restarted initialization (" + why + ")" : "first frame";
+    } else {
+      out.detail = initializer_.message();
+    }
+    return;
+  }
+  const MonocularInitializer::State state = initializer_.AddFrame(pyramid);
+  init_frames_.push_back(index);
+  out.detail = initializer_.message();
+  if (state != MonocularInitializer::State::kSuccess) return;
+
+  // Scale: keep the previous segment's median depth on re-initialization.
+  const double s = origin_median_depth_ > 0.0 ? origin_median_depth_ : 1.0;
+  std::vector<ActivePoint> points;
+  for (const ReferencePoint& p : initializer_.points()) {
+    ActivePoint a;
+    a.pixel = p.pixel;
+    a.idepth = p.idepth / s;
+    a.variance = std::pow(0.1 * a.idepth, 2);
+    a.intensity = initializer_.first_frame().level(0).InterpolateIntensity(static_cast<float>(p.pixel.x()),
+                                                                           static_cast<float>(p.pixel.y()));
+    points.push_back(a);
+  }
+  const SE3 T_w_0 = T_w_origin_;
+  std::vector<SE3> T_w_k;
+  for (size_t j = 0; j < init_frames_.size(); ++j) {
+    SE3 T_k_0;
+    if (j > 0) {
+      const SE3& P = initializer_.poses()[j - 1];
+      T_k_0 = SE3(P.rotation(), P.translation() * s);
+    }
+    T_w_k.push_back(T_w_0 * T_k_0.inverse());
+    FrameOutput& f = frames_[init_frames_[j]];
+    f.has_pose = true;
+    f.T_w_c = T_w_k.back();
+    if (j + 1 < init_frames_.size()) f.state = j == 0 ? "initialized" : "initializing";
+  }
+  out.state = "initialized";
+  frames_[init_frames_[0]].is_keyframe = true;
+  MakeKeyframe(initializer_.first_frame(), frames_[init_frames_[0]].t_ns, T_w_0, {}, points);
+  const AffineBrightness ab_cur = initializer_.brightness();
+  MakeKeyframe(pyramid, out.t_ns, T_w_k.back(), ab_cur, {});
+  out.is_keyframe = true;
+  tracking_ = true;
+  ++num_initializations_;
+  T_w_last_ = T_w_k.back();
+  T_w_prev_ = T_w_k.size() >= 2 ? T_w_k[T_w_k.size() - 2] : T_w_k.back();
+  have_prev_ = T_w_k.size() >= 2;
+  init_frames_.clear();
+}
+
+void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const std::optional<SE3>& prediction) {
+  FrameOutput& out = frames_[index];
+  const Keyframe& ref = window_.back();
+  const SE3 guess = prediction ? *prediction
+                               : (have_prev_ ? T_w_last_ * (T_w_prev_.inverse() * T_w_last_) : T_w_last_);
+  TrackingResult res = tracker_.Track(pyramid, guess.inverse() * ref.T_w_c, last_brightness_rel_);
+  if (res.status != TrackingStatus::kOk) {
+    const TrackingResult second = tracker_.Track(pyramid, T_w_last_.inverse() * ref.T_w_c, last_brightness_rel_);
+    if (second.status == TrackingStatus::kOk || second.rmse < res.rmse) res = second;
+  }
+  out.tracking = res;
+  // Frozen frame: the same image again (a stalled driver) tracks "perfectly" with zero
+  // motion; it is detected by comparing coarse images.
+  const cv::Mat coarse = pyramid.IntensityImage(std::min(2, pyramid.num_levels() - 1));
+  const bool frozen = !last_coarse_.empty() && coarse.size() == last_coarse_.size() &&
+                      cv::norm(coarse, last_coarse_, cv::NORM_L1) < 1e-3 * coarse.total();
+  last_coarse_ = coarse;
+  if (res.status != TrackingStatus::kOk || frozen) {
+    out.state = "lost";
+    out.detail = frozen ? std::string("frozen frame (identical to the previous one)")
+                        : std::string("tracking ") + ToString(res.status) + " (rmse " +
+                              std::to_string(res.rmse) + ", inliers " + std::to_string(res.inlier_fraction) + ")";
+    ++num_losses_;
+    StartReinitialization();
+    return;
+  }
+  const SE3 T_w_cur = ref.T_w_c * res.T_cur_ref.inverse();
+  const AffineBrightness ab_abs = AffineBrightness::Compose(res.brightness, ref.brightness);
+  out.state = "tracked";
+  out.has_pose = true;
+  out.T_w_c = T_w_cur;
+  last_brightness_rel_ = res.brightness;
+  T_w_prev_ = T_w_last_;
+  T_w_last_ = T_w_cur;
+  have_prev_ = true;
+  TraceImmature(pyramid, T_w_cur, ab_abs);
+  if (first_rmse_on_reference_ <= 0.0) first_rmse_on_reference_ = res.rmse;
+  std::string reason;
+  if (NeedKeyframe(res, 1e-9 * static_cast<double>(out.t_ns - ref.t_ns), first_rmse_on_reference_,
+                   options_.keyframes, &reason)) {
+    MakeKeyframe(pyramid, out.t_ns, T_w_cur, ab_abs, {});
+    out.is_keyframe = true;
+    out.detail = "keyframe: " + reason;
+  }
+}
+
+void VisualOdometry::TraceImmature(const ImagePyramid& pyramid, const SE3& T_w_c, const AffineBrightness& ab) {
+  const SE3 T_c_w = T_w_c.inverse();
+  for (Keyframe& host : window_) {
+    const SE3 T_c_h = T_c_w * host.T_w_c;
+    const AffineBrightness ab_c_h = AffineBrightness::Compose(ab, host.brightness.Inverse());
+    for (ImmaturePoint& p : host.immature) {
+      if (!p.ShouldDelete()) p.TraceOn(pyramid.level(0), camera_, T_c_h, ab_c_h, options_.immature);
+    }
+  }
+}
+
+void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, const SE3& T_w_c,
+                                  const AffineBrightness& ab, std::vector<ActivePoint> initial_points) {
+  Keyframe kf;
+  kf.id = next_keyframe_id_++;
+  kf.t_ns = t_ns;
+  kf.pyramid = pyramid;
+  kf.T_w_c = T_w_c;
+  kf.brightness = ab;
+  kf.active = std::move(initial_points);
+  // Activate converged candidates of the window keyframes, best quality first.
+  size_t total = kf.active.size();
+  for (const Keyframe& h : window_) total += h.active.size();
+  for (Keyframe& host : window_) {
+    std::vector<ImmaturePoint> keep;
+    std::vector<const ImmaturePoint*> ready;
+    for (const ImmaturePoint& p : host.immature) {
+      if (p.ShouldDelete()) continue;
+      if (p.CanActivate(options_.immature)) ready.push_back(&p);
+      else keep.push_back(p);
+    }
+    std::sort(ready.begin(), ready.end(), [](const ImmaturePoint* a, const ImmaturePoint* b) {
+      return a->quality() > b->quality();
+    });
+    for (const ImmaturePoint* p : ready) {
+      if (static_cast<int>(total) >= options_.max_active_points) {
+        keep.push_back(*p);
+        continue;
+      }
+      ActivePoint a;
+      a.pixel = p->pixel();
+      a.idepth = p->idepth();
+      a.variance = p->idepth_variance();
+      a.intensity = p->host_intensity()[4];
+      host.active.push_back(a);
+      ++total;
+    }
+    host.immature = std::move(keep);
+  }
+  for (Keyframe& host : window_) RefineActivePoints(&host, kf);
+  const int border = kPatternRadius + 2;
+  for (const SelectedPixel& p : selector_.Select(pyramid, options_.candidates_per_keyframe)) {
+    if (p.x < border || p.y < border || p.x >= camera_.width() - border || p.y >= camera_.height() - border) continue;
+    kf.immature.emplace_back(pyramid.level(0), Eigen::Vector2d(p.x, p.y));
+  }
+  window_.push_back(std::move(kf));
+  ++num_keyframes_;
+  while (static_cast<int>(window_.size()) > options_.window_keyframes) {
+    Retire(window_.front());
+    window_.pop_front();
+  }
+  SetTrackerReference();
+  first_rmse_on_reference_ = 0.0;
+  last_brightness_rel_ = {};
+}
+
+void VisualOdometry::RefineActivePoints(Keyframe* host, const Keyframe& target) {
+  const SE3 T_t_h = target.T_w_c.inverse() * host->T_w_c;
+  const AffineBrightness ab = AffineBrightness::Compose(target.brightness, host->brightness.Inverse());
+  const double ea = std::exp(ab.a), k = 9.0, inv_s2 = 1.0 / std::pow(options_.refine_photometric_sigma, 2);
+  const PyramidLevel& hi = host->pyramid.level(0);
+  const PyramidLevel& ti = target.pyramid.level(0);
+  std::vector<ActivePoint> keep;
+  keep.reserve(host->active.size());
+  for (ActivePoint p : host->active) {
+    const Eigen::Vector3d ray((p.pixel.x() - camera_.cx()) / camera_.fx(), (p.pixel.y() - camera_.cy()) / camera_.fy(), 1.0);
+    std::array<float, kPatternSize> Ih;
+    for (int i = 0; i < kPatternSize; ++i) {
+      Ih[i] = hi.InterpolateIntensity(static_cast<float>(p.pixel.x() + kResidualPattern[i][0]),
+                                      static_cast<float>(p.pixel.y() + kResidualPattern[i][1]));
+    }
+    const double rho0 = p.idepth, var0 = std::max(p.variance, 1e-12);
+    double rho = rho0, H = 0.0, energy = 0.0;
+    bool visible = true;
+    for (int it = 0; it < 4 && visible; ++it) {
+      Eigen::Vector2d u, d_u_d_rho;
+      if (!ProjectReferencePoint(camera_, T_t_h, ray, rho, &u, nullptr, &d_u_d_rho) ||
+          !ti.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), kPatternRadius + 1.0f)) {
+        visible = false;
+        break;
+      }
+      double g = (rho - rho0) / var0;
+      H = 1.0 / var0;
+      energy = 0.0;
+      for (int i = 0; i < kPatternSize; ++i) {
+        const Eigen::Vector3f s = ti.Interpolate(static_cast<float>(u.x() + kResidualPattern[i][0]),
+                                                 static_cast<float>(u.y() + kResidualPattern[i][1]));
+        const double r = s[0] - (ea * Ih[i] + ab.b), ar = std::abs(r);
+        const double w = ar <= k ? 1.0 : k / ar;
+        const double J = s[1] * d_u_d_rho.x() + s[2] * d_u_d_rho.y();
+        H += w * J * J * inv_s2;
+        g += w * r * J * inv_s2;
+        energy += ar <= k ? r * r : k * (2 * ar - k);
+      }
+      const double step = std::clamp(-g / H, -0.5 * rho, 0.5 * rho);
+      rho = std::max(1e-4, rho + step);
+      if (std::abs(step) < 1e-6 * rho) break;
+    }
+    if (visible) {
+      if (energy / kPatternSize > options_.refine_outlier_energy) continue;  // inconsistent: drop
+      p.idepth = rho;
+      p.variance = 1.0 / H;
+    }
+    keep.push_back(p);
+  }
+  host->active = std::move(keep);
+}
+
+void VisualOdometry::SetTrackerReference() {
+  const Keyframe& newest = window_.back();
+  const SE3 T_n_w = newest.T_w_c.inverse();
+  std::vector<ReferencePoint> pts;
+  for (const Keyframe& host : window_) {
+    const SE3 T_n_h = T_n_w * host.T_w_c;
+    for (const ActivePoint& p : host.active) {
+      const Eigen::Vector3d X_h((p.pixel.x() - camera_.cx()) / camera_.fx() / p.idepth,
+                                (p.pixel.y() - camera_.cy()) / camera_.fy() / p.idepth, 1.0 / p.idepth);
+      const Eigen::Vector3d X_n = T_n_h * X_h;
+      Eigen::Vector2d u;
+      if (!camera_.Project(X_n, &u) || !camera_.InImage(u, kPatternRadius + 2)) continue;
+      pts.push_back({u, 1.0 / X_n.z(), 1.0});
+    }
+  }
+  tracker_.SetReference(newest.pyramid, camera_, pts);
+}
+
+void VisualOdometry::StartReinitialization() {
+  tracking_ = false;
+  T_w_origin_ = T_w_last_;
+  std::vector<double> idepths;
+  if (!window_.empty()) {
+    for (const ActivePoint& p : window_.back().active) idepths.push_back(p.idepth);
+  }
+  const double median = MedianDepth(idepths);
+  if (median > 0.0) origin_median_depth_ = median;
+  for (const Keyframe& kf : window_) Retire(kf);
+  window_.clear();
+  initializer_ = MonocularInitializer(options_.initializer, options_.selector);
+  init_frames_.clear();
+  have_prev_ = false;
+  last_brightness_rel_ = {};
+  last_coarse_ = cv::Mat();
+}
+
+void VisualOdometry::Retire(const Keyframe& kf) {
+  for (const ActivePoint& p : kf.active) {
+    const Eigen::Vector3d X_h((p.pixel.x() - camera_.cx()) / camera_.fx() / p.idepth,
+                              (p.pixel.y() - camera_.cy()) / camera_.fy() / p.idepth, 1.0 / p.idepth);
+    retired_points_.push_back({kf.T_w_c * X_h, p.intensity, kf.id});
+  }
+}
+
+std::vector<MapPoint> VisualOdometry::MapPoints() const {
+  std::vector<MapPoint> out = retired_points_;
+  for (const Keyframe& kf : window_) {
+    for (const ActivePoint& p : kf.active) {
+      const Eigen::Vector3d X_h((p.pixel.x() - camera_.cx()) / camera_.fx() / p.idepth,
+                                (p.pixel.y() - camera_.cy()) / camera_.fy() / p.idepth, 1.0 / p.idepth);
+      out.push_back({kf.T_w_c * X_h, p.intensity, kf.id});
+    }
+  }
+  return out;
+}
+
+}  // namespace dvio

@@ -1,0 +1,135 @@
+// Monocular direct visual odometry, single-threaded and deterministic (DSO's front end
+// without the windowed photometric BA, which comes next; PAPER.md eq. 12-13 and 16-17):
+//
+//   frame -> pyramid -> [initializing] MonocularInitializer until parallax
+//                       [tracking]     CoarseTracker against the newest keyframe (start:
+//                                      IMU prediction if given, else constant velocity,
+//                                      then zero motion as a second try)
+//         -> trace the immature points of every window keyframe (depth filter)
+//         -> KeyframePolicy -> new keyframe: activate converged immature points, refine
+//            the active points' inverse depths on the new keyframe (1-D Gauss-Newton fused
+//            with their variance), select new candidates, slide the window (points of the
+//            dropped keyframe go to the map), and project all active points into the new
+//            keyframe as the tracker's reference.
+//
+// Tracking loss (the tracker fails from both starts: black or frozen frame, jump) is
+// reported per frame; the system re-initializes from the next frames, anchoring the new
+// segment at the last good pose (monocular scale of the new segment is arbitrary; it is
+// set so that the new median depth equals the old keyframe's).
+#pragma once
+
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "frontend/coarse_tracker.h"
+#include "frontend/immature_point.h"
+#include "frontend/keyframe_policy.h"
+#include "frontend/monocular_initializer.h"
+#include "frontend/pixel_selector.h"
+
+namespace dvio {
+
+struct VisualOdometryOptions {
+  int pyramid_levels = 5;            // levels built per frame
+  int window_keyframes = 6;          // keyframes whose points stay active
+  int candidates_per_keyframe = 1500;  // immature points selected per keyframe
+  int max_active_points = 2500;      // active points over the window
+  double refine_photometric_sigma = 6.0;  // intensity noise in the depth refinement
+  double refine_outlier_energy = 2.0 * 9.0 * 9.0;  // per-pixel energy: drop the point
+  int min_reference_points = 150;    // fewer projected points: tracking is declared lost
+  PixelSelectorOptions selector;
+  CoarseTrackerOptions tracker;
+  ImmaturePointOptions immature;
+  MonocularInitializerOptions initializer;
+  KeyframePolicyOptions keyframes;
+};
+
+struct FrameOutput {
+  int64_t t_ns = 0;
+  bool has_pose = false;
+  SE3 T_w_c;
+  bool is_keyframe = false;
+  std::string state;   // "initializing", "initialized", "tracked", "lost"
+  std::string detail;  // initializer message, keyframe reason, loss cause
+  TrackingResult tracking;  // valid when state is "tracked" or "lost"
+};
+
+struct MapPoint {
+  Eigen::Vector3d p_w;
+  float intensity = 0.f;
+  int host_keyframe = 0;
+};
+
+class VisualOdometry {
+ public:
+  VisualOdometry(const PinholeCamera& camera, const VisualOdometryOptions& options = {});
+
+  // Processes one undistorted, photometrically corrected frame (CV_8UC1 or CV_32FC1, the
+  // camera's size). T_w_c_prediction: an external (IMU) prediction of this frame's pose.
+  // Frames consumed by the initializer get their poses when it succeeds: read frames()
+  // for the final per-frame result.
+  FrameOutput AddFrame(int64_t t_ns, const cv::Mat& image,
+                       const std::optional<SE3>& T_w_c_prediction = std::nullopt);
+
+  const std::vector<FrameOutput>& frames() const { return frames_; }
+  // Active points of the window plus all points of dropped keyframes.
+  std::vector<MapPoint> MapPoints() const;
+  int num_keyframes() const { return num_keyframes_; }
+  int num_losses() const { return num_losses_; }
+  int num_initializations() const { return num_initializations_; }
+  bool initialized() const { return tracking_; }
+  const PinholeCamera& camera() const { return camera_; }
+  const VisualOdometryOptions& options() const { return options_; }
+
+ private:
+  struct ActivePoint {
+    Eigen::Vector2d pixel;  // in the host keyframe (level 0)
+    double idepth = 0.0;
+    double variance = 0.0;
+    float intensity = 0.f;
+  };
+  struct Keyframe {
+    int id = 0;
+    int64_t t_ns = 0;
+    ImagePyramid pyramid;
+    SE3 T_w_c;
+    AffineBrightness brightness;  // absolute: I_kf ~ exp(a) I_first + b
+    std::vector<ImmaturePoint> immature;
+    std::vector<ActivePoint> active;
+  };
+
+  void HandleInitialization(const ImagePyramid& pyramid, size_t frame_index);
+  void TrackFrame(const ImagePyramid& pyramid, size_t frame_index, const std::optional<SE3>& prediction);
+  void TraceImmature(const ImagePyramid& pyramid, const SE3& T_w_c, const AffineBrightness& ab);
+  void MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, const SE3& T_w_c, const AffineBrightness& ab,
+                    std::vector<ActivePoint> initial_points);
+  void RefineActivePoints(Keyframe* host, const Keyframe& target);
+  void SetTrackerReference();
+  void StartReinitialization();
+  void Retire(const Keyframe& kf);
+
+  PinholeCamera camera_;
+  VisualOdometryOptions options_;
+  PixelSelector selector_;
+  CoarseTracker tracker_;
+  MonocularInitializer initializer_;
+  bool tracking_ = false;
+  std::vector<size_t> init_frames_;  // frames waiting for the initializer's poses
+  SE3 T_w_origin_;                   // world pose of the next initializer's frame 0
+  double origin_median_depth_ = 0.0; // scale hint for re-initialization (0: free)
+  std::deque<Keyframe> window_;
+  int next_keyframe_id_ = 0;
+  double first_rmse_on_reference_ = 0.0;
+  AffineBrightness last_brightness_rel_;  // last frame vs the newest keyframe
+  std::vector<FrameOutput> frames_;
+  std::vector<MapPoint> retired_points_;
+  int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0;
+  SE3 T_w_last_, T_w_prev_;
+  bool have_prev_ = false;
+  cv::Mat last_coarse_;  // level-2 image of the last frame (frozen-frame detection)
+};
+
+}  // namespace dvio
