@@ -1,0 +1,86 @@
+// `dvio eval`: evaluates an estimated trajectory against ground truth the way evo and
+// rpg_trajectory_evaluation do (benchmarks/harness/evaluation.h has the definitions).
+// Both files may be TUM or EuRoC ASL csv (detected from content). Prints one statistic
+// per line; the last line is `ate_rmse_m: <value>`.
+#include <cmath>
+#include <iostream>
+#include <memory>
+
+#include "app/commands.h"
+#include "benchmarks/harness/eval_report.h"
+#include "benchmarks/harness/evaluation.h"
+#include "io/ground_truth.h"
+
+namespace dvio::app {
+namespace {
+
+struct EvalArgs {
+  std::string gt, est, align = "se3", plot, json;
+  double max_dt_s = 0.01;
+  int align_first_n = -1;
+  double completion_gap_s = 1.0;
+  std::vector<double> rpe_lengths_m;
+};
+
+void RunEval(const EvalArgs& args) {
+  EvaluationOptions options;
+  options.align = ParseAlignMode(args.align);
+  if (!(args.max_dt_s >= 0.0) || !std::isfinite(args.max_dt_s)) throw std::invalid_argument("--max-dt must be >= 0");
+  options.max_dt_ns = static_cast<int64_t>(std::llround(args.max_dt_s * 1e9));
+  options.align_num_poses = args.align_first_n;
+  options.completion_max_gap_s = args.completion_gap_s;
+  options.rpe_segment_lengths_m = args.rpe_lengths_m;
+  const Trajectory gt = ReadTrajectory(args.gt);
+  const Trajectory est = ReadTrajectory(args.est);
+  const EvaluationResult result = EvaluateTrajectory(gt, est, options);
+  int exit_code = 0;
+  if (!args.json.empty()) {
+    try {
+      WriteEvaluationJson(args.json, result, options, args.gt, args.est);
+    } catch (const std::exception& e) {
+      std::cerr << "error: " << e.what() << "\n";
+      exit_code = 1;
+    }
+  }
+  if (!args.plot.empty()) {
+    try {
+      PlotEvaluation(args.plot, result, args.est);
+    } catch (const std::exception& e) {
+      std::cerr << "error: " << e.what() << "\n";
+      exit_code = 1;
+    }
+  }
+  std::cout << FormatEvaluation(result, options) << std::flush;
+  if (exit_code != 0) throw ExitRequest{exit_code};
+}
+
+}  // namespace
+
+void RegisterEvalCommand(CLI::App& app) {
+  auto args = std::make_shared<EvalArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "eval",
+      "Evaluate a trajectory against ground truth (evo-compatible ATE; RPE, scale error, completion).\n"
+      "GT and EST may be TUM (t[s] x y z qx qy qz qw) or EuRoC ASL csv (t[ns], p, q wxyz[, v, b_w, b_a]).\n"
+      "The last output line is `ate_rmse_m: <value>`.");
+  cmd->add_option("--gt", args->gt, "ground-truth trajectory file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--est", args->est, "estimated trajectory file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--align", args->align, "alignment before the ATE: se3 (evo -a), sim3 (evo -as), posyaw (4-DoF, rpg), none")
+      ->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}))
+      ->capture_default_str();
+  cmd->add_option("--max-dt", args->max_dt_s, "max timestamp difference for association [s] (evo's default)")
+      ->capture_default_str();
+  cmd->add_option("--align-first-n", args->align_first_n, "align on the first N associated poses only (-1: all)")
+      ->capture_default_str();
+  cmd->add_option("--rpe-lengths", args->rpe_lengths_m,
+                  "RPE segment lengths [m] (default: 10,20,30,40,50 % of the ground-truth path)")
+      ->delimiter(',');
+  cmd->add_option("--completion-gap", args->completion_gap_s,
+                  "estimate gaps longer than this [s] count as not covered in completion")
+      ->capture_default_str();
+  cmd->add_option("--plot", args->plot, "write a PNG: top view, 3D, error over time, per axis");
+  cmd->add_option("--json", args->json, "write all statistics as JSON");
+  cmd->callback([args] { RunEval(*args); });
+}
+
+}  // namespace dvio::app
