@@ -1,0 +1,205 @@
+// Dense LDLT and CHOLMOD supernodal solvers (linear_solver.h).
+#include "solvers/linear_solver.h"
+
+#include <cholmod.h>
+
+#include <Eigen/Cholesky>
+#include <cstring>
+#include <stdexcept>
+
+namespace dvio {
+
+const char* ToString(LinearSolverStatus status) {
+  switch (status) {
+    case LinearSolverStatus::kOk: return "ok";
+    case LinearSolverStatus::kNotPositiveDefinite: return "not positive definite";
+    case LinearSolverStatus::kFailed: return "failed";
+  }
+  return "?";
+}
+
+std::unique_ptr<LinearSolver> MakeLinearSolver(const std::string& name) {
+  if (name == "dense") return std::make_unique<DenseLdltSolver>();
+  if (name == "cholmod") return std::make_unique<CholmodSolver>();
+  throw std::invalid_argument("unknown linear solver '" + name + "' (expected dense or cholmod)");
+}
+
+// ---------------------------------------------------------------- dense
+struct DenseLdltSolver::Impl {
+  SparsityPattern pattern;
+  Eigen::MatrixXd h;
+  Eigen::LDLT<Eigen::MatrixXd, Eigen::Upper> ldlt;
+};
+
+DenseLdltSolver::DenseLdltSolver() : impl_(std::make_unique<Impl>()) {}
+DenseLdltSolver::~DenseLdltSolver() = default;
+
+LinearSolverStatus DenseLdltSolver::Analyze(const SparsityPattern& pattern) {
+  impl_->pattern = pattern;
+  impl_->h.setZero(pattern.n, pattern.n);
+  impl_->ldlt = Eigen::LDLT<Eigen::MatrixXd, Eigen::Upper>(pattern.n);
+  return LinearSolverStatus::kOk;
+}
+
+LinearSolverStatus DenseLdltSolver::Factorize(const double* values) {
+  const SparsityPattern& p = impl_->pattern;
+  Eigen::MatrixXd& h = impl_->h;
+  for (int c = 0; c < p.n; ++c) {
+    for (int k = p.col_ptr[c]; k < p.col_ptr[c + 1]; ++k) {
+      if (p.row_idx[k] <= c) h(p.row_idx[k], c) = values[k];
+    }
+  }
+  impl_->ldlt.compute(h);
+  if (impl_->ldlt.info() != Eigen::Success) {
+    message_ = "Eigen LDLT failed";
+    return LinearSolverStatus::kFailed;
+  }
+  const Eigen::VectorXd d = impl_->ldlt.vectorD();
+  const double scale = d.cwiseAbs().maxCoeff();
+  for (int i = 0; i < d.size(); ++i) {
+    if (!(d(i) > 1e-14 * scale)) {
+      message_ = "LDLT pivot " + std::to_string(i) + " is " + std::to_string(d(i));
+      return LinearSolverStatus::kNotPositiveDefinite;
+    }
+  }
+  return LinearSolverStatus::kOk;
+}
+
+LinearSolverStatus DenseLdltSolver::Solve(const double* b, double* x) {
+  const int n = impl_->pattern.n;
+  Eigen::Map<Eigen::VectorXd>(x, n) = impl_->ldlt.solve(Eigen::Map<const Eigen::VectorXd>(b, n));
+  return LinearSolverStatus::kOk;
+}
+
+// ---------------------------------------------------------------- CHOLMOD
+struct CholmodSolver::Impl {
+  cholmod_common common;
+  cholmod_sparse* a = nullptr;
+  cholmod_factor* factor = nullptr;
+  cholmod_dense* x = nullptr;
+  cholmod_dense* y = nullptr;
+  cholmod_dense* e = nullptr;
+  int n = 0;
+  Impl() {
+    cholmod_start(&common);
+    common.print = 0;
+    common.supernodal = CHOLMOD_SUPERNODAL;
+  }
+  void Free() {
+    if (a) cholmod_free_sparse(&a, &common);
+    if (factor) cholmod_free_factor(&factor, &common);
+    if (x) cholmod_free_dense(&x, &common);
+    if (y) cholmod_free_dense(&y, &common);
+    if (e) cholmod_free_dense(&e, &common);
+  }
+  ~Impl() {
+    Free();
+    cholmod_finish(&common);
+  }
+};
+
+CholmodSolver::CholmodSolver() : impl_(std::make_unique<Impl>()) {}
+CholmodSolver::~CholmodSolver() = default;
+
+double CholmodSolver::factor_nnz() const { return impl_->common.lnz; }
+
+LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
+  Impl& m = *impl_;
+  cholmod_common* c = &m.common;
+  m.Free();
+  m.n = pattern.n;
+  const int nb = pattern.num_blocks();
+
+  // Fill-reducing ordering of the block graph (upper triangle, pattern only).
+  int block_nnz = 0;
+  for (const auto& rows : pattern.block_rows) block_nnz += static_cast<int>(rows.size());
+  cholmod_sparse* ab = cholmod_allocate_sparse(nb, nb, block_nnz, 1, 1, 1, CHOLMOD_PATTERN, c);
+  if (ab == nullptr) {
+    message_ = "cholmod_allocate_sparse failed";
+    return LinearSolverStatus::kFailed;
+  }
+  int* bp = static_cast<int*>(ab->p);
+  int* bi = static_cast<int*>(ab->i);
+  int k = 0;
+  for (int j = 0; j < nb; ++j) {
+    bp[j] = k;
+    for (int i : pattern.block_rows[j]) bi[k++] = i;
+  }
+  bp[nb] = k;
+  c->nmethods = 0;  // CHOLMOD's default: AMD, METIS if better (when available)
+  c->supernodal = CHOLMOD_SIMPLICIAL;
+  cholmod_factor* lb = cholmod_analyze(ab, c);
+  c->supernodal = CHOLMOD_SUPERNODAL;
+  cholmod_free_sparse(&ab, c);
+  if (lb == nullptr) {
+    message_ = "cholmod_analyze (block ordering) failed, status " + std::to_string(c->status);
+    return LinearSolverStatus::kFailed;
+  }
+  std::vector<int> perm;
+  perm.reserve(pattern.n);
+  const int* block_perm = static_cast<const int*>(lb->Perm);
+  for (int q = 0; q < nb; ++q) {
+    const int b = block_perm[q];
+    for (int s = pattern.block_offsets[b]; s < pattern.block_offsets[b + 1]; ++s) perm.push_back(s);
+  }
+  cholmod_free_factor(&lb, c);
+
+  m.a = cholmod_allocate_sparse(pattern.n, pattern.n, pattern.nnz(), 1, 1, 1, CHOLMOD_REAL, c);
+  if (m.a == nullptr) {
+    message_ = "cholmod_allocate_sparse failed";
+    return LinearSolverStatus::kFailed;
+  }
+  std::memcpy(m.a->p, pattern.col_ptr.data(), sizeof(int) * (pattern.n + 1));
+  std::memcpy(m.a->i, pattern.row_idx.data(), sizeof(int) * pattern.nnz());
+  std::memset(m.a->x, 0, sizeof(double) * pattern.nnz());
+  c->nmethods = 1;
+  c->method[0].ordering = CHOLMOD_GIVEN;
+  c->postorder = 1;
+  m.factor = cholmod_analyze_p(m.a, perm.data(), nullptr, 0, c);
+  if (m.factor == nullptr) {
+    message_ = "cholmod_analyze_p failed, status " + std::to_string(c->status);
+    return LinearSolverStatus::kFailed;
+  }
+  return LinearSolverStatus::kOk;
+}
+
+LinearSolverStatus CholmodSolver::Factorize(const double* values) {
+  Impl& m = *impl_;
+  if (m.factor == nullptr) {
+    message_ = "Factorize before a successful Analyze";
+    return LinearSolverStatus::kFailed;
+  }
+  std::memcpy(m.a->x, values, sizeof(double) * m.a->nzmax);
+  const int ok = cholmod_factorize(m.a, m.factor, &m.common);
+  if (m.common.status == CHOLMOD_NOT_POSDEF || static_cast<int>(m.factor->minor) < m.n) {
+    message_ = "CHOLMOD: matrix not positive definite at column " +
+               std::to_string(m.factor->minor);
+    return LinearSolverStatus::kNotPositiveDefinite;
+  }
+  if (!ok || m.common.status < CHOLMOD_OK) {
+    message_ = "cholmod_factorize failed, status " + std::to_string(m.common.status);
+    return LinearSolverStatus::kFailed;
+  }
+  return LinearSolverStatus::kOk;
+}
+
+LinearSolverStatus CholmodSolver::Solve(const double* b, double* x) {
+  Impl& m = *impl_;
+  cholmod_dense rhs;
+  rhs.nrow = m.n;
+  rhs.ncol = 1;
+  rhs.nzmax = m.n;
+  rhs.d = m.n;
+  rhs.x = const_cast<double*>(b);
+  rhs.z = nullptr;
+  rhs.xtype = CHOLMOD_REAL;
+  rhs.dtype = CHOLMOD_DOUBLE;
+  if (!cholmod_solve2(CHOLMOD_A, m.factor, &rhs, nullptr, &m.x, nullptr, &m.y, &m.e, &m.common)) {
+    message_ = "cholmod_solve2 failed, status " + std::to_string(m.common.status);
+    return LinearSolverStatus::kFailed;
+  }
+  std::memcpy(x, m.x->x, sizeof(double) * m.n);
+  return LinearSolverStatus::kOk;
+}
+
+}  // namespace dvio

@@ -1,0 +1,75 @@
+// Linear solvers for the symmetric positive (semi-)definite normal equations H x = b that
+// Gauss-Newton / Levenberg-Marquardt produce (graph/block_sparse_system.h), behind one
+// interface: Analyze(pattern) once, then Factorize(values) and Solve(b) every iteration.
+//
+//  * DenseLdltSolver: Eigen's LDLT of the dense H (robust pivoted Cholesky; O(n^3), small
+//    problems, tests, reference).
+//  * CholmodSolver: CHOLMOD supernodal Cholesky (Chen, Davis, Hager, Rajamanickam 2008,
+//    "Algorithm 887: CHOLMOD"). The fill-reducing ordering is computed on the VARIABLE
+//    (block) graph with CHOLMOD's default strategy (AMD, and METIS when AMD's fill is poor
+//    and METIS is compiled in), expanded to scalars, and the symbolic analysis is done once
+//    in Analyze and reused by every Factorize.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "graph/block_sparse_system.h"
+
+namespace dvio {
+
+enum class LinearSolverStatus { kOk, kNotPositiveDefinite, kFailed };
+const char* ToString(LinearSolverStatus status);
+
+class LinearSolver {
+ public:
+  virtual ~LinearSolver() = default;
+  // Symbolic phase for a CSC pattern whose upper triangle (row <= column) is read.
+  virtual LinearSolverStatus Analyze(const SparsityPattern& pattern) = 0;
+  // Numeric factorization of the matrix with the analyzed pattern and these CSC values.
+  virtual LinearSolverStatus Factorize(const double* values) = 0;
+  // x = H^-1 b with the last successful factorization (x, b of size n; may not alias).
+  virtual LinearSolverStatus Solve(const double* b, double* x) = 0;
+  virtual std::string Name() const = 0;
+  // A message for the last non-kOk status.
+  const std::string& message() const { return message_; }
+
+ protected:
+  std::string message_;
+};
+
+// "dense" or "cholmod"; throws std::invalid_argument otherwise.
+std::unique_ptr<LinearSolver> MakeLinearSolver(const std::string& name);
+
+class DenseLdltSolver final : public LinearSolver {
+ public:
+  DenseLdltSolver();
+  ~DenseLdltSolver() override;
+  LinearSolverStatus Analyze(const SparsityPattern& pattern) override;
+  LinearSolverStatus Factorize(const double* values) override;
+  LinearSolverStatus Solve(const double* b, double* x) override;
+  std::string Name() const override { return "dense"; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+class CholmodSolver final : public LinearSolver {
+ public:
+  CholmodSolver();
+  ~CholmodSolver() override;
+  LinearSolverStatus Analyze(const SparsityPattern& pattern) override;
+  LinearSolverStatus Factorize(const double* values) override;
+  LinearSolverStatus Solve(const double* b, double* x) override;
+  std::string Name() const override { return "cholmod"; }
+  // Non-zeros of the factor L after Analyze (fill-in diagnostics).
+  double factor_nnz() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dvio

@@ -1,0 +1,263 @@
+// Gauss-Newton / Levenberg-Marquardt (optimizer.h).
+#include "solvers/optimizer.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <stdexcept>
+
+#include "graph/block_sparse_system.h"
+
+namespace dvio {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+double AmbientSquaredNorm(const Variable& v) {
+  return std::visit(
+      [](const auto& x) -> double {
+        using T = std::decay_t<decltype(x)>;
+        if constexpr (std::is_same_v<T, SE3>) {
+          return x.rotation().quaternion().coeffs().squaredNorm() + x.translation().squaredNorm();
+        } else if constexpr (std::is_same_v<T, SE2>) {
+          return x.theta() * x.theta() + x.translation().squaredNorm();
+        } else if constexpr (std::is_same_v<T, ImuBias>) {
+          return x.vector().squaredNorm();
+        } else {
+          return x.squaredNorm();
+        }
+      },
+      v);
+}
+
+}  // namespace
+
+OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(yaml_path);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(yaml_path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+  OptimizerOptions o;
+  if (!root || root.IsNull()) return o;
+  if (!root.IsMap()) throw std::runtime_error(yaml_path + ": expected a YAML map of options");
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    const YAML::Node& v = kv.second;
+    try {
+      if (key == "algorithm") {
+        const std::string a = v.as<std::string>();
+        if (a == "lm") o.algorithm = OptimizerOptions::Algorithm::kLevenbergMarquardt;
+        else if (a == "gn") o.algorithm = OptimizerOptions::Algorithm::kGaussNewton;
+        else throw std::runtime_error("algorithm must be lm or gn, not '" + a + "'");
+      } else if (key == "linear_solver") { o.linear_solver = v.as<std::string>();
+      } else if (key == "max_iterations") { o.max_iterations = v.as<int>();
+      } else if (key == "function_tolerance") { o.function_tolerance = v.as<double>();
+      } else if (key == "gradient_tolerance") { o.gradient_tolerance = v.as<double>();
+      } else if (key == "parameter_tolerance") { o.parameter_tolerance = v.as<double>();
+      } else if (key == "initial_lambda") { o.initial_lambda = v.as<double>();
+      } else if (key == "min_lambda") { o.min_lambda = v.as<double>();
+      } else if (key == "max_lambda") { o.max_lambda = v.as<double>();
+      } else if (key == "min_gain_ratio") { o.min_gain_ratio = v.as<double>();
+      } else if (key == "min_diagonal") { o.min_diagonal = v.as<double>();
+      } else if (key == "max_diagonal") { o.max_diagonal = v.as<double>();
+      } else if (key == "verbose") { o.verbose = v.as<bool>();
+      } else {
+        throw std::runtime_error("unknown option '" + key + "'");
+      }
+    } catch (const YAML::Exception& e) {
+      throw std::runtime_error(yaml_path + ":" + std::to_string(v.Mark().line + 1) + ": option '" +
+                               key + "': " + e.msg);
+    } catch (const std::runtime_error& e) {
+      throw std::runtime_error(yaml_path + ":" + std::to_string(kv.first.Mark().line + 1) + ": " +
+                               e.what());
+    }
+  }
+  return o;
+}
+
+void SaveOptimizerOptions(const OptimizerOptions& o, const std::string& yaml_path) {
+  std::ofstream out(yaml_path);
+  if (!out) throw std::runtime_error(yaml_path + ": cannot open for writing");
+  out.precision(17);
+  out << "algorithm: "
+      << (o.algorithm == OptimizerOptions::Algorithm::kGaussNewton ? "gn" : "lm") << "\n"
+      << "linear_solver: " << o.linear_solver << "\n"
+      << "max_iterations: " << o.max_iterations << "\n"
+      << "function_tolerance: " << o.function_tolerance << "\n"
+      << "gradient_tolerance: " << o.gradient_tolerance << "\n"
+      << "parameter_tolerance: " << o.parameter_tolerance << "\n"
+      << "initial_lambda: " << o.initial_lambda << "\n"
+      << "min_lambda: " << o.min_lambda << "\n"
+      << "max_lambda: " << o.max_lambda << "\n"
+      << "min_gain_ratio: " << o.min_gain_ratio << "\n"
+      << "min_diagonal: " << o.min_diagonal << "\n"
+      << "max_diagonal: " << o.max_diagonal << "\n"
+      << "verbose: " << (o.verbose ? "true" : "false") << "\n";
+}
+
+std::string OptimizerSummary::Header() {
+  return "iter          cost     cost_change   |gradient|        |step|       lambda   "
+         "gain_ratio  accepted  solve_s    iter_s   total_s";
+}
+
+std::string OptimizerSummary::Line(const IterationSummary& it) {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf),
+                "%4d %13.6e %15.6e %12.4e %13.4e %12.4e %12.4e  %8s %8.4f %9.4f %9.4f",
+                it.iteration, it.cost, it.cost_change, it.gradient_max_norm, it.step_norm,
+                it.lambda, it.gain_ratio, it.step_accepted ? "yes" : "no",
+                it.linear_solver_time_s, it.iteration_time_s, it.cumulative_time_s);
+  return buf;
+}
+
+std::string OptimizerSummary::Report() const {
+  std::ostringstream os;
+  os << Header() << "\n";
+  for (const auto& it : iterations) os << Line(it) << "\n";
+  os.precision(10);
+  os << "initial cost " << initial_cost << ", final cost " << final_cost << ", "
+     << iterations.size() << " iterations, " << total_time_s << " s, " << termination;
+  return os.str();
+}
+
+Optimizer::Optimizer(const FactorGraph& graph, OptimizerOptions options,
+                     std::set<Key> constant_keys)
+    : graph_(graph), options_(std::move(options)), constant_keys_(std::move(constant_keys)) {}
+
+OptimizerSummary Optimizer::Optimize(Values* values) {
+  const auto t_start = Clock::now();
+  const bool lm = options_.algorithm == OptimizerOptions::Algorithm::kLevenbergMarquardt;
+  OptimizerSummary summary;
+  BlockSparseSystem system(graph_, *values, constant_keys_);
+  std::unique_ptr<LinearSolver> solver = MakeLinearSolver(options_.linear_solver);
+  if (solver->Analyze(system.pattern()) != LinearSolverStatus::kOk) {
+    throw std::runtime_error("linear solver analysis failed: " + solver->message());
+  }
+  const int n = system.dim();
+  Values candidate = *values;
+  Eigen::VectorXd dx(n), diag(n), scaled(n);
+  std::vector<double> damped;
+  damped.reserve(system.hessian_values().size());
+  const std::vector<int>& diag_pos = system.diagonal_positions();
+
+  double cost = system.Linearize(*values);
+  summary.num_linearizations = 1;
+  summary.initial_cost = cost;
+  double lambda = options_.initial_lambda;
+  double nu = 2.0;
+  auto t_prev = Clock::now();
+  summary.termination = "max_iterations reached";
+  for (int iter = 0; iter < options_.max_iterations; ++iter) {
+    IterationSummary it;
+    it.iteration = iter;
+    it.cost = cost;
+    it.lambda = lm ? lambda : 0.0;
+    it.gradient_max_norm = n > 0 ? system.rhs().cwiseAbs().maxCoeff() : 0.0;
+    auto finish = [&](bool stop) {
+      const auto now = Clock::now();
+      it.iteration_time_s = Seconds(t_prev, now);
+      it.cumulative_time_s = Seconds(t_start, now);
+      t_prev = now;
+      summary.iterations.push_back(it);
+      if (options_.verbose) std::cout << OptimizerSummary::Line(it) << std::endl;
+      return stop;
+    };
+    if (it.gradient_max_norm <= options_.gradient_tolerance) {
+      summary.converged = true;
+      summary.termination = "gradient tolerance reached";
+      finish(true);
+      break;
+    }
+    // Damped system.
+    damped.assign(system.hessian_values().begin(), system.hessian_values().end());
+    if (lm) {
+      for (int k = 0; k < n; ++k) {
+        const double d = std::clamp(damped[diag_pos[k]], options_.min_diagonal,
+                                    options_.max_diagonal);
+        diag(k) = d;
+        damped[diag_pos[k]] += lambda * d;
+      }
+    }
+    const auto t_solve = Clock::now();
+    LinearSolverStatus status = solver->Factorize(damped.data());
+    if (status == LinearSolverStatus::kOk) status = solver->Solve(system.rhs().data(), dx.data());
+    it.linear_solver_time_s = Seconds(t_solve, Clock::now());
+    if (status != LinearSolverStatus::kOk || !dx.allFinite()) {
+      if (!lm) {
+        summary.termination = std::string("linear solver: ") + solver->message();
+        finish(true);
+        break;
+      }
+      lambda *= nu;
+      nu *= 2;
+      if (finish(lambda > options_.max_lambda)) {
+        summary.termination = "lambda exceeded max_lambda (linear solver failing)";
+        break;
+      }
+      continue;
+    }
+    it.step_norm = dx.norm();
+    double x_norm2 = 0;
+    for (Key key : system.keys()) x_norm2 += AmbientSquaredNorm(values->variable(key));
+    const double x_norm = std::sqrt(x_norm2);
+    if (it.step_norm <= options_.parameter_tolerance * (x_norm + options_.parameter_tolerance)) {
+      summary.converged = true;
+      summary.termination = "parameter tolerance reached";
+      finish(true);
+      break;
+    }
+    system.Retract(*values, dx, &candidate);
+    const double new_cost = system.Cost(candidate);
+    it.cost_change = cost - new_cost;
+    // Model decrease: b^T dx - 0.5 dx^T H dx = 0.5 (b^T dx + lambda dx^T D dx).
+    double model = system.rhs().dot(dx);
+    if (lm) model += lambda * dx.dot(diag.cwiseProduct(dx));
+    model *= 0.5;
+    it.gain_ratio = model > 0 ? it.cost_change / model : 0.0;
+    const bool function_converged =
+        std::isfinite(new_cost) &&
+        std::abs(it.cost_change) <= options_.function_tolerance * cost;
+    const bool accept = !lm || (std::isfinite(new_cost) && it.gain_ratio > options_.min_gain_ratio);
+    it.step_accepted = accept;
+    if (accept) {
+      std::swap(*values, candidate);
+      cost = system.Linearize(*values);
+      ++summary.num_linearizations;
+      if (lm) {
+        const double r = 2 * it.gain_ratio - 1;
+        lambda *= std::max(1.0 / 3.0, 1.0 - r * r * r);
+        lambda = std::max(lambda, options_.min_lambda);
+        nu = 2;
+      }
+      candidate = *values;
+    } else {
+      lambda *= nu;
+      nu *= 2;
+    }
+    if (function_converged) {
+      summary.converged = true;
+      summary.termination = "function tolerance reached";
+      finish(true);
+      break;
+    }
+    if (finish(lm && lambda > options_.max_lambda)) {
+      summary.termination = "lambda exceeded max_lambda";
+      break;
+    }
+  }
+  summary.final_cost = cost;
+  summary.total_time_s = Seconds(t_start, Clock::now());
+  return summary;
+}
+
+}  // namespace dvio
