@@ -1,0 +1,97 @@
+// RunOutputs: every file of the contract, flushed per frame, summary on normal and
+// abnormal ends.
+#include "benchmarks/harness/run_outputs.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "io/ground_truth.h"
+#include "tests/io/temp_files.h"
+
+namespace dvio {
+namespace {
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+RunInfo Info() {
+  RunInfo info;
+  info.command = "dvio test";
+  info.version = "0.1.0";
+  info.git_revision = "abc1234";
+  info.dataset = "/data/V1_01";
+  info.options["tracker"]["levels"] = 4;
+  info.options["imu"] = true;
+  return info;
+}
+
+TEST(RunOutputs, WritesTheWholeContract) {
+  testing::TempDir dir;
+  const std::string out = dir.Path("run/a");
+  {
+    RunOutputs outputs(out, Info());
+    const SE3 T(SO3::Exp(Eigen::Vector3d(0.1, 0.2, 0.3)), Eigen::Vector3d(1, 2, 3));
+    outputs.WriteFrame(1403715274302140000LL, T);
+    // Flushed per frame: readable while the run goes on.
+    EXPECT_EQ(ReadTrajectory(outputs.Path("trajectory.txt")).states.size(), 1u);
+    outputs.WriteFrame(1403715274352140000LL, T);
+    outputs.WriteKeyframe(1403715274302140000LL, T);
+    outputs.WriteTiming(1403715274302140000LL, 12.5, {{"track", 10.0}, {"map", 2.5}});
+    outputs.WriteTiming(1403715274352140000LL, 11.0, {{"track", 9.0}, {"map", 2.0}});
+    EXPECT_THROW(outputs.WriteTiming(1, 1.0, {{"other", 1.0}}), std::invalid_argument);
+    outputs.WriteMap({Eigen::Vector3d(1, 2, 3), Eigen::Vector3d(4, 5, 6)}, {10, 200});
+    outputs.SetCount("frames", 2);
+    outputs.AddCount("keyframes");
+    outputs.SetResult("ate_rmse_m", "0.1");
+    outputs.Finish("ok");
+  }
+  const Trajectory t = ReadTrajectory(out + "/trajectory.txt");
+  ASSERT_EQ(t.states.size(), 2u);
+  EXPECT_EQ(t.states[1].t_ns, 1403715274352140000LL);
+  EXPECT_EQ(ReadTrajectory(out + "/keyframes.txt").states.size(), 1u);
+  EXPECT_EQ(Slurp(out + "/timing.csv"), "t_ns,total_ms,track_ms,map_ms\n1403715274302140000,12.5,10,2.5\n"
+                                        "1403715274352140000,11,9,2\n");
+  const std::string ply = Slurp(out + "/map.ply");
+  EXPECT_NE(ply.find("element vertex 2"), std::string::npos);
+  EXPECT_NE(ply.find("4 5 6 200 200 200"), std::string::npos);
+  const YAML::Node summary = YAML::LoadFile(out + "/summary.yaml");
+  EXPECT_EQ(summary["exit_status"].as<std::string>(), "ok");
+  EXPECT_EQ(summary["git_revision"].as<std::string>(), "abc1234");
+  EXPECT_EQ(summary["version"].as<std::string>(), "0.1.0");
+  EXPECT_EQ(summary["counts"]["frames"].as<int>(), 2);
+  EXPECT_EQ(summary["counts"]["keyframes"].as<int>(), 1);
+  EXPECT_EQ(summary["counts"]["map_points"].as<int>(), 2);
+  EXPECT_EQ(summary["options"]["tracker"]["levels"].as<int>(), 4);
+  EXPECT_GE(summary["wall_time_s"].as<double>(), 0.0);
+  EXPECT_EQ(summary["results"]["ate_rmse_m"].as<std::string>(), "0.1");
+}
+
+TEST(RunOutputs, SummarySaysAbortedWhenUnwound) {
+  testing::TempDir dir;
+  try {
+    RunOutputs outputs(dir.Path("r"), Info());
+    EXPECT_EQ(YAML::LoadFile(dir.Path("r/summary.yaml"))["exit_status"].as<std::string>(), "running");
+    outputs.WriteFrame(1, SE3());
+    throw std::runtime_error("tracking exploded");
+  } catch (const std::runtime_error&) {
+  }
+  EXPECT_EQ(YAML::LoadFile(dir.Path("r/summary.yaml"))["exit_status"].as<std::string>(), "aborted");
+  EXPECT_EQ(ReadTrajectory(dir.Path("r/trajectory.txt")).states.size(), 1u);
+}
+
+TEST(RunOutputs, UnwritableFolderIsAClearError) {
+  testing::TempDir dir;
+  const std::string file = dir.Write("plainfile", "x");
+  EXPECT_THROW(RunOutputs(file + "/sub", Info()), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace dvio
