@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   // Each line registers one subcommand (app/<name>_command.cc). Keep them sorted.
   dvio::app::RegisterEvalCommand(app);
   dvio::app::RegisterPosegraphCommand(app);
+  dvio::app::RegisterSynthCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,99 @@
+// `dvio synth`: EuRoC-replay, a synthetic EuRoC ASL folder (cam0 20 Hz 752x480 with the
+// EuRoC optics, imu0 200 Hz with EuRoC noise, 200 Hz ground truth with velocity and
+// biases) rendered along a real ground-truth trajectory or the built-in flight
+// (synth/sequence.h). Prints a summary whose last line is `wrote: DIR/mav0`.
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "app/commands.h"
+#include "synth/sequence.h"
+
+namespace dvio::app {
+namespace {
+
+struct SynthArgs {
+  std::string trajectory;
+  double start_s = 0.0;
+  double duration_s = 0.0;
+  std::string scene;
+  uint64_t seed = 1;
+  std::string noise = "on";
+  std::string out;
+  std::string config;
+  bool depth = false;
+  int threads = 0;
+  int motion_blur = 0;
+};
+
+void RunSynth(const SynthArgs& a) {
+  synth::SequenceOptions options;
+  if (!a.config.empty()) synth::LoadSequenceOptions(a.config, &options);
+  if (!a.trajectory.empty()) options.trajectory_path = a.trajectory;
+  if (a.start_s != 0.0) options.start_s = a.start_s;
+  if (a.duration_s != 0.0) options.duration_s = a.duration_s;
+  if (!a.scene.empty()) {
+    options.scene.kind = synth::ParseSceneKind(a.scene);
+    options.scene_given = true;
+  }
+  options.seed = a.seed;
+  if (a.noise != "on" && a.noise != "off") {
+    throw std::invalid_argument("--noise must be on or off, not '" + a.noise + "'");
+  }
+  options.noise = a.noise == "on";
+  if (a.depth) options.write_depth = true;
+  if (a.threads > 0) options.num_threads = a.threads;
+  if (a.motion_blur > 0) options.motion_blur_samples = a.motion_blur;
+
+  std::printf("synth: trajectory %s, start %.3f s, duration %s, seed %llu, noise %s\n",
+              options.trajectory_path.empty() ? "(built-in flight)" : options.trajectory_path.c_str(),
+              options.start_s,
+              options.duration_s > 0 ? (std::to_string(options.duration_s) + " s").c_str() : "(default)",
+              static_cast<unsigned long long>(options.seed), options.noise ? "on" : "off");
+  std::fflush(stdout);
+  int last_percent = -1;
+  const synth::SequenceReport report =
+      synth::GenerateSequence(options, a.out, [&last_percent](int done, int total) {
+        // Called from the render threads; a 10% progress line to stderr.
+        const int percent = 100 * done / total;
+        if (percent / 10 != last_percent / 10) {
+          last_percent = percent;
+          std::fprintf(stderr, "\rsynth: rendering %3d%% (%d/%d frames)", percent, done, total);
+          if (done == total) std::fprintf(stderr, "\n");
+        }
+      });
+  std::printf("scene: %s\n", report.scene.c_str());
+  std::printf("duration_s: %.3f\n", report.duration_s);
+  std::printf("frames: %d\n", report.num_frames);
+  std::printf("imu_samples: %d\n", report.num_imu);
+  std::printf("spline_fit_position_rms_m: %.3g\n", report.fit.position_rms_m);
+  std::printf("spline_fit_rotation_rms_rad: %.3g\n", report.fit.rotation_rms_rad);
+  std::printf("render_s: %.2f\n", report.render_seconds);
+  std::printf("render_fps: %.2f\n", report.num_frames / report.render_seconds);
+  std::printf("wrote: %s\n", report.mav0_path.c_str());
+}
+
+}  // namespace
+
+void RegisterSynthCommand(CLI::App& app) {
+  auto args = std::make_shared<SynthArgs>();
+  auto* cmd = app.add_subcommand(
+      "synth", "Render a synthetic EuRoC ASL sequence (EuRoC-replay) along a ground truth");
+  cmd->add_option("--trajectory", args->trajectory,
+                  "ground truth to replay (TUM txt or ASL csv); default: a built-in 10 s flight");
+  cmd->add_option("--start", args->start_s, "segment start after the first pose [s] (default 0)");
+  cmd->add_option("--duration", args->duration_s,
+                  "segment length [s] (default: to the end; 10 s for the built-in flight)");
+  cmd->add_option("--scene", args->scene, "room or hall (default: hall for MH_*, else room)");
+  cmd->add_option("--seed", args->seed, "noise seed (default 1)");
+  cmd->add_option("--noise", args->noise, "on (EuRoC IMU + sensor noise, default) or off (exact)");
+  cmd->add_option("--out", args->out, "output folder; DIR/mav0 is written")->required();
+  cmd->add_option("--config", args->config, "options YAML (see DIR/mav0/synth_options.yaml)");
+  cmd->add_flag("--depth", args->depth, "also write depth0/data/*.png (16-bit, mm)");
+  cmd->add_option("--threads", args->threads, "render threads (default: all cores)");
+  cmd->add_option("--motion-blur", args->motion_blur, "sub-poses over the 5 ms exposure (default 1: off)");
+  cmd->callback([args] { RunSynth(*args); });
+}
+
+}  // namespace dvio::app

@@ -1,0 +1,491 @@
+// EuRoC-replay sequence writer: see sequence.h.
+#include "synth/sequence.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+#include <type_traits>
+
+#include "io/ground_truth.h"
+#include "io/imu_data.h"
+#include "synth/random.h"
+
+namespace dvio::synth {
+namespace fs = std::filesystem;
+namespace {
+
+// EuRoC's V1_01 first cam0 timestamp: the built-in flight starts there so names look real.
+constexpr int64_t kFlightT0Ns = 1'403'715'273'262'142'976;
+
+// ---- options <-> YAML --------------------------------------------------------------------
+// One table of (key, getter/setter) per struct keeps load and save in sync.
+template <typename T>
+void Get(const YAML::Node& node, const char* key, T* value, std::vector<std::string>* seen) {
+  seen->push_back(key);
+  if (node[key]) *value = node[key].as<T>();
+}
+
+void CheckKeys(const YAML::Node& node, const std::vector<std::string>& seen,
+               const std::string& where) {
+  for (const auto& entry : node) {
+    const std::string key = entry.first.as<std::string>();
+    if (std::find(seen.begin(), seen.end(), key) == seen.end()) {
+      throw std::runtime_error(where + ": unknown option '" + key + "' (line " +
+                               std::to_string(entry.first.Mark().line + 1) + ")");
+    }
+  }
+}
+
+template <typename Visitor>
+void VisitImu(ImuSimOptions& o, Visitor&& v) {
+  v("rate_hz", o.rate_hz);
+  v("gravity_m_s2", o.gravity_m_s2);
+  v("gyro_noise_density", o.gyro_noise_density);
+  v("gyro_random_walk", o.gyro_random_walk);
+  v("accel_noise_density", o.accel_noise_density);
+  v("accel_random_walk", o.accel_random_walk);
+}
+template <typename Visitor>
+void VisitRender(RenderOptions& o, Visitor&& v) {
+  v("edge_supersampling", o.edge_supersampling);
+  v("max_anisotropy", o.max_anisotropy);
+  v("optical_blur_sigma_px", o.optical_blur_sigma_px);
+  v("vignetting", o.vignetting);
+  v("brightness", o.brightness);
+  v("read_noise", o.read_noise);
+  v("shot_noise_gain", o.shot_noise_gain);
+}
+template <typename Visitor>
+void VisitScene(SceneOptions& o, Visitor&& v) {
+  v("texture_dir", o.texture_dir);
+  v("procedural_textures_only", o.procedural_textures_only);
+  v("layout_seed", o.layout_seed);
+  v("path_clearance_m", o.path_clearance_m);
+}
+template <typename Visitor>
+void VisitFit(SplineFitOptions& o, Visitor&& v) {
+  v("knot_spacing_s", o.knot_spacing_s);
+  v("max_gap_s", o.max_gap_s);
+  v("min_poses", o.min_poses);
+  v("jerk_weight", o.jerk_weight);
+}
+template <typename Visitor>
+void VisitFlight(ProceduralFlightOptions& o, Visitor&& v) {
+  v("takeoff_s", o.takeoff_s);
+  v("hover_s", o.hover_s);
+  v("loop_period_s", o.loop_period_s);
+  v("loop_radius_x_m", o.loop_radius_x_m);
+  v("loop_radius_y_m", o.loop_radius_y_m);
+  v("cruise_height_m", o.cruise_height_m);
+  v("yaw_rate_rad_s", o.yaw_rate_rad_s);
+  v("yaw_wobble_rad", o.yaw_wobble_rad);
+  v("camera_tilt_rad", o.camera_tilt_rad);
+}
+template <typename Visitor>
+void VisitTop(SequenceOptions& o, Visitor&& v) {
+  v("trajectory_path", o.trajectory_path);
+  v("start_s", o.start_s);
+  v("duration_s", o.duration_s);
+  v("seed", o.seed);
+  v("noise", o.noise);
+  v("camera_rate_hz", o.camera_rate_hz);
+  v("exposure_variation", o.exposure_variation);
+  v("exposure_period_s", o.exposure_period_s);
+  v("exposure_time_s", o.exposure_time_s);
+  v("motion_blur_samples", o.motion_blur_samples);
+  v("write_depth", o.write_depth);
+  v("num_threads", o.num_threads);
+}
+
+std::string Vec3(const Eigen::Vector3d& v) {
+  std::ostringstream out;
+  out << std::setprecision(17) << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
+  return out.str();
+}
+
+// ---- writers -------------------------------------------------------------------------------
+void WriteText(const fs::path& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  out.close();
+  if (!out) throw std::runtime_error("cannot write " + path.string());
+}
+
+std::string MatrixRows(const SE3& T) {
+  const Eigen::Matrix4d M = T.matrix();
+  std::ostringstream out;
+  out << std::setprecision(12);
+  out << "  data: [";
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) {
+      out << M(r, c) << (r == 3 && c == 3 ? "]\n" : ", ");
+    }
+    if (r < 3) out << "\n         ";
+  }
+  return out.str();
+}
+
+std::string CameraYaml(const CameraModel& camera, const SE3& T_b_c, double rate_hz) {
+  const std::vector<double> p = camera.Parameters();
+  std::ostringstream out;
+  out << std::setprecision(12);
+  out << "%YAML:1.0\n# General sensor definitions.\nsensor_type: camera\n"
+         "comment: dvio synthetic cam0 (EuRoC-replay; EuRoC VI-Sensor cam0 optics)\n\n"
+         "# Sensor extrinsics wrt. the body-frame.\nT_BS:\n  cols: 4\n  rows: 4\n"
+      << MatrixRows(T_b_c) << "\n# Camera specific definitions.\nrate_hz: " << rate_hz
+      << "\nresolution: [" << camera.width() << ", " << camera.height() << "]\n"
+      << "camera_model: pinhole\nintrinsics: [" << p[0] << ", " << p[1] << ", " << p[2] << ", "
+      << p[3] << "] #fu, fv, cu, cv\ndistortion_model: radial-tangential\n"
+      << "distortion_coefficients: [" << p[4] << ", " << p[5] << ", " << p[6] << ", " << p[7]
+      << "]\n";
+  return out.str();
+}
+
+std::string ImuYaml(const ImuSimOptions& imu) {
+  std::ostringstream out;
+  out << std::setprecision(12);
+  out << "%YAML:1.0\nsensor_type: imu\ncomment: dvio synthetic imu0 (EuRoC-replay; ADIS16448 "
+         "noise model)\n\n# Sensor extrinsics wrt. the body-frame.\nT_BS:\n  cols: 4\n  rows: 4\n"
+      << MatrixRows(SE3()) << "rate_hz: " << imu.rate_hz
+      << "\n\n# inertial sensor noise model parameters (static)\n"
+      << "gyroscope_noise_density: " << imu.gyro_noise_density << "     # [ rad / s / sqrt(Hz) ]\n"
+      << "gyroscope_random_walk: " << imu.gyro_random_walk << "       # [ rad / s^2 / sqrt(Hz) ]\n"
+      << "accelerometer_noise_density: " << imu.accel_noise_density << "  # [ m / s^2 / sqrt(Hz) ]\n"
+      << "accelerometer_random_walk: " << imu.accel_random_walk << "    # [ m / s^3 / sqrt(Hz) ]\n";
+  return out.str();
+}
+
+// Removes the partial folder unless released (so an error never leaves one behind).
+class PartialFolder {
+ public:
+  explicit PartialFolder(fs::path path) : path_(std::move(path)) {}
+  ~PartialFolder() {
+    if (!released_) {
+      std::error_code ec;
+      fs::remove_all(path_, ec);
+    }
+  }
+  void Release() { released_ = true; }
+
+ private:
+  fs::path path_;
+  bool released_ = false;
+};
+
+}  // namespace
+
+void LoadSequenceOptions(const std::string& path, SequenceOptions* options) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(path + ": " + e.what());
+  }
+  try {
+    std::vector<std::string> seen;
+    auto top = [&](const char* key, auto& value) { Get(root, key, &value, &seen); };
+    VisitTop(*options, top);
+    auto nested = [&](const char* name, auto&& visit) {
+      seen.push_back(name);
+      if (!root[name]) return;
+      const YAML::Node node = root[name];
+      std::vector<std::string> inner;
+      visit([&](const char* key, auto& value) { Get(node, key, &value, &inner); });
+      CheckKeys(node, inner, path + ": " + name);
+    };
+    nested("imu", [&](auto&& v) { VisitImu(options->imu, v); });
+    nested("render", [&](auto&& v) { VisitRender(options->render, v); });
+    nested("scene", [&](auto&& v) { VisitScene(options->scene, v); });
+    nested("fit", [&](auto&& v) { VisitFit(options->fit, v); });
+    nested("flight", [&](auto&& v) { VisitFlight(options->flight, v); });
+    seen.push_back("scene_kind");
+    if (root["scene_kind"]) {
+      options->scene.kind = ParseSceneKind(root["scene_kind"].as<std::string>());
+      options->scene_given = true;
+    }
+    CheckKeys(root, seen, path);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+}
+
+std::string SequenceOptionsYaml(const SequenceOptions& options) {
+  SequenceOptions o = options;
+  std::ostringstream out;
+  out << std::setprecision(17) << std::boolalpha;
+  auto line = [&](const std::string& indent) {
+    return [&out, indent](const char* key, const auto& value) {
+      if constexpr (std::is_same_v<std::decay_t<decltype(value)>, std::string>) {
+        out << indent << key << ": \"" << value << "\"\n";
+      } else {
+        out << indent << key << ": " << value << "\n";
+      }
+    };
+  };
+  out << "# dvio synth options (load with --config)\n";
+  VisitTop(o, line(""));
+  out << "scene_kind: " << SceneKindName(o.scene.kind) << "\n";
+  out << "imu:\n";
+  VisitImu(o.imu, line("  "));
+  out << "  # initial biases (noise on): gyro " << Vec3(o.imu.initial_gyro_bias) << " rad/s, accel "
+      << Vec3(o.imu.initial_accel_bias) << " m/s^2\n";
+  out << "render:\n";
+  VisitRender(o.render, line("  "));
+  out << "scene:\n";
+  VisitScene(o.scene, line("  "));
+  out << "fit:\n";
+  VisitFit(o.fit, line("  "));
+  out << "flight:\n";
+  VisitFlight(o.flight, line("  "));
+  return out.str();
+}
+
+SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::string& out_dir,
+                                const std::function<void(int, int)>& progress) {
+  SequenceOptions options = options_in;
+  if (!(options.camera_rate_hz > 0.0) || !(options.imu.rate_hz > 0.0)) {
+    throw std::runtime_error("camera_rate_hz and imu.rate_hz must be > 0");
+  }
+  const double ratio = options.imu.rate_hz / options.camera_rate_hz;
+  if (std::abs(ratio - std::round(ratio)) > 1e-9) {
+    throw std::runtime_error("camera_rate_hz must divide imu.rate_hz");
+  }
+  if (options.start_s < 0.0 || options.duration_s < 0.0) {
+    throw std::runtime_error("--start and --duration must be >= 0");
+  }
+  if (options.motion_blur_samples < 1) throw std::runtime_error("motion_blur_samples must be >= 1");
+
+  // Output folder first: fail before any work if it cannot be written.
+  const fs::path root(out_dir);
+  const fs::path final_dir = root / "mav0";
+  const fs::path partial = root / "mav0.partial";
+  std::error_code ec;
+  fs::create_directories(root, ec);
+  if (ec || !fs::is_directory(root)) {
+    throw std::runtime_error("cannot create output folder '" + out_dir + "': " + ec.message());
+  }
+  if (fs::exists(final_dir)) {
+    throw std::runtime_error("'" + final_dir.string() +
+                             "' already exists; remove it or choose another --out");
+  }
+
+  // Trajectory.
+  std::unique_ptr<SplineTrajectory> trajectory;
+  if (options.trajectory_path.empty()) {
+    const double duration = options.duration_s > 0.0 ? options.duration_s : 10.0;
+    trajectory = std::make_unique<SplineTrajectory>(MakeProceduralFlight(
+        options.flight, kFlightT0Ns + static_cast<int64_t>(std::llround(options.start_s * 1e9)),
+        duration, options.fit));
+  } else {
+    Trajectory gt;
+    try {
+      gt = ReadTrajectory(options.trajectory_path);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(std::string("reading trajectory: ") + e.what());
+    }
+    std::vector<PoseSample> poses;
+    for (const auto& s : gt.states) poses.push_back({s.t_ns, s.T_w_b});
+    if (poses.size() < static_cast<size_t>(std::max(2, options.fit.min_poses))) {
+      throw std::runtime_error(options.trajectory_path + ": only " + std::to_string(poses.size()) +
+                               " poses; need at least " + std::to_string(options.fit.min_poses));
+    }
+    // Whole microseconds from the first pose keep the names tidy.
+    const int64_t begin = poses.front().t_ns + std::llround(options.start_s * 1e6) * 1000;
+    if (begin >= poses.back().t_ns) {
+      throw std::runtime_error(options.trajectory_path + ": --start " +
+                               std::to_string(options.start_s) + " s is outside the trajectory (" +
+                               std::to_string((poses.back().t_ns - poses.front().t_ns) * 1e-9) +
+                               " s long)");
+    }
+    const int64_t end = options.duration_s > 0.0
+                            ? begin + std::llround(options.duration_s * 1e6) * 1000
+                            : poses.back().t_ns;
+    if (!options.scene_given) {
+      const std::string name = fs::path(options.trajectory_path).filename().string();
+      options.scene.kind = name.rfind("MH", 0) == 0 ? SceneKind::kHall : SceneKind::kRoom;
+    }
+    trajectory = std::make_unique<SplineTrajectory>(
+        SplineTrajectory::Fit(poses, begin, end, options.fit, options.trajectory_path));
+    if (gt.HasVelocityAndBiases() && options.noise) {
+      // Start from the ground truth's own bias estimate at the segment start.
+      const auto it = std::lower_bound(gt.states.begin(), gt.states.end(), begin,
+                                       [](const auto& s, int64_t t) { return s.t_ns < t; });
+      if (it != gt.states.end()) {
+        options.imu.initial_gyro_bias = *it->gyro_bias_rad_s;
+        options.imu.initial_accel_bias = *it->accel_bias_m_s2;
+      }
+    }
+  }
+  options.imu.noise = options.noise;
+  options.imu.seed = options.seed;
+
+  // IMU and ground truth at the IMU rate.
+  const std::vector<SimulatedImuSample> imu = SimulateImu(*trajectory, options.imu);
+  const int imu_per_frame = static_cast<int>(std::lround(ratio));
+  const SE3 T_b_c = EuRoCCam0ToBody();
+
+  // Scene, with clutter kept clear of the camera path; the path must stay in the scene.
+  std::vector<Eigen::Vector3d> path;
+  for (size_t k = 0; k < imu.size(); k += 4) {
+    path.push_back((trajectory->Evaluate(imu[k].t_ns).T_w_b * T_b_c).translation());
+  }
+  auto scene = std::make_shared<Scene>(MakeScene(options.scene, path));
+  for (size_t k = 0; k < imu.size(); k += 4) {
+    if (!scene->IsFree(path[k / 4], 0.05)) {
+      throw std::runtime_error("trajectory leaves the " + SceneKindName(options.scene.kind) +
+                               " scene at t = " + std::to_string(imu[k].t_ns) + " ns (" +
+                               std::to_string((imu[k].t_ns - imu.front().t_ns) * 1e-9) +
+                               " s into the segment); try --scene hall");
+    }
+  }
+
+  fs::remove_all(partial, ec);
+  PartialFolder guard(partial);
+  for (const char* sub : {"cam0/data", "imu0", "state_groundtruth_estimate0"}) {
+    fs::create_directories(partial / sub, ec);
+    if (ec) throw std::runtime_error("cannot create '" + (partial / sub).string() + "': " + ec.message());
+  }
+  if (options.write_depth) fs::create_directories(partial / "depth0/data");
+
+  std::vector<ImuSample> imu_rows;
+  std::vector<TrajectoryState> gt_rows;
+  for (const SimulatedImuSample& s : imu) {
+    imu_rows.push_back({s.t_ns, s.gyro_rad_s, s.accel_m_s2});
+    const KinematicState k = trajectory->Evaluate(s.t_ns);
+    TrajectoryState row;
+    row.t_ns = s.t_ns;
+    row.T_w_b = k.T_w_b;
+    row.v_w_b = k.v_w;
+    row.gyro_bias_rad_s = s.gyro_bias;
+    row.accel_bias_m_s2 = s.accel_bias;
+    gt_rows.push_back(row);
+  }
+  WriteImuCsv((partial / "imu0/data.csv").string(), imu_rows);
+  WriteAslGroundTruth((partial / "state_groundtruth_estimate0/data.csv").string(), gt_rows);
+
+  // Frames: times of every imu_per_frame-th IMU sample; exposure gain drifts smoothly.
+  std::vector<int64_t> frame_times;
+  // Frames in [begin, end): a 10 s segment has 200 frames and IMU up to its end.
+  for (size_t k = 0; k < imu.size(); k += imu_per_frame) {
+    if (imu[k].t_ns < trajectory->end_ns() || frame_times.empty()) frame_times.push_back(imu[k].t_ns);
+  }
+  const double phase = 2.0 * M_PI * Uniform(options.seed, 0x5000, 0);
+  std::vector<double> gains(frame_times.size());
+  for (size_t j = 0; j < frame_times.size(); ++j) {
+    const double t = (frame_times[j] - frame_times.front()) * 1e-9;
+    gains[j] = 1.0 + options.exposure_variation *
+                         std::sin(2.0 * M_PI * t / options.exposure_period_s + phase);
+  }
+
+  auto camera = MakeEuRoCCam0();
+  RenderOptions render = options.render;
+  render.num_threads = 1;  // parallel over frames instead
+  const Renderer renderer(*camera, scene, render);
+  const int threads = options.num_threads > 0
+                          ? options.num_threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  std::atomic<int> next{0}, done{0};
+  std::mutex error_mutex;
+  std::string error;
+  const auto start_time = std::chrono::steady_clock::now();
+  auto worker = [&]() {
+    for (;;) {
+      const int j = next.fetch_add(1);
+      if (j >= static_cast<int>(frame_times.size())) return;
+      try {
+        const int64_t t = frame_times[j];
+        FrameSettings settings;
+        settings.exposure_gain = gains[j];
+        settings.sensor_noise = options.noise;
+        settings.seed = options.seed;
+        settings.frame_index = static_cast<uint64_t>(j);
+        settings.want_depth = options.write_depth;
+        if (options.motion_blur_samples > 1) {
+          const int n = options.motion_blur_samples;
+          for (int k = 0; k < n; ++k) {
+            const double offset = ((k + 0.5) / n - 0.5) * options.exposure_time_s;
+            const int64_t tk = std::clamp(t + static_cast<int64_t>(std::llround(offset * 1e9)),
+                                          trajectory->begin_ns(), trajectory->end_ns());
+            settings.T_w_c_exposure.push_back(trajectory->Evaluate(tk).T_w_b * T_b_c);
+          }
+        }
+        const RenderedFrame frame = renderer.Render(trajectory->Evaluate(t).T_w_b * T_b_c, settings);
+        const std::string name = std::to_string(t) + ".png";
+        if (!cv::imwrite((partial / "cam0/data" / name).string(), frame.image)) {
+          throw std::runtime_error("cannot write " + (partial / "cam0/data" / name).string());
+        }
+        if (options.write_depth) {
+          cv::Mat depth_mm;
+          frame.depth.convertTo(depth_mm, CV_16U, 1000.0);
+          cv::imwrite((partial / "depth0/data" / name).string(), depth_mm);
+        }
+        const int finished = ++done;
+        if (progress) progress(finished, static_cast<int>(frame_times.size()));
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (error.empty()) error = e.what();
+        next = static_cast<int>(frame_times.size());
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int k = 0; k < threads; ++k) pool.emplace_back(worker);
+  for (std::thread& thread : pool) thread.join();
+  if (!error.empty()) throw std::runtime_error(error);
+  const double render_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+
+  std::ostringstream cam_csv, exposure_csv;
+  cam_csv << "#timestamp [ns],filename\n";
+  exposure_csv << std::setprecision(10) << "#timestamp [ns],exposure_gain\n";
+  for (size_t j = 0; j < frame_times.size(); ++j) {
+    cam_csv << frame_times[j] << "," << frame_times[j] << ".png\n";
+    exposure_csv << frame_times[j] << "," << gains[j] << "\n";
+  }
+  WriteText(partial / "cam0/data.csv", cam_csv.str());
+  WriteText(partial / "cam0/exposure.csv", exposure_csv.str());
+  WriteText(partial / "cam0/sensor.yaml", CameraYaml(*camera, T_b_c, options.camera_rate_hz));
+  WriteText(partial / "imu0/sensor.yaml", ImuYaml(options.imu));
+  WriteText(partial / "body.yaml", "%YAML:1.0\ncomment: dvio synthetic MAV (EuRoC-replay)\n");
+  {
+    // Vignetting map as rendered (V = 1 at the centre), 16-bit.
+    cv::Mat vignette;
+    renderer.vignette().convertTo(vignette, CV_16U, 65535.0);
+    cv::imwrite((partial / "cam0/vignette.png").string(), vignette);
+  }
+  std::ostringstream provenance;
+  provenance << SequenceOptionsYaml(options) << "# textures:";
+  for (const std::string& name : scene->TextureNames()) provenance << " " << name;
+  const SplineFitReport& fit = trajectory->fit_report();
+  provenance << "\n# spline fit to the input: " << fit.num_poses << " poses, position rms "
+             << fit.position_rms_m << " m (max " << fit.position_max_m << "), rotation rms "
+             << fit.rotation_rms_rad << " rad (max " << fit.rotation_max_rad << ")\n";
+  WriteText(partial / "synth_options.yaml", provenance.str());
+
+  fs::rename(partial, final_dir, ec);
+  if (ec) throw std::runtime_error("cannot rename '" + partial.string() + "' to '" + final_dir.string() + "': " + ec.message());
+  guard.Release();
+
+  SequenceReport report;
+  report.num_frames = static_cast<int>(frame_times.size());
+  report.num_imu = static_cast<int>(imu.size());
+  report.duration_s = trajectory->duration_s();
+  report.render_seconds = render_seconds;
+  report.fit = fit;
+  report.scene = SceneKindName(options.scene.kind);
+  report.mav0_path = final_dir.string();
+  return report;
+}
+
+}  // namespace dvio::synth

@@ -1,0 +1,74 @@
+// EuRoC-replay: a complete synthetic EuRoC ASL folder (Burri et al., IJRR 2016, sec. 3)
+// from a trajectory (a real ground truth, spline-fitted, or the built-in flight), the
+// analytic IMU with the Kalibr noise model, and the ray-traced scene:
+//
+//   DIR/mav0/cam0/data/<t_ns>.png      752 x 480, 8-bit, 20 Hz, EuRoC cam0 optics
+//   DIR/mav0/cam0/data.csv, sensor.yaml (EuRoC intrinsics, radtan, T_BS)
+//   DIR/mav0/cam0/exposure.csv          per-frame exposure gain (synthetic extra)
+//   DIR/mav0/cam0/vignette.png          16-bit vignetting map, 65535 = 1 (TUM-mono style)
+//   DIR/mav0/imu0/data.csv, sensor.yaml 200 Hz
+//   DIR/mav0/state_groundtruth_estimate0/data.csv  200 Hz pose, velocity, biases
+//   DIR/mav0/depth0/data/<t_ns>.png     optional 16-bit depth [mm] (camera z)
+//   DIR/mav0/body.yaml, DIR/mav0/synth_options.yaml (everything that produced the folder)
+//
+// The folder is assembled as DIR/mav0.partial and renamed to DIR/mav0 only when complete;
+// on any error the partial folder is removed, so a DIR/mav0 is always whole.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "synth/imu_simulator.h"
+#include "synth/renderer.h"
+#include "synth/scene.h"
+#include "synth/trajectory.h"
+
+namespace dvio::synth {
+
+struct SequenceOptions {
+  std::string trajectory_path;   // ground truth (TUM or ASL); empty: built-in flight
+  double start_s = 0.0;          // segment start after the first ground-truth pose [s]
+  double duration_s = 0.0;       // segment length [s]; 0: to the end (10 s for the flight)
+  bool scene_given = false;      // false: hall for MH_* trajectories, room otherwise
+  uint64_t seed = 1;             // IMU noise, sensor noise, exposure phase
+  bool noise = true;             // false: exact IMU (zero biases) and noise-free images
+  double camera_rate_hz = 20.0;  // [Hz]; must divide the IMU rate
+  double exposure_variation = 0.12;  // relative amplitude of the auto-exposure drift
+  double exposure_period_s = 7.0;    // period of the exposure drift [s]
+  double exposure_time_s = 0.005;    // exposure window for motion blur [s]
+  int motion_blur_samples = 1;       // sub-poses over the exposure (1 = no blur)
+  bool write_depth = false;          // write depth0/
+  int num_threads = 0;               // frame-parallel rendering; 0 = all cores
+  ImuSimOptions imu;
+  RenderOptions render;
+  SceneOptions scene;
+  SplineFitOptions fit;
+  ProceduralFlightOptions flight;
+};
+
+// Loads options from a YAML file (keys as the field names; nested maps imu, render,
+// scene, fit, flight); unknown keys are an error naming the file. Missing keys keep
+// their defaults.
+void LoadSequenceOptions(const std::string& path, SequenceOptions* options);
+// The options as YAML text (written as synth_options.yaml).
+std::string SequenceOptionsYaml(const SequenceOptions& options);
+
+struct SequenceReport {
+  int num_frames = 0;
+  int num_imu = 0;
+  double duration_s = 0.0;
+  double render_seconds = 0.0;   // wall time of rendering + PNG writing
+  SplineFitReport fit;
+  std::string scene;
+  std::string mav0_path;
+};
+
+// Writes DIR/mav0. Throws std::runtime_error (naming the file, line, time or option at
+// fault) on bad input: unreadable or malformed trajectory, gaps, too few poses, a start
+// outside the trajectory, a trajectory leaving the scene, an existing DIR/mav0, or an
+// unwritable DIR. `progress(done, total)` is called after each frame (any thread order).
+SequenceReport GenerateSequence(const SequenceOptions& options, const std::string& out_dir,
+                                const std::function<void(int, int)>& progress = {});
+
+}  // namespace dvio::synth
