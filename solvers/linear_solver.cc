@@ -4,6 +4,7 @@
 #include <cholmod.h>
 
 #include <Eigen/Cholesky>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -54,10 +55,10 @@ LinearSolverStatus DenseLdltSolver::Factorize(const double* values) {
     message_ = "Eigen LDLT failed";
     return LinearSolverStatus::kFailed;
   }
+  // Positive pivots (scale-free: NIST problems have parameters 1e-9 next to 1e3).
   const Eigen::VectorXd d = impl_->ldlt.vectorD();
-  const double scale = d.cwiseAbs().maxCoeff();
   for (int i = 0; i < d.size(); ++i) {
-    if (!(d(i) > 1e-14 * scale)) {
+    if (!(d(i) > 0.0) || !std::isfinite(d(i))) {
       message_ = "LDLT pivot " + std::to_string(i) + " is " + std::to_string(d(i));
       return LinearSolverStatus::kNotPositiveDefinite;
     }
