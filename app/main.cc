@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
                                         dvio::app::GitRevision() + ")");
   // Each line registers one subcommand (app/<name>_command.cc). Keep them sorted.
   dvio::app::RegisterEvalCommand(app);
+  dvio::app::RegisterImuCommand(app);
   dvio::app::RegisterNistCommand(app);
   dvio::app::RegisterPosegraphCommand(app);
   dvio::app::RegisterSynthCommand(app);

@@ -19,6 +19,7 @@ ImuFactor::ImuFactor(Key pose_i, Key vel_i, Key pose_j, Key vel_j, Key bias_i, I
     : SizedFactor({pose_i, vel_i, pose_j, vel_j, bias_i}, NoiseModel::FromCovariance(pim.covariance()),
                   kernel),
       pim_(std::move(pim)),
+      d_R_d_bg_(pim_.d_R_d_bg()),
       kernel_(std::move(kernel)) {}
 
 ImuFactor::Residual ImuFactor::Evaluate(const SE3& T_w_i, const Eigen::Vector3d& v_i, const SE3& T_w_j,
@@ -37,7 +38,7 @@ ImuFactor::Residual ImuFactor::Evaluate(const SE3& T_w_i, const Eigen::Vector3d&
   const Eigen::Vector3d dba = bias_i.accel - pim_.bias_lin().accel;
 
   // Eq. 44: first-order bias correction.
-  const Eigen::Vector3d phi_b = pim_.d_R_d_bg() * dbg;
+  const Eigen::Vector3d phi_b = d_R_d_bg_ * dbg;
   Eigen::Matrix3d Exp_b, Jr_b;
   ExpAndRightJacobian(phi_b, &Exp_b, &Jr_b);
   const Eigen::Matrix3d dR_c = pim_.delta_R_matrix() * Exp_b;
@@ -86,7 +87,7 @@ ImuFactor::Residual ImuFactor::Evaluate(const SE3& T_w_i, const Eigen::Vector3d&
     // (Forster eq. 80).
     auto& J = *d_res_d_bias_i;
     J.setZero();
-    J.block<3, 3>(0, 0) = -Jr_inv * E.transpose() * Jr_b * pim_.d_R_d_bg();
+    J.block<3, 3>(0, 0) = -Jr_inv * E.transpose() * Jr_b * d_R_d_bg_;
     J.block<3, 3>(3, 0) = -pim_.d_v_d_bg();
     J.block<3, 3>(3, 3) = -pim_.d_v_d_ba();
     J.block<3, 3>(6, 0) = -pim_.d_p_d_bg();

@@ -52,6 +52,7 @@ class ImuFactor final : public SizedFactor<9, SE3, Eigen::Vector3d, SE3, Eigen::
 
  private:
   ImuPreintegration pim_;
+  Eigen::Matrix3d d_R_d_bg_;  // cached pim_.d_R_d_bg()
   std::shared_ptr<const RobustKernel> kernel_;
 };
 

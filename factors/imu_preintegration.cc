@@ -46,12 +46,13 @@ ImuPreintegration::ImuPreintegration(const ImuParams& params, const ImuBias& bia
   params_.Validate();
 }
 
-void ImuPreintegration::CheckSample(const ImuSample& s, const std::string& source, long index) const {
+void ImuPreintegration::CheckSample(const ImuSample& s, const int64_t* prev_t_ns, const std::string& source,
+                                    long index) const {
   if (!s.gyro_rad_s.allFinite() || !s.accel_m_s2.allFinite()) {
     throw std::invalid_argument(Where(source, index, s.t_ns) + ": non-finite (NaN/inf) IMU value");
   }
-  if (!knots_.empty()) {
-    const int64_t prev = knots_.back().t_ns;
+  if (prev_t_ns != nullptr) {
+    const int64_t prev = *prev_t_ns;
     if (s.t_ns <= prev) {
       throw std::invalid_argument(Where(source, index, s.t_ns) + ": timestamp " +
                                   (s.t_ns == prev ? "duplicates" : "is before") +
@@ -67,7 +68,8 @@ void ImuPreintegration::CheckSample(const ImuSample& s, const std::string& sourc
 }
 
 void ImuPreintegration::AddMeasurement(const ImuSample& sample) {
-  CheckSample(sample, "IMU measurement", static_cast<long>(knots_.size()));
+  CheckSample(sample, knots_.empty() ? nullptr : &knots_.back().t_ns, "IMU measurement",
+              static_cast<long>(knots_.size()));
   knots_.push_back({sample.t_ns, sample.gyro_rad_s, sample.accel_m_s2});
   if (knots_.size() == 1) {
     t_i_ns_ = t_j_ns_ = sample.t_ns;
@@ -102,13 +104,7 @@ ImuPreintegration ImuPreintegration::Integrate(const ImuParams& params, const Im
 
   ImuPreintegration pim(params, bias_lin);
   // Validate the used range first (so no partial integral is ever returned).
-  {
-    ImuPreintegration checker(params, bias_lin);
-    for (long k = lo; k <= hi; ++k) {
-      checker.CheckSample(samples[k], source, k);
-      checker.knots_.push_back({samples[k].t_ns, samples[k].gyro_rad_s, samples[k].accel_m_s2});
-    }
-  }
+  for (long k = lo; k <= hi; ++k) pim.CheckSample(samples[k], k > lo ? &samples[k - 1].t_ns : nullptr, source, k);
   auto interpolate = [&](long k, int64_t t) -> Knot {
     const ImuSample& s0 = samples[k];
     if (s0.t_ns == t) return {t, s0.gyro_rad_s, s0.accel_m_s2};
@@ -121,7 +117,7 @@ ImuPreintegration ImuPreintegration::Integrate(const ImuParams& params, const Im
   for (long k = lo + 1; k < hi; ++k) {
     pim.knots_.push_back({samples[k].t_ns, samples[k].gyro_rad_s, samples[k].accel_m_s2});
   }
-  pim.knots_.push_back(interpolate(hi - 1 >= lo ? (samples[hi].t_ns == t_j_ns ? hi : hi - 1) : hi, t_j_ns));
+  pim.knots_.push_back(interpolate(samples[hi].t_ns == t_j_ns ? hi : hi - 1, t_j_ns));
   pim.ResetIntegration();
   for (size_t m = 1; m < pim.knots_.size(); ++m) pim.Step(pim.knots_[m - 1], pim.knots_[m]);
   return pim;
@@ -133,8 +129,8 @@ void ImuPreintegration::ResetIntegration() {
   dR_.setIdentity();
   dv_.setZero();
   dp_.setZero();
-  cov_.setZero();
-  dR_dbg_.setZero();
+  cov_left_.setZero();
+  dRl_dbg_.setZero();
   dv_dbg_.setZero();
   dv_dba_.setZero();
   dp_dbg_.setZero();
@@ -158,8 +154,24 @@ bool ImuPreintegration::MaybeReintegrate(const ImuBias& bias) {
   return true;
 }
 
+// [w]x M, column by column (cross products: cheaper than a 3x3 product).
+Eigen::Matrix3d ImuPreintegration::SkewTimes(const Eigen::Vector3d& w, const Eigen::Matrix3d& M) {
+  Eigen::Matrix3d out;
+  for (int c = 0; c < 3; ++c) out.col(c) = w.cross(M.col(c));
+  return out;
+}
+
 // One step [t_k, t_k+1] (Forster eq. 37-38, 62-63, 69-70; midpoint form in the header).
-void ImuPreintegration::Step(const Knot& k0, const Knot& k1) {
+// `flatten`: GCC otherwise leaves Eigen's 3x3 kernels as calls in this large function
+// (measured 2x slower in benchmarks/imu_bench.cc).
+//
+// Implementation note (speed, same maths): the rotation block of the covariance and of
+// the gyro-bias Jacobian of dR are kept in the frame of t_i ("left" form,
+// phi = dR_k theta_k) instead of Forster's frame of t_k. Then A of eq. 62 becomes
+// [[I, 0, 0], [-[dR_k a]x dt, I, 0], [-[dR_k a]x dt^2/2, I dt, I]] (skew products only),
+// B_g = dR_k+1 Jr dt, and d phi / d b_g <- d phi / d b_g - dR_k+1 Jr dt. covariance() and
+// d_R_d_bg() map back to Forster's right form with T = diag(dR^T, I, I), exactly.
+__attribute__((flatten)) void ImuPreintegration::Step(const Knot& k0, const Knot& k1) {
   const double dt = 1e-9 * static_cast<double>(k1.t_ns - k0.t_ns);
   const double dt2 = dt * dt;
   const bool midpoint = params_.scheme == ImuIntegrationScheme::kMidpoint;
@@ -167,95 +179,105 @@ void ImuPreintegration::Step(const Knot& k0, const Knot& k1) {
   const Eigen::Vector3d w = (midpoint ? 0.5 * (k0.gyro + k1.gyro) : k0.gyro) - bias_lin_.gyro;
   Eigen::Matrix3d dR_inc, Jr;
   ExpAndRightJacobian(w * dt, &dR_inc, &Jr);
+  const Eigen::Matrix3d R = dR_;  // dR_k
+  const Eigen::Matrix3d R_next = R * dR_inc;
+  const Eigen::Matrix3d G = R_next * Jr;  // dR_k+1 Jr: gyro noise / bias into phi
 
-  // Bias-corrected specific force in the frame of t_k and its bias derivatives.
+  // Bias-corrected specific force in the frame of t_k (a), and dR_k * d a / d b.
   Eigen::Vector3d a;
-  Eigen::Matrix3d R_da_dba, R_da_dbg;  // dR_k * d a / d b (only used by the midpoint scheme)
-  const Eigen::Matrix3d& R = dR_;
+  Eigen::Matrix3d R_da_dba, R_da_dbg;  // midpoint only (Euler: -dR_k and 0)
   if (midpoint) {
     const Eigen::Vector3d a1 = k1.accel - bias_lin_.accel;
-    const Eigen::Vector3d rotated_a1 = dR_inc * a1;
-    a = 0.5 * ((k0.accel - bias_lin_.accel) + rotated_a1);
-    R_da_dba.noalias() = -0.5 * (R + R * dR_inc);
-    R_da_dbg.noalias() = (0.5 * dt) * (R * (dR_inc * Skew(a1))) * Jr;
+    a = 0.5 * ((k0.accel - bias_lin_.accel) + dR_inc * a1);
+    R_da_dba = -0.5 * (R + R_next);
+    R_da_dbg.noalias() = (0.5 * dt) * R_next * SkewTimes(a1, Jr);
   } else {
     a = k0.accel - bias_lin_.accel;
   }
-
-  const Eigen::Matrix3d R_ax = R * Skew(a);  // dR_k [a]x
-  const Eigen::Matrix3d X = -dt * R_ax;      // A's (v, theta) block, eq. 62
+  const Eigen::Vector3d Ra = R * a;  // dR_k a; A's (v, phi) block is X = -dt [Ra]x
 
   // Bias Jacobians (appendix B, eq. 69-70; p before v before R: each uses the old values).
-  const Eigen::Matrix3d X_dRdbg = X * dR_dbg_;
+  const Eigen::Matrix3d XL = -dt * SkewTimes(Ra, dRl_dbg_);  // X * d phi / d b_g
   if (midpoint) {
     dp_dba_ += dt * dv_dba_ + (0.5 * dt2) * R_da_dba;
-    dp_dbg_ += dt * dv_dbg_ + (0.5 * dt) * X_dRdbg + (0.5 * dt2) * R_da_dbg;
+    dp_dbg_ += dt * dv_dbg_ + (0.5 * dt) * XL + (0.5 * dt2) * R_da_dbg;
     dv_dba_ += dt * R_da_dba;
-    dv_dbg_ += X_dRdbg + dt * R_da_dbg;
+    dv_dbg_ += XL + dt * R_da_dbg;
   } else {
     dp_dba_ += dt * dv_dba_ - (0.5 * dt2) * R;
-    dp_dbg_ += dt * dv_dbg_ + (0.5 * dt) * X_dRdbg;
+    dp_dbg_ += dt * dv_dbg_ + (0.5 * dt) * XL;
     dv_dba_ -= dt * R;
-    dv_dbg_ += X_dRdbg;
+    dv_dbg_ += XL;
   }
-  dR_dbg_ = dR_inc.transpose() * dR_dbg_ - dt * Jr;
+  dRl_dbg_ -= dt * G;
 
-  // Covariance Sigma' = A Sigma A^T + B_g Q_g B_g^T + B_a Q_a B_a^T (eq. 62-63), block-wise:
-  // A = [[dR_inc^T, 0, 0], [X, I, 0], [X dt/2, I dt, I]], order [theta, v, p].
+  // Covariance Sigma' = A Sigma A^T + B_g Q_g B_g^T + B_a Q_a B_a^T (eq. 62-63), block-wise,
+  // U = A Sigma then Sigma' = U A^T, using M X^T = (X M^T)^T and symmetry.
   {
     using Eigen::Matrix3d;
-    const Matrix3d Ar = dR_inc.transpose();
-    const auto P = [this](int r, int c) { return cov_.block<3, 3>(3 * r, 3 * c); };
-    // U = A Sigma, row blocks.
-    Matrix3d U[3][3];
-    for (int c = 0; c < 3; ++c) {
-      const Matrix3d Ptc = P(0, c);
-      const Matrix3d XPtc = X * Ptc;
-      U[0][c].noalias() = Ar * Ptc;
-      U[1][c] = XPtc + P(1, c);
-      U[2][c] = (0.5 * dt) * XPtc + dt * P(1, c) + P(2, c);
-    }
-    // Sigma' = U A^T (upper blocks, then mirrored).
-    Matrix3d S[3][3];
-    for (int r = 0; r < 3; ++r) {
-      const Matrix3d UX = U[r][0] * X.transpose();
-      if (r == 0) S[0][0].noalias() = U[0][0] * Ar.transpose();
-      if (r <= 1) S[r][1] = UX + U[r][1];
-      S[r][2] = (0.5 * dt) * UX + dt * U[r][1] + U[r][2];
-    }
+    Matrix9& P = cov_left_;
+    const Matrix3d P00 = P.block<3, 3>(0, 0), P01 = P.block<3, 3>(0, 3), P02 = P.block<3, 3>(0, 6);
+    const Matrix3d P11 = P.block<3, 3>(3, 3), P12 = P.block<3, 3>(3, 6), P22 = P.block<3, 3>(6, 6);
+    const Matrix3d P10 = P01.transpose(), P20 = P02.transpose(), P21 = P12.transpose();
+    const double h = 0.5 * dt;
+    const Matrix3d XP00 = -dt * SkewTimes(Ra, P00), XP01 = -dt * SkewTimes(Ra, P01),
+                   XP02 = -dt * SkewTimes(Ra, P02);
+    const Matrix3d U10 = XP00 + P10, U11 = XP01 + P11, U12 = XP02 + P12;
+    const Matrix3d U20 = h * XP00 + dt * P10 + P20, U21 = h * XP01 + dt * P11 + P21,
+                   U22 = h * XP02 + dt * P12 + P22;
+    const Matrix3d XU10t = -dt * SkewTimes(Ra, U10.transpose());
+    const Matrix3d XU20t = -dt * SkewTimes(Ra, U20.transpose());
+    Matrix3d S00 = P00;
+    const Matrix3d S01 = XP00.transpose() + P01;
+    const Matrix3d S02 = h * XP00.transpose() + dt * P01 + P02;
+    Matrix3d S11 = XU10t.transpose() + U11;
+    Matrix3d S12 = h * XU10t.transpose() + dt * U11 + U12;
+    Matrix3d S22 = h * XU20t.transpose() + dt * U21 + U22;
     const double sg = params_.GyroSigma(dt), sa = params_.AccelSigma(dt);
     const double qa = sa * sa * dt2;
-    S[0][0] += (sg * sg * dt2) * (Jr * Jr.transpose());
+    S00.noalias() += (sg * sg * dt2) * G * G.transpose();
     // B_a Q_a B_a^T: dR_k dR_k^T = I, so the accelerometer terms are diagonal.
-    S[1][1].diagonal().array() += qa;
-    S[1][2].diagonal().array() += 0.5 * dt * qa;
-    S[2][2].diagonal().array() += 0.25 * dt2 * qa;
+    S11.diagonal().array() += qa;
+    S12.diagonal().array() += h * qa;
+    S22.diagonal().array() += h * h * qa;
     if (params_.integration_noise_density > 0.0) {
-      S[2][2].diagonal().array() +=
-          params_.integration_noise_density * params_.integration_noise_density * dt;
+      S22.diagonal().array() += params_.integration_noise_density * params_.integration_noise_density * dt;
     }
-    for (int r = 0; r < 3; ++r) {
-      for (int c = r; c < 3; ++c) {
-        cov_.block<3, 3>(3 * r, 3 * c) = S[r][c];
-        if (c != r) cov_.block<3, 3>(3 * c, 3 * r) = S[r][c].transpose();
-      }
-    }
+    P.block<3, 3>(0, 0) = S00;
+    P.block<3, 3>(0, 3) = S01;
+    P.block<3, 3>(3, 0) = S01.transpose();
+    P.block<3, 3>(0, 6) = S02;
+    P.block<3, 3>(6, 0) = S02.transpose();
+    P.block<3, 3>(3, 3) = S11;
+    P.block<3, 3>(3, 6) = S12;
+    P.block<3, 3>(6, 3) = S12.transpose();
+    P.block<3, 3>(6, 6) = S22;
   }
 
   // Mean (eq. 37-38): p first (uses old v, dR), then v, then R.
-  const Eigen::Vector3d Ra = R * a;
   dp_ += dt * dv_ + (0.5 * dt2) * Ra;
   dv_ += dt * Ra;
-  dR_ = (dR_ * dR_inc).eval();
+  dR_ = R_next;
 
   dt_ += dt;
   t_j_ns_ = k1.t_ns;
 }
 
+ImuPreintegration::Matrix9 ImuPreintegration::covariance() const {
+  // T Sigma_left T^T, T = diag(dR^T, I, I).
+  Matrix9 cov = cov_left_;
+  const Eigen::Matrix3d Rt = dR_.transpose();
+  cov.block<3, 9>(0, 0) = Rt * cov_left_.block<3, 9>(0, 0);
+  cov.block<9, 3>(0, 0) = cov.block<9, 3>(0, 0) * dR_;
+  return cov;
+}
+
+Eigen::Matrix3d ImuPreintegration::d_R_d_bg() const { return dR_.transpose() * dRl_dbg_; }
+
 SO3 ImuPreintegration::delta_R() const { return SO3::FromMatrix(dR_); }
 
 SO3 ImuPreintegration::CorrectedDeltaR(const ImuBias& bias) const {
-  return delta_R() * SO3::Exp(dR_dbg_ * (bias.gyro - bias_lin_.gyro));
+  return delta_R() * SO3::Exp(d_R_d_bg() * (bias.gyro - bias_lin_.gyro));
 }
 Eigen::Vector3d ImuPreintegration::CorrectedDeltaV(const ImuBias& bias) const {
   return dv_ + dv_dbg_ * (bias.gyro - bias_lin_.gyro) + dv_dba_ * (bias.accel - bias_lin_.accel);

@@ -82,14 +82,14 @@ class ImuPreintegration {
   const Eigen::Matrix3d& delta_R_matrix() const { return dR_; }
   const Eigen::Vector3d& delta_v() const { return dv_; }
   const Eigen::Vector3d& delta_p() const { return dp_; }
-  // Covariance of [dtheta, dv, dp] (eq. 63), this order.
-  const Matrix9& covariance() const { return cov_; }
+  // Covariance of [dtheta, dv, dp] (eq. 63), this order (computed from the stored form).
+  Matrix9 covariance() const;
   const ImuBias& bias_lin() const { return bias_lin_; }
   const ImuParams& params() const { return params_; }
   int num_steps() const { return static_cast<int>(knots_.size()) - 1; }
 
   // Bias Jacobians (appendix B): dR w.r.t. b_g; dv, dp w.r.t. b_g and b_a.
-  const Eigen::Matrix3d& d_R_d_bg() const { return dR_dbg_; }
+  Eigen::Matrix3d d_R_d_bg() const;  // computed from the stored (t_i-frame) form
   const Eigen::Matrix3d& d_v_d_bg() const { return dv_dbg_; }
   const Eigen::Matrix3d& d_v_d_ba() const { return dv_dba_; }
   const Eigen::Matrix3d& d_p_d_bg() const { return dp_dbg_; }
@@ -112,7 +112,8 @@ class ImuPreintegration {
   };
   void ResetIntegration();
   void Step(const Knot& k0, const Knot& k1);
-  void CheckSample(const ImuSample& s, const std::string& source, long index) const;
+  void CheckSample(const ImuSample& s, const int64_t* prev_t_ns, const std::string& source, long index) const;
+  static Eigen::Matrix3d SkewTimes(const Eigen::Vector3d& w, const Eigen::Matrix3d& M);
 
   ImuParams params_;
   ImuBias bias_lin_;
@@ -121,8 +122,10 @@ class ImuPreintegration {
   double dt_ = 0.0;
   Eigen::Matrix3d dR_ = Eigen::Matrix3d::Identity();
   Eigen::Vector3d dv_ = Eigen::Vector3d::Zero(), dp_ = Eigen::Vector3d::Zero();
-  Matrix9 cov_ = Matrix9::Zero();
-  Eigen::Matrix3d dR_dbg_ = Eigen::Matrix3d::Zero();
+  // Covariance and d(rotation)/d b_g with the rotation error in the frame of t_i
+  // (phi = dR theta); see Step() in the .cc.
+  Matrix9 cov_left_ = Matrix9::Zero();
+  Eigen::Matrix3d dRl_dbg_ = Eigen::Matrix3d::Zero();
   Eigen::Matrix3d dv_dbg_ = Eigen::Matrix3d::Zero(), dv_dba_ = Eigen::Matrix3d::Zero();
   Eigen::Matrix3d dp_dbg_ = Eigen::Matrix3d::Zero(), dp_dba_ = Eigen::Matrix3d::Zero();
 };
