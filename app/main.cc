@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   dvio::app::RegisterEvalCommand(app);
   dvio::app::RegisterImuCommand(app);
   dvio::app::RegisterNistCommand(app);
+  dvio::app::RegisterBackendReplayCommand(app);
   dvio::app::RegisterPosegraphCommand(app);
   dvio::app::RegisterSynthCommand(app);
   try {

@@ -139,7 +139,7 @@ ReplayResult RunReplay(const std::vector<ImuSample>& imu, const Trajectory& gt,
     emit(frames[f], us);
   }
   result.final_covariance = backend.NewestCovariance();
-  if (!bo.marginalize) result.batch = backend.SolveBatch(&result.batch_report);
+  if (bo.batch) result.batch = backend.SolveBatch(&result.batch_report);
   return result;
 }
 

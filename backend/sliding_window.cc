@@ -39,12 +39,13 @@ std::string BackendOptionsToYaml(const BackendOptions& o) {
   os << "# dvio backend window options (backend/sliding_window.h)\n"
      << "num_recent_frames: " << o.num_recent_frames << "  # regular frames besides the keyframe\n"
      << "use_imu: " << (o.use_imu ? "true" : "false") << "\n"
-     << "marginalize: " << (o.marginalize ? "true" : "false") << "  # false = batch\n"
+     << "batch: " << (o.batch ? "true" : "false") << "  # also solve the full history\n"
      << "front_translation_scale_m: " << o.front_translation_scale_m << "\n"
      << "front_rotation_scale_rad: " << o.front_rotation_scale_rad << "\n"
      << "max_frames_per_keyframe: " << o.max_frames_per_keyframe << "  # 0 = no limit\n"
      << "max_iterations: " << o.max_iterations << "\n"
      << "step_tolerance: " << o.step_tolerance << "\n"
+     << "relative_cost_tolerance: " << o.relative_cost_tolerance << "\n"
      << "relative_pose_huber: " << o.relative_pose_huber << "  # [sigma], 0 = none\n"
      << "imu_huber: " << o.imu_huber << "\n"
      << "relative_pose_information_scale: " << o.relative_pose.information_scale << "\n"
@@ -80,6 +81,11 @@ SlidingWindowBackend::SlidingWindowBackend(BackendOptions options, WarningSink w
   }
   if (options_.imu_huber > 0) imu_kernel_ = MakeRobustKernel("huber", options_.imu_huber);
   if (!warn_) warn_ = [](const std::string& m) { std::cerr << "backend: " << m << "\n"; };
+}
+
+void SlidingWindowBackend::AddFactor(std::shared_ptr<const Factor> factor) {
+  if (options_.batch) batch_graph_.Add(factor);
+  graph_.Add(std::move(factor));
 }
 
 void SlidingWindowBackend::Warn(const std::string& message, UpdateReport* report) {
@@ -124,14 +130,14 @@ void SlidingWindowBackend::Initialize(int64_t t_ns, const SE3& T_w_b, const Eige
   Eigen::VectorXd pose_sigmas(6);
   pose_sigmas << Eigen::Vector3d::Constant(options_.prior_rotation_sigma_rad),
       Eigen::Vector3d::Constant(options_.prior_position_sigma_m);
-  graph_.Emplace<PriorFactor<SE3>>(X(s.frame_id), T_w_b, NoiseModel::Diagonal(pose_sigmas));
+  AddFactor(std::make_shared<PriorFactor<SE3>>(X(s.frame_id), T_w_b, NoiseModel::Diagonal(pose_sigmas)));
   if (options_.use_imu) {
-    graph_.Emplace<PriorFactor<Eigen::Vector3d>>(
-        V(s.frame_id), v_w, NoiseModel::Isotropic(3, options_.prior_velocity_sigma_m_s));
+    AddFactor(std::make_shared<PriorFactor<Eigen::Vector3d>>(
+        V(s.frame_id), v_w, NoiseModel::Isotropic(3, options_.prior_velocity_sigma_m_s)));
     Eigen::VectorXd bias_sigmas(6);
     bias_sigmas << Eigen::Vector3d::Constant(options_.prior_gyro_bias_sigma),
         Eigen::Vector3d::Constant(options_.prior_accel_bias_sigma);
-    graph_.Emplace<PriorFactor<ImuBias>>(B(s.frame_id), bias, NoiseModel::Diagonal(bias_sigmas));
+    AddFactor(std::make_shared<PriorFactor<ImuBias>>(B(s.frame_id), bias, NoiseModel::Diagonal(bias_sigmas)));
   }
 }
 
@@ -140,7 +146,7 @@ bool SlidingWindowBackend::AddImuFactors(const BackendState& from, int64_t t_ns,
                                          BackendState* predicted, UpdateReport* report) {
   const uint64_t i = from.frame_id, j = predicted->frame_id;
   const double dt = NsToSeconds(t_ns - from.t_ns);
-  graph_.Emplace<BiasRandomWalkFactor>(B(i), B(j), dt, options_.imu);
+  AddFactor(std::make_shared<BiasRandomWalkFactor>(B(i), B(j), dt, options_.imu));
   try {
     ImuPreintegration pim =
         ImuPreintegration::Integrate(options_.imu, from.bias, imu, from.t_ns, t_ns, "IMU stream");
@@ -154,7 +160,7 @@ bool SlidingWindowBackend::AddImuFactors(const BackendState& from, int64_t t_ns,
     }
     predicted->T_w_b = SE3(nav_j.R_w_b, nav_j.p_w_b);
     predicted->v_w = nav_j.v_w_b;
-    graph_.Add(std::make_shared<ImuFactor>(X(i), V(i), X(j), V(j), B(i), std::move(pim),
+    AddFactor(std::make_shared<ImuFactor>(X(i), V(i), X(j), V(j), B(i), std::move(pim),
                                            imu_kernel_));
     return true;
   } catch (const std::exception& e) {
@@ -174,12 +180,12 @@ void SlidingWindowBackend::AddMotionPrior(const BackendState& from, const Backen
   Eigen::VectorXd sigmas(6);
   sigmas << Eigen::Vector3d::Constant(options_.fallback_rotation_sigma_rad * sq),
       Eigen::Vector3d::Constant(options_.fallback_position_sigma_m * sq);
-  graph_.Emplace<BetweenFactor<SE3>>(X(from.frame_id), X(to.frame_id),
-                                     from.T_w_b.inverse() * to.T_w_b, NoiseModel::Diagonal(sigmas));
+  AddFactor(std::make_shared<BetweenFactor<SE3>>(X(from.frame_id), X(to.frame_id),
+                                     from.T_w_b.inverse() * to.T_w_b, NoiseModel::Diagonal(sigmas)));
   if (options_.use_imu) {
-    graph_.Emplace<BetweenFactor<Eigen::Vector3d>>(
+    AddFactor(std::make_shared<BetweenFactor<Eigen::Vector3d>>(
         V(from.frame_id), V(to.frame_id), Eigen::Vector3d::Zero(),
-        NoiseModel::Isotropic(3, options_.fallback_velocity_sigma_m_s * sq));
+        NoiseModel::Isotropic(3, options_.fallback_velocity_sigma_m_s * sq)));
   }
 }
 
@@ -241,7 +247,7 @@ uint64_t SlidingWindowBackend::AddFrame(int64_t t_ns, const std::vector<ImuSampl
              report);
       }
       const uint64_t ref = measurement->ref_frame_id;
-      graph_.Add(std::make_shared<RelativePoseFactor>(X(ref), X(s.frame_id), measurement->T_ref_cur,
+      AddFactor(std::make_shared<RelativePoseFactor>(X(ref), X(s.frame_id), measurement->T_ref_cur,
                                                       fixed, options_.T_b_c, rel_kernel_));
       have_measurement = true;
       if (!have_imu) {
@@ -293,11 +299,10 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
       factor_index.push_back(i);
     }
   }
-  const bool batch = !options_.marginalize;
   double lambda = 0.0;
   bool converged = false;
   for (int it = 0; it <= options_.max_iterations; ++it) {
-    DenseLinearSystem sys = LinearizeDense(factors, values_, ordering, batch);
+    DenseLinearSystem sys = LinearizeDense(factors, values_, ordering);
     if (it == 0) report->initial_cost = sys.cost;
     report->final_cost = sys.cost;
     last_H_ = sys.H;
@@ -307,6 +312,7 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
     // Gauss-Newton step; damped only if the system is singular or the step does not descend.
     Eigen::VectorXd dx;
     Values trial;
+    double trial_cost = 0.0;
     bool accepted = false;
     for (int attempt = 0; attempt < 8 && !accepted; ++attempt) {
       Eigen::MatrixXd A = sys.H;
@@ -321,6 +327,7 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
         }
         double cost = 0.0;
         for (const auto& f : factors) cost += f->Error(trial);
+        trial_cost = cost;
         if (std::isfinite(cost) && cost <= sys.cost * (1.0 + 1e-12) + 1e-12) {
           accepted = true;
           break;
@@ -341,7 +348,8 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
     if (lambda < 1e-6) lambda = 0.0;
     values_ = std::move(trial);
     ++report->iterations;
-    converged = dx.cwiseAbs().maxCoeff() < options_.step_tolerance;
+    converged = dx.cwiseAbs().maxCoeff() < options_.step_tolerance ||
+                sys.cost - trial_cost <= options_.relative_cost_tolerance * sys.cost;
     // Re-integrate IMU factors whose bias moved past the thresholds.
     if (options_.use_imu) {
       bool changed = false;
@@ -392,7 +400,7 @@ void SlidingWindowBackend::MarginalizeOne(UpdateReport* report) {
   const bool front = cand >= 1 && tracking_good_[cand] && distance < 1.0 && !kf_too_old;
   const size_t remove = front ? cand : 0;
   const uint64_t id = states_[remove].frame_id;
-  if (options_.marginalize) {
+  {
     const std::vector<Key> keys = StateKeys(id);
     MarginalizationResult res = Marginalize(graph_, values_, keys);
     if (res.eliminated_rank < res.eliminated_dim) {
@@ -438,11 +446,21 @@ Eigen::MatrixXd SlidingWindowBackend::NewestCovariance() const {
 }
 
 std::vector<BackendState> SlidingWindowBackend::SolveBatch(std::string* report) {
-  if (options_.marginalize) throw std::logic_error("SolveBatch: only in batch mode");
+  if (!options_.batch) throw std::logic_error("SolveBatch: only in batch mode");
+  // The full problem: every factor ever added, every state at its latest estimate.
+  Values values_all;
+  for (const BackendState& s : history_) {
+    values_all.Insert(X(s.frame_id), s.T_w_b);
+    if (options_.use_imu) {
+      values_all.Insert(V(s.frame_id), s.v_w);
+      values_all.Insert(B(s.frame_id), s.bias);
+    }
+  }
+  const FactorGraph& graph_all = batch_graph_;
   // Sparse Gauss-Newton with Levenberg damping on failure, from the per-frame estimates.
   std::map<Key, int> offset;
   int n = 0;
-  for (const auto& [key, v] : values_) {
+  for (const auto& [key, v] : values_all) {
     offset[key] = n;
     n += TangentDim(v);
   }
@@ -452,7 +470,7 @@ std::vector<BackendState> SlidingWindowBackend::SolveBatch(std::string* report) 
     std::vector<Eigen::Triplet<double>> triplets;
     Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
     double cost = 0.0;
-    for (const auto& factor : graph_) {
+    for (const auto& factor : graph_all) {
       const int m = factor->residual_dim();
       std::vector<Eigen::MatrixXd> J(factor->size());
       std::vector<double*> ptr(factor->size());
@@ -461,7 +479,7 @@ std::vector<BackendState> SlidingWindowBackend::SolveBatch(std::string* report) 
         ptr[i] = J[i].data();
       }
       Eigen::VectorXd r(m);
-      cost += factor->Linearize(values_, r.data(), ptr.data());
+      cost += factor->Linearize(values_all, r.data(), ptr.data());
       for (size_t i = 0; i < factor->size(); ++i) {
         const int oi = offset.at(factor->keys()[i]);
         b.segment(oi, J[i].cols()) += J[i].transpose() * r;
@@ -489,11 +507,11 @@ std::vector<BackendState> SlidingWindowBackend::SolveBatch(std::string* report) 
       if (ldlt.info() == Eigen::Success) {
         dx = -ldlt.solve(b);
         if (dx.allFinite()) {
-          Values trial = values_;
+          Values trial = values_all;
           for (const auto& [key, o] : offset) trial.RetractInPlace(key, dx.data() + o);
-          const double new_cost = graph_.Error(trial);
+          const double new_cost = graph_all.Error(trial);
           if (new_cost <= cost * (1.0 + 1e-12)) {
-            values_ = std::move(trial);
+            values_all = std::move(trial);
             accepted = true;
             log << "batch GN iteration " << it << ": cost " << cost << " -> " << new_cost
                 << ", |dx|_max " << dx.cwiseAbs().maxCoeff() << "\n";
@@ -512,10 +530,10 @@ std::vector<BackendState> SlidingWindowBackend::SolveBatch(std::string* report) 
   }
   if (report) *report = log.str();
   for (BackendState& s : history_) {
-    s.T_w_b = values_.at<SE3>(X(s.frame_id));
+    s.T_w_b = values_all.at<SE3>(X(s.frame_id));
     if (options_.use_imu) {
-      s.v_w = values_.at<Eigen::Vector3d>(V(s.frame_id));
-      s.bias = values_.at<ImuBias>(B(s.frame_id));
+      s.v_w = values_all.at<Eigen::Vector3d>(V(s.frame_id));
+      s.bias = values_all.at<ImuBias>(B(s.frame_id));
     }
   }
   return history_;

@@ -39,10 +39,13 @@
 // min_information_eigenvalue (logged); a frame without measurement gets the motion prior; a
 // Gauss-Newton step that is not finite or not a descent is rejected (damped, logged).
 //
-// batch mode (marginalize = false): no state is removed; every factor is kept and
-// SolveBatch() optimizes the whole history (sparse Gauss-Newton on Eigen's
-// SimplicialLDLT), starting from the per-frame estimates. Per frame, batch mode solves the
-// newest 1 + num_recent_frames + 1 active states with all older states held constant.
+// batch mode (batch = true): the window runs exactly as usual (same online
+// estimates, same keyframe decisions, so the measurements are identical), and every factor
+// is also kept in a full-history graph (the original IMU factors, no marginal priors);
+// SolveBatch() optimizes the whole history with all factors (sparse Gauss-Newton with
+// damping on failure, Eigen's SimplicialLDLT), starting from each state's last window
+// estimate. (Holding old states constant instead of marginalizing them was tried and
+// drifts: it hard-fixes poorly determined velocities and biases.)
 #pragma once
 
 #include <Eigen/Core>
@@ -67,18 +70,20 @@ struct BackendOptions {
   int num_recent_frames = 2;
   // false: pose-only window, relative-pose factors alone (the --no-imu ablation).
   bool use_imu = true;
-  // false: batch mode (no marginalization; SolveBatch at the end).
-  bool marginalize = true;
+    // true: also keep every factor and solve the full history in SolveBatch (--batch).
+  bool batch = false;
   // Front-marginalization closeness (see the file comment) [m], [rad].
   double front_translation_scale_m = 0.20;
   double front_rotation_scale_rad = 0.10;
   // > 0: force a new keyframe (back marginalization) once the keyframe is this many frames
   // old (the replay's --kf-every). 0: no limit [frames].
   int max_frames_per_keyframe = 0;
-  // Gauss-Newton per update: at most this many iterations [-]; stop when the max-norm of
-  // the step is below step_tolerance [tangent units].
+  // Gauss-Newton per update: at most this many iterations [-]; stop when
+  // the max-norm of the step is below step_tolerance [tangent units] or the cost decreased
+  // by less than relative_cost_tolerance of itself [-].
   int max_iterations = 6;
-  double step_tolerance = 1e-7;
+  double step_tolerance = 1e-6;
+  double relative_cost_tolerance = 1e-6;
   // Huber threshold on whitened residuals (PAPER.md eq. 18 corrected) [sigma]; 0 = no kernel.
   double relative_pose_huber = 3.0;
   double imu_huber = 0.0;
@@ -164,6 +169,7 @@ class SlidingWindowBackend {
 
  private:
   void Warn(const std::string& message, UpdateReport* report);
+  void AddFactor(std::shared_ptr<const Factor> factor);
   void AddStateVariables(const BackendState& s);
   std::vector<Key> StateKeys(uint64_t id) const;
   bool AddImuFactors(const BackendState& from, int64_t t_ns, const std::vector<ImuSample>& imu,
@@ -181,6 +187,7 @@ class SlidingWindowBackend {
   std::map<uint64_t, size_t> history_index_;  // frame id -> index in history_
   std::vector<bool> tracking_good_;    // per state in states_
   FactorGraph graph_;                  // factors of the window
+  FactorGraph batch_graph_;            // batch mode: every factor ever added
   Values values_;
   uint64_t next_id_ = 0;
   int frames_since_keyframe_ = 0;

@@ -1,6 +1,7 @@
 // First-estimate marginal prior (PAPER.md eq. 19); see the header for the maths.
 #include "factors/marginal_prior_factor.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <sstream>
 #include <stdexcept>
@@ -63,7 +64,8 @@ MarginalPriorFactor::MarginalPriorFactor(std::vector<Key> keys, const Values& li
 
 std::shared_ptr<MarginalPriorFactor> MarginalPriorFactor::FromHessian(
     std::vector<Key> keys, const Values& linearization_point, const Eigen::MatrixXd& H,
-    const Eigen::VectorXd& b, double rank_tolerance, double indefinite_tolerance) {
+    const Eigen::VectorXd& b, double rank_tolerance, double indefinite_tolerance,
+    double absolute_tolerance) {
   if (H.rows() != H.cols() || H.rows() != b.size()) {
     throw std::invalid_argument("MarginalPriorFactor::FromHessian: H and b sizes differ");
   }
@@ -71,11 +73,26 @@ std::shared_ptr<MarginalPriorFactor> MarginalPriorFactor::FromHessian(
     throw std::invalid_argument("MarginalPriorFactor::FromHessian: non-finite H or b");
   }
   const Eigen::MatrixXd sym = 0.5 * (H + H.transpose());
+  // Fast path: Cholesky with every pivot well above the tolerances.
+  {
+    const Eigen::LLT<Eigen::MatrixXd> llt(sym);
+    if (llt.info() == Eigen::Success && sym.rows() > 0) {
+      const Eigen::MatrixXd U = llt.matrixU();
+      const Eigen::VectorXd pivots = U.diagonal().cwiseAbs2();
+      const double max_diag = sym.diagonal().maxCoeff();
+      if (pivots.minCoeff() > std::max(1e3 * rank_tolerance * max_diag, absolute_tolerance)) {
+        Eigen::VectorXd r0 = U.transpose().triangularView<Eigen::Lower>().solve(b);
+        return std::make_shared<MarginalPriorFactor>(std::move(keys), linearization_point, U,
+                                                     std::move(r0));
+      }
+    }
+  }
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(sym);
   const Eigen::VectorXd& lambda = eig.eigenvalues();
   const double max_lambda = lambda.size() > 0 ? lambda.maxCoeff() : 0.0;
-  if (!(max_lambda > 0.0)) return nullptr;
-  if (lambda.minCoeff() < -indefinite_tolerance * max_lambda) {
+  const double floor = std::max(rank_tolerance * max_lambda, absolute_tolerance);
+  if (!(max_lambda > floor)) return nullptr;
+  if (lambda.minCoeff() < -std::max(indefinite_tolerance * max_lambda, absolute_tolerance)) {
     std::ostringstream os;
     os << "MarginalPriorFactor::FromHessian: H is indefinite (eigenvalue " << lambda.minCoeff()
        << ", largest " << max_lambda << ")";
@@ -83,7 +100,7 @@ std::shared_ptr<MarginalPriorFactor> MarginalPriorFactor::FromHessian(
   }
   std::vector<int> kept;
   for (int i = 0; i < lambda.size(); ++i) {
-    if (lambda(i) > rank_tolerance * max_lambda) kept.push_back(i);
+    if (lambda(i) > floor) kept.push_back(i);
   }
   const int m = static_cast<int>(kept.size());
   Eigen::MatrixXd S(m, H.cols());

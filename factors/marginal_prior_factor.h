@@ -7,9 +7,10 @@
 // (Local: the inverse of the optimizer's retraction, graph/variables.h). It is stored in
 // square-root form, up to the constant c:
 //   E(dx) = 0.5 |S dx + r0|^2 + const,    S^T S = H,  S^T r0 = b,
-// with S (m x N) from the eigen-decomposition H = U diag(lambda) U^T keeping the m
-// eigenvalues above rank_tolerance * max(lambda) (a marginal prior is often rank deficient:
-// the VIO gauge), S = diag(sqrt(lambda)) U^T, r0 = diag(1/sqrt(lambda)) U^T b. The component
+// with S (m x N) the upper Cholesky factor of H when H is well conditioned, else from the
+// eigen-decomposition H = U diag(lambda) U^T keeping the m eigenvalues above the rank
+// tolerance (a marginal prior can be rank deficient), S = diag(sqrt(lambda)) U^T,
+// r0 = diag(1/sqrt(lambda)) U^T b. The component
 // of b outside the range of H is dropped; its norm is reported (it is zero for an H, b that
 // come from one linearization, since b = J^T r lies in the range of J^T J).
 //
@@ -42,15 +43,21 @@ class MarginalPriorFactor final : public Factor {
                       Eigen::MatrixXd sqrt_information, Eigen::VectorXd r0);
 
   // From a Hessian and gradient at the linearization point (H symmetric positive
-  // semi-definite, N x N; b N). Returns nullptr if H has no eigenvalue above the tolerance
-  // (nothing to keep). Throws std::invalid_argument on a non-finite or clearly indefinite H
-  // (an eigenvalue below -indefinite_tolerance * max(lambda)).
+  // semi-definite, N x N; b N). Eigenvalues <= max(rank_tolerance * max(lambda),
+  // absolute_tolerance) are dropped; returns nullptr if none is left (nothing to keep).
+  // Throws std::invalid_argument on a non-finite or clearly indefinite H (an eigenvalue
+  // below -max(indefinite_tolerance * max(lambda), absolute_tolerance)).
+  // absolute_tolerance is the rounding floor of the caller's arithmetic (the marginalizer
+  // passes 1e-10 * max|H| of the system before the Schur complement).
+  // Fast path: when H is well conditioned (Cholesky succeeds with every pivot above the
+  // tolerance) S is the upper Cholesky factor, else the eigen-decomposition form.
   static std::shared_ptr<MarginalPriorFactor> FromHessian(std::vector<Key> keys,
                                                           const Values& linearization_point,
                                                           const Eigen::MatrixXd& H,
                                                           const Eigen::VectorXd& b,
                                                           double rank_tolerance = 1e-12,
-                                                          double indefinite_tolerance = 1e-8);
+                                                          double indefinite_tolerance = 1e-8,
+                                                          double absolute_tolerance = 0.0);
 
   int variable_dim(size_t i) const override { return dims_[i]; }
   std::string Name() const override { return "MarginalPriorFactor"; }

@@ -141,8 +141,10 @@ MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values
   const SchurResult schur = SchurComplementDense(sys.H, sys.b, m, options.rank_tolerance);
   out.eliminated_rank = schur.eliminated_rank;
   if (!out.neighbour_keys.empty()) {
+    const double scale = sys.H.size() > 0 ? sys.H.cwiseAbs().maxCoeff() : 0.0;
     out.prior = MarginalPriorFactor::FromHessian(out.neighbour_keys, values, schur.H, schur.b,
-                                                 options.rank_tolerance);
+                                                 options.rank_tolerance, 1e-8,
+                                                 options.absolute_tolerance * scale);
     if (out.prior) out.remaining.Add(out.prior);
   }
   return out;

@@ -62,6 +62,9 @@ struct MarginalizerOptions {
   // Relative eigenvalue tolerance for the pseudo-inverse of H_MM and for the rank of the
   // resulting prior (MarginalPriorFactor::FromHessian) [-].
   double rank_tolerance = 1e-12;
+  // Eigenvalues of the reduced Hessian below absolute_tolerance * max|H| (H before the
+  // Schur complement) are rounding noise: dropped, and never reported as indefinite [-].
+  double absolute_tolerance = 1e-10;
 };
 
 struct MarginalizationResult {

@@ -72,7 +72,7 @@ TEST(SlidingWindowTest, BatchStaysCloseToWindow) {
   ReplayOptions o;
   const SyntheticScenario sc = MakeSyntheticScenario(6.0, o.backend.imu, 3);
   const ReplayResult window = RunReplay(sc.imu, sc.gt, o);
-  o.backend.marginalize = false;
+  o.backend.batch = true;
   const ReplayResult batch = RunReplay(sc.imu, sc.gt, o);
   ASSERT_EQ(batch.batch.size(), window.frames.size());
   double max_diff = 0.0;
