@@ -75,6 +75,9 @@ class VisualOdometry {
                        const std::optional<SE3>& T_w_c_prediction = std::nullopt);
 
   const std::vector<FrameOutput>& frames() const { return frames_; }
+  // Frames before this index are final (their pose will not change); frames held by the
+  // initializer may still get a pose.
+  size_t first_unsettled_frame() const { return init_frames_.empty() ? frames_.size() : init_frames_.front(); }
   // Active points of the window plus all points of dropped keyframes.
   std::vector<MapPoint> MapPoints() const;
   int num_keyframes() const { return num_keyframes_; }
