@@ -71,6 +71,63 @@ void BM_PreintegrateStreaming(benchmark::State& state) {
 }
 BENCHMARK(BM_PreintegrateStreaming)->Arg(0)->Arg(1);
 
+// Baseline: Forster eq. 62-63 and appendix B written the textbook way, dense 9x9 A and
+// 9x3 B matrices, Euler, sample-aligned interval (what the block-wise Step replaces).
+struct DenseResult {
+  Eigen::Matrix<double, 9, 9> cov = Eigen::Matrix<double, 9, 9>::Zero();
+  Eigen::Matrix3d dR = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d dv = Eigen::Vector3d::Zero(), dp = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d dR_dbg = Eigen::Matrix3d::Zero(), dv_dbg = Eigen::Matrix3d::Zero(),
+                  dv_dba = Eigen::Matrix3d::Zero(), dp_dbg = Eigen::Matrix3d::Zero(),
+                  dp_dba = Eigen::Matrix3d::Zero();
+};
+
+DenseResult DenseReference(const ImuParams& params, const ImuBias& bias, const std::vector<ImuSample>& samples) {
+  DenseResult r;
+  for (size_t k = 0; k + 1 < samples.size(); ++k) {
+    const double dt = 1e-9 * static_cast<double>(samples[k + 1].t_ns - samples[k].t_ns);
+    const Eigen::Vector3d w = samples[k].gyro_rad_s - bias.gyro, a = samples[k].accel_m_s2 - bias.accel;
+    Eigen::Matrix3d dR_inc, Jr;
+    ExpAndRightJacobian(w * dt, &dR_inc, &Jr);
+    const Eigen::Matrix3d ax = SO3::Hat(a);
+    Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Identity();
+    A.block<3, 3>(0, 0) = dR_inc.transpose();
+    A.block<3, 3>(3, 0) = -r.dR * ax * dt;
+    A.block<3, 3>(6, 0) = -0.5 * r.dR * ax * dt * dt;
+    A.block<3, 3>(6, 3) = Eigen::Matrix3d::Identity() * dt;
+    Eigen::Matrix<double, 9, 3> Bg = Eigen::Matrix<double, 9, 3>::Zero(), Ba = Eigen::Matrix<double, 9, 3>::Zero();
+    Bg.block<3, 3>(0, 0) = Jr * dt;
+    Ba.block<3, 3>(3, 0) = r.dR * dt;
+    Ba.block<3, 3>(6, 0) = 0.5 * r.dR * dt * dt;
+    const double sg2 = std::pow(params.GyroSigma(dt), 2), sa2 = std::pow(params.AccelSigma(dt), 2);
+    r.cov = A * r.cov * A.transpose() + sg2 * Bg * Bg.transpose() + sa2 * Ba * Ba.transpose();
+    r.dp_dba += r.dv_dba * dt - 0.5 * r.dR * dt * dt;
+    r.dp_dbg += r.dv_dbg * dt - 0.5 * r.dR * ax * r.dR_dbg * dt * dt;
+    r.dv_dba -= r.dR * dt;
+    r.dv_dbg -= r.dR * ax * r.dR_dbg * dt;
+    r.dR_dbg = dR_inc.transpose() * r.dR_dbg - Jr * dt;
+    r.dp += r.dv * dt + 0.5 * r.dR * a * dt * dt;
+    r.dv += r.dR * a * dt;
+    r.dR = r.dR * dR_inc;
+  }
+  return r;
+}
+
+void BM_PreintegrateDenseReference(benchmark::State& state) {
+  ImuParams params;
+  const auto samples = Samples(kWindow + 1);
+  for (auto _ : state) {
+    const DenseResult r = DenseReference(params, kBias, samples);
+    benchmark::DoNotOptimize(r.cov.data());
+    benchmark::DoNotOptimize(r.dp_dbg.data());
+  }
+  state.counters["ns_per_sample"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * kWindow * 1e-9,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.SetLabel("euler, dense 9x9 baseline");
+}
+BENCHMARK(BM_PreintegrateDenseReference);
+
 // ---- the factor, analytic vs Ceres autodiff ----
 
 struct FactorSetup {
@@ -174,8 +231,25 @@ void BM_ImuFactorCeresAutodiff(benchmark::State& state) {
 }
 BENCHMARK(BM_ImuFactorCeresAutodiff);
 
-// Before timing: the two implementations must agree (else the comparison is meaningless).
+// Before timing: the implementations compared must agree (else the comparison is meaningless).
 void CheckAgreement() {
+  {
+    ImuParams params;
+    params.scheme = ImuIntegrationScheme::kEuler;
+    const auto samples = Samples(kWindow + 1);
+    const DenseResult d = DenseReference(params, kBias, samples);
+    const ImuPreintegration p =
+        ImuPreintegration::Integrate(params, kBias, samples, samples.front().t_ns, samples.back().t_ns);
+    const double e_cov = (p.covariance() - d.cov).norm() / d.cov.norm();
+    const double e_J = std::max({(p.d_R_d_bg() - d.dR_dbg).norm(), (p.d_v_d_bg() - d.dv_dbg).norm(),
+                                 (p.d_p_d_bg() - d.dp_dbg).norm(), (p.d_p_d_ba() - d.dp_dba).norm()});
+    std::printf("block-wise vs dense preintegration: covariance rel. diff %.3e, bias Jacobians abs diff %.3e\n",
+                e_cov, e_J);
+    if (!(e_cov < 1e-10 && e_J < 1e-10)) {
+      std::fprintf(stderr, "error: block-wise and dense preintegration disagree\n");
+      std::exit(1);
+    }
+  }
   const FactorSetup s = MakeSetup();
   const ImuFactor f(X(0), V(0), X(1), V(1), B(0), s.pim);
   ImuFactor::Jacobian<SE3> J_pi, J_pj;

@@ -233,9 +233,11 @@ __attribute__((flatten)) void ImuPreintegration::Step(const Knot& k0, const Knot
     Matrix3d S11 = XU10t.transpose() + U11;
     Matrix3d S12 = h * XU10t.transpose() + dt * U11 + U12;
     Matrix3d S22 = h * XU20t.transpose() + dt * U21 + U22;
-    const double sg = params_.GyroSigma(dt), sa = params_.AccelSigma(dt);
-    const double qa = sa * sa * dt2;
-    S00.noalias() += (sg * sg * dt2) * G * G.transpose();
+    // sigma_d^2 dt^2 with sigma_d = density / sqrt(dt) (ImuParams::GyroSigma) is density^2 dt.
+    const double gd = params_.gyro_noise_density * params_.gyro_noise_inflation;
+    const double ad = params_.accel_noise_density * params_.accel_noise_inflation;
+    const double qa = ad * ad * dt;
+    S00.noalias() += (gd * gd * dt) * G * G.transpose();
     // B_a Q_a B_a^T: dR_k dR_k^T = I, so the accelerometer terms are diagonal.
     S11.diagonal().array() += qa;
     S12.diagonal().array() += h * qa;
