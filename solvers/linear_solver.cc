@@ -21,7 +21,21 @@ const char* ToString(LinearSolverStatus status) {
 
 std::unique_ptr<LinearSolver> MakeLinearSolver(const std::string& name) {
   if (name == "dense") return std::make_unique<DenseLdltSolver>();
-  if (name == "cholmod") return std::make_unique<CholmodSolver>();
+  if (name.rfind("cholmod", 0) == 0) {
+    CholmodOptions o;
+    std::string rest = name.substr(7);
+    auto eat = [&rest](const std::string& token) {
+      const auto pos = rest.find(token);
+      if (pos == std::string::npos) return false;
+      rest.erase(pos, token.size());
+      return true;
+    };
+    if (eat("_simplicial")) o.supernodal = false;
+    if (eat("_amd")) o.ordering = "amd";
+    else if (eat("_metis")) o.ordering = "metis";
+    else if (eat("_nesdis")) o.ordering = "nesdis";
+    if (rest.empty()) return std::make_unique<CholmodSolver>(o);
+  }
   throw std::invalid_argument("unknown linear solver '" + name + "' (expected dense or cholmod)");
 }
 
@@ -81,10 +95,10 @@ struct CholmodSolver::Impl {
   cholmod_dense* y = nullptr;
   cholmod_dense* e = nullptr;
   int n = 0;
-  Impl() {
+  CholmodOptions options;
+  explicit Impl(CholmodOptions o) : options(std::move(o)) {
     cholmod_start(&common);
     common.print = 0;
-    common.supernodal = CHOLMOD_SUPERNODAL;
   }
   void Free() {
     if (a) cholmod_free_sparse(&a, &common);
@@ -99,10 +113,12 @@ struct CholmodSolver::Impl {
   }
 };
 
-CholmodSolver::CholmodSolver() : impl_(std::make_unique<Impl>()) {}
+CholmodSolver::CholmodSolver(CholmodOptions options)
+    : impl_(std::make_unique<Impl>(std::move(options))) {}
 CholmodSolver::~CholmodSolver() = default;
 
 double CholmodSolver::factor_nnz() const { return impl_->common.lnz; }
+double CholmodSolver::factor_flops() const { return impl_->common.fl; }
 
 LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
   Impl& m = *impl_;
@@ -127,10 +143,25 @@ LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
     for (int i : pattern.block_rows[j]) bi[k++] = i;
   }
   bp[nb] = k;
-  c->nmethods = 0;  // CHOLMOD's default: AMD, METIS if better (when available)
+  const std::string& ord = m.options.ordering;
+  if (ord == "best") {
+    c->nmethods = 3;
+    c->method[0].ordering = CHOLMOD_AMD;
+    c->method[1].ordering = CHOLMOD_METIS;
+    c->method[2].ordering = CHOLMOD_NESDIS;
+  } else {
+    c->nmethods = 1;
+    c->method[0].ordering = ord == "amd" ? CHOLMOD_AMD : ord == "metis" ? CHOLMOD_METIS
+                          : ord == "nesdis" ? CHOLMOD_NESDIS : -1;
+    if (c->method[0].ordering < 0) {
+      message_ = "unknown CHOLMOD ordering '" + ord + "'";
+      return LinearSolverStatus::kFailed;
+    }
+  }
   c->supernodal = CHOLMOD_SIMPLICIAL;
   cholmod_factor* lb = cholmod_analyze(ab, c);
-  c->supernodal = CHOLMOD_SUPERNODAL;
+  c->supernodal = m.options.supernodal ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
+  c->final_ll = 1;
   cholmod_free_sparse(&ab, c);
   if (lb == nullptr) {
     message_ = "cholmod_analyze (block ordering) failed, status " + std::to_string(c->status);

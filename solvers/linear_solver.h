@@ -39,7 +39,9 @@ class LinearSolver {
   std::string message_;
 };
 
-// "dense" or "cholmod"; throws std::invalid_argument otherwise.
+// "dense", "cholmod" (supernodal, best of AMD/METIS/NESDIS), or variants for experiments:
+// "cholmod_simplicial", "cholmod_amd", "cholmod_metis", "cholmod_simplicial_amd", ...
+// Throws std::invalid_argument otherwise.
 std::unique_ptr<LinearSolver> MakeLinearSolver(const std::string& name);
 
 class DenseLdltSolver final : public LinearSolver {
@@ -56,9 +58,16 @@ class DenseLdltSolver final : public LinearSolver {
   std::unique_ptr<Impl> impl_;
 };
 
+struct CholmodOptions {
+  // Fill-reducing ordering of the block graph: "best" (try AMD, METIS and CHOLMOD's nested
+  // dissection, keep the one with the fewest non-zeros in L), "amd", "metis", "nesdis".
+  std::string ordering = "best";
+  bool supernodal = true;   // false: simplicial LL^T
+};
+
 class CholmodSolver final : public LinearSolver {
  public:
-  CholmodSolver();
+  explicit CholmodSolver(CholmodOptions options = {});
   ~CholmodSolver() override;
   LinearSolverStatus Analyze(const SparsityPattern& pattern) override;
   LinearSolverStatus Factorize(const double* values) override;
@@ -66,6 +75,8 @@ class CholmodSolver final : public LinearSolver {
   std::string Name() const override { return "cholmod"; }
   // Non-zeros of the factor L after Analyze (fill-in diagnostics).
   double factor_nnz() const;
+  // Floating-point operations of one numeric factorization (CHOLMOD's estimate).
+  double factor_flops() const;
 
  private:
   struct Impl;
