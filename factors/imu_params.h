@@ -45,8 +45,12 @@ struct ImuParams {
   // Covariance inflation (documented, all default 1 = the datasheet model as is):
   // the white-noise densities are multiplied by these factors before propagation (so the
   // preintegrated covariance scales with their square), the random walks likewise in
-  // BiasRandomWalkFactor. Real EuRoC data needs > 1 for consistency (see the report in
-  // factors/imu_consistency.h); VINS-Mono and OKVIS ship densities ~5-20x the datasheet.
+  // BiasRandomWalkFactor. Real EuRoC data needs > 1 for consistency: with the datasheet
+  // values the mean NEES of 1 s windows against ground truth is ~870-1100 (expected 9);
+  // gyro and accel inflation 10 brings it to 8.7 (V1_01, vicon2gt) and 11 (V1_02), but
+  // then short windows are over-conservative (NEES 0.5-5 at 0.05 s): the real error is
+  // not white noise (`dvio imu --tables`, factors/imu_consistency.h). VINS-Mono and OKVIS
+  // also ship densities ~5-20x the datasheet.
   double gyro_noise_inflation = 1.0;    // [-]
   double accel_noise_inflation = 1.0;   // [-]
   double random_walk_inflation = 1.0;   // [-]
