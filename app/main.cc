@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string(dvio::app::Version()) + " (" +
                                         dvio::app::GitRevision() + ")");
   // Each line registers one subcommand (app/<name>_command.cc). Keep them sorted.
+  dvio::app::RegisterBenchCommand(app);
   dvio::app::RegisterEvalCommand(app);
   dvio::app::RegisterImuCommand(app);
   dvio::app::RegisterNistCommand(app);
