@@ -61,6 +61,7 @@ int main(int argc, char** argv) {
   int repeats = 3;
   bool verbose = false;
   bool orderings = false;
+  bool reuse = true;
   std::string solver = "cholmod";
   std::vector<std::string> names;
   for (int i = 1; i < argc; ++i) {
@@ -69,6 +70,7 @@ int main(int argc, char** argv) {
     else if (a == "--repeats" && i + 1 < argc) repeats = std::max(1, std::atoi(argv[++i]));
     else if (a == "--verbose") verbose = true;
     else if (a == "--orderings") orderings = true;
+    else if (a == "--no-reuse") reuse = false;
     else if (a == "--solver" && i + 1 < argc) solver = argv[++i];
     else if (a.rfind("--benchmark", 0) == 0) continue;  // tolerate Google Benchmark flags
     else names.push_back(a);
@@ -81,6 +83,7 @@ int main(int argc, char** argv) {
   OptimizerOptions options;  // defaults: ftol 1e-6, gtol 1e-10, ptol 1e-8, 100 iterations
   options.verbose = verbose;
   options.linear_solver = solver;
+  options.reuse_factorization = reuse;
   std::printf("options: LM, function_tolerance %g, gradient_tolerance %g, parameter_tolerance %g, "
               "max_iterations %d, initial lambda %g; median of %d runs; 1 thread each\n",
               options.function_tolerance, options.gradient_tolerance, options.parameter_tolerance,

@@ -119,6 +119,10 @@ CholmodSolver::~CholmodSolver() = default;
 
 double CholmodSolver::factor_nnz() const { return impl_->common.lnz; }
 double CholmodSolver::factor_flops() const { return impl_->common.fl; }
+double CholmodSolver::SolvesPerFactorization() const {
+  // A solve is a forward and a backward substitution: about 4 nnz(L) flops.
+  return impl_->common.lnz > 0 ? impl_->common.fl / (4.0 * impl_->common.lnz) : 0.0;
+}
 
 LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
   Impl& m = *impl_;

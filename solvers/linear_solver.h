@@ -32,6 +32,9 @@ class LinearSolver {
   // x = H^-1 b with the last successful factorization (x, b of size n; may not alias).
   virtual LinearSolverStatus Solve(const double* b, double* x) = 0;
   virtual std::string Name() const = 0;
+  // How many Solve calls cost as much as one Factorize (0: unknown). The optimizer uses it
+  // to decide whether a lagged factorization is worth reusing as a preconditioner.
+  virtual double SolvesPerFactorization() const { return 0.0; }
   // A message for the last non-kOk status.
   const std::string& message() const { return message_; }
 
@@ -73,6 +76,7 @@ class CholmodSolver final : public LinearSolver {
   LinearSolverStatus Factorize(const double* values) override;
   LinearSolverStatus Solve(const double* b, double* x) override;
   std::string Name() const override { return "cholmod"; }
+  double SolvesPerFactorization() const override;
   // Non-zeros of the factor L after Analyze (fill-in diagnostics).
   double factor_nnz() const;
   // Floating-point operations of one numeric factorization (CHOLMOD's estimate).

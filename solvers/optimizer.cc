@@ -38,6 +38,28 @@ double AmbientSquaredNorm(const Variable& v) {
       v);
 }
 
+// y = A x for the symmetric matrix whose upper triangle the CSC holds.
+void SymmetricMultiply(const SparsityPattern& p, const std::vector<double>& a,
+                       const Eigen::VectorXd& x, Eigen::VectorXd* y) {
+  y->setZero();
+  double* out = y->data();
+  const double* in = x.data();
+  for (int c = 0; c < p.n; ++c) {
+    double acc = 0.0;
+    const double xc = in[c];
+    for (int k = p.col_ptr[c]; k < p.col_ptr[c + 1]; ++k) {
+      const int r = p.row_idx[k];
+      if (r < c) {
+        out[r] += a[k] * xc;
+        acc += a[k] * in[r];
+      } else if (r == c) {
+        acc += a[k] * xc;
+      }
+    }
+    out[c] += acc;
+  }
+}
+
 }  // namespace
 
 OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path) {
@@ -71,6 +93,9 @@ OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path) {
       } else if (key == "min_diagonal") { o.min_diagonal = v.as<double>();
       } else if (key == "max_diagonal") { o.max_diagonal = v.as<double>();
       } else if (key == "verbose") { o.verbose = v.as<bool>();
+      } else if (key == "reuse_factorization") { o.reuse_factorization = v.as<bool>();
+      } else if (key == "pcg_max_iterations") { o.pcg_max_iterations = v.as<int>();
+      } else if (key == "pcg_relative_tolerance") { o.pcg_relative_tolerance = v.as<double>();
       } else {
         throw std::runtime_error("unknown option '" + key + "'");
       }
@@ -102,21 +127,25 @@ void SaveOptimizerOptions(const OptimizerOptions& o, const std::string& yaml_pat
       << "min_gain_ratio: " << o.min_gain_ratio << "\n"
       << "min_diagonal: " << o.min_diagonal << "\n"
       << "max_diagonal: " << o.max_diagonal << "\n"
-      << "verbose: " << (o.verbose ? "true" : "false") << "\n";
+      << "verbose: " << (o.verbose ? "true" : "false") << "\n"
+      << "reuse_factorization: " << (o.reuse_factorization ? "true" : "false") << "\n"
+      << "pcg_max_iterations: " << o.pcg_max_iterations << "\n"
+      << "pcg_relative_tolerance: " << o.pcg_relative_tolerance << "\n";
 }
 
 std::string OptimizerSummary::Header() {
   return "iter          cost     cost_change   |gradient|        |step|       lambda   "
-         "gain_ratio  accepted  solve_s    iter_s   total_s";
+         "gain_ratio  accepted  solve_s  pcg    iter_s   total_s";
 }
 
 std::string OptimizerSummary::Line(const IterationSummary& it) {
   char buf[256];
   std::snprintf(buf, sizeof(buf),
-                "%4d %13.6e %15.6e %12.4e %13.4e %12.4e %12.4e  %8s %8.4f %9.4f %9.4f",
+                "%4d %13.6e %15.6e %12.4e %13.4e %12.4e %12.4e  %8s %8.4f %4d %9.4f %9.4f",
                 it.iteration, it.cost, it.cost_change, it.gradient_max_norm, it.step_norm,
                 it.lambda, it.gain_ratio, it.step_accepted ? "yes" : "no",
-                it.linear_solver_time_s, it.iteration_time_s, it.cumulative_time_s);
+                it.linear_solver_time_s, it.pcg_iterations, it.iteration_time_s,
+                it.cumulative_time_s);
   return buf;
 }
 
@@ -145,7 +174,39 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
   }
   const int n = system.dim();
   Values candidate = *values;
-  Eigen::VectorXd dx(n), diag(n), scaled(n);
+  Eigen::VectorXd dx(n), diag(n), r(n), z(n), p(n), ap(n);
+  bool have_factor = false;
+  const int pcg_cap = static_cast<int>(std::min<double>(
+      options_.pcg_max_iterations, solver->SolvesPerFactorization() / 3.0));
+  const bool reuse = options_.reuse_factorization && pcg_cap >= 2;
+  // PCG on the damped system, preconditioned by the last factorization. True if converged.
+  auto pcg = [&](const std::vector<double>& a, int* iterations) {
+    const Eigen::VectorXd& b = system.rhs();
+    const double tol = options_.pcg_relative_tolerance * b.norm();
+    if (solver->Solve(b.data(), dx.data()) != LinearSolverStatus::kOk) return false;
+    SymmetricMultiply(system.pattern(), a, dx, &ap);
+    r = b - ap;
+    *iterations = 0;
+    if (r.norm() <= tol) return true;
+    if (solver->Solve(r.data(), z.data()) != LinearSolverStatus::kOk) return false;
+    p = z;
+    double rz = r.dot(z);
+    for (int k = 1; k <= pcg_cap; ++k) {
+      SymmetricMultiply(system.pattern(), a, p, &ap);
+      const double pap = p.dot(ap);
+      if (!(pap > 0)) return false;
+      const double alpha = rz / pap;
+      dx += alpha * p;
+      r -= alpha * ap;
+      *iterations = k;
+      if (r.norm() <= tol) return true;
+      if (solver->Solve(r.data(), z.data()) != LinearSolverStatus::kOk) return false;
+      const double rz_new = r.dot(z);
+      p = z + (rz_new / rz) * p;
+      rz = rz_new;
+    }
+    return false;
+  };
   std::vector<double> damped;
   damped.reserve(system.hessian_values().size());
   const std::vector<int>& diag_pos = system.diagonal_positions();
@@ -189,8 +250,16 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
       }
     }
     const auto t_solve = Clock::now();
-    LinearSolverStatus status = solver->Factorize(damped.data());
-    if (status == LinearSolverStatus::kOk) status = solver->Solve(system.rhs().data(), dx.data());
+    LinearSolverStatus status = LinearSolverStatus::kFailed;
+    if (reuse && have_factor && pcg(damped, &it.pcg_iterations) && dx.allFinite()) {
+      status = LinearSolverStatus::kOk;
+    } else {
+      it.pcg_iterations = 0;
+      status = solver->Factorize(damped.data());
+      ++summary.num_factorizations;
+      have_factor = status == LinearSolverStatus::kOk;
+      if (status == LinearSolverStatus::kOk) status = solver->Solve(system.rhs().data(), dx.data());
+    }
     it.linear_solver_time_s = Seconds(t_solve, Clock::now());
     if (status != LinearSolverStatus::kOk || !dx.allFinite()) {
       if (!lm) {

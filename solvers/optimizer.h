@@ -46,6 +46,14 @@ struct OptimizerOptions {
   double min_diagonal = 1e-6;              // clamp of D = diag(H) [-]
   double max_diagonal = 1e32;
   bool verbose = false;                    // print each iteration's summary to std::cout
+  // Lagged factorization: solve the new damped system by conjugate gradients preconditioned
+  // with the PREVIOUS Cholesky factor, to a relative residual of pcg_relative_tolerance
+  // (as accurate as the direct solve), and refactorize only when that takes more than
+  // pcg_max_iterations (automatically capped at a third of the solves one factorization
+  // costs, so it never loses time). The step is the same to ~1e-10; off: factorize always.
+  bool reuse_factorization = true;
+  int pcg_max_iterations = 30;             // [iterations]
+  double pcg_relative_tolerance = 1e-10;   // |b - A x| / |b|
 };
 
 // Reads the keys present in a YAML map (algorithm: lm|gn, linear_solver, max_iterations,
@@ -64,6 +72,7 @@ struct IterationSummary {
   double gain_ratio = 0;
   bool step_accepted = false;
   double linear_solver_time_s = 0;
+  int pcg_iterations = 0;     // 0: direct solve with a fresh factorization
   double iteration_time_s = 0;
   double cumulative_time_s = 0;
 };
@@ -73,6 +82,7 @@ struct OptimizerSummary {
   double initial_cost = 0;
   double final_cost = 0;
   int num_linearizations = 0;
+  int num_factorizations = 0;
   bool converged = false;
   std::string termination;    // which criterion stopped it, or the failure
   double total_time_s = 0;

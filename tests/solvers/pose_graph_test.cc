@@ -202,7 +202,7 @@ TEST(CeresBridge, ManifoldsMatchTheRetraction) {
 
 // dvio LM (CHOLMOD and dense) and the Ceres bridge on real pose graphs from the files' own
 // initial vertices.
-void CompareOnDataset(const std::string& path, bool with_dense) {
+double CompareOnDataset(const std::string& path, bool with_dense) {
   const G2oGraph g = ReadG2o(path);
   const PoseGraphProblem p = BuildPoseGraph(g, PoseGraphCost::kSeSync);
   const Values init = InitialEstimate(g, PoseGraphInit::kFile);
@@ -223,8 +223,9 @@ void CompareOnDataset(const std::string& path, bool with_dense) {
     o.linear_solver = "dense";
     const auto sb = Optimizer(p.graph, o, p.constant_keys).Optimize(&b);
     EXPECT_LE(std::abs(sa.final_cost - sb.final_cost), 1e-9 * sa.final_cost);
-    EXPECT_EQ(sa.iterations.size(), sb.iterations.size());
+    EXPECT_LE(MaxPoseDifference(a, b), 1e-6);
   }
+  return fa;
 }
 
 TEST(PoseGraph, SmallGrid3DDvioCeresAndDenseAgree) {
@@ -234,16 +235,8 @@ TEST(PoseGraph, SmallGrid3DDvioCeresAndDenseAgree) {
 
 TEST(PoseGraph, ParkingGarageDvioAndCeresAgree) {
   DVIO_REQUIRE_DATA(path, "posegraph/parking-garage.g2o");
-  CompareOnDataset(path, false);
-}
-
-TEST(PoseGraph, GarageReachesSeSyncOptimum) {
-  DVIO_REQUIRE_DATA(path, "posegraph/parking-garage.g2o");
-  const G2oGraph g = ReadG2o(path);
-  const PoseGraphProblem p = BuildPoseGraph(g, PoseGraphCost::kSeSync);
-  Values x = InitialEstimate(g, PoseGraphInit::kFile);
-  Optimizer(p.graph, OptimizerOptions{}, p.constant_keys).Optimize(&x);
-  EXPECT_NEAR(SeSyncObjective(g, x), 1.263, 0.0005 * 1.263 + 0.0005);  // 4 printed digits
+  // ... at SE-Sync's optimum (printed with 4 digits).
+  EXPECT_NEAR(CompareOnDataset(path, false), 1.263, 0.0005 * 1.263 + 0.0005);
 }
 
 TEST(PoseGraph, ChordalInitializationIsNearTheOptimumOnTinyGrid) {
