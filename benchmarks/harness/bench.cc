@@ -283,21 +283,27 @@ std::vector<BenchRow> RunBench(const BenchOptions& options, SequenceRunner& runn
       row.status = "failed";
       row.message = report.message;
     }
+    // Timing does not need a pose: ms/frame from timing.csv (mean total_ms) when the run
+    // wrote one, else wall time over poses; real-time factor = sequence span / wall time.
+    const double mean_ms = MeanTotalMs(out + "/timing.csv");
+    if (mean_ms >= 0) row.ms_per_frame = mean_ms;
+    const double duration = SequenceDurationSeconds(dataset);
+    if (report.wall_s > 0 && duration > 0) row.realtime_factor = duration / report.wall_s;
+    const std::string gt_path = FindGroundTruth(dataset, options.gt_dir);
     if (!report.trajectory_path.empty() && fs::exists(report.trajectory_path)) {
       try {
-        const Trajectory est = ReadTrajectory(report.trajectory_path);
+        Trajectory est;
+        if (CountDataLines(report.trajectory_path) > 0) est = ReadTrajectory(report.trajectory_path);
         row.frames = est.states.size();
-        const double mean_ms = MeanTotalMs(out + "/timing.csv");
-        if (mean_ms >= 0) {
-          row.ms_per_frame = mean_ms;
-        } else if (report.wall_s > 0 && row.frames > 0) {
+        if (row.ms_per_frame < 0 && report.wall_s > 0 && row.frames > 0) {
           row.ms_per_frame = 1000.0 * report.wall_s / static_cast<double>(row.frames);
         }
-        const double duration = SequenceDurationSeconds(dataset);
-        if (report.wall_s > 0 && duration > 0) row.realtime_factor = duration / report.wall_s;
-        const std::string gt_path = FindGroundTruth(dataset, options.gt_dir);
         if (gt_path.empty()) {
           if (row.status == "ok") row.status = "no ground truth";
+        } else if (est.states.empty()) {
+          // A run that never produced a pose (e.g. VO not initialized) covers nothing.
+          if (row.status == "ok") row.status = "no poses";
+          row.completion = 0.0;
         } else {
           const EvaluationResult r = EvaluateTrajectory(ReadTrajectory(gt_path), est, options.eval);
           row.ate_rmse_m = r.ate_m.rmse;
@@ -321,6 +327,9 @@ std::vector<BenchRow> RunBench(const BenchOptions& options, SequenceRunner& runn
         if (row.status == "ok") row.status = "eval failed";
         row.message += (row.message.empty() ? "" : "; ") + std::string(e.what());
       }
+    } else if (row.status == "ok") {
+      row.status = "failed";
+      row.message = "the run wrote no trajectory (" + report.trajectory_path + ")";
     }
     bar(i, row.sequence, 1.0, row.status);
     if (options.progress && options.progress_live) progress_stream << "\n";
