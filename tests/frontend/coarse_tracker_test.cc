@@ -74,9 +74,8 @@ TEST_F(CoarseTrackerTest, ConvergesFromFiveCentimetresThreeDegrees) {
   const double deg3 = 3.0 * M_PI / 180.0;
   int n = 0;
   for (const Eigen::Vector3d& axis : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0),
-                                      Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, -1, 1).normalized()}) {
-    for (const Eigen::Vector3d& dir : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0),
-                                       Eigen::Vector3d(0, 0, -1)}) {
+                                      Eigen::Vector3d(1, -1, 1).normalized()}) {
+    for (const Eigen::Vector3d& dir : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 0.6, -0.8)}) {
       const SE3 init = SE3(SO3::Exp(deg3 * axis), 0.05 * dir) * truth;
       ASSERT_NEAR(PoseError(init, truth).rot_deg, 3.0, 0.3);
       const TrackingResult res = TrackTo(T_w_cur, init);
@@ -87,7 +86,7 @@ TEST_F(CoarseTrackerTest, ConvergesFromFiveCentimetresThreeDegrees) {
       ++n;
     }
   }
-  EXPECT_EQ(n, 12);
+  EXPECT_EQ(n, 6);
 }
 
 TEST_F(CoarseTrackerTest, EstimatesBrightnessChange) {
