@@ -15,12 +15,13 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string(dvio::app::Version()) + " (" +
                                         dvio::app::GitRevision() + ")");
   // Each line registers one subcommand (app/<name>_command.cc). Keep them sorted.
+  dvio::app::RegisterBackendReplayCommand(app);
   dvio::app::RegisterBenchCommand(app);
   dvio::app::RegisterEvalCommand(app);
   dvio::app::RegisterImuCommand(app);
   dvio::app::RegisterNistCommand(app);
-  dvio::app::RegisterBackendReplayCommand(app);
   dvio::app::RegisterPosegraphCommand(app);
+  dvio::app::RegisterRunCommand(app);
   dvio::app::RegisterSynthCommand(app);
   try {
     app.parse(argc, argv);
