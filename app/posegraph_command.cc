@@ -21,10 +21,18 @@ struct PosegraphArgs {
   std::string cost = "sesync";
   std::string options_yaml;
   int max_iterations = -1;
+  bool allow_indefinite = false;
 };
 
 void RunPosegraph(const PosegraphArgs& a) {
-  const G2oGraph g2o = ReadG2o(a.input);
+  G2oReadOptions read_options;
+  read_options.allow_indefinite_information = a.allow_indefinite;
+  const G2oGraph g2o = ReadG2o(a.input, read_options);
+  if (g2o.num_indefinite_information > 0) {
+    std::printf("warning: %s: %d edges with information matrices that are not positive definite "
+                "(first on line %d), accepted by --allow-indefinite-information\n",
+                a.input.c_str(), g2o.num_indefinite_information, g2o.indefinite_lines[0]);
+  }
   PoseGraphInit init;
   if (a.init.empty()) {
     init = g2o.num_vertices() > 0 ? PoseGraphInit::kFile : PoseGraphInit::kOdometry;
@@ -76,6 +84,9 @@ void RegisterPosegraphCommand(CLI::App& app) {
                   "sesync (default: SE-Sync's chordal objective) or g2o (full information)");
   cmd->add_option("--options", args->options_yaml, "optimizer options YAML (solvers/optimizer.h)");
   cmd->add_option("--max-iterations", args->max_iterations, "override max_iterations");
+  cmd->add_flag("--allow-indefinite-information", args->allow_indefinite,
+                "accept non-positive-definite information matrices (cubicle.g2o has some; "
+                "the SE-Sync cost uses only kappa and tau)");
   cmd->callback([args] { RunPosegraph(*args); });
 }
 

@@ -95,7 +95,9 @@ int main(int argc, char** argv) {
     const std::string file = name + ".g2o";
     G2oGraph g;
     try {
-      g = ReadG2o(data + "/" + file);
+      G2oReadOptions ro;
+      ro.allow_indefinite_information = true;  // cubicle.g2o (SE-Sync accepts it too)
+      g = ReadG2o(data + "/" + file, ro);
     } catch (const std::exception& e) {
       std::printf("| %s | error: %s |\n", name.c_str(), e.what());
       continue;

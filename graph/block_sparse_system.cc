@@ -186,7 +186,12 @@ double BlockSparseSystem::Linearize(const Values& values) {
   return cost;
 }
 
-double BlockSparseSystem::Cost(const Values& values) const { return graph_->Error(values); }
+double BlockSparseSystem::Cost(const Values& values) const {
+  // Same as FactorGraph::Error, without a temporary per factor.
+  double cost = 0.0;
+  for (const auto& factor : *graph_) cost += factor->Linearize(values, residual_.data(), nullptr);
+  return cost;
+}
 
 Eigen::MatrixXd BlockSparseSystem::DenseHessian() const {
   const int n = pattern_.n;

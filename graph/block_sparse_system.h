@@ -48,7 +48,7 @@ class BlockSparseSystem {
   // cost sum_f 0.5 rho_f(|e_f|^2).
   double Linearize(const Values& values);
 
-  // Total cost without linearizing.
+  // Total cost without linearizing (no allocation).
   double Cost(const Values& values) const;
 
   const SparsityPattern& pattern() const { return pattern_; }
@@ -97,7 +97,7 @@ class BlockSparseSystem {
   std::vector<double> h_values_;
   Eigen::VectorXd b_;
   // Scratch, sized once.
-  std::vector<double> residual_;
+  mutable std::vector<double> residual_;
   std::vector<std::vector<double>> jacobians_;
   std::vector<double*> jacobian_ptrs_;
 };

@@ -73,9 +73,15 @@ Eigen::MatrixXd UpperToFull(const double* v, int n) {
   return m;
 }
 
-void CheckPositiveDefinite(const Eigen::MatrixXd& info, const std::string& path, int line) {
+void CheckPositiveDefinite(const Eigen::MatrixXd& info, const std::string& path, int line,
+                           const G2oReadOptions& options, G2oGraph* g) {
   Eigen::LLT<Eigen::MatrixXd> llt(info);
   if (llt.info() != Eigen::Success) {
+    if (options.allow_indefinite_information) {
+      ++g->num_indefinite_information;
+      g->indefinite_lines.push_back(line);
+      return;
+    }
     Fail(path, line, "information matrix is not positive definite (expected a symmetric "
                      "positive-definite upper triangle)");
   }
@@ -92,7 +98,7 @@ std::vector<int> G2oGraph::VertexIds() const {
   return {ids.begin(), ids.end()};
 }
 
-G2oGraph ReadG2o(const std::string& path) {
+G2oGraph ReadG2o(const std::string& path, const G2oReadOptions& options) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open g2o file");
   G2oGraph g;
@@ -142,7 +148,7 @@ G2oGraph ReadG2o(const std::string& path) {
       const auto v = ParseNumbers(fields, 3, path, line, tag);
       e.measured = SE3(ParseQuaternion(v.data() + 3, path, line), Eigen::Vector3d(v[0], v[1], v[2]));
       const Eigen::MatrixXd info = UpperToFull(v.data() + 7, 6);
-      CheckPositiveDefinite(info, path, line);
+      CheckPositiveDefinite(info, path, line, options, &g);
       // [t, r] -> [r, t]
       Eigen::Matrix<double, 6, 6> p = Eigen::Matrix<double, 6, 6>::Zero();
       p.block<3, 3>(0, 3).setIdentity();
@@ -160,7 +166,7 @@ G2oGraph ReadG2o(const std::string& path) {
       const auto v = ParseNumbers(fields, 3, path, line, tag);
       e.measured = SE2(v[2], Eigen::Vector2d(v[0], v[1]));
       const Eigen::MatrixXd info = UpperToFull(v.data() + 3, 3);
-      CheckPositiveDefinite(info, path, line);
+      CheckPositiveDefinite(info, path, line, options, &g);
       Eigen::Matrix3d p;
       p << 0, 0, 1, 1, 0, 0, 0, 1, 0;  // [x, y, theta] -> [theta, x, y]
       e.information = p * info * p.transpose();

@@ -49,13 +49,21 @@ struct G2oGraph {
   std::vector<G2oEdge3> edges3;
   std::vector<G2oEdge2> edges2;
   std::string path;                       // for messages
+  int num_indefinite_information = 0;     // accepted under allow_indefinite_information
+  std::vector<int> indefinite_lines;      // their line numbers
   size_t num_edges() const { return dim == 3 ? edges3.size() : edges2.size(); }
   size_t num_vertices() const { return dim == 3 ? poses3.size() : poses2.size(); }
   // Every vertex id named by a vertex or an edge, sorted.
   std::vector<int> VertexIds() const;
 };
 
-G2oGraph ReadG2o(const std::string& path);
+struct G2oReadOptions {
+  // Accept information matrices that are not positive definite (cubicle.g2o has such edges;
+  // SE-Sync's reader uses only traces of inverses and accepts them). Default: an error.
+  bool allow_indefinite_information = false;
+};
+
+G2oGraph ReadG2o(const std::string& path, const G2oReadOptions& options = {});
 // Writes the vertices in `graph.poses3/poses2` and all edges (information back in g2o's
 // [translation, rotation] order), 17 significant digits.
 void WriteG2o(const G2oGraph& graph, const std::string& path);

@@ -157,15 +157,26 @@ PoseGraphInit ParsePoseGraphInit(const std::string& name) {
   throw std::invalid_argument("unknown initialization '" + name + "' (expected file, odometry or chordal)");
 }
 
+namespace {
+SeSyncWeights Checked(SeSyncWeights w, int line) {
+  if (!(w.kappa > 0) || !(w.tau > 0) || !std::isfinite(w.kappa) || !std::isfinite(w.tau)) {
+    throw std::runtime_error("edge on line " + std::to_string(line) +
+                             ": SE-Sync weights kappa/tau are not positive (information matrix "
+                             "unusable)");
+  }
+  return w;
+}
+}  // namespace
+
 SeSyncWeights WeightsOf(const G2oEdge3& e) {
   const Eigen::Matrix3d cov_r = e.information.block<3, 3>(0, 0).inverse();
   const Eigen::Matrix3d cov_t = e.information.block<3, 3>(3, 3).inverse();
-  return {3.0 / (2.0 * cov_r.trace()), 3.0 / cov_t.trace()};
+  return Checked({3.0 / (2.0 * cov_r.trace()), 3.0 / cov_t.trace()}, e.line);
 }
 
 SeSyncWeights WeightsOf(const G2oEdge2& e) {
   const Eigen::Matrix2d cov_t = e.information.block<2, 2>(1, 1).inverse();
-  return {e.information(0, 0), 2.0 / cov_t.trace()};
+  return Checked({e.information(0, 0), 2.0 / cov_t.trace()}, e.line);
 }
 
 namespace {
