@@ -1,0 +1,106 @@
+// Frontend micro-benchmarks at EuRoC resolution (752 x 480 pinhole) on frames of the
+// synthetic room (synth/): pyramid construction (the baseline the others are read
+// against), DSO pixel selection, coarse-to-fine tracking of one frame (PAPER.md eq. 12-13)
+// and one depth-filter trace of 1500 immature points (eq. 16-17).
+//   build-*/bin/frontend_bench
+// Read the ratios Track / Pyramid etc. from the same run; absolute times depend on the
+// machine.
+#include <benchmark/benchmark.h>
+
+#include <memory>
+
+#include "frontend/coarse_tracker.h"
+#include "frontend/immature_point.h"
+#include "frontend/pixel_selector.h"
+#include "synth/renderer.h"
+
+namespace dvio {
+namespace {
+
+struct Fixture {
+  PinholeCamera camera{752, 480, 458.654, 457.296, 367.215, 248.375};
+  ImagePyramid ref, cur;
+  std::vector<ReferencePoint> points;
+  cv::Mat ref_image;
+  SE3 T_cur_ref;
+
+  Fixture() {
+    auto scene = std::make_shared<synth::Scene>(synth::MakeScene({}));
+    synth::RenderOptions ro;
+    ro.num_threads = 1;
+    synth::Renderer renderer(camera, scene, ro);
+    Eigen::Matrix3d R_w_c;  // camera looks along world +x, image y down = world -z
+    R_w_c << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+    const SE3 T_w_ref(SO3::FromMatrix(R_w_c), Eigen::Vector3d(0.5, 0.5, 1.3));
+    const SE3 T_w_cur = T_w_ref * SE3(SO3::Exp(Eigen::Vector3d(0.005, 0.01, 0.0)), Eigen::Vector3d(0.02, 0.0, 0.01));
+    synth::FrameSettings fs;
+    const synth::RenderedFrame a = renderer.Render(T_w_ref, fs);
+    fs.want_depth = false;
+    const synth::RenderedFrame b = renderer.Render(T_w_cur, fs);
+    ref_image = a.image;
+    ref = ImagePyramid(a.image, 5);
+    cur = ImagePyramid(b.image, 5);
+    for (const SelectedPixel& p : PixelSelector().Select(ref, 2000)) {
+      const float z = a.depth.at<float>(p.y, p.x);
+      if (z > 0) points.push_back({Eigen::Vector2d(p.x, p.y), 1.0 / z, 1.0});
+    }
+    T_cur_ref = T_w_cur.inverse() * T_w_ref;
+  }
+};
+
+const Fixture& F() {
+  static const Fixture f;
+  return f;
+}
+
+void BM_Pyramid(benchmark::State& state) {
+  const Fixture& f = F();
+  for (auto _ : state) benchmark::DoNotOptimize(ImagePyramid(f.ref_image, 5));
+}
+BENCHMARK(BM_Pyramid)->Unit(benchmark::kMillisecond);
+
+void BM_PixelSelection(benchmark::State& state) {
+  const Fixture& f = F();
+  PixelSelector selector;
+  for (auto _ : state) benchmark::DoNotOptimize(selector.Select(f.ref, 2000));
+}
+BENCHMARK(BM_PixelSelection)->Unit(benchmark::kMillisecond);
+
+void BM_TrackFrame(benchmark::State& state) {
+  const Fixture& f = F();
+  CoarseTracker tracker;
+  tracker.SetReference(f.ref, f.camera, f.points);
+  TrackingResult r;
+  for (auto _ : state) {
+    r = tracker.Track(f.cur, SE3());
+    benchmark::DoNotOptimize(r);
+  }
+  const SE3 d = r.T_cur_ref.inverse() * f.T_cur_ref;
+  state.counters["points"] = static_cast<double>(f.points.size());
+  state.counters["err_mm"] = 1e3 * d.translation().norm();
+  state.counters["iterations"] = r.iterations;
+}
+BENCHMARK(BM_TrackFrame)->Unit(benchmark::kMillisecond);
+
+void BM_TraceImmature1500(benchmark::State& state) {
+  const Fixture& f = F();
+  std::vector<ImmaturePoint> base;
+  for (const ReferencePoint& p : f.points) {
+    if (base.size() >= 1500) break;
+    if (p.pixel.x() > 4 && p.pixel.y() > 4 && p.pixel.x() < 747 && p.pixel.y() < 475) base.emplace_back(f.ref.level(0), p.pixel);
+  }
+  const ImmaturePointOptions options;
+  for (auto _ : state) {
+    state.PauseTiming();
+    std::vector<ImmaturePoint> pts = base;
+    state.ResumeTiming();
+    for (ImmaturePoint& p : pts) p.TraceOn(f.cur.level(0), f.camera, f.T_cur_ref, {}, options);
+    benchmark::DoNotOptimize(pts);
+  }
+}
+BENCHMARK(BM_TraceImmature1500)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace dvio
+
+BENCHMARK_MAIN();
