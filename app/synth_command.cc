@@ -1,13 +1,18 @@
 // `dvio synth`: EuRoC-replay, a synthetic EuRoC ASL folder (cam0 20 Hz 752x480 with the
 // EuRoC optics, imu0 200 Hz with EuRoC noise, 200 Hz ground truth with velocity and
 // biases) rendered along a real ground-truth trajectory or the built-in flight
-// (synth/sequence.h). Prints a summary whose last line is `wrote: DIR/mav0`.
-#include <chrono>
+// (synth/sequence.h). Prints a summary with the frames' gradient statistics
+// (synth/image_stats.h); the last line is `wrote: DIR/mav0`.
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
+#include <opencv2/imgcodecs.hpp>
+#include <vector>
 
 #include "app/commands.h"
+#include "synth/image_stats.h"
 #include "synth/sequence.h"
 
 namespace dvio::app {
@@ -25,7 +30,49 @@ struct SynthArgs {
   bool depth = false;
   int threads = 0;
   int motion_blur = 0;
+  std::string compare_real;
+  std::string contact_sheet;
 };
+
+// Sorted PNG paths of an ASL camera folder: accepts DIR (containing mav0), DIR/mav0 or
+// DIR/mav0/cam0.
+std::vector<std::string> CameraImages(const std::string& dir) {
+  namespace fs = std::filesystem;
+  fs::path data;
+  for (const fs::path& candidate : {fs::path(dir) / "mav0/cam0/data", fs::path(dir) / "cam0/data",
+                                    fs::path(dir) / "data", fs::path(dir)}) {
+    if (fs::is_directory(candidate)) {
+      data = candidate;
+      break;
+    }
+  }
+  std::vector<std::string> paths;
+  if (!data.empty()) {
+    for (const auto& entry : fs::directory_iterator(data)) {
+      if (entry.path().extension() == ".png") paths.push_back(entry.path().string());
+    }
+  }
+  std::sort(paths.begin(), paths.end());
+  if (paths.empty()) throw std::runtime_error("no cam0 PNG images under '" + dir + "'");
+  return paths;
+}
+
+// `count` evenly spaced entries of paths, as labelled images.
+std::vector<std::pair<std::string, cv::Mat>> Pick(const std::vector<std::string>& paths, int count,
+                                                  const std::string& label) {
+  std::vector<std::pair<std::string, cv::Mat>> row;
+  for (int k = 0; k < count; ++k) {
+    const size_t index = (paths.size() - 1) * (2 * k + 1) / (2 * count);
+    auto stamp = [](const std::string& path) {
+      return std::stoll(std::filesystem::path(path).stem().string());
+    };
+    const double t = (stamp(paths[index]) - stamp(paths.front())) * 1e-9;
+    char text[160];
+    std::snprintf(text, sizeof(text), "%s  +%.2f s", label.c_str(), t);
+    row.emplace_back(text, cv::imread(paths[index], cv::IMREAD_GRAYSCALE));
+  }
+  return row;
+}
 
 void RunSynth(const SynthArgs& a) {
   synth::SequenceOptions options;
@@ -71,6 +118,26 @@ void RunSynth(const SynthArgs& a) {
   std::printf("spline_fit_rotation_rms_rad: %.3g\n", report.fit.rotation_rms_rad);
   std::printf("render_s: %.2f\n", report.render_seconds);
   std::printf("render_fps: %.2f\n", report.num_frames / report.render_seconds);
+  const std::vector<std::string> generated = CameraImages(report.mav0_path);
+  std::printf("%s\n", synth::FormatGradientStats("gradient_stats synthetic",
+                                                 synth::ComputeGradientStats(generated)).c_str());
+  std::vector<std::vector<std::pair<std::string, cv::Mat>>> sheet;
+  if (!a.compare_real.empty()) {
+    const std::vector<std::string> real = CameraImages(a.compare_real);
+    std::printf("%s\n", synth::FormatGradientStats("gradient_stats real",
+                                                   synth::ComputeGradientStats(real)).c_str());
+    sheet.push_back(Pick(real, 4, "real " + std::filesystem::path(a.compare_real).filename().string()));
+  }
+  if (!a.contact_sheet.empty()) {
+    const std::string name = options.trajectory_path.empty()
+                                 ? std::string("built-in flight")
+                                 : std::filesystem::path(options.trajectory_path).stem().string();
+    sheet.push_back(Pick(generated, 4, "synth " + name + " (" + report.scene + ")"));
+    if (!cv::imwrite(a.contact_sheet, synth::MakeContactSheet(sheet, 376))) {
+      throw std::runtime_error("cannot write contact sheet '" + a.contact_sheet + "'");
+    }
+    std::printf("contact_sheet: %s\n", a.contact_sheet.c_str());
+  }
   std::printf("wrote: %s\n", report.mav0_path.c_str());
 }
 
@@ -93,6 +160,10 @@ void RegisterSynthCommand(CLI::App& app) {
   cmd->add_flag("--depth", args->depth, "also write depth0/data/*.png (16-bit, mm)");
   cmd->add_option("--threads", args->threads, "render threads (default: all cores)");
   cmd->add_option("--motion-blur", args->motion_blur, "sub-poses over the 5 ms exposure (default 1: off)");
+  cmd->add_option("--compare-real", args->compare_real,
+                  "real ASL folder (e.g. V1_01_easy_head): print its gradient statistics too");
+  cmd->add_option("--contact-sheet", args->contact_sheet,
+                  "write a PNG of 4 generated frames (and 4 real ones with --compare-real)");
   cmd->callback([args] { RunSynth(*args); });
 }
 

@@ -41,7 +41,7 @@ struct RenderOptions {
   // lenses are not pixel-sharp; EuRoC's cam0 images are slightly soft.
   double optical_blur_sigma_px = 0.6;
   double vignetting = 0.25;       // relative brightness loss at the image corner (0 = none)
-  double brightness = 200.0;      // gray value of radiance 1 at exposure gain 1 [gray levels]
+  double brightness = 280.0;      // gray value of radiance 1 at exposure gain 1 [gray levels]
   double read_noise = 1.0;        // std of the additive sensor noise [gray levels]
   double shot_noise_gain = 0.015; // shot noise variance per gray level [gray levels]
   int num_threads = 0;            // 0: std::thread::hardware_concurrency()
