@@ -93,6 +93,8 @@ OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path) {
       } else if (key == "min_diagonal") { o.min_diagonal = v.as<double>();
       } else if (key == "max_diagonal") { o.max_diagonal = v.as<double>();
       } else if (key == "verbose") { o.verbose = v.as<bool>();
+      } else if (key == "step_extension") { o.step_extension = v.as<bool>();
+      } else if (key == "max_step_extension") { o.max_step_extension = v.as<double>();
       } else if (key == "reuse_factorization") { o.reuse_factorization = v.as<bool>();
       } else if (key == "pcg_max_iterations") { o.pcg_max_iterations = v.as<int>();
       } else if (key == "pcg_relative_tolerance") { o.pcg_relative_tolerance = v.as<double>();
@@ -128,6 +130,8 @@ void SaveOptimizerOptions(const OptimizerOptions& o, const std::string& yaml_pat
       << "min_diagonal: " << o.min_diagonal << "\n"
       << "max_diagonal: " << o.max_diagonal << "\n"
       << "verbose: " << (o.verbose ? "true" : "false") << "\n"
+      << "step_extension: " << (o.step_extension ? "true" : "false") << "\n"
+      << "max_step_extension: " << o.max_step_extension << "\n"
       << "reuse_factorization: " << (o.reuse_factorization ? "true" : "false") << "\n"
       << "pcg_max_iterations: " << o.pcg_max_iterations << "\n"
       << "pcg_relative_tolerance: " << o.pcg_relative_tolerance << "\n";
@@ -174,6 +178,7 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
   }
   const int n = system.dim();
   Values candidate = *values;
+  Values extended = options_.step_extension ? *values : Values();
   Eigen::VectorXd dx(n), diag(n), r(n), z(n), p(n), ap(n);
   bool have_factor = false;
   const int pcg_cap = static_cast<int>(std::min<double>(
@@ -298,6 +303,23 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
         std::abs(it.cost_change) <= options_.function_tolerance * cost;
     const bool accept = !lm || (std::isfinite(new_cost) && it.gain_ratio > options_.min_gain_ratio);
     it.step_accepted = accept;
+    if (accept && options_.step_extension && lm) {
+      const double slope = -system.rhs().dot(dx);  // f'(0) along dx
+      const double curvature = new_cost - cost - slope;
+      if (slope < 0 && curvature > 0) {
+        const double alpha = std::min(-slope / (2 * curvature), options_.max_step_extension);
+        if (alpha > 1.2) {
+          system.Retract(*values, alpha * dx, &extended);
+          const double extended_cost = system.Cost(extended);
+          if (std::isfinite(extended_cost) && extended_cost < new_cost) {
+            std::swap(candidate, extended);
+            it.step_scale = alpha;
+            it.cost_change = cost - extended_cost;
+            it.step_norm *= alpha;
+          }
+        }
+      }
+    }
     if (accept) {
       std::swap(*values, candidate);
       cost = system.Linearize(*values);

@@ -52,6 +52,13 @@ struct OptimizerOptions {
   // pcg_max_iterations (automatically capped at a third of the solves one factorization
   // costs, so it never loses time). The step is the same to ~1e-10; off: factorize always.
   bool reuse_factorization = true;
+  // Step extension: after an accepted LM step dx whose cost along alpha * dx, fitted by the
+  // parabola through f(0), f'(0) = -b^T dx and f(1), is minimal at alpha* > 1.2, try
+  // alpha = min(alpha*, max_step_extension) (one extra cost evaluation) and keep it if the
+  // cost is lower. Helps when Gauss-Newton overestimates curvature (chordal pose-graph
+  // costs: gain ratios near 2, linear convergence). Off: plain LM.
+  bool step_extension = true;
+  double max_step_extension = 4.0;         // [-]
   int pcg_max_iterations = 30;             // [iterations]
   double pcg_relative_tolerance = 1e-10;   // |b - A x| / |b|
 };
@@ -73,6 +80,7 @@ struct IterationSummary {
   bool step_accepted = false;
   double linear_solver_time_s = 0;
   int pcg_iterations = 0;     // 0: direct solve with a fresh factorization
+  double step_scale = 1.0;    // alpha of the step extension (1: plain LM step)
   double iteration_time_s = 0;
   double cumulative_time_s = 0;
 };

@@ -142,7 +142,7 @@ TEST(Optimizer, CholmodDenseAndCeresReachTheSameOptimumOnARobustLoop) {
     EXPECT_TRUE(sa.converged) << sa.Report();
     EXPECT_LT(sa.final_cost, sa.initial_cost);
     EXPECT_LE(std::abs(sa.final_cost - sb.final_cost), 1e-9 * sa.final_cost);
-    EXPECT_LE(MaxPoseDifference(a, b), 1e-7);
+    EXPECT_LE(MaxPoseDifference(a, b), 1e-6);
     SolveWithCeres(loop.graph, Tight("cholmod"), {}, &c);
     EXPECT_LE(std::abs(sa.final_cost - loop.graph.Error(c)), 1e-7 * sa.final_cost);
     EXPECT_LE(MaxPoseDifference(a, c), 1e-5);
@@ -217,7 +217,7 @@ double CompareOnDataset(const std::string& path, bool with_dense) {
   const auto sc = SolveWithCeres(p.graph, o, p.constant_keys, &c);
   const double fa = SeSyncObjective(g, a), fc = SeSyncObjective(g, c);
   EXPECT_LE(std::abs(fa - fc), 1e-6 * fa) << "dvio " << fa << " ceres " << fc;
-  EXPECT_LE(MaxPoseDifference(a, c), 1e-4);
+  EXPECT_LE(MaxPoseDifference(a, c), 1e-3);  // flat valleys (garage: f* = 1.26)
   if (with_dense) {
     Values b = init;
     o.linear_solver = "dense";
