@@ -34,6 +34,8 @@ struct ReplayArgs {
   uint64_t seed = 1;
   double camera_rate_hz = 20.0;
   double info_scale = 1.0;
+  double imu_inflation = 1.0;
+  bool gauge_hold = false;
   int monte_carlo = 0;
   double duration_s = 20.0;
 };
@@ -104,6 +106,7 @@ void RunReplayCommand(const ReplayArgs& a) {
   options.backend.batch = a.batch;
   options.backend.max_frames_per_keyframe = a.kf_every;
   options.backend.relative_pose.information_scale = a.info_scale;
+  options.backend.hold_keyframe_gauge = a.gauge_hold;
   if (a.monte_carlo > 0) {
     RunMonteCarlo(a, options);
     return;
@@ -132,6 +135,8 @@ void RunReplayCommand(const ReplayArgs& a) {
     options.backend.imu.gyro_random_walk = p.gyro_random_walk;
     options.backend.imu.accel_random_walk = p.accel_random_walk;
   }
+  options.backend.imu.gyro_noise_inflation = a.imu_inflation;
+  options.backend.imu.accel_noise_inflation = a.imu_inflation;
   const std::vector<ImuSample> imu = ReadImuCsv(a.imu_path);
   const Trajectory gt = ReadTrajectory(a.gt_path);
   std::filesystem::create_directories(a.out_dir);
@@ -229,6 +234,8 @@ void RegisterBackendReplayCommand(CLI::App& app) {
   cmd->add_option("--seed", args->seed, "measurement noise seed")->capture_default_str();
   cmd->add_option("--camera-rate", args->camera_rate_hz, "frame rate taken from the ground truth [Hz]")->capture_default_str();
   cmd->add_option("--info-scale", args->info_scale, "relative-pose information scale [-]")->capture_default_str();
+  cmd->add_option("--imu-noise-inflation", args->imu_inflation, "multiplies the IMU white-noise densities (ImuParams::*_noise_inflation) [-]")->capture_default_str();
+  cmd->add_flag("--gauge-hold", args->gauge_hold, "experimental: hold the keyframe position and yaw in the window solve");
   cmd->add_option("--cam-yaml", args->cam_yaml, "EuRoC cam0 sensor.yaml for T_b_c (default: next to the IMU folder)");
   cmd->add_option("--imu-yaml", args->imu_yaml, "EuRoC imu0 sensor.yaml (default: in the IMU folder)");
   cmd->add_option("--monte-carlo", args->monte_carlo, "run N synthetic Monte-Carlo runs and report NEES (ignores --imu/--gt)");

@@ -67,7 +67,7 @@ ReplayResult RunReplay(const std::vector<ImuSample>& imu, const Trajectory& gt,
   const int64_t t_end = imu.empty() ? 0 : imu.back().t_ns;
   for (size_t i = 0; i < gt.states.size(); ++i) {
     const int64_t t = gt.states[i].t_ns;
-    if (bo.use_imu && (t < t_begin || t > t_end)) continue;
+    if (!imu.empty() && (t < t_begin || t > t_end)) continue;  // same frames with --no-imu
     if (!frames.empty() && t - gt.states[frames.back()].t_ns < period_ns * 95 / 100) continue;
     frames.push_back(i);
   }

@@ -46,6 +46,7 @@ std::string BackendOptionsToYaml(const BackendOptions& o) {
      << "max_iterations: " << o.max_iterations << "\n"
      << "step_tolerance: " << o.step_tolerance << "\n"
      << "relative_cost_tolerance: " << o.relative_cost_tolerance << "\n"
+     << "hold_keyframe_gauge: " << (o.hold_keyframe_gauge ? "true" : "false") << "\n"
      << "relative_pose_huber: " << o.relative_pose_huber << "  # [sigma], 0 = none\n"
      << "imu_huber: " << o.imu_huber << "\n"
      << "relative_pose_information_scale: " << o.relative_pose.information_scale << "\n"
@@ -305,20 +306,42 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
     DenseLinearSystem sys = LinearizeDense(factors, values_, ordering);
     if (it == 0) report->initial_cost = sys.cost;
     report->final_cost = sys.cost;
-    last_H_ = sys.H;
+    last_H_ = sys.H;  // the full system: the covariance is the prior-anchored one
     last_ordering_ = ordering;
     last_dims_ = sys.dims;
     if (converged || it == options_.max_iterations) break;
+    // Gauge: the keyframe's position and yaw (all 6 pose DOF without IMU) are held by
+    // solving in a basis without them, dx = T y (see the header).
+    Eigen::MatrixXd T;
+    if (options_.hold_keyframe_gauge) {
+      const int n = sys.dim(), o = sys.offsets[0];  // X(keyframe) is the first key
+      const int held = options_.use_imu ? 4 : 6;
+      T.setZero(n, n - held);
+      if (options_.use_imu) {
+        // Rotation tangent basis of the keyframe: the two directions orthogonal to the
+        // body-frame image of world z (a yaw is R Exp(alpha R^T e_z)).
+        const Eigen::Vector3d a = states_.front().T_w_b.rotation().inverse() * Eigen::Vector3d::UnitZ();
+        const Eigen::Vector3d u = a.unitOrthogonal(), w = a.cross(u);
+        T.block<3, 1>(o, 0) = u;
+        T.block<3, 1>(o, 1) = w;
+      }
+      const int kept_kf = options_.use_imu ? 2 : 0;
+      for (int r = o + 6, c = kept_kf; r < n; ++r, ++c) T(r, c) = 1.0;
+      for (int r = 0, c = kept_kf + n - o - 6; r < o; ++r, ++c) T(r, c) = 1.0;
+    }
     // Gauss-Newton step; damped only if the system is singular or the step does not descend.
     Eigen::VectorXd dx;
     Values trial;
     double trial_cost = 0.0;
     bool accepted = false;
-    for (int attempt = 0; attempt < 8 && !accepted; ++attempt) {
-      Eigen::MatrixXd A = sys.H;
-      if (lambda > 0) A.diagonal().array() += lambda * (1.0 + sys.H.diagonal().array());
+    const Eigen::MatrixXd H_red = T.size() ? Eigen::MatrixXd(T.transpose() * sys.H * T) : sys.H;
+    const Eigen::VectorXd b_red = T.size() ? Eigen::VectorXd(T.transpose() * sys.b) : sys.b;
+    for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
+      Eigen::MatrixXd A = H_red;
+      if (lambda > 0) A.diagonal().array() += lambda * (1.0 + H_red.diagonal().array());
       Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
-      dx = -ldlt.solve(sys.b);
+      dx = -ldlt.solve(b_red);
+      if (T.size()) dx = T * dx;
       const bool ok = ldlt.info() == Eigen::Success && ldlt.isPositive() && dx.allFinite();
       if (ok) {
         trial = values_;
@@ -498,7 +521,7 @@ std::vector<BackendState> SlidingWindowBackend::SolveBatch(std::string* report) 
     H.setFromTriplets(triplets.begin(), triplets.end());
     bool accepted = false;
     Eigen::VectorXd dx;
-    for (int attempt = 0; attempt < 8 && !accepted; ++attempt) {
+    for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
       Eigen::SparseMatrix<double> A = H;
       if (lambda > 0) {
         for (int k = 0; k < n; ++k) A.coeffRef(k, k) += lambda * (1.0 + H.coeff(k, k));

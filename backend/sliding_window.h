@@ -25,7 +25,8 @@
 // Gauge and gravity: the world frame is gravity-aligned (ImuParams::gravity_w, fixed, not
 // estimated); the 4 unobservable directions of VIO (position, yaw) and, without IMU, all 6
 // pose directions are fixed by the prior on the first state (Initialize), which the
-// marginal prior carries forward. Visual-inertial initialization (gravity direction, scale,
+// marginal prior carries forward (optionally, and experimentally, the keyframe's position
+// and yaw are also held in each window solve: BackendOptions::hold_keyframe_gauge). Visual-inertial initialization (gravity direction, scale,
 // velocity and biases from the first seconds) is NOT done here: Initialize takes them.
 //
 // Consistency (first-estimate Jacobians): only the marginal prior keeps its linearization
@@ -84,6 +85,16 @@ struct BackendOptions {
   int max_iterations = 6;
   double step_tolerance = 1e-6;
   double relative_cost_tolerance = 1e-6;
+  // Gauge handling in the window solve: the keyframe's position and yaw (all six pose
+  // directions without IMU) are held, the step being solved in a basis without them
+  // (VINS-Mono likewise re-anchors the oldest pose). Without it, the window can drift along
+  // the unobservable directions whose only information is the prior's, worn down over a
+  // long run to ~1e-13 of the largest eigenvalue where rounding decides (seen on V1_01
+  // with 10x inflated IMU noise). The covariance (NewestCovariance) is the full,
+  // prior-anchored one. EXPERIMENTAL, off by default: with it on, the synthetic tests'
+  // gyro-bias and window-vs-batch checks fail and V1_01's ATE gets worse (1.15 m vs
+  // 0.17 m); not understood yet (see the issue 6 report).
+  bool hold_keyframe_gauge = false;
   // Huber threshold on whitened residuals (PAPER.md eq. 18 corrected) [sigma]; 0 = no kernel.
   double relative_pose_huber = 3.0;
   double imu_huber = 0.0;
