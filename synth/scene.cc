@@ -294,12 +294,13 @@ Scene MakeScene(const SceneOptions& options, const std::vector<Eigen::Vector3d>&
       SceneLight light;
       light.p_w = Eigen::Vector3d(lo.x() + (i + 0.5) / nx * (hi.x() - lo.x()),
                                   lo.y() + (j + 0.5) / ny * (hi.y() - lo.y()), hi.z() - 0.3);
-      light.intensity = room ? 0.45 : 0.5;
+      light.intensity = room ? 0.45 : 0.3;
       light.radius_m = room ? 3.5 : 10.0;
       lights.push_back(light);
     }
   }
-  return Scene(std::move(boxes), std::move(lights), room ? 0.6 : 0.55, std::move(textures));
+  // The hall's photographs (aero1 floor) are brighter: less light keeps it unsaturated.
+  return Scene(std::move(boxes), std::move(lights), room ? 0.6 : 0.38, std::move(textures));
 }
 
 }  // namespace dvio::synth
