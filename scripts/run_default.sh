@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The main job on the embedded default, no download needed:
+#   1. builds dvio (Release),
+#   2. generates the default EuRoC-replay sequence once (`dvio synth`: the built-in 10 s
+#      procedural flight through the textured room, 752x480 at 20 Hz, IMU at 200 Hz) and
+#      caches it in build/default_sequence (delete it to regenerate),
+#   3. runs the pipeline on it (`dvio run --mode vo`) into out/default,
+#   4. evaluates the trajectory against the sequence's ground truth (`dvio eval`, Sim(3)
+#      alignment for monocular VO) with a plot in out/default/eval.png.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR=${DVIO_BUILD_DIR:-build}
+JOBS=${DVIO_JOBS:-$(nproc)}
+cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release
+cmake --build "$BUILD_DIR" -j"$JOBS" --target dvio
+DVIO="$BUILD_DIR/bin/dvio"
+
+SEQ="$BUILD_DIR/default_sequence"
+if [ ! -f "$SEQ/.complete" ]; then
+  echo "== generating the default sequence (once) into $SEQ"
+  rm -rf "$SEQ.tmp" "$SEQ"
+  "$DVIO" synth --seed 1 --out "$SEQ.tmp"
+  touch "$SEQ.tmp/.complete"
+  mv "$SEQ.tmp" "$SEQ"
+fi
+
+OUT=${DVIO_OUT:-out/default}
+echo "== dvio run --mode vo on $SEQ/mav0 -> $OUT"
+"$DVIO" run --dataset "$SEQ/mav0" --mode vo --out "$OUT"
+echo "== dvio eval"
+"$DVIO" eval --gt "$SEQ/mav0/state_groundtruth_estimate0/data.csv" --est "$OUT/trajectory.txt" \
+  --align sim3 --plot "$OUT/eval.png" --json "$OUT/eval.json"
