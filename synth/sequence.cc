@@ -271,6 +271,15 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
   const fs::path final_dir = root / "mav0";
   const fs::path partial = root / "mav0.partial";
   std::error_code ec;
+  // A folder this call creates is removed again on failure (when still empty).
+  struct CreatedRoot {
+    fs::path path;
+    bool created = false;
+    ~CreatedRoot() {
+      std::error_code ignored;
+      if (created && fs::is_empty(path, ignored)) fs::remove(path, ignored);
+    }
+  } created_root{root, !fs::exists(root)};
   fs::create_directories(root, ec);
   if (ec || !fs::is_directory(root)) {
     throw std::runtime_error("cannot create output folder '" + out_dir + "': " + ec.message());
