@@ -145,7 +145,9 @@ std::string ErrorOf(const SequenceOptions& options, const fs::path& dir) {
   } catch (const std::runtime_error& e) {
     EXPECT_FALSE(fs::exists(dir / "mav0")) << "a failed run left mav0 behind";
     EXPECT_FALSE(fs::exists(dir / "mav0.partial")) << "a failed run left mav0.partial behind";
-    if (dir.filename() == "out") EXPECT_FALSE(fs::exists(dir)) << "a failed run left its new folder";
+    if (dir.filename() == "out") {
+      EXPECT_FALSE(fs::exists(dir)) << "a failed run left its new folder";
+    }
     return e.what();
   }
   return "no error";
