@@ -30,7 +30,8 @@ std::unique_ptr<LinearSolver> MakeLinearSolver(const std::string& name) {
       rest.erase(pos, token.size());
       return true;
     };
-    if (eat("_simplicial")) o.supernodal = false;
+    if (eat("_simplicial")) o.factorization = "simplicial";
+    if (eat("_supernodal")) o.factorization = "supernodal";
     if (eat("_amd")) o.ordering = "amd";
     else if (eat("_metis")) o.ordering = "metis";
     else if (eat("_nesdis")) o.ordering = "nesdis";
@@ -148,23 +149,34 @@ LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
   }
   bp[nb] = k;
   const std::string& ord = m.options.ordering;
-  if (ord == "best") {
-    c->nmethods = 3;
-    c->method[0].ordering = CHOLMOD_AMD;
-    c->method[1].ordering = CHOLMOD_METIS;
-    c->method[2].ordering = CHOLMOD_NESDIS;
-  } else {
-    c->nmethods = 1;
-    c->method[0].ordering = ord == "amd" ? CHOLMOD_AMD : ord == "metis" ? CHOLMOD_METIS
-                          : ord == "nesdis" ? CHOLMOD_NESDIS : -1;
-    if (c->method[0].ordering < 0) {
-      message_ = "unknown CHOLMOD ordering '" + ord + "'";
-      return LinearSolverStatus::kFailed;
-    }
+  auto set_method = [c](int slot, const std::string& name) {
+    c->method[slot].ordering = name == "amd" ? CHOLMOD_AMD : name == "metis" ? CHOLMOD_METIS
+                          : name == "nesdis" ? CHOLMOD_NESDIS : -1;
+    return c->method[slot].ordering >= 0;
+  };
+  c->nmethods = 1;
+  if (!set_method(0, ord == "best" ? "amd" : ord)) {
+    message_ = "unknown CHOLMOD ordering '" + ord + "'";
+    cholmod_free_sparse(&ab, c);
+    return LinearSolverStatus::kFailed;
   }
   c->supernodal = CHOLMOD_SIMPLICIAL;
   cholmod_factor* lb = cholmod_analyze(ab, c);
-  c->supernodal = m.options.supernodal ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
+  // Density of the scalar factor, estimated from the block factor: flops grow with d^3 and
+  // nnz with d^2 for blocks of size d.
+  const double d = nb > 0 ? static_cast<double>(pattern.n) / nb : 1.0;
+  const double ratio = (lb != nullptr && c->lnz > 0) ? c->fl / c->lnz * d : 0.0;
+  if (lb != nullptr && ord == "best" && ratio > m.options.dense_ratio) {
+    cholmod_free_factor(&lb, c);
+    c->nmethods = 3;
+    set_method(0, "amd");
+    set_method(1, "metis");
+    set_method(2, "nesdis");
+    lb = cholmod_analyze(ab, c);
+  }
+  const std::string& fact = m.options.factorization;
+  const bool supernodal = fact == "supernodal" || (fact == "auto" && ratio > m.options.dense_ratio);
+  c->supernodal = supernodal ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
   c->final_ll = 1;
   cholmod_free_sparse(&ab, c);
   if (lb == nullptr) {

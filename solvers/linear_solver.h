@@ -42,8 +42,8 @@ class LinearSolver {
   std::string message_;
 };
 
-// "dense", "cholmod" (supernodal, best of AMD/METIS/NESDIS), or variants for experiments:
-// "cholmod_simplicial", "cholmod_amd", "cholmod_metis", "cholmod_simplicial_amd", ...
+// "dense", "cholmod" (CholmodOptions defaults), or variants for experiments:
+// "cholmod_simplicial", "cholmod_supernodal", "cholmod_amd", "cholmod_supernodal_metis", ...
 // Throws std::invalid_argument otherwise.
 std::unique_ptr<LinearSolver> MakeLinearSolver(const std::string& name);
 
@@ -62,10 +62,15 @@ class DenseLdltSolver final : public LinearSolver {
 };
 
 struct CholmodOptions {
-  // Fill-reducing ordering of the block graph: "best" (try AMD, METIS and CHOLMOD's nested
-  // dissection, keep the one with the fewest non-zeros in L), "amd", "metis", "nesdis".
+  // Fill-reducing ordering of the block graph: "best" (AMD; if the factor is dense enough
+  // that flops dominate, i.e. flops/nnz(L) > dense_ratio, also METIS and CHOLMOD's nested
+  // dissection, keeping the one with the fewest non-zeros in L), "amd", "metis", "nesdis".
   std::string ordering = "best";
-  bool supernodal = true;   // false: simplicial LL^T
+  // "auto": supernodal when flops/nnz(L) > dense_ratio, else simplicial (measured on the
+  // SE-Sync pose graphs with ATLAS BLAS: simplicial wins on 2D graphs and parking-garage,
+  // supernodal on sphere/torus); "supernodal"; "simplicial".
+  std::string factorization = "auto";
+  double dense_ratio = 100.0;   // flops / nnz(L) [-]
 };
 
 class CholmodSolver final : public LinearSolver {
