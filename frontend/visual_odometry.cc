@@ -111,8 +111,10 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
   const Keyframe& ref = window_.back();
   const SE3 guess = prediction ? *prediction
                                : (have_prev_ ? T_w_last_ * (T_w_prev_.inverse() * T_w_last_) : T_w_last_);
+  const int num_reference = tracker_.has_reference() ? tracker_.num_reference_points(0) : 0;
   TrackingResult res = tracker_.Track(pyramid, guess.inverse() * ref.T_w_c, last_brightness_rel_);
-  if (res.status != TrackingStatus::kOk) {
+  if (num_reference < options_.min_reference_points) res.status = TrackingStatus::kTooFewPoints;
+  if (res.status != TrackingStatus::kOk && num_reference >= options_.min_reference_points) {
     const TrackingResult second = tracker_.Track(pyramid, T_w_last_.inverse() * ref.T_w_c, last_brightness_rel_);
     if (second.status == TrackingStatus::kOk || second.rmse < res.rmse) res = second;
   }
@@ -126,7 +128,8 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
   if (res.status != TrackingStatus::kOk || frozen) {
     out.state = "lost";
     out.detail = frozen ? std::string("frozen frame (identical to the previous one)")
-                        : std::string("tracking ") + ToString(res.status) + " (rmse " +
+                        : std::string("tracking ") + ToString(res.status) + " (" + std::to_string(num_reference) +
+                              " reference points, rmse " +
                               std::to_string(res.rmse) + ", inliers " + std::to_string(res.inlier_fraction) + ")";
     ++num_losses_;
     StartReinitialization();
@@ -175,12 +178,17 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   // Activate converged candidates of the window keyframes, best quality first.
   size_t total = kf.active.size();
   for (const Keyframe& h : window_) total += h.active.size();
+  // Starved window (few points, e.g. far scenes with little parallax): relaxed interval.
+  ImmaturePointOptions criteria = options_.immature;
+  if (static_cast<int>(total) < options_.max_active_points / 2) {
+    criteria.max_relative_interval *= options_.starved_interval_factor;
+  }
   for (Keyframe& host : window_) {
     std::vector<ImmaturePoint> keep;
     std::vector<const ImmaturePoint*> ready;
     for (const ImmaturePoint& p : host.immature) {
       if (p.ShouldDelete()) continue;
-      if (p.CanActivate(options_.immature)) ready.push_back(&p);
+      if (p.CanActivate(criteria)) ready.push_back(&p);
       else keep.push_back(p);
     }
     std::sort(ready.begin(), ready.end(), [](const ImmaturePoint* a, const ImmaturePoint* b) {

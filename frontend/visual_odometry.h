@@ -40,6 +40,8 @@ struct VisualOdometryOptions {
   double refine_photometric_sigma = 6.0;  // intensity noise in the depth refinement
   double refine_outlier_energy = 2.0 * 9.0 * 9.0;  // per-pixel energy: drop the point
   int min_reference_points = 150;    // fewer projected points: tracking is declared lost
+  double starved_interval_factor = 2.5;  // with < max_active_points / 2 active points,
+                                         // immature.max_relative_interval is multiplied by it
   PixelSelectorOptions selector;
   CoarseTrackerOptions tracker;
   ImmaturePointOptions immature;

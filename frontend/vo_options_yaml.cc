@@ -19,6 +19,7 @@ void VisitVoOptions(Options& o, F&& f) {
   f("vo", "refine_photometric_sigma", o.refine_photometric_sigma);
   f("vo", "refine_outlier_energy", o.refine_outlier_energy);
   f("vo", "min_reference_points", o.min_reference_points);
+  f("vo", "starved_interval_factor", o.starved_interval_factor);
   auto& s = o.selector;
   f("selector", "target_points", s.target_points);
   f("selector", "histogram_block", s.histogram_block);
