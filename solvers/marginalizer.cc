@@ -72,39 +72,6 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
   return sys;
 }
 
-SchurResult SchurComplementDense(const Eigen::MatrixXd& H, const Eigen::VectorXd& b, int m,
-                                 double rank_tolerance) {
-  const int n = static_cast<int>(H.rows()) - m;
-  if (m < 0 || n < 0 || H.cols() != H.rows() || b.size() != H.rows()) {
-    throw std::invalid_argument("SchurComplementDense: bad sizes");
-  }
-  SchurResult out;
-  if (m == 0) {
-    out.H = H;
-    out.b = b;
-    return out;
-  }
-  const Eigen::MatrixXd H_mm = 0.5 * (H.topLeftCorner(m, m) + H.topLeftCorner(m, m).transpose());
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H_mm);
-  const Eigen::VectorXd& lambda = eig.eigenvalues();
-  const double max_lambda = std::max(lambda.maxCoeff(), 0.0);
-  Eigen::VectorXd inv_lambda = Eigen::VectorXd::Zero(m);
-  for (int i = 0; i < m; ++i) {
-    if (lambda(i) > rank_tolerance * max_lambda && lambda(i) > 0.0) {
-      inv_lambda(i) = 1.0 / lambda(i);
-      ++out.eliminated_rank;
-    }
-  }
-  const Eigen::MatrixXd& U = eig.eigenvectors();
-  // H_km H_mm^+ = (H_km U) diag(1/lambda) U^T.
-  const Eigen::MatrixXd H_km_U = H.bottomLeftCorner(n, m) * U;
-  const Eigen::MatrixXd gain = H_km_U * inv_lambda.asDiagonal() * U.transpose();
-  out.H = H.bottomRightCorner(n, n) - gain * H.topRightCorner(m, n);
-  out.H = 0.5 * (out.H + out.H.transpose());
-  out.b = b.tail(n) - gain * b.head(m);
-  return out;
-}
-
 MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values,
                                   const std::vector<Key>& keys_to_remove,
                                   const MarginalizerOptions& options) {

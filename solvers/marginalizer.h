@@ -13,8 +13,8 @@
 // current estimate of K (factors/marginal_prior_factor.h). Factors not touching M are
 // kept unchanged.
 //
-// The Schur complement is the private dense one in marginalizer.cc (the windows this
-// serves have at most a few hundred unknowns).
+// The Schur complement is SchurComplementDense (solvers/schur_complement.h), with the
+// pseudo-inverse so that free directions of the removed states are dropped, not inverted.
 #pragma once
 
 #include <Eigen/Core>
@@ -23,6 +23,7 @@
 
 #include "factors/marginal_prior_factor.h"
 #include "graph/factor_graph.h"
+#include "solvers/schur_complement.h"
 
 namespace dvio {
 
@@ -46,17 +47,6 @@ struct DenseLinearSystem {
 DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>>& factors,
                                  const Values& values, const std::vector<Key>& ordering,
                                  bool hold_others_constant = false);
-
-struct SchurResult {
-  Eigen::MatrixXd H;        // reduced Hessian over the kept block
-  Eigen::VectorXd b;        // reduced gradient
-  int eliminated_rank = 0;  // rank of H_MM used (== m unless some directions were free)
-};
-
-// Eliminates the first m unknowns of (H, b) by the Schur complement, with the
-// eigen-decomposition pseudo-inverse of H_MM (eigenvalues <= rank_tolerance * max dropped).
-SchurResult SchurComplementDense(const Eigen::MatrixXd& H, const Eigen::VectorXd& b, int m,
-                                 double rank_tolerance = 1e-12);
 
 struct MarginalizerOptions {
   // Relative eigenvalue tolerance for the pseudo-inverse of H_MM and for the rank of the

@@ -1,11 +1,45 @@
 // Schur complement (schur_complement.h).
 #include "solvers/schur_complement.h"
 
-#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <set>
 #include <stdexcept>
 
 namespace dvio {
+
+SchurResult SchurComplementDense(const Eigen::MatrixXd& H, const Eigen::VectorXd& b, int m,
+                                 double rank_tolerance) {
+  const int n = static_cast<int>(H.rows()) - m;
+  if (m < 0 || n < 0 || H.cols() != H.rows() || b.size() != H.rows()) {
+    throw std::invalid_argument("SchurComplementDense: bad sizes");
+  }
+  SchurResult out;
+  if (m == 0) {
+    out.H = H;
+    out.b = b;
+    return out;
+  }
+  const Eigen::MatrixXd H_mm = 0.5 * (H.topLeftCorner(m, m) + H.topLeftCorner(m, m).transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H_mm);
+  const Eigen::VectorXd& lambda = eig.eigenvalues();
+  const double max_lambda = std::max(lambda.maxCoeff(), 0.0);
+  Eigen::VectorXd inv_lambda = Eigen::VectorXd::Zero(m);
+  for (int i = 0; i < m; ++i) {
+    if (lambda(i) > rank_tolerance * max_lambda && lambda(i) > 0.0) {
+      inv_lambda(i) = 1.0 / lambda(i);
+      ++out.eliminated_rank;
+    }
+  }
+  const Eigen::MatrixXd& U = eig.eigenvectors();
+  // H_km H_mm^+ = (H_km U) diag(1/lambda) U^T.
+  const Eigen::MatrixXd H_km_U = H.bottomLeftCorner(n, m) * U;
+  const Eigen::MatrixXd gain = H_km_U * inv_lambda.asDiagonal() * U.transpose();
+  out.H = H.bottomRightCorner(n, n) - gain * H.topRightCorner(m, n);
+  out.H = 0.5 * (out.H + out.H.transpose());
+  out.b = b.tail(n) - gain * b.head(m);
+  return out;
+}
 
 void SchurComplement(const Eigen::MatrixXd& H, const Eigen::VectorXd& b,
                      const std::vector<int>& eliminate, Eigen::MatrixXd* H_reduced,
@@ -16,28 +50,23 @@ void SchurComplement(const Eigen::MatrixXd& H, const Eigen::VectorXd& b,
     if (i < 0 || i >= n) throw std::invalid_argument("SchurComplement: index out of range");
     is_e[i] = true;
   }
-  std::vector<int> k_idx, e_idx;
-  for (int i = 0; i < n; ++i) (is_e[i] ? e_idx : k_idx).push_back(i);
-  const int nk = static_cast<int>(k_idx.size()), ne = static_cast<int>(e_idx.size());
-  Eigen::MatrixXd Hkk(nk, nk), Hke(nk, ne), Hee(ne, ne);
-  Eigen::VectorXd bk(nk), be(ne);
-  for (int r = 0; r < nk; ++r) {
-    bk(r) = b(k_idx[r]);
-    for (int c = 0; c < nk; ++c) Hkk(r, c) = H(k_idx[r], k_idx[c]);
-    for (int c = 0; c < ne; ++c) Hke(r, c) = H(k_idx[r], e_idx[c]);
+  // Permute to [eliminated, kept] and use the one dense kernel.
+  std::vector<int> order;
+  for (int i = 0; i < n; ++i) if (is_e[i]) order.push_back(i);
+  const int ne = static_cast<int>(order.size());
+  for (int i = 0; i < n; ++i) if (!is_e[i]) order.push_back(i);
+  Eigen::MatrixXd Hp(n, n);
+  Eigen::VectorXd bp(n);
+  for (int r = 0; r < n; ++r) {
+    bp(r) = b(order[r]);
+    for (int c = 0; c < n; ++c) Hp(r, c) = H(order[r], order[c]);
   }
-  for (int r = 0; r < ne; ++r) {
-    be(r) = b(e_idx[r]);
-    for (int c = 0; c < ne; ++c) Hee(r, c) = H(e_idx[r], e_idx[c]);
-  }
-  Eigen::LLT<Eigen::MatrixXd> llt(Hee);
-  if (llt.info() != Eigen::Success) {
+  const SchurResult schur = SchurComplementDense(Hp, bp, ne);
+  if (schur.eliminated_rank < ne) {
     throw std::runtime_error("SchurComplement: the eliminated block is not positive definite");
   }
-  const Eigen::MatrixXd X = llt.solve(Hke.transpose());  // H_ee^-1 H_ek
-  *H_reduced = Hkk - Hke * X;
-  *H_reduced = 0.5 * (*H_reduced + H_reduced->transpose()).eval();
-  *b_reduced = bk - X.transpose() * be;
+  *H_reduced = schur.H;
+  *b_reduced = schur.b;
 }
 
 ReducedSystem SchurComplement(const BlockSparseSystem& system, const std::vector<Key>& eliminate) {

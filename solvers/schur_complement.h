@@ -3,8 +3,10 @@
 //     H_r = H_kk - H_ke H_ee^-1 H_ek,      b_r = b_k - H_ke H_ee^-1 b_e,
 // so that H_r dx_k = b_r gives exactly the kept part of the full solution (Triggs et al.
 // 2000, sec. 6.1; the basis of marginalization and of BA landmark elimination).
-// Dense over the kept variables (meant for sliding windows and tests); H_ee must be
-// positive definite (std::runtime_error naming the first offending key otherwise).
+// Dense over the kept variables (meant for sliding windows and tests). One dense kernel,
+// SchurComplementDense, serves both uses: the solver's SchurComplement requires H_ee to be
+// positive definite (std::runtime_error otherwise); the marginalizer accepts a rank-deficient
+// H_ee (free directions of the removed states are dropped by the pseudo-inverse).
 #pragma once
 
 #include <Eigen/Core>
@@ -25,7 +27,19 @@ struct ReducedSystem {
 // After system.Linearize(values). Keys not in the system (constant) are an error.
 ReducedSystem SchurComplement(const BlockSparseSystem& system, const std::vector<Key>& eliminate);
 
-// The same on a dense symmetric H, eliminating the scalar indices `eliminate`.
+struct SchurResult {
+  Eigen::MatrixXd H;        // reduced Hessian over the kept block
+  Eigen::VectorXd b;        // reduced gradient
+  int eliminated_rank = 0;  // rank of H_MM used (== m unless some directions were free)
+};
+
+// Eliminates the first m unknowns of (H, b) by the Schur complement, with the
+// eigen-decomposition pseudo-inverse of H_MM (eigenvalues <= rank_tolerance * max dropped).
+SchurResult SchurComplementDense(const Eigen::MatrixXd& H, const Eigen::VectorXd& b, int m,
+                                 double rank_tolerance = 1e-12);
+
+// The same on a dense symmetric H, eliminating the scalar indices `eliminate`; throws
+// std::runtime_error if H_ee is not positive definite.
 void SchurComplement(const Eigen::MatrixXd& H, const Eigen::VectorXd& b,
                      const std::vector<int>& eliminate, Eigen::MatrixXd* H_reduced,
                      Eigen::VectorXd* b_reduced);
