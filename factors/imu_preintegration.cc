@@ -19,22 +19,29 @@ std::string Where(const std::string& source, long index, int64_t t_ns) {
   return source + ": sample " + std::to_string(index) + " (t = " + std::to_string(t_ns) + " ns)";
 }
 
+// Coefficients of Exp and Jr for theta^2 = |phi|^2, one sincos and one division:
+// a = sin(t)/t, b = (1 - cos t)/t^2, c = (t - sin t)/t^3 (Taylor below t^2 = 1e-8).
+inline void RotationCoefficients(double theta2, double* a, double* b, double* c) {
+  if (theta2 < 1e-8) {
+    *a = 1.0 - theta2 / 6.0;
+    *b = 0.5 - theta2 / 24.0;
+    *c = 1.0 / 6.0 - theta2 / 120.0;
+  } else {
+    const double theta = std::sqrt(theta2);
+    const double inv = 1.0 / theta;
+    const double s = std::sin(theta), co = std::cos(theta);
+    *a = s * inv;
+    *b = (1.0 - co) * inv * inv;
+    *c = (theta - s) * inv * inv * inv;
+  }
+}
+
 }  // namespace
 
 void ExpAndRightJacobian(const Eigen::Vector3d& phi, Eigen::Matrix3d* R, Eigen::Matrix3d* Jr) {
   const double theta2 = phi.squaredNorm();
-  double a, b, c;  // sin(t)/t, (1 - cos t)/t^2, (t - sin t)/t^3
-  if (theta2 < 1e-8) {
-    a = 1.0 - theta2 / 6.0;
-    b = 0.5 - theta2 / 24.0;
-    c = 1.0 / 6.0 - theta2 / 120.0;
-  } else {
-    const double theta = std::sqrt(theta2);
-    const double s = std::sin(theta), co = std::cos(theta);
-    a = s / theta;
-    b = (1.0 - co) / theta2;
-    c = (theta - s) / (theta2 * theta);
-  }
+  double a, b, c;
+  RotationCoefficients(theta2, &a, &b, &c);
   const Eigen::Matrix3d W = Skew(phi);
   const Eigen::Matrix3d W2 = phi * phi.transpose() - theta2 * Eigen::Matrix3d::Identity();
   *R = Eigen::Matrix3d::Identity() + a * W + b * W2;   // Forster eq. 3 (Rodrigues)
@@ -129,7 +136,13 @@ void ImuPreintegration::ResetIntegration() {
   dR_.setIdentity();
   dv_.setZero();
   dp_.setZero();
-  cov_left_.setZero();
+  P00_.setZero();
+  P01_.setZero();
+  P02_.setZero();
+  P11_.setZero();
+  P12_.setZero();
+  P22_.setZero();
+  have_prev_Ra1_ = false;
   dRl_dbg_.setZero();
   dv_dbg_.setZero();
   dv_dba_.setZero();
@@ -154,110 +167,159 @@ bool ImuPreintegration::MaybeReintegrate(const ImuBias& bias) {
   return true;
 }
 
-// [w]x M, column by column (cross products: cheaper than a 3x3 product).
-Eigen::Matrix3d ImuPreintegration::SkewTimes(const Eigen::Vector3d& w, const Eigen::Matrix3d& M) {
-  Eigen::Matrix3d out;
-  for (int c = 0; c < 3; ++c) out.col(c) = w.cross(M.col(c));
-  return out;
+namespace {
+
+// out = [x]x M, column by column (x cross each column; cheaper than a 3x3 product).
+inline void SkewMul(const Eigen::Vector3d& x, const Eigen::Matrix3d& M, Eigen::Matrix3d* out) {
+  for (int c = 0; c < 3; ++c) {
+    (*out)(0, c) = x(1) * M(2, c) - x(2) * M(1, c);
+    (*out)(1, c) = x(2) * M(0, c) - x(0) * M(2, c);
+    (*out)(2, c) = x(0) * M(1, c) - x(1) * M(0, c);
+  }
 }
 
+}  // namespace
+
 // One step [t_k, t_k+1] (Forster eq. 37-38, 62-63, 69-70; midpoint form in the header).
-// `flatten`: GCC otherwise leaves Eigen's 3x3 kernels as calls in this large function
-// (measured 2x slower in benchmarks/imu_bench.cc).
+// `flatten`: GCC otherwise leaves Eigen's 3x3 kernels as calls in this large function.
 //
-// Implementation note (speed, same maths): the rotation block of the covariance and of
-// the gyro-bias Jacobian of dR are kept in the frame of t_i ("left" form,
-// phi = dR_k theta_k) instead of Forster's frame of t_k. Then A of eq. 62 becomes
-// [[I, 0, 0], [-[dR_k a]x dt, I, 0], [-[dR_k a]x dt^2/2, I dt, I]] (skew products only),
-// B_g = dR_k+1 Jr dt, and d phi / d b_g <- d phi / d b_g - dR_k+1 Jr dt. covariance() and
-// d_R_d_bg() map back to Forster's right form with T = diag(dR^T, I, I), exactly.
+// Implementation notes (speed, same maths; tests/factors/imu_preintegration_dense_test.cc
+// checks every block against the dense 9x9 A / 9x6 B form to 1e-12):
+//  * the rotation block of the covariance and the gyro-bias Jacobian of dR are kept in the
+//    frame of t_i ("left" form, phi = dR_k theta_k) instead of Forster's frame of t_k. Then
+//    A of eq. 62 is [[I, 0, 0], [X, I, 0], [X dt/2, I dt, I]] with X = -dt [dR_k a]x
+//    (cross products only), B_g = dR_k+1 Jr dt, and d phi / d b_g -= dR_k+1 Jr dt.
+//    covariance() and d_R_d_bg() map back to Forster's right form with
+//    T = diag(dR^T, I, I), exactly;
+//  * the covariance is stored as its six upper 3x3 blocks P_rc; Sigma' = A Sigma A^T + Q
+//    is expanded block-wise (below), the symmetric diagonal blocks computed on and above
+//    the diagonal only; B_g Q_g B_g^T in closed form (rank one plus identity), B_a Q_a B_a^T
+//    diagonal;
+//  * p-rows use the trapezoid form p' = p + dt v + dt/2 (v' - v) (also for the bias
+//    Jacobians); midpoint: dR_k (a_k - b_a) is the previous step's dR_k+1 (a_k+1 - b_a).
 __attribute__((flatten)) void ImuPreintegration::Step(const Knot& k0, const Knot& k1) {
+  using Eigen::Matrix3d;
+  using Eigen::Vector3d;
   const double dt = 1e-9 * static_cast<double>(k1.t_ns - k0.t_ns);
-  const double dt2 = dt * dt;
+  const double h = 0.5 * dt;
   const bool midpoint = params_.scheme == ImuIntegrationScheme::kMidpoint;
 
-  const Eigen::Vector3d w = (midpoint ? 0.5 * (k0.gyro + k1.gyro) : k0.gyro) - bias_lin_.gyro;
-  Eigen::Matrix3d dR_inc, Jr;
-  ExpAndRightJacobian(w * dt, &dR_inc, &Jr);
-  const Eigen::Matrix3d R = dR_;  // dR_k
-  const Eigen::Matrix3d R_next = R * dR_inc;
-  const Eigen::Matrix3d G = R_next * Jr;  // dR_k+1 Jr: gyro noise / bias into phi
-
-  // Bias-corrected specific force in the frame of t_k (a), and dR_k * d a / d b.
-  Eigen::Vector3d a;
-  Eigen::Matrix3d R_da_dba, R_da_dbg;  // midpoint only (Euler: -dR_k and 0)
-  if (midpoint) {
-    const Eigen::Vector3d a1 = k1.accel - bias_lin_.accel;
-    a = 0.5 * ((k0.accel - bias_lin_.accel) + dR_inc * a1);
-    R_da_dba = -0.5 * (R + R_next);
-    R_da_dbg.noalias() = (0.5 * dt) * R_next * SkewTimes(a1, Jr);
-  } else {
-    a = k0.accel - bias_lin_.accel;
-  }
-  const Eigen::Vector3d Ra = R * a;  // dR_k a; A's (v, phi) block is X = -dt [Ra]x
-
-  // Bias Jacobians (appendix B, eq. 69-70; p before v before R: each uses the old values).
-  const Eigen::Matrix3d XL = -dt * SkewTimes(Ra, dRl_dbg_);  // X * d phi / d b_g
-  if (midpoint) {
-    dp_dba_ += dt * dv_dba_ + (0.5 * dt2) * R_da_dba;
-    dp_dbg_ += dt * dv_dbg_ + (0.5 * dt) * XL + (0.5 * dt2) * R_da_dbg;
-    dv_dba_ += dt * R_da_dba;
-    dv_dbg_ += XL + dt * R_da_dbg;
-  } else {
-    dp_dba_ += dt * dv_dba_ - (0.5 * dt2) * R;
-    dp_dbg_ += dt * dv_dbg_ + (0.5 * dt) * XL;
-    dv_dba_ -= dt * R;
-    dv_dbg_ += XL;
-  }
-  dRl_dbg_ -= dt * G;
-
-  // Covariance Sigma' = A Sigma A^T + B_g Q_g B_g^T + B_a Q_a B_a^T (eq. 62-63), block-wise,
-  // U = A Sigma then Sigma' = U A^T, using M X^T = (X M^T)^T and symmetry.
+  // dR_k,k+1 = Exp(phi) and dt Jr(phi), phi = w dt (Forster eq. 3, 8), one sincos.
+  const Vector3d w = (midpoint ? 0.5 * (k0.gyro + k1.gyro) : k0.gyro) - bias_lin_.gyro;
+  const Vector3d phi = w * dt;
+  const double theta2 = phi.squaredNorm();
+  double ca, cb, cc;
+  RotationCoefficients(theta2, &ca, &cb, &cc);
+  Matrix3d dR_inc, Jr_dt;
   {
-    using Eigen::Matrix3d;
-    Matrix9& P = cov_left_;
-    const Matrix3d P00 = P.block<3, 3>(0, 0), P01 = P.block<3, 3>(0, 3), P02 = P.block<3, 3>(0, 6);
-    const Matrix3d P11 = P.block<3, 3>(3, 3), P12 = P.block<3, 3>(3, 6), P22 = P.block<3, 3>(6, 6);
-    const Matrix3d P10 = P01.transpose(), P20 = P02.transpose(), P21 = P12.transpose();
-    const double h = 0.5 * dt;
-    const Matrix3d XP00 = -dt * SkewTimes(Ra, P00), XP01 = -dt * SkewTimes(Ra, P01),
-                   XP02 = -dt * SkewTimes(Ra, P02);
-    const Matrix3d U10 = XP00 + P10, U11 = XP01 + P11, U12 = XP02 + P12;
-    const Matrix3d U20 = h * XP00 + dt * P10 + P20, U21 = h * XP01 + dt * P11 + P21,
-                   U22 = h * XP02 + dt * P12 + P22;
-    const Matrix3d XU10t = -dt * SkewTimes(Ra, U10.transpose());
-    const Matrix3d XU20t = -dt * SkewTimes(Ra, U20.transpose());
-    Matrix3d S00 = P00;
-    const Matrix3d S01 = XP00.transpose() + P01;
-    const Matrix3d S02 = h * XP00.transpose() + dt * P01 + P02;
-    Matrix3d S11 = XU10t.transpose() + U11;
-    Matrix3d S12 = h * XU10t.transpose() + dt * U11 + U12;
-    Matrix3d S22 = h * XU20t.transpose() + dt * U21 + U22;
-    // sigma_d^2 dt^2 with sigma_d = density / sqrt(dt) (ImuParams::GyroSigma) is density^2 dt.
+    const double cb_dt = cb * dt, cc_dt = cc * dt;
+    for (int c = 0; c < 3; ++c) {
+      for (int r = 0; r < 3; ++r) {
+        const double w2 = phi(r) * phi(c) - (r == c ? theta2 : 0.0);  // [phi]x^2
+        dR_inc(r, c) = (r == c ? 1.0 : 0.0) + cb * w2;
+        Jr_dt(r, c) = (r == c ? dt : 0.0) + cc_dt * w2;
+      }
+    }
+    // + a [phi]x and - b dt [phi]x.
+    const double a0 = ca * phi(0), a1 = ca * phi(1), a2 = ca * phi(2);
+    const double j0 = cb_dt * phi(0), j1 = cb_dt * phi(1), j2 = cb_dt * phi(2);
+    dR_inc(0, 1) -= a2, dR_inc(1, 0) += a2, dR_inc(0, 2) += a1;
+    dR_inc(2, 0) -= a1, dR_inc(1, 2) -= a0, dR_inc(2, 1) += a0;
+    Jr_dt(0, 1) += j2, Jr_dt(1, 0) -= j2, Jr_dt(0, 2) -= j1;
+    Jr_dt(2, 0) += j1, Jr_dt(1, 2) += j0, Jr_dt(2, 1) -= j0;
+  }
+  const Matrix3d& R = dR_;  // dR_k (dR_ is assigned last)
+  Matrix3d R_next, G_dt;
+  R_next.noalias() = R * dR_inc;
+  G_dt.noalias() = R_next * Jr_dt;  // dR_k+1 Jr dt: gyro noise / bias into phi
+
+  // Bias-corrected specific force rotated to t_i: Ra = dR_k a.
+  Vector3d Ra, Ra1;
+  if (midpoint) {
+    Ra1.noalias() = R_next * (k1.accel - bias_lin_.accel);
+    const Vector3d Ra0 = have_prev_Ra1_ ? prev_Ra1_ : Vector3d(R * (k0.accel - bias_lin_.accel));
+    Ra = 0.5 * (Ra0 + Ra1);
+    prev_Ra1_ = Ra1;
+    have_prev_Ra1_ = true;
+  } else {
+    Ra.noalias() = R * (k0.accel - bias_lin_.accel);
+  }
+  const Vector3d x = -dt * Ra;  // X = [x]x
+
+  // Bias Jacobians (appendix B, eq. 69-70): v-row increments, then p with the old v.
+  {
+    Matrix3d inc_g, inc_a;
+    SkewMul(x, dRl_dbg_, &inc_g);  // X d phi / d b_g
+    if (midpoint) {
+      // + dt dR_k d a / d b_g = [h dR_k+1 a_k+1]x dR_k+1 Jr dt; dt dR_k d a / d b_a.
+      Matrix3d t;
+      SkewMul(h * Ra1, G_dt, &t);
+      inc_g += t;
+      inc_a = -h * (R + R_next);
+    } else {
+      inc_a = -dt * R;
+    }
+    dp_dbg_ += dt * dv_dbg_ + h * inc_g;
+    dv_dbg_ += inc_g;
+    dp_dba_ += dt * dv_dba_ + h * inc_a;
+    dv_dba_ += inc_a;
+    dRl_dbg_ -= G_dt;
+  }
+
+  // Covariance (eq. 63) block-wise, U = A Sigma, Sigma' = U A^T, with Y_c = X P_0c:
+  //   S00 = P00 + Q_g            S01 = P01 + Y0^T           S02 = P02 + h Y0^T + dt P01
+  //   S11 = P11 + Y1 + (X S01)^T  S12 = h (S11 + Y1 + P11) + Y2 + P12
+  //   S22 = P22 + h Y2 + dt P12 + dt (h Y1 + dt P11 + P12^T) + h (X S02)^T
+  // (S11 and S22 are symmetric: computed on and above the diagonal; S12 uses S11 before
+  // its noise term), then the accelerometer and integration noise on the diagonals.
+  {
     const double gd = params_.gyro_noise_density * params_.gyro_noise_inflation;
     const double ad = params_.accel_noise_density * params_.accel_noise_inflation;
-    const double qa = ad * ad * dt;
-    S00.noalias() += (gd * gd * dt) * G * G.transpose();
-    // B_a Q_a B_a^T: dR_k dR_k^T = I, so the accelerometer terms are diagonal.
-    S11.diagonal().array() += qa;
-    S12.diagonal().array() += h * qa;
-    S22.diagonal().array() += h * h * qa;
-    if (params_.integration_noise_density > 0.0) {
-      S22.diagonal().array() += params_.integration_noise_density * params_.integration_noise_density * dt;
+    // sigma_d^2 dt^2 with sigma_d = density / sqrt(dt) (ImuParams::GyroSigma) is density^2 dt.
+    const double qg = gd * gd * dt, qa = ad * ad * dt;
+    const double qi = params_.integration_noise_density * params_.integration_noise_density * dt;
+
+    Matrix3d Y0, Y1, Y2, Z, V;
+    SkewMul(x, P00_, &Y0);
+    SkewMul(x, P01_, &Y1);
+    SkewMul(x, P02_, &Y2);
+    P02_ += h * Y0.transpose() + dt * P01_;
+    P01_ += Y0.transpose();
+    SkewMul(x, P01_, &Z);
+    SkewMul(x, P02_, &V);
+    Matrix3d S11;
+    for (int c = 0; c < 3; ++c) {
+      for (int r = 0; r <= c; ++r) {
+        S11(r, c) = P11_(r, c) + Y1(r, c) + Z(c, r);
+        P22_(r, c) += h * Y2(r, c) + dt * P12_(r, c) + dt * (h * Y1(r, c) + dt * P11_(r, c) + P12_(c, r)) +
+                      h * V(c, r);
+      }
     }
-    P.block<3, 3>(0, 0) = S00;
-    P.block<3, 3>(0, 3) = S01;
-    P.block<3, 3>(3, 0) = S01.transpose();
-    P.block<3, 3>(0, 6) = S02;
-    P.block<3, 3>(6, 0) = S02.transpose();
-    P.block<3, 3>(3, 3) = S11;
-    P.block<3, 3>(3, 6) = S12;
-    P.block<3, 3>(6, 3) = S12.transpose();
-    P.block<3, 3>(6, 6) = S22;
+    S11(1, 0) = S11(0, 1), S11(2, 0) = S11(0, 2), S11(2, 1) = S11(1, 2);
+    P12_ += h * (S11 + Y1 + P11_) + Y2;
+    P11_ = S11;
+
+    // B_g Q_g B_g^T = gd^2 dt G G^T with G = dR_k+1 Jr. Closed form: [phi]x and [phi]x^2
+    // commute and [phi]x^3 = -theta^2 [phi]x, so Jr Jr^T = I + k [phi]x^2 with
+    // k = 2c - b^2 - c^2 theta^2, and dR_k+1 [phi]x^2 dR_k+1^T = u u^T - theta^2 I with
+    // u = dR_k+1 phi = dR_k phi.
+    const Vector3d u = R * phi;
+    const double qk = qg * (2.0 * cc - cb * cb - cc * cc * theta2);
+    for (int c = 0; c < 3; ++c) {
+      for (int r = 0; r <= c; ++r) P00_(r, c) += qk * u(r) * u(c);
+    }
+    for (int d = 0; d < 3; ++d) {
+      P00_(d, d) += qg - qk * theta2;
+      P11_(d, d) += qa;
+      P12_(d, d) += h * qa;
+      P22_(d, d) += h * h * qa + qi;
+    }
+    P00_(1, 0) = P00_(0, 1), P00_(2, 0) = P00_(0, 2), P00_(2, 1) = P00_(1, 2);
+    P22_(1, 0) = P22_(0, 1), P22_(2, 0) = P22_(0, 2), P22_(2, 1) = P22_(1, 2);
   }
 
-  // Mean (eq. 37-38): p first (uses old v, dR), then v, then R.
-  dp_ += dt * dv_ + (0.5 * dt2) * Ra;
+  // Mean (eq. 37-38): p first (uses old v), then v, then R.
+  dp_ += dt * dv_ + (h * dt) * Ra;
   dv_ += dt * Ra;
   dR_ = R_next;
 
@@ -266,11 +328,20 @@ __attribute__((flatten)) void ImuPreintegration::Step(const Knot& k0, const Knot
 }
 
 ImuPreintegration::Matrix9 ImuPreintegration::covariance() const {
-  // T Sigma_left T^T, T = diag(dR^T, I, I).
-  Matrix9 cov = cov_left_;
+  // T Sigma_left T^T, T = diag(dR^T, I, I); exactly symmetric (lower blocks mirrored).
+  Matrix9 cov;
   const Eigen::Matrix3d Rt = dR_.transpose();
-  cov.block<3, 9>(0, 0) = Rt * cov_left_.block<3, 9>(0, 0);
-  cov.block<9, 3>(0, 0) = cov.block<9, 3>(0, 0) * dR_;
+  Eigen::Matrix3d C00 = Rt * P00_ * dR_;
+  C00(1, 0) = C00(0, 1), C00(2, 0) = C00(0, 2), C00(2, 1) = C00(1, 2);
+  cov.block<3, 3>(0, 0) = C00;
+  cov.block<3, 3>(0, 3) = Rt * P01_;
+  cov.block<3, 3>(0, 6) = Rt * P02_;
+  cov.block<3, 3>(3, 3) = P11_;
+  cov.block<3, 3>(3, 6) = P12_;
+  cov.block<3, 3>(6, 6) = P22_;
+  cov.block<3, 3>(3, 0) = cov.block<3, 3>(0, 3).transpose();
+  cov.block<3, 3>(6, 0) = cov.block<3, 3>(0, 6).transpose();
+  cov.block<3, 3>(6, 3) = cov.block<3, 3>(3, 6).transpose();
   return cov;
 }
 

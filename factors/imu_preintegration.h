@@ -113,7 +113,6 @@ class ImuPreintegration {
   void ResetIntegration();
   void Step(const Knot& k0, const Knot& k1);
   void CheckSample(const ImuSample& s, const int64_t* prev_t_ns, const std::string& source, long index) const;
-  static Eigen::Matrix3d SkewTimes(const Eigen::Vector3d& w, const Eigen::Matrix3d& M);
 
   ImuParams params_;
   ImuBias bias_lin_;
@@ -123,8 +122,13 @@ class ImuPreintegration {
   Eigen::Matrix3d dR_ = Eigen::Matrix3d::Identity();
   Eigen::Vector3d dv_ = Eigen::Vector3d::Zero(), dp_ = Eigen::Vector3d::Zero();
   // Covariance and d(rotation)/d b_g with the rotation error in the frame of t_i
-  // (phi = dR theta); see Step() in the .cc.
-  Matrix9 cov_left_ = Matrix9::Zero();
+  // (phi = dR theta); see Step() in the .cc. Covariance as its upper 3x3 blocks
+  // (order [phi, dv, dp]; the diagonal blocks symmetric).
+  Eigen::Matrix3d P00_ = Eigen::Matrix3d::Zero(), P01_ = Eigen::Matrix3d::Zero(), P02_ = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d P11_ = Eigen::Matrix3d::Zero(), P12_ = Eigen::Matrix3d::Zero(), P22_ = Eigen::Matrix3d::Zero();
+  // Midpoint: dR_k+1 (a_k+1 - b_a) of the previous step, = dR_k (a_k - b_a) of the next.
+  Eigen::Vector3d prev_Ra1_ = Eigen::Vector3d::Zero();
+  bool have_prev_Ra1_ = false;
   Eigen::Matrix3d dRl_dbg_ = Eigen::Matrix3d::Zero();
   Eigen::Matrix3d dv_dbg_ = Eigen::Matrix3d::Zero(), dv_dba_ = Eigen::Matrix3d::Zero();
   Eigen::Matrix3d dp_dbg_ = Eigen::Matrix3d::Zero(), dp_dba_ = Eigen::Matrix3d::Zero();

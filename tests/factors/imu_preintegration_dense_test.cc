@@ -118,8 +118,7 @@ double ExpectMatchesDense(const ImuPreintegration& pim, const DenseState& d, dou
             "covariance block (" + std::to_string(r) + "," + std::to_string(c) + ")");
     }
   }
-  EXPECT_LE((P - P.transpose()).cwiseAbs().maxCoeff(), 1e-15 * P.cwiseAbs().maxCoeff())
-      << what << ": covariance not symmetric";
+  EXPECT_EQ(((P - P.transpose()).cwiseAbs().maxCoeff()), 0.0) << what << ": covariance not exactly symmetric";
   check(pim.d_R_d_bg(), d.J.block<3, 3>(0, 0), "d_R_d_bg");
   check(pim.d_v_d_bg(), d.J.block<3, 3>(3, 0), "d_v_d_bg");
   check(pim.d_v_d_ba(), d.J.block<3, 3>(3, 3), "d_v_d_ba");
