@@ -54,7 +54,12 @@ struct MarginalizerOptions {
   double rank_tolerance = 1e-12;
   // Eigenvalues of the reduced Hessian below absolute_tolerance * max|H| (H before the
   // Schur complement) are rounding noise: dropped, and never reported as indefinite [-].
-  double absolute_tolerance = 1e-10;
+  // This must stay at the rounding level (~n eps): a VIO window spans 1e11 (IMU, bias
+  // random walk) down to ~1 (weakly observed biases, velocities, the gauge), and the 1e-10
+  // once used here dropped those real directions (issue 6: V1_01 window ATE 0.080 m ->
+  // 0.169 m, 27 m drift with 10x IMU noise). Observed rounding on V1_01: negative
+  // eigenvalues down to -6e-16 max|H|.
+  double absolute_tolerance = 1e-14;
 };
 
 struct MarginalizationResult {

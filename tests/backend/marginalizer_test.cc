@@ -110,6 +110,40 @@ TEST(MarginalizerTest, LinearGaussianMarginalizeThenSolveEqualsFullSolve) {
   EXPECT_LT((reduced3.x - reference2.x).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+TEST(MarginalizerTest, WeakDirectionsSurviveNextToStrongFactors) {
+  // The dynamic range of a VIO window: IMU-like factors with information ~1e10 next to a
+  // bias-like prior with information ~0.1. The marginal prior must keep the weak
+  // direction (a rounding floor of 1e-10 max|H| once dropped it: the issue 6 regression,
+  // window ATE on V1_01 0.080 m -> 0.169 m).
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> n01;
+  auto mat = [&] {
+    Eigen::Matrix3d M = Eigen::Matrix3d::Identity();
+    for (int i = 0; i < 9; ++i) M(i) += 0.3 * n01(rng);
+    return M;
+  };
+  auto vec = [&] { return Eigen::Vector3d(n01(rng), n01(rng), n01(rng)); };
+  Values values;
+  for (int i = 0; i < 4; ++i) values.Insert(X(i), vec());
+  FactorGraph g;
+  g.Emplace<PriorFactor<Eigen::Vector3d>>(X(0), vec(), NoiseModel::Isotropic(3, 3.0));
+  g.Emplace<LinearFactor>(X(0), X(1), mat(), -mat(), vec(), 1e-5);
+  g.Emplace<LinearFactor>(X(1), X(2), mat(), -mat(), vec(), 1e-5);
+  g.Emplace<LinearFactor>(X(2), X(3), mat(), -mat(), vec(), 1e-2);
+  const std::vector<Key> all = g.Keys();
+  const std::vector<Key> kept = {X(2), X(3)};
+  const Solution reference = SolveLinear(g, values, all, kept);
+  const MarginalizationResult res = Marginalize(g, values, {X(0), X(1)});
+  ASSERT_NE(res.prior, nullptr);
+  EXPECT_EQ(res.prior->rank(), 3);
+  const Solution reduced = SolveLinear(res.remaining, values, kept, kept);
+  // The weak direction's variance is ~9: H's condition number (~1e11) limits the
+  // agreement of the two dense inverses to ~1e-5 relative.
+  EXPECT_GT(reference.cov.norm(), 1.0);
+  EXPECT_LT((reduced.cov - reference.cov).norm(), 1e-4 * reference.cov.norm());
+  EXPECT_LT((reduced.x - reference.x).norm(), 1e-4 * std::max(1.0, reference.x.norm()));
+}
+
 TEST(MarginalizerTest, NonlinearGaussNewtonStepMatchesFullStep) {
   // Three body states with poses, velocities and biases, prior on the first, relative-pose
   // and between factors; marginalize state 0.
