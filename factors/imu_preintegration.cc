@@ -19,13 +19,31 @@ std::string Where(const std::string& source, long index, int64_t t_ns) {
   return source + ": sample " + std::to_string(index) + " (t = " + std::to_string(t_ns) + " ns)";
 }
 
-// Coefficients of Exp and Jr for theta^2 = |phi|^2, one sincos and one division:
-// a = sin(t)/t, b = (1 - cos t)/t^2, c = (t - sin t)/t^3 (Taylor below t^2 = 1e-8).
+// Coefficients of Exp and Jr (Forster eq. 3, 8) for theta^2 = |phi|^2:
+// a = sin(t)/t, b = (1 - cos t)/t^2, c = (t - sin t)/t^3. Below theta^2 = 1/4 (0.5 rad in one
+// step, 100 rad/s at 200 Hz) their Taylor series in theta^2, 8 terms: the first omitted
+// term is < 0.25^8 / 17! = 4e-20 relative (and c has none of the closed form's cancellation
+// at small angles); no sqrt, sincos or division on this path. Above, the closed form.
+constexpr double InverseFactorial(int n) {
+  double f = 1.0;
+  for (int k = 2; k <= n; ++k) f *= k;
+  return 1.0 / f;
+}
+// sum_{n=0..7} (-1)^n x^n / (2n + first)!, Estrin's scheme (x2 = x^2, x4 = x^4).
+template <int first>
+inline double AlternatingSeries(double x, double x2, double x4) {
+  constexpr double k0 = InverseFactorial(first), k1 = -InverseFactorial(first + 2);
+  constexpr double k2 = InverseFactorial(first + 4), k3 = -InverseFactorial(first + 6);
+  constexpr double k4 = InverseFactorial(first + 8), k5 = -InverseFactorial(first + 10);
+  constexpr double k6 = InverseFactorial(first + 12), k7 = -InverseFactorial(first + 14);
+  return ((k0 + k1 * x) + x2 * (k2 + k3 * x)) + x4 * ((k4 + k5 * x) + x2 * (k6 + k7 * x));
+}
 inline void RotationCoefficients(double theta2, double* a, double* b, double* c) {
-  if (theta2 < 1e-8) {
-    *a = 1.0 - theta2 / 6.0;
-    *b = 0.5 - theta2 / 24.0;
-    *c = 1.0 / 6.0 - theta2 / 120.0;
+  if (theta2 < 0.25) {
+    const double x2 = theta2 * theta2, x4 = x2 * x2;
+    *a = AlternatingSeries<1>(theta2, x2, x4);
+    *b = AlternatingSeries<2>(theta2, x2, x4);
+    *c = AlternatingSeries<3>(theta2, x2, x4);
   } else {
     const double theta = std::sqrt(theta2);
     const double inv = 1.0 / theta;

@@ -178,5 +178,20 @@ TEST(ImuPreintegrationDenseTest, OptimizedStepMatchesDenseReference) {
   }
 }
 
+// ExpAndRightJacobian (series below |phi| = 0.5, closed form above) against graph/so3.h.
+TEST(ImuPreintegrationDenseTest, ExpAndRightJacobianMatchSo3) {
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (double norm : {0.0, 1e-9, 1e-5, 1e-3, 0.05, 0.3, 0.4999, 0.5, 0.5001, 1.0, 2.5}) {
+    for (int rep = 0; rep < 5; ++rep) {
+      const Vector3d phi = norm * Vector3d(u(rng), u(rng), u(rng)).normalized();
+      Matrix3d R, Jr;
+      ExpAndRightJacobian(phi, &R, &Jr);
+      EXPECT_LT((R - SO3::Exp(phi).matrix()).cwiseAbs().maxCoeff(), 1e-15) << phi.transpose();
+      EXPECT_LT((Jr - SO3::RightJacobian(phi)).cwiseAbs().maxCoeff(), 1e-15) << phi.transpose();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace dvio
