@@ -284,12 +284,13 @@ __attribute__((flatten)) void ImuPreintegration::Step(const Knot& k0, const Knot
     dRl_dbg_ -= G_dt;
   }
 
-  // Covariance (eq. 63) block-wise, U = A Sigma, Sigma' = U A^T, with Y_c = X P_0c:
+  // Covariance (eq. 63) block-wise, U = A Sigma, Sigma' = U A^T, with Y_c = X P_0c, h = dt/2:
   //   S00 = P00 + Q_g            S01 = P01 + Y0^T           S02 = P02 + h Y0^T + dt P01
-  //   S11 = P11 + Y1 + (X S01)^T  S12 = h (S11 + Y1 + P11) + Y2 + P12
-  //   S22 = P22 + h Y2 + dt P12 + dt (h Y1 + dt P11 + P12^T) + h (X S02)^T
-  // (S11 and S22 are symmetric: computed on and above the diagonal; S12 uses S11 before
-  // its noise term), then the accelerometer and integration noise on the diagonals.
+  //   S11 = P11 + Y1 + (X S01)^T
+  // and, as p' = w + h v' with w = p + h v, T = cov(v', w) = Y2 + P12 + h (Y1 + P11):
+  //   S12 = T + h S11   S22 = P22 + h (P12 + P12^T + T + T^T) + h^2 (P11 + S11).
+  // S11 and S22 are symmetric: computed on and above the diagonal. Then the accelerometer
+  // (B_a Q_a B_a^T, diagonal since dR_k dR_k^T = I) and integration noise on the diagonals.
   {
     const double gd = params_.gyro_noise_density * params_.gyro_noise_inflation;
     const double ad = params_.accel_noise_density * params_.accel_noise_inflation;
@@ -297,24 +298,22 @@ __attribute__((flatten)) void ImuPreintegration::Step(const Knot& k0, const Knot
     const double qg = gd * gd * dt, qa = ad * ad * dt;
     const double qi = params_.integration_noise_density * params_.integration_noise_density * dt;
 
-    Matrix3d Y0, Y1, Y2, Z, V;
+    Matrix3d Y0, Y1, Y2, Z, T, S11;
     SkewMul(x, P00_, &Y0);
     SkewMul(x, P01_, &Y1);
     SkewMul(x, P02_, &Y2);
     P02_ += h * Y0.transpose() + dt * P01_;
     P01_ += Y0.transpose();
     SkewMul(x, P01_, &Z);
-    SkewMul(x, P02_, &V);
-    Matrix3d S11;
+    T = Y2 + P12_ + h * (Y1 + P11_);
     for (int c = 0; c < 3; ++c) {
       for (int r = 0; r <= c; ++r) {
         S11(r, c) = P11_(r, c) + Y1(r, c) + Z(c, r);
-        P22_(r, c) += h * Y2(r, c) + dt * P12_(r, c) + dt * (h * Y1(r, c) + dt * P11_(r, c) + P12_(c, r)) +
-                      h * V(c, r);
+        P22_(r, c) += h * (P12_(r, c) + P12_(c, r) + T(r, c) + T(c, r)) + (h * h) * (P11_(r, c) + S11(r, c));
       }
     }
     S11(1, 0) = S11(0, 1), S11(2, 0) = S11(0, 2), S11(2, 1) = S11(1, 2);
-    P12_ += h * (S11 + Y1 + P11_) + Y2;
+    P12_ = T + h * S11;
     P11_ = S11;
 
     // B_g Q_g B_g^T = gd^2 dt G G^T with G = dR_k+1 Jr. Closed form: [phi]x and [phi]x^2
