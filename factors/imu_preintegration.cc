@@ -129,7 +129,15 @@ ImuPreintegration ImuPreintegration::Integrate(const ImuParams& params, const Im
 
   ImuPreintegration pim(params, bias_lin);
   // Validate the used range first (so no partial integral is ever returned).
-  for (long k = lo; k <= hi; ++k) pim.CheckSample(samples[k], k > lo ? &samples[k - 1].t_ns : nullptr, source, k);
+  // (Inline fast path; CheckSample, which throws the located error, only on a bad sample.)
+  const int64_t max_gap = params.max_sample_gap_ns;
+  for (long k = lo; k <= hi; ++k) {
+    const ImuSample& s = samples[k];
+    const int64_t gap = k > lo ? s.t_ns - samples[k - 1].t_ns : 1;
+    if (!(s.gyro_rad_s.allFinite() && s.accel_m_s2.allFinite() && gap > 0 && (max_gap <= 0 || gap <= max_gap))) {
+      pim.CheckSample(s, k > lo ? &samples[k - 1].t_ns : nullptr, source, k);
+    }
+  }
   auto interpolate = [&](long k, int64_t t) -> Knot {
     const ImuSample& s0 = samples[k];
     if (s0.t_ns == t) return {t, s0.gyro_rad_s, s0.accel_m_s2};
@@ -215,12 +223,20 @@ inline void SkewMul(const Eigen::Vector3d& x, const Eigen::Matrix3d& M, Eigen::M
 //    diagonal;
 //  * p-rows use the trapezoid form p' = p + dt v + dt/2 (v' - v) (also for the bias
 //    Jacobians); midpoint: dR_k (a_k - b_a) is the previous step's dR_k+1 (a_k+1 - b_a).
-__attribute__((flatten)) void ImuPreintegration::Step(const Knot& k0, const Knot& k1) {
+void ImuPreintegration::Step(const Knot& k0, const Knot& k1) {
+  if (params_.scheme == ImuIntegrationScheme::kMidpoint) {
+    StepImpl<true>(k0, k1);
+  } else {
+    StepImpl<false>(k0, k1);
+  }
+}
+
+template <bool midpoint>
+__attribute__((flatten)) void ImuPreintegration::StepImpl(const Knot& k0, const Knot& k1) {
   using Eigen::Matrix3d;
   using Eigen::Vector3d;
   const double dt = 1e-9 * static_cast<double>(k1.t_ns - k0.t_ns);
   const double h = 0.5 * dt;
-  const bool midpoint = params_.scheme == ImuIntegrationScheme::kMidpoint;
 
   // dR_k,k+1 = Exp(phi) and dt Jr(phi), phi = w dt (Forster eq. 3, 8), one sincos.
   const Vector3d w = (midpoint ? 0.5 * (k0.gyro + k1.gyro) : k0.gyro) - bias_lin_.gyro;
@@ -253,7 +269,7 @@ __attribute__((flatten)) void ImuPreintegration::Step(const Knot& k0, const Knot
 
   // Bias-corrected specific force rotated to t_i: Ra = dR_k a.
   Vector3d Ra, Ra1;
-  if (midpoint) {
+  if constexpr (midpoint) {
     Ra1.noalias() = R_next * (k1.accel - bias_lin_.accel);
     const Vector3d Ra0 = have_prev_Ra1_ ? prev_Ra1_ : Vector3d(R * (k0.accel - bias_lin_.accel));
     Ra = 0.5 * (Ra0 + Ra1);
@@ -268,7 +284,7 @@ __attribute__((flatten)) void ImuPreintegration::Step(const Knot& k0, const Knot
   {
     Matrix3d inc_g, inc_a;
     SkewMul(x, dRl_dbg_, &inc_g);  // X d phi / d b_g
-    if (midpoint) {
+    if constexpr (midpoint) {
       // + dt dR_k d a / d b_g = [h dR_k+1 a_k+1]x dR_k+1 Jr dt; dt dR_k d a / d b_a.
       Matrix3d t;
       SkewMul(h * Ra1, G_dt, &t);

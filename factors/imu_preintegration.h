@@ -112,6 +112,8 @@ class ImuPreintegration {
   };
   void ResetIntegration();
   void Step(const Knot& k0, const Knot& k1);
+  template <bool midpoint>
+  void StepImpl(const Knot& k0, const Knot& k1);
   void CheckSample(const ImuSample& s, const int64_t* prev_t_ns, const std::string& source, long index) const;
 
   ImuParams params_;
