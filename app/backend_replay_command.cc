@@ -13,9 +13,11 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <set>
 #include <sstream>
 
 #include "app/commands.h"
+#include "backend/options_yaml.h"
 #include "backend/replay.h"
 #include "benchmarks/harness/evaluation.h"
 #include "io/calibration.h"
@@ -24,7 +26,7 @@ namespace dvio::app {
 namespace {
 
 struct ReplayArgs {
-  std::string imu_path, gt_path, out_dir, cam_yaml, imu_yaml;
+  std::string imu_path, gt_path, out_dir, cam_yaml, imu_yaml, config;
   double sigma_t = 0.01;
   double sigma_r_deg = 0.5;
   int kf_every = 0;
@@ -35,7 +37,7 @@ struct ReplayArgs {
   double camera_rate_hz = 20.0;
   double info_scale = 1.0;
   double imu_inflation = 1.0;
-  bool gauge_hold = false;
+  bool no_fej = false;
   int monte_carlo = 0;
   double duration_s = 20.0;
 };
@@ -82,7 +84,7 @@ void RunMonteCarlo(const ReplayArgs& a, const ReplayOptions& options) {
   std::ofstream csv(a.out_dir + "/nees.csv");
   csv << "# run,nees (final state, dim " << s.dim << ")\n";
   for (size_t i = 0; i < s.nees.size(); ++i) csv << i << "," << Num(s.nees[i]) << "\n";
-  std::ofstream(a.out_dir + "/options.yaml") << BackendOptionsToYaml(options.backend);
+  std::ofstream(a.out_dir + "/options.yaml") << ReplayOptionsToYaml(options);
   std::ostringstream out;
   out << "runs: " << s.runs << "\nduration_s: " << a.duration_s << "\nstate_dim: " << s.dim
       << "\nmean_nees: " << Num(s.mean_nees) << "\nmean_nees_95_lower: " << Num(s.lower95)
@@ -95,18 +97,28 @@ void RunMonteCarlo(const ReplayArgs& a, const ReplayOptions& options) {
   std::cout << out.str();
 }
 
-void RunReplayCommand(const ReplayArgs& a) {
+// Flags given on the command line override the --config file, which overrides the defaults.
+struct GivenFlags {
+  std::set<std::string> names;
+  bool has(const std::string& n) const { return names.count(n) > 0; }
+};
+
+void RunReplayCommand(const ReplayArgs& a, const GivenFlags& given) {
   ReplayOptions options;
-  options.sigma_t_m = a.sigma_t;
-  options.sigma_r_rad = a.sigma_r_deg * M_PI / 180.0;
-  options.seed = a.seed;
-  options.camera_rate_hz = a.camera_rate_hz;
-  options.init_bias_from_gt = a.init_bias_from_gt;
-  options.backend.use_imu = !a.no_imu;
-  options.backend.batch = a.batch;
-  options.backend.max_frames_per_keyframe = a.kf_every;
-  options.backend.relative_pose.information_scale = a.info_scale;
-  options.backend.hold_keyframe_gauge = a.gauge_hold;
+  if (!a.config.empty()) options = LoadReplayOptions(a.config);
+  auto set = [&](const char* flag, auto value, auto* field) {
+    if (a.config.empty() || given.has(flag)) *field = value;
+  };
+  set("--sigma-t", a.sigma_t, &options.sigma_t_m);
+  set("--sigma-r-deg", a.sigma_r_deg * M_PI / 180.0, &options.sigma_r_rad);
+  set("--seed", a.seed, &options.seed);
+  set("--camera-rate", a.camera_rate_hz, &options.camera_rate_hz);
+  set("--init-bias-from-gt", a.init_bias_from_gt, &options.init_bias_from_gt);
+  set("--no-imu", !a.no_imu, &options.backend.use_imu);
+  set("--batch", a.batch, &options.backend.batch);
+  set("--kf-every", a.kf_every, &options.backend.max_frames_per_keyframe);
+  set("--info-scale", a.info_scale, &options.backend.relative_pose.information_scale);
+  set("--no-fej", !a.no_fej, &options.backend.first_estimate_jacobians);
   if (a.monte_carlo > 0) {
     RunMonteCarlo(a, options);
     return;
@@ -123,36 +135,36 @@ void RunReplayCommand(const ReplayArgs& a) {
   if (imu_yaml.empty() && std::filesystem::exists(imu_dir / "sensor.yaml")) {
     imu_yaml = (imu_dir / "sensor.yaml").string();
   }
-  if (!cam_yaml.empty()) {
+  // The sensor files give T_b_c and the IMU noise unless a --config file set them.
+  if (!a.config.empty() && a.cam_yaml.empty()) {
+    cam_yaml.clear();
+  } else if (!cam_yaml.empty()) {
     options.backend.T_b_c = LoadEurocCameraYaml(cam_yaml).T_b_c;
   } else {
     std::cerr << "backend-replay: no camera sensor.yaml (--cam-yaml); T_b_c = identity\n";
   }
-  if (!imu_yaml.empty()) {
+  if (!a.config.empty() && a.imu_yaml.empty()) {
+    imu_yaml.clear();
+  } else if (!imu_yaml.empty()) {
     const ImuParams p = ImuParams::FromEurocSensorYaml(imu_yaml);
     options.backend.imu.gyro_noise_density = p.gyro_noise_density;
     options.backend.imu.accel_noise_density = p.accel_noise_density;
     options.backend.imu.gyro_random_walk = p.gyro_random_walk;
     options.backend.imu.accel_random_walk = p.accel_random_walk;
   }
-  options.backend.imu.gyro_noise_inflation = a.imu_inflation;
-  options.backend.imu.accel_noise_inflation = a.imu_inflation;
+  if (a.config.empty() || given.has("--imu-noise-inflation")) {
+    options.backend.imu.gyro_noise_inflation = a.imu_inflation;
+    options.backend.imu.accel_noise_inflation = a.imu_inflation;
+  }
+  ValidateBackendOptions(options.backend);
   const std::vector<ImuSample> imu = ReadImuCsv(a.imu_path);
   const Trajectory gt = ReadTrajectory(a.gt_path);
   std::filesystem::create_directories(a.out_dir);
   std::ofstream(a.out_dir + "/options.yaml")
-      << "# dvio backend-replay\nimu: " << a.imu_path << "\ngt: " << a.gt_path
-      << "\ncam_yaml: " << (cam_yaml.empty() ? "none" : cam_yaml)
-      << "\nimu_yaml: " << (imu_yaml.empty() ? "none (defaults)" : imu_yaml)
-      << "\nsigma_t_m: " << a.sigma_t << "\nsigma_r_deg: " << a.sigma_r_deg
-      << "\nseed: " << a.seed << "\ncamera_rate_hz: " << a.camera_rate_hz
-      << "\ninit_bias_from_gt: " << (a.init_bias_from_gt ? "true" : "false") << "\nbackend:\n"
-      << [&] {
-           std::istringstream in(BackendOptionsToYaml(options.backend));
-           std::string line, all;
-           while (std::getline(in, line)) all += "  " + line + "\n";
-           return all;
-         }();
+      << "# dvio backend-replay inputs (recorded, ignored by --config)\nimu: " << a.imu_path
+      << "\ngt: " << a.gt_path << "\ncam_yaml: " << (cam_yaml.empty() ? "none" : cam_yaml)
+      << "\nimu_yaml: " << (imu_yaml.empty() ? "none" : imu_yaml) << "\n"
+      << ReplayOptionsToYaml(options);
   const std::string online_name = a.batch ? "/trajectory_online.txt" : "/trajectory.txt";
   std::ofstream online(a.out_dir + online_name);
   if (!online) throw std::runtime_error("backend-replay: cannot write " + a.out_dir + online_name);
@@ -235,12 +247,19 @@ void RegisterBackendReplayCommand(CLI::App& app) {
   cmd->add_option("--camera-rate", args->camera_rate_hz, "frame rate taken from the ground truth [Hz]")->capture_default_str();
   cmd->add_option("--info-scale", args->info_scale, "relative-pose information scale [-]")->capture_default_str();
   cmd->add_option("--imu-noise-inflation", args->imu_inflation, "multiplies the IMU white-noise densities (ImuParams::*_noise_inflation) [-]")->capture_default_str();
-  cmd->add_flag("--gauge-hold", args->gauge_hold, "experimental: hold the keyframe position and yaw in the window solve");
+  cmd->add_flag("--no-fej", args->no_fej, "ablation: only the marginal prior keeps first-estimate Jacobians");
+  cmd->add_option("--config", args->config, "replay/backend options YAML (e.g. a previous run's options.yaml); flags given on the command line override it");
   cmd->add_option("--cam-yaml", args->cam_yaml, "EuRoC cam0 sensor.yaml for T_b_c (default: next to the IMU folder)");
   cmd->add_option("--imu-yaml", args->imu_yaml, "EuRoC imu0 sensor.yaml (default: in the IMU folder)");
   cmd->add_option("--monte-carlo", args->monte_carlo, "run N synthetic Monte-Carlo runs and report NEES (ignores --imu/--gt)");
   cmd->add_option("--duration", args->duration_s, "Monte-Carlo run length [s]")->capture_default_str();
-  cmd->callback([args] { RunReplayCommand(*args); });
+  cmd->callback([args, cmd] {
+    GivenFlags given;
+    for (const CLI::Option* opt : cmd->get_options()) {
+      if (opt->count() > 0) given.names.insert(opt->get_name());
+    }
+    RunReplayCommand(*args, given);
+  });
 }
 
 }  // namespace dvio::app

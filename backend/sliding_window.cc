@@ -33,50 +33,38 @@ bool AllFinite(const BackendState& s) {
 
 }  // namespace
 
-std::string BackendOptionsToYaml(const BackendOptions& o) {
-  std::ostringstream os;
-  os.precision(17);
-  os << "# dvio backend window options (backend/sliding_window.h)\n"
-     << "num_recent_frames: " << o.num_recent_frames << "  # regular frames besides the keyframe\n"
-     << "use_imu: " << (o.use_imu ? "true" : "false") << "\n"
-     << "batch: " << (o.batch ? "true" : "false") << "  # also solve the full history\n"
-     << "front_translation_scale_m: " << o.front_translation_scale_m << "\n"
-     << "front_rotation_scale_rad: " << o.front_rotation_scale_rad << "\n"
-     << "max_frames_per_keyframe: " << o.max_frames_per_keyframe << "  # 0 = no limit\n"
-     << "max_iterations: " << o.max_iterations << "\n"
-     << "step_tolerance: " << o.step_tolerance << "\n"
-     << "relative_cost_tolerance: " << o.relative_cost_tolerance << "\n"
-     << "hold_keyframe_gauge: " << (o.hold_keyframe_gauge ? "true" : "false") << "\n"
-     << "relative_pose_huber: " << o.relative_pose_huber << "  # [sigma], 0 = none\n"
-     << "imu_huber: " << o.imu_huber << "\n"
-     << "relative_pose_information_scale: " << o.relative_pose.information_scale << "\n"
-     << "min_information_eigenvalue: " << o.relative_pose.min_eigenvalue << "\n"
-     << "prior_rotation_sigma_rad: " << o.prior_rotation_sigma_rad << "\n"
-     << "prior_position_sigma_m: " << o.prior_position_sigma_m << "\n"
-     << "prior_velocity_sigma_m_s: " << o.prior_velocity_sigma_m_s << "\n"
-     << "prior_gyro_bias_sigma: " << o.prior_gyro_bias_sigma << "\n"
-     << "prior_accel_bias_sigma: " << o.prior_accel_bias_sigma << "\n"
-     << "fallback_rotation_sigma_rad: " << o.fallback_rotation_sigma_rad << "\n"
-     << "fallback_position_sigma_m: " << o.fallback_position_sigma_m << "\n"
-     << "fallback_velocity_sigma_m_s: " << o.fallback_velocity_sigma_m_s << "\n"
-     << "T_b_c_translation: [" << o.T_b_c.translation().transpose() << "]\n"
-     << "T_b_c_quaternion_xyzw: [" << o.T_b_c.rotation().quaternion().coeffs().transpose() << "]\n"
-     << "imu:\n";
-  std::istringstream imu(o.imu.ToYaml());
-  for (std::string line; std::getline(imu, line);) os << "  " << line << "\n";
-  return os.str();
+void ValidateBackendOptions(const BackendOptions& o) {
+  if (o.num_recent_frames < 1) {
+    throw std::invalid_argument("BackendOptions: num_recent_frames must be >= 1");
+  }
+  if (o.max_iterations < 1) throw std::invalid_argument("BackendOptions: max_iterations must be >= 1");
+  if (!(o.front_translation_scale_m > 0) || !(o.front_rotation_scale_rad > 0)) {
+    throw std::invalid_argument("BackendOptions: front_translation_scale_m and front_rotation_scale_rad must be > 0");
+  }
+  if (o.max_frames_per_keyframe < 0) {
+    throw std::invalid_argument("BackendOptions: max_frames_per_keyframe must be >= 0");
+  }
+  if (!(o.relative_pose_huber >= 0) || !(o.imu_huber >= 0)) {
+    throw std::invalid_argument("BackendOptions: relative_pose_huber and imu_huber must be >= 0");
+  }
+  if (!(o.relative_pose.information_scale > 0)) {
+    throw std::invalid_argument("BackendOptions: relative_pose_information_scale must be > 0");
+  }
+  const double sigmas[] = {o.prior_rotation_sigma_rad, o.prior_position_sigma_m,
+                           o.prior_velocity_sigma_m_s, o.prior_gyro_bias_sigma,
+                           o.prior_accel_bias_sigma,   o.fallback_rotation_sigma_rad,
+                           o.fallback_position_sigma_m, o.fallback_velocity_sigma_m_s};
+  for (double v : sigmas) {
+    if (!(v > 0) || !std::isfinite(v)) {
+      throw std::invalid_argument("BackendOptions: prior_* and fallback_* sigmas must be finite and > 0");
+    }
+  }
+  if (o.use_imu) o.imu.Validate();
 }
 
 SlidingWindowBackend::SlidingWindowBackend(BackendOptions options, WarningSink warn)
     : options_(std::move(options)), warn_(std::move(warn)) {
-  if (options_.num_recent_frames < 1) {
-    throw std::invalid_argument("BackendOptions: num_recent_frames must be >= 1");
-  }
-  if (options_.max_iterations < 1) throw std::invalid_argument("BackendOptions: max_iterations < 1");
-  if (!(options_.front_translation_scale_m > 0) || !(options_.front_rotation_scale_rad > 0)) {
-    throw std::invalid_argument("BackendOptions: front_*_scale must be > 0");
-  }
-  if (options_.use_imu) options_.imu.Validate();
+  ValidateBackendOptions(options_);
   if (options_.relative_pose_huber > 0) {
     rel_kernel_ = MakeRobustKernel("huber", options_.relative_pose_huber);
   }
@@ -84,9 +72,28 @@ SlidingWindowBackend::SlidingWindowBackend(BackendOptions options, WarningSink w
   if (!warn_) warn_ = [](const std::string& m) { std::cerr << "backend: " << m << "\n"; };
 }
 
-void SlidingWindowBackend::AddFactor(std::shared_ptr<const Factor> factor) {
-  if (options_.batch) batch_graph_.Add(factor);
+void SlidingWindowBackend::AddFactor(std::shared_ptr<Factor> factor) {
+  if (options_.batch) batch_factors_.push_back(factor);
+  handles_[factor.get()] = factor;
   graph_.Add(std::move(factor));
+}
+
+void SlidingWindowBackend::ApplyFirstEstimates() {
+  if (!options_.first_estimate_jacobians || fej_.empty()) return;
+  Values lin = values_;
+  for (const auto& [key, value] : fej_) {
+    if (lin.contains(key)) lin.Update(key, value);
+  }
+  for (const auto& factor : graph_) {
+    const auto it = handles_.find(factor.get());
+    if (it == handles_.end()) continue;  // a marginal prior: fixed at its x0 already
+    const auto& keys = factor->keys();
+    if (std::any_of(keys.begin(), keys.end(), [&](Key k) { return fej_.contains(k); })) {
+      it->second->FixLinearizationPoint(lin);
+    } else if (factor->has_fixed_linearization_point()) {
+      it->second->ReleaseLinearizationPoint();
+    }
+  }
 }
 
 void SlidingWindowBackend::Warn(const std::string& message, UpdateReport* report) {
@@ -303,6 +310,7 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
   double lambda = 0.0;
   bool converged = false;
   for (int it = 0; it <= options_.max_iterations; ++it) {
+    ApplyFirstEstimates();
     DenseLinearSystem sys = LinearizeDense(factors, values_, ordering);
     if (it == 0) report->initial_cost = sys.cost;
     report->final_cost = sys.cost;
@@ -310,38 +318,16 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
     last_ordering_ = ordering;
     last_dims_ = sys.dims;
     if (converged || it == options_.max_iterations) break;
-    // Gauge: the keyframe's position and yaw (all 6 pose DOF without IMU) are held by
-    // solving in a basis without them, dx = T y (see the header).
-    Eigen::MatrixXd T;
-    if (options_.hold_keyframe_gauge) {
-      const int n = sys.dim(), o = sys.offsets[0];  // X(keyframe) is the first key
-      const int held = options_.use_imu ? 4 : 6;
-      T.setZero(n, n - held);
-      if (options_.use_imu) {
-        // Rotation tangent basis of the keyframe: the two directions orthogonal to the
-        // body-frame image of world z (a yaw is R Exp(alpha R^T e_z)).
-        const Eigen::Vector3d a = states_.front().T_w_b.rotation().inverse() * Eigen::Vector3d::UnitZ();
-        const Eigen::Vector3d u = a.unitOrthogonal(), w = a.cross(u);
-        T.block<3, 1>(o, 0) = u;
-        T.block<3, 1>(o, 1) = w;
-      }
-      const int kept_kf = options_.use_imu ? 2 : 0;
-      for (int r = o + 6, c = kept_kf; r < n; ++r, ++c) T(r, c) = 1.0;
-      for (int r = 0, c = kept_kf + n - o - 6; r < o; ++r, ++c) T(r, c) = 1.0;
-    }
     // Gauss-Newton step; damped only if the system is singular or the step does not descend.
     Eigen::VectorXd dx;
     Values trial;
     double trial_cost = 0.0;
     bool accepted = false;
-    const Eigen::MatrixXd H_red = T.size() ? Eigen::MatrixXd(T.transpose() * sys.H * T) : sys.H;
-    const Eigen::VectorXd b_red = T.size() ? Eigen::VectorXd(T.transpose() * sys.b) : sys.b;
     for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
-      Eigen::MatrixXd A = H_red;
-      if (lambda > 0) A.diagonal().array() += lambda * (1.0 + H_red.diagonal().array());
+      Eigen::MatrixXd A = sys.H;
+      if (lambda > 0) A.diagonal().array() += lambda * (1.0 + sys.H.diagonal().array());
       Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
-      dx = -ldlt.solve(b_red);
-      if (T.size()) dx = T * dx;
+      dx = -ldlt.solve(sys.b);
       const bool ok = ldlt.info() == Eigen::Success && ldlt.isPositive() && dx.allFinite();
       if (ok) {
         trial = values_;
@@ -383,7 +369,11 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
         if (imu && active.count(imu->keys()[4])) {
           std::unique_ptr<ImuFactor> re =
               imu->Reintegrated(values_.at<ImuBias>(imu->keys()[4]));
-          if (re) replacement = std::move(re);
+          if (re) {
+            std::shared_ptr<Factor> handle = std::move(re);
+            handles_[handle.get()] = handle;
+            replacement = std::move(handle);
+          }
         }
         if (replacement) {
           changed = true;
@@ -425,7 +415,16 @@ void SlidingWindowBackend::MarginalizeOne(UpdateReport* report) {
   const uint64_t id = states_[remove].frame_id;
   {
     const std::vector<Key> keys = StateKeys(id);
-    MarginalizationResult res = Marginalize(graph_, values_, keys);
+    // FEJ: factors on first-estimate variables linearized at them, and the new prior kept
+    // at the first estimates of the variables that have one (the others: current values).
+    ApplyFirstEstimates();
+    Values lin = values_;
+    if (options_.first_estimate_jacobians) {
+      for (const auto& [key, value] : fej_) {
+        if (lin.contains(key)) lin.Update(key, value);
+      }
+    }
+    MarginalizationResult res = Marginalize(graph_, values_, keys, {}, &lin);
     if (res.eliminated_rank < res.eliminated_dim) {
       Warn("marginalizing frame " + std::to_string(id) + ": " +
                std::to_string(res.eliminated_dim - res.eliminated_rank) +
@@ -434,6 +433,17 @@ void SlidingWindowBackend::MarginalizeOne(UpdateReport* report) {
     }
     graph_ = std::move(res.remaining);
     for (Key k : keys) values_.Erase(k);
+    // Handles of the factors still in the window; first estimates = the priors' x0.
+    std::unordered_map<const Factor*, std::shared_ptr<Factor>> handles;
+    fej_ = Values();
+    for (const auto& factor : graph_) {
+      const auto h = handles_.find(factor.get());
+      if (h != handles_.end()) handles.insert(*h);
+      if (const auto* prior = dynamic_cast<const MarginalPriorFactor*>(factor.get())) {
+        for (const auto& [key, value] : prior->linearization_point()) fej_.InsertOrAssign(key, value);
+      }
+    }
+    handles_ = std::move(handles);
   }
   states_.erase(states_.begin() + static_cast<long>(remove));
   tracking_good_.erase(tracking_good_.begin() + static_cast<long>(remove));
@@ -479,7 +489,13 @@ std::vector<BackendState> SlidingWindowBackend::SolveBatch(std::string* report) 
       values_all.Insert(B(s.frame_id), s.bias);
     }
   }
-  const FactorGraph& graph_all = batch_graph_;
+  // Plain Gauss-Newton Jacobians: the window's first-estimate points are released (the
+  // window re-fixes them before its next linearization).
+  FactorGraph graph_all;
+  for (const auto& factor : batch_factors_) {
+    factor->ReleaseLinearizationPoint();
+    graph_all.Add(factor);
+  }
   // Sparse Gauss-Newton with Levenberg damping on failure, from the per-frame estimates.
   std::map<Key, int> offset;
   int n = 0;

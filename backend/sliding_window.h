@@ -25,13 +25,25 @@
 // Gauge and gravity: the world frame is gravity-aligned (ImuParams::gravity_w, fixed, not
 // estimated); the 4 unobservable directions of VIO (position, yaw) and, without IMU, all 6
 // pose directions are fixed by the prior on the first state (Initialize), which the
-// marginal prior carries forward (optionally, and experimentally, the keyframe's position
-// and yaw are also held in each window solve: BackendOptions::hold_keyframe_gauge). Visual-inertial initialization (gravity direction, scale,
-// velocity and biases from the first seconds) is NOT done here: Initialize takes them.
+// marginal prior carries forward. That only works if no factor adds information along
+// them, hence the first-estimate Jacobians below. Visual-inertial initialization (gravity
+// direction, scale, velocity and biases from the first seconds) is NOT done here:
+// Initialize takes them.
 //
-// Consistency (first-estimate Jacobians): only the marginal prior keeps its linearization
-// point; the IMU and relative-pose factors on the prior's variables are relinearized at the
-// current estimate (the DSO choice that keeps them exact, at a small consistency cost).
+// Consistency (first-estimate Jacobians, FEJ; Huang, Mourikis, Roumeliotis, "Observability-
+// based rules for designing consistent EKF SLAM estimators", IJRR 2010; Leutenegger et al.,
+// OKVIS, IJRR 2015; Usenko et al., Basalt, RA-L 2020): once a variable is in a marginal
+// prior, EVERY factor on it (IMU, bias random walk, relative pose, the first-state prior,
+// the marginal prior itself) takes its Jacobian with respect to that variable at the
+// prior's linearization point x0 (its first estimate), the residual at the current
+// estimate; variables not in a prior are linearized at the current estimate
+// (Factor::FixLinearizationPoint with a point mixing both, refreshed before every
+// linearization). All Jacobians of a variable then share one point, so the global
+// translation and yaw stay in the nullspace of the window's Hessian and only the
+// first-state prior informs them. A new marginal prior keeps the x0 of the variables that
+// had one (Marginalize's prior_linearization_point). BackendOptions::
+// first_estimate_jacobians = false gives the earlier behaviour (only the marginal prior is
+// first-estimate) for the ablation.
 //
 // Degenerate input never produces NaN states: a missing / broken IMU interval (gap, no
 // coverage, non-finite sample) is logged and replaced by a weak constant-velocity motion
@@ -43,9 +55,8 @@
 // batch mode (batch = true): the window runs exactly as usual (same online
 // estimates, same keyframe decisions, so the measurements are identical), and every factor
 // is also kept in a full-history graph (the original IMU factors, no marginal priors);
-// SolveBatch() optimizes the whole history with all factors (sparse Gauss-Newton with
-// damping on failure, Eigen's SimplicialLDLT), starting from each state's last window
-// estimate. (Holding old states constant instead of marginalizing them was tried and
+// SolveBatch() optimizes the whole history with all factors, plain Gauss-Newton Jacobians
+// (no first estimates), starting from each state's last window estimate. (Holding old states constant instead of marginalizing them was tried and
 // drifts: it hard-fixes poorly determined velocities and biases.)
 #pragma once
 
@@ -56,6 +67,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "factors/imu_params.h"
@@ -85,16 +97,9 @@ struct BackendOptions {
   int max_iterations = 6;
   double step_tolerance = 1e-6;
   double relative_cost_tolerance = 1e-6;
-  // Gauge handling in the window solve: the keyframe's position and yaw (all six pose
-  // directions without IMU) are held, the step being solved in a basis without them
-  // (VINS-Mono likewise re-anchors the oldest pose). Without it, the window can drift along
-  // the unobservable directions whose only information is the prior's, worn down over a
-  // long run to ~1e-13 of the largest eigenvalue where rounding decides (seen on V1_01
-  // with 10x inflated IMU noise). The covariance (NewestCovariance) is the full,
-  // prior-anchored one. EXPERIMENTAL, off by default: with it on, the synthetic tests'
-  // gyro-bias and window-vs-batch checks fail and V1_01's ATE gets worse (1.15 m vs
-  // 0.17 m); not understood yet (see the issue 6 report).
-  bool hold_keyframe_gauge = false;
+  // First-estimate Jacobians for every factor on a marginal-prior variable (see the file
+  // comment); false: only the marginal prior is first-estimate (ablation).
+  bool first_estimate_jacobians = true;
   // Huber threshold on whitened residuals (PAPER.md eq. 18 corrected) [sigma]; 0 = no kernel.
   double relative_pose_huber = 3.0;
   double imu_huber = 0.0;
@@ -115,8 +120,9 @@ struct BackendOptions {
   SE3 T_b_c;  // camera in body (EuRoC cam0 T_BS)
 };
 
-// Documented YAML dump of the options (written next to results).
-std::string BackendOptionsToYaml(const BackendOptions& options);
+// Throws std::invalid_argument naming the option if `options` is not usable.
+// (YAML load/save: backend/options_yaml.h.)
+void ValidateBackendOptions(const BackendOptions& options);
 
 // The frontend's dense-tracking output for one frame.
 struct RelativePoseMeasurement {
@@ -180,7 +186,10 @@ class SlidingWindowBackend {
 
  private:
   void Warn(const std::string& message, UpdateReport* report);
-  void AddFactor(std::shared_ptr<const Factor> factor);
+  void AddFactor(std::shared_ptr<Factor> factor);
+  // Fixes the linearization point of every window factor on a first-estimate variable
+  // (fej_) at the mixed point (fej_ for those keys, the current estimate for the others).
+  void ApplyFirstEstimates();
   void AddStateVariables(const BackendState& s);
   std::vector<Key> StateKeys(uint64_t id) const;
   bool AddImuFactors(const BackendState& from, int64_t t_ns, const std::vector<ImuSample>& imu,
@@ -198,7 +207,10 @@ class SlidingWindowBackend {
   std::map<uint64_t, size_t> history_index_;  // frame id -> index in history_
   std::vector<bool> tracking_good_;    // per state in states_
   FactorGraph graph_;                  // factors of the window
-  FactorGraph batch_graph_;            // batch mode: every factor ever added
+  std::vector<std::shared_ptr<Factor>> batch_factors_;  // batch mode: every factor ever added
+  // Mutable handles of the window's factors created here (FEJ), by object.
+  std::unordered_map<const Factor*, std::shared_ptr<Factor>> handles_;
+  Values fej_;                         // first estimates of the marginal priors' variables
   Values values_;
   uint64_t next_id_ = 0;
   int frames_since_keyframe_ = 0;

@@ -74,7 +74,8 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
 
 MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values,
                                   const std::vector<Key>& keys_to_remove,
-                                  const MarginalizerOptions& options) {
+                                  const MarginalizerOptions& options,
+                                  const Values* prior_linearization_point) {
   const std::set<Key> removed(keys_to_remove.begin(), keys_to_remove.end());
   for (Key key : removed) {
     if (!values.contains(key)) {
@@ -109,9 +110,27 @@ MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values
   out.eliminated_rank = schur.eliminated_rank;
   if (!out.neighbour_keys.empty()) {
     const double scale = sys.H.size() > 0 ? sys.H.cwiseAbs().maxCoeff() : 0.0;
-    out.prior = MarginalPriorFactor::FromHessian(out.neighbour_keys, values, schur.H, schur.b,
-                                                 options.rank_tolerance, 1e-8,
-                                                 options.absolute_tolerance * scale);
+    Values x0;
+    Eigen::VectorXd b0 = schur.b;
+    if (prior_linearization_point != nullptr) {
+      Eigen::VectorXd d = Eigen::VectorXd::Zero(schur.b.size());
+      int offset = 0;
+      for (Key key : out.neighbour_keys) {
+        const int dim = values.Dim(key);
+        if (prior_linearization_point->contains(key)) {
+          const Variable& lin = prior_linearization_point->variable(key);
+          x0.Insert(key, lin);
+          d.segment(offset, dim) = Local(lin, values.variable(key));
+        } else {
+          x0.Insert(key, values.variable(key));
+        }
+        offset += dim;
+      }
+      b0 -= schur.H * d;
+    }
+    out.prior = MarginalPriorFactor::FromHessian(
+        out.neighbour_keys, prior_linearization_point ? x0 : values, schur.H, b0,
+        options.rank_tolerance, 1e-8, options.absolute_tolerance * scale);
     if (out.prior) out.remaining.Add(out.prior);
   }
   return out;

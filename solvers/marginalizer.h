@@ -75,8 +75,14 @@ struct MarginalizationResult {
 
 // Removes `keys_to_remove` (each must be in `values`) from `graph`. Throws
 // std::invalid_argument if a key to remove is not in values.
+// prior_linearization_point (optional, for first-estimate Jacobians): the prior's x0 for
+// each neighbour key it holds (the others: `values`). The quadratic is the same, only
+// re-expressed about x0: b0 = b - H d with d = [Local(x0_k, x_k)], so that the prior's
+// gradient at `values` is still b. The caller's factors should then be linearized at the
+// same x0 (Factor::FixLinearizationPoint) for the nullspace to be preserved.
 MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values,
                                   const std::vector<Key>& keys_to_remove,
-                                  const MarginalizerOptions& options = {});
+                                  const MarginalizerOptions& options = {},
+                                  const Values* prior_linearization_point = nullptr);
 
 }  // namespace dvio

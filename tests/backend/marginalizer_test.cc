@@ -195,6 +195,35 @@ TEST(MarginalizerTest, NonlinearGaussNewtonStepMatchesFullStep) {
             1e-9 * cov_full.block(o, o, 6, 6).norm());
 }
 
+TEST(MarginalizerTest, PriorAtAGivenLinearizationPointHasTheSameGradient) {
+  // First-estimate use: the prior is expressed about x0 (given for some keys), its
+  // Hessian unchanged and its gradient at the current values still the Schur gradient.
+  Values values;
+  FactorGraph g;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01;
+  auto vec = [&](double s) { return Eigen::Vector3d(s * n01(rng), s * n01(rng), s * n01(rng)); };
+  for (int i = 0; i < 3; ++i) values.Insert(X(i), SE3(SO3::Exp(vec(0.5)), vec(1.0)));
+  g.Emplace<PriorFactor<SE3>>(X(0), SE3(), NoiseModel::Isotropic(6, 0.1));
+  g.Emplace<BetweenFactor<SE3>>(X(0), X(1), SE3(SO3::Exp(vec(0.2)), vec(1)), NoiseModel::Isotropic(6, 0.2));
+  g.Emplace<BetweenFactor<SE3>>(X(0), X(2), SE3(SO3::Exp(vec(0.2)), vec(1)), NoiseModel::Isotropic(6, 0.3));
+  Values lin;
+  const SE3 x1_0 = values.at<SE3>(X(1)).Retract((Eigen::Matrix<double, 6, 1>() << vec(0.05), vec(0.1)).finished());
+  lin.Insert(X(1), x1_0);
+  const MarginalizationResult plain = Marginalize(g, values, {X(0)});
+  const MarginalizationResult fej = Marginalize(g, values, {X(0)}, {}, &lin);
+  ASSERT_NE(plain.prior, nullptr);
+  ASSERT_NE(fej.prior, nullptr);
+  EXPECT_EQ(fej.prior->linearization_point().at<SE3>(X(1)).matrix(), x1_0.matrix());
+  EXPECT_EQ(fej.prior->linearization_point().at<SE3>(X(2)).matrix(), values.at<SE3>(X(2)).matrix());
+  EXPECT_LT((fej.prior->Hessian() - plain.prior->Hessian()).norm(), 1e-9 * plain.prior->Hessian().norm());
+  const std::vector<Key> kept = {X(1), X(2)};
+  const DenseLinearSystem a = LinearizeDense({plain.prior}, values, kept);
+  const DenseLinearSystem b = LinearizeDense({fej.prior}, values, kept);
+  EXPECT_LT((a.b - b.b).norm(), 1e-9 * std::max(1.0, a.b.norm()));
+  EXPECT_GT(a.b.norm(), 1e-3);
+}
+
 TEST(MarginalizerTest, UnconstrainedDirectionsAreDroppedNotInverted) {
   // x1 appears only through the first rows of a rank-2 factor: H_MM is singular.
   Values values;

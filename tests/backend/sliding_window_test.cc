@@ -68,6 +68,52 @@ TEST(SlidingWindowTest, WindowIsBoundedAndKeyframeIsOldest) {
   EXPECT_EQ(backend.NewestCovariance().rows(), 15);
 }
 
+// Standard deviations of the newest state along the unobservable directions: world
+// position (3) and yaw (the body-frame image of world z in the rotation tangent).
+struct GaugeSigmas {
+  Eigen::Vector3d position;
+  double yaw = 0.0;
+};
+GaugeSigmas UnobservableSigmas(const ReplayResult& r) {
+  const Eigen::MatrixXd& C = r.final_covariance;
+  const SO3& R = r.frames.back().estimate.T_w_b.rotation();
+  // Position tangent is body-frame: world covariance R C_pp R^T.
+  const Eigen::Matrix3d C_world = R.matrix() * C.block<3, 3>(3, 3) * R.matrix().transpose();
+  const Eigen::Vector3d a = R.inverse() * Eigen::Vector3d::UnitZ();
+  GaugeSigmas g;
+  g.position = C_world.diagonal().cwiseSqrt();
+  g.yaw = std::sqrt(a.dot(C.block<3, 3>(0, 0) * a));
+  return g;
+}
+
+TEST(SlidingWindowTest, FirstEstimateJacobiansAddNoInformationAlongTheGauge) {
+  // Weak first-state prior on position (1 m) and rotation (0.3 rad): global position and
+  // yaw are unobservable in VIO, so after 12 s they must be at least as uncertain as the
+  // first-state prior made them, never more certain. The prior's information along the
+  // yaw gauge (a yaw about the first position, which also rotates the velocity) is
+  // 1/sigma_r^2 + |v0_xy|^2 / sigma_v^2 (the world-frame velocity prior sees yaw).
+  // Without first-estimate Jacobians the relinearized factors inject information along
+  // both (the ablation, checked too so that this test can fail).
+  ReplayOptions o;
+  o.backend.prior_position_sigma_m = 1.0;
+  o.backend.prior_rotation_sigma_rad = 0.3;
+  const SyntheticScenario sc = MakeSyntheticScenario(12.0, o.backend.imu, 4);
+  const Eigen::Vector3d v0 = *sc.gt.states[0].v_w_b;
+  const double yaw_prior_sigma =
+      1.0 / std::sqrt(1.0 / std::pow(o.backend.prior_rotation_sigma_rad, 2) +
+                      v0.head<2>().squaredNorm() / std::pow(o.backend.prior_velocity_sigma_m_s, 2));
+  const ReplayResult fej = RunReplay(sc.imu, sc.gt, o);
+  const GaugeSigmas g = UnobservableSigmas(fej);
+  for (int i = 0; i < 3; ++i) EXPECT_GT(g.position(i), 0.98 * o.backend.prior_position_sigma_m) << i;
+  EXPECT_GT(g.yaw, 0.98 * yaw_prior_sigma);
+
+  o.backend.first_estimate_jacobians = false;
+  const ReplayResult plain = RunReplay(sc.imu, sc.gt, o);
+  const GaugeSigmas p = UnobservableSigmas(plain);
+  EXPECT_LT(p.position.maxCoeff(), 0.95 * o.backend.prior_position_sigma_m);
+  EXPECT_LT(p.yaw, 0.8 * yaw_prior_sigma);
+}
+
 TEST(SlidingWindowTest, BatchStaysCloseToWindow) {
   ReplayOptions o;
   const SyntheticScenario sc = MakeSyntheticScenario(6.0, o.backend.imu, 3);
