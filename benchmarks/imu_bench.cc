@@ -4,13 +4,16 @@
 // autodiff version of the same residual (eq. 45, same retraction) in the same run.
 //
 //   build-*/bin/imu_bench [--benchmark_filter=...]
-// Counters: ns_per_sample (preintegration), ns_per_eval (factor). Target: <= 100 ns/sample.
+// Counters: ns_per_sample (preintegration, per IMU sample; windows of 0.05-1 s at 200 Hz),
+// ns_per_eval (factor), shown with an SI prefix ("77.6ns"). Target: <= 100 ns/sample.
+// Measured: --benchmark_repetitions=5 --benchmark_min_time=0.5 (median CPU time).
 #include <benchmark/benchmark.h>
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/rotation.h>
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "factors/imu_factor.h"
@@ -32,12 +35,29 @@ std::vector<ImuSample> Samples(int n) {
 }
 
 const ImuBias kBias(Eigen::Vector3d(0.01, -0.02, 0.015), Eigen::Vector3d(0.1, -0.05, 0.2));
-constexpr int kWindow = 200;  // 1 s at 200 Hz
+constexpr int kWindow = 200;  // 1 s at 200 Hz (dense baseline and factor setup)
 
+// Per IMU sample (= per integration step): CPU time / steps, shown in ns (the counter
+// value itself is in seconds, as Google Benchmark's inverted rates are).
+benchmark::Counter PerSample(const benchmark::State& state, int steps) {
+  return benchmark::Counter(static_cast<double>(state.iterations()) * steps,
+                            benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+std::string WindowLabel(ImuIntegrationScheme scheme, int steps) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%s, %.2f s window", ImuIntegrationSchemeName(scheme), steps / 200.0);
+  return buf;
+}
+
+// Integrate() over a window of range(1) steps at 200 Hz between frame times that are not
+// sample times (both end intervals interpolated), then covariance() and d_R_d_bg(): the
+// whole cost of one window including covariance and bias Jacobians, per sample.
 void BM_Preintegrate(benchmark::State& state) {
   ImuParams params;
   params.scheme = state.range(0) == 0 ? ImuIntegrationScheme::kEuler : ImuIntegrationScheme::kMidpoint;
-  const auto samples = Samples(kWindow + 1);
+  const int steps = static_cast<int>(state.range(1));
+  const auto samples = Samples(steps + 1);
   for (auto _ : state) {
     ImuPreintegration pim = ImuPreintegration::Integrate(params, kBias, samples, samples.front().t_ns + 1'000'000,
                                                          samples.back().t_ns - 1'000'000);
@@ -47,13 +67,12 @@ void BM_Preintegrate(benchmark::State& state) {
     benchmark::DoNotOptimize(J.data());
     benchmark::DoNotOptimize(pim.d_p_d_bg().data());
   }
-  state.counters["ns_per_sample"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * kWindow * 1e-9,
-                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
-  state.SetLabel(ImuIntegrationSchemeName(params.scheme));
+  state.counters["ns_per_sample"] = PerSample(state, steps);
+  state.SetLabel(WindowLabel(params.scheme, steps));
 }
-BENCHMARK(BM_Preintegrate)->Arg(0)->Arg(1);
+BENCHMARK(BM_Preintegrate)->ArgsProduct({{0, 1}, {200, 100, 20, 10}});
 
+// AddMeasurement() sample by sample (the frontend's streaming use), 1 s window.
 void BM_PreintegrateStreaming(benchmark::State& state) {
   ImuParams params;
   params.scheme = state.range(0) == 0 ? ImuIntegrationScheme::kEuler : ImuIntegrationScheme::kMidpoint;
@@ -64,10 +83,8 @@ void BM_PreintegrateStreaming(benchmark::State& state) {
     const ImuPreintegration::Matrix9 cov = pim.covariance();
     benchmark::DoNotOptimize(cov.data());
   }
-  state.counters["ns_per_sample"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * kWindow * 1e-9,
-                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
-  state.SetLabel(ImuIntegrationSchemeName(params.scheme));
+  state.counters["ns_per_sample"] = PerSample(state, kWindow);
+  state.SetLabel(WindowLabel(params.scheme, kWindow));
 }
 BENCHMARK(BM_PreintegrateStreaming)->Arg(0)->Arg(1);
 
@@ -121,10 +138,8 @@ void BM_PreintegrateDenseReference(benchmark::State& state) {
     benchmark::DoNotOptimize(r.cov.data());
     benchmark::DoNotOptimize(r.dp_dbg.data());
   }
-  state.counters["ns_per_sample"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * kWindow * 1e-9,
-                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
-  state.SetLabel("euler, dense 9x9 baseline");
+  state.counters["ns_per_sample"] = PerSample(state, kWindow);
+  state.SetLabel("euler, 1.00 s window, dense 9x9 baseline");
 }
 BENCHMARK(BM_PreintegrateDenseReference);
 
@@ -206,9 +221,7 @@ void BM_ImuFactorAnalytic(benchmark::State& state) {
     benchmark::DoNotOptimize(r.data());
     benchmark::DoNotOptimize(J_b.data());
   }
-  state.counters["ns_per_eval"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * 1e-9,
-                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_eval"] = PerSample(state, 1);
 }
 BENCHMARK(BM_ImuFactorAnalytic);
 
@@ -225,9 +238,7 @@ void BM_ImuFactorCeresAutodiff(benchmark::State& state) {
     benchmark::DoNotOptimize(residual);
     benchmark::DoNotOptimize(J[4]);
   }
-  state.counters["ns_per_eval"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * 1e-9,
-                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_eval"] = PerSample(state, 1);
 }
 BENCHMARK(BM_ImuFactorCeresAutodiff);
 

@@ -93,8 +93,13 @@ void ImuPreintegration::CheckSample(const ImuSample& s, const int64_t* prev_t_ns
 }
 
 void ImuPreintegration::AddMeasurement(const ImuSample& sample) {
-  CheckSample(sample, knots_.empty() ? nullptr : &knots_.back().t_ns, "IMU measurement",
-              static_cast<long>(knots_.size()));
+  const int64_t gap = knots_.empty() ? 1 : sample.t_ns - knots_.back().t_ns;
+  const int64_t max_gap = params_.max_sample_gap_ns;
+  if (!(sample.gyro_rad_s.allFinite() && sample.accel_m_s2.allFinite() && gap > 0 &&
+        (max_gap <= 0 || gap <= max_gap))) {  // fast path; CheckSample throws the located error
+    CheckSample(sample, knots_.empty() ? nullptr : &knots_.back().t_ns, "IMU measurement",
+                static_cast<long>(knots_.size()));
+  }
   knots_.push_back({sample.t_ns, sample.gyro_rad_s, sample.accel_m_s2});
   if (knots_.size() == 1) {
     t_i_ns_ = t_j_ns_ = sample.t_ns;
