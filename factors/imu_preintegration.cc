@@ -273,10 +273,11 @@ __attribute__((flatten)) void ImuPreintegration::StepImpl(const Knot& k0, const 
   G_dt.noalias() = R_next * Jr_dt;  // dR_k+1 Jr dt: gyro noise / bias into phi
 
   // Bias-corrected specific force rotated to t_i: Ra = dR_k a.
-  Vector3d Ra, Ra1;
+  Vector3d Ra, Ra0, Ra1;
+  const bool have_prev = have_prev_Ra1_;
   if constexpr (midpoint) {
     Ra1.noalias() = R_next * (k1.accel - bias_lin_.accel);
-    const Vector3d Ra0 = have_prev_Ra1_ ? prev_Ra1_ : Vector3d(R * (k0.accel - bias_lin_.accel));
+    Ra0 = have_prev ? prev_Ra1_ : Vector3d(R * (k0.accel - bias_lin_.accel));
     Ra = 0.5 * (Ra0 + Ra1);
     prev_Ra1_ = Ra1;
     have_prev_Ra1_ = true;
@@ -288,21 +289,31 @@ __attribute__((flatten)) void ImuPreintegration::StepImpl(const Knot& k0, const 
   // Bias Jacobians (appendix B, eq. 69-70): v-row increments, then p with the old v.
   {
     Matrix3d inc_g, inc_a;
-    SkewMul(x, dRl_dbg_, &inc_g);  // X d phi / d b_g
     if constexpr (midpoint) {
-      // + dt dR_k d a / d b_g = [h dR_k+1 a_k+1]x dR_k+1 Jr dt; dt dR_k d a / d b_a.
-      Matrix3d t;
-      SkewMul(h * Ra1, G_dt, &t);
-      inc_g += t;
-      inc_a = -h * (R + R_next);
+      // X d phi / d b_g + dt dR_k d a / d b_g = X dphi_k + [h Ra1]x dR_k+1 Jr dt, Ra1 =
+      // dR_k+1 (a_k+1 - b_a); with X = -h [Ra0 + Ra1]x and dR_k+1 Jr dt = dphi_k - dphi_k+1
+      // (dphi = d phi / d b_g) this is -h ([Ra0]x dphi_k + [Ra1]x dphi_k+1), and
+      // [Ra1]x dphi_k+1 is the next step's [Ra0]x dphi_k: one skew product per step.
+      Matrix3d C0, C1;
+      if (have_prev) {
+        C0 = prev_Ra1_x_dphi_;
+      } else {
+        SkewMul(Ra0, dRl_dbg_, &C0);
+      }
+      dRl_dbg_ -= G_dt;
+      SkewMul(Ra1, dRl_dbg_, &C1);
+      prev_Ra1_x_dphi_ = C1;
+      inc_g = -h * (C0 + C1);
+      inc_a = -h * (R + R_next);  // dt dR_k d a / d b_a
     } else {
+      SkewMul(x, dRl_dbg_, &inc_g);  // X d phi / d b_g
+      dRl_dbg_ -= G_dt;
       inc_a = -dt * R;
     }
     dp_dbg_ += dt * dv_dbg_ + h * inc_g;
     dv_dbg_ += inc_g;
     dp_dba_ += dt * dv_dba_ + h * inc_a;
     dv_dba_ += inc_a;
-    dRl_dbg_ -= G_dt;
   }
 
   // Covariance (eq. 63) block-wise, U = A Sigma, Sigma' = U A^T, with Y_c = X P_0c, h = dt/2:

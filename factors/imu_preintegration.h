@@ -130,6 +130,7 @@ class ImuPreintegration {
   Eigen::Matrix3d P11_ = Eigen::Matrix3d::Zero(), P12_ = Eigen::Matrix3d::Zero(), P22_ = Eigen::Matrix3d::Zero();
   // Midpoint: dR_k+1 (a_k+1 - b_a) of the previous step, = dR_k (a_k - b_a) of the next.
   Eigen::Vector3d prev_Ra1_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d prev_Ra1_x_dphi_ = Eigen::Matrix3d::Zero();  // [prev_Ra1_]x d phi / d b_g
   bool have_prev_Ra1_ = false;
   Eigen::Matrix3d dRl_dbg_ = Eigen::Matrix3d::Zero();
   Eigen::Matrix3d dv_dbg_ = Eigen::Matrix3d::Zero(), dv_dba_ = Eigen::Matrix3d::Zero();
