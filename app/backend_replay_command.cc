@@ -185,7 +185,7 @@ void RunReplayCommand(const ReplayArgs& a, const GivenFlags& given) {
       for (const BackendState& s : est) v.push_back(TrajectoryState{s.t_ns, s.T_w_b, {}, {}, {}});
       return v;
     }());
-    std::cout << r.batch_report;
+    std::cout << r.batch_report << "\n";
   }
   std::ofstream biases(a.out_dir + "/biases.csv");
   biases << "# t_ns,est_bg_x,est_bg_y,est_bg_z,est_ba_x,est_ba_y,est_ba_z,gt_bg_x,gt_bg_y,gt_bg_z,"

@@ -1,12 +1,11 @@
 // Sliding-window VIO backend (PAPER.md system paragraph, eq. 14-15, 18, 19); the policy and
 // its documentation are in the header. The window solve is a small dense Gauss-Newton
-// written here (45-60 unknowns: dense LDLT is the right tool); batch mode uses the solvers
-// Gauss-Newton on Eigen's sparse Cholesky (SimplicialLDLT), written here because the
-// solvers engineer's optimizer was not committed when this was (see the report).
+// written here (45-60 unknowns, first-estimate Jacobians, IMU re-integration between
+// iterations: dense LDLT is the right tool); batch mode uses the solvers' optimizer
+// (solvers/optimizer.h) on the full history.
 #include "backend/sliding_window.h"
 
 #include <Eigen/Cholesky>
-#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
 #include <iostream>
@@ -20,6 +19,7 @@
 #include "factors/prior_factor.h"
 #include "graph/conventions.h"
 #include "solvers/marginalizer.h"
+#include "solvers/optimizer.h"
 
 namespace dvio {
 namespace {
@@ -496,78 +496,16 @@ std::vector<BackendState> SlidingWindowBackend::SolveBatch(std::string* report) 
     factor->ReleaseLinearizationPoint();
     graph_all.Add(factor);
   }
-  // Sparse Gauss-Newton with Levenberg damping on failure, from the per-frame estimates.
-  std::map<Key, int> offset;
-  int n = 0;
-  for (const auto& [key, v] : values_all) {
-    offset[key] = n;
-    n += TangentDim(v);
-  }
-  std::ostringstream log;
-  double lambda = 0.0;
-  for (int it = 0; it < 30; ++it) {
-    std::vector<Eigen::Triplet<double>> triplets;
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
-    double cost = 0.0;
-    for (const auto& factor : graph_all) {
-      const int m = factor->residual_dim();
-      std::vector<Eigen::MatrixXd> J(factor->size());
-      std::vector<double*> ptr(factor->size());
-      for (size_t i = 0; i < factor->size(); ++i) {
-        J[i].resize(m, factor->variable_dim(i));
-        ptr[i] = J[i].data();
-      }
-      Eigen::VectorXd r(m);
-      cost += factor->Linearize(values_all, r.data(), ptr.data());
-      for (size_t i = 0; i < factor->size(); ++i) {
-        const int oi = offset.at(factor->keys()[i]);
-        b.segment(oi, J[i].cols()) += J[i].transpose() * r;
-        for (size_t j = 0; j < factor->size(); ++j) {
-          const int oj = offset.at(factor->keys()[j]);
-          const Eigen::MatrixXd block = J[i].transpose() * J[j];
-          for (int c = 0; c < block.cols(); ++c) {
-            for (int rr = 0; rr < block.rows(); ++rr) {
-              if (block(rr, c) != 0.0) triplets.emplace_back(oi + rr, oj + c, block(rr, c));
-            }
-          }
-        }
-      }
-    }
-    Eigen::SparseMatrix<double> H(n, n);
-    H.setFromTriplets(triplets.begin(), triplets.end());
-    bool accepted = false;
-    Eigen::VectorXd dx;
-    for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
-      Eigen::SparseMatrix<double> A = H;
-      if (lambda > 0) {
-        for (int k = 0; k < n; ++k) A.coeffRef(k, k) += lambda * (1.0 + H.coeff(k, k));
-      }
-      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
-      if (ldlt.info() == Eigen::Success) {
-        dx = -ldlt.solve(b);
-        if (dx.allFinite()) {
-          Values trial = values_all;
-          for (const auto& [key, o] : offset) trial.RetractInPlace(key, dx.data() + o);
-          const double new_cost = graph_all.Error(trial);
-          if (new_cost <= cost * (1.0 + 1e-12)) {
-            values_all = std::move(trial);
-            accepted = true;
-            log << "batch GN iteration " << it << ": cost " << cost << " -> " << new_cost
-                << ", |dx|_max " << dx.cwiseAbs().maxCoeff() << "\n";
-            break;
-          }
-        }
-      }
-      lambda = lambda == 0.0 ? 1e-6 : lambda * 10.0;
-    }
-    if (!accepted) {
-      log << "batch GN iteration " << it << ": no descent step, stopping at cost " << cost << "\n";
-      break;
-    }
-    lambda = lambda > 1e-6 ? lambda / 10.0 : 0.0;
-    if (dx.cwiseAbs().maxCoeff() < options_.step_tolerance) break;
-  }
-  if (report) *report = log.str();
+  // The solvers' optimizer (Levenberg-Marquardt, CHOLMOD), from the per-frame estimates;
+  // the first-state priors fix the gauge.
+  OptimizerOptions oo;
+  oo.algorithm = OptimizerOptions::Algorithm::kLevenbergMarquardt;
+  oo.linear_solver = "cholmod";
+  oo.max_iterations = 50;
+  oo.function_tolerance = 1e-10;
+  Optimizer optimizer(graph_all, oo);
+  const OptimizerSummary summary = optimizer.Optimize(&values_all);
+  if (report) *report = summary.Report();
   for (BackendState& s : history_) {
     s.T_w_b = values_all.at<SE3>(X(s.frame_id));
     if (options_.use_imu) {
