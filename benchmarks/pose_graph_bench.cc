@@ -5,12 +5,16 @@
 // iterations, wall time (problem construction + solve, median of --repeats runs) and the
 // time ratio dvio / Ceres.
 //
-//   build/bin/pose_graph_bench [--data DIR] [--repeats N] [--threads N] [dataset ...]
+//   build/bin/pose_graph_bench [--data DIR] [--repeats N] [--options FILE.yaml] [--verbose]
+//                              [--no-reuse] [--solver NAME] [--orderings] [--factor-timing]
+//                              [dataset ...]
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -46,12 +50,90 @@ struct Run {
   double objective = 0;
   int iterations = 0;
   double time_s = 0;
+  double cpu_s = 0;
+  int factorizations = 0;
+  int pcg_iterations = 0;
   bool converged = false;
 };
 
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
+}
+
+double ProcessSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+double ThreadSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+// Per linear-solver variant: analysis, numeric factorization and solve times (thread CPU
+// time, minimum over `repeats`) of the LM system at the initial estimate.
+void FactorTiming(const std::string& name, const G2oGraph& g, const Values& initial,
+                  int repeats) {
+  const PoseGraphProblem p = BuildPoseGraph(g, PoseGraphCost::kSeSync);
+  BlockSparseSystem system(p.graph, initial, p.constant_keys);
+  system.Linearize(initial);
+  std::vector<double> damped = system.hessian_values();
+  for (int pos : system.diagonal_positions()) damped[pos] *= 1.0 + 1e-4;
+  struct Variant {
+    const char* label;
+    CholmodOptions o;
+  };
+  std::vector<Variant> variants;
+  auto add = [&](const char* label, auto&& edit) {
+    CholmodOptions o;
+    edit(o);
+    variants.push_back({label, o});
+  };
+  add("auto", [](CholmodOptions&) {});
+  add("simplicial", [](CholmodOptions& o) { o.factorization = "simplicial"; });
+  add("supernodal", [](CholmodOptions& o) { o.factorization = "supernodal"; });
+  add("super_amd", [](CholmodOptions& o) { o.factorization = "supernodal"; o.ordering = "amd"; });
+  add("super_relax12", [](CholmodOptions& o) {
+    o.factorization = "supernodal"; o.nrelax = {12, 36, 96}; });
+  add("super_relax24", [](CholmodOptions& o) {
+    o.factorization = "supernodal"; o.nrelax = {24, 64, 128}; });
+  add("super_relax24z", [](CholmodOptions& o) {
+    o.factorization = "supernodal"; o.nrelax = {24, 64, 128}; o.zrelax = {0.9, 0.2, 0.1}; });
+  add("super_relax48z", [](CholmodOptions& o) {
+    o.factorization = "supernodal"; o.nrelax = {48, 96, 192}; o.zrelax = {0.9, 0.3, 0.15}; });
+  add("super_nd50", [](CholmodOptions& o) { o.factorization = "supernodal"; o.nd_small = 50; });
+  add("super_nd800", [](CholmodOptions& o) { o.factorization = "supernodal"; o.nd_small = 800; });
+  // Interleaved rounds (variant after variant) so that load changes hit all variants alike.
+  const size_t nv = variants.size();
+  std::vector<std::unique_ptr<CholmodSolver>> solvers;
+  std::vector<double> t_analyze(nv), t_fact(nv, 1e30), t_solve(nv, 1e30);
+  for (size_t k = 0; k < nv; ++k) {
+    solvers.push_back(std::make_unique<CholmodSolver>(variants[k].o));
+    const double t0 = ThreadSeconds();
+    solvers[k]->Analyze(system.pattern());
+    t_analyze[k] = ThreadSeconds() - t0;
+  }
+  std::vector<double> x(system.dim());
+  for (int r = 0; r < repeats; ++r) {
+    for (size_t k = 0; k < nv; ++k) {
+      double t0 = ThreadSeconds();
+      solvers[k]->Factorize(damped.data());
+      t_fact[k] = std::min(t_fact[k], ThreadSeconds() - t0);
+      t0 = ThreadSeconds();
+      solvers[k]->Solve(system.rhs().data(), x.data());
+      t_solve[k] = std::min(t_solve[k], ThreadSeconds() - t0);
+    }
+  }
+  for (size_t k = 0; k < nv; ++k) {
+    std::printf("  %s %-16s nnz(L) %.3g flops %.3g analyze %.4f factorize %.4f solve %.5f "
+                "F/S %.1f est %.1f\n", name.c_str(), variants[k].label, solvers[k]->factor_nnz(),
+                solvers[k]->factor_flops(), t_analyze[k], t_fact[k], t_solve[k],
+                t_fact[k] / t_solve[k], solvers[k]->SolvesPerFactorization());
+  }
+  std::fflush(stdout);
 }
 
 }  // namespace
@@ -61,8 +143,10 @@ int main(int argc, char** argv) {
   int repeats = 3;
   bool verbose = false;
   bool orderings = false;
+  bool factor_timing = false;
   bool reuse = true;
   std::string solver = "cholmod";
+  std::string options_file;
   std::vector<std::string> names;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -70,8 +154,10 @@ int main(int argc, char** argv) {
     else if (a == "--repeats" && i + 1 < argc) repeats = std::max(1, std::atoi(argv[++i]));
     else if (a == "--verbose") verbose = true;
     else if (a == "--orderings") orderings = true;
+    else if (a == "--factor-timing") factor_timing = true;
     else if (a == "--no-reuse") reuse = false;
     else if (a == "--solver" && i + 1 < argc) solver = argv[++i];
+    else if (a == "--options" && i + 1 < argc) options_file = argv[++i];
     else if (a.rfind("--benchmark", 0) == 0) continue;  // tolerate Google Benchmark flags
     else names.push_back(a);
   }
@@ -80,7 +166,10 @@ int main(int argc, char** argv) {
              "intel", "city10000", "manhattan"};
   }
   const auto optima = KnownOptima(data + "/sesync_objective_values.csv");
-  OptimizerOptions options;  // defaults: ftol 1e-6, gtol 1e-10, ptol 1e-8, 100 iterations
+  // Defaults: ftol 1e-6, gtol 1e-10, ptol 1e-8, 100 iterations; --options FILE.yaml
+  // (solvers/optimizer.h keys) for experiments. The tolerances, iteration limit and damping
+  // go to Ceres as well.
+  OptimizerOptions options = options_file.empty() ? OptimizerOptions() : LoadOptimizerOptions(options_file);
   options.verbose = verbose;
   options.linear_solver = solver;
   options.reuse_factorization = reuse;
@@ -89,8 +178,9 @@ int main(int argc, char** argv) {
               options.function_tolerance, options.gradient_tolerance, options.parameter_tolerance,
               options.max_iterations, options.initial_lambda, repeats);
   std::printf("| dataset | poses | edges | init | known f* | dvio f | dvio rel.err | dvio iters | "
-              "dvio time [s] | ceres f | ceres rel.err | ceres iters | ceres time [s] | dvio/ceres |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+              "dvio time [s] | ceres f | ceres rel.err | ceres iters | ceres time [s] | dvio/ceres | "
+              "cpu dvio/ceres | dvio fact+pcg |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& name : names) {
     const std::string file = name + ".g2o";
     G2oGraph g;
@@ -117,15 +207,24 @@ int main(int argc, char** argv) {
       }
       continue;
     }
+    if (factor_timing) {
+      FactorTiming(name, g, initial, repeats);
+      continue;
+    }
     Run dvio_run, ceres_run;
-    std::vector<double> t_dvio, t_ceres;
+    std::vector<double> t_dvio, t_ceres, c_dvio, c_ceres;
     for (int r = 0; r < repeats; ++r) {
       {
         Values x = initial;
         const auto t0 = Clock::now();
+        const double c0 = ProcessSeconds();
         const PoseGraphProblem p = BuildPoseGraph(g, PoseGraphCost::kSeSync);
         const OptimizerSummary s = Optimizer(p.graph, options, p.constant_keys).Optimize(&x);
         t_dvio.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+        c_dvio.push_back(ProcessSeconds() - c0);
+        dvio_run.factorizations = s.num_factorizations;
+        dvio_run.pcg_iterations = 0;
+        for (const auto& it : s.iterations) dvio_run.pcg_iterations += it.pcg_iterations + it.pcg_wasted_iterations;
         dvio_run.objective = SeSyncObjective(g, x);
         dvio_run.iterations = static_cast<int>(s.iterations.size());
         dvio_run.converged = s.converged;
@@ -133,6 +232,7 @@ int main(int argc, char** argv) {
       {
         Values x = initial;
         const auto t0 = Clock::now();
+        const double c0 = ProcessSeconds();
         const PoseGraphProblem p = BuildPoseGraph(g, PoseGraphCost::kSeSync);
         OptimizerOptions ceres_options = options;
         ceres_options.linear_solver = "cholmod";
@@ -140,6 +240,8 @@ int main(int argc, char** argv) {
         const OptimizerSummary s = SolveWithCeres(p.graph, ceres_options, p.constant_keys, &x, &cs);
         if (verbose) std::printf("%s\n", cs.FullReport().c_str());
         t_ceres.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+        c_ceres.push_back(ProcessSeconds() - c0);
+        ceres_run.factorizations = static_cast<int>(s.iterations.size()) - 1;
         ceres_run.objective = SeSyncObjective(g, x);
         ceres_run.iterations = static_cast<int>(s.iterations.size()) - 1;  // Ceres counts iteration 0
         ceres_run.converged = s.converged;
@@ -147,6 +249,8 @@ int main(int argc, char** argv) {
     }
     dvio_run.time_s = Median(t_dvio);
     ceres_run.time_s = Median(t_ceres);
+    dvio_run.cpu_s = *std::min_element(c_dvio.begin(), c_dvio.end());
+    ceres_run.cpu_s = *std::min_element(c_ceres.begin(), c_ceres.end());
     const auto it = optima.find(file);
     const double fstar = it == optima.end() ? 0.0 : it->second;
     auto rel = [&](double f) {
@@ -157,13 +261,15 @@ int main(int argc, char** argv) {
     };
     char fs[32];
     if (fstar > 0) std::snprintf(fs, sizeof(fs), "%.4g", fstar); else std::snprintf(fs, sizeof(fs), "n/a");
-    std::printf("| %s | %zu | %zu | %s | %s | %.6g | %s | %d%s | %.3f | %.6g | %s | %d%s | %.3f | %.2f |\n",
+    std::printf("| %s | %zu | %zu | %s | %s | %.6g | %s | %d%s | %.3f | %.6g | %s | %d%s | %.3f | %.2f | "
+                "%.2f | %d+%d |\n",
                 name.c_str(), g.VertexIds().size(), g.num_edges(), init_name, fs,
                 dvio_run.objective, rel(dvio_run.objective).c_str(), dvio_run.iterations,
                 dvio_run.converged ? "" : "*", dvio_run.time_s, ceres_run.objective,
                 rel(ceres_run.objective).c_str(), ceres_run.iterations,
                 ceres_run.converged ? "" : "*", ceres_run.time_s,
-                dvio_run.time_s / ceres_run.time_s);
+                dvio_run.time_s / ceres_run.time_s, dvio_run.cpu_s / ceres_run.cpu_s,
+                dvio_run.factorizations, dvio_run.pcg_iterations);
     std::fflush(stdout);
   }
   std::printf("(* = stopped by max_iterations, not by a convergence criterion; f* printed with 4 "

@@ -121,8 +121,13 @@ CholmodSolver::~CholmodSolver() = default;
 double CholmodSolver::factor_nnz() const { return impl_->common.lnz; }
 double CholmodSolver::factor_flops() const { return impl_->common.fl; }
 double CholmodSolver::SolvesPerFactorization() const {
-  // A solve is a forward and a backward substitution: about 4 nnz(L) flops.
-  return impl_->common.lnz > 0 ? impl_->common.fl / (4.0 * impl_->common.lnz) : 0.0;
+  // Measured (benchmarks/pose_graph_bench --factor-timing, thread CPU time, ATLAS BLAS) on
+  // the SE-Sync 3D graphs: one supernodal factorization costs 23-28 solves, one simplicial
+  // 36-60, nearly independent of the density of L (denser factors run the factorization
+  // at a higher flop rate, while a solve stays memory-bound), so the flop estimate
+  // fl / (4 nnz(L)) is off by up to 3x either way.
+  if (impl_->factor == nullptr) return 0.0;
+  return impl_->factor->is_super ? 25.0 : 50.0;
 }
 
 LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
@@ -161,6 +166,9 @@ LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
     return LinearSolverStatus::kFailed;
   }
   c->supernodal = CHOLMOD_SIMPLICIAL;
+  c->method[0].nd_small = static_cast<size_t>(m.options.nd_small);
+  c->method[1].nd_small = static_cast<size_t>(m.options.nd_small);
+  c->method[2].nd_small = static_cast<size_t>(m.options.nd_small);
   cholmod_factor* lb = cholmod_analyze(ab, c);
   // Density of the scalar factor, estimated from the block factor: flops grow with d^3 and
   // nnz with d^2 for blocks of size d.
@@ -178,6 +186,10 @@ LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
   const bool supernodal = fact == "supernodal" || (fact == "auto" && ratio > m.options.dense_ratio);
   c->supernodal = supernodal ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
   c->final_ll = 1;
+  for (int r = 0; r < 3; ++r) {
+    c->nrelax[r] = m.options.nrelax[r];
+    c->zrelax[r] = m.options.zrelax[r];
+  }
   cholmod_free_sparse(&ab, c);
   if (lb == nullptr) {
     message_ = "cholmod_analyze (block ordering) failed, status " + std::to_string(c->status);

@@ -11,6 +11,7 @@
 //    in Analyze and reused by every Factorize.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -32,8 +33,9 @@ class LinearSolver {
   // x = H^-1 b with the last successful factorization (x, b of size n; may not alias).
   virtual LinearSolverStatus Solve(const double* b, double* x) = 0;
   virtual std::string Name() const = 0;
-  // How many Solve calls cost as much as one Factorize (0: unknown). The optimizer uses it
-  // to decide whether a lagged factorization is worth reusing as a preconditioner.
+  // How many Solve calls cost as much as one Factorize (0: unknown; a fixed, measured
+  // model, never a timing, so that the optimizer's path is deterministic). The optimizer
+  // uses it to decide whether a lagged factorization is worth reusing as a preconditioner.
   virtual double SolvesPerFactorization() const { return 0.0; }
   // A message for the last non-kOk status.
   const std::string& message() const { return message_; }
@@ -71,6 +73,13 @@ struct CholmodOptions {
   // supernodal on sphere/torus); "supernodal"; "simplicial".
   std::string factorization = "auto";
   double dense_ratio = 100.0;   // flops / nnz(L) [-]
+  // Relaxed supernodal amalgamation (CHOLMOD's Common->nrelax / zrelax, on scalar columns):
+  // a supernode of ns columns absorbs its child while ns <= nrelax[0], or ns <= nrelax[1]
+  // with a fraction of new zeros < zrelax[0], ... (cholmod_core.h). CHOLMOD's defaults.
+  std::array<size_t, 3> nrelax = {4, 16, 48};
+  std::array<double, 3> zrelax = {0.8, 0.1, 0.05};
+  // CHOLMOD's nested dissection (nesdis) stops partitioning below this many block nodes.
+  int nd_small = 200;
 };
 
 class CholmodSolver final : public LinearSolver {

@@ -97,6 +97,7 @@ OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path) {
       } else if (key == "max_step_extension") { o.max_step_extension = v.as<double>();
       } else if (key == "reuse_factorization") { o.reuse_factorization = v.as<bool>();
       } else if (key == "pcg_max_iterations") { o.pcg_max_iterations = v.as<int>();
+      } else if (key == "pcg_cost_fraction") { o.pcg_cost_fraction = v.as<double>();
       } else if (key == "pcg_relative_tolerance") { o.pcg_relative_tolerance = v.as<double>();
       } else {
         throw std::runtime_error("unknown option '" + key + "'");
@@ -134,21 +135,24 @@ void SaveOptimizerOptions(const OptimizerOptions& o, const std::string& yaml_pat
       << "max_step_extension: " << o.max_step_extension << "\n"
       << "reuse_factorization: " << (o.reuse_factorization ? "true" : "false") << "\n"
       << "pcg_max_iterations: " << o.pcg_max_iterations << "\n"
+      << "pcg_cost_fraction: " << o.pcg_cost_fraction << "\n"
       << "pcg_relative_tolerance: " << o.pcg_relative_tolerance << "\n";
 }
 
 std::string OptimizerSummary::Header() {
   return "iter          cost     cost_change   |gradient|        |step|       lambda   "
-         "gain_ratio  accepted  solve_s  pcg    iter_s   total_s";
+         "gain_ratio  accepted  solve_s  fact_s  lin_s  pcg  waste  scale    iter_s   total_s";
 }
 
 std::string OptimizerSummary::Line(const IterationSummary& it) {
   char buf[256];
   std::snprintf(buf, sizeof(buf),
-                "%4d %13.6e %15.6e %12.4e %13.4e %12.4e %12.4e  %8s %8.4f %4d %9.4f %9.4f",
+                "%4d %13.6e %15.6e %12.4e %13.4e %12.4e %12.4e  %8s %8.4f %7.4f %6.4f %4d %6d %5.2f %9.4f "
+                "%9.4f",
                 it.iteration, it.cost, it.cost_change, it.gradient_max_norm, it.step_norm,
                 it.lambda, it.gain_ratio, it.step_accepted ? "yes" : "no",
-                it.linear_solver_time_s, it.pcg_iterations, it.iteration_time_s,
+                it.linear_solver_time_s, it.factorize_time_s, it.linearize_time_s,
+                it.pcg_iterations, it.pcg_wasted_iterations, it.step_scale, it.iteration_time_s,
                 it.cumulative_time_s);
   return buf;
 }
@@ -182,17 +186,21 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
   Eigen::VectorXd dx(n), diag(n), r(n), z(n), p(n), ap(n);
   bool have_factor = false;
   const int pcg_cap = static_cast<int>(std::min<double>(
-      options_.pcg_max_iterations, solver->SolvesPerFactorization() / 3.0));
+      options_.pcg_max_iterations, options_.pcg_cost_fraction * solver->SolvesPerFactorization()));
   const bool reuse = options_.reuse_factorization && pcg_cap >= 2;
-  // PCG on the damped system, preconditioned by the last factorization. True if converged.
+  // PCG on the damped system, preconditioned by the last factorization. True if converged
+  // (|b - A dx| <= pcg_relative_tolerance |b|; r holds b - A dx). Abandoned as soon as the
+  // observed mean residual reduction per iteration predicts more than pcg_cap iterations,
+  // so a stale factor costs a few iterations, not pcg_cap.
   auto pcg = [&](const std::vector<double>& a, int* iterations) {
     const Eigen::VectorXd& b = system.rhs();
     const double tol = options_.pcg_relative_tolerance * b.norm();
+    *iterations = 0;
     if (solver->Solve(b.data(), dx.data()) != LinearSolverStatus::kOk) return false;
     SymmetricMultiply(system.pattern(), a, dx, &ap);
     r = b - ap;
-    *iterations = 0;
-    if (r.norm() <= tol) return true;
+    const double r0 = r.norm();
+    if (r0 <= tol) return true;
     if (solver->Solve(r.data(), z.data()) != LinearSolverStatus::kOk) return false;
     p = z;
     double rz = r.dot(z);
@@ -204,7 +212,12 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
       dx += alpha * p;
       r -= alpha * ap;
       *iterations = k;
-      if (r.norm() <= tol) return true;
+      const double rk = r.norm();
+      if (rk <= tol) return true;
+      if (k >= 2) {
+        const double rate = std::pow(rk / r0, 1.0 / k);
+        if (!(rate < 1.0) || k + std::log(tol / rk) / std::log(rate) > pcg_cap) return false;
+      }
       if (solver->Solve(r.data(), z.data()) != LinearSolverStatus::kOk) return false;
       const double rz_new = r.dot(z);
       p = z + (rz_new / rz) * p;
@@ -256,11 +269,17 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
     }
     const auto t_solve = Clock::now();
     LinearSolverStatus status = LinearSolverStatus::kFailed;
+    bool inexact = false;
     if (reuse && have_factor && pcg(damped, &it.pcg_iterations) && dx.allFinite()) {
       status = LinearSolverStatus::kOk;
+      inexact = true;
     } else {
+      if (reuse && have_factor) it.pcg_wasted_iterations = it.pcg_iterations;
       it.pcg_iterations = 0;
+      const auto t_fact = Clock::now();
       status = solver->Factorize(damped.data());
+      it.factorize_time_s = Seconds(t_fact, Clock::now());
+      it.factorized = true;
       ++summary.num_factorizations;
       have_factor = status == LinearSolverStatus::kOk;
       if (status == LinearSolverStatus::kOk) status = solver->Solve(system.rhs().data(), dx.data());
@@ -291,10 +310,14 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
       break;
     }
     system.Retract(*values, dx, &candidate);
+    const auto t_cost = Clock::now();
     const double new_cost = system.Cost(candidate);
+    it.cost_time_s = Seconds(t_cost, Clock::now());
     it.cost_change = cost - new_cost;
-    // Model decrease: b^T dx - 0.5 dx^T H dx = 0.5 (b^T dx + lambda dx^T D dx).
+    // Model decrease: b^T dx - 0.5 dx^T H dx = 0.5 (b^T dx + dx^T r + lambda dx^T D dx) with
+    // r = b - (H + lambda D) dx (zero for a direct solve, the PCG residual otherwise).
     double model = system.rhs().dot(dx);
+    if (inexact) model += dx.dot(r);
     if (lm) model += lambda * dx.dot(diag.cwiseProduct(dx));
     model *= 0.5;
     it.gain_ratio = model > 0 ? it.cost_change / model : 0.0;
@@ -322,7 +345,9 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
     }
     if (accept) {
       std::swap(*values, candidate);
+      const auto t_lin = Clock::now();
       cost = system.Linearize(*values);
+      it.linearize_time_s = Seconds(t_lin, Clock::now());
       ++summary.num_linearizations;
       if (lm) {
         const double r = 2 * it.gain_ratio - 1;

@@ -47,10 +47,12 @@ struct OptimizerOptions {
   double max_diagonal = 1e32;
   bool verbose = false;                    // print each iteration's summary to std::cout
   // Lagged factorization: solve the new damped system by conjugate gradients preconditioned
-  // with the PREVIOUS Cholesky factor, to a relative residual of pcg_relative_tolerance
-  // (as accurate as the direct solve), and refactorize only when that takes more than
-  // pcg_max_iterations (automatically capped at a third of the solves one factorization
-  // costs, so it never loses time). The step is the same to ~1e-10; off: factorize always.
+  // with the PREVIOUS Cholesky factor, to a relative residual of pcg_relative_tolerance,
+  // and refactorize only when that would take more than min(pcg_max_iterations,
+  // pcg_cost_fraction * the solves one factorization costs) iterations: PCG stops as soon as
+  // its observed convergence rate predicts that (after 2 iterations at the earliest), so a
+  // failed attempt costs about 4 solves. The gain ratio uses the exact model decrease of
+  // the inexact step. Off: factorize always.
   bool reuse_factorization = true;
   // Step extension: after an accepted LM step dx whose cost along alpha * dx, fitted by the
   // parabola through f(0), f'(0) = -b^T dx and f(1), is minimal at alpha* > 1.2, try
@@ -60,6 +62,10 @@ struct OptimizerOptions {
   bool step_extension = true;
   double max_step_extension = 4.0;         // [-]
   int pcg_max_iterations = 30;             // [iterations]
+  // PCG may take at most this fraction of LinearSolver::SolvesPerFactorization() iterations
+  // (one PCG iteration is a solve plus a product with H); it is abandoned earlier when its
+  // convergence rate predicts it would need more.
+  double pcg_cost_fraction = 0.4;          // [-]
   double pcg_relative_tolerance = 1e-10;   // |b - A x| / |b|
 };
 
@@ -78,8 +84,13 @@ struct IterationSummary {
   double lambda = 0;
   double gain_ratio = 0;
   bool step_accepted = false;
-  double linear_solver_time_s = 0;
+  double linear_solver_time_s = 0;   // damping + factorization + solve (incl. PCG)
+  double factorize_time_s = 0;       // numeric factorization alone (0 if none)
+  double linearize_time_s = 0;       // re-linearization after an accepted step
+  double cost_time_s = 0;            // cost evaluations of the candidate (and extension)
   int pcg_iterations = 0;     // 0: direct solve with a fresh factorization
+  int pcg_wasted_iterations = 0;     // iterations of a PCG attempt that was abandoned
+  bool factorized = false;           // a fresh numeric factorization was done
   double step_scale = 1.0;    // alpha of the step extension (1: plain LM step)
   double iteration_time_s = 0;
   double cumulative_time_s = 0;
