@@ -80,19 +80,33 @@ void SlidingWindowBackend::AddFactor(std::shared_ptr<Factor> factor) {
 
 void SlidingWindowBackend::ApplyFirstEstimates() {
   if (!options_.first_estimate_jacobians || fej_.empty()) return;
-  Values lin = values_;
-  for (const auto& [key, value] : fej_) {
-    if (lin.contains(key)) lin.Update(key, value);
-  }
+  std::optional<Values> lin;  // built on first use: values_ with the first estimates
   for (const auto& factor : graph_) {
     const auto it = handles_.find(factor.get());
     if (it == handles_.end()) continue;  // a marginal prior: fixed at its x0 already
-    const auto& keys = factor->keys();
-    if (std::any_of(keys.begin(), keys.end(), [&](Key k) { return fej_.contains(k); })) {
-      it->second->FixLinearizationPoint(lin);
-    } else if (factor->has_fixed_linearization_point()) {
-      it->second->ReleaseLinearizationPoint();
+    bool any = false, all = true;
+    for (Key k : factor->keys()) {
+      if (fej_.contains(k)) {
+        any = true;
+      } else {
+        all = false;
+      }
     }
+    if (!any) {
+      if (factor->has_fixed_linearization_point()) it->second->ReleaseLinearizationPoint();
+      continue;
+    }
+    // A factor on first-estimate variables only keeps its point until fej_ changes.
+    uint64_t& fixed_at = fixed_version_[factor.get()];
+    if (all && fixed_at == fej_version_) continue;
+    if (!lin) {
+      lin = values_;
+      for (const auto& [key, value] : fej_) {
+        if (lin->contains(key)) lin->Update(key, value);
+      }
+    }
+    it->second->FixLinearizationPoint(*lin);
+    fixed_at = all ? fej_version_ : 0;
   }
 }
 
@@ -444,6 +458,12 @@ void SlidingWindowBackend::MarginalizeOne(UpdateReport* report) {
       }
     }
     handles_ = std::move(handles);
+    ++fej_version_;
+    std::unordered_map<const Factor*, uint64_t> fixed;
+    for (const auto& [ptr, version] : fixed_version_) {
+      if (handles_.count(ptr)) fixed[ptr] = version;
+    }
+    fixed_version_ = std::move(fixed);
   }
   states_.erase(states_.begin() + static_cast<long>(remove));
   tracking_good_.erase(tracking_good_.begin() + static_cast<long>(remove));
@@ -496,6 +516,7 @@ std::vector<BackendState> SlidingWindowBackend::SolveBatch(std::string* report) 
     factor->ReleaseLinearizationPoint();
     graph_all.Add(factor);
   }
+  fixed_version_.clear();
   // The solvers' optimizer (Levenberg-Marquardt, CHOLMOD), from the per-frame estimates;
   // the first-state priors fix the gauge.
   OptimizerOptions oo;

@@ -211,6 +211,10 @@ class SlidingWindowBackend {
   // Mutable handles of the window's factors created here (FEJ), by object.
   std::unordered_map<const Factor*, std::shared_ptr<Factor>> handles_;
   Values fej_;                         // first estimates of the marginal priors' variables
+  uint64_t fej_version_ = 1;           // incremented whenever fej_ changes
+  // Per factor: the fej_version_ its point was fixed at (0: it also has current-estimate
+  // keys, re-fixed before every linearization).
+  std::unordered_map<const Factor*, uint64_t> fixed_version_;
   Values values_;
   uint64_t next_id_ = 0;
   int frames_since_keyframe_ = 0;

@@ -2,7 +2,8 @@
 // preintegration, Gauss-Newton, marginalization) against the window size, on the synthetic
 // scenario of backend/replay.h at 20 Hz with simulated relative poses (1 cm, 0.5 deg).
 // Target (issue 6): <= 300 us per frame for the paper's window (num_recent_frames = 2).
-// Also the pose-only window (--no-imu) as the baseline in the same run.
+// Also the pose-only window (--no-imu) as the baseline in the same run, and the paper's
+// window without first-estimate Jacobians (BackendOptions::first_estimate_jacobians).
 //   build-*/bin/backend_bench [--benchmark_filter=...]
 #include <benchmark/benchmark.h>
 
@@ -28,12 +29,13 @@ const Frames& GetFrames() {
   return frames;
 }
 
-void BM_WindowUpdate(benchmark::State& state, bool use_imu) {
+void BM_WindowUpdate(benchmark::State& state, bool use_imu, bool fej = true) {
   const Frames& f = GetFrames();
   const auto& g = f.sc.gt.states;
   BackendOptions bo;
   bo.num_recent_frames = static_cast<int>(state.range(0));
   bo.use_imu = use_imu;
+  bo.first_estimate_jacobians = fej;
   std::mt19937_64 rng(5);
   std::normal_distribution<double> n01;
   std::unique_ptr<SlidingWindowBackend> backend;
@@ -69,9 +71,12 @@ void BM_WindowUpdate(benchmark::State& state, bool use_imu) {
 
 void BM_WindowUpdateImu(benchmark::State& state) { BM_WindowUpdate(state, true); }
 void BM_WindowUpdatePoseOnly(benchmark::State& state) { BM_WindowUpdate(state, false); }
+// Ablation: only the marginal prior first-estimate (the cost of FEJ is the difference).
+void BM_WindowUpdateImuNoFej(benchmark::State& state) { BM_WindowUpdate(state, true, false); }
 
 BENCHMARK(BM_WindowUpdateImu)->Arg(2)->Arg(4)->Arg(8)->Arg(16)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WindowUpdatePoseOnly)->Arg(2)->Arg(4)->Arg(8)->Arg(16)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WindowUpdateImuNoFej)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace dvio

@@ -59,6 +59,7 @@ MarginalPriorFactor::MarginalPriorFactor(std::vector<Key> keys, const Values& li
   if (!S_.allFinite() || !r0_.allFinite()) {
     throw std::invalid_argument("MarginalPriorFactor: non-finite sqrt information or r0");
   }
+  H_ = S_.transpose() * S_;
   FixLinearizationPoint(x0_);
 }
 

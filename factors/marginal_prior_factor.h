@@ -69,6 +69,9 @@ class MarginalPriorFactor final : public Factor {
   const Eigen::VectorXd& r0() const { return r0_; }
   // H = S^T S and b = S^T r0 of the stored quadratic.
   Eigen::MatrixXd Hessian() const { return S_.transpose() * S_; }
+  // The same H, computed once at construction (the Gauss-Newton Hessian of this factor
+  // while its linearization point is fixed; solvers/marginalizer.h LinearizeDense uses it).
+  const Eigen::MatrixXd& CachedHessian() const { return H_; }
   Eigen::VectorXd Gradient() const { return S_.transpose() * r0_; }
   int total_dim() const { return static_cast<int>(S_.cols()); }
   int rank() const { return static_cast<int>(S_.rows()); }
@@ -79,6 +82,7 @@ class MarginalPriorFactor final : public Factor {
   Values x0_;
   Eigen::MatrixXd S_;
   Eigen::VectorXd r0_;
+  Eigen::MatrixXd H_;  // S^T S
   std::vector<int> dims_;
   std::vector<int> offsets_;
   double dropped_gradient_norm_ = 0.0;

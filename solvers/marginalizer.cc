@@ -33,6 +33,41 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
   for (const auto& factor : factors) {
     const int m = factor->residual_dim();
     const size_t k = factor->size();
+    // A marginal prior with its fixed (first-estimate) Jacobian S: H = S^T S is constant
+    // (cached in the factor), only the residual moves. Same numbers, no per-call product.
+    const auto* prior = dynamic_cast<const MarginalPriorFactor*>(factor.get());
+    if (prior != nullptr && prior->has_fixed_linearization_point()) {
+      col.resize(k);
+      bool all_in = true;
+      for (size_t i = 0; i < k; ++i) {
+        col[i] = sys.OffsetOf(factor->keys()[i]);
+        all_in = all_in && col[i] >= 0;
+      }
+      if (all_in) {
+        Eigen::VectorXd r(m);
+        sys.cost += factor->Linearize(values, r.data(), nullptr);
+        if (!r.allFinite()) {
+          throw std::runtime_error("LinearizeDense: MarginalPriorFactor on " +
+                                   factor->keys()[0].ToString() + " has a non-finite residual");
+        }
+        const Eigen::MatrixXd& S = prior->sqrt_information();
+        const Eigen::MatrixXd& Hp = prior->CachedHessian();
+        const Eigen::VectorXd g = S.transpose() * r;
+        int oi = 0;
+        for (size_t i = 0; i < k; ++i) {
+          const int di = prior->variable_dim(i);
+          sys.b.segment(col[i], di) += g.segment(oi, di);
+          int oj = 0;
+          for (size_t j = 0; j < k; ++j) {
+            const int dj = prior->variable_dim(j);
+            if (col[i] <= col[j]) sys.H.block(col[i], col[j], di, dj) += Hp.block(oi, oj, di, dj);
+            oj += dj;
+          }
+          oi += di;
+        }
+        continue;
+      }
+    }
     J.resize(k);
     ptr.resize(k);
     col.resize(k);
@@ -62,13 +97,20 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
                                  "Jacobian for " + factor->keys()[i].ToString());
       }
       const int di = static_cast<int>(J[i].cols());
-      sys.b.segment(col[i], di) += J[i].transpose() * r;
-      for (size_t j = 0; j < k; ++j) {
+      sys.b.segment(col[i], di).noalias() += J[i].transpose() * r;
+      // Upper blocks only (mirrored below); coefficient-wise products: these blocks are
+      // small (<= 15 x 9), where Eigen's blocked GEMM is mostly packing overhead.
+      for (size_t j = i; j < k; ++j) {
         if (col[j] < 0) continue;
-        sys.H.block(col[i], col[j], di, J[j].cols()) += J[i].transpose() * J[j];
+        if (col[i] <= col[j]) {
+          sys.H.block(col[i], col[j], di, J[j].cols()).noalias() += J[i].transpose().lazyProduct(J[j]);
+        } else {
+          sys.H.block(col[j], col[i], J[j].cols(), di).noalias() += J[j].transpose().lazyProduct(J[i]);
+        }
       }
     }
   }
+  sys.H.triangularView<Eigen::StrictlyLower>() = sys.H.transpose();
   return sys;
 }
 

@@ -1,6 +1,7 @@
 // Schur complement (schur_complement.h).
 #include "solvers/schur_complement.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <set>
@@ -21,6 +22,23 @@ SchurResult SchurComplementDense(const Eigen::MatrixXd& H, const Eigen::VectorXd
     return out;
   }
   const Eigen::MatrixXd H_mm = 0.5 * (H.topLeftCorner(m, m) + H.topLeftCorner(m, m).transpose());
+  // Fast path: H_mm clearly positive definite (Cholesky succeeds and its reciprocal
+  // condition estimate is above 1e3 * rank_tolerance, so no eigenvalue is near the
+  // pseudo-inverse's cut): the pseudo-inverse is the inverse, applied by Cholesky.
+  {
+    const Eigen::LLT<Eigen::MatrixXd> llt(H_mm);
+    if (llt.info() == Eigen::Success) {
+      if (llt.rcond() > 1e3 * rank_tolerance) {
+        // gain^T = H_mm^-1 H_mk.
+        const Eigen::MatrixXd gain_t = llt.solve(H.topRightCorner(m, n));
+        out.H = H.bottomRightCorner(n, n) - gain_t.transpose() * H.topRightCorner(m, n);
+        out.H = 0.5 * (out.H + out.H.transpose());
+        out.b = b.tail(n) - gain_t.transpose() * b.head(m);
+        out.eliminated_rank = m;
+        return out;
+      }
+    }
+  }
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H_mm);
   const Eigen::VectorXd& lambda = eig.eigenvalues();
   const double max_lambda = std::max(lambda.maxCoeff(), 0.0);

@@ -34,7 +34,9 @@ struct SchurResult {
 };
 
 // Eliminates the first m unknowns of (H, b) by the Schur complement, with the
-// eigen-decomposition pseudo-inverse of H_MM (eigenvalues <= rank_tolerance * max dropped).
+// eigen-decomposition pseudo-inverse of H_MM (eigenvalues <= rank_tolerance * max dropped);
+// a clearly positive definite H_MM (Cholesky reciprocal condition > 1e3 rank_tolerance)
+// takes the Cholesky inverse instead (the same result, faster).
 SchurResult SchurComplementDense(const Eigen::MatrixXd& H, const Eigen::VectorXd& b, int m,
                                  double rank_tolerance = 1e-12);
 
