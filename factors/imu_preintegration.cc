@@ -226,8 +226,10 @@ inline void SkewMul(const Eigen::Vector3d& x, const Eigen::Matrix3d& M, Eigen::M
 //    is expanded block-wise (below), the symmetric diagonal blocks computed on and above
 //    the diagonal only; B_g Q_g B_g^T in closed form (rank one plus identity), B_a Q_a B_a^T
 //    diagonal;
-//  * p-rows use the trapezoid form p' = p + dt v + dt/2 (v' - v) (also for the bias
-//    Jacobians); midpoint: dR_k (a_k - b_a) is the previous step's dR_k+1 (a_k+1 - b_a).
+//  * p-rows as p' = p + dt v + dt/2 (v' - v) (also for the bias Jacobians); midpoint:
+//    dR_k (a_k - b_a) is the previous step's dR_k+1 (a_k+1 - b_a), and one skew product of
+//    the gyro-bias Jacobian is the previous step's (see below);
+//  * Exp/Jr coefficients by their series (RotationCoefficients): no sqrt, sincos, division.
 void ImuPreintegration::Step(const Knot& k0, const Knot& k1) {
   if (params_.scheme == ImuIntegrationScheme::kMidpoint) {
     StepImpl<true>(k0, k1);
@@ -243,7 +245,7 @@ __attribute__((flatten)) void ImuPreintegration::StepImpl(const Knot& k0, const 
   const double dt = 1e-9 * static_cast<double>(k1.t_ns - k0.t_ns);
   const double h = 0.5 * dt;
 
-  // dR_k,k+1 = Exp(phi) and dt Jr(phi), phi = w dt (Forster eq. 3, 8), one sincos.
+  // dR_k,k+1 = Exp(phi) and dt Jr(phi), phi = w dt (Forster eq. 3, 8), entry by entry.
   const Vector3d w = (midpoint ? 0.5 * (k0.gyro + k1.gyro) : k0.gyro) - bias_lin_.gyro;
   const Vector3d phi = w * dt;
   const double theta2 = phi.squaredNorm();

@@ -137,8 +137,9 @@ class ImuPreintegration {
   Eigen::Matrix3d dp_dbg_ = Eigen::Matrix3d::Zero(), dp_dba_ = Eigen::Matrix3d::Zero();
 };
 
-// Exp(phi) as a matrix and the right Jacobian Jr(phi), sharing the trigonometry
-// (Forster eq. 8). Exposed for tests and the benchmark.
+// Exp(phi) as a matrix and the right Jacobian Jr(phi) (Forster eq. 3, 8), sharing their
+// coefficients (Taylor series below |phi| = 0.5, closed form above). Exposed for tests and
+// the benchmark.
 void ExpAndRightJacobian(const Eigen::Vector3d& phi, Eigen::Matrix3d* R, Eigen::Matrix3d* Jr);
 
 }  // namespace dvio
