@@ -4,6 +4,7 @@
 #include <cholmod.h>
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -96,6 +97,9 @@ struct CholmodSolver::Impl {
   cholmod_dense* y = nullptr;
   cholmod_dense* e = nullptr;
   int n = 0;
+  std::vector<int> perm;     // fill-reducing, postordered: row q of P H P^T is row perm[q] of H
+  std::vector<int> source;   // per entry of the permuted matrix a: its position in H's values
+  std::vector<double> b;     // permuted right-hand side
   CholmodOptions options;
   explicit Impl(CholmodOptions o) : options(std::move(o)) {
     cholmod_start(&common);
@@ -204,22 +208,78 @@ LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
   }
   cholmod_free_factor(&lb, c);
 
-  m.a = cholmod_allocate_sparse(pattern.n, pattern.n, pattern.nnz(), 1, 1, 1, CHOLMOD_REAL, c);
+  // Symbolic analysis with the scalar expansion of the block ordering, postordered.
+  cholmod_sparse* a = cholmod_allocate_sparse(pattern.n, pattern.n, pattern.nnz(), 1, 1, 1,
+                                              CHOLMOD_PATTERN, c);
+  if (a == nullptr) {
+    message_ = "cholmod_allocate_sparse failed";
+    return LinearSolverStatus::kFailed;
+  }
+  std::memcpy(a->p, pattern.col_ptr.data(), sizeof(int) * (pattern.n + 1));
+  std::memcpy(a->i, pattern.row_idx.data(), sizeof(int) * pattern.nnz());
+  c->nmethods = 1;
+  c->method[0].ordering = CHOLMOD_GIVEN;
+  c->postorder = 1;
+  cholmod_factor* l0 = cholmod_analyze_p(a, perm.data(), nullptr, 0, c);
+  cholmod_free_sparse(&a, c);
+  if (l0 == nullptr) {
+    message_ = "cholmod_analyze_p failed, status " + std::to_string(c->status);
+    return LinearSolverStatus::kFailed;
+  }
+  m.perm.assign(static_cast<const int*>(l0->Perm), static_cast<const int*>(l0->Perm) + m.n);
+  cholmod_free_factor(&l0, c);
+
+  // The permuted matrix P H P^T in the layout CHOLMOD factorizes without any transpose or
+  // allocation (cholmod_factorize with the natural ordering): the lower triangle for the
+  // supernodal factorization, the upper triangle for the simplicial one. m.source[k] is the
+  // position in the caller's CSC value array of the k-th permuted entry.
+  std::vector<int> inverse(m.n);
+  for (int q = 0; q < m.n; ++q) inverse[m.perm[q]] = q;
+  std::vector<std::vector<std::pair<int, int>>> columns(m.n);  // (row, source) per column
+  for (int col = 0; col < m.n; ++col) {
+    for (int k = pattern.col_ptr[col]; k < pattern.col_ptr[col + 1]; ++k) {
+      const int row = pattern.row_idx[k];
+      if (row > col) continue;  // the upper triangle holds H
+      const int pi = inverse[row], pj = inverse[col];
+      const int lo = std::min(pi, pj), hi = std::max(pi, pj);
+      if (supernodal) columns[lo].emplace_back(hi, k);
+      else columns[hi].emplace_back(lo, k);
+    }
+  }
+  size_t nnz = 0;
+  for (const auto& col : columns) nnz += col.size();
+  m.a = cholmod_allocate_sparse(m.n, m.n, nnz, 1, 1, supernodal ? -1 : 1, CHOLMOD_REAL, c);
   if (m.a == nullptr) {
     message_ = "cholmod_allocate_sparse failed";
     return LinearSolverStatus::kFailed;
   }
-  std::memcpy(m.a->p, pattern.col_ptr.data(), sizeof(int) * (pattern.n + 1));
-  std::memcpy(m.a->i, pattern.row_idx.data(), sizeof(int) * pattern.nnz());
-  std::memset(m.a->x, 0, sizeof(double) * pattern.nnz());
-  c->nmethods = 1;
-  c->method[0].ordering = CHOLMOD_GIVEN;
-  c->postorder = 1;
-  m.factor = cholmod_analyze_p(m.a, perm.data(), nullptr, 0, c);
+  int* ap = static_cast<int*>(m.a->p);
+  int* ai = static_cast<int*>(m.a->i);
+  double* ax = static_cast<double*>(m.a->x);
+  m.source.resize(nnz);
+  size_t pos = 0;
+  for (int col = 0; col < m.n; ++col) {
+    ap[col] = static_cast<int>(pos);
+    std::sort(columns[col].begin(), columns[col].end());
+    for (const auto& [row, k] : columns[col]) {
+      ai[pos] = row;
+      ax[pos] = 0.0;
+      m.source[pos++] = k;
+    }
+  }
+  ap[m.n] = static_cast<int>(pos);
+  c->method[0].ordering = CHOLMOD_NATURAL;
+  c->postorder = 0;
+  m.factor = cholmod_analyze(m.a, c);
   if (m.factor == nullptr) {
-    message_ = "cholmod_analyze_p failed, status " + std::to_string(c->status);
+    message_ = "cholmod_analyze (natural ordering) failed, status " + std::to_string(c->status);
     return LinearSolverStatus::kFailed;
   }
+  if (m.factor->ordering != CHOLMOD_NATURAL) {
+    message_ = "cholmod_analyze did not keep the natural ordering";
+    return LinearSolverStatus::kFailed;
+  }
+  m.b.resize(m.n);
   return LinearSolverStatus::kOk;
 }
 
@@ -229,7 +289,10 @@ LinearSolverStatus CholmodSolver::Factorize(const double* values) {
     message_ = "Factorize before a successful Analyze";
     return LinearSolverStatus::kFailed;
   }
-  std::memcpy(m.a->x, values, sizeof(double) * m.a->nzmax);
+  double* ax = static_cast<double*>(m.a->x);
+  const int* source = m.source.data();
+  const size_t nnz = m.source.size();
+  for (size_t k = 0; k < nnz; ++k) ax[k] = values[source[k]];
   const int ok = cholmod_factorize(m.a, m.factor, &m.common);
   if (m.common.status == CHOLMOD_NOT_POSDEF || static_cast<int>(m.factor->minor) < m.n) {
     message_ = "CHOLMOD: matrix not positive definite at column " +
@@ -250,7 +313,8 @@ LinearSolverStatus CholmodSolver::Solve(const double* b, double* x) {
   rhs.ncol = 1;
   rhs.nzmax = m.n;
   rhs.d = m.n;
-  rhs.x = const_cast<double*>(b);
+  for (int q = 0; q < m.n; ++q) m.b[q] = b[m.perm[q]];
+  rhs.x = m.b.data();
   rhs.z = nullptr;
   rhs.xtype = CHOLMOD_REAL;
   rhs.dtype = CHOLMOD_DOUBLE;
@@ -258,7 +322,8 @@ LinearSolverStatus CholmodSolver::Solve(const double* b, double* x) {
     message_ = "cholmod_solve2 failed, status " + std::to_string(m.common.status);
     return LinearSolverStatus::kFailed;
   }
-  std::memcpy(x, m.x->x, sizeof(double) * m.n);
+  const double* y = static_cast<const double*>(m.x->x);
+  for (int q = 0; q < m.n; ++q) x[m.perm[q]] = y[q];
   return LinearSolverStatus::kOk;
 }
 
