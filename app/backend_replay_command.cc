@@ -92,6 +92,10 @@ void RunMonteCarlo(const ReplayArgs& a, const ReplayOptions& options) {
       << "\nmean_nees_inside_95: " << (s.mean_nees >= s.lower95 && s.mean_nees <= s.upper95 ? "true" : "false")
       << "\nrun_chi2_95_interval: [" << Num(s.run_lower95) << ", " << Num(s.run_upper95) << "]"
       << "\nfraction_runs_inside_95: " << Num(s.fraction_runs_inside)
+      << "\nmean_nees_pose_6dof: " << Num(s.mean_nees_pose) << "  # 95%: [" << Num(s.pose_lower95)
+      << ", " << Num(s.pose_upper95) << "]"
+      << "\nmean_nees_position_3dof: " << Num(s.mean_nees_position) << "  # 95%: ["
+      << Num(s.position_lower95) << ", " << Num(s.position_upper95) << "]"
       << "\nmean_final_position_error_m: " << Num(s.mean_position_error_m) << "\n";
   std::ofstream(a.out_dir + "/summary.yaml") << out.str();
   std::cout << out.str();

@@ -225,6 +225,11 @@ NeesStudy RunNeesStudy(int runs, double duration_s, const ReplayOptions& options
     const ReplayFrame& last = res.frames.back();
     study.dim = static_cast<int>(res.final_covariance.rows());
     study.nees.push_back(StateNees(last.estimate, last.gt, res.final_covariance));
+    const Eigen::Matrix<double, 6, 1> e = last.estimate.T_w_b.Local(last.gt.T_w_b);
+    const Eigen::MatrixXd P = res.final_covariance.topLeftCorner(6, 6);
+    study.mean_nees_pose += e.dot(P.ldlt().solve(e)) / runs;
+    const Eigen::Vector3d ep = e.tail<3>();
+    study.mean_nees_position += ep.dot(P.bottomRightCorner(3, 3).ldlt().solve(ep)) / runs;
     pos_err += (last.estimate.T_w_b.translation() - last.gt.T_w_b.translation()).norm();
   }
   double sum = 0.0;
@@ -239,6 +244,10 @@ NeesStudy RunNeesStudy(int runs, double duration_s, const ReplayOptions& options
   study.lower95 = ChiSquareQuantile(0.025, static_cast<double>(runs) * study.dim) / runs;
   study.upper95 = ChiSquareQuantile(0.975, static_cast<double>(runs) * study.dim) / runs;
   study.fraction_runs_inside = static_cast<double>(inside) / runs;
+  study.position_lower95 = ChiSquareQuantile(0.025, 3.0 * runs) / runs;
+  study.position_upper95 = ChiSquareQuantile(0.975, 3.0 * runs) / runs;
+  study.pose_lower95 = ChiSquareQuantile(0.025, 6.0 * runs) / runs;
+  study.pose_upper95 = ChiSquareQuantile(0.975, 6.0 * runs) / runs;
   study.mean_position_error_m = pos_err / runs;
   return study;
 }

@@ -83,6 +83,11 @@ struct NeesStudy {
   double run_lower95 = 0.0, run_upper95 = 0.0;  // chi2(dim) 95% bounds for one run
   double fraction_runs_inside = 0.0;
   double mean_position_error_m = 0.0;
+  // The same for sub-blocks of the final state: position (3 dof, unobservable in VIO) and
+  // the pose (6 dof, incl. the unobservable yaw), each against its own chi-square bounds.
+  double mean_nees_position = 0.0, mean_nees_pose = 0.0;
+  double position_lower95 = 0.0, position_upper95 = 0.0;
+  double pose_lower95 = 0.0, pose_upper95 = 0.0;
 };
 // Monte-Carlo NEES of the final state over `runs` independent synthetic scenarios (seeds
 // seed0 .. seed0 + runs - 1; both the IMU noise and the measurement noise vary).
