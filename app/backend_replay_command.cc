@@ -6,6 +6,8 @@
 // goes; in --batch mode the batch solution, written at the end, and the per-frame online
 // estimates in trajectory_online.txt), biases.csv (estimate and ground truth per frame),
 // options.yaml, summary.yaml; printed: `ate_rmse_m: <value>` (SE3 alignment) and bias errors.
+// --config YAML (backend/options_yaml.h; e.g. a previous run's options.yaml, which then
+// reproduces that run): its keys override the sensor files, the flags given override it.
 #include <sys/stat.h>
 
 #include <cmath>
@@ -88,8 +90,8 @@ void RunMonteCarlo(const ReplayArgs& a, const ReplayOptions& options) {
   std::ostringstream out;
   out << "runs: " << s.runs << "\nduration_s: " << a.duration_s << "\nstate_dim: " << s.dim
       << "\nmean_nees: " << Num(s.mean_nees) << "\nmean_nees_95_lower: " << Num(s.lower95)
-      << "\nmean_nees_95_upper: " << Num(s.upper95)
-      << "\nmean_nees_inside_95: " << (s.mean_nees >= s.lower95 && s.mean_nees <= s.upper95 ? "true" : "false")
+      << "\nmean_nees_95_upper: " << Num(s.upper95) << "\nmean_nees_inside_95: "
+      << (s.mean_nees >= s.lower95 && s.mean_nees <= s.upper95 ? "true" : "false")
       << "\nrun_chi2_95_interval: [" << Num(s.run_lower95) << ", " << Num(s.run_upper95) << "]"
       << "\nfraction_runs_inside_95: " << Num(s.fraction_runs_inside)
       << "\nmean_nees_pose_6dof: " << Num(s.mean_nees_pose) << "  # 95%: [" << Num(s.pose_lower95)
@@ -107,9 +109,51 @@ struct GivenFlags {
   bool has(const std::string& n) const { return names.count(n) > 0; }
 };
 
+// Order of precedence (later wins): defaults, the EuRoC sensor files (T_b_c, IMU noise;
+// found next to --imu or given), the keys present in --config, the flags given.
 void RunReplayCommand(const ReplayArgs& a, const GivenFlags& given) {
   ReplayOptions options;
-  if (!a.config.empty()) options = LoadReplayOptions(a.config);
+  std::string cam_yaml = a.cam_yaml, imu_yaml = a.imu_yaml;
+  auto apply_cam = [&](const std::string& path) {
+    options.backend.T_b_c = LoadEurocCameraYaml(path).T_b_c;
+  };
+  auto apply_imu = [&](const std::string& path) {
+    const ImuParams p = ImuParams::FromEurocSensorYaml(path);
+    options.backend.imu.gyro_noise_density = p.gyro_noise_density;
+    options.backend.imu.accel_noise_density = p.accel_noise_density;
+    options.backend.imu.gyro_random_walk = p.gyro_random_walk;
+    options.backend.imu.accel_random_walk = p.accel_random_walk;
+  };
+  if (a.monte_carlo <= 0) {
+    if (a.imu_path.empty() || a.gt_path.empty()) {
+      throw std::invalid_argument(
+          "backend-replay: --imu and --gt are required (or --monte-carlo N)");
+    }
+    // EuRoC layout mav0/imu0/data.csv -> mav0/cam0/sensor.yaml, mav0/imu0/sensor.yaml.
+    const std::filesystem::path imu_dir = std::filesystem::path(a.imu_path).parent_path();
+    if (cam_yaml.empty() && std::filesystem::exists(imu_dir / "../cam0/sensor.yaml")) {
+      cam_yaml = (imu_dir / "../cam0/sensor.yaml").string();
+    }
+    if (imu_yaml.empty() && std::filesystem::exists(imu_dir / "sensor.yaml")) {
+      imu_yaml = (imu_dir / "sensor.yaml").string();
+    }
+    if (!cam_yaml.empty()) {
+      apply_cam(cam_yaml);
+    } else {
+      std::cerr << "backend-replay: no camera sensor.yaml (--cam-yaml); T_b_c = identity\n";
+    }
+    if (!imu_yaml.empty()) apply_imu(imu_yaml);
+  }
+  if (!a.config.empty()) {
+    const YAML::Node root = LoadYamlFile(a.config);
+    if (root["backend"]) {
+      ApplyReplayOptions(root, a.config, &options);
+    } else {
+      ApplyBackendOptions(root, a.config, &options.backend);
+    }
+    if (!a.cam_yaml.empty()) apply_cam(a.cam_yaml);  // explicit flags win over the file
+    if (!a.imu_yaml.empty()) apply_imu(a.imu_yaml);
+  }
   auto set = [&](const char* flag, auto value, auto* field) {
     if (a.config.empty() || given.has(flag)) *field = value;
   };
@@ -124,48 +168,18 @@ void RunReplayCommand(const ReplayArgs& a, const GivenFlags& given) {
   set("--info-scale", a.info_scale, &options.backend.relative_pose.information_scale);
   set("--no-fej", !a.no_fej, &options.backend.first_estimate_jacobians);
   if (a.monte_carlo > 0) {
+    ValidateBackendOptions(options.backend);
     RunMonteCarlo(a, options);
     return;
   }
-  if (a.imu_path.empty() || a.gt_path.empty()) {
-    throw std::invalid_argument("backend-replay: --imu and --gt are required (or --monte-carlo N)");
-  }
-  // Calibration: EuRoC layout mav0/imu0/data.csv -> mav0/cam0/sensor.yaml, mav0/imu0/sensor.yaml.
-  const std::filesystem::path imu_dir = std::filesystem::path(a.imu_path).parent_path();
-  std::string cam_yaml = a.cam_yaml, imu_yaml = a.imu_yaml;
-  if (cam_yaml.empty() && std::filesystem::exists(imu_dir / "../cam0/sensor.yaml")) {
-    cam_yaml = (imu_dir / "../cam0/sensor.yaml").string();
-  }
-  if (imu_yaml.empty() && std::filesystem::exists(imu_dir / "sensor.yaml")) {
-    imu_yaml = (imu_dir / "sensor.yaml").string();
-  }
-  // The sensor files give T_b_c and the IMU noise unless a --config file set them.
-  if (!a.config.empty() && a.cam_yaml.empty()) {
-    cam_yaml.clear();
-  } else if (!cam_yaml.empty()) {
-    options.backend.T_b_c = LoadEurocCameraYaml(cam_yaml).T_b_c;
-  } else {
-    std::cerr << "backend-replay: no camera sensor.yaml (--cam-yaml); T_b_c = identity\n";
-  }
-  if (!a.config.empty() && a.imu_yaml.empty()) {
-    imu_yaml.clear();
-  } else if (!imu_yaml.empty()) {
-    const ImuParams p = ImuParams::FromEurocSensorYaml(imu_yaml);
-    options.backend.imu.gyro_noise_density = p.gyro_noise_density;
-    options.backend.imu.accel_noise_density = p.accel_noise_density;
-    options.backend.imu.gyro_random_walk = p.gyro_random_walk;
-    options.backend.imu.accel_random_walk = p.accel_random_walk;
-  }
-  if (a.config.empty() || given.has("--imu-noise-inflation")) {
-    options.backend.imu.gyro_noise_inflation = a.imu_inflation;
-    options.backend.imu.accel_noise_inflation = a.imu_inflation;
-  }
+  set("--imu-noise-inflation", a.imu_inflation, &options.backend.imu.gyro_noise_inflation);
+  set("--imu-noise-inflation", a.imu_inflation, &options.backend.imu.accel_noise_inflation);
   ValidateBackendOptions(options.backend);
   const std::vector<ImuSample> imu = ReadImuCsv(a.imu_path);
   const Trajectory gt = ReadTrajectory(a.gt_path);
   std::filesystem::create_directories(a.out_dir);
   std::ofstream(a.out_dir + "/options.yaml")
-      << "# dvio backend-replay inputs (recorded, ignored by --config)\nimu: " << a.imu_path
+      << "# dvio backend-replay inputs (recorded; --config ignores them)\nimu: " << a.imu_path
       << "\ngt: " << a.gt_path << "\ncam_yaml: " << (cam_yaml.empty() ? "none" : cam_yaml)
       << "\nimu_yaml: " << (imu_yaml.empty() ? "none" : imu_yaml) << "\n"
       << ReplayOptionsToYaml(options);
@@ -200,8 +214,10 @@ void RunReplayCommand(const ReplayArgs& a, const GivenFlags& given) {
     biases << est[i].t_ns;
     for (int k = 0; k < 3; ++k) biases << "," << est[i].bias.gyro(k);
     for (int k = 0; k < 3; ++k) biases << "," << est[i].bias.accel(k);
-    for (int k = 0; k < 3; ++k) biases << "," << (g.gyro_bias_rad_s ? (*g.gyro_bias_rad_s)(k) : NAN);
-    for (int k = 0; k < 3; ++k) biases << "," << (g.accel_bias_m_s2 ? (*g.accel_bias_m_s2)(k) : NAN);
+    for (int k = 0; k < 3; ++k)
+      biases << "," << (g.gyro_bias_rad_s ? (*g.gyro_bias_rad_s)(k) : NAN);
+    for (int k = 0; k < 3; ++k)
+      biases << "," << (g.accel_bias_m_s2 ? (*g.accel_bias_m_s2)(k) : NAN);
     biases << "\n";
   }
   double us_sum = 0, us_max = 0;
@@ -219,11 +235,10 @@ void RunReplayCommand(const ReplayArgs& a, const GivenFlags& given) {
     << "\nfront_marginalizations: " << r.front_marginalizations
     << "\nback_marginalizations: " << r.back_marginalizations << "\nwarnings: " << r.warnings
     << "\nmean_update_us: " << Num(us_sum / std::max<size_t>(1, r.frames.size() - 1))
-    << "\nmax_update_us: " << Num(us_max)
-    << "\nate_rot_deg_rmse: " << Num(ev.ate_rot_deg.rmse)
+    << "\nmax_update_us: " << Num(us_max) << "\nate_rot_deg_rmse: " << Num(ev.ate_rot_deg.rmse)
     << "\ngyro_bias_rms_error_after_10s: " << Num(gyro_rms)
-    << "\naccel_bias_rms_error_after_10s: " << Num(accel_rms)
-    << "\nfinal_gyro_bias: [" << est.back().bias.gyro.transpose() << "]"
+    << "\naccel_bias_rms_error_after_10s: " << Num(accel_rms) << "\nfinal_gyro_bias: ["
+    << est.back().bias.gyro.transpose() << "]"
     << "\nfinal_accel_bias: [" << est.back().bias.accel.transpose() << "]"
     << "\nate_rmse_m: " << Num(ev.ate_m.rmse) << "\n";
   std::ofstream(a.out_dir + "/summary.yaml") << s.str();
@@ -241,22 +256,40 @@ void RegisterBackendReplayCommand(CLI::App& app) {
   cmd->add_option("--imu", args->imu_path, "EuRoC ASL IMU csv (mav0/imu0/data.csv)");
   cmd->add_option("--gt", args->gt_path, "ground truth (ASL csv with velocity/biases, or TUM)");
   cmd->add_option("--out", args->out_dir, "output directory")->required();
-  cmd->add_option("--sigma-t", args->sigma_t, "simulated tracker translation noise [m]")->capture_default_str();
-  cmd->add_option("--sigma-r-deg", args->sigma_r_deg, "simulated tracker rotation noise [deg]")->capture_default_str();
-  cmd->add_option("--kf-every", args->kf_every, "force a new keyframe at least every N frames (0: distance policy only)")->capture_default_str();
+  cmd->add_option("--sigma-t", args->sigma_t, "simulated tracker translation noise [m]")
+      ->capture_default_str();
+  cmd->add_option("--sigma-r-deg", args->sigma_r_deg, "simulated tracker rotation noise [deg]")
+      ->capture_default_str();
+  cmd->add_option("--kf-every", args->kf_every,
+                  "force a new keyframe at least every N frames (0: distance policy only)")
+      ->capture_default_str();
   cmd->add_flag("--no-imu", args->no_imu, "pose-only window: relative-pose factors alone");
-  cmd->add_flag("--batch", args->batch, "no marginalization: keep every state, solve the full problem at the end");
-  cmd->add_flag("--init-bias-from-gt", args->init_bias_from_gt, "start biases at the ground truth's (default zero)");
+  cmd->add_flag("--batch", args->batch,
+                "no marginalization: keep every state, solve the full problem at the end");
+  cmd->add_flag("--init-bias-from-gt", args->init_bias_from_gt,
+                "start biases at the ground truth's (default zero)");
   cmd->add_option("--seed", args->seed, "measurement noise seed")->capture_default_str();
-  cmd->add_option("--camera-rate", args->camera_rate_hz, "frame rate taken from the ground truth [Hz]")->capture_default_str();
-  cmd->add_option("--info-scale", args->info_scale, "relative-pose information scale [-]")->capture_default_str();
-  cmd->add_option("--imu-noise-inflation", args->imu_inflation, "multiplies the IMU white-noise densities (ImuParams::*_noise_inflation) [-]")->capture_default_str();
-  cmd->add_flag("--no-fej", args->no_fej, "ablation: only the marginal prior keeps first-estimate Jacobians");
-  cmd->add_option("--config", args->config, "replay/backend options YAML (e.g. a previous run's options.yaml); flags given on the command line override it");
-  cmd->add_option("--cam-yaml", args->cam_yaml, "EuRoC cam0 sensor.yaml for T_b_c (default: next to the IMU folder)");
-  cmd->add_option("--imu-yaml", args->imu_yaml, "EuRoC imu0 sensor.yaml (default: in the IMU folder)");
-  cmd->add_option("--monte-carlo", args->monte_carlo, "run N synthetic Monte-Carlo runs and report NEES (ignores --imu/--gt)");
-  cmd->add_option("--duration", args->duration_s, "Monte-Carlo run length [s]")->capture_default_str();
+  cmd->add_option("--camera-rate", args->camera_rate_hz,
+                  "frame rate taken from the ground truth [Hz]")
+      ->capture_default_str();
+  cmd->add_option("--info-scale", args->info_scale, "relative-pose information scale [-]")
+      ->capture_default_str();
+  cmd->add_option("--imu-noise-inflation", args->imu_inflation,
+                  "multiplies the IMU white-noise densities (ImuParams::*_noise_inflation) [-]")
+      ->capture_default_str();
+  cmd->add_flag("--no-fej", args->no_fej,
+                "ablation: only the marginal prior keeps first-estimate Jacobians");
+  cmd->add_option("--config", args->config,
+                  "replay/backend options YAML (e.g. a previous run's options.yaml); flags given "
+                  "on the command line override it");
+  cmd->add_option("--cam-yaml", args->cam_yaml,
+                  "EuRoC cam0 sensor.yaml for T_b_c (default: next to the IMU folder)");
+  cmd->add_option("--imu-yaml", args->imu_yaml,
+                  "EuRoC imu0 sensor.yaml (default: in the IMU folder)");
+  cmd->add_option("--monte-carlo", args->monte_carlo,
+                  "run N synthetic Monte-Carlo runs and report NEES (ignores --imu/--gt)");
+  cmd->add_option("--duration", args->duration_s, "Monte-Carlo run length [s]")
+      ->capture_default_str();
   cmd->callback([args, cmd] {
     GivenFlags given;
     for (const CLI::Option* opt : cmd->get_options()) {
