@@ -85,7 +85,8 @@ int LineOf(const YAML::Node& node) { return node.Mark().line >= 0 ? node.Mark().
 
 template <typename T>
 void ReadField(const YAML::Node& v, const std::string& path, const std::string& key, T* field) {
-  if (!v.IsScalar()) throw ParseError(path, LineOf(v), "key '" + key + "': expected a scalar value");
+  if (!v.IsScalar())
+    throw ParseError(path, LineOf(v), "key '" + key + "': expected a scalar value");
   try {
     *field = v.as<T>();
   } catch (const YAML::Exception&) {
@@ -158,9 +159,9 @@ void ApplyBackendOptions(const YAML::Node& root, const std::string& path, Backen
     const std::vector<double> v = YamlDoubles(root, "T_b_c_quaternion_xyzw", path, 4);
     q = Eigen::Quaterniond(v[3], v[0], v[1], v[2]);
     if (!(std::abs(q.norm() - 1.0) < 1e-3)) {
-      throw ParseError(path, LineOf(root["T_b_c_quaternion_xyzw"]),
-                       "key 'T_b_c_quaternion_xyzw': not a unit quaternion (norm " +
-                           Format(q.norm()) + ")");
+      throw ParseError(
+          path, LineOf(root["T_b_c_quaternion_xyzw"]),
+          "key 'T_b_c_quaternion_xyzw': not a unit quaternion (norm " + Format(q.norm()) + ")");
     }
     q.normalize();
   }
@@ -190,8 +191,8 @@ std::string BackendOptionsToYaml(const BackendOptions& options) {
   const Eigen::Quaterniond q = options.T_b_c.rotation().quaternion();
   os << "T_b_c_translation: [" << Format(t.x()) << ", " << Format(t.y()) << ", " << Format(t.z())
      << "]  # camera in body [m]\n"
-     << "T_b_c_quaternion_xyzw: [" << Format(q.x()) << ", " << Format(q.y()) << ", " << Format(q.z())
-     << ", " << Format(q.w()) << "]\n"
+     << "T_b_c_quaternion_xyzw: [" << Format(q.x()) << ", " << Format(q.y()) << ", "
+     << Format(q.z()) << ", " << Format(q.w()) << "]\n"
      << "imu:\n";
   const ImuParams& p = options.imu;
   VisitImuScalars(p, [&](const char* key, const auto& field, const char* comment) {
@@ -216,7 +217,8 @@ void ApplyReplayOptions(const YAML::Node& root, const std::string& path, ReplayO
     double deg = 0.0;
     ReadField(root["sigma_r_deg"], path, "sigma_r_deg", &deg);
     if (root["sigma_r_rad"]) {
-      throw ParseError(path, LineOf(root["sigma_r_deg"]), "give sigma_r_deg or sigma_r_rad, not both");
+      throw ParseError(path, LineOf(root["sigma_r_deg"]),
+                       "give sigma_r_deg or sigma_r_rad, not both");
     }
     o->sigma_r_rad = deg * M_PI / 180.0;
   }
@@ -243,8 +245,7 @@ std::string ReplayOptionsToYaml(const ReplayOptions& options) {
   VisitReplayScalars(options, [&](const char* key, const auto& field, const char* comment) {
     os << key << ": " << Format(field) << "  # " << comment << "\n";
   });
-  os << "backend:\n"
-     << Indent(BackendOptionsToYaml(options.backend));
+  os << "backend:\n" << Indent(BackendOptionsToYaml(options.backend));
   return os.str();
 }
 

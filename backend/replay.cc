@@ -2,8 +2,8 @@
 #include "backend/replay.h"
 
 #include <chrono>
-#include <iostream>
 #include <cmath>
+#include <iostream>
 #include <random>
 #include <stdexcept>
 
@@ -12,7 +12,8 @@
 namespace dvio {
 namespace {
 
-Eigen::Matrix<double, 6, 1> Gaussian6(std::mt19937_64& rng, const Eigen::Matrix<double, 6, 1>& sigmas) {
+Eigen::Matrix<double, 6, 1> Gaussian6(std::mt19937_64& rng,
+                                      const Eigen::Matrix<double, 6, 1>& sigmas) {
   std::normal_distribution<double> n01;
   Eigen::Matrix<double, 6, 1> d;
   for (int i = 0; i < 6; ++i) d(i) = sigmas(i) * n01(rng);
@@ -26,12 +27,12 @@ Eigen::Vector3d Gaussian3(std::mt19937_64& rng, double sigma) {
 
 // Normal quantile (Acklam's rational approximation, |error| < 1.2e-9).
 double NormalQuantile(double p) {
-  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
-                             1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00};
+  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,  -2.759285104469687e+02,
+                             1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
   static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
                              6.680131188771972e+01, -1.328068155288572e+01};
   static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
-                             -2.549732539343734e+00, 4.374664141464968e+00, 2.938163982698783e+00};
+                             -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
   static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
                              3.754408661907416e+00};
   if (p < 0.02425) {
@@ -72,7 +73,8 @@ ReplayResult RunReplay(const std::vector<ImuSample>& imu, const Trajectory& gt,
     frames.push_back(i);
   }
   if (frames.size() < 3) {
-    throw std::invalid_argument("backend replay: fewer than 3 ground-truth frames inside the IMU span");
+    throw std::invalid_argument(
+        "backend replay: fewer than 3 ground-truth frames inside the IMU span");
   }
   auto velocity = [&](size_t i) -> Eigen::Vector3d {
     if (gt.states[i].v_w_b) return *gt.states[i].v_w_b;
@@ -82,7 +84,8 @@ ReplayResult RunReplay(const std::vector<ImuSample>& imu, const Trajectory& gt,
   };
 
   std::mt19937_64 rng(options.seed);
-  SlidingWindowBackend backend(bo, [](const std::string& m) { std::cerr << "backend: " << m << "\n"; });
+  SlidingWindowBackend backend(bo,
+                               [](const std::string& m) { std::cerr << "backend: " << m << "\n"; });
   const TrajectoryState& g0 = gt.states[frames[0]];
   SE3 T0 = g0.T_w_b;
   Eigen::Vector3d v0 = velocity(frames[0]);
@@ -116,7 +119,8 @@ ReplayResult RunReplay(const std::vector<ImuSample>& imu, const Trajectory& gt,
   };
   emit(frames[0], 0.0);
   Eigen::Matrix<double, 6, 1> sigmas;
-  sigmas << Eigen::Vector3d::Constant(options.sigma_r_rad), Eigen::Vector3d::Constant(options.sigma_t_m);
+  sigmas << Eigen::Vector3d::Constant(options.sigma_r_rad),
+      Eigen::Vector3d::Constant(options.sigma_t_m);
   Matrix6d information = Matrix6d::Zero();
   information.diagonal() = sigmas.cwiseInverse().cwiseAbs2();
   for (size_t f = 1; f < frames.size(); ++f) {
@@ -131,9 +135,11 @@ ReplayResult RunReplay(const std::vector<ImuSample>& imu, const Trajectory& gt,
     UpdateReport report;
     const auto start = std::chrono::steady_clock::now();
     backend.AddFrame(g.t_ns, imu, m, &report);
-    const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+    const double us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
     if (report.marginalized) {
-      (report.front_marginalization ? result.front_marginalizations : result.back_marginalizations)++;
+      (report.front_marginalization ? result.front_marginalizations
+                                    : result.back_marginalizations)++;
     }
     result.warnings += static_cast<int>(report.warnings.size());
     emit(frames[f], us);
@@ -198,7 +204,8 @@ SyntheticScenario MakeSyntheticScenario(double duration_s, const ImuParams& para
   return sc;
 }
 
-double StateNees(const BackendState& est, const TrajectoryState& truth, const Eigen::MatrixXd& cov) {
+double StateNees(const BackendState& est, const TrajectoryState& truth,
+                 const Eigen::MatrixXd& cov) {
   Eigen::VectorXd e(cov.rows());
   e.head<6>() = est.T_w_b.Local(truth.T_w_b);
   if (cov.rows() == 15) {

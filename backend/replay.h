@@ -24,10 +24,10 @@
 namespace dvio {
 
 struct ReplayOptions {
-  double sigma_t_m = 0.01;                    // simulated tracker translation noise [m]
+  double sigma_t_m = 0.01;  // simulated tracker translation noise [m]
   double sigma_r_rad = 0.5 * 3.14159265358979323846 / 180.0;  // rotation noise [rad]
-  double camera_rate_hz = 20.0;               // frames taken from the ground truth [Hz]
-  uint64_t seed = 1;                          // measurement noise seed
+  double camera_rate_hz = 20.0;  // frames taken from the ground truth [Hz]
+  uint64_t seed = 1;             // measurement noise seed
   // Initial biases: false = zero (estimated by the window), true = ground truth's.
   bool init_bias_from_gt = false;
   // Draw the initial state from the backend's first-state prior around the ground truth
@@ -43,10 +43,10 @@ struct ReplayFrame {
 };
 
 struct ReplayResult {
-  std::vector<ReplayFrame> frames;       // per frame, online estimates
-  std::vector<BackendState> batch;       // batch mode: the smoothed states
+  std::vector<ReplayFrame> frames;  // per frame, online estimates
+  std::vector<BackendState> batch;  // batch mode: the smoothed states
   std::string batch_report;
-  Eigen::MatrixXd final_covariance;      // NewestCovariance() after the last frame
+  Eigen::MatrixXd final_covariance;  // NewestCovariance() after the last frame
   int front_marginalizations = 0;
   int back_marginalizations = 0;
   int warnings = 0;
@@ -77,9 +77,9 @@ double StateNees(const BackendState& estimate, const TrajectoryState& truth,
 struct NeesStudy {
   int runs = 0;
   int dim = 0;
-  std::vector<double> nees;        // per run
+  std::vector<double> nees;  // per run
   double mean_nees = 0.0;
-  double lower95 = 0.0, upper95 = 0.0;   // two-sided 95% bounds on the MEAN NEES
+  double lower95 = 0.0, upper95 = 0.0;          // two-sided 95% bounds on the MEAN NEES
   double run_lower95 = 0.0, run_upper95 = 0.0;  // chi2(dim) 95% bounds for one run
   double fraction_runs_inside = 0.0;
   double mean_position_error_m = 0.0;

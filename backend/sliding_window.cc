@@ -27,8 +27,9 @@ namespace {
 std::string TimeTag(int64_t t_ns) { return "t=" + std::to_string(t_ns) + " ns"; }
 
 bool AllFinite(const BackendState& s) {
-  return s.T_w_b.translation().allFinite() && s.T_w_b.rotation().quaternion().coeffs().allFinite() &&
-         s.v_w.allFinite() && s.bias.vector().allFinite();
+  return s.T_w_b.translation().allFinite() &&
+         s.T_w_b.rotation().quaternion().coeffs().allFinite() && s.v_w.allFinite() &&
+         s.bias.vector().allFinite();
 }
 
 }  // namespace
@@ -37,9 +38,11 @@ void ValidateBackendOptions(const BackendOptions& o) {
   if (o.num_recent_frames < 1) {
     throw std::invalid_argument("BackendOptions: num_recent_frames must be >= 1");
   }
-  if (o.max_iterations < 1) throw std::invalid_argument("BackendOptions: max_iterations must be >= 1");
+  if (o.max_iterations < 1)
+    throw std::invalid_argument("BackendOptions: max_iterations must be >= 1");
   if (!(o.front_translation_scale_m > 0) || !(o.front_rotation_scale_rad > 0)) {
-    throw std::invalid_argument("BackendOptions: front_translation_scale_m and front_rotation_scale_rad must be > 0");
+    throw std::invalid_argument(
+        "BackendOptions: front_translation_scale_m and front_rotation_scale_rad must be > 0");
   }
   if (o.max_frames_per_keyframe < 0) {
     throw std::invalid_argument("BackendOptions: max_frames_per_keyframe must be >= 0");
@@ -50,13 +53,14 @@ void ValidateBackendOptions(const BackendOptions& o) {
   if (!(o.relative_pose.information_scale > 0)) {
     throw std::invalid_argument("BackendOptions: relative_pose_information_scale must be > 0");
   }
-  const double sigmas[] = {o.prior_rotation_sigma_rad, o.prior_position_sigma_m,
-                           o.prior_velocity_sigma_m_s, o.prior_gyro_bias_sigma,
-                           o.prior_accel_bias_sigma,   o.fallback_rotation_sigma_rad,
+  const double sigmas[] = {o.prior_rotation_sigma_rad,  o.prior_position_sigma_m,
+                           o.prior_velocity_sigma_m_s,  o.prior_gyro_bias_sigma,
+                           o.prior_accel_bias_sigma,    o.fallback_rotation_sigma_rad,
                            o.fallback_position_sigma_m, o.fallback_velocity_sigma_m_s};
   for (double v : sigmas) {
     if (!(v > 0) || !std::isfinite(v)) {
-      throw std::invalid_argument("BackendOptions: prior_* and fallback_* sigmas must be finite and > 0");
+      throw std::invalid_argument(
+          "BackendOptions: prior_* and fallback_* sigmas must be finite and > 0");
     }
   }
   if (o.use_imu) o.imu.Validate();
@@ -152,20 +156,22 @@ void SlidingWindowBackend::Initialize(int64_t t_ns, const SE3& T_w_b, const Eige
   Eigen::VectorXd pose_sigmas(6);
   pose_sigmas << Eigen::Vector3d::Constant(options_.prior_rotation_sigma_rad),
       Eigen::Vector3d::Constant(options_.prior_position_sigma_m);
-  AddFactor(std::make_shared<PriorFactor<SE3>>(X(s.frame_id), T_w_b, NoiseModel::Diagonal(pose_sigmas)));
+  AddFactor(
+      std::make_shared<PriorFactor<SE3>>(X(s.frame_id), T_w_b, NoiseModel::Diagonal(pose_sigmas)));
   if (options_.use_imu) {
     AddFactor(std::make_shared<PriorFactor<Eigen::Vector3d>>(
         V(s.frame_id), v_w, NoiseModel::Isotropic(3, options_.prior_velocity_sigma_m_s)));
     Eigen::VectorXd bias_sigmas(6);
     bias_sigmas << Eigen::Vector3d::Constant(options_.prior_gyro_bias_sigma),
         Eigen::Vector3d::Constant(options_.prior_accel_bias_sigma);
-    AddFactor(std::make_shared<PriorFactor<ImuBias>>(B(s.frame_id), bias, NoiseModel::Diagonal(bias_sigmas)));
+    AddFactor(std::make_shared<PriorFactor<ImuBias>>(B(s.frame_id), bias,
+                                                     NoiseModel::Diagonal(bias_sigmas)));
   }
 }
 
 bool SlidingWindowBackend::AddImuFactors(const BackendState& from, int64_t t_ns,
-                                         const std::vector<ImuSample>& imu,
-                                         BackendState* predicted, UpdateReport* report) {
+                                         const std::vector<ImuSample>& imu, BackendState* predicted,
+                                         UpdateReport* report) {
   const uint64_t i = from.frame_id, j = predicted->frame_id;
   const double dt = NsToSeconds(t_ns - from.t_ns);
   AddFactor(std::make_shared<BiasRandomWalkFactor>(B(i), B(j), dt, options_.imu));
@@ -182,8 +188,8 @@ bool SlidingWindowBackend::AddImuFactors(const BackendState& from, int64_t t_ns,
     }
     predicted->T_w_b = SE3(nav_j.R_w_b, nav_j.p_w_b);
     predicted->v_w = nav_j.v_w_b;
-    AddFactor(std::make_shared<ImuFactor>(X(i), V(i), X(j), V(j), B(i), std::move(pim),
-                                           imu_kernel_));
+    AddFactor(
+        std::make_shared<ImuFactor>(X(i), V(i), X(j), V(j), B(i), std::move(pim), imu_kernel_));
     return true;
   } catch (const std::exception& e) {
     Warn(TimeTag(t_ns) + ": no IMU factor for [" + std::to_string(from.t_ns) + ", " +
@@ -203,7 +209,8 @@ void SlidingWindowBackend::AddMotionPrior(const BackendState& from, const Backen
   sigmas << Eigen::Vector3d::Constant(options_.fallback_rotation_sigma_rad * sq),
       Eigen::Vector3d::Constant(options_.fallback_position_sigma_m * sq);
   AddFactor(std::make_shared<BetweenFactor<SE3>>(X(from.frame_id), X(to.frame_id),
-                                     from.T_w_b.inverse() * to.T_w_b, NoiseModel::Diagonal(sigmas)));
+                                                 from.T_w_b.inverse() * to.T_w_b,
+                                                 NoiseModel::Diagonal(sigmas)));
   if (options_.use_imu) {
     AddFactor(std::make_shared<BetweenFactor<Eigen::Vector3d>>(
         V(from.frame_id), V(to.frame_id), Eigen::Vector3d::Zero(),
@@ -217,7 +224,8 @@ uint64_t SlidingWindowBackend::AddFrame(int64_t t_ns, const std::vector<ImuSampl
   UpdateReport local;
   if (!report) report = &local;
   *report = UpdateReport();
-  if (states_.empty()) throw std::invalid_argument("SlidingWindowBackend: AddFrame before Initialize");
+  if (states_.empty())
+    throw std::invalid_argument("SlidingWindowBackend: AddFrame before Initialize");
   const BackendState prev = states_.back();
   if (t_ns <= prev.t_ns) {
     throw std::invalid_argument("SlidingWindowBackend: frame " + TimeTag(t_ns) +
@@ -225,11 +233,10 @@ uint64_t SlidingWindowBackend::AddFrame(int64_t t_ns, const std::vector<ImuSampl
                                 " ns)");
   }
   if (measurement && measurement->ref_frame_id != reference_keyframe_id()) {
-    throw std::invalid_argument("SlidingWindowBackend: frame " + TimeTag(t_ns) +
-                                " measured against frame " +
-                                std::to_string(measurement->ref_frame_id) +
-                                ", the reference keyframe is " +
-                                std::to_string(reference_keyframe_id()));
+    throw std::invalid_argument(
+        "SlidingWindowBackend: frame " + TimeTag(t_ns) + " measured against frame " +
+        std::to_string(measurement->ref_frame_id) + ", the reference keyframe is " +
+        std::to_string(reference_keyframe_id()));
   }
   BackendState s;
   s.frame_id = next_id_++;
@@ -257,8 +264,8 @@ uint64_t SlidingWindowBackend::AddFrame(int64_t t_ns, const std::vector<ImuSampl
     int raised = 0;
     const bool finite_pose = measurement->T_ref_cur.translation().allFinite() &&
                              measurement->T_ref_cur.rotation().quaternion().coeffs().allFinite();
-    if (!finite_pose || !RegularizeInformation(info, options_.relative_pose.min_eigenvalue, &fixed,
-                                               &raised)) {
+    if (!finite_pose ||
+        !RegularizeInformation(info, options_.relative_pose.min_eigenvalue, &fixed, &raised)) {
       Warn(TimeTag(t_ns) + ": relative pose or its information is not finite; measurement dropped",
            report);
     } else {
@@ -270,7 +277,7 @@ uint64_t SlidingWindowBackend::AddFrame(int64_t t_ns, const std::vector<ImuSampl
       }
       const uint64_t ref = measurement->ref_frame_id;
       AddFactor(std::make_shared<RelativePoseFactor>(X(ref), X(s.frame_id), measurement->T_ref_cur,
-                                                      fixed, options_.T_b_c, rel_kernel_));
+                                                     fixed, options_.T_b_c, rel_kernel_));
       have_measurement = true;
       if (!have_imu) {
         const SE3& T_w_b_ref = states_.front().T_w_b;
@@ -337,6 +344,12 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
     Values trial;
     double trial_cost = 0.0;
     bool accepted = false;
+    // The model's predicted decrease -b^T dx - dx^T H dx / 2: with first-estimate Jacobians
+    // the Gauss-Newton fixed point (J_fej^T r = 0) is not exactly the cost minimum, so the
+    // cost alone can keep "improving" or rise by rounding-level amounts near it; once the
+    // model predicts less than relative_cost_tolerance of the cost, the solve is done.
+    double predicted = 0.0;
+    bool nothing_left = false;
     for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
       Eigen::MatrixXd A = sys.H;
       if (lambda > 0) A.diagonal().array() += lambda * (1.0 + sys.H.diagonal().array());
@@ -344,6 +357,7 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
       dx = -ldlt.solve(sys.b);
       const bool ok = ldlt.info() == Eigen::Success && ldlt.isPositive() && dx.allFinite();
       if (ok) {
+        predicted = -sys.b.dot(dx) - 0.5 * dx.dot(sys.H * dx);
         trial = values_;
         for (size_t k = 0; k < ordering.size(); ++k) {
           trial.RetractInPlace(ordering[k], dx.data() + sys.offsets[k]);
@@ -355,10 +369,14 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
           accepted = true;
           break;
         }
+        if (lambda == 0.0 && predicted <= options_.relative_cost_tolerance * sys.cost) {
+          nothing_left = true;  // converged; the step would only add rounding
+          break;
+        }
       }
       lambda = lambda == 0.0 ? 1e-6 : lambda * 10.0;
     }
-    if (!accepted && dx.allFinite() && dx.cwiseAbs().maxCoeff() < 1e-5) {
+    if (!accepted && (nothing_left || (dx.allFinite() && dx.cwiseAbs().maxCoeff() < 1e-5))) {
       break;  // at the minimum: rounding (or the first-estimate prior) stops the descent
     }
     if (!accepted) {
@@ -372,7 +390,8 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
     values_ = std::move(trial);
     ++report->iterations;
     converged = dx.cwiseAbs().maxCoeff() < options_.step_tolerance ||
-                sys.cost - trial_cost <= options_.relative_cost_tolerance * sys.cost;
+                sys.cost - trial_cost <= options_.relative_cost_tolerance * sys.cost ||
+                predicted <= options_.relative_cost_tolerance * sys.cost;
     // Re-integrate IMU factors whose bias moved past the thresholds.
     if (options_.use_imu) {
       bool changed = false;
@@ -381,8 +400,7 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
         const auto* imu = dynamic_cast<const ImuFactor*>(graph_[i].get());
         std::shared_ptr<const Factor> replacement;
         if (imu && active.count(imu->keys()[4])) {
-          std::unique_ptr<ImuFactor> re =
-              imu->Reintegrated(values_.at<ImuBias>(imu->keys()[4]));
+          std::unique_ptr<ImuFactor> re = imu->Reintegrated(values_.at<ImuBias>(imu->keys()[4]));
           if (re) {
             std::shared_ptr<Factor> handle = std::move(re);
             handles_[handle.get()] = handle;
@@ -454,7 +472,8 @@ void SlidingWindowBackend::MarginalizeOne(UpdateReport* report) {
       const auto h = handles_.find(factor.get());
       if (h != handles_.end()) handles.insert(*h);
       if (const auto* prior = dynamic_cast<const MarginalPriorFactor*>(factor.get())) {
-        for (const auto& [key, value] : prior->linearization_point()) fej_.InsertOrAssign(key, value);
+        for (const auto& [key, value] : prior->linearization_point())
+          fej_.InsertOrAssign(key, value);
       }
     }
     handles_ = std::move(handles);

@@ -56,8 +56,9 @@
 // estimates, same keyframe decisions, so the measurements are identical), and every factor
 // is also kept in a full-history graph (the original IMU factors, no marginal priors);
 // SolveBatch() optimizes the whole history with all factors, plain Gauss-Newton Jacobians
-// (no first estimates), starting from each state's last window estimate. (Holding old states constant instead of marginalizing them was tried and
-// drifts: it hard-fixes poorly determined velocities and biases.)
+// (no first estimates), starting from each state's last window estimate. (Holding old states
+// constant instead of marginalizing them was tried and drifts: it hard-fixes poorly determined
+// velocities and biases.)
 #pragma once
 
 #include <Eigen/Core>
@@ -83,7 +84,7 @@ struct BackendOptions {
   int num_recent_frames = 2;
   // false: pose-only window, relative-pose factors alone (the --no-imu ablation).
   bool use_imu = true;
-    // true: also keep every factor and solve the full history in SolveBatch (--batch).
+  // true: also keep every factor and solve the full history in SolveBatch (--batch).
   bool batch = false;
   // Front-marginalization closeness (see the file comment) [m], [rad].
   double front_translation_scale_m = 0.20;
@@ -93,10 +94,15 @@ struct BackendOptions {
   int max_frames_per_keyframe = 0;
   // Gauss-Newton per update: at most this many iterations [-]; stop when
   // the max-norm of the step is below step_tolerance [tangent units] or the cost decreased
-  // by less than relative_cost_tolerance of itself [-].
+  // (or the linear model predicts a decrease) by less than relative_cost_tolerance of
+  // itself [-]. 1e-3 of a window cost of a few tens is ~0.01-0.05 in chi-square units,
+  // statistically nothing; with first-estimate Jacobians Gauss-Newton converges only
+  // linearly to its fixed point, and 1e-6 cost 5.3 instead of 2.7 iterations per update
+  // (benchmarks/backend_bench.cc) for no change in V1_01 / V1_02 ATE (0.0803 vs 0.0801 m,
+  // 0.1177 vs 0.1176 m; also unchanged with max_iterations 2..10).
   int max_iterations = 6;
   double step_tolerance = 1e-6;
-  double relative_cost_tolerance = 1e-6;
+  double relative_cost_tolerance = 1e-3;
   // First-estimate Jacobians for every factor on a marginal-prior variable (see the file
   // comment); false: only the marginal prior is first-estimate (ablation).
   bool first_estimate_jacobians = true;
@@ -106,11 +112,11 @@ struct BackendOptions {
   // Relative-pose information = information_scale * tracker Hessian; eigenvalue floor.
   RelativePoseOptions relative_pose;
   // Prior on the first state (the gauge, and the initializer's uncertainty).
-  double prior_rotation_sigma_rad = 1e-3;   // [rad]
-  double prior_position_sigma_m = 1e-3;     // [m]
-  double prior_velocity_sigma_m_s = 0.1;    // [m/s]
-  double prior_gyro_bias_sigma = 0.05;      // [rad/s]
-  double prior_accel_bias_sigma = 0.2;      // [m/s^2]
+  double prior_rotation_sigma_rad = 1e-3;  // [rad]
+  double prior_position_sigma_m = 1e-3;    // [m]
+  double prior_velocity_sigma_m_s = 0.1;   // [m/s]
+  double prior_gyro_bias_sigma = 0.05;     // [rad/s]
+  double prior_accel_bias_sigma = 0.2;     // [m/s^2]
   // Weak motion prior used when an IMU interval or a measurement is missing: constant
   // velocity, per second of the interval [rad/sqrt(s)]-like, [m/sqrt(s)], [m/s/sqrt(s)].
   double fallback_rotation_sigma_rad = 0.5;
@@ -126,8 +132,8 @@ void ValidateBackendOptions(const BackendOptions& options);
 
 // The frontend's dense-tracking output for one frame.
 struct RelativePoseMeasurement {
-  uint64_t ref_frame_id = 0;   // must be reference_keyframe_id() at AddFrame time
-  SE3 T_ref_cur;               // CAMERA pose of the frame in the reference keyframe's camera
+  uint64_t ref_frame_id = 0;  // must be reference_keyframe_id() at AddFrame time
+  SE3 T_ref_cur;              // CAMERA pose of the frame in the reference keyframe's camera
   Matrix6d information = Matrix6d::Identity();  // tracker Hessian, [dtheta, dp] tangent
   bool tracking_good = true;
 };
@@ -147,7 +153,7 @@ struct UpdateReport {
   double final_cost = 0.0;
   bool front_marginalization = false;  // else back (or none while filling)
   bool marginalized = false;
-  std::vector<std::string> warnings;   // logged recoveries during this update
+  std::vector<std::string> warnings;  // logged recoveries during this update
 };
 
 class SlidingWindowBackend {
@@ -202,23 +208,23 @@ class SlidingWindowBackend {
   BackendOptions options_;
   WarningSink warn_;
   std::shared_ptr<const RobustKernel> rel_kernel_, imu_kernel_;
-  std::vector<BackendState> states_;   // the window, oldest (the keyframe) first
-  std::vector<BackendState> history_;  // every state ever added, latest estimate
-  std::map<uint64_t, size_t> history_index_;  // frame id -> index in history_
-  std::vector<bool> tracking_good_;    // per state in states_
-  FactorGraph graph_;                  // factors of the window
+  std::vector<BackendState> states_;                    // the window, oldest (the keyframe) first
+  std::vector<BackendState> history_;                   // every state ever added, latest estimate
+  std::map<uint64_t, size_t> history_index_;            // frame id -> index in history_
+  std::vector<bool> tracking_good_;                     // per state in states_
+  FactorGraph graph_;                                   // factors of the window
   std::vector<std::shared_ptr<Factor>> batch_factors_;  // batch mode: every factor ever added
   // Mutable handles of the window's factors created here (FEJ), by object.
   std::unordered_map<const Factor*, std::shared_ptr<Factor>> handles_;
-  Values fej_;                         // first estimates of the marginal priors' variables
-  uint64_t fej_version_ = 1;           // incremented whenever fej_ changes
+  Values fej_;                // first estimates of the marginal priors' variables
+  uint64_t fej_version_ = 1;  // incremented whenever fej_ changes
   // Per factor: the fej_version_ its point was fixed at (0: it also has current-estimate
   // keys, re-fixed before every linearization).
   std::unordered_map<const Factor*, uint64_t> fixed_version_;
   Values values_;
   uint64_t next_id_ = 0;
   int frames_since_keyframe_ = 0;
-  Eigen::MatrixXd last_H_;             // Hessian of the last solve
+  Eigen::MatrixXd last_H_;  // Hessian of the last solve
   std::vector<Key> last_ordering_;
   std::vector<int> last_dims_;
 };

@@ -40,6 +40,7 @@ void BM_WindowUpdate(benchmark::State& state, bool use_imu, bool fej = true) {
   std::normal_distribution<double> n01;
   std::unique_ptr<SlidingWindowBackend> backend;
   size_t next = 0;
+  double iterations = 0, warnings = 0, updates = 0;
   auto reset = [&] {
     backend = std::make_unique<SlidingWindowBackend>(bo, [](const std::string&) {});
     backend->Initialize(g[0].t_ns, g[0].T_w_b, *g[0].v_w_b, ImuBias());
@@ -48,7 +49,8 @@ void BM_WindowUpdate(benchmark::State& state, bool use_imu, bool fej = true) {
   reset();
   Matrix6d info = Matrix6d::Zero();
   const double sr = 0.5 * 3.14159265358979 / 180.0, st = 0.01;
-  info.diagonal() << Eigen::Vector3d::Constant(1 / (sr * sr)), Eigen::Vector3d::Constant(1 / (st * st));
+  info.diagonal() << Eigen::Vector3d::Constant(1 / (sr * sr)),
+      Eigen::Vector3d::Constant(1 / (st * st));
   for (auto _ : state) {
     if (next >= f.index.size()) {
       state.PauseTiming();
@@ -62,9 +64,15 @@ void BM_WindowUpdate(benchmark::State& state, bool use_imu, bool fej = true) {
     for (int k = 0; k < 6; ++k) d(k) = n01(rng) * (k < 3 ? sr : st);
     m.T_ref_cur = (g[f.index[m.ref_frame_id]].T_w_b.inverse() * cur.T_w_b).Retract(d);
     m.information = info;
-    backend->AddFrame(cur.t_ns, f.sc.imu, m);
+    UpdateReport report;
+    backend->AddFrame(cur.t_ns, f.sc.imu, m, &report);
+    iterations += report.iterations;
+    warnings += static_cast<double>(report.warnings.size());
+    ++updates;
     ++next;
   }
+  state.counters["gn_iterations"] = iterations / std::max(1.0, updates);
+  state.counters["warnings"] = warnings;
   state.counters["states"] = bo.num_recent_frames + 1;
   state.counters["unknowns"] = (bo.num_recent_frames + 1) * (use_imu ? 15 : 6);
 }

@@ -51,13 +51,10 @@ class MarginalPriorFactor final : public Factor {
   // passes 1e-10 * max|H| of the system before the Schur complement).
   // Fast path: when H is well conditioned (Cholesky succeeds with every pivot above the
   // tolerance) S is the upper Cholesky factor, else the eigen-decomposition form.
-  static std::shared_ptr<MarginalPriorFactor> FromHessian(std::vector<Key> keys,
-                                                          const Values& linearization_point,
-                                                          const Eigen::MatrixXd& H,
-                                                          const Eigen::VectorXd& b,
-                                                          double rank_tolerance = 1e-12,
-                                                          double indefinite_tolerance = 1e-8,
-                                                          double absolute_tolerance = 0.0);
+  static std::shared_ptr<MarginalPriorFactor> FromHessian(
+      std::vector<Key> keys, const Values& linearization_point, const Eigen::MatrixXd& H,
+      const Eigen::VectorXd& b, double rank_tolerance = 1e-12, double indefinite_tolerance = 1e-8,
+      double absolute_tolerance = 0.0);
 
   int variable_dim(size_t i) const override { return dims_[i]; }
   std::string Name() const override { return "MarginalPriorFactor"; }

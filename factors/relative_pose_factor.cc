@@ -72,9 +72,8 @@ RelativePoseFactor::RelativePoseFactor(Key key_ref, Key key_cur, const SE3& T_ha
 }
 
 std::shared_ptr<RelativePoseFactor> RelativePoseFactor::FromTracker(
-    Key key_ref, Key key_cur, const SE3& T_hat_ref_cur, const Matrix6d& H_tracker,
-    const SE3& T_b_c, const RelativePoseOptions& options,
-    std::shared_ptr<const RobustKernel> kernel) {
+    Key key_ref, Key key_cur, const SE3& T_hat_ref_cur, const Matrix6d& H_tracker, const SE3& T_b_c,
+    const RelativePoseOptions& options, std::shared_ptr<const RobustKernel> kernel) {
   if (!(options.information_scale > 0.0)) {
     throw std::invalid_argument("RelativePoseFactor: information_scale must be > 0");
   }

@@ -59,8 +59,9 @@ class RelativePoseFactor final : public SizedFactor<6, SE3, SE3> {
  public:
   // key_ref, key_cur: body poses T_w_b of the reference keyframe and of the current frame.
   // information: 6x6 symmetric positive definite, already scaled (see the file comment).
-  RelativePoseFactor(Key key_ref, Key key_cur, const SE3& T_hat_ref_cur, const Matrix6d& information,
-                     const SE3& T_b_c, std::shared_ptr<const RobustKernel> kernel = nullptr);
+  RelativePoseFactor(Key key_ref, Key key_cur, const SE3& T_hat_ref_cur,
+                     const Matrix6d& information, const SE3& T_b_c,
+                     std::shared_ptr<const RobustKernel> kernel = nullptr);
 
   // From the tracker's raw Hessian: information = options.information_scale * H_tracker.
   static std::shared_ptr<RelativePoseFactor> FromTracker(

@@ -103,9 +103,11 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
       for (size_t j = i; j < k; ++j) {
         if (col[j] < 0) continue;
         if (col[i] <= col[j]) {
-          sys.H.block(col[i], col[j], di, J[j].cols()).noalias() += J[i].transpose().lazyProduct(J[j]);
+          sys.H.block(col[i], col[j], di, J[j].cols()).noalias() +=
+              J[i].transpose().lazyProduct(J[j]);
         } else {
-          sys.H.block(col[j], col[i], J[j].cols(), di).noalias() += J[j].transpose().lazyProduct(J[i]);
+          sys.H.block(col[j], col[i], J[j].cols(), di).noalias() +=
+              J[j].transpose().lazyProduct(J[i]);
         }
       }
     }

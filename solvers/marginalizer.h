@@ -29,12 +29,12 @@ namespace dvio {
 
 // A dense Gauss-Newton system over an ordered list of keys.
 struct DenseLinearSystem {
-  std::vector<Key> keys;      // the ordering
-  std::vector<int> offsets;   // column offset of each key
-  std::vector<int> dims;      // tangent dim of each key
-  Eigen::MatrixXd H;          // sum J^T J (whitened, reweighted)
-  Eigen::VectorXd b;          // sum J^T r (the cost gradient)
-  double cost = 0.0;          // sum of factor costs 0.5 rho(|S r|^2) at the values
+  std::vector<Key> keys;     // the ordering
+  std::vector<int> offsets;  // column offset of each key
+  std::vector<int> dims;     // tangent dim of each key
+  Eigen::MatrixXd H;         // sum J^T J (whitened, reweighted)
+  Eigen::VectorXd b;         // sum J^T r (the cost gradient)
+  double cost = 0.0;         // sum of factor costs 0.5 rho(|S r|^2) at the values
   int dim() const { return static_cast<int>(b.size()); }
   // Offset of a key, or -1 if it is not in the ordering.
   int OffsetOf(Key key) const;
@@ -66,11 +66,11 @@ struct MarginalizationResult {
   // The prior on the neighbours, or nullptr if the removed variables had no neighbour or
   // the reduced Hessian is zero.
   std::shared_ptr<MarginalPriorFactor> prior;
-  std::vector<Key> neighbour_keys;              // keys of the prior (sorted)
-  std::vector<size_t> marginalized_factors;     // indices into the input graph
-  FactorGraph remaining;                        // untouched factors, then the prior
-  int eliminated_rank = 0;                      // rank of H_MM
-  int eliminated_dim = 0;                       // total tangent dim of the removed keys
+  std::vector<Key> neighbour_keys;           // keys of the prior (sorted)
+  std::vector<size_t> marginalized_factors;  // indices into the input graph
+  FactorGraph remaining;                     // untouched factors, then the prior
+  int eliminated_rank = 0;                   // rank of H_MM
+  int eliminated_dim = 0;                    // total tangent dim of the removed keys
 };
 
 // Removes `keys_to_remove` (each must be in `values`) from `graph`. Throws

@@ -70,9 +70,11 @@ void SchurComplement(const Eigen::MatrixXd& H, const Eigen::VectorXd& b,
   }
   // Permute to [eliminated, kept] and use the one dense kernel.
   std::vector<int> order;
-  for (int i = 0; i < n; ++i) if (is_e[i]) order.push_back(i);
+  for (int i = 0; i < n; ++i)
+    if (is_e[i]) order.push_back(i);
   const int ne = static_cast<int>(order.size());
-  for (int i = 0; i < n; ++i) if (!is_e[i]) order.push_back(i);
+  for (int i = 0; i < n; ++i)
+    if (!is_e[i]) order.push_back(i);
   Eigen::MatrixXd Hp(n, n);
   Eigen::VectorXd bp(n);
   for (int r = 0; r < n; ++r) {
@@ -91,7 +93,9 @@ ReducedSystem SchurComplement(const BlockSparseSystem& system, const std::vector
   std::set<int> elim_vars;
   for (Key key : eliminate) {
     const int v = system.IndexOf(key);
-    if (v < 0) throw std::invalid_argument("SchurComplement: " + key.ToString() + " is not a free variable of the system");
+    if (v < 0)
+      throw std::invalid_argument("SchurComplement: " + key.ToString() +
+                                  " is not a free variable of the system");
     elim_vars.insert(v);
   }
   std::vector<int> scalar;

@@ -17,11 +17,11 @@
 namespace dvio {
 
 struct ReducedSystem {
-  std::vector<Key> keys;      // kept variables, in the system's order
-  std::vector<int> offsets;   // offset of each kept variable in H/b
+  std::vector<Key> keys;     // kept variables, in the system's order
+  std::vector<int> offsets;  // offset of each kept variable in H/b
   std::vector<int> dims;
   Eigen::MatrixXd H;
-  Eigen::VectorXd b;          // same sign convention as BlockSparseSystem::rhs() (b = -J^T e)
+  Eigen::VectorXd b;  // same sign convention as BlockSparseSystem::rhs() (b = -J^T e)
 };
 
 // After system.Linearize(values). Keys not in the system (constant) are an error.

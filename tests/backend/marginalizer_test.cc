@@ -104,8 +104,9 @@ TEST(MarginalizerTest, LinearGaussianMarginalizeThenSolveEqualsFullSolve) {
 
   // Solving after the kept values moved (the prior is linear in dx) gives the same answer.
   Values moved = values;
-  for (Key k : kept2) moved.Update(k, Eigen::Vector3d(values.at<Eigen::Vector3d>(k) +
-                                                      Eigen::Vector3d(0.3, -1.0, 2.0)));
+  for (Key k : kept2)
+    moved.Update(k,
+                 Eigen::Vector3d(values.at<Eigen::Vector3d>(k) + Eigen::Vector3d(0.3, -1.0, 2.0)));
   const Solution reduced3 = SolveLinear(res2.remaining, moved, kept2, kept2);
   EXPECT_LT((reduced3.x - reference2.x).cwiseAbs().maxCoeff(), 1e-9);
 }
@@ -158,13 +159,15 @@ TEST(MarginalizerTest, NonlinearGaussNewtonStepMatchesFullStep) {
     values.Insert(B(i), ImuBias(vec(0.01), vec(0.1)));
   }
   g.Emplace<PriorFactor<SE3>>(X(0), SE3(), NoiseModel::Isotropic(6, 0.1));
-  g.Emplace<PriorFactor<Eigen::Vector3d>>(V(0), Eigen::Vector3d::Zero(), NoiseModel::Isotropic(3, 1));
+  g.Emplace<PriorFactor<Eigen::Vector3d>>(V(0), Eigen::Vector3d::Zero(),
+                                          NoiseModel::Isotropic(3, 1));
   g.Emplace<PriorFactor<ImuBias>>(B(0), ImuBias(), NoiseModel::Isotropic(6, 0.1));
   const SE3 T_b_c(SO3::Exp(Eigen::Vector3d(1.5, 0, 0.1)), Eigen::Vector3d(0.05, 0.01, 0));
   for (int i = 0; i < 2; ++i) {
     g.Emplace<RelativePoseFactor>(X(0), X(i + 1), SE3(SO3::Exp(vec(0.3)), vec(1)),
                                   Matrix6d::Identity() * 100, T_b_c);
-    g.Emplace<BetweenFactor<Eigen::Vector3d>>(V(i), V(i + 1), vec(0.1), NoiseModel::Isotropic(3, 0.2));
+    g.Emplace<BetweenFactor<Eigen::Vector3d>>(V(i), V(i + 1), vec(0.1),
+                                              NoiseModel::Isotropic(3, 0.2));
     g.Emplace<BetweenFactor<ImuBias>>(B(i), B(i + 1), ImuBias(), NoiseModel::Isotropic(6, 0.01));
   }
   g.Emplace<BetweenFactor<SE3>>(X(1), X(2), SE3(), NoiseModel::Isotropic(6, 0.3));
@@ -205,10 +208,13 @@ TEST(MarginalizerTest, PriorAtAGivenLinearizationPointHasTheSameGradient) {
   auto vec = [&](double s) { return Eigen::Vector3d(s * n01(rng), s * n01(rng), s * n01(rng)); };
   for (int i = 0; i < 3; ++i) values.Insert(X(i), SE3(SO3::Exp(vec(0.5)), vec(1.0)));
   g.Emplace<PriorFactor<SE3>>(X(0), SE3(), NoiseModel::Isotropic(6, 0.1));
-  g.Emplace<BetweenFactor<SE3>>(X(0), X(1), SE3(SO3::Exp(vec(0.2)), vec(1)), NoiseModel::Isotropic(6, 0.2));
-  g.Emplace<BetweenFactor<SE3>>(X(0), X(2), SE3(SO3::Exp(vec(0.2)), vec(1)), NoiseModel::Isotropic(6, 0.3));
+  g.Emplace<BetweenFactor<SE3>>(X(0), X(1), SE3(SO3::Exp(vec(0.2)), vec(1)),
+                                NoiseModel::Isotropic(6, 0.2));
+  g.Emplace<BetweenFactor<SE3>>(X(0), X(2), SE3(SO3::Exp(vec(0.2)), vec(1)),
+                                NoiseModel::Isotropic(6, 0.3));
   Values lin;
-  const SE3 x1_0 = values.at<SE3>(X(1)).Retract((Eigen::Matrix<double, 6, 1>() << vec(0.05), vec(0.1)).finished());
+  const SE3 x1_0 = values.at<SE3>(X(1)).Retract(
+      (Eigen::Matrix<double, 6, 1>() << vec(0.05), vec(0.1)).finished());
   lin.Insert(X(1), x1_0);
   const MarginalizationResult plain = Marginalize(g, values, {X(0)});
   const MarginalizationResult fej = Marginalize(g, values, {X(0)}, {}, &lin);
@@ -216,7 +222,8 @@ TEST(MarginalizerTest, PriorAtAGivenLinearizationPointHasTheSameGradient) {
   ASSERT_NE(fej.prior, nullptr);
   EXPECT_EQ(fej.prior->linearization_point().at<SE3>(X(1)).matrix(), x1_0.matrix());
   EXPECT_EQ(fej.prior->linearization_point().at<SE3>(X(2)).matrix(), values.at<SE3>(X(2)).matrix());
-  EXPECT_LT((fej.prior->Hessian() - plain.prior->Hessian()).norm(), 1e-9 * plain.prior->Hessian().norm());
+  EXPECT_LT((fej.prior->Hessian() - plain.prior->Hessian()).norm(),
+            1e-9 * plain.prior->Hessian().norm());
   const std::vector<Key> kept = {X(1), X(2)};
   const DenseLinearSystem a = LinearizeDense({plain.prior}, values, kept);
   const DenseLinearSystem b = LinearizeDense({fej.prior}, values, kept);

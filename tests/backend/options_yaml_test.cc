@@ -14,7 +14,8 @@ namespace dvio {
 namespace {
 
 std::string WriteTemp(const std::string& name, const std::string& text) {
-  const std::string path = (std::filesystem::temp_directory_path() / ("dvio_backend_" + name)).string();
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("dvio_backend_" + name)).string();
   std::ofstream(path) << text;
   return path;
 }
@@ -73,10 +74,12 @@ TEST(OptionsYamlTest, BackendRoundTripIsExact) {
   EXPECT_LT((back.T_b_c.matrix() - o.T_b_c.matrix()).cwiseAbs().maxCoeff(), 1e-15);
   // Defaults round-trip too, and an empty map gives the defaults.
   const BackendOptions d;
-  EXPECT_EQ(BackendOptionsToYaml(LoadBackendOptions(WriteTemp("defaults.yaml", BackendOptionsToYaml(d)))),
-            BackendOptionsToYaml(d));
-  EXPECT_EQ(BackendOptionsToYaml(LoadBackendOptions(WriteTemp("partial.yaml", "num_recent_frames: 2\n"))),
-            BackendOptionsToYaml(d));
+  EXPECT_EQ(
+      BackendOptionsToYaml(LoadBackendOptions(WriteTemp("defaults.yaml", BackendOptionsToYaml(d)))),
+      BackendOptionsToYaml(d));
+  EXPECT_EQ(
+      BackendOptionsToYaml(LoadBackendOptions(WriteTemp("partial.yaml", "num_recent_frames: 2\n"))),
+      BackendOptionsToYaml(d));
 }
 
 TEST(OptionsYamlTest, ReplayRoundTripAndBackendSection) {
@@ -88,8 +91,8 @@ TEST(OptionsYamlTest, ReplayRoundTripAndBackendSection) {
   r.init_bias_from_gt = true;
   r.backend = NonDefaultOptions();
   // What backend-replay writes: recorded inputs, then the options.
-  const std::string text = "imu: /x/imu.csv\ngt: /x/gt.csv\ncam_yaml: none\nimu_yaml: none\n" +
-                           ReplayOptionsToYaml(r);
+  const std::string text =
+      "imu: /x/imu.csv\ngt: /x/gt.csv\ncam_yaml: none\nimu_yaml: none\n" + ReplayOptionsToYaml(r);
   const std::string path = WriteTemp("replay.yaml", text);
   const ReplayOptions back = LoadReplayOptions(path);
   EXPECT_EQ(ReplayOptionsToYaml(back), ReplayOptionsToYaml(r));
@@ -98,7 +101,8 @@ TEST(OptionsYamlTest, ReplayRoundTripAndBackendSection) {
   // The backend section alone, from the same file.
   EXPECT_EQ(BackendOptionsToYaml(LoadBackendOptions(path)), BackendOptionsToYaml(r.backend));
   // sigma_r_deg is accepted (the flag's unit).
-  const ReplayOptions deg = LoadReplayOptions(WriteTemp("deg.yaml", "sigma_r_deg: 0.5\nbackend: {}\n"));
+  const ReplayOptions deg =
+      LoadReplayOptions(WriteTemp("deg.yaml", "sigma_r_deg: 0.5\nbackend: {}\n"));
   EXPECT_NEAR(deg.sigma_r_rad, 0.5 * M_PI / 180.0, 1e-15);
 }
 
@@ -117,24 +121,31 @@ void ExpectError(const std::string& name, const std::string& text, int line,
     const std::string what = e.what();
     EXPECT_EQ(e.file(), path) << what;
     EXPECT_EQ(e.line(), line) << what;
-    for (const std::string& p : parts) EXPECT_NE(what.find(p), std::string::npos) << what << " / " << p;
+    for (const std::string& p : parts)
+      EXPECT_NE(what.find(p), std::string::npos) << what << " / " << p;
   }
 }
 
 TEST(OptionsYamlTest, MalformedFilesNameFileLineAndKey) {
-  ExpectError("unknown.yaml", "num_recent_frames: 2\nwindow_size: 3\n", 2, {"unknown key 'window_size'"});
-  ExpectError("type.yaml", "use_imu: true\nmax_iterations: many\n", 2, {"max_iterations", "wrong value type"});
+  ExpectError("unknown.yaml", "num_recent_frames: 2\nwindow_size: 3\n", 2,
+              {"unknown key 'window_size'"});
+  ExpectError("type.yaml", "use_imu: true\nmax_iterations: many\n", 2,
+              {"max_iterations", "wrong value type"});
   ExpectError("int.yaml", "num_recent_frames: 2.5\n", 1, {"num_recent_frames"});
   ExpectError("shape.yaml", "T_b_c_translation: [1, 2]\n", 1, {"T_b_c_translation"});
-  ExpectError("quat.yaml", "T_b_c_quaternion_xyzw: [0, 0, 0, 3]\n", 1, {"T_b_c_quaternion_xyzw", "unit"});
-  ExpectError("imu.yaml", "imu:\n  gyro_noise_density: 1e-4\n  gyro_noize: 2\n", 3, {"imu.gyro_noize"});
+  ExpectError("quat.yaml", "T_b_c_quaternion_xyzw: [0, 0, 0, 3]\n", 1,
+              {"T_b_c_quaternion_xyzw", "unit"});
+  ExpectError("imu.yaml", "imu:\n  gyro_noise_density: 1e-4\n  gyro_noize: 2\n", 3,
+              {"imu.gyro_noize"});
   ExpectError("scheme.yaml", "imu:\n  scheme: rk4\n", 2, {"imu.scheme"});
   ExpectError("map.yaml", "imu: 3\n", 1, {"'imu'", "map"});
   ExpectError("syntax.yaml", "num_recent_frames: 2\nuse_imu: [true\n", 3, {"YAML syntax error"});
   ExpectError("invalid.yaml", "num_recent_frames: 0\n", 0, {"num_recent_frames must be >= 1"});
   ExpectError("nan.yaml", "step_tolerance: .nan\n", 1, {"step_tolerance", "not finite"});
-  ExpectError("replay.yaml", "sigma_t_m: 0.01\nsigmat: 1\nbackend: {}\n", 2, {"unknown key 'sigmat'"}, true);
-  ExpectError("replay_backend.yaml", "seed: 3\nbackend:\n  batchh: true\n", 3, {"unknown key 'batchh'"}, true);
+  ExpectError("replay.yaml", "sigma_t_m: 0.01\nsigmat: 1\nbackend: {}\n", 2,
+              {"unknown key 'sigmat'"}, true);
+  ExpectError("replay_backend.yaml", "seed: 3\nbackend:\n  batchh: true\n", 3,
+              {"unknown key 'batchh'"}, true);
   EXPECT_THROW(LoadBackendOptions("/nonexistent/dvio/backend.yaml"), ParseError);
 }
 

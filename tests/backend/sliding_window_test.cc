@@ -17,7 +17,8 @@ bool Finite(const BackendState& s) {
 }
 
 double FinalPositionError(const ReplayResult& r) {
-  return (r.frames.back().estimate.T_w_b.translation() - r.frames.back().gt.T_w_b.translation()).norm();
+  return (r.frames.back().estimate.T_w_b.translation() - r.frames.back().gt.T_w_b.translation())
+      .norm();
 }
 
 TEST(SlidingWindowTest, SyntheticAccuracyAndPolicy) {
@@ -57,7 +58,8 @@ TEST(SlidingWindowTest, WindowIsBoundedAndKeyframeIsOldest) {
   int max_size = 0;
   BackendOptions bo;
   SlidingWindowBackend backend(bo);
-  backend.Initialize(sc.gt.states[0].t_ns, sc.gt.states[0].T_w_b, *sc.gt.states[0].v_w_b, ImuBias());
+  backend.Initialize(sc.gt.states[0].t_ns, sc.gt.states[0].T_w_b, *sc.gt.states[0].v_w_b,
+                     ImuBias());
   for (size_t i = 10; i < sc.gt.states.size(); i += 10) {
     backend.AddFrame(sc.gt.states[i].t_ns, sc.imu, std::nullopt);
     max_size = std::max(max_size, backend.window_size());
@@ -104,7 +106,8 @@ TEST(SlidingWindowTest, FirstEstimateJacobiansAddNoInformationAlongTheGauge) {
                       v0.head<2>().squaredNorm() / std::pow(o.backend.prior_velocity_sigma_m_s, 2));
   const ReplayResult fej = RunReplay(sc.imu, sc.gt, o);
   const GaugeSigmas g = UnobservableSigmas(fej);
-  for (int i = 0; i < 3; ++i) EXPECT_GT(g.position(i), 0.98 * o.backend.prior_position_sigma_m) << i;
+  for (int i = 0; i < 3; ++i)
+    EXPECT_GT(g.position(i), 0.98 * o.backend.prior_position_sigma_m) << i;
   EXPECT_GT(g.yaw, 0.98 * yaw_prior_sigma);
 
   o.backend.first_estimate_jacobians = false;
@@ -125,11 +128,12 @@ TEST(SlidingWindowTest, BatchStaysCloseToWindow) {
   for (size_t i = 0; i < batch.batch.size(); ++i) {
     ASSERT_TRUE(Finite(batch.batch[i]));
     max_diff = std::max(max_diff, (batch.batch[i].T_w_b.translation() -
-                                   window.frames[i].estimate.T_w_b.translation()).norm());
+                                   window.frames[i].estimate.T_w_b.translation())
+                                      .norm());
   }
   EXPECT_LT(max_diff, 0.1);
-  const double batch_err = (batch.batch.back().T_w_b.translation() -
-                            batch.frames.back().gt.T_w_b.translation()).norm();
+  const double batch_err =
+      (batch.batch.back().T_w_b.translation() - batch.frames.back().gt.T_w_b.translation()).norm();
   EXPECT_LT(batch_err, 0.15);
 }
 
@@ -171,7 +175,8 @@ TEST(SlidingWindowTest, DegenerateInputNeverGivesNaN) {
   EXPECT_TRUE(contains("not positive definite"));
   EXPECT_TRUE(contains("not finite; measurement dropped"));
   // Bad frame order and a measurement against a frame that is not the keyframe: errors.
-  EXPECT_THROW(backend.AddFrame(int64_t{50'000'000} * 40, imu, std::nullopt), std::invalid_argument);
+  EXPECT_THROW(backend.AddFrame(int64_t{50'000'000} * 40, imu, std::nullopt),
+               std::invalid_argument);
   m.ref_frame_id = backend.reference_keyframe_id() + 100;
   EXPECT_THROW(backend.AddFrame(int64_t{50'000'000} * 41, imu, m), std::invalid_argument);
 }
