@@ -127,6 +127,17 @@ void FactorTiming(const std::string& name, const G2oGraph& g, const Values& init
       t_solve[k] = std::min(t_solve[k], ThreadSeconds() - t0);
     }
   }
+  double t_mult = 1e30;
+  {
+    std::vector<double> y(system.dim());
+    const std::vector<double> xin(system.rhs().data(), system.rhs().data() + system.dim());
+    for (int r = 0; r < repeats; ++r) {
+      const double t0 = ThreadSeconds();
+      system.MultiplySymmetric(damped.data(), xin.data(), y.data());
+      t_mult = std::min(t_mult, ThreadSeconds() - t0);
+    }
+  }
+  std::printf("  %s H*x product %.5f s\n", name.c_str(), t_mult);
   for (size_t k = 0; k < nv; ++k) {
     std::printf("  %s %-16s nnz(L) %.3g flops %.3g analyze %.4f factorize %.4f solve %.5f "
                 "F/S %.1f est %.1f\n", name.c_str(), variants[k].label, solvers[k]->factor_nnz(),

@@ -193,6 +193,63 @@ double BlockSparseSystem::Cost(const Values& values) const {
   return cost;
 }
 
+namespace {
+
+template <int D>
+void MultiplyBlocksFixed(const std::vector<std::vector<std::pair<int, int>>>& block_start,
+                         const std::vector<int>& col_len, const double* values, const double* x,
+                         double* y) {
+  using Vec = Eigen::Matrix<double, D, 1>;
+  using Block = Eigen::Map<const Eigen::Matrix<double, D, D>, 0, Stride>;
+  for (size_t j = 0; j < block_start.size(); ++j) {
+    const int stride = col_len[j];
+    const Eigen::Map<const Vec> xj(x + D * j);
+    Vec yj = Vec::Zero();
+    for (const auto& [i, start] : block_start[j]) {
+      const Block b(values + start, D, D, Stride(stride));
+      if (static_cast<size_t>(i) == j) {
+        yj.noalias() += b.template selfadjointView<Eigen::Upper>() * xj;
+      } else {
+        Eigen::Map<Vec>(y + D * i).noalias() += b * xj;
+        yj.noalias() += b.transpose() * Eigen::Map<const Vec>(x + D * i);
+      }
+    }
+    Eigen::Map<Vec>(y + D * j) += yj;
+  }
+}
+
+}  // namespace
+
+void BlockSparseSystem::MultiplySymmetric(const double* values, const double* x,
+                                          double* y) const {
+  const int n = pattern_.n;
+  std::fill(y, y + n, 0.0);
+  const int nv = num_variables();
+  bool all6 = true, all3 = true;
+  for (int v = 0; v < nv; ++v) {
+    all6 = all6 && var_dim(v) == 6;
+    all3 = all3 && var_dim(v) == 3;
+  }
+  if (nv > 0 && all6) return MultiplyBlocksFixed<6>(block_start_, col_len_, values, x, y);
+  if (nv > 0 && all3) return MultiplyBlocksFixed<3>(block_start_, col_len_, values, x, y);
+  for (int j = 0; j < nv; ++j) {
+    const int dj = var_dim(j), oj = offset(j);
+    const Eigen::Map<const Eigen::VectorXd> xj(x + oj, dj);
+    Eigen::Map<Eigen::VectorXd> yj(y + oj, dj);
+    for (const auto& [i, start] : block_start_[j]) {
+      const int di = var_dim(i), oi = offset(i);
+      const Eigen::Map<const Eigen::MatrixXd, 0, Stride> b(values + start, di, dj,
+                                                            Stride(col_len_[j]));
+      if (i == j) {
+        yj.noalias() += b.selfadjointView<Eigen::Upper>() * xj;
+      } else {
+        Eigen::Map<Eigen::VectorXd>(y + oi, di).noalias() += b * xj;
+        yj.noalias() += b.transpose() * Eigen::Map<const Eigen::VectorXd>(x + oi, di);
+      }
+    }
+  }
+}
+
 Eigen::MatrixXd BlockSparseSystem::DenseHessian() const {
   const int n = pattern_.n;
   Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);

@@ -72,6 +72,11 @@ class BlockSparseSystem {
   int BlockStart(int i, int j) const;
   int column_stride(int j) const { return col_len_[j]; }
 
+  // y = A x for the symmetric matrix A with this pattern whose upper triangle (row <= column)
+  // is `values` (H itself, or H + lambda D built from hessian_values()), block by block
+  // (x, y of size dim(); may not alias).
+  void MultiplySymmetric(const double* values, const double* x, double* y) const;
+
   // Dense copy of H (symmetric, both triangles) for the dense solver, tests and the Schur
   // complement.
   Eigen::MatrixXd DenseHessian() const;

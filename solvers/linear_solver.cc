@@ -125,13 +125,14 @@ CholmodSolver::~CholmodSolver() = default;
 double CholmodSolver::factor_nnz() const { return impl_->common.lnz; }
 double CholmodSolver::factor_flops() const { return impl_->common.fl; }
 double CholmodSolver::SolvesPerFactorization() const {
-  // Measured (benchmarks/pose_graph_bench --factor-timing, thread CPU time, ATLAS BLAS) on
-  // the SE-Sync 3D graphs: one supernodal factorization costs 23-28 solves, one simplicial
-  // 36-60, nearly independent of the density of L (denser factors run the factorization
-  // at a higher flop rate, while a solve stays memory-bound), so the flop estimate
-  // fl / (4 nnz(L)) is off by up to 3x either way.
+  // Measured (benchmarks/pose_graph_bench --factor-timing, thread CPU time, ATLAS BLAS,
+  // natural-order factorization of the pre-permuted matrix) on the SE-Sync 3D graphs: one
+  // supernodal factorization costs 19-31 solves, one simplicial 26-55 (26-47 where "auto"
+  // picks it), nearly independent of the density of L (denser factors run at a higher flop
+  // rate, while a solve stays memory-bound), so the flop estimate fl / (4 nnz(L)) is off by
+  // up to 3x either way.
   if (impl_->factor == nullptr) return 0.0;
-  return impl_->factor->is_super ? 25.0 : 50.0;
+  return impl_->factor->is_super ? 22.0 : 30.0;
 }
 
 LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {

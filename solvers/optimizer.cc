@@ -38,28 +38,6 @@ double AmbientSquaredNorm(const Variable& v) {
       v);
 }
 
-// y = A x for the symmetric matrix whose upper triangle the CSC holds.
-void SymmetricMultiply(const SparsityPattern& p, const std::vector<double>& a,
-                       const Eigen::VectorXd& x, Eigen::VectorXd* y) {
-  y->setZero();
-  double* out = y->data();
-  const double* in = x.data();
-  for (int c = 0; c < p.n; ++c) {
-    double acc = 0.0;
-    const double xc = in[c];
-    for (int k = p.col_ptr[c]; k < p.col_ptr[c + 1]; ++k) {
-      const int r = p.row_idx[k];
-      if (r < c) {
-        out[r] += a[k] * xc;
-        acc += a[k] * in[r];
-      } else if (r == c) {
-        acc += a[k] * xc;
-      }
-    }
-    out[c] += acc;
-  }
-}
-
 }  // namespace
 
 OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path) {
@@ -97,6 +75,7 @@ OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path) {
       } else if (key == "max_step_extension") { o.max_step_extension = v.as<double>();
       } else if (key == "reuse_factorization") { o.reuse_factorization = v.as<bool>();
       } else if (key == "pcg_max_iterations") { o.pcg_max_iterations = v.as<int>();
+      } else if (key == "pcg_forcing_max") { o.pcg_forcing_max = v.as<double>();
       } else if (key == "pcg_cost_fraction") { o.pcg_cost_fraction = v.as<double>();
       } else if (key == "pcg_relative_tolerance") { o.pcg_relative_tolerance = v.as<double>();
       } else {
@@ -136,6 +115,7 @@ void SaveOptimizerOptions(const OptimizerOptions& o, const std::string& yaml_pat
       << "reuse_factorization: " << (o.reuse_factorization ? "true" : "false") << "\n"
       << "pcg_max_iterations: " << o.pcg_max_iterations << "\n"
       << "pcg_cost_fraction: " << o.pcg_cost_fraction << "\n"
+      << "pcg_forcing_max: " << o.pcg_forcing_max << "\n"
       << "pcg_relative_tolerance: " << o.pcg_relative_tolerance << "\n";
 }
 
@@ -185,6 +165,9 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
   Values extended = options_.step_extension ? *values : Values();
   Eigen::VectorXd dx(n), diag(n), r(n), z(n), p(n), ap(n);
   bool have_factor = false;
+  // Inexact-Newton forcing term of the PCG path: the relative cost decrease of the last
+  // accepted step, clamped to [pcg_relative_tolerance, pcg_forcing_max].
+  double forcing = std::max(options_.pcg_relative_tolerance, options_.pcg_forcing_max);
   const int pcg_cap = static_cast<int>(std::min<double>(
       options_.pcg_max_iterations, options_.pcg_cost_fraction * solver->SolvesPerFactorization()));
   const bool reuse = options_.reuse_factorization && pcg_cap >= 2;
@@ -194,10 +177,10 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
   // so a stale factor costs a few iterations, not pcg_cap.
   auto pcg = [&](const std::vector<double>& a, int* iterations) {
     const Eigen::VectorXd& b = system.rhs();
-    const double tol = options_.pcg_relative_tolerance * b.norm();
+    const double tol = forcing * b.norm();
     *iterations = 0;
     if (solver->Solve(b.data(), dx.data()) != LinearSolverStatus::kOk) return false;
-    SymmetricMultiply(system.pattern(), a, dx, &ap);
+    system.MultiplySymmetric(a.data(), dx.data(), ap.data());
     r = b - ap;
     const double r0 = r.norm();
     if (r0 <= tol) return true;
@@ -205,7 +188,7 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
     p = z;
     double rz = r.dot(z);
     for (int k = 1; k <= pcg_cap; ++k) {
-      SymmetricMultiply(system.pattern(), a, p, &ap);
+      system.MultiplySymmetric(a.data(), p.data(), ap.data());
       const double pap = p.dot(ap);
       if (!(pap > 0)) return false;
       const double alpha = rz / pap;
@@ -344,6 +327,8 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
       }
     }
     if (accept) {
+      forcing = std::clamp(it.cost_change / cost, options_.pcg_relative_tolerance,
+                           std::max(options_.pcg_relative_tolerance, options_.pcg_forcing_max));
       std::swap(*values, candidate);
       const auto t_lin = Clock::now();
       cost = system.Linearize(*values);

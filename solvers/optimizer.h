@@ -65,8 +65,14 @@ struct OptimizerOptions {
   // PCG may take at most this fraction of LinearSolver::SolvesPerFactorization() iterations
   // (one PCG iteration is a solve plus a product with H); it is abandoned earlier when its
   // convergence rate predicts it would need more.
-  double pcg_cost_fraction = 0.4;          // [-]
+  double pcg_cost_fraction = 0.45;          // [-]
   double pcg_relative_tolerance = 1e-10;   // |b - A x| / |b|
+  // Inexact steps (Dembo, Eisenstat, Steihaug 1982, "Inexact Newton methods"): PCG stops at
+  // |b - A x| <= eta |b| with eta = the relative cost decrease of the last accepted step,
+  // clamped to [pcg_relative_tolerance, pcg_forcing_max]: loose while the cost still falls
+  // fast, as tight as the direct solve near convergence. pcg_forcing_max <=
+  // pcg_relative_tolerance: always pcg_relative_tolerance.
+  double pcg_forcing_max = 1e-2;           // [-]
 };
 
 // Reads the keys present in a YAML map (algorithm: lm|gn, linear_solver, max_iterations,
