@@ -97,7 +97,8 @@ void Run(const RunArgs& a, const std::string& command_line) {
   RunOutputs outputs(a.out, info);
   std::ofstream frames_csv(outputs.Path("frames.csv")), log(outputs.Path("log.txt"));
   if (!frames_csv || !log) throw std::runtime_error(a.out + ": cannot write frames.csv / log.txt");
-  frames_csv << "t_ns,state,keyframe,rmse,residuals,inlier_fraction,flow_translation_px\n";
+  frames_csv << "t_ns,state,keyframe,rmse,residuals,inlier_fraction,flow_translation_px,active_points,"
+                "immature_points,reference_points\n";
   {
     std::ofstream opt(outputs.Path("options.yaml"));
     opt << VisualOdometryOptionsToYaml(options) << "\n";
@@ -127,7 +128,8 @@ void Run(const RunArgs& a, const std::string& command_line) {
                           {{"preprocess_ms", ms_pre[written]}, {"frontend_ms", ms_track[written]}});
       frames_csv << f.t_ns << "," << f.state << "," << (f.is_keyframe ? 1 : 0) << "," << f.tracking.rmse << ","
                  << f.tracking.num_residuals << "," << f.tracking.inlier_fraction << ","
-                 << f.tracking.flow_translation << "\n";
+                 << f.tracking.flow_translation << "," << f.num_active << "," << f.num_immature << ","
+                 << f.num_reference << "\n";
     }
     frames_csv.flush();
   };

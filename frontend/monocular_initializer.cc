@@ -17,6 +17,7 @@ bool MonocularInitializer::SetFirstFrame(const ImagePyramid& first, const Pinhol
   brightnesses_.clear();
   T_cur_first_ = SE3();
   brightness_ = {};
+  snapped_at_ = -1;
   const int border = (kPatternRadius + 2) << std::max(0, options_.num_levels - 1);
   for (const SelectedPixel& p : selector_.Select(first, options_.num_points)) {
     if (p.x < border || p.y < border || p.x >= camera.width() - border || p.y >= camera.height() - border) continue;
@@ -38,7 +39,7 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
                                       Eigen::Matrix<double, 8, 8>* H_xx, Eigen::Matrix<double, 8, 1>* g_x,
                                       std::vector<Eigen::Matrix<double, 8, 1>>* H_xr,
                                       std::vector<double>* H_rr, std::vector<double>* g_r, int* n,
-                                      int* n_out) {
+                                      int* n_out, double* prior_energy, bool* alpha_on) {
   const PinholeCamera cam = camera_.AtLevel(level);
   const PyramidLevel& cur = frame.level(level);
   const PyramidLevel& ref = first_.level(level);
@@ -53,14 +54,29 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
   }
   *n = 0;
   *n_out = 0;
+  eval_ = {};
   double energy = 0.0;
+  // Alpha regularizer (DSO CoarseInitializer): alpha_weight * n |t|^2, on while below its
+  // cap; while on, it also pulls every inverse depth to 1 (gradient and curvature only, as
+  // DSO does: the energy and the switch depend on the translation alone).
+  const double npts = static_cast<double>(points_.size());
+  const double wa = options_.alpha_weight, t2 = T.translation().squaredNorm();
+  *alpha_on = wa > 0.0 && wa * t2 <= options_.alpha_cap;  // alpha_weight <= 0: disabled
+  *prior_energy = *alpha_on ? wa * npts * t2 : (wa > 0.0 ? options_.alpha_cap * npts : 0.0);
+  if (*alpha_on && H_xx) {
+    for (int d = 3; d < 6; ++d) {
+      (*H_xx)(d, d) += wa * npts;
+      (*g_x)(d) += wa * npts * T.translation()[d - 3];
+    }
+  }
+  const double wr = wp + (*alpha_on ? wa : 0.0);
   for (size_t i = 0; i < points_.size(); ++i) {
     Point& p = points_[i];
     const double rho = idepths[i];
-    energy += wp * (rho - 1.0) * (rho - 1.0);
+    *prior_energy += wp * (rho - 1.0) * (rho - 1.0);
     if (H_xx) {
-      (*H_rr)[i] += wp;
-      (*g_r)[i] += wp * (rho - 1.0);
+      (*H_rr)[i] += wr;
+      (*g_r)[i] += wr * (rho - 1.0);
     }
     const Eigen::Vector2d u_ref((p.pixel.x() + 0.5) * s - 0.5, (p.pixel.y() + 0.5) * s - 0.5);
     const Eigen::Vector3d ray((u_ref.x() - cam.cx()) / cam.fx(), (u_ref.y() - cam.cy()) / cam.fy(), 1.0);
@@ -87,6 +103,7 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
       const double ar = std::abs(r);
       ++*n;
       ++n_point;
+      ++eval_.in_view;
       if (ar > cutoff) {
         ++*n_out;
         energy += cutoff * cutoff;
@@ -95,6 +112,8 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
       }
       const double w = ar <= k ? 1.0 : k / ar;
       const double e = ar <= k ? r * r : k * (2 * ar - k);
+      ++eval_.inliers;
+      eval_.inlier_energy += e;
       energy += e;
       e_point += e;
       const Eigen::RowVector2d grad(c[1], c[2]);
@@ -118,28 +137,24 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
       p.residuals = n_point;
     }
   }
-  if (H_xx) *H_xx = H_xx->selfadjointView<Eigen::Upper>();
-  return energy;
+  if (H_xx) {
+    // The rank updates filled the upper triangle; the prior sat on the diagonal.
+    *H_xx = H_xx->selfadjointView<Eigen::Upper>();
+  }
+  return energy + *prior_energy;
 }
 
-MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& frame) {
-  if (state_ == State::kNoFirstFrame) return state_;
-  if (state_ == State::kSuccess || state_ == State::kFailed) return state_;
-  // Constant-velocity start from the last two poses.
-  SE3 T = T_cur_first_;
-  if (poses_.size() >= 2) T = ConstantVelocityStart(poses_.back(), poses_[poses_.size() - 2]);
-  AffineBrightness ab = brightness_;
-  std::vector<double> idepths(points_.size());
-  for (size_t i = 0; i < points_.size(); ++i) idepths[i] = points_[i].idepth;
+double MonocularInitializer::Optimize(const ImagePyramid& frame, SE3* T, AffineBrightness* ab,
+                                      std::vector<double>* idepths, bool* alpha_on) {
   const int levels = std::min(options_.num_levels, std::min(first_.num_levels(), frame.num_levels()));
   Eigen::Matrix<double, 8, 8> H;
   Eigen::Matrix<double, 8, 1> g;
   std::vector<Eigen::Matrix<double, 8, 1>> H_xr;
   std::vector<double> H_rr, g_r;
   int n = 0, n_out = 0;
-  double E = 0.0;
+  double E = 0.0, prior = 0.0;
   for (int level = levels - 1; level >= 0; --level) {
-    E = Evaluate(frame, level, T, ab, idepths, &H, &g, &H_xr, &H_rr, &g_r, &n, &n_out);
+    E = Evaluate(frame, level, *T, *ab, *idepths, &H, &g, &H_xr, &H_rr, &g_r, &n, &n_out, &prior, alpha_on);
     double lambda = 0.1;
     for (int it = 0; it < options_.iterations_per_level; ++it) {
       // Schur complement of the inverse depths (damped).
@@ -157,21 +172,23 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
       for (size_t i = 0; i < points_.size(); ++i) {
         const double hrr = H_rr[i] * (1.0 + lambda);
         const double dr = -(g_r[i] + H_xr[i].dot(dx)) / hrr;
-        idepths_new[i] = std::clamp(idepths[i] + dr, 1e-3, 50.0);
+        idepths_new[i] = std::clamp((*idepths)[i] + dr, 1e-3, 50.0);
       }
-      const SE3 T_new = SE3(SO3::Exp(dx.head<3>()), dx.segment<3>(3)) * T;
-      const AffineBrightness ab_new{ab.a + dx[6], ab.b + dx[7]};
+      const SE3 T_new = SE3(SO3::Exp(dx.head<3>()), dx.segment<3>(3)) * *T;
+      const AffineBrightness ab_new{ab->a + dx[6], ab->b + dx[7]};
       Eigen::Matrix<double, 8, 8> H_new;
       Eigen::Matrix<double, 8, 1> g_new;
       std::vector<Eigen::Matrix<double, 8, 1>> H_xr_new;
       std::vector<double> H_rr_new, g_r_new;
       int n_new = 0, out_new = 0;
+      double prior_new = 0.0;
+      bool alpha_on_new = true;
       const double E_new = Evaluate(frame, level, T_new, ab_new, idepths_new, &H_new, &g_new, &H_xr_new,
-                                    &H_rr_new, &g_r_new, &n_new, &out_new);
+                                    &H_rr_new, &g_r_new, &n_new, &out_new, &prior_new, &alpha_on_new);
       if (E_new < E) {
-        T = T_new;
-        ab = ab_new;
-        idepths.swap(idepths_new);
+        *T = T_new;
+        *ab = ab_new;
+        idepths->swap(idepths_new);
         H = H_new;
         g = g_new;
         H_xr.swap(H_xr_new);
@@ -180,6 +197,8 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
         E = E_new;
         n = n_new;
         n_out = out_new;
+        prior = prior_new;
+        *alpha_on = alpha_on_new;
         lambda = std::max(1e-5, 0.5 * lambda);
       } else {
         lambda *= 4.0;
@@ -188,21 +207,74 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
       if (dx.norm() < 1e-7) break;
     }
   }
+  return E;
+}
+
+MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& frame) {
+  if (state_ == State::kNoFirstFrame) return state_;
+  if (state_ == State::kSuccess || state_ == State::kFailed) return state_;
+  // Constant-velocity start from the last two poses.
+  SE3 T = T_cur_first_;
+  if (poses_.size() >= 2) T = ConstantVelocityStart(poses_.back(), poses_[poses_.size() - 2]);
+  AffineBrightness ab = brightness_;
+  if (snapped_at_ < 0) {
+    // Not snapped yet: rotation only so far; every frame starts from zero translation and
+    // unit inverse depths (DSO).
+    T = SE3(T.rotation(), Eigen::Vector3d::Zero());
+    for (Point& p : points_) p.idepth = 1.0;
+  }
+  std::vector<double> idepths(points_.size());
+  for (size_t i = 0; i < points_.size(); ++i) idepths[i] = points_[i].idepth;
+  bool alpha_on = true;
+  Optimize(frame, &T, &ab, &idepths, &alpha_on);
+  if (!alpha_on && snapped_at_ < 0 && options_.snap_hypotheses) {
+    // The snap decides the translation direction: the fit with free inverse depths has
+    // mirrored local minima (reversed translation with inverted depth order, the
+    // bas-relief ambiguity of small baselines). Restart from the six axis directions at
+    // the snapped translation length and keep the lowest energy.
+    int n = 0, n_out = 0;
+    double prior = 0.0;
+    bool on = false;
+    double best = Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on);
+    const double len = std::max(T.translation().norm(), 2.0 * std::sqrt(options_.alpha_cap / std::max(options_.alpha_weight, 1e-12)));
+    for (int d = 0; d < 6; ++d) {
+      Eigen::Vector3d dir = Eigen::Vector3d::Zero();
+      dir[d / 2] = d % 2 == 0 ? 1.0 : -1.0;
+      SE3 T_h(T.rotation(), len * dir);
+      AffineBrightness ab_h = ab;
+      std::vector<double> idepths_h(points_.size(), 1.0);
+      bool on_h = false;
+      Optimize(frame, &T_h, &ab_h, &idepths_h, &on_h);
+      const double E_h = Evaluate(frame, 0, T_h, ab_h, idepths_h, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on_h);
+      if (!on_h && E_h < best) {
+        best = E_h;
+        T = T_h;
+        ab = ab_h;
+        idepths.swap(idepths_h);
+      }
+    }
+  }
+  int n = 0, n_out = 0;
+  double prior = 0.0;
   for (size_t i = 0; i < points_.size(); ++i) points_[i].idepth = idepths[i];
   T_cur_first_ = T;
   brightness_ = ab;
   poses_.push_back(T);
   brightnesses_.push_back(ab);
-  // RMSE of the data part only (the prior is excluded).
-  double prior = 0.0;
-  for (double r : idepths) prior += options_.idepth_prior_weight * (r - 1.0) * (r - 1.0);
-  last_rmse_ = n > 0 ? std::sqrt(std::max(0.0, E - prior) / n) : 1e9;
+  // Quality of the final solution: RMSE over the inlier residuals (out-of-view points and
+  // outliers, e.g. occlusions, are counted by the inlier fraction instead).
+  Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &alpha_on);
+  last_rmse_ = eval_.inliers > 0 ? std::sqrt(eval_.inlier_energy / eval_.inliers) : 1e9;
+  last_in_view_ = n > 0 ? static_cast<double>(eval_.in_view) / n : 0.0;
+  if (!alpha_on && snapped_at_ < 0) snapped_at_ = static_cast<int>(poses_.size());
   std::vector<double> sorted = idepths;
   std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
   const double median = sorted[sorted.size() / 2];
   last_parallax_ = T.translation().norm() * median;
-  const double inliers = n > 0 ? 1.0 - static_cast<double>(n_out) / n : 0.0;
-  if (static_cast<int>(poses_.size()) >= options_.min_frames && last_parallax_ > options_.min_parallax &&
+  // Inlier fraction among the residuals of points still in view.
+  const double inliers = eval_.in_view > 0 ? static_cast<double>(eval_.inliers) / eval_.in_view : 0.0;
+  const bool settled = snapped_at_ >= 0 && static_cast<int>(poses_.size()) - snapped_at_ >= options_.frames_after_snap;
+  if (static_cast<int>(poses_.size()) >= options_.min_frames && settled && last_parallax_ > options_.min_parallax &&
       last_rmse_ < options_.max_rmse && inliers > options_.min_inlier_fraction) {
     // Normalize: median inverse depth 1 -> idepth / m, translation * m.
     for (Point& p : points_) p.idepth /= median;
@@ -220,7 +292,7 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
                "; rmse " + std::to_string(last_rmse_) + ")";
   } else {
     message_ = "waiting for parallax (" + std::to_string(last_parallax_) + " of " +
-               std::to_string(options_.min_parallax) + ")";
+               std::to_string(options_.min_parallax) + (snapped() ? ", snapped" : ", rotation only so far") + ")";
   }
   return state_;
 }

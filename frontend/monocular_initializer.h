@@ -4,7 +4,9 @@
 // frame 0 by Levenberg-Marquardt over [T_cur_first (6, frontend left tangent), a, b,
 // idepth_1..n], the inverse depths eliminated per point by a Schur complement. A weak
 // prior pulls every inverse depth to 1 (fixes the scale gauge and keeps points sane while
-// the baseline is too short). Initialization succeeds once the parallax
+// the baseline is too short), and DSO's alpha regularizer (below) keeps the translation at
+// zero until rotation alone can no longer explain the images. Initialization succeeds
+// frames_after_snap frames after that "snap", once the parallax
 // |t_cur_first| * median(idepth) exceeds `min_parallax` with a low residual; the result is
 // rescaled so that the median depth of frame 0's points is 1 (monocular scale is
 // arbitrary).
@@ -27,11 +29,21 @@ struct MonocularInitializerOptions {
   double huber_threshold = 9.0;     // intensity units
   double outlier_cutoff = 40.0;     // |r| above it: outlier (intensity units)
   double idepth_prior_weight = 1e3; // weight of (idepth - 1)^2 (intensity^2 units)
+  // DSO's "alpha" regularizer against the rotation-translation ambiguity of small motions:
+  // energy alpha_weight * n |t|^2 (n: points) while alpha_weight |t|^2 <= alpha_cap, then a
+  // constant alpha_cap * n; while on it also pulls the inverse depths to 1 with weight
+  // alpha_weight, and every new frame starts from zero translation and unit depths. So the
+  // image motion is explained by rotation until the translation is needed; the first frame
+  // whose solution switches it off "snaps" (DSO CoarseInitializer alphaW, alphaK, snapped).
+  double alpha_weight = 150.0 * 150.0;  // intensity^2 per point per unit^2 (DSO alphaW); <= 0: off
+  double alpha_cap = 2.5 * 2.5;         // intensity^2 per point (DSO alphaK)
+  int frames_after_snap = 5;            // success no sooner than this many frames after the snap
+  bool snap_hypotheses = true;          // at the snap, also try the 6 axis translation directions
   double min_parallax = 0.05;       // |t| * median idepth needed to succeed (dimensionless)
   int min_frames = 3;               // frames after frame 0 before success is allowed
   int max_frames = 80;              // give up (restart on a new frame 0) after this many
-  double max_rmse = 12.0;           // success needs RMSE below it (intensity units)
-  double min_inlier_fraction = 0.8; // and at least this inlier fraction
+  double max_rmse = 12.0;           // success needs the inlier RMSE below it (intensity units)
+  double min_inlier_fraction = 0.8; // and at least this inlier fraction (of in-view residuals)
 };
 
 class MonocularInitializer {
@@ -61,6 +73,8 @@ class MonocularInitializer {
   std::vector<ReferencePoint> points() const;
   double last_rmse() const { return last_rmse_; }
   double last_parallax() const { return last_parallax_; }
+  // True once the translation needed to explain the images outweighed the alpha prior.
+  bool snapped() const { return snapped_at_ >= 0; }
 
  private:
   struct Point {
@@ -73,7 +87,12 @@ class MonocularInitializer {
   double Evaluate(const ImagePyramid& frame, int level, const SE3& T, const AffineBrightness& ab,
                   const std::vector<double>& idepths, Eigen::Matrix<double, 8, 8>* H_xx,
                   Eigen::Matrix<double, 8, 1>* g_x, std::vector<Eigen::Matrix<double, 8, 1>>* H_xr,
-                  std::vector<double>* H_rr, std::vector<double>* g_r, int* n, int* n_out);
+                  std::vector<double>* H_rr, std::vector<double>* g_r, int* n, int* n_out,
+                  double* prior_energy, bool* alpha_on);
+
+  // Coarse-to-fine LM from (T, ab, idepths) on `frame`; returns the level-0 energy.
+  double Optimize(const ImagePyramid& frame, SE3* T, AffineBrightness* ab, std::vector<double>* idepths,
+                  bool* alpha_on);
 
   MonocularInitializerOptions options_;
   PixelSelector selector_;
@@ -88,6 +107,14 @@ class MonocularInitializer {
   std::vector<AffineBrightness> brightnesses_;
   double last_rmse_ = 0.0;
   double last_parallax_ = 0.0;
+  int snapped_at_ = -1;
+  struct EvalStats {
+    int in_view = 0;         // residuals of points projecting into the frame
+    int inliers = 0;         // of those, below the outlier cutoff
+    double inlier_energy = 0.0;
+  };
+  EvalStats eval_;           // of the last Evaluate call
+  double last_in_view_ = 0.0;  // number of frames added when the alpha prior first switched off
 };
 
 }  // namespace dvio

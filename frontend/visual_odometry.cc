@@ -42,7 +42,13 @@ FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
   } else {
     TrackFrame(pyramid, index, prediction);
   }
-  return frames_[index];
+  FrameOutput& done = frames_[index];
+  for (const Keyframe& kf : window_) {
+    done.num_active += static_cast<int>(kf.active.size());
+    for (const ImmaturePoint& p : kf.immature) done.num_immature += p.ShouldDelete() ? 0 : 1;
+  }
+  done.num_reference = tracker_.has_reference() ? tracker_.num_reference_points(0) : 0;
+  return done;
 }
 
 void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t index) {

@@ -57,6 +57,9 @@ struct FrameOutput {
   std::string state;   // "initializing", "initialized", "tracked", "lost"
   std::string detail;  // initializer message, keyframe reason, loss cause
   TrackingResult tracking;  // valid when state is "tracked" or "lost"
+  int num_active = 0;       // active points over the window after this frame (count)
+  int num_immature = 0;     // immature points over the window after this frame (count)
+  int num_reference = 0;    // points projected into the tracking reference (count)
 };
 
 struct MapPoint {

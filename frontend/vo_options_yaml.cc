@@ -65,6 +65,10 @@ void VisitVoOptions(Options& o, F&& f) {
   f("initializer", "huber_threshold", n.huber_threshold);
   f("initializer", "outlier_cutoff", n.outlier_cutoff);
   f("initializer", "idepth_prior_weight", n.idepth_prior_weight);
+  f("initializer", "alpha_weight", n.alpha_weight);
+  f("initializer", "alpha_cap", n.alpha_cap);
+  f("initializer", "frames_after_snap", n.frames_after_snap);
+  f("initializer", "snap_hypotheses", n.snap_hypotheses);
   f("initializer", "min_parallax", n.min_parallax);
   f("initializer", "min_frames", n.min_frames);
   f("initializer", "max_frames", n.max_frames);

@@ -53,6 +53,31 @@ TEST(MonocularInitializerTest, RecoversStructureUpToScale) {
   EXPECT_NEAR(est.translation().norm() / s, truth.translation().norm(), 0.05 * truth.translation().norm());
 }
 
+// A pure rotation (7 degrees about the camera's y axis over 35 frames, depths 1..5 m) has
+// no parallax: the direct fit with free inverse depths can mimic it with a translation
+// (the rotation-translation ambiguity), which the alpha regularizer must prevent.
+TEST(MonocularInitializerTest, PureRotationDoesNotInitialize) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  const SE3 T_w_0(SO3::Exp(Eigen::Vector3d(0.0, 0.1, 0.0)), Eigen::Vector3d(0.0, 0.0, 0.5));
+  MonocularInitializerOptions opt;
+  opt.max_frames = 35;
+  MonocularInitializer init(opt);
+  ASSERT_TRUE(init.SetFirstFrame(ImagePyramid(room.Render(cam, T_w_0), 5), cam));
+  double max_rot_err_deg = 0.0;
+  for (int k = 1; k <= 35 && init.state() == MonocularInitializer::State::kNeedMore; ++k) {
+    const SE3 T_w_k = T_w_0 * SE3(SO3::Exp(Eigen::Vector3d(0.0003 * k, 0.0035 * k, 0.0)), Eigen::Vector3d::Zero());
+    init.AddFrame(ImagePyramid(room.Render(cam, T_w_k), 5));
+    const SE3 truth = T_w_k.inverse() * T_w_0;
+    max_rot_err_deg = std::max(max_rot_err_deg,
+                               (init.T_cur_first().rotation().inverse() * truth.rotation()).Log().norm() * 180 / M_PI);
+  }
+  std::printf("pure rotation: %s, max rotation error %.3f deg\n", init.message().c_str(), max_rot_err_deg);
+  EXPECT_NE(init.state(), MonocularInitializer::State::kSuccess) << init.message();
+  EXPECT_FALSE(init.snapped());
+  EXPECT_LT(max_rot_err_deg, 0.2) << "the motion is explained by rotation";
+}
+
 TEST(MonocularInitializerTest, NoMotionNeverSucceedsAndSaysWhy) {
   const testing::TestRoom room;
   const PinholeCamera cam = testing::TestPinhole();

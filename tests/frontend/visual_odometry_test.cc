@@ -1,9 +1,13 @@
 // Monocular VO end to end on a rendered room sequence (half EuRoC resolution for speed):
-// initializes, tracks every frame, scale-aligned trajectory error small; a black frame is
-// detected as a loss and the system re-initializes, keeping the trajectory so far.
+// initializes, tracks every frame, scale-aligned trajectory error small; a black frame, a
+// frozen (repeated) frame and a pose jump are detected as losses and the system
+// re-initializes, keeping the trajectory so far; an external (IMU) pose prediction bridges
+// a jump that the constant-velocity start cannot.
 #include "frontend/visual_odometry.h"
 
 #include <gtest/gtest.h>
+
+#include <functional>
 
 #include "tests/frontend/test_scene.h"
 
@@ -78,6 +82,104 @@ TEST(VisualOdometryTest, TracksRenderedSequenceAndRecoversFromABlackFrame) {
               vo.num_keyframes(), first_tracked, 100 * rel, path);
   EXPECT_LT(rel, 0.02);
   EXPECT_GT(vo.MapPoints().size(), 500u);
+}
+
+VisualOdometryOptions SmallOptions() {
+  VisualOdometryOptions opt;
+  opt.pyramid_levels = 4;
+  opt.tracker.num_levels = 4;
+  opt.initializer.num_levels = 3;
+  opt.candidates_per_keyframe = 800;
+  opt.selector.target_points = 800;
+  opt.initializer.num_points = 800;
+  return opt;
+}
+
+PinholeCamera SmallCamera() { return PinholeCamera(376, 240, 229.0, 229.0, 187.5, 119.5); }
+
+// Frames 0..n-1 of TruePose, rendered once for all the loss tests.
+const std::vector<cv::Mat>& RoomFrames() {
+  static const std::vector<cv::Mat> frames = [] {
+    const testing::TestRoom room;
+    std::vector<cv::Mat> f;
+    for (int k = 0; k < 66; ++k) f.push_back(room.Render(SmallCamera(), TruePose(k)));
+    return f;
+  }();
+  return frames;
+}
+
+constexpr int kLossFrame = 40;
+
+// Runs the VO over RoomFrames() with frame kLossFrame replaced by `bad`; checks the loss is
+// reported at that frame (detail containing `cause`), the poses before it are kept and the
+// system re-initializes afterwards.
+void ExpectLossAndRecovery(const cv::Mat& bad, const std::string& cause) {
+  VisualOdometry vo(SmallCamera(), SmallOptions());
+  const std::vector<cv::Mat>& frames = RoomFrames();
+  for (size_t k = 0; k < frames.size(); ++k) {
+    vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, static_cast<int>(k) == kLossFrame ? bad : frames[k]);
+  }
+  const std::vector<FrameOutput>& f = vo.frames();
+  for (int k = 0; k < kLossFrame; ++k) EXPECT_TRUE(f[k].has_pose) << "frame " << k << " keeps its pose";
+  EXPECT_EQ(f[kLossFrame].state, "lost");
+  EXPECT_FALSE(f[kLossFrame].has_pose);
+  EXPECT_NE(f[kLossFrame].detail.find(cause), std::string::npos) << f[kLossFrame].detail;
+  EXPECT_EQ(vo.num_losses(), 1);
+  EXPECT_EQ(vo.num_initializations(), 2) << "re-initialized after the loss";
+  EXPECT_TRUE(f.back().has_pose);
+  double path = 0;
+  EXPECT_LT(ScaleAlignedError(f, 0, kLossFrame - 1, &path), 0.02) << "trajectory before the loss intact";
+}
+
+TEST(VisualOdometryTest, FrozenFrameIsALossAndRecovers) {
+  // A stalled driver repeats the previous image: it would track "perfectly" with zero motion.
+  ExpectLossAndRecovery(RoomFrames()[kLossFrame - 1].clone(), "frozen");
+}
+
+TEST(VisualOdometryTest, PoseJumpIsALossAndRecovers) {
+  const testing::TestRoom room;
+  const SE3 jump(SO3::Exp(Eigen::Vector3d(0.0, 0.7, 0.1)), Eigen::Vector3d(1.0, -0.3, 0.5));
+  ExpectLossAndRecovery(room.Render(SmallCamera(), TruePose(kLossFrame) * jump), "tracking");
+}
+
+TEST(VisualOdometryTest, ExternalPredictionBridgesAJump) {
+  // From frame kLossFrame on, the camera is displaced by `jump` (0.35 m, 8 deg): the
+  // constant-velocity start cannot reach it; the exact (IMU-like) prediction can.
+  const testing::TestRoom room;
+  const SE3 jump(SO3::Exp(Eigen::Vector3d(0.0, 0.14, 0.0)), Eigen::Vector3d(0.35, 0.0, 0.0));
+  auto truth = [&](int k) { return k < kLossFrame ? TruePose(k) : TruePose(k) * jump; };
+  std::vector<cv::Mat> jumped;
+  for (int k = kLossFrame; k < kLossFrame + 4; ++k) jumped.push_back(room.Render(SmallCamera(), truth(k)));
+  for (const bool predict : {false, true}) {
+    VisualOdometry vo(SmallCamera(), SmallOptions());
+    for (int k = 0; k < kLossFrame + 4; ++k) {
+      const cv::Mat& img = k < kLossFrame ? RoomFrames()[k] : jumped[k - kLossFrame];
+      std::optional<SE3> prediction;
+      if (predict && k == kLossFrame) {
+        // Truth mapped into the VO frame: T_v_c(k) = T_v_c(k-1) T_true(k-1)^-1 T_true(k),
+        // translation in the VO's scale (from the trajectory so far).
+        double path = 0;
+        ScaleAlignedError(vo.frames(), 0, k - 1, &path);
+        double est_path = 0;
+        for (int j = 1; j < k; ++j) {
+          est_path += (vo.frames()[j].T_w_c.translation() - vo.frames()[j - 1].T_w_c.translation()).norm();
+        }
+        const SE3 d = truth(k - 1).inverse() * truth(k);
+        prediction = vo.frames()[k - 1].T_w_c * SE3(d.rotation(), d.translation() * (est_path / path));
+      }
+      vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, img, prediction);
+    }
+    const FrameOutput& f = vo.frames()[kLossFrame];
+    std::printf("jump of 0.35 m / 8 deg, %s prediction: %s %s\n", predict ? "with" : "without", f.state.c_str(),
+                f.detail.c_str());
+    if (predict) {
+      EXPECT_EQ(f.state, "tracked") << f.detail;
+      EXPECT_EQ(vo.num_losses(), 0);
+      for (int k = kLossFrame; k < kLossFrame + 4; ++k) EXPECT_EQ(vo.frames()[k].state, "tracked") << k;
+    } else {
+      EXPECT_EQ(f.state, "lost") << "the jump is outside the constant-velocity basin";
+    }
+  }
 }
 
 }  // namespace
