@@ -7,9 +7,11 @@
 //
 //   build/bin/pose_graph_bench [--data DIR] [--repeats N] [--options FILE.yaml] [--verbose]
 //                              [--no-reuse] [--solver NAME] [--orderings] [--factor-timing]
+//                              [--openmp]
 //                              [dataset ...]
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <ctime>
 #include <cstdio>
 #include <fstream>
@@ -18,6 +20,8 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 #include "graph/block_sparse_system.h"
 #include "io/g2o.h"
@@ -150,6 +154,18 @@ void FactorTiming(const std::string& name, const G2oGraph& g, const Values& init
 }  // namespace
 
 int main(int argc, char** argv) {
+  // One thread each, for real: Debian's CHOLMOD 3.0 runs the zeroing loops of its supernodal
+  // factorization (both solvers') as OpenMP regions with a compiled-in num_threads(4), which
+  // OMP_NUM_THREADS does not override and which costs the solver that factorizes more often
+  // (Ceres) far more under load. libgomp reads OMP_THREAD_LIMIT at load time, so the
+  // benchmark re-executes itself with OMP_THREAD_LIMIT=1 unless it is set (--openmp: keep).
+  bool keep_openmp = false;
+  for (int i = 1; i < argc; ++i) keep_openmp = keep_openmp || std::string(argv[i]) == "--openmp";
+  if (!keep_openmp && std::getenv("OMP_THREAD_LIMIT") == nullptr) {
+    setenv("OMP_THREAD_LIMIT", "1", 1);
+    execv("/proc/self/exe", argv);
+    std::perror("pose_graph_bench: re-exec with OMP_THREAD_LIMIT=1 failed; continuing");
+  }
   std::string data = DVIO_DEFAULT_DATA_DIR "/posegraph";
   int repeats = 3;
   bool verbose = false;
@@ -167,6 +183,7 @@ int main(int argc, char** argv) {
     else if (a == "--orderings") orderings = true;
     else if (a == "--factor-timing") factor_timing = true;
     else if (a == "--no-reuse") reuse = false;
+    else if (a == "--openmp") continue;
     else if (a == "--solver" && i + 1 < argc) solver = argv[++i];
     else if (a == "--options" && i + 1 < argc) options_file = argv[++i];
     else if (a.rfind("--benchmark", 0) == 0) continue;  // tolerate Google Benchmark flags
@@ -185,9 +202,11 @@ int main(int argc, char** argv) {
   options.linear_solver = solver;
   options.reuse_factorization = reuse;
   std::printf("options: LM, function_tolerance %g, gradient_tolerance %g, parameter_tolerance %g, "
-              "max_iterations %d, initial lambda %g; median of %d runs; 1 thread each\n",
+              "max_iterations %d, initial lambda %g; median of %d runs; 1 thread each "
+              "(Ceres num_threads 1, OMP_THREAD_LIMIT=%s)\n",
               options.function_tolerance, options.gradient_tolerance, options.parameter_tolerance,
-              options.max_iterations, options.initial_lambda, repeats);
+              options.max_iterations, options.initial_lambda, repeats,
+              std::getenv("OMP_THREAD_LIMIT") ? std::getenv("OMP_THREAD_LIMIT") : "unset");
   std::printf("| dataset | poses | edges | init | known f* | dvio f | dvio rel.err | dvio iters | "
               "dvio time [s] | ceres f | ceres rel.err | ceres iters | ceres time [s] | dvio/ceres | "
               "cpu dvio/ceres | dvio fact+pcg |\n");

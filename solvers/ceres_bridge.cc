@@ -186,12 +186,13 @@ bool FactorCostFunction::Evaluate(double const* const* parameters, double* resid
     if (types_[k] == 0) {  // SE3
       double pinv[42];
       SE3Manifold::PlusJacobianPseudoInverse(parameters[k], pinv);
-      ja.noalias() = jt * Eigen::Map<const Eigen::Matrix<double, 6, 7, RowMajor>>(pinv);
+      // Coefficient-based product: m x 6 times 6 x 7 is too small for Eigen's GEMM kernel.
+      ja.noalias() = jt.lazyProduct(Eigen::Map<const Eigen::Matrix<double, 6, 7, RowMajor>>(pinv));
     } else if (types_[k] == 1) {  // SE2: P^+ = P^-1 = diag(1, R^T)
       const double c = std::cos(parameters[k][0]), s = std::sin(parameters[k][0]);
       Eigen::Matrix3d pinv;
       pinv << 1, 0, 0, 0, c, s, 0, -s, c;
-      ja.noalias() = jt * pinv;
+      ja.noalias() = jt.lazyProduct(pinv);
     } else {
       ja = jt;
     }
