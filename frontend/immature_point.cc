@@ -40,10 +40,10 @@ bool ImmaturePoint::ShouldDelete() const {
   return last_status_ == ImmatureStatus::kOutOfBounds || num_outliers_in_row_ >= 2;
 }
 
-bool ImmaturePoint::CanActivate(const ImmaturePointOptions& o) const {
+bool ImmaturePoint::CanActivate(const ImmaturePointOptions& o, double reference_idepth) const {
   if (!has_upper_bound() || num_good_ == 0 || idepth_max_ <= 0.0) return false;
   if (last_status_ == ImmatureStatus::kOutlier || last_status_ == ImmatureStatus::kOutOfBounds) return false;
-  const double mid = idepth();
+  const double mid = reference_idepth > 0.0 ? reference_idepth : idepth();
   return quality_ >= o.min_quality && last_pixel_interval_ <= o.max_pixel_interval &&
          (idepth_max_ - idepth_min_) <= o.max_relative_interval * mid;
 }

@@ -69,8 +69,12 @@ class ImmaturePoint {
   int num_good_traces() const { return num_good_; }
   // True when the point should be deleted (out of bounds, or an outlier twice in a row).
   bool ShouldDelete() const;
-  // Activation criteria (ImmaturePointOptions).
-  bool CanActivate(const ImmaturePointOptions& options) const;
+  // Activation criteria (ImmaturePointOptions). The interval test compares the interval
+  // width with max_relative_interval * reference_idepth; reference_idepth <= 0 uses the
+  // point's own estimate. A common reference (e.g. the window's median inverse depth)
+  // avoids a selection bias: with the point's own estimate, points whose estimate came out
+  // too near (too large an inverse depth) pass sooner, which shrinks the map's scale.
+  bool CanActivate(const ImmaturePointOptions& options, double reference_idepth = 0.0) const;
   // Host pattern intensities (pattern order of kResidualPattern).
   const std::array<float, kPatternSize>& host_intensity() const { return host_intensity_; }
 

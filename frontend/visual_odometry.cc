@@ -189,12 +189,24 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   if (static_cast<int>(total) < options_.max_active_points / 2) {
     criteria.max_relative_interval *= options_.starved_interval_factor;
   }
+  // Interval test against the window's median inverse depth (unbiased selection), or each
+  // point's own estimate (options_.activation_reference_median = false).
+  double reference_idepth = 0.0;
+  if (options_.activation_reference_median) {
+    std::vector<double> idepths;
+    for (const ActivePoint& p : kf.active) idepths.push_back(p.idepth);
+    for (const Keyframe& h : window_) {
+      for (const ActivePoint& p : h.active) idepths.push_back(p.idepth);
+    }
+    const double median_depth = MedianDepth(idepths);
+    reference_idepth = median_depth > 0.0 ? 1.0 / median_depth : 0.0;
+  }
   for (Keyframe& host : window_) {
     std::vector<ImmaturePoint> keep;
     std::vector<const ImmaturePoint*> ready;
     for (const ImmaturePoint& p : host.immature) {
       if (p.ShouldDelete()) continue;
-      if (p.CanActivate(criteria)) ready.push_back(&p);
+      if (p.CanActivate(criteria, reference_idepth)) ready.push_back(&p);
       else keep.push_back(p);
     }
     std::sort(ready.begin(), ready.end(), [](const ImmaturePoint* a, const ImmaturePoint* b) {

@@ -42,6 +42,9 @@ struct VisualOdometryOptions {
   int min_reference_points = 150;    // fewer projected points: tracking is declared lost
   double starved_interval_factor = 2.5;  // with < max_active_points / 2 active points,
                                          // immature.max_relative_interval is multiplied by it
+  // Activation interval test relative to the window's median inverse depth (true) or to
+  // each candidate's own estimate (false: biased towards points estimated too near).
+  bool activation_reference_median = true;
   PixelSelectorOptions selector;
   CoarseTrackerOptions tracker;
   ImmaturePointOptions immature;

@@ -20,6 +20,7 @@ void VisitVoOptions(Options& o, F&& f) {
   f("vo", "refine_outlier_energy", o.refine_outlier_energy);
   f("vo", "min_reference_points", o.min_reference_points);
   f("vo", "starved_interval_factor", o.starved_interval_factor);
+  f("vo", "activation_reference_median", o.activation_reference_median);
   auto& s = o.selector;
   f("selector", "target_points", s.target_points);
   f("selector", "histogram_block", s.histogram_block);
