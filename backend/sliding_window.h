@@ -95,14 +95,14 @@ struct BackendOptions {
   // Gauss-Newton per update: at most this many iterations [-]; stop when
   // the max-norm of the step is below step_tolerance [tangent units] or the cost decreased
   // (or the linear model predicts a decrease) by less than relative_cost_tolerance of
-  // itself [-]. 1e-3 of a window cost of a few tens is ~0.01-0.05 in chi-square units,
-  // statistically nothing; with first-estimate Jacobians Gauss-Newton converges only
-  // linearly to its fixed point, and 1e-6 cost 5.3 instead of 2.7 iterations per update
-  // (benchmarks/backend_bench.cc) for no change in V1_01 / V1_02 ATE (0.0803 vs 0.0801 m,
-  // 0.1177 vs 0.1176 m; also unchanged with max_iterations 2..10).
+  // itself [-]. With first-estimate Jacobians Gauss-Newton converges only linearly to its
+  // fixed point: 1e-6 took 5.3 iterations per update (benchmarks/backend_bench.cc), 1e-4
+  // takes 3.9 (-20% time) with the same V1_01 / V1_02 ATE and Monte-Carlo NEES (15.18 vs
+  // 15.16, position 3.56 vs 3.54); 1e-3 (2.7 iterations) left the final state slightly
+  // over-confident (position NEES 3.74 > its 95% bound 3.72).
   int max_iterations = 6;
   double step_tolerance = 1e-6;
-  double relative_cost_tolerance = 1e-3;
+  double relative_cost_tolerance = 1e-4;
   // First-estimate Jacobians for every factor on a marginal-prior variable (see the file
   // comment); false: only the marginal prior is first-estimate (ablation).
   bool first_estimate_jacobians = true;
