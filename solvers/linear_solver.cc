@@ -174,6 +174,7 @@ LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
   c->method[0].nd_small = static_cast<size_t>(m.options.nd_small);
   c->method[1].nd_small = static_cast<size_t>(m.options.nd_small);
   c->method[2].nd_small = static_cast<size_t>(m.options.nd_small);
+  c->postorder = 1;  // the block ordering is used as the final (postordered) ordering
   cholmod_factor* lb = cholmod_analyze(ab, c);
   // Density of the scalar factor, estimated from the block factor: flops grow with d^3 and
   // nnz with d^2 for blocks of size d.
@@ -209,27 +210,11 @@ LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
   }
   cholmod_free_factor(&lb, c);
 
-  // Symbolic analysis with the scalar expansion of the block ordering, postordered.
-  cholmod_sparse* a = cholmod_allocate_sparse(pattern.n, pattern.n, pattern.nnz(), 1, 1, 1,
-                                              CHOLMOD_PATTERN, c);
-  if (a == nullptr) {
-    message_ = "cholmod_allocate_sparse failed";
-    return LinearSolverStatus::kFailed;
-  }
-  std::memcpy(a->p, pattern.col_ptr.data(), sizeof(int) * (pattern.n + 1));
-  std::memcpy(a->i, pattern.row_idx.data(), sizeof(int) * pattern.nnz());
-  c->nmethods = 1;
-  c->method[0].ordering = CHOLMOD_GIVEN;
-  c->postorder = 1;
-  cholmod_factor* l0 = cholmod_analyze_p(a, perm.data(), nullptr, 0, c);
-  cholmod_free_sparse(&a, c);
-  if (l0 == nullptr) {
-    message_ = "cholmod_analyze_p failed, status " + std::to_string(c->status);
-    return LinearSolverStatus::kFailed;
-  }
-  m.perm.assign(static_cast<const int*>(l0->Perm), static_cast<const int*>(l0->Perm) + m.n);
-  cholmod_free_factor(&l0, c);
-
+  // The block ordering lb->Perm is postordered (Common->postorder, CHOLMOD's default, was on
+  // for the block analysis). With dense diagonal blocks the scalar elimination tree is the
+  // block tree with every node expanded into a chain, so the scalar expansion `perm` is a
+  // postorder of it as well and needs no second scalar analysis.
+  m.perm = std::move(perm);
   // The permuted matrix P H P^T in the layout CHOLMOD factorizes without any transpose or
   // allocation (cholmod_factorize with the natural ordering): the lower triangle for the
   // supernodal factorization, the upper triangle for the simplicial one. m.source[k] is the
@@ -269,6 +254,7 @@ LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
     }
   }
   ap[m.n] = static_cast<int>(pos);
+  c->nmethods = 1;
   c->method[0].ordering = CHOLMOD_NATURAL;
   c->postorder = 0;
   m.factor = cholmod_analyze(m.a, c);

@@ -340,7 +340,8 @@ OptimizerSummary Optimizer::Optimize(Values* values) {
         lambda = std::max(lambda, options_.min_lambda);
         nu = 2;
       }
-      candidate = *values;
+      // candidate now holds the previous point: every free key is overwritten by the next
+      // Retract, constant and foreign keys are equal in both, so no copy is needed.
     } else {
       lambda *= nu;
       nu *= 2;

@@ -202,23 +202,27 @@ ChordalBetweenFactor3::Residual ChordalBetweenFactor3::Evaluate(
   Residual r;
   Eigen::Map<Eigen::Matrix3d>(r.data()) = R_im - R_j;
   r.tail<3>() = T_w_j.translation() - T_w_i.translation() - R_i * t_m_;
-  // d(R_i Exp(d) R_m)/d_k = R_i E_k R_m; d(-R_j Exp(d))/d_k = -R_j E_k (E_k = hat(e_k)).
+  // d(R_i Exp(d) R_m)/d_k = R_i E_k R_m = hat(r_k) R_i R_m with r_k = R_i e_k (rotations
+  // preserve cross products), so column c of it is r_k x (R_i R_m) e_c;
+  // d(-R_j Exp(d))/d_k = -R_j E_k, whose column c is -R_j (e_k x e_c) (E_k = hat(e_k)).
   if (d_res_d_T_w_i) {
     auto& J = *d_res_d_T_w_i;
-    J.setZero();
     for (int k = 0; k < 3; ++k) {
-      const Eigen::Matrix3d d = R_i * SO3::Hat(Eigen::Vector3d::Unit(k)) * R_m_;
-      J.block<9, 1>(0, k) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(d.data());
+      const Eigen::Vector3d r_k = R_i.col(k);
+      for (int c = 0; c < 3; ++c) J.block<3, 1>(3 * c, k) = r_k.cross(R_im.col(c));
     }
+    J.block<9, 3>(0, 3).setZero();
     J.block<3, 3>(9, 0) = R_i * SO3::Hat(t_m_);
     J.block<3, 3>(9, 3) = -R_i;
   }
   if (d_res_d_T_w_j) {
     auto& J = *d_res_d_T_w_j;
     J.setZero();
+    // e_0 x e_1 = e_2, e_1 x e_2 = e_0, e_2 x e_0 = e_1.
     for (int k = 0; k < 3; ++k) {
-      const Eigen::Matrix3d d = -R_j * SO3::Hat(Eigen::Vector3d::Unit(k));
-      J.block<9, 1>(0, k) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(d.data());
+      const int a = (k + 1) % 3, b = (k + 2) % 3;
+      J.block<3, 1>(3 * a, k) = -R_j.col(b);  // -R_j (e_k x e_a) = -R_j e_b
+      J.block<3, 1>(3 * b, k) = R_j.col(a);   // -R_j (e_k x e_b) = R_j e_a
     }
     J.block<3, 3>(9, 3) = R_j;
   }
