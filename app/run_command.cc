@@ -41,6 +41,7 @@ struct RunArgs {
   std::string pcalib;
   std::string vignette;
   bool no_progress = false;
+  bool no_auto_vignette = false;
 };
 
 void Progress(size_t done, size_t total, bool enabled) {
@@ -66,8 +67,13 @@ void Run(const RunArgs& a, const std::string& command_line) {
   if (!dataset.rig()) throw std::runtime_error(dataset.mav0() + ": no cam0/sensor.yaml calibration");
   const CameraCalibration& calib = dataset.rig()->Camera("cam0");
   const std::unique_ptr<CameraModel> source = MakeCameraModel(calib);
+  // Vignette: --vignette, else the sequence's own cam0/vignette.png when present (TUM-mono
+  // convention; EuRoC-replay writes one, real EuRoC has none), unless --no-auto-vignette.
+  std::string vignette = a.vignette;
+  const std::string auto_vignette = dataset.mav0() + "/cam0/vignette.png";
+  if (vignette.empty() && !a.no_auto_vignette && std::filesystem::exists(auto_vignette)) vignette = auto_vignette;
   PhotometricCalibration photometric;
-  if (!a.pcalib.empty() || !a.vignette.empty()) photometric = PhotometricCalibration::Load(a.pcalib, a.vignette);
+  if (!a.pcalib.empty() || !vignette.empty()) photometric = PhotometricCalibration::Load(a.pcalib, vignette);
   const ImagePreprocessor preprocessor(*source, a.width, a.height, photometric);
   const PinholeCamera& camera = preprocessor.target();
 
@@ -92,7 +98,7 @@ void Run(const RunArgs& a, const std::string& command_line) {
   info.options["run"]["duration_s"] = a.duration_s;
   info.options["run"]["pinhole_size"] = std::vector<int>{a.width, a.height};
   info.options["run"]["pcalib"] = a.pcalib;
-  info.options["run"]["vignette"] = a.vignette;
+  info.options["run"]["vignette"] = vignette;
   info.options["frontend"] = VisualOdometryOptionsToYaml(options);
   RunOutputs outputs(a.out, info);
   std::ofstream frames_csv(outputs.Path("frames.csv")), log(outputs.Path("log.txt"));
@@ -103,6 +109,7 @@ void Run(const RunArgs& a, const std::string& command_line) {
     std::ofstream opt(outputs.Path("options.yaml"));
     opt << VisualOdometryOptionsToYaml(options) << "\n";
   }
+  if (!vignette.empty()) std::printf("run: vignette %s\n", vignette.c_str());
   std::printf("run: %s, %zu frames (%.1f s), camera %s -> pinhole %dx%d f=%.2f\n", dataset.mav0().c_str(),
               selected.size(), 1e-9 * static_cast<double>(images[selected.back()].t_ns - images[selected.front()].t_ns),
               source->Name().c_str(), camera.width(), camera.height(), camera.fx());
@@ -222,8 +229,10 @@ void RegisterRunCommand(CLI::App& app) {
   cmd->add_option("--width", args->width, "undistorted pinhole width [px]");
   cmd->add_option("--height", args->height, "undistorted pinhole height [px]");
   cmd->add_option("--pcalib", args->pcalib, "DSO pcalib.txt inverse response (default: identity)");
-  cmd->add_option("--vignette", args->vignette, "vignette PNG (default: none)");
+  cmd->add_option("--vignette", args->vignette, "vignette PNG (default: cam0/vignette.png if present, else none)");
   cmd->add_flag("--no-progress", args->no_progress, "no progress bar on stderr");
+  cmd->add_flag("--no-auto-vignette", args->no_auto_vignette,
+                "do not use DIR/mav0/cam0/vignette.png when --vignette is not given");
   cmd->callback([args]() {
     std::string line = "dvio run";
     line += " --dataset " + args->dataset + " --mode " + args->mode + " --out " + args->out;
