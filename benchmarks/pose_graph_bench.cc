@@ -100,6 +100,8 @@ void FactorTiming(const std::string& name, const G2oGraph& g, const Values& init
   add("simplicial", [](CholmodOptions& o) { o.factorization = "simplicial"; });
   add("supernodal", [](CholmodOptions& o) { o.factorization = "supernodal"; });
   add("super_amd", [](CholmodOptions& o) { o.factorization = "supernodal"; o.ordering = "amd"; });
+  add("super_metis", [](CholmodOptions& o) { o.factorization = "supernodal"; o.ordering = "metis"; });
+  add("super_nesdis", [](CholmodOptions& o) { o.factorization = "supernodal"; o.ordering = "nesdis"; });
   add("super_relax12", [](CholmodOptions& o) {
     o.factorization = "supernodal"; o.nrelax = {12, 36, 96}; });
   add("super_relax24", [](CholmodOptions& o) {

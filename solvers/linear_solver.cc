@@ -181,12 +181,17 @@ LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
   const double d = nb > 0 ? static_cast<double>(pattern.n) / nb : 1.0;
   const double ratio = (lb != nullptr && c->lnz > 0) ? c->fl / c->lnz * d : 0.0;
   if (lb != nullptr && ord == "best" && ratio > m.options.dense_ratio) {
-    cholmod_free_factor(&lb, c);
-    c->nmethods = 3;
-    set_method(0, "amd");
-    set_method(1, "metis");
-    set_method(2, "nesdis");
-    lb = cholmod_analyze(ab, c);
+    const double lnz_amd = c->lnz, fl_amd = c->fl;
+    set_method(0, "nesdis");
+    cholmod_factor* nd = cholmod_analyze(ab, c);
+    if (nd != nullptr && c->lnz < lnz_amd) {
+      cholmod_free_factor(&lb, c);
+      lb = nd;
+    } else {
+      if (nd != nullptr) cholmod_free_factor(&nd, c);
+      c->lnz = lnz_amd;
+      c->fl = fl_amd;
+    }
   }
   const std::string& fact = m.options.factorization;
   const bool supernodal = fact == "supernodal" || (fact == "auto" && ratio > m.options.dense_ratio);

@@ -4,11 +4,13 @@
 //
 //  * DenseLdltSolver: Eigen's LDLT of the dense H (robust pivoted Cholesky; O(n^3), small
 //    problems, tests, reference).
-//  * CholmodSolver: CHOLMOD supernodal Cholesky (Chen, Davis, Hager, Rajamanickam 2008,
-//    "Algorithm 887: CHOLMOD"). The fill-reducing ordering is computed on the VARIABLE
-//    (block) graph with CHOLMOD's default strategy (AMD, and METIS when AMD's fill is poor
-//    and METIS is compiled in), expanded to scalars, and the symbolic analysis is done once
-//    in Analyze and reused by every Factorize.
+//  * CholmodSolver: CHOLMOD supernodal or simplicial Cholesky (Chen, Davis, Hager,
+//    Rajamanickam 2008, "Algorithm 887: CHOLMOD"). The fill-reducing ordering is computed
+//    on the VARIABLE (block) graph (CholmodOptions::ordering), postordered and expanded to
+//    scalars; Analyze builds the permuted matrix P H P^T once, in the layout CHOLMOD
+//    factorizes in natural order without transposes or allocations (lower triangle for
+//    supernodal, upper for simplicial), and every Factorize only gathers H's values into it
+//    through a fixed map; Solve permutes b and x.
 #pragma once
 
 #include <array>
@@ -65,8 +67,10 @@ class DenseLdltSolver final : public LinearSolver {
 
 struct CholmodOptions {
   // Fill-reducing ordering of the block graph: "best" (AMD; if the factor is dense enough
-  // that flops dominate, i.e. flops/nnz(L) > dense_ratio, also METIS and CHOLMOD's nested
-  // dissection, keeping the one with the fewest non-zeros in L), "amd", "metis", "nesdis".
+  // that flops dominate, i.e. flops/nnz(L) > dense_ratio, also CHOLMOD's nested dissection,
+  // keeping the one with fewer non-zeros in L; METIS is not tried: on the SE-Sync graphs it
+  // wins only on torus3D, by 7% of the flops, and its analysis costs about as much as the
+  // flops it saves over dvio's few factorizations), "amd", "metis", "nesdis".
   std::string ordering = "best";
   // "auto": supernodal when flops/nnz(L) > dense_ratio, else simplicial (measured on the
   // SE-Sync pose graphs with ATLAS BLAS: simplicial wins on 2D graphs and parking-garage,
