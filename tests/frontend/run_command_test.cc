@@ -1,0 +1,105 @@
+// `dvio run --mode vo` as a program on a small rendered ASL folder with a black frame: the
+// loss is reported in summary.yaml and log.txt, the run re-initializes, and trajectory.txt
+// keeps the poses before the loss (issue 7, "tracking loss ... reported in the run's summary
+// and log"). Runs through ctest (DVIO_BIN_DIR); skipped otherwise.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "tests/frontend/test_scene.h"
+#include "tests/io/temp_files.h"
+
+namespace dvio {
+namespace {
+
+namespace fs = std::filesystem;
+
+SE3 Pose(int k) {
+  const double t = 0.05 * k;
+  return SE3(SO3::Exp(Eigen::Vector3d(0.03 * std::sin(0.7 * t), 0.15 * std::sin(0.4 * t), 0.02 * t)),
+             Eigen::Vector3d(0.8 * std::sin(0.5 * t), 0.2 * std::sin(0.9 * t), 0.5 * std::sin(0.3 * t)));
+}
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+int RunProgram(const std::string& command, std::string* output) {
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (!pipe) return -1;
+  char buffer[4096];
+  while (fgets(buffer, sizeof buffer, pipe)) *output += buffer;
+  return pclose(pipe);
+}
+
+TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  const PinholeCamera cam(376, 240, 229.0, 229.0, 187.5, 119.5);
+  const testing::TestRoom room;
+  constexpr int kFrames = 80, kBlack = 40;
+  const int64_t t0 = 1'000'000'000'000LL;
+  std::ostringstream csv;
+  csv << "#timestamp [ns],filename\n";
+  fs::create_directories(dir.Path("seq/mav0/cam0/data"));
+  for (int k = 0; k < kFrames; ++k) {
+    const int64_t t = t0 + k * 50'000'000LL;
+    cv::Mat img8;
+    (k == kBlack ? cv::Mat(240, 376, CV_32F, cv::Scalar(0)) : room.Render(cam, Pose(k))).convertTo(img8, CV_8U);
+    ASSERT_TRUE(cv::imwrite(dir.Path("seq/mav0/cam0/data/" + std::to_string(t) + ".png"), img8));
+    csv << t << "," << t << ".png\n";
+  }
+  dir.Write("seq/mav0/cam0/data.csv", csv.str());
+  dir.Write("seq/mav0/cam0/sensor.yaml",
+            "%YAML:1.0\nsensor_type: camera\ncomment: rendered test room\nT_BS:\n  cols: 4\n  rows: 4\n"
+            "  data: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]\n"
+            "rate_hz: 20\nresolution: [376, 240]\ncamera_model: pinhole\n"
+            "intrinsics: [229.0, 229.0, 187.5, 119.5]\ndistortion_model: radial-tangential\n"
+            "distortion_coefficients: [0.0, 0.0, 0.0, 0.0]\n");
+  const std::string config = dir.Write(
+      "vo.yaml",
+      "vo: {pyramid_levels: 4, candidates_per_keyframe: 800}\ntracker: {num_levels: 4}\n"
+      "initializer: {num_levels: 3, num_points: 800}\nselector: {target_points: 800}\n");
+  std::string out;
+  ASSERT_EQ(RunProgram(dvio + " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --out '" + dir.Path("out") +
+                    "' --width 376 --height 240 --config '" + config + "' --no-progress",
+                &out),
+            0)
+      << out;
+  const std::string summary = ReadAll(dir.Path("out/summary.yaml"));
+  const std::string black_t = std::to_string(t0 + kBlack * 50'000'000LL);
+  EXPECT_NE(summary.find("tracking_losses: 1"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("initializations: 2"), std::string::npos) << summary;
+  EXPECT_NE(summary.find(black_t + ": tracking"), std::string::npos) << summary;
+  const std::string log = ReadAll(dir.Path("out/log.txt"));
+  EXPECT_NE(log.find("t_ns " + black_t), std::string::npos) << log;
+  EXPECT_NE(log.find("lost"), std::string::npos) << log;
+  // trajectory.txt: every frame before the black one, none at it, poses again after re-init.
+  std::ifstream traj(dir.Path("out/trajectory.txt"));
+  std::string line;
+  int before = 0, at = 0, after = 0;
+  while (std::getline(traj, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const double t_s = std::stod(line.substr(0, line.find(' ')));
+    const double k = (t_s - 1e-9 * static_cast<double>(t0)) / 0.05;
+    if (k < kBlack - 0.5) ++before;
+    else if (k < kBlack + 0.5) ++at;
+    else ++after;
+  }
+  EXPECT_EQ(before, kBlack);
+  EXPECT_EQ(at, 0);
+  EXPECT_GT(after, 0);
+}
+
+}  // namespace
+}  // namespace dvio
