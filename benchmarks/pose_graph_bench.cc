@@ -81,9 +81,20 @@ double ThreadSeconds() {
 // time, minimum over `repeats`) of the LM system at the initial estimate.
 void FactorTiming(const std::string& name, const G2oGraph& g, const Values& initial,
                   int repeats) {
+  double t0 = ThreadSeconds();
   const PoseGraphProblem p = BuildPoseGraph(g, PoseGraphCost::kSeSync);
+  const double t_build = ThreadSeconds() - t0;
+  t0 = ThreadSeconds();
   BlockSparseSystem system(p.graph, initial, p.constant_keys);
+  const double t_system = ThreadSeconds() - t0;
+  t0 = ThreadSeconds();
   system.Linearize(initial);
+  const double t_linearize = ThreadSeconds() - t0;
+  t0 = ThreadSeconds();
+  const double cost = system.Cost(initial);
+  const double t_cost = ThreadSeconds() - t0;
+  std::printf("  %s BuildPoseGraph %.4f s, BlockSparseSystem %.4f s, Linearize %.4f s, Cost %.4f s "
+              "(%.6g)\n", name.c_str(), t_build, t_system, t_linearize, t_cost, cost);
   std::vector<double> damped = system.hessian_values();
   for (int pos : system.diagonal_positions()) damped[pos] *= 1.0 + 1e-4;
   struct Variant {

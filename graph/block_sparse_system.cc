@@ -99,6 +99,13 @@ BlockSparseSystem::BlockSparseSystem(const FactorGraph& graph, const Values& val
   col_len_.assign(nv, 0);
   block_start_.assign(nv, {});
   pattern_.col_ptr.assign(pattern_.n + 1, 0);
+  size_t total = 0;
+  for (int j = 0; j < nv; ++j) {
+    size_t len = 0;
+    for (int i : rows[j]) len += var_dim(i);
+    total += len * var_dim(j);
+  }
+  pattern_.row_idx.reserve(total);
   int pos = 0;
   for (int j = 0; j < nv; ++j) {
     int len = 0;

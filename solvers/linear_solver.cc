@@ -226,19 +226,29 @@ LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
   // position in the caller's CSC value array of the k-th permuted entry.
   std::vector<int> inverse(m.n);
   for (int q = 0; q < m.n; ++q) inverse[m.perm[q]] = q;
-  std::vector<std::vector<std::pair<int, int>>> columns(m.n);  // (row, source) per column
+  // Two passes (count, fill) over the upper triangle of H, then each column sorted by row.
+  std::vector<int> count(m.n + 1, 0);
+  auto target = [&](int row, int col) {  // (row, column) in the permuted matrix
+    const int pi = inverse[row], pj = inverse[col];
+    const int lo = std::min(pi, pj), hi = std::max(pi, pj);
+    return supernodal ? std::make_pair(hi, lo) : std::make_pair(lo, hi);
+  };
   for (int col = 0; col < m.n; ++col) {
     for (int k = pattern.col_ptr[col]; k < pattern.col_ptr[col + 1]; ++k) {
-      const int row = pattern.row_idx[k];
-      if (row > col) continue;  // the upper triangle holds H
-      const int pi = inverse[row], pj = inverse[col];
-      const int lo = std::min(pi, pj), hi = std::max(pi, pj);
-      if (supernodal) columns[lo].emplace_back(hi, k);
-      else columns[hi].emplace_back(lo, k);
+      if (pattern.row_idx[k] <= col) ++count[target(pattern.row_idx[k], col).second + 1];
     }
   }
-  size_t nnz = 0;
-  for (const auto& col : columns) nnz += col.size();
+  for (int q = 0; q < m.n; ++q) count[q + 1] += count[q];
+  const size_t nnz = static_cast<size_t>(count[m.n]);
+  std::vector<std::pair<int, int>> entries(nnz);  // (row, source), column by column
+  std::vector<int> next(count.begin(), count.end() - 1);
+  for (int col = 0; col < m.n; ++col) {
+    for (int k = pattern.col_ptr[col]; k < pattern.col_ptr[col + 1]; ++k) {
+      if (pattern.row_idx[k] > col) continue;  // the upper triangle holds H
+      const auto [row, column] = target(pattern.row_idx[k], col);
+      entries[next[column]++] = {row, k};
+    }
+  }
   m.a = cholmod_allocate_sparse(m.n, m.n, nnz, 1, 1, supernodal ? -1 : 1, CHOLMOD_REAL, c);
   if (m.a == nullptr) {
     message_ = "cholmod_allocate_sparse failed";
@@ -248,17 +258,16 @@ LinearSolverStatus CholmodSolver::Analyze(const SparsityPattern& pattern) {
   int* ai = static_cast<int*>(m.a->i);
   double* ax = static_cast<double*>(m.a->x);
   m.source.resize(nnz);
-  size_t pos = 0;
   for (int col = 0; col < m.n; ++col) {
-    ap[col] = static_cast<int>(pos);
-    std::sort(columns[col].begin(), columns[col].end());
-    for (const auto& [row, k] : columns[col]) {
-      ai[pos] = row;
-      ax[pos] = 0.0;
-      m.source[pos++] = k;
-    }
+    ap[col] = count[col];
+    std::sort(entries.begin() + count[col], entries.begin() + count[col + 1]);
   }
-  ap[m.n] = static_cast<int>(pos);
+  ap[m.n] = count[m.n];
+  for (size_t pos = 0; pos < nnz; ++pos) {
+    ai[pos] = entries[pos].first;
+    ax[pos] = 0.0;
+    m.source[pos] = entries[pos].second;
+  }
   c->nmethods = 1;
   c->method[0].ordering = CHOLMOD_NATURAL;
   c->postorder = 0;
