@@ -179,8 +179,18 @@ double BlockSparseSystem::Linearize(const Values& values) {
       const int a = slot.vars[ka];
       if (a < 0) continue;
       const int na = var_dim(a);
-      Eigen::Map<const Eigen::MatrixXd> ja(jacobians_[ka].data(), m, na);
-      b_.segment(offset(a), na).noalias() -= ja.transpose() * e;
+      if (m == 12 && na == 6) {
+        b_.segment<6>(offset(a)).noalias() -=
+            Eigen::Map<const Eigen::Matrix<double, 12, 6>>(jacobians_[ka].data()).transpose() *
+            Eigen::Map<const Eigen::Matrix<double, 12, 1>>(residual_.data());
+      } else if (m == 6 && na == 6) {
+        b_.segment<6>(offset(a)).noalias() -=
+            Eigen::Map<const Eigen::Matrix<double, 6, 6>>(jacobians_[ka].data()).transpose() *
+            Eigen::Map<const Eigen::Matrix<double, 6, 1>>(residual_.data());
+      } else {
+        Eigen::Map<const Eigen::MatrixXd> ja(jacobians_[ka].data(), m, na);
+        b_.segment(offset(a), na).noalias() -= ja.transpose() * e;
+      }
       for (size_t kb = 0; kb < nk; ++kb) {
         const int b = slot.vars[kb];
         if (b < 0 || a > b) continue;
