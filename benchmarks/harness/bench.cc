@@ -214,13 +214,14 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
   std::ostringstream md;
   md << "# " << title << "\n\n"
      << "| sequence | status | frames | ATE rmse [m] | RPE/frame rmse [m] | RPE segments [%] | scale error [%] | "
-        "completion [%] | ms/frame | real-time factor |\n"
-     << "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        "completion [%] | ms/frame | real-time factor | path [m] | ATE [% of path] |\n"
+     << "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const BenchRow& r : rows) {
     md << "| " << r.sequence << " | " << r.status << " | " << r.frames << " | " << G(r.ate_rmse_m) << " | "
        << G(r.rpe_frame_rmse_m) << " | " << G(r.rpe_segment_pct, "%.2f") << " | " << G(r.scale_error_pct, "%.2f")
        << " | " << G(r.completion < 0 ? -1 : 100 * r.completion, "%.1f") << " | " << G(r.ms_per_frame, "%.2f") << " | "
-       << G(r.realtime_factor, "%.2f") << " |\n";
+       << G(r.realtime_factor, "%.2f") << " | " << G(r.path_length_m, "%.2f") << " | "
+       << G(r.ate_pct_of_path, "%.2f") << " |\n";
   }
   bool any_message = false;
   for (const BenchRow& r : rows) any_message |= !r.message.empty();
@@ -236,12 +237,13 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
 std::string BenchCsv(const std::vector<BenchRow>& rows) {
   std::ostringstream csv;
   csv << "sequence,status,frames,ate_rmse_m,rpe_frame_rmse_m,rpe_segment_pct,scale_error_pct,completion,ms_per_frame,"
-         "realtime_factor\n";
+         "realtime_factor,path_length_m,ate_pct_of_path\n";
   auto num = [](double v) { return v < 0 ? std::string() : G(v, "%.9g"); };
   for (const BenchRow& r : rows) {
     csv << r.sequence << ',' << r.status << ',' << r.frames << ',' << num(r.ate_rmse_m) << ',' << num(r.rpe_frame_rmse_m)
         << ',' << num(r.rpe_segment_pct) << ',' << num(r.scale_error_pct) << ',' << num(r.completion) << ','
-        << num(r.ms_per_frame) << ',' << num(r.realtime_factor) << '\n';
+        << num(r.ms_per_frame) << ',' << num(r.realtime_factor) << ',' << num(r.path_length_m) << ','
+        << num(r.ate_pct_of_path) << '\n';
   }
   return csv.str();
 }
@@ -319,6 +321,8 @@ std::vector<BenchRow> RunBench(const BenchOptions& options, SequenceRunner& runn
           row.rpe_segment_pct = n > 0 ? pct / n : -1;
           row.scale_error_pct = r.scale_error_pct;
           row.completion = r.completion;
+          row.path_length_m = r.gt_path_length_m;
+          row.ate_pct_of_path = r.gt_path_length_m > 0 ? 100.0 * r.ate_m.rmse / r.gt_path_length_m : -1;
           fs::create_directories(out);
           WriteEvaluationJson(out + "/eval.json", r, options.eval, gt_path, report.trajectory_path);
           if (options.plots) PlotEvaluation(out + "/trajectory.png", r, row.sequence);

@@ -99,6 +99,8 @@ struct BenchRow {
   size_t frames = 0;          // trajectory poses
   double ate_rmse_m = -1, rpe_frame_rmse_m = -1, rpe_segment_pct = -1, scale_error_pct = -1, completion = -1;
   double ms_per_frame = -1, realtime_factor = -1;  // -1: unknown
+  double path_length_m = -1;  // ground-truth path length over the associated poses
+  double ate_pct_of_path = -1;  // 100 * ate_rmse_m / path_length_m
 };
 
 // Runs everything, writes <out>/<sequence>/..., <out>/bench.md, <out>/bench.csv and

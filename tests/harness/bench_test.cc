@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -79,6 +80,10 @@ TEST(Bench, FakeRunnerTablesAndFailures) {
   EXPECT_NEAR(rows[0].completion, 1.0, 1e-12);
   EXPECT_EQ(rows[0].ms_per_frame, 5.0);
   EXPECT_NEAR(rows[0].realtime_factor, 4.95, 1e-9);
+  const double chord_path_m = 99 * 2 * std::sin(0.025);  // 99 chords of 0.05 rad on the unit circle
+  EXPECT_NEAR(rows[0].path_length_m, chord_path_m, 1e-9);
+  EXPECT_NEAR(rows[0].ate_pct_of_path, 100 * 0.01 / chord_path_m, 5e-5);  // ATE is 0.01 to 1e-6 m
+  EXPECT_LT(rows[1].ate_pct_of_path, 0);  // unknown for a failed run
   EXPECT_EQ(rows[1].status, "failed");
   EXPECT_EQ(rows[1].message, "pipeline crashed");
   EXPECT_EQ(rows[2].status, "no ground truth");
