@@ -182,8 +182,13 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   kf.brightness = ab;
   kf.active = std::move(initial_points);
   // Activate converged candidates of the window keyframes, best quality first.
+  // The budget applies to the window after it slides: the oldest keyframe's points leave it
+  // now. Counting them starves the newer keyframes (their converged candidates wait), and
+  // when the oldest keyframe holds most points (e.g. the initializer's) the window then
+  // loses almost all of them at once and tracking is lost for too few reference points.
+  const bool drops_oldest = static_cast<int>(window_.size()) + 1 > options_.window_keyframes;
   size_t total = kf.active.size();
-  for (const Keyframe& h : window_) total += h.active.size();
+  for (size_t i = drops_oldest ? 1 : 0; i < window_.size(); ++i) total += window_[i].active.size();
   // Starved window (few points, e.g. far scenes with little parallax): relaxed interval.
   ImmaturePointOptions criteria = options_.immature;
   if (static_cast<int>(total) < options_.max_active_points / 2) {
@@ -201,7 +206,8 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
     const double median_depth = MedianDepth(idepths);
     reference_idepth = median_depth > 0.0 ? 1.0 / median_depth : 0.0;
   }
-  for (Keyframe& host : window_) {
+  for (size_t hi = drops_oldest ? 1 : 0; hi < window_.size(); ++hi) {  // not the leaving one
+    Keyframe& host = window_[hi];
     std::vector<ImmaturePoint> keep;
     std::vector<const ImmaturePoint*> ready;
     for (const ImmaturePoint& p : host.immature) {

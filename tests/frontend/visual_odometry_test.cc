@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <functional>
 
 #include "tests/frontend/test_scene.h"
@@ -180,6 +181,43 @@ TEST(VisualOdometryTest, ExternalPredictionBridgesAJump) {
       EXPECT_EQ(f.state, "lost") << "the jump is outside the constant-velocity basin";
     }
   }
+}
+
+}  // namespace
+}  // namespace dvio
+
+namespace dvio {
+namespace {
+
+// The activation budget (max_active_points) applies to the window after it slides. With
+// the budget filled by the initializer's keyframe, counting the points of the keyframe that
+// is about to leave blocked every newer keyframe's converged candidates; when it left, the
+// window kept almost no points and tracking was lost (seen on EuRoC-replay MH_02).
+TEST(VisualOdometryTest, ActivationBudgetExcludesTheLeavingKeyframe) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = SmallCamera();
+  VisualOdometryOptions opt;
+  opt.pyramid_levels = 4;
+  opt.tracker.num_levels = 4;
+  opt.initializer.num_levels = 3;
+  opt.candidates_per_keyframe = 800;
+  opt.selector.target_points = 800;
+  opt.initializer.num_points = 800;
+  opt.window_keyframes = 3;
+  opt.max_active_points = 600;  // about what the initializer's keyframe alone holds
+  opt.keyframes.max_interval_s = 0.4;  // keyframes often enough to slide the window
+  VisualOdometry vo(cam, opt);
+  constexpr int kFrames = 70;
+  for (int k = 0; k < kFrames; ++k) vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, room.Render(cam, TruePose(k)));
+  const std::vector<FrameOutput>& f = vo.frames();
+  EXPECT_EQ(vo.num_losses(), 0);
+  ASSERT_GT(vo.num_keyframes(), opt.window_keyframes + 2) << "the initial keyframe has left the window";
+  int min_active_after_init = 1 << 30;
+  for (const FrameOutput& o : f) {
+    if (o.state == "tracked") min_active_after_init = std::min(min_active_after_init, o.num_active);
+  }
+  EXPECT_GE(min_active_after_init, opt.max_active_points / 3)
+      << "the window never collapses to a few points when a keyframe leaves";
 }
 
 }  // namespace
