@@ -28,7 +28,12 @@ struct MonocularInitializerOptions {
   int iterations_per_level = 8;     // LM iterations per level and frame
   double huber_threshold = 9.0;     // intensity units
   double outlier_cutoff = 40.0;     // |r| above it: outlier (intensity units)
-  double idepth_prior_weight = 1e3; // weight of (idepth - 1)^2 (intensity^2 units)
+  // Weight of (idepth - 1)^2 (intensity^2 units). It stays on after the motion is found, so
+  // at small parallax it squashes the depth range (near points too far, far points too near)
+  // and the first map's scale disagrees with the motion: 1e3 gave depth ratios 1.14..0.83
+  // (nearest..farthest quarter) on MH_01-replay and ATE 5.7% of path; 30 gives 1.3%, and the
+  // default sequence 0.14% instead of 5.4%, at +0.05% on V1_01-replay (0.56 -> 0.61%).
+  double idepth_prior_weight = 30.0;
   // DSO's "alpha" regularizer against the rotation-translation ambiguity of small motions:
   // energy alpha_weight * n |t|^2 (n: points) while alpha_weight |t|^2 <= alpha_cap, then a
   // constant alpha_cap * n; while on it also pulls the inverse depths to 1 with weight
