@@ -46,9 +46,7 @@ double ScaleAlignedError(const std::vector<FrameOutput>& frames, int first, int 
   return std::sqrt(err / est.size()) / *path;
 }
 
-TEST(VisualOdometryTest, TracksRenderedSequenceAndRecoversFromABlackFrame) {
-  const testing::TestRoom room;
-  const PinholeCamera cam(376, 240, 229.0, 229.0, 187.5, 119.5);
+VisualOdometryOptions SmallOptions() {
   VisualOdometryOptions opt;
   opt.pyramid_levels = 4;
   opt.tracker.num_levels = 4;
@@ -56,7 +54,15 @@ TEST(VisualOdometryTest, TracksRenderedSequenceAndRecoversFromABlackFrame) {
   opt.candidates_per_keyframe = 800;
   opt.selector.target_points = 800;
   opt.initializer.num_points = 800;
-  VisualOdometry vo(cam, opt);
+  return opt;
+}
+
+PinholeCamera SmallCamera() { return PinholeCamera(376, 240, 229.0, 229.0, 187.5, 119.5); }
+
+TEST(VisualOdometryTest, TracksRenderedSequenceAndRecoversFromABlackFrame) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = SmallCamera();
+  VisualOdometry vo(cam, SmallOptions());
   constexpr int kFrames = 90, kBlack = 60;
   for (int k = 0; k < kFrames; ++k) {
     const cv::Mat img = k == kBlack ? cv::Mat(240, 376, CV_32F, cv::Scalar(0)) : room.Render(cam, TruePose(k));
@@ -84,19 +90,6 @@ TEST(VisualOdometryTest, TracksRenderedSequenceAndRecoversFromABlackFrame) {
   EXPECT_LT(rel, 0.02);
   EXPECT_GT(vo.MapPoints().size(), 500u);
 }
-
-VisualOdometryOptions SmallOptions() {
-  VisualOdometryOptions opt;
-  opt.pyramid_levels = 4;
-  opt.tracker.num_levels = 4;
-  opt.initializer.num_levels = 3;
-  opt.candidates_per_keyframe = 800;
-  opt.selector.target_points = 800;
-  opt.initializer.num_points = 800;
-  return opt;
-}
-
-PinholeCamera SmallCamera() { return PinholeCamera(376, 240, 229.0, 229.0, 187.5, 119.5); }
 
 // Frames 0..n-1 of TruePose, rendered once for all the loss tests.
 const std::vector<cv::Mat>& RoomFrames() {
@@ -196,13 +189,7 @@ namespace {
 TEST(VisualOdometryTest, ActivationBudgetExcludesTheLeavingKeyframe) {
   const testing::TestRoom room;
   const PinholeCamera cam = SmallCamera();
-  VisualOdometryOptions opt;
-  opt.pyramid_levels = 4;
-  opt.tracker.num_levels = 4;
-  opt.initializer.num_levels = 3;
-  opt.candidates_per_keyframe = 800;
-  opt.selector.target_points = 800;
-  opt.initializer.num_points = 800;
+  VisualOdometryOptions opt = SmallOptions();
   opt.window_keyframes = 3;
   opt.max_active_points = 600;  // about what the initializer's keyframe alone holds
   opt.keyframes.max_interval_s = 0.4;  // keyframes often enough to slide the window
