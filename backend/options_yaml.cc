@@ -42,23 +42,6 @@ void VisitBackendScalars(Options& o, F&& f) {
   f("fallback_velocity_sigma_m_s", o.fallback_velocity_sigma_m_s, "[m/s/sqrt(s)]");
 }
 
-// The scalar ImuParams fields (factors/imu_params.h); gravity_w and scheme are separate.
-template <typename Params, typename F>
-void VisitImuScalars(Params& p, F&& f) {
-  f("gyro_noise_density", p.gyro_noise_density, "[rad/s/sqrt(Hz)]");
-  f("accel_noise_density", p.accel_noise_density, "[m/s^2/sqrt(Hz)]");
-  f("gyro_random_walk", p.gyro_random_walk, "[rad/s^2/sqrt(Hz)]");
-  f("accel_random_walk", p.accel_random_walk, "[m/s^3/sqrt(Hz)]");
-  f("rate_hz", p.rate_hz, "[Hz]");
-  f("gyro_noise_inflation", p.gyro_noise_inflation, "[-]");
-  f("accel_noise_inflation", p.accel_noise_inflation, "[-]");
-  f("random_walk_inflation", p.random_walk_inflation, "[-]");
-  f("integration_noise_density", p.integration_noise_density, "[m/s/sqrt(Hz)]");
-  f("reintegrate_gyro_bias_threshold", p.reintegrate_gyro_bias_threshold, "[rad/s]");
-  f("reintegrate_accel_bias_threshold", p.reintegrate_accel_bias_threshold, "[m/s^2]");
-  f("max_sample_gap_ns", p.max_sample_gap_ns, "[ns]");
-}
-
 template <typename Options, typename F>
 void VisitReplayScalars(Options& o, F&& f) {
   f("sigma_t_m", o.sigma_t_m, "simulated tracker translation noise [m]");
@@ -111,9 +94,9 @@ void CheckKeys(const YAML::Node& node, const std::string& path, const std::strin
 void ApplyImuParams(const YAML::Node& node, const std::string& path, ImuParams* p) {
   if (!node.IsMap()) throw ParseError(path, LineOf(node), "key 'imu': expected a map");
   std::set<std::string> known = {"gravity_w", "scheme"};
-  VisitImuScalars(*p, [&](const char* key, auto&, const char*) { known.insert(key); });
+  VisitImuParamScalars(*p, [&](const char* key, auto&, const char*) { known.insert(key); });
   CheckKeys(node, path, "imu.", known);
-  VisitImuScalars(*p, [&](const char* key, auto& field, const char*) {
+  VisitImuParamScalars(*p, [&](const char* key, auto& field, const char*) {
     if (node[key]) ReadField(node[key], path, std::string("imu.") + key, &field);
   });
   if (node["gravity_w"]) {
@@ -195,7 +178,7 @@ std::string BackendOptionsToYaml(const BackendOptions& options) {
      << Format(q.z()) << ", " << Format(q.w()) << "]\n"
      << "imu:\n";
   const ImuParams& p = options.imu;
-  VisitImuScalars(p, [&](const char* key, const auto& field, const char* comment) {
+  VisitImuParamScalars(p, [&](const char* key, const auto& field, const char* comment) {
     os << "  " << key << ": " << Format(field) << "  # " << comment << "\n";
   });
   os << "  gravity_w: [" << Format(p.gravity_w.x()) << ", " << Format(p.gravity_w.y()) << ", "

@@ -5,6 +5,7 @@
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include "io/calibration.h"
 #include "io/text_parsing.h"
@@ -98,28 +99,19 @@ ImuParams ImuParams::FromKalibrYaml(const std::string& path, const std::string& 
 ImuParams ImuParams::FromOptionsYaml(const std::string& path) {
   const YAML::Node root = LoadYamlFile(path);
   ImuParams p;
-  auto read = [&](const char* key, double* out) {
-    if (root[key]) *out = YamlDouble(root, key, path);
-  };
-  read("gyro_noise_density", &p.gyro_noise_density);
-  read("accel_noise_density", &p.accel_noise_density);
-  read("gyro_random_walk", &p.gyro_random_walk);
-  read("accel_random_walk", &p.accel_random_walk);
-  read("rate_hz", &p.rate_hz);
-  read("gyro_noise_inflation", &p.gyro_noise_inflation);
-  read("accel_noise_inflation", &p.accel_noise_inflation);
-  read("random_walk_inflation", &p.random_walk_inflation);
-  read("integration_noise_density", &p.integration_noise_density);
-  read("reintegrate_gyro_bias_threshold", &p.reintegrate_gyro_bias_threshold);
-  read("reintegrate_accel_bias_threshold", &p.reintegrate_accel_bias_threshold);
-  if (root["max_sample_gap_ns"]) {
-    const double gap = YamlDouble(root, "max_sample_gap_ns", path);
-    if (gap != std::floor(gap) || gap < 0) {
-      throw ParseError(path, root["max_sample_gap_ns"].Mark().line + 1,
-                       "'max_sample_gap_ns' must be a non-negative integer");
+  VisitImuParamScalars(p, [&](const char* key, auto& field, const char*) {
+    if (!root[key]) return;
+    if constexpr (std::is_same_v<std::decay_t<decltype(field)>, int64_t>) {
+      const double value = YamlDouble(root, key, path);
+      if (value != std::floor(value) || value < 0) {
+        throw ParseError(path, root[key].Mark().line + 1,
+                         std::string("'") + key + "' must be a non-negative integer");
+      }
+      field = static_cast<int64_t>(value);
+    } else {
+      field = YamlDouble(root, key, path);
     }
-    p.max_sample_gap_ns = static_cast<int64_t>(gap);
-  }
+  });
   if (root["gravity_w"]) {
     const std::vector<double> g = YamlDoubles(root, "gravity_w", path, 3);
     p.gravity_w = Eigen::Vector3d(g[0], g[1], g[2]);
@@ -143,22 +135,13 @@ ImuParams ImuParams::FromOptionsYaml(const std::string& path) {
 std::string ImuParams::ToYaml() const {
   std::ostringstream out;
   out << std::setprecision(17);
-  out << "# dvio ImuParams (factors/imu_params.h)\n"
-      << "gyro_noise_density: " << gyro_noise_density << "  # [rad/s/sqrt(Hz)]\n"
-      << "accel_noise_density: " << accel_noise_density << "  # [m/s^2/sqrt(Hz)]\n"
-      << "gyro_random_walk: " << gyro_random_walk << "  # [rad/s^2/sqrt(Hz)]\n"
-      << "accel_random_walk: " << accel_random_walk << "  # [m/s^3/sqrt(Hz)]\n"
-      << "rate_hz: " << rate_hz << "  # [Hz]\n"
-      << "gravity_w: [" << gravity_w.x() << ", " << gravity_w.y() << ", " << gravity_w.z()
+  out << "# dvio ImuParams (factors/imu_params.h)\n";
+  VisitImuParamScalars(*this, [&](const char* key, const auto& field, const char* unit) {
+    out << key << ": " << field << "  # " << unit << "\n";
+  });
+  out << "gravity_w: [" << gravity_w.x() << ", " << gravity_w.y() << ", " << gravity_w.z()
       << "]  # [m/s^2]\n"
-      << "scheme: " << ImuIntegrationSchemeName(scheme) << "\n"
-      << "gyro_noise_inflation: " << gyro_noise_inflation << "\n"
-      << "accel_noise_inflation: " << accel_noise_inflation << "\n"
-      << "random_walk_inflation: " << random_walk_inflation << "\n"
-      << "integration_noise_density: " << integration_noise_density << "\n"
-      << "reintegrate_gyro_bias_threshold: " << reintegrate_gyro_bias_threshold << "  # [rad/s]\n"
-      << "reintegrate_accel_bias_threshold: " << reintegrate_accel_bias_threshold << "  # [m/s^2]\n"
-      << "max_sample_gap_ns: " << max_sample_gap_ns << "  # [ns]\n";
+      << "scheme: " << ImuIntegrationSchemeName(scheme) << "\n";
   return out.str();
 }
 

@@ -88,4 +88,23 @@ struct ImuParams {
   std::string ToYaml() const;
 };
 
+// Calls f(key, field&, unit comment) for every scalar ImuParams field, in file order; the
+// one field list behind ImuParams::FromOptionsYaml/ToYaml and the backend's options YAML.
+// gravity_w and scheme are not scalars and are handled by each caller.
+template <typename Params, typename F>
+void VisitImuParamScalars(Params& p, F&& f) {
+  f("gyro_noise_density", p.gyro_noise_density, "[rad/s/sqrt(Hz)]");
+  f("accel_noise_density", p.accel_noise_density, "[m/s^2/sqrt(Hz)]");
+  f("gyro_random_walk", p.gyro_random_walk, "[rad/s^2/sqrt(Hz)]");
+  f("accel_random_walk", p.accel_random_walk, "[m/s^3/sqrt(Hz)]");
+  f("rate_hz", p.rate_hz, "[Hz]");
+  f("gyro_noise_inflation", p.gyro_noise_inflation, "[-]");
+  f("accel_noise_inflation", p.accel_noise_inflation, "[-]");
+  f("random_walk_inflation", p.random_walk_inflation, "[-]");
+  f("integration_noise_density", p.integration_noise_density, "[m/s/sqrt(Hz)]");
+  f("reintegrate_gyro_bias_threshold", p.reintegrate_gyro_bias_threshold, "[rad/s]");
+  f("reintegrate_accel_bias_threshold", p.reintegrate_accel_bias_threshold, "[m/s^2]");
+  f("max_sample_gap_ns", p.max_sample_gap_ns, "[ns]");
+}
+
 }  // namespace dvio
