@@ -1,5 +1,5 @@
-// Monocular direct VO orchestration (see visual_odometry.h; DSO TPAMI 2018 sec. IV without
-// the windowed BA).
+// Monocular direct VO orchestration (see visual_odometry.h; DSO TPAMI 2018 sec. IV, the
+// windowed BA without its marginalization prior).
 #include "frontend/visual_odometry.h"
 
 #include <algorithm>
@@ -109,6 +109,7 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
   T_w_last_ = T_w_k.back();
   T_w_prev_ = T_w_k.size() >= 2 ? T_w_k[T_w_k.size() - 2] : T_w_k.back();
   have_prev_ = T_w_k.size() >= 2;
+  AdoptNewestKeyframePose(&out);
   init_frames_.clear();
 }
 
@@ -158,7 +159,17 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
     MakeKeyframe(pyramid, out.t_ns, T_w_cur, ab_abs, {});
     out.is_keyframe = true;
     out.detail = "keyframe: " + reason;
+    AdoptNewestKeyframePose(&out);
   }
+}
+
+void VisualOdometry::AdoptNewestKeyframePose(FrameOutput* out) {
+  // The window BA moved the new keyframe (this frame): report the refined pose and keep the
+  // constant-velocity model's last motion.
+  const SE3& T_new = window_.back().T_w_c;
+  T_w_prev_ = T_new * (T_w_last_.inverse() * T_w_prev_);
+  T_w_last_ = T_new;
+  out->T_w_c = T_new;
 }
 
 void VisualOdometry::TraceImmature(const ImagePyramid& pyramid, const SE3& T_w_c, const AffineBrightness& ab) {
@@ -233,7 +244,9 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
     }
     host.immature = std::move(keep);
   }
-  for (Keyframe& host : window_) RefineActivePoints(&host, kf);
+  if (!options_.ba.enabled) {
+    for (Keyframe& host : window_) RefineActivePoints(&host, kf);
+  }
   const int border = kPatternRadius + 2;
   for (const SelectedPixel& p : selector_.Select(pyramid, options_.candidates_per_keyframe)) {
     if (p.x < border || p.y < border || p.x >= camera_.width() - border || p.y >= camera_.height() - border) continue;
@@ -245,6 +258,7 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
     Retire(window_.front());
     window_.pop_front();
   }
+  if (options_.ba.enabled) BundleAdjustWindow();
   SetTrackerReference();
   first_rmse_on_reference_ = 0.0;
   last_brightness_rel_ = {};
@@ -300,6 +314,41 @@ void VisualOdometry::RefineActivePoints(Keyframe* host, const Keyframe& target) 
     keep.push_back(p);
   }
   host->active = std::move(keep);
+}
+
+void VisualOdometry::BundleAdjustWindow() {
+  std::vector<PhotometricBAKeyframe> kfs;
+  std::vector<PhotometricBAPoint> pts;
+  for (size_t h = 0; h < window_.size(); ++h) {
+    kfs.push_back({window_[h].T_w_c, window_[h].brightness, &window_[h].pyramid.level(0)});
+    for (const ActivePoint& p : window_[h].active) {
+      PhotometricBAPoint b;
+      b.host = static_cast<int>(h);
+      b.pixel = p.pixel;
+      b.idepth = p.idepth;
+      pts.push_back(b);
+    }
+  }
+  if (kfs.size() < 2 || pts.empty()) return;
+  RunPhotometricBA(camera_, options_.ba, &kfs, &pts);
+  size_t j = 0;
+  for (size_t h = 0; h < window_.size(); ++h) {
+    Keyframe& kf = window_[h];
+    kf.T_w_c = kfs[h].T_w_c;
+    kf.brightness = kfs[h].brightness;
+    std::vector<ActivePoint> keep;
+    keep.reserve(kf.active.size());
+    for (ActivePoint p : kf.active) {
+      const PhotometricBAPoint& b = pts[j++];
+      // Inconsistent with the window: outlier in most targets or a high mean energy.
+      if (b.num_outlier_pairs > b.num_pairs) continue;
+      if (b.num_pairs > 0 && b.energy / (kPatternSize * b.num_pairs) > options_.refine_outlier_energy) continue;
+      p.idepth = b.idepth;
+      if (b.hessian > 0.0) p.variance = 1.0 / b.hessian;
+      keep.push_back(p);
+    }
+    kf.active = std::move(keep);
+  }
 }
 
 void VisualOdometry::SetTrackerReference() {

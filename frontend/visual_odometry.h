@@ -1,16 +1,20 @@
 // Monocular direct visual odometry, single-threaded and deterministic (DSO's front end
-// without the windowed photometric BA, which comes next; PAPER.md eq. 12-13 and 16-17):
+// with its windowed photometric BA, without the marginalization prior; PAPER.md eq. 12-13
+// and 16-17):
 //
 //   frame -> pyramid -> [initializing] MonocularInitializer until parallax
 //                       [tracking]     CoarseTracker against the newest keyframe (start:
 //                                      IMU prediction if given, else constant velocity,
 //                                      then zero motion as a second try)
 //         -> trace the immature points of every window keyframe (depth filter)
-//         -> KeyframePolicy -> new keyframe: activate converged immature points, refine
-//            the active points' inverse depths on the new keyframe (1-D Gauss-Newton fused
-//            with their variance), select new candidates, slide the window (points of the
-//            dropped keyframe go to the map), and project all active points into the new
-//            keyframe as the tracker's reference.
+//         -> KeyframePolicy -> new keyframe: activate converged immature points, select
+//            new candidates, slide the window (points of the dropped keyframe go to the
+//            map), run the windowed photometric BA (photometric_ba.h: poses, brightness
+//            and inverse depths of the window, oldest keyframe fixed; or, with ba.enabled
+//            false, a 1-D Gauss-Newton refinement of each point's inverse depth on the new
+//            keyframe fused with its variance), and project all active points into the new
+//            keyframe as the tracker's reference. The new keyframe's frame reports the
+//            BA's pose; earlier frames keep the pose they were tracked with (online output).
 //
 // Tracking loss (the tracker fails from both starts: black or frozen frame, jump) is
 // reported per frame; the system re-initializes from the next frames, anchoring the new
@@ -28,6 +32,7 @@
 #include "frontend/immature_point.h"
 #include "frontend/keyframe_policy.h"
 #include "frontend/monocular_initializer.h"
+#include "frontend/photometric_ba.h"
 #include "frontend/pixel_selector.h"
 
 namespace dvio {
@@ -50,6 +55,7 @@ struct VisualOdometryOptions {
   ImmaturePointOptions immature;
   MonocularInitializerOptions initializer;
   KeyframePolicyOptions keyframes;
+  PhotometricBAOptions ba;  // windowed photometric BA at every new keyframe
 };
 
 struct FrameOutput {
@@ -118,6 +124,8 @@ class VisualOdometry {
   void MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, const SE3& T_w_c, const AffineBrightness& ab,
                     std::vector<ActivePoint> initial_points);
   void RefineActivePoints(Keyframe* host, const Keyframe& target);
+  void BundleAdjustWindow();
+  void AdoptNewestKeyframePose(FrameOutput* out);
   void SetTrackerReference();
   void StartReinitialization();
   void Retire(const Keyframe& kf);

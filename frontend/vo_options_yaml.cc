@@ -82,6 +82,16 @@ void VisitVoOptions(Options& o, F&& f) {
   f("keyframes", "rmse_factor", k.rmse_factor);
   f("keyframes", "max_interval_s", k.max_interval_s);
   f("keyframes", "min_interval_s", k.min_interval_s);
+  auto& b = o.ba;
+  f("ba", "enabled", b.enabled);
+  f("ba", "max_iterations", b.max_iterations);
+  f("ba", "fixed_keyframes", b.fixed_keyframes);
+  f("ba", "huber_threshold", b.huber_threshold);
+  f("ba", "outlier_energy", b.outlier_energy);
+  f("ba", "lambda_initial", b.lambda_initial);
+  f("ba", "pose_prior_weight", b.pose_prior_weight);
+  f("ba", "brightness_prior_weight", b.brightness_prior_weight);
+  f("ba", "min_relative_decrease", b.min_relative_decrease);
 }
 
 std::string Where(const std::string& path, const YAML::Node& node, const std::string& key) {

@@ -1,0 +1,283 @@
+// Windowed photometric bundle adjustment (DSO TPAMI 2018 sec. II-C / IV-A; see
+// photometric_ba.h).
+#include "frontend/photometric_ba.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+namespace dvio {
+namespace {
+
+constexpr int kKf = 8;  // unknowns per keyframe: [dtheta (3), dp (3), a, b]
+
+// Host intensities of a point's pattern.
+std::array<float, kPatternSize> HostPattern(const PyramidLevel& image, const Eigen::Vector2d& pixel) {
+  std::array<float, kPatternSize> out;
+  for (int k = 0; k < kPatternSize; ++k) {
+    out[k] = image.InterpolateIntensity(static_cast<float>(pixel.x() + kResidualPattern[k][0]),
+                                        static_cast<float>(pixel.y() + kResidualPattern[k][1]));
+  }
+  return out;
+}
+
+template <typename F>
+bool EvaluateKeyframePair(const PinholeCamera& cam, const PhotometricBAKeyframe& host,
+                          const PhotometricBAKeyframe& target, const Eigen::Vector2d& pixel, double rho,
+                          const std::array<float, kPatternSize>& host_pattern, bool with_jacobian, F&& f) {
+  return EvaluatePhotometricBAPair(cam, host.T_w_c, host.brightness, target.T_w_c, target.brightness, *target.image,
+                                   pixel, rho, host_pattern, with_jacobian, std::forward<F>(f));
+}
+
+double HuberEnergy(double r, double k) {
+  const double a = std::abs(r);
+  return a <= k ? r * r : k * (2.0 * a - k);
+}
+
+// Tangent of `current` relative to `initial` in the update's convention
+// (current = initial (Exp(dtheta), dp)).
+Eigen::Matrix<double, 6, 1> PoseDelta(const SE3& initial, const SE3& current) {
+  const SE3 d = initial.inverse() * current;
+  Eigen::Matrix<double, 6, 1> x;
+  x.head<3>() = d.rotation().Log();
+  x.tail<3>() = d.translation();
+  return x;
+}
+
+struct State {
+  std::vector<SE3> T;
+  std::vector<AffineBrightness> ab;
+  std::vector<double> rho;
+};
+
+}  // namespace
+
+bool PhotometricBAResidual(const PinholeCamera& camera, const PhotometricBAKeyframe& host,
+                           const PhotometricBAKeyframe& target, const Eigen::Vector2d& pixel, double idepth,
+                           int pattern_index, double* residual, Eigen::Matrix<double, 1, 17>* jacobian) {
+  const std::array<float, kPatternSize> hp = HostPattern(*host.image, pixel);
+  return EvaluatePhotometricBAPair(camera, host.T_w_c, host.brightness, target.T_w_c, target.brightness, *target.image,
+                                   pixel, idepth, hp, jacobian != nullptr,
+                      [&](int k, double r, const Vector17& J) {
+                        if (k != pattern_index) return;
+                        *residual = r;
+                        if (jacobian) *jacobian = J.transpose();
+                      });
+}
+
+double PhotometricBAEnergy(const PinholeCamera& camera, const PhotometricBAOptions& options,
+                           const std::vector<PhotometricBAKeyframe>& keyframes,
+                           const std::vector<PhotometricBAPoint>& points) {
+  double energy = 0.0;
+  for (const PhotometricBAPoint& p : points) {
+    const std::array<float, kPatternSize> hp = HostPattern(*keyframes[p.host].image, p.pixel);
+    for (size_t t = 0; t < keyframes.size(); ++t) {
+      if (static_cast<int>(t) == p.host) continue;
+      EvaluateKeyframePair(camera, keyframes[p.host], keyframes[t], p.pixel, p.idepth, hp, false,
+                   [&](int, double r, const Vector17&) { energy += HuberEnergy(r, options.huber_threshold); });
+    }
+  }
+  return energy;
+}
+
+PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const PhotometricBAOptions& options,
+                                      std::vector<PhotometricBAKeyframe>* keyframes_io,
+                                      std::vector<PhotometricBAPoint>* points_io) {
+  PhotometricBASummary summary;
+  std::vector<PhotometricBAKeyframe>& kfs = *keyframes_io;
+  std::vector<PhotometricBAPoint>& pts = *points_io;
+  const int nk = static_cast<int>(kfs.size());
+  const int fixed = std::clamp(options.fixed_keyframes, 1, std::max(1, nk));
+  const int nfree = nk - fixed;
+  if (nk < 2 || pts.empty()) return summary;
+  const int dim = kKf * nfree;
+  const double k_huber = options.huber_threshold;
+  std::vector<std::array<float, kPatternSize>> host_pattern(pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) host_pattern[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
+
+  // Pair states: 0 unused (out of view at the first linearization), 1 used, 2 outlier.
+  std::vector<uint8_t> pair(pts.size() * nk, 0);
+  State initial{{}, {}, {}};
+  for (const PhotometricBAKeyframe& k : kfs) {
+    initial.T.push_back(k.T_w_c);
+    initial.ab.push_back(k.brightness);
+  }
+  for (const PhotometricBAPoint& p : pts) initial.rho.push_back(p.idepth);
+
+  auto prior_energy = [&](const std::vector<PhotometricBAKeyframe>& k) {
+    double e = 0.0;
+    for (int f = fixed; f < nk; ++f) {
+      e += options.pose_prior_weight * PoseDelta(initial.T[f], k[f].T_w_c).squaredNorm();
+      const double da = k[f].brightness.a - initial.ab[f].a, db = k[f].brightness.b - initial.ab[f].b;
+      e += options.brightness_prior_weight * (da * da + db * db);
+    }
+    return e;
+  };
+  // Energy over the used pairs (leaving the image costs outlier_energy).
+  auto energy_of = [&](const std::vector<PhotometricBAKeyframe>& k, const std::vector<double>& rho) {
+    double e = 0.0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      for (int t = 0; t < nk; ++t) {
+        if (pair[i * nk + t] != 1) continue;
+        double ep = 0.0;
+        const bool in = EvaluateKeyframePair(camera, k[pts[i].host], k[t], pts[i].pixel, rho[i], host_pattern[i], false,
+                                     [&](int, double r, const Vector17&) { ep += HuberEnergy(r, k_huber); });
+        e += in ? ep : options.outlier_energy;
+      }
+    }
+    return e + prior_energy(k);
+  };
+
+  Eigen::MatrixXd H(dim, dim), Hcr(dim, static_cast<Eigen::Index>(pts.size()));
+  Eigen::VectorXd g(dim);
+  std::vector<double> Hrr(pts.size()), gr(pts.size());
+  auto free_of = [&](int k) { return k - fixed; };  // < 0: fixed
+  // Linearizes at the current keyframes / depths; returns the energy. first: (re)decides
+  // the pairs (DSO re-evaluates its residuals' in/outlier state at every linearization).
+  auto linearize = [&](bool first) {
+    H.setZero();
+    g.setZero();
+    Hcr.setZero();
+    double e = 0.0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const PhotometricBAPoint& p = pts[i];
+      double hrr = 0.0, grr = 0.0;
+      for (int t = 0; t < nk; ++t) {
+        if (t == p.host) continue;
+        uint8_t& state = pair[i * nk + t];
+        if (!first && state != 1) continue;
+        Eigen::Matrix<double, 16, 16> Hp = Eigen::Matrix<double, 16, 16>::Zero();
+        Eigen::Matrix<double, 16, 1> gp = Eigen::Matrix<double, 16, 1>::Zero(), hcr = gp;
+        double ep = 0.0, hr = 0.0, gpr = 0.0;
+        const bool in = EvaluateKeyframePair(camera, kfs[p.host], kfs[t], p.pixel, p.idepth, host_pattern[i], true,
+                                     [&](int, double r, const Vector17& J) {
+                                       const double a = std::abs(r);
+                                       const double w = a <= k_huber ? 1.0 : k_huber / a;
+                                       ep += HuberEnergy(r, k_huber);
+                                       const auto Jc = J.head<16>();
+                                       Hp.selfadjointView<Eigen::Upper>().rankUpdate(Jc, w);
+                                       gp += (w * r) * Jc;
+                                       hcr += (w * J[16]) * Jc;
+                                       hr += w * J[16] * J[16];
+                                       gpr += w * r * J[16];
+                                     });
+        if (first) {
+          state = !in ? 0 : (ep > options.outlier_energy ? 2 : 1);
+          if (state != 1) continue;
+        }
+        if (!in) {
+          e += options.outlier_energy;
+          continue;
+        }
+        e += ep;
+        Hp = Hp.selfadjointView<Eigen::Upper>();
+        const int blocks[2] = {free_of(p.host), free_of(t)};
+        for (int a = 0; a < 2; ++a) {
+          if (blocks[a] < 0) continue;
+          g.segment<kKf>(kKf * blocks[a]) += gp.segment<kKf>(kKf * a);
+          Hcr.col(static_cast<Eigen::Index>(i)).segment<kKf>(kKf * blocks[a]) += hcr.segment<kKf>(kKf * a);
+          for (int b = 0; b < 2; ++b) {
+            if (blocks[b] < 0) continue;
+            H.block<kKf, kKf>(kKf * blocks[a], kKf * blocks[b]) += Hp.block<kKf, kKf>(kKf * a, kKf * b);
+          }
+        }
+        hrr += hr;
+        grr += gpr;
+      }
+      Hrr[i] = hrr;
+      gr[i] = grr;
+    }
+    // Priors towards the values before this call.
+    for (int f = fixed; f < nk; ++f) {
+      const int o = kKf * free_of(f);
+      const Eigen::Matrix<double, 6, 1> d = PoseDelta(initial.T[f], kfs[f].T_w_c);
+      for (int j = 0; j < 6; ++j) {
+        H(o + j, o + j) += options.pose_prior_weight;
+        g[o + j] += options.pose_prior_weight * d[j];
+      }
+      H(o + 6, o + 6) += options.brightness_prior_weight;
+      H(o + 7, o + 7) += options.brightness_prior_weight;
+      g[o + 6] += options.brightness_prior_weight * (kfs[f].brightness.a - initial.ab[f].a);
+      g[o + 7] += options.brightness_prior_weight * (kfs[f].brightness.b - initial.ab[f].b);
+    }
+    return e + prior_energy(kfs);
+  };
+
+  double E = linearize(true);
+  summary.initial_energy = E;
+  double lambda = options.lambda_initial;
+  bool relinearize = false;
+  for (int it = 0; it < options.max_iterations; ++it) {
+    if (relinearize) E = linearize(true);
+    relinearize = false;
+    ++summary.iterations;
+    // Schur complement of the (damped) inverse depths.
+    Eigen::MatrixXd S = H;
+    Eigen::VectorXd gs = g;
+    for (int d = 0; d < dim; ++d) S(d, d) *= 1.0 + lambda;
+    std::vector<double> hrr_d(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) {
+      hrr_d[i] = Hrr[i] * (1.0 + lambda) + 1e-9;
+      if (Hrr[i] <= 0.0) continue;
+      const auto c = Hcr.col(static_cast<Eigen::Index>(i));
+      S.selfadjointView<Eigen::Lower>().rankUpdate(c, -1.0 / hrr_d[i]);
+      gs -= c * (gr[i] / hrr_d[i]);
+    }
+    S = S.selfadjointView<Eigen::Lower>();
+    Eigen::VectorXd dx = Eigen::VectorXd::Zero(dim);
+    if (dim > 0) dx = -S.ldlt().solve(gs);
+    if (!dx.allFinite()) break;
+    // Trial state.
+    std::vector<PhotometricBAKeyframe> trial = kfs;
+    for (int f = fixed; f < nk; ++f) {
+      const auto x = dx.segment<kKf>(kKf * free_of(f));
+      trial[f].T_w_c = kfs[f].T_w_c * SE3(SO3::Exp(x.head<3>()), x.segment<3>(3));
+      trial[f].brightness.a += x[6];
+      trial[f].brightness.b += x[7];
+    }
+    std::vector<double> rho(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const double dr = Hrr[i] > 0.0 ? -(gr[i] + Hcr.col(static_cast<Eigen::Index>(i)).dot(dx)) / hrr_d[i] : 0.0;
+      rho[i] = std::clamp(pts[i].idepth + dr, 1e-4, 1e4);
+    }
+    const double E_new = energy_of(trial, rho);
+    if (E_new < E) {
+      const double gain = (E - E_new) / std::max(E, 1e-12);
+      kfs.swap(trial);
+      for (size_t i = 0; i < pts.size(); ++i) pts[i].idepth = rho[i];
+      E = E_new;
+      ++summary.accepted;
+      lambda = std::max(1e-7, 0.5 * lambda);
+      relinearize = true;
+      if (gain < options.min_relative_decrease) break;
+    } else {
+      lambda *= 4.0;
+      if (lambda > 1e4) break;
+    }
+  }
+  // Per-point outputs at the solution.
+  if (relinearize) linearize(true);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    PhotometricBAPoint& p = pts[i];
+    p.hessian = Hrr[i];
+    p.num_pairs = 0;
+    p.num_outlier_pairs = 0;
+    p.energy = 0.0;
+    for (int t = 0; t < nk; ++t) {
+      summary.num_pairs += pair[i * nk + t] == 1;
+      summary.num_outlier_pairs += pair[i * nk + t] == 2;
+      if (pair[i * nk + t] == 2) ++p.num_outlier_pairs;
+      if (pair[i * nk + t] != 1) continue;
+      ++p.num_pairs;
+      double ep = 0.0;
+      const bool in = EvaluateKeyframePair(camera, kfs[p.host], kfs[t], p.pixel, p.idepth, host_pattern[i], false,
+                                   [&](int, double r, const Vector17&) { ep += HuberEnergy(r, k_huber); });
+      p.energy += in ? ep : options.outlier_energy;
+    }
+  }
+  summary.final_energy = E;
+  return summary;
+}
+
+}  // namespace dvio

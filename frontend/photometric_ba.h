@@ -1,0 +1,142 @@
+// Windowed photometric bundle adjustment over the keyframe window (DSO TPAMI 2018, sec. II-C
+// and IV-A: the energy of eq. 4-5 over all active points and all window keyframes, solved
+// by Gauss-Newton / Levenberg-Marquardt with the inverse depths eliminated by a Schur
+// complement; PAPER.md eq. 12-13), without DSO's marginalization prior: the oldest
+// `fixed_keyframes` keyframes are held fixed (pose and brightness), which fixes the gauge
+// (6 DoF of pose, brightness) and, with two or more, the monocular scale.
+//
+// Unknowns: per free keyframe k, x_k = [dtheta, dp, a, b] (graph convention: T_w_k <-
+// T_w_k (Exp(dtheta), dp), absolute brightness (a_k, b_k) with I_k ~ exp(a_k) I_0 + b_k);
+// per active point its inverse depth rho in its host keyframe.
+//
+// Residual of point p (host h, pixel u_h) in target keyframe t, pattern pixel o:
+//   r = I_t(pi(T_t_h, u_h, rho) + o) - exp(a_t - a_h) (I_h(u_h + o) - b_h) - b_t
+// with Huber weights (IRLS). The frontend's projection Jacobian is w.r.t. the LEFT
+// perturbation xi of T_t_h; T_t_h = T_w_t^-1 T_w_h gives d xi / d x_h = Adj(T_t_h)
+// (= LeftFromRight) and d xi / d x_t = -I.
+//
+// A (point, target) pair whose pattern energy exceeds `outlier_energy` (occlusion, wrong
+// depth) is left out of a linearization; the in/outlier state is decided again at every
+// linearization (as DSO re-evaluates its residuals), and a step is accepted when the
+// energy over the pairs of the current linearization decreases (a pair that leaves the
+// image costs `outlier_energy`, so energies stay comparable).
+// Deterministic: fixed loop order, no threads.
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "frontend/camera_model.h"
+#include "frontend/image_pyramid.h"
+#include "frontend/photometric_residual.h"
+#include "graph/se3.h"
+
+namespace dvio {
+
+struct PhotometricBAOptions {
+  bool enabled = true;            // false: per-keyframe 1-D depth refinement of the points only
+                                  // (VisualOdometry's RefineActivePoints), poses as tracked
+  int max_iterations = 5;         // LM iterations per new keyframe
+  int fixed_keyframes = 1;        // oldest keyframes held fixed (count, >= 1)
+  double huber_threshold = 9.0;   // intensity units
+  double outlier_energy = 8.0 * 12.0 * 12.0;  // pattern energy of a pair: excluded (intensity^2)
+  double lambda_initial = 1e-3;   // LM damping, relative to the Hessian diagonal
+  // Prior pulling free keyframe poses to their values before this call (intensity^2 per
+  // rad^2 / per unit^2). Tiny against the data; it bounds steps along the monocular scale
+  // direction, which the data leave free when only one keyframe is fixed.
+  double pose_prior_weight = 1e2;
+  double brightness_prior_weight = 1e2;  // same, for (a, b) (intensity^2 per unit^2)
+  double min_relative_decrease = 1e-4;   // stop when an accepted step gains less (fraction)
+};
+
+struct PhotometricBAKeyframe {
+  SE3 T_w_c;
+  AffineBrightness brightness;         // absolute
+  const PyramidLevel* image = nullptr;  // level 0
+};
+
+struct PhotometricBAPoint {
+  int host = 0;             // index into the keyframe vector
+  Eigen::Vector2d pixel;    // level 0 in the host
+  double idepth = 1.0;
+  // Outputs.
+  double hessian = 0.0;     // data curvature d2E/drho2 at the solution (intensity^2 / idepth^2)
+  int num_pairs = 0;        // targets used (in view, not outliers) at the last linearization
+  int num_outlier_pairs = 0;  // targets excluded as outliers there
+  double energy = 0.0;      // final energy over its used pairs
+};
+
+struct PhotometricBASummary {
+  int iterations = 0;       // LM iterations run
+  int accepted = 0;         // steps accepted
+  int num_pairs = 0;        // (point, target) pairs used at the last linearization
+  int num_outlier_pairs = 0;  // pairs left out as outliers there
+  double initial_energy = 0.0;
+  double final_energy = 0.0;
+};
+
+// Optimizes keyframes (all but the first options.fixed_keyframes) and point inverse depths
+// in place. Keyframes must be ordered oldest first.
+PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const PhotometricBAOptions& options,
+                                      std::vector<PhotometricBAKeyframe>* keyframes,
+                                      std::vector<PhotometricBAPoint>* points);
+
+// Energy of the current state over all in-view (point, target) pairs (no outlier
+// exclusion; out-of-view pairs cost nothing): for tests and diagnostics.
+double PhotometricBAEnergy(const PinholeCamera& camera, const PhotometricBAOptions& options,
+                           const std::vector<PhotometricBAKeyframe>& keyframes,
+                           const std::vector<PhotometricBAPoint>& points);
+
+using Vector17 = Eigen::Matrix<double, 17, 1>;
+
+// Evaluates the pattern of one (point, target) pair: calls f(k, r_k, J_k) for every pattern
+// pixel k, J_k = d r_k / d [x_host (8), x_target (8), rho] (filled only when with_jacobian).
+// Returns false (no call) when the point does not project into the target with its
+// pattern inside. Sampler: Inside(x, y, border) and Interpolate(x, y) -> (I, dI/dx, dI/dy)
+// as PyramidLevel (an analytic image in the Jacobian test).
+template <typename Sampler, typename F>
+bool EvaluatePhotometricBAPair(const PinholeCamera& cam, const SE3& T_w_h, const AffineBrightness& ab_h,
+                               const SE3& T_w_t, const AffineBrightness& ab_t, const Sampler& target,
+                               const Eigen::Vector2d& pixel, double rho,
+                               const std::array<float, kPatternSize>& host_pattern, bool with_jacobian, F&& f) {
+  const SE3 T_t_h = T_w_t.inverse() * T_w_h;
+  const Eigen::Vector3d ray((pixel.x() - cam.cx()) / cam.fx(), (pixel.y() - cam.cy()) / cam.fy(), 1.0);
+  Eigen::Vector2d u, d_u_d_rho;
+  Matrix26 d_u_d_xi;
+  if (!ProjectReferencePoint(cam, T_t_h, ray, rho, &u, with_jacobian ? &d_u_d_xi : nullptr,
+                             with_jacobian ? &d_u_d_rho : nullptr)) {
+    return false;
+  }
+  if (!target.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), kPatternRadius + 1.0f)) return false;
+  const double ea = std::exp(ab_t.a - ab_h.a);
+  const Matrix6d adj = with_jacobian ? LeftFromRight(T_t_h) : Matrix6d::Zero();
+  Vector17 J = Vector17::Zero();
+  for (int k = 0; k < kPatternSize; ++k) {
+    const Eigen::Vector3f s = target.Interpolate(static_cast<float>(u.x() + kResidualPattern[k][0]),
+                                                 static_cast<float>(u.y() + kResidualPattern[k][1]));
+    const double ih = host_pattern[k] - ab_h.b;
+    const double r = s[0] - (ea * ih + ab_t.b);
+    if (with_jacobian) {
+      const Eigen::RowVector2d grad(s[1], s[2]);
+      const Eigen::Matrix<double, 1, 6> d_r_d_xi = grad * d_u_d_xi;  // left tangent of T_t_h
+      J.segment<6>(0) = (d_r_d_xi * adj).transpose();
+      J[6] = ea * ih;   // a_host
+      J[7] = ea;        // b_host
+      J.segment<6>(8) = -d_r_d_xi.transpose();
+      J[14] = -ea * ih;  // a_target
+      J[15] = -1.0;      // b_target
+      J[16] = grad * d_u_d_rho;
+    }
+    f(k, r, J);
+  }
+  return true;
+}
+
+// The residual of one pattern pixel and its Jacobian w.r.t. [x_host (8), x_target (8), rho]
+// (graph convention, as above). Returns false when the point does not project into the
+// target. Exposed for the Jacobian test.
+bool PhotometricBAResidual(const PinholeCamera& camera, const PhotometricBAKeyframe& host,
+                           const PhotometricBAKeyframe& target, const Eigen::Vector2d& pixel, double idepth,
+                           int pattern_index, double* residual, Eigen::Matrix<double, 1, 17>* jacobian);
+
+}  // namespace dvio
