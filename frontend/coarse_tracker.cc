@@ -84,12 +84,19 @@ double CoarseTracker::Linearize(const ImagePyramid& current, int level_index, co
   double energy = 0.0;
   const double ea = std::exp(ab.a), k = options_.huber_threshold;
   const float border = kPatternRadius + 1.0f;
-  Eigen::Matrix<double, 8, 1> J;
+  const bool est_a = options_.estimate_a, est_b = options_.estimate_b;
   for (const LevelPoint& p : level.points) {
     Eigen::Vector2d u;
     Matrix26 d_u_d_xi;
     if (!ProjectReferencePoint(level.camera, T_cur_ref, p.ray, p.idepth, &u, &d_u_d_xi)) continue;
     if (!img.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), border)) continue;
+    // Factored accumulation (DSO): the pattern shares d u / d xi (D, 2x6), so the pose part
+    // of J is grad^T D and the point's normal equations are D^T (sum w grad grad^T) D etc.;
+    // sums in the 2-D gradient space, mapped through D once per point.
+    Eigen::Matrix2d gg = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d g_a = Eigen::Vector2d::Zero(), g_b = Eigen::Vector2d::Zero(), g_r = Eigen::Vector2d::Zero();
+    double aa = 0.0, ab_ = 0.0, bb = 0.0, ra = 0.0, rb = 0.0;
+    bool any = false;
     for (int i = 0; i < kPatternSize; ++i) {
       const Eigen::Vector3f s = img.Interpolate(static_cast<float>(u.x() + kResidualPattern[i][0]),
                                                 static_cast<float>(u.y() + kResidualPattern[i][1]));
@@ -103,13 +110,30 @@ double CoarseTracker::Linearize(const ImagePyramid& current, int level_index, co
       }
       const double w = abs_r <= k ? 1.0 : k / abs_r;
       energy += abs_r <= k ? r * r : k * (2.0 * abs_r - k);
-      // Factored Jacobian: image gradient (1x2) times the point's shared 2x6 block.
-      J.head<6>() = s[1] * d_u_d_xi.row(0).transpose() + s[2] * d_u_d_xi.row(1).transpose();
-      J[6] = options_.estimate_a ? -ea * p.ref_intensity[i] : 0.0;
-      J[7] = options_.estimate_b ? -1.0 : 0.0;
-      H->selfadjointView<Eigen::Upper>().rankUpdate(J, w);
-      *g += (w * r) * J;
+      const Eigen::Vector2d grad(s[1], s[2]);
+      const double ja = est_a ? -ea * p.ref_intensity[i] : 0.0, jb = est_b ? -1.0 : 0.0;
+      const Eigen::Vector2d wg = w * grad;
+      gg.noalias() += wg * grad.transpose();
+      g_a += wg * ja;
+      g_b += wg * jb;
+      g_r += wg * r;
+      aa += w * ja * ja;
+      ab_ += w * ja * jb;
+      bb += w * jb * jb;
+      ra += w * r * ja;
+      rb += w * r * jb;
+      any = true;
     }
+    if (!any) continue;
+    H->topLeftCorner<6, 6>().noalias() += d_u_d_xi.transpose() * gg * d_u_d_xi;
+    H->block<6, 1>(0, 6).noalias() += d_u_d_xi.transpose() * g_a;
+    H->block<6, 1>(0, 7).noalias() += d_u_d_xi.transpose() * g_b;
+    (*H)(6, 6) += aa;
+    (*H)(6, 7) += ab_;
+    (*H)(7, 7) += bb;
+    g->head<6>().noalias() += d_u_d_xi.transpose() * g_r;
+    (*g)(6) += ra;
+    (*g)(7) += rb;
   }
   *H = H->selfadjointView<Eigen::Upper>();
   if (!options_.estimate_a) (*H)(6, 6) = 1.0;
