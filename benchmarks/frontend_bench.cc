@@ -1,7 +1,8 @@
 // Frontend micro-benchmarks at EuRoC resolution (752 x 480 pinhole) on frames of the
 // synthetic room (synth/): pyramid construction (the baseline the others are read
 // against), DSO pixel selection, coarse-to-fine tracking of one frame (PAPER.md eq. 12-13)
-// and one depth-filter trace of 1500 immature points (eq. 16-17).
+// one depth-filter trace of 1500 immature points (eq. 16-17), and one windowed photometric
+// BA of 6 keyframes with ~2000 active points (what every new keyframe costs).
 //   build-*/bin/frontend_bench
 // Read the ratios Track / Pyramid etc. from the same run; absolute times depend on the
 // machine.
@@ -11,6 +12,7 @@
 
 #include "frontend/coarse_tracker.h"
 #include "frontend/immature_point.h"
+#include "frontend/photometric_ba.h"
 #include "frontend/pixel_selector.h"
 #include "synth/renderer.h"
 
@@ -99,6 +101,67 @@ void BM_TraceImmature1500(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_TraceImmature1500)->Unit(benchmark::kMillisecond);
+
+// Six keyframes 3 cm apart (rendered), 400 points on each of the five oldest with true
+// inverse depths 3% off and the free keyframes 3 mm / 0.1 deg off: one BA call with the
+// default options (as after a new keyframe).
+struct BaFixture {
+  PinholeCamera camera{752, 480, 458.654, 457.296, 367.215, 248.375};
+  std::vector<ImagePyramid> pyramids;
+  std::vector<PhotometricBAKeyframe> keyframes;
+  std::vector<PhotometricBAPoint> points;
+
+  BaFixture() {
+    auto scene = std::make_shared<synth::Scene>(synth::MakeScene({}));
+    synth::RenderOptions ro;
+    ro.num_threads = 1;
+    synth::Renderer renderer(camera, scene, ro);
+    Eigen::Matrix3d R_w_c;
+    R_w_c << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+    const SE3 T_w_0(SO3::FromMatrix(R_w_c), Eigen::Vector3d(0.5, 0.5, 1.3));
+    std::vector<synth::RenderedFrame> frames;
+    for (int k = 0; k < 6; ++k) {
+      const SE3 T = T_w_0 * SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.004 * k, 0.0)), Eigen::Vector3d(0.03 * k, 0.0, 0.005 * k));
+      synth::FrameSettings fs;
+      frames.push_back(renderer.Render(T, fs));
+      pyramids.emplace_back(frames.back().image, 1);
+      const SE3 off = k == 0 ? SE3() : SE3(SO3::Exp(Eigen::Vector3d(0.001, -0.001, 0.0015)), Eigen::Vector3d(0.002, -0.002, 0.001));
+      keyframes.push_back({T * off, {}, nullptr});
+    }
+    for (int k = 0; k < 6; ++k) keyframes[k].image = &pyramids[k].level(0);
+    for (int k = 0; k < 5; ++k) {
+      int n = 0;
+      for (const SelectedPixel& p : PixelSelector().Select(pyramids[k], 600)) {
+        const float z = frames[k].depth.at<float>(p.y, p.x);
+        if (z <= 0 || p.x < 8 || p.y < 8 || p.x >= 744 || p.y >= 472 || n >= 400) continue;
+        PhotometricBAPoint b;
+        b.host = k;
+        b.pixel = Eigen::Vector2d(p.x, p.y);
+        b.idepth = (1.0 + 0.03 * ((n % 5) - 2) / 2.0) / z;
+        points.push_back(b);
+        ++n;
+      }
+    }
+  }
+};
+
+void BM_WindowBA(benchmark::State& state) {
+  static const BaFixture f;
+  PhotometricBASummary s;
+  for (auto _ : state) {
+    state.PauseTiming();
+    std::vector<PhotometricBAKeyframe> k = f.keyframes;
+    std::vector<PhotometricBAPoint> p = f.points;
+    state.ResumeTiming();
+    s = RunPhotometricBA(f.camera, {}, &k, &p);
+    benchmark::DoNotOptimize(p);
+  }
+  state.counters["points"] = static_cast<double>(f.points.size());
+  state.counters["pairs"] = s.num_pairs;
+  state.counters["iterations"] = s.iterations;
+  state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
+}
+BENCHMARK(BM_WindowBA)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace dvio

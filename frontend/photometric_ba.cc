@@ -30,6 +30,18 @@ bool EvaluateKeyframePair(const PinholeCamera& cam, const PhotometricBAKeyframe&
                                    pixel, rho, host_pattern, with_jacobian, std::forward<F>(f));
 }
 
+// Frame-pair table, index h * n + t.
+std::vector<PhotometricBAFramePair> FramePairs(const std::vector<PhotometricBAKeyframe>& k) {
+  const size_t n = k.size();
+  std::vector<PhotometricBAFramePair> out(n * n);
+  for (size_t h = 0; h < n; ++h) {
+    for (size_t t = 0; t < n; ++t) {
+      if (h != t) out[h * n + t] = PhotometricBAFramePair(k[h].T_w_c, k[h].brightness, k[t].T_w_c, k[t].brightness);
+    }
+  }
+  return out;
+}
+
 double HuberEnergy(double r, double k) {
   const double a = std::abs(r);
   return a <= k ? r * r : k * (2.0 * a - k);
@@ -116,13 +128,15 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   };
   // Energy over the used pairs (leaving the image costs outlier_energy).
   auto energy_of = [&](const std::vector<PhotometricBAKeyframe>& k, const std::vector<double>& rho) {
+    const std::vector<PhotometricBAFramePair> fps = FramePairs(k);
     double e = 0.0;
     for (size_t i = 0; i < pts.size(); ++i) {
       for (int t = 0; t < nk; ++t) {
         if (pair[i * nk + t] != 1) continue;
         double ep = 0.0;
-        const bool in = EvaluateKeyframePair(camera, k[pts[i].host], k[t], pts[i].pixel, rho[i], host_pattern[i], false,
-                                     [&](int, double r, const Vector17&) { ep += HuberEnergy(r, k_huber); });
+        const bool in = EvaluatePhotometricBAPattern(
+            camera, fps[pts[i].host * nk + t], *k[t].image, pts[i].pixel, rho[i], host_pattern[i], nullptr, nullptr,
+            [&](int, double r, const Eigen::Vector2d&, double) { ep += HuberEnergy(r, k_huber); });
         e += in ? ep : options.outlier_energy;
       }
     }
@@ -135,10 +149,19 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   auto free_of = [&](int k) { return k - fixed; };  // < 0: fixed
   // Linearizes at the current keyframes / depths; returns the energy. first: (re)decides
   // the pairs (DSO re-evaluates its residuals' in/outlier state at every linearization).
+  using Matrix8d = Eigen::Matrix<double, 8, 8>;
+  using Vector8d = Eigen::Matrix<double, 8, 1>;
+  std::vector<Matrix8d> M_pair(static_cast<size_t>(nk * nk));
+  std::vector<Vector8d> v_pair(static_cast<size_t>(nk * nk));
   auto linearize = [&](bool first) {
     H.setZero();
     g.setZero();
     Hcr.setZero();
+    const std::vector<PhotometricBAFramePair> fps = FramePairs(kfs);
+    for (int q = 0; q < nk * nk; ++q) {
+      M_pair[q].setZero();
+      v_pair[q].setZero();
+    }
     double e = 0.0;
     for (size_t i = 0; i < pts.size(); ++i) {
       const PhotometricBAPoint& p = pts[i];
@@ -147,21 +170,34 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
         if (t == p.host) continue;
         uint8_t& state = pair[i * nk + t];
         if (!first && state != 1) continue;
-        Eigen::Matrix<double, 16, 16> Hp = Eigen::Matrix<double, 16, 16>::Zero();
-        Eigen::Matrix<double, 16, 1> gp = Eigen::Matrix<double, 16, 1>::Zero(), hcr = gp;
-        double ep = 0.0, hr = 0.0, gpr = 0.0;
-        const bool in = EvaluateKeyframePair(camera, kfs[p.host], kfs[t], p.pixel, p.idepth, host_pattern[i], true,
-                                     [&](int, double r, const Vector17& J) {
-                                       const double a = std::abs(r);
-                                       const double w = a <= k_huber ? 1.0 : k_huber / a;
-                                       ep += HuberEnergy(r, k_huber);
-                                       const auto Jc = J.head<16>();
-                                       Hp.selfadjointView<Eigen::Upper>().rankUpdate(Jc, w);
-                                       gp += (w * r) * Jc;
-                                       hcr += (w * J[16]) * Jc;
-                                       hr += w * J[16] * J[16];
-                                       gpr += w * r * J[16];
-                                     });
+        const PhotometricBAFramePair& fp = fps[p.host * nk + t];
+        // Factored accumulation (DSO): with j = [grad^T D (6), ea ih, 1] (D = d u / d xi
+        // shared by the pattern) the residual's Jacobian is J_host = P j, J_target = -j,
+        // P = diag(Adj(T_t_h)^T, 1, ea); sums over the pattern are kept in the image
+        // gradient space and mapped through D once per (point, target).
+        Matrix26 D;
+        Eigen::Vector2d e_rho;
+        Eigen::Matrix2d gg = Eigen::Matrix2d::Zero();
+        Eigen::Vector2d gI = Eigen::Vector2d::Zero(), g1 = Eigen::Vector2d::Zero(), g_res = Eigen::Vector2d::Zero();
+        double II = 0.0, I1 = 0.0, S1 = 0.0, Ir = 0.0, r1 = 0.0, ep = 0.0;
+        const bool in = EvaluatePhotometricBAPattern(
+            camera, fp, *kfs[t].image, p.pixel, p.idepth, host_pattern[i], &D, &e_rho,
+            [&](int, double r, const Eigen::Vector2d& grad, double ih) {
+              const double a = std::abs(r);
+              const double w = a <= k_huber ? 1.0 : k_huber / a;
+              ep += HuberEnergy(r, k_huber);
+              const double eih = fp.ea * ih;
+              const Eigen::Vector2d wg = w * grad;
+              gg.noalias() += wg * grad.transpose();
+              gI += wg * eih;
+              g1 += wg;
+              g_res += wg * r;
+              II += w * eih * eih;
+              I1 += w * eih;
+              S1 += w;
+              Ir += w * r * eih;
+              r1 += w * r;
+            });
         if (first) {
           state = !in ? 0 : (ep > options.outlier_energy ? 2 : 1);
           if (state != 1) continue;
@@ -171,22 +207,68 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
           continue;
         }
         e += ep;
-        Hp = Hp.selfadjointView<Eigen::Upper>();
-        const int blocks[2] = {free_of(p.host), free_of(t)};
-        for (int a = 0; a < 2; ++a) {
-          if (blocks[a] < 0) continue;
-          g.segment<kKf>(kKf * blocks[a]) += gp.segment<kKf>(kKf * a);
-          Hcr.col(static_cast<Eigen::Index>(i)).segment<kKf>(kKf * blocks[a]) += hcr.segment<kKf>(kKf * a);
-          for (int b = 0; b < 2; ++b) {
-            if (blocks[b] < 0) continue;
-            H.block<kKf, kKf>(kKf * blocks[a], kKf * blocks[b]) += Hp.block<kKf, kKf>(kKf * a, kKf * b);
-          }
+        // j-space normal equations of this (point, target).
+        const Eigen::Matrix<double, 6, 2> Dt = D.transpose();
+        Matrix8d M;
+        M.topLeftCorner<6, 6>().noalias() = Dt * gg * D;
+        M.block<6, 1>(0, 6).noalias() = Dt * gI;
+        M.block<6, 1>(0, 7).noalias() = Dt * g1;
+        M(6, 6) = II;
+        M(6, 7) = I1;
+        M(7, 7) = S1;
+        M.bottomLeftCorner<2, 6>() = M.topRightCorner<6, 2>().transpose();
+        M(7, 6) = I1;
+        Vector8d v;
+        v.head<6>().noalias() = Dt * g_res;
+        v[6] = Ir;
+        v[7] = r1;
+        Vector8d c;  // sum w J_rho j
+        const Eigen::Vector2d gg_e = gg * e_rho;
+        c.head<6>().noalias() = Dt * gg_e;
+        c[6] = gI.dot(e_rho);
+        c[7] = g1.dot(e_rho);
+        M_pair[p.host * nk + t] += M;
+        v_pair[p.host * nk + t] += v;
+        const int bh = free_of(p.host), bt = free_of(t);
+        auto col = Hcr.col(static_cast<Eigen::Index>(i));
+        if (bh >= 0) {
+          col.segment<6>(kKf * bh).noalias() += fp.adj.transpose() * c.head<6>();
+          col[kKf * bh + 6] += c[6];
+          col[kKf * bh + 7] += fp.ea * c[7];
         }
-        hrr += hr;
-        grr += gpr;
+        if (bt >= 0) col.segment<kKf>(kKf * bt) -= c;
+        hrr += e_rho.dot(gg_e);
+        grr += g_res.dot(e_rho);
       }
       Hrr[i] = hrr;
       gr[i] = grr;
+    }
+    // Keyframe blocks, once per (host, target): H_hh += P M P^T, H_ht += -P M, H_tt += M.
+    for (int h = 0; h < nk; ++h) {
+      for (int t = 0; t < nk; ++t) {
+        if (h == t) continue;
+        const Matrix8d& M = M_pair[h * nk + t];
+        const Vector8d& v = v_pair[h * nk + t];
+        const PhotometricBAFramePair& fp = fps[h * nk + t];
+        Matrix8d P = Matrix8d::Zero();
+        P.topLeftCorner<6, 6>() = fp.adj.transpose();
+        P(6, 6) = 1.0;
+        P(7, 7) = fp.ea;
+        const int bh = free_of(h), bt = free_of(t);
+        if (bh >= 0) {
+          const Matrix8d PM = P * M;
+          H.block<kKf, kKf>(kKf * bh, kKf * bh).noalias() += PM * P.transpose();
+          g.segment<kKf>(kKf * bh).noalias() += P * v;
+          if (bt >= 0) {
+            H.block<kKf, kKf>(kKf * bh, kKf * bt) -= PM;
+            H.block<kKf, kKf>(kKf * bt, kKf * bh) -= PM.transpose();
+          }
+        }
+        if (bt >= 0) {
+          H.block<kKf, kKf>(kKf * bt, kKf * bt) += M;
+          g.segment<kKf>(kKf * bt) -= v;
+        }
+      }
     }
     // Priors towards the values before this call.
     for (int f = fixed; f < nk; ++f) {

@@ -89,47 +89,76 @@ double PhotometricBAEnergy(const PinholeCamera& camera, const PhotometricBAOptio
 
 using Vector17 = Eigen::Matrix<double, 17, 1>;
 
-// Evaluates the pattern of one (point, target) pair: calls f(k, r_k, J_k) for every pattern
-// pixel k, J_k = d r_k / d [x_host (8), x_target (8), rho] (filled only when with_jacobian).
-// Returns false (no call) when the point does not project into the target with its
-// pattern inside. Sampler: Inside(x, y, border) and Interpolate(x, y) -> (I, dI/dx, dI/dy)
-// as PyramidLevel (an analytic image in the Jacobian test).
+// What one (host, target) keyframe pair shares: T_t_h = T_w_t^-1 T_w_h, its adjoint (d xi /
+// d x_host for the pose) and the brightness terms.
+struct PhotometricBAFramePair {
+  SE3 T_t_h;
+  Matrix6d adj;      // LeftFromRight(T_t_h)
+  double ea = 1.0;   // exp(a_t - a_h)
+  double b_h = 0.0, b_t = 0.0;
+  PhotometricBAFramePair() = default;
+  PhotometricBAFramePair(const SE3& T_w_h, const AffineBrightness& ab_h, const SE3& T_w_t,
+                         const AffineBrightness& ab_t)
+      : T_t_h(T_w_t.inverse() * T_w_h), adj(LeftFromRight(T_t_h)), ea(std::exp(ab_t.a - ab_h.a)), b_h(ab_h.b),
+        b_t(ab_t.b) {}
+};
+
+// The pattern of one point in one target: calls f(k, r_k, grad_k, ih_k) for every pattern
+// pixel k (grad_k: target image gradient at the warped pixel, ih_k = I_h - b_h), after
+// projecting the centre once (d_u_d_xi / d_u_d_rho: its Jacobians w.r.t. the left tangent
+// of T_t_h and rho, filled when non-null). Returns false (no call) when the point does not
+// project into the target with its pattern inside. Sampler: Inside(x, y, border) and
+// Interpolate(x, y) -> (I, dI/dx, dI/dy) as PyramidLevel (an analytic image in tests).
+template <typename Sampler, typename F>
+bool EvaluatePhotometricBAPattern(const PinholeCamera& cam, const PhotometricBAFramePair& fp, const Sampler& target,
+                                  const Eigen::Vector2d& pixel, double rho,
+                                  const std::array<float, kPatternSize>& host_pattern, Matrix26* d_u_d_xi,
+                                  Eigen::Vector2d* d_u_d_rho, F&& f) {
+  const Eigen::Vector3d ray((pixel.x() - cam.cx()) / cam.fx(), (pixel.y() - cam.cy()) / cam.fy(), 1.0);
+  Eigen::Vector2d u;
+  if (!ProjectReferencePoint(cam, fp.T_t_h, ray, rho, &u, d_u_d_xi, d_u_d_rho)) return false;
+  if (!target.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), kPatternRadius + 1.0f)) return false;
+  for (int k = 0; k < kPatternSize; ++k) {
+    const Eigen::Vector3f s = target.Interpolate(static_cast<float>(u.x() + kResidualPattern[k][0]),
+                                                 static_cast<float>(u.y() + kResidualPattern[k][1]));
+    const double ih = host_pattern[k] - fp.b_h;
+    f(k, s[0] - (fp.ea * ih + fp.b_t), Eigen::Vector2d(s[1], s[2]), ih);
+  }
+  return true;
+}
+
+// The full Jacobian of r_k w.r.t. [x_host (8), x_target (8), rho] from the pattern's
+// shared parts (the reference the factored accumulation in RunPhotometricBA is tested
+// against).
+inline Vector17 PhotometricBAJacobian(const PhotometricBAFramePair& fp, const Matrix26& d_u_d_xi,
+                                      const Eigen::Vector2d& d_u_d_rho, const Eigen::Vector2d& grad, double ih) {
+  Vector17 J;
+  const Eigen::Matrix<double, 1, 6> d_r_d_xi = grad.transpose() * d_u_d_xi;  // left tangent of T_t_h
+  J.segment<6>(0) = (d_r_d_xi * fp.adj).transpose();
+  J[6] = fp.ea * ih;   // a_host
+  J[7] = fp.ea;        // b_host
+  J.segment<6>(8) = -d_r_d_xi.transpose();
+  J[14] = -fp.ea * ih;  // a_target
+  J[15] = -1.0;         // b_target
+  J[16] = grad.dot(d_u_d_rho);
+  return J;
+}
+
+// Calls f(k, r_k, J_k) for every pattern pixel (J_k from PhotometricBAJacobian when
+// with_jacobian, else zero). Returns false when the point is not in view.
 template <typename Sampler, typename F>
 bool EvaluatePhotometricBAPair(const PinholeCamera& cam, const SE3& T_w_h, const AffineBrightness& ab_h,
                                const SE3& T_w_t, const AffineBrightness& ab_t, const Sampler& target,
                                const Eigen::Vector2d& pixel, double rho,
                                const std::array<float, kPatternSize>& host_pattern, bool with_jacobian, F&& f) {
-  const SE3 T_t_h = T_w_t.inverse() * T_w_h;
-  const Eigen::Vector3d ray((pixel.x() - cam.cx()) / cam.fx(), (pixel.y() - cam.cy()) / cam.fy(), 1.0);
-  Eigen::Vector2d u, d_u_d_rho;
+  const PhotometricBAFramePair fp(T_w_h, ab_h, T_w_t, ab_t);
   Matrix26 d_u_d_xi;
-  if (!ProjectReferencePoint(cam, T_t_h, ray, rho, &u, with_jacobian ? &d_u_d_xi : nullptr,
-                             with_jacobian ? &d_u_d_rho : nullptr)) {
-    return false;
-  }
-  if (!target.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), kPatternRadius + 1.0f)) return false;
-  const double ea = std::exp(ab_t.a - ab_h.a);
-  const Matrix6d adj = with_jacobian ? LeftFromRight(T_t_h) : Matrix6d::Zero();
-  Vector17 J = Vector17::Zero();
-  for (int k = 0; k < kPatternSize; ++k) {
-    const Eigen::Vector3f s = target.Interpolate(static_cast<float>(u.x() + kResidualPattern[k][0]),
-                                                 static_cast<float>(u.y() + kResidualPattern[k][1]));
-    const double ih = host_pattern[k] - ab_h.b;
-    const double r = s[0] - (ea * ih + ab_t.b);
-    if (with_jacobian) {
-      const Eigen::RowVector2d grad(s[1], s[2]);
-      const Eigen::Matrix<double, 1, 6> d_r_d_xi = grad * d_u_d_xi;  // left tangent of T_t_h
-      J.segment<6>(0) = (d_r_d_xi * adj).transpose();
-      J[6] = ea * ih;   // a_host
-      J[7] = ea;        // b_host
-      J.segment<6>(8) = -d_r_d_xi.transpose();
-      J[14] = -ea * ih;  // a_target
-      J[15] = -1.0;      // b_target
-      J[16] = grad * d_u_d_rho;
-    }
-    f(k, r, J);
-  }
-  return true;
+  Eigen::Vector2d d_u_d_rho;
+  return EvaluatePhotometricBAPattern(
+      cam, fp, target, pixel, rho, host_pattern, with_jacobian ? &d_u_d_xi : nullptr,
+      with_jacobian ? &d_u_d_rho : nullptr, [&](int k, double r, const Eigen::Vector2d& grad, double ih) {
+        f(k, r, with_jacobian ? PhotometricBAJacobian(fp, d_u_d_xi, d_u_d_rho, grad, ih) : Vector17::Zero().eval());
+      });
 }
 
 // The residual of one pattern pixel and its Jacobian w.r.t. [x_host (8), x_target (8), rho]
