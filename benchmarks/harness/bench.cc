@@ -325,7 +325,14 @@ std::vector<BenchRow> RunBench(const BenchOptions& options, SequenceRunner& runn
           row.ate_pct_of_path = r.gt_path_length_m > 0 ? 100.0 * r.ate_m.rmse / r.gt_path_length_m : -1;
           fs::create_directories(out);
           WriteEvaluationJson(out + "/eval.json", r, options.eval, gt_path, report.trajectory_path);
-          if (options.plots) PlotEvaluation(out + "/trajectory.png", r, row.sequence);
+          if (options.plots) {
+            // A missing plotter (no matplotlib, script not found) costs the PNG, not the row.
+            try {
+              PlotEvaluation(out + "/trajectory.png", r, row.sequence);
+            } catch (const std::exception& e) {
+              row.message += (row.message.empty() ? "" : "; ") + std::string(e.what());
+            }
+          }
         }
       } catch (const std::exception& e) {
         if (row.status == "ok") row.status = "eval failed";
