@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "app/commands.h"
+#include "dvio_revision.h"  // generated at build time (cmake/DvioRevision.cmake)
 
 namespace dvio::app {
 const char* Version() { return DVIO_VERSION; }
