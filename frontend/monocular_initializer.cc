@@ -230,17 +230,22 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
   if (!alpha_on && snapped_at_ < 0 && options_.snap_hypotheses) {
     // The snap decides the translation direction: the fit with free inverse depths has
     // mirrored local minima (reversed translation with inverted depth order, the
-    // bas-relief ambiguity of small baselines). Restart from the six axis directions at
-    // the snapped translation length and keep the lowest energy.
+    // bas-relief ambiguity of small baselines), and the basin of the true direction from
+    // unit inverse depths is narrow. Restart from 26 directions (the axes, the face and
+    // the space diagonals of a cube: at most 27 deg from any direction) at the snapped
+    // translation length and keep the lowest energy. Six axis directions were not enough:
+    // on a floor-dominated MH_02-replay start (sideways-backward motion, 33 deg from the
+    // nearest axis) every axis restart stayed 2-4x above the true solution's energy and the
+    // kept solution was 100 deg off, which the map never recovered from.
     int n = 0, n_out = 0;
     double prior = 0.0;
     bool on = false;
     double best = Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on);
     const double len = std::max(T.translation().norm(), 2.0 * std::sqrt(options_.alpha_cap / std::max(options_.alpha_weight, 1e-12)));
-    for (int d = 0; d < 6; ++d) {
-      Eigen::Vector3d dir = Eigen::Vector3d::Zero();
-      dir[d / 2] = d % 2 == 0 ? 1.0 : -1.0;
-      SE3 T_h(T.rotation(), len * dir);
+    for (int d = 0; d < 27; ++d) {
+      const Eigen::Vector3d grid(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1);
+      if (grid.isZero()) continue;
+      SE3 T_h(T.rotation(), len * grid.normalized());
       AffineBrightness ab_h = ab;
       std::vector<double> idepths_h(points_.size(), 1.0);
       bool on_h = false;

@@ -43,7 +43,7 @@ struct MonocularInitializerOptions {
   double alpha_weight = 150.0 * 150.0;  // intensity^2 per point per unit^2 (DSO alphaW); <= 0: off
   double alpha_cap = 2.5 * 2.5;         // intensity^2 per point (DSO alphaK)
   int frames_after_snap = 5;            // success no sooner than this many frames after the snap
-  bool snap_hypotheses = true;          // at the snap, also try the 6 axis translation directions
+  bool snap_hypotheses = true;          // at the snap, also try 26 translation directions
   double min_parallax = 0.05;       // |t| * median idepth needed to succeed (dimensionless)
   int min_frames = 3;               // frames after frame 0 before success is allowed
   int max_frames = 80;              // give up (restart on a new frame 0) after this many

@@ -53,6 +53,33 @@ TEST(MonocularInitializerTest, RecoversStructureUpToScale) {
   EXPECT_NEAR(est.translation().norm() / s, truth.translation().norm(), 0.05 * truth.translation().norm());
 }
 
+// A fast start along a direction far from every axis (sideways-backward, as on a
+// floor-dominated MH_02-replay start): 3.3 cm per frame snaps on the first frame, where the
+// translation direction is decided by the restarts. Coverage, not a regression test for
+// the 26 restart directions: in this room six axis restarts also find it; the start that
+// needed 26 is the MH_02-replay segment from 80 s (dvio bench, see docs/DESIGN.md).
+TEST(MonocularInitializerTest, FastDiagonalStartFindsTheDirection) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  const SE3 T_w_0(SO3::Exp(Eigen::Vector3d(0.0, 0.1, 0.0)), Eigen::Vector3d(0.0, 0.0, 1.0));
+  const Eigen::Vector3d dir = Eigen::Vector3d(0.84, 0.11, -0.54).normalized();
+  MonocularInitializer init;
+  ASSERT_TRUE(init.SetFirstFrame(ImagePyramid(room.Render(cam, T_w_0), 5), cam));
+  SE3 T_w_k;
+  for (int k = 1; k <= 30 && init.state() == MonocularInitializer::State::kNeedMore; ++k) {
+    T_w_k = T_w_0 * SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.0015 * k, 0.0005 * k)), 0.033 * k * dir);
+    init.AddFrame(ImagePyramid(room.Render(cam, T_w_k), 5));
+  }
+  ASSERT_EQ(init.state(), MonocularInitializer::State::kSuccess) << init.message();
+  const SE3 truth = T_w_k.inverse() * T_w_0;
+  const SE3& est = init.T_cur_first();
+  const double rot_err_deg = (est.rotation().inverse() * truth.rotation()).Log().norm() * 180 / M_PI;
+  const double dir_err_deg = std::acos(std::clamp(est.translation().normalized().dot(truth.translation().normalized()), -1.0, 1.0)) * 180 / M_PI;
+  std::printf("fast diagonal start: %s, rot err %.3f deg, dir err %.2f deg\n", init.message().c_str(), rot_err_deg, dir_err_deg);
+  EXPECT_LT(rot_err_deg, 0.3);
+  EXPECT_LT(dir_err_deg, 3.0);
+}
+
 // A pure rotation (7 degrees about the camera's y axis over 35 frames, depths 1..5 m) has
 // no parallax: the direct fit with free inverse depths can mimic it with a translation
 // (the rotation-translation ambiguity), which the alpha regularizer must prevent.
