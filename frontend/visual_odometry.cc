@@ -163,6 +163,52 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
   }
 }
 
+int VisualOdometry::LeavingKeyframe(const SE3& T_w_new) const {
+  if (static_cast<int>(window_.size()) + 1 <= options_.window_keyframes || window_.empty()) return -1;
+  if (!options_.dso_keyframe_dropping || window_.size() < 2) return 0;
+  // DSO (TPAMI 2018 sec. IV-C "Keyframe Marginalization"): the newest keyframe stays; a
+  // keyframe of which few active points are still in view of the new one leaves first
+  // (the oldest such); otherwise the one with the largest distance score
+  //   s(i) = sqrt(d(i, new)) * sum_{j != i} 1 / (d(i, j) + eps)
+  // (d: distance between camera centres), which keeps the window spread out around the
+  // newest keyframe rather than FIFO.
+  const SE3 T_new_w = T_w_new.inverse();
+  const size_t candidates = window_.size() - 1;  // not window_.back()
+  for (size_t i = 0; i < candidates; ++i) {
+    const Keyframe& h = window_[i];
+    if (h.active.empty()) continue;  // its candidates have not been activated yet
+    const SE3 T_n_h = T_new_w * h.T_w_c;
+    int visible = 0;
+    for (const ActivePoint& p : h.active) {
+      const Eigen::Vector3d X_h((p.pixel.x() - camera_.cx()) / camera_.fx() / p.idepth,
+                                (p.pixel.y() - camera_.cy()) / camera_.fy() / p.idepth, 1.0 / p.idepth);
+      Eigen::Vector2d u;
+      if (camera_.Project(T_n_h * X_h, &u) && camera_.InImage(u, kPatternRadius + 2)) ++visible;
+    }
+    if (visible < options_.min_visible_fraction * static_cast<double>(h.active.size())) return static_cast<int>(i);
+  }
+  std::vector<Eigen::Vector3d> c;
+  for (const Keyframe& k : window_) c.push_back(k.T_w_c.translation());
+  c.push_back(T_w_new.translation());
+  double scale = 0.0;  // eps relative to the window's extent (monocular scale is arbitrary)
+  for (size_t i = 0; i + 1 < c.size(); ++i) scale = std::max(scale, (c[i] - c.back()).norm());
+  const double eps = 1e-3 * std::max(scale, 1e-9);
+  int best = 0;
+  double best_score = -1.0;
+  for (size_t i = 0; i < candidates; ++i) {
+    double sum = 0.0;
+    for (size_t j = 0; j + 1 < c.size(); ++j) {  // the other window keyframes
+      if (j != i) sum += 1.0 / ((c[i] - c[j]).norm() + eps);
+    }
+    const double score = std::sqrt((c[i] - c.back()).norm() + eps) * sum;
+    if (score > best_score) {
+      best_score = score;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
 void VisualOdometry::AdoptNewestKeyframePose(FrameOutput* out) {
   // The window BA moved the new keyframe (this frame): report the refined pose and keep the
   // constant-velocity model's last motion.
@@ -197,9 +243,21 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   // now. Counting them starves the newer keyframes (their converged candidates wait), and
   // when the oldest keyframe holds most points (e.g. the initializer's) the window then
   // loses almost all of them at once and tracking is lost for too few reference points.
-  const bool drops_oldest = static_cast<int>(window_.size()) + 1 > options_.window_keyframes;
+  const int leaving = LeavingKeyframe(T_w_c);
+  // The budget counts the points the new keyframe sees (DSO's point density target): with
+  // DSO's keyframe dropping the window keeps keyframes whose points are mostly out of view.
   size_t total = kf.active.size();
-  for (size_t i = drops_oldest ? 1 : 0; i < window_.size(); ++i) total += window_[i].active.size();
+  const SE3 T_new_w = T_w_c.inverse();
+  for (size_t i = 0; i < window_.size(); ++i) {
+    if (static_cast<int>(i) == leaving) continue;
+    const SE3 T_n_h = T_new_w * window_[i].T_w_c;
+    for (const ActivePoint& p : window_[i].active) {
+      const Eigen::Vector3d X_h((p.pixel.x() - camera_.cx()) / camera_.fx() / p.idepth,
+                                (p.pixel.y() - camera_.cy()) / camera_.fy() / p.idepth, 1.0 / p.idepth);
+      Eigen::Vector2d u;
+      if (camera_.Project(T_n_h * X_h, &u) && camera_.InImage(u, kPatternRadius + 2)) ++total;
+    }
+  }
   // Starved window (few points, e.g. far scenes with little parallax): relaxed interval.
   ImmaturePointOptions criteria = options_.immature;
   if (static_cast<int>(total) < options_.max_active_points / 2) {
@@ -217,7 +275,8 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
     const double median_depth = MedianDepth(idepths);
     reference_idepth = median_depth > 0.0 ? 1.0 / median_depth : 0.0;
   }
-  for (size_t hi = drops_oldest ? 1 : 0; hi < window_.size(); ++hi) {  // not the leaving one
+  for (size_t hi = 0; hi < window_.size(); ++hi) {
+    if (static_cast<int>(hi) == leaving) continue;
     Keyframe& host = window_[hi];
     std::vector<ImmaturePoint> keep;
     std::vector<const ImmaturePoint*> ready;
@@ -252,9 +311,13 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
     if (p.x < border || p.y < border || p.x >= camera_.width() - border || p.y >= camera_.height() - border) continue;
     kf.immature.emplace_back(pyramid.level(0), Eigen::Vector2d(p.x, p.y));
   }
+  if (leaving >= 0) {
+    Retire(window_[leaving]);
+    window_.erase(window_.begin() + leaving);
+  }
   window_.push_back(std::move(kf));
   ++num_keyframes_;
-  while (static_cast<int>(window_.size()) > options_.window_keyframes) {
+  while (static_cast<int>(window_.size()) > options_.window_keyframes) {  // window_keyframes lowered
     Retire(window_.front());
     window_.pop_front();
   }

@@ -7,9 +7,10 @@
 //                                      IMU prediction if given, else constant velocity,
 //                                      then zero motion as a second try)
 //         -> trace the immature points of every window keyframe (depth filter)
-//         -> KeyframePolicy -> new keyframe: activate converged immature points, select
-//            new candidates, slide the window (points of the dropped keyframe go to the
-//            map), run the windowed photometric BA (photometric_ba.h: poses, brightness
+//         -> KeyframePolicy -> new keyframe: activate converged immature points (budget:
+//            active points the new keyframe sees), select new candidates, drop one
+//            keyframe from a full window (DSO's rule, see dso_keyframe_dropping; its
+//            points go to the map), run the windowed photometric BA (photometric_ba.h: poses, brightness
 //            and inverse depths of the window, oldest keyframe fixed; or, with ba.enabled
 //            false, a 1-D Gauss-Newton refinement of each point's inverse depth on the new
 //            keyframe fused with its variance), and project all active points into the new
@@ -50,6 +51,11 @@ struct VisualOdometryOptions {
   // Activation interval test relative to the window's median inverse depth (true) or to
   // each candidate's own estimate (false: biased towards points estimated too near).
   bool activation_reference_median = true;
+  // Which keyframe leaves a full window: DSO's rule (true: the newest stays; the oldest with
+  // under min_visible_fraction of its active points in view of the new keyframe, else the
+  // one with the largest DSO distance score) or the oldest (false).
+  bool dso_keyframe_dropping = true;
+  double min_visible_fraction = 0.05;  // fraction of a keyframe's active points (0..1)
   PixelSelectorOptions selector;
   CoarseTrackerOptions tracker;
   ImmaturePointOptions immature;
@@ -95,6 +101,12 @@ class VisualOdometry {
   // Active points of the window plus all points of dropped keyframes.
   std::vector<MapPoint> MapPoints() const;
   int num_keyframes() const { return num_keyframes_; }
+  // Ids of the window's keyframes, oldest first (diagnostics).
+  std::vector<int> window_keyframe_ids() const {
+    std::vector<int> ids;
+    for (const Keyframe& kf : window_) ids.push_back(kf.id);
+    return ids;
+  }
   int num_losses() const { return num_losses_; }
   int num_initializations() const { return num_initializations_; }
   bool initialized() const { return tracking_; }
@@ -126,6 +138,7 @@ class VisualOdometry {
   void RefineActivePoints(Keyframe* host, const Keyframe& target);
   void BundleAdjustWindow();
   void AdoptNewestKeyframePose(FrameOutput* out);
+  int LeavingKeyframe(const SE3& T_w_new) const;  // index into window_, -1: none leaves
   void SetTrackerReference();
   void StartReinitialization();
   void Retire(const Keyframe& kf);

@@ -21,6 +21,8 @@ void VisitVoOptions(Options& o, F&& f) {
   f("vo", "min_reference_points", o.min_reference_points);
   f("vo", "starved_interval_factor", o.starved_interval_factor);
   f("vo", "activation_reference_median", o.activation_reference_median);
+  f("vo", "dso_keyframe_dropping", o.dso_keyframe_dropping);
+  f("vo", "min_visible_fraction", o.min_visible_fraction);
   auto& s = o.selector;
   f("selector", "target_points", s.target_points);
   f("selector", "histogram_block", s.histogram_block);

@@ -209,3 +209,43 @@ TEST(VisualOdometryTest, ActivationBudgetExcludesTheLeavingKeyframe) {
 
 }  // namespace
 }  // namespace dvio
+
+namespace dvio {
+namespace {
+
+// Keyframe dropping (DSO TPAMI 2018 sec. IV-C): the newest keyframe always stays, and a
+// keyframe whose points are still in view may outlive newer ones (the distance score keeps
+// the window spread around the newest), while FIFO keeps consecutive ids.
+TEST(VisualOdometryTest, DsoKeyframeDroppingKeepsTheNewestAndNotOnlyConsecutive) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = SmallCamera();
+  for (const bool dso : {true, false}) {
+    VisualOdometryOptions opt = SmallOptions();
+    opt.window_keyframes = 4;
+    opt.keyframes.max_interval_s = 0.2;
+    opt.dso_keyframe_dropping = dso;
+    VisualOdometry vo(cam, opt);
+    int gapped = 0, full = 0;
+    for (int k = 0; k < 60; ++k) {
+      vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, room.Render(cam, TruePose(k)));
+      const std::vector<int> ids = vo.window_keyframe_ids();
+      if (ids.empty()) continue;
+      EXPECT_EQ(ids.back(), vo.num_keyframes() - 1) << "the newest keyframe is in the window";
+      if (static_cast<int>(ids.size()) < opt.window_keyframes) continue;
+      ++full;
+      if (ids.back() - ids.front() != static_cast<int>(ids.size()) - 1) ++gapped;
+    }
+    std::printf("%s dropping: %d keyframes, window full on %d frames, non-consecutive on %d\n", dso ? "DSO" : "FIFO",
+                vo.num_keyframes(), full, gapped);
+    EXPECT_EQ(vo.num_losses(), 0);
+    ASSERT_GT(full, 10);
+    if (dso) {
+      EXPECT_GT(gapped, 0) << "an older keyframe outlived newer ones";
+    } else {
+      EXPECT_EQ(gapped, 0);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace dvio
