@@ -5,7 +5,6 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
-#include <utility>
 
 namespace dvio {
 namespace {
@@ -20,14 +19,6 @@ std::array<float, kPatternSize> HostPattern(const PyramidLevel& image, const Eig
                                         static_cast<float>(pixel.y() + kResidualPattern[k][1]));
   }
   return out;
-}
-
-template <typename F>
-bool EvaluateKeyframePair(const PinholeCamera& cam, const PhotometricBAKeyframe& host,
-                          const PhotometricBAKeyframe& target, const Eigen::Vector2d& pixel, double rho,
-                          const std::array<float, kPatternSize>& host_pattern, bool with_jacobian, F&& f) {
-  return EvaluatePhotometricBAPair(cam, host.T_w_c, host.brightness, target.T_w_c, target.brightness, *target.image,
-                                   pixel, rho, host_pattern, with_jacobian, std::forward<F>(f));
 }
 
 // Frame-pair table, index h * n + t.
@@ -57,41 +48,7 @@ Eigen::Matrix<double, 6, 1> PoseDelta(const SE3& initial, const SE3& current) {
   return x;
 }
 
-struct State {
-  std::vector<SE3> T;
-  std::vector<AffineBrightness> ab;
-  std::vector<double> rho;
-};
-
 }  // namespace
-
-bool PhotometricBAResidual(const PinholeCamera& camera, const PhotometricBAKeyframe& host,
-                           const PhotometricBAKeyframe& target, const Eigen::Vector2d& pixel, double idepth,
-                           int pattern_index, double* residual, Eigen::Matrix<double, 1, 17>* jacobian) {
-  const std::array<float, kPatternSize> hp = HostPattern(*host.image, pixel);
-  return EvaluatePhotometricBAPair(camera, host.T_w_c, host.brightness, target.T_w_c, target.brightness, *target.image,
-                                   pixel, idepth, hp, jacobian != nullptr,
-                      [&](int k, double r, const Vector17& J) {
-                        if (k != pattern_index) return;
-                        *residual = r;
-                        if (jacobian) *jacobian = J.transpose();
-                      });
-}
-
-double PhotometricBAEnergy(const PinholeCamera& camera, const PhotometricBAOptions& options,
-                           const std::vector<PhotometricBAKeyframe>& keyframes,
-                           const std::vector<PhotometricBAPoint>& points) {
-  double energy = 0.0;
-  for (const PhotometricBAPoint& p : points) {
-    const std::array<float, kPatternSize> hp = HostPattern(*keyframes[p.host].image, p.pixel);
-    for (size_t t = 0; t < keyframes.size(); ++t) {
-      if (static_cast<int>(t) == p.host) continue;
-      EvaluateKeyframePair(camera, keyframes[p.host], keyframes[t], p.pixel, p.idepth, hp, false,
-                   [&](int, double r, const Vector17&) { energy += HuberEnergy(r, options.huber_threshold); });
-    }
-  }
-  return energy;
-}
 
 PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const PhotometricBAOptions& options,
                                       std::vector<PhotometricBAKeyframe>* keyframes_io,
@@ -108,20 +65,20 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   std::vector<std::array<float, kPatternSize>> host_pattern(pts.size());
   for (size_t i = 0; i < pts.size(); ++i) host_pattern[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
 
-  // Pair states: 0 unused (out of view at the first linearization), 1 used, 2 outlier.
+  // Pair states, decided at every linearization: 0 out of view, 1 used, 2 outlier.
   std::vector<uint8_t> pair(pts.size() * nk, 0);
-  State initial{{}, {}, {}};
+  std::vector<SE3> initial_T;  // the values before this call (for the priors)
+  std::vector<AffineBrightness> initial_ab;
   for (const PhotometricBAKeyframe& k : kfs) {
-    initial.T.push_back(k.T_w_c);
-    initial.ab.push_back(k.brightness);
+    initial_T.push_back(k.T_w_c);
+    initial_ab.push_back(k.brightness);
   }
-  for (const PhotometricBAPoint& p : pts) initial.rho.push_back(p.idepth);
 
   auto prior_energy = [&](const std::vector<PhotometricBAKeyframe>& k) {
     double e = 0.0;
     for (int f = fixed; f < nk; ++f) {
-      e += options.pose_prior_weight * PoseDelta(initial.T[f], k[f].T_w_c).squaredNorm();
-      const double da = k[f].brightness.a - initial.ab[f].a, db = k[f].brightness.b - initial.ab[f].b;
+      e += options.pose_prior_weight * PoseDelta(initial_T[f], k[f].T_w_c).squaredNorm();
+      const double da = k[f].brightness.a - initial_ab[f].a, db = k[f].brightness.b - initial_ab[f].b;
       e += options.brightness_prior_weight * (da * da + db * db);
     }
     return e;
@@ -146,14 +103,16 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   Eigen::MatrixXd H(dim, dim), Hcr(dim, static_cast<Eigen::Index>(pts.size()));
   Eigen::VectorXd g(dim);
   std::vector<double> Hrr(pts.size()), gr(pts.size());
+  std::vector<double> point_energy(pts.size());  // over the used pairs, last linearization
   auto free_of = [&](int k) { return k - fixed; };  // < 0: fixed
-  // Linearizes at the current keyframes / depths; returns the energy. first: (re)decides
-  // the pairs (DSO re-evaluates its residuals' in/outlier state at every linearization).
+  // Linearizes at the current keyframes / depths and decides the pairs again (DSO
+  // re-evaluates its residuals' in/outlier state at every linearization); returns the
+  // energy over the used pairs plus the priors.
   using Matrix8d = Eigen::Matrix<double, 8, 8>;
   using Vector8d = Eigen::Matrix<double, 8, 1>;
   std::vector<Matrix8d> M_pair(static_cast<size_t>(nk * nk));
   std::vector<Vector8d> v_pair(static_cast<size_t>(nk * nk));
-  auto linearize = [&](bool first) {
+  auto linearize = [&]() {
     H.setZero();
     g.setZero();
     Hcr.setZero();
@@ -165,11 +124,10 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
     double e = 0.0;
     for (size_t i = 0; i < pts.size(); ++i) {
       const PhotometricBAPoint& p = pts[i];
-      double hrr = 0.0, grr = 0.0;
+      double hrr = 0.0, grr = 0.0, e_point = 0.0;
       for (int t = 0; t < nk; ++t) {
         if (t == p.host) continue;
         uint8_t& state = pair[i * nk + t];
-        if (!first && state != 1) continue;
         const PhotometricBAFramePair& fp = fps[p.host * nk + t];
         // Factored accumulation (DSO): with j = [grad^T D (6), ea ih, 1] (D = d u / d xi
         // shared by the pattern) the residual's Jacobian is J_host = P j, J_target = -j,
@@ -198,15 +156,9 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
               Ir += w * r * eih;
               r1 += w * r;
             });
-        if (first) {
-          state = !in ? 0 : (ep > options.outlier_energy ? 2 : 1);
-          if (state != 1) continue;
-        }
-        if (!in) {
-          e += options.outlier_energy;
-          continue;
-        }
-        e += ep;
+        state = !in ? 0 : (ep > options.outlier_energy ? 2 : 1);
+        if (state != 1) continue;
+        e_point += ep;
         // j-space normal equations of this (point, target).
         const Eigen::Matrix<double, 6, 2> Dt = D.transpose();
         Matrix8d M;
@@ -242,6 +194,8 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
       }
       Hrr[i] = hrr;
       gr[i] = grr;
+      point_energy[i] = e_point;
+      e += e_point;
     }
     // Keyframe blocks, once per (host, target): H_hh += P M P^T, H_ht += -P M, H_tt += M.
     for (int h = 0; h < nk; ++h) {
@@ -273,25 +227,25 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
     // Priors towards the values before this call.
     for (int f = fixed; f < nk; ++f) {
       const int o = kKf * free_of(f);
-      const Eigen::Matrix<double, 6, 1> d = PoseDelta(initial.T[f], kfs[f].T_w_c);
+      const Eigen::Matrix<double, 6, 1> d = PoseDelta(initial_T[f], kfs[f].T_w_c);
       for (int j = 0; j < 6; ++j) {
         H(o + j, o + j) += options.pose_prior_weight;
         g[o + j] += options.pose_prior_weight * d[j];
       }
       H(o + 6, o + 6) += options.brightness_prior_weight;
       H(o + 7, o + 7) += options.brightness_prior_weight;
-      g[o + 6] += options.brightness_prior_weight * (kfs[f].brightness.a - initial.ab[f].a);
-      g[o + 7] += options.brightness_prior_weight * (kfs[f].brightness.b - initial.ab[f].b);
+      g[o + 6] += options.brightness_prior_weight * (kfs[f].brightness.a - initial_ab[f].a);
+      g[o + 7] += options.brightness_prior_weight * (kfs[f].brightness.b - initial_ab[f].b);
     }
     return e + prior_energy(kfs);
   };
 
-  double E = linearize(true);
+  double E = linearize();
   summary.initial_energy = E;
   double lambda = options.lambda_initial;
   bool relinearize = false;
   for (int it = 0; it < options.max_iterations; ++it) {
-    if (relinearize) E = linearize(true);
+    if (relinearize) E = linearize();
     relinearize = false;
     ++summary.iterations;
     // Schur complement of the (damped) inverse depths.
@@ -339,24 +293,19 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
     }
   }
   // Per-point outputs at the solution.
-  if (relinearize) linearize(true);
+  if (relinearize) linearize();
   for (size_t i = 0; i < pts.size(); ++i) {
     PhotometricBAPoint& p = pts[i];
     p.hessian = Hrr[i];
+    p.energy = point_energy[i];
     p.num_pairs = 0;
     p.num_outlier_pairs = 0;
-    p.energy = 0.0;
     for (int t = 0; t < nk; ++t) {
-      summary.num_pairs += pair[i * nk + t] == 1;
-      summary.num_outlier_pairs += pair[i * nk + t] == 2;
-      if (pair[i * nk + t] == 2) ++p.num_outlier_pairs;
-      if (pair[i * nk + t] != 1) continue;
-      ++p.num_pairs;
-      double ep = 0.0;
-      const bool in = EvaluateKeyframePair(camera, kfs[p.host], kfs[t], p.pixel, p.idepth, host_pattern[i], false,
-                                   [&](int, double r, const Vector17&) { ep += HuberEnergy(r, k_huber); });
-      p.energy += in ? ep : options.outlier_energy;
+      p.num_pairs += pair[i * nk + t] == 1;
+      p.num_outlier_pairs += pair[i * nk + t] == 2;
     }
+    summary.num_pairs += p.num_pairs;
+    summary.num_outlier_pairs += p.num_outlier_pairs;
   }
   summary.final_energy = E;
   return summary;

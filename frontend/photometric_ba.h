@@ -81,12 +81,6 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
                                       std::vector<PhotometricBAKeyframe>* keyframes,
                                       std::vector<PhotometricBAPoint>* points);
 
-// Energy of the current state over all in-view (point, target) pairs (no outlier
-// exclusion; out-of-view pairs cost nothing): for tests and diagnostics.
-double PhotometricBAEnergy(const PinholeCamera& camera, const PhotometricBAOptions& options,
-                           const std::vector<PhotometricBAKeyframe>& keyframes,
-                           const std::vector<PhotometricBAPoint>& points);
-
 using Vector17 = Eigen::Matrix<double, 17, 1>;
 
 // What one (host, target) keyframe pair shares: T_t_h = T_w_t^-1 T_w_h, its adjoint (d xi /
@@ -160,12 +154,5 @@ bool EvaluatePhotometricBAPair(const PinholeCamera& cam, const SE3& T_w_h, const
         f(k, r, with_jacobian ? PhotometricBAJacobian(fp, d_u_d_xi, d_u_d_rho, grad, ih) : Vector17::Zero().eval());
       });
 }
-
-// The residual of one pattern pixel and its Jacobian w.r.t. [x_host (8), x_target (8), rho]
-// (graph convention, as above). Returns false when the point does not project into the
-// target. Exposed for the Jacobian test.
-bool PhotometricBAResidual(const PinholeCamera& camera, const PhotometricBAKeyframe& host,
-                           const PhotometricBAKeyframe& target, const Eigen::Vector2d& pixel, double idepth,
-                           int pattern_index, double* residual, Eigen::Matrix<double, 1, 17>* jacobian);
 
 }  // namespace dvio

@@ -163,7 +163,27 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
   }
 }
 
-int VisualOdometry::LeavingKeyframe(const SE3& T_w_new) const {
+Eigen::Vector3d VisualOdometry::PointInHost(const ActivePoint& p) const {
+  return Eigen::Vector3d((p.pixel.x() - camera_.cx()) / camera_.fx(), (p.pixel.y() - camera_.cy()) / camera_.fy(), 1.0) /
+         p.idepth;
+}
+
+std::vector<int> VisualOdometry::VisibleActivePoints(const SE3& T_w_new) const {
+  const SE3 T_new_w = T_w_new.inverse();
+  std::vector<int> visible;
+  for (const Keyframe& h : window_) {
+    const SE3 T_n_h = T_new_w * h.T_w_c;
+    int n = 0;
+    for (const ActivePoint& p : h.active) {
+      Eigen::Vector2d u;
+      if (camera_.Project(T_n_h * PointInHost(p), &u) && camera_.InImage(u, kPatternRadius + 2)) ++n;
+    }
+    visible.push_back(n);
+  }
+  return visible;
+}
+
+int VisualOdometry::LeavingKeyframe(const SE3& T_w_new, const std::vector<int>& visible) const {
   if (static_cast<int>(window_.size()) + 1 <= options_.window_keyframes || window_.empty()) return -1;
   if (!options_.dso_keyframe_dropping || window_.size() < 2) return 0;
   // DSO (TPAMI 2018 sec. IV-C "Keyframe Marginalization"): the newest keyframe stays; a
@@ -172,20 +192,11 @@ int VisualOdometry::LeavingKeyframe(const SE3& T_w_new) const {
   //   s(i) = sqrt(d(i, new)) * sum_{j != i} 1 / (d(i, j) + eps)
   // (d: distance between camera centres), which keeps the window spread out around the
   // newest keyframe rather than FIFO.
-  const SE3 T_new_w = T_w_new.inverse();
   const size_t candidates = window_.size() - 1;  // not window_.back()
   for (size_t i = 0; i < candidates; ++i) {
     const Keyframe& h = window_[i];
     if (h.active.empty()) continue;  // its candidates have not been activated yet
-    const SE3 T_n_h = T_new_w * h.T_w_c;
-    int visible = 0;
-    for (const ActivePoint& p : h.active) {
-      const Eigen::Vector3d X_h((p.pixel.x() - camera_.cx()) / camera_.fx() / p.idepth,
-                                (p.pixel.y() - camera_.cy()) / camera_.fy() / p.idepth, 1.0 / p.idepth);
-      Eigen::Vector2d u;
-      if (camera_.Project(T_n_h * X_h, &u) && camera_.InImage(u, kPatternRadius + 2)) ++visible;
-    }
-    if (visible < options_.min_visible_fraction * static_cast<double>(h.active.size())) return static_cast<int>(i);
+    if (visible[i] < options_.min_visible_fraction * static_cast<double>(h.active.size())) return static_cast<int>(i);
   }
   std::vector<Eigen::Vector3d> c;
   for (const Keyframe& k : window_) c.push_back(k.T_w_c.translation());
@@ -239,24 +250,17 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   kf.brightness = ab;
   kf.active = std::move(initial_points);
   // Activate converged candidates of the window keyframes, best quality first.
-  // The budget applies to the window after it slides: the oldest keyframe's points leave it
-  // now. Counting them starves the newer keyframes (their converged candidates wait), and
-  // when the oldest keyframe holds most points (e.g. the initializer's) the window then
+  // The budget applies to the window after it slides: the leaving keyframe's points are not
+  // counted. Counting them starves the newer keyframes (their converged candidates wait),
+  // and when the leaving keyframe holds most points (e.g. the initializer's) the window then
   // loses almost all of them at once and tracking is lost for too few reference points.
-  const int leaving = LeavingKeyframe(T_w_c);
-  // The budget counts the points the new keyframe sees (DSO's point density target): with
-  // DSO's keyframe dropping the window keeps keyframes whose points are mostly out of view.
+  // It counts the points the new keyframe sees (DSO's point density target): with DSO's
+  // keyframe dropping the window keeps keyframes whose points are mostly out of view.
+  const std::vector<int> visible = VisibleActivePoints(T_w_c);
+  const int leaving = LeavingKeyframe(T_w_c, visible);
   size_t total = kf.active.size();
-  const SE3 T_new_w = T_w_c.inverse();
   for (size_t i = 0; i < window_.size(); ++i) {
-    if (static_cast<int>(i) == leaving) continue;
-    const SE3 T_n_h = T_new_w * window_[i].T_w_c;
-    for (const ActivePoint& p : window_[i].active) {
-      const Eigen::Vector3d X_h((p.pixel.x() - camera_.cx()) / camera_.fx() / p.idepth,
-                                (p.pixel.y() - camera_.cy()) / camera_.fy() / p.idepth, 1.0 / p.idepth);
-      Eigen::Vector2d u;
-      if (camera_.Project(T_n_h * X_h, &u) && camera_.InImage(u, kPatternRadius + 2)) ++total;
-    }
+    if (static_cast<int>(i) != leaving) total += visible[i];
   }
   // Starved window (few points, e.g. far scenes with little parallax): relaxed interval.
   ImmaturePointOptions criteria = options_.immature;
@@ -421,9 +425,7 @@ void VisualOdometry::SetTrackerReference() {
   for (const Keyframe& host : window_) {
     const SE3 T_n_h = T_n_w * host.T_w_c;
     for (const ActivePoint& p : host.active) {
-      const Eigen::Vector3d X_h((p.pixel.x() - camera_.cx()) / camera_.fx() / p.idepth,
-                                (p.pixel.y() - camera_.cy()) / camera_.fy() / p.idepth, 1.0 / p.idepth);
-      const Eigen::Vector3d X_n = T_n_h * X_h;
+      const Eigen::Vector3d X_n = T_n_h * PointInHost(p);
       Eigen::Vector2d u;
       if (!camera_.Project(X_n, &u) || !camera_.InImage(u, kPatternRadius + 2)) continue;
       pts.push_back({u, 1.0 / X_n.z(), 1.0});
@@ -452,9 +454,7 @@ void VisualOdometry::StartReinitialization() {
 
 void VisualOdometry::Retire(const Keyframe& kf) {
   for (const ActivePoint& p : kf.active) {
-    const Eigen::Vector3d X_h((p.pixel.x() - camera_.cx()) / camera_.fx() / p.idepth,
-                              (p.pixel.y() - camera_.cy()) / camera_.fy() / p.idepth, 1.0 / p.idepth);
-    retired_points_.push_back({kf.T_w_c * X_h, p.intensity, kf.id});
+    retired_points_.push_back({kf.T_w_c * PointInHost(p), p.intensity, kf.id});
   }
 }
 
@@ -462,9 +462,7 @@ std::vector<MapPoint> VisualOdometry::MapPoints() const {
   std::vector<MapPoint> out = retired_points_;
   for (const Keyframe& kf : window_) {
     for (const ActivePoint& p : kf.active) {
-      const Eigen::Vector3d X_h((p.pixel.x() - camera_.cx()) / camera_.fx() / p.idepth,
-                                (p.pixel.y() - camera_.cy()) / camera_.fy() / p.idepth, 1.0 / p.idepth);
-      out.push_back({kf.T_w_c * X_h, p.intensity, kf.id});
+      out.push_back({kf.T_w_c * PointInHost(p), p.intensity, kf.id});
     }
   }
   return out;

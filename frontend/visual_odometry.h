@@ -138,7 +138,11 @@ class VisualOdometry {
   void RefineActivePoints(Keyframe* host, const Keyframe& target);
   void BundleAdjustWindow();
   void AdoptNewestKeyframePose(FrameOutput* out);
-  int LeavingKeyframe(const SE3& T_w_new) const;  // index into window_, -1: none leaves
+  // Active points of each window keyframe that project into a keyframe at T_w_new.
+  std::vector<int> VisibleActivePoints(const SE3& T_w_new) const;
+  // Index into window_ of the keyframe that leaves when one at T_w_new joins (-1: none).
+  int LeavingKeyframe(const SE3& T_w_new, const std::vector<int>& visible) const;
+  Eigen::Vector3d PointInHost(const ActivePoint& p) const;  // host camera frame
   void SetTrackerReference();
   void StartReinitialization();
   void Retire(const Keyframe& kf);

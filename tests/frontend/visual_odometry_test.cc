@@ -207,27 +207,20 @@ TEST(VisualOdometryTest, ActivationBudgetExcludesTheLeavingKeyframe) {
       << "the window never collapses to a few points when a keyframe leaves";
 }
 
-}  // namespace
-}  // namespace dvio
-
-namespace dvio {
-namespace {
-
 // Keyframe dropping (DSO TPAMI 2018 sec. IV-C): the newest keyframe always stays, and a
 // keyframe whose points are still in view may outlive newer ones (the distance score keeps
 // the window spread around the newest), while FIFO keeps consecutive ids.
 TEST(VisualOdometryTest, DsoKeyframeDroppingKeepsTheNewestAndNotOnlyConsecutive) {
-  const testing::TestRoom room;
-  const PinholeCamera cam = SmallCamera();
+  const std::vector<cv::Mat>& frames = RoomFrames();
   for (const bool dso : {true, false}) {
     VisualOdometryOptions opt = SmallOptions();
     opt.window_keyframes = 4;
     opt.keyframes.max_interval_s = 0.2;
     opt.dso_keyframe_dropping = dso;
-    VisualOdometry vo(cam, opt);
+    VisualOdometry vo(SmallCamera(), opt);
     int gapped = 0, full = 0;
-    for (int k = 0; k < 60; ++k) {
-      vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, room.Render(cam, TruePose(k)));
+    for (size_t k = 0; k < frames.size(); ++k) {
+      vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, frames[k]);
       const std::vector<int> ids = vo.window_keyframe_ids();
       if (ids.empty()) continue;
       EXPECT_EQ(ids.back(), vo.num_keyframes() - 1) << "the newest keyframe is in the window";
