@@ -20,14 +20,14 @@ if(DVIO_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
-set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
-set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 find_package(yaml-cpp REQUIRED)
-include(${CMAKE_SOURCE_DIR}/cmake/DvioOpenCV.cmake)
+include(${PROJECT_SOURCE_DIR}/cmake/DvioOpenCV.cmake)
 find_package(urdfdom REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(Threads REQUIRED)
@@ -49,19 +49,29 @@ if(DVIO_MARCH_NATIVE)
   target_compile_options(dvio_warnings INTERFACE -march=native)
 endif()
 
+# Library headers are included as "dvio/<folder>/<file>.h", the path they are installed
+# under. In the build tree, <build>/include/dvio is a symlink to the source root, and that
+# include directory is the only one a library exports: a short "graph/factor.h" include
+# does not compile in a library (it would collide with a user's own graph/ folder).
+set(DVIO_BUILD_INCLUDE_DIR ${PROJECT_BINARY_DIR}/include)
+file(MAKE_DIRECTORY ${DVIO_BUILD_INCLUDE_DIR})
+if(NOT EXISTS ${DVIO_BUILD_INCLUDE_DIR}/dvio)
+  file(CREATE_LINK ${PROJECT_SOURCE_DIR} ${DVIO_BUILD_INCLUDE_DIR}/dvio SYMBOLIC)
+endif()
+
 # dvio_add_library(NAME folder DEPS ...): one library per top-level folder, sources globbed
 # so that adding a file needs no edit here.
 function(dvio_add_library name folder)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
-  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/${folder}/*.cc)
+  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.cc)
   if(NOT srcs)  # a folder that has only headers so far
     add_library(${name} INTERFACE)
-    target_include_directories(${name} INTERFACE ${CMAKE_SOURCE_DIR})
+    target_include_directories(${name} INTERFACE $<BUILD_INTERFACE:${DVIO_BUILD_INCLUDE_DIR}>)
     target_link_libraries(${name} INTERFACE ${ARG_DEPS})
     return()
   endif()
   add_library(${name} STATIC ${srcs})
-  target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${DVIO_BUILD_INCLUDE_DIR}>)
   target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE dvio_warnings)
 endfunction()
 

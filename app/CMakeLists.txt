@@ -6,10 +6,10 @@ target_link_libraries(dvio PRIVATE dvio_harness dvio_synth dvio_frontend dvio_ba
 # The revision is taken at build time (not at configure time) into a generated header.
 set(dvio_revision_header ${CMAKE_CURRENT_BINARY_DIR}/generated/dvio_revision.h)
 add_custom_target(dvio_revision
-                  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${dvio_revision_header}
-                          -P ${CMAKE_SOURCE_DIR}/cmake/DvioRevision.cmake
+                  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${dvio_revision_header}
+                          -P ${PROJECT_SOURCE_DIR}/cmake/DvioRevision.cmake
                   BYPRODUCTS ${dvio_revision_header}
                   COMMENT "dvio git revision")
 add_dependencies(dvio dvio_revision)
-target_include_directories(dvio PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_include_directories(dvio PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated ${PROJECT_SOURCE_DIR})
 target_compile_definitions(dvio PRIVATE DVIO_VERSION="${PROJECT_VERSION}")

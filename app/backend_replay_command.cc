@@ -19,10 +19,10 @@
 #include <sstream>
 
 #include "app/commands.h"
-#include "backend/options_yaml.h"
-#include "backend/replay.h"
-#include "benchmarks/harness/evaluation.h"
-#include "io/calibration.h"
+#include "dvio/backend/options_yaml.h"
+#include "dvio/backend/replay.h"
+#include "dvio/benchmarks/harness/evaluation.h"
+#include "dvio/io/calibration.h"
 
 namespace dvio::app {
 namespace {

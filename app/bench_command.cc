@@ -14,7 +14,7 @@
 #include <memory>
 
 #include "app/commands.h"
-#include "benchmarks/harness/bench.h"
+#include "dvio/benchmarks/harness/bench.h"
 
 namespace dvio::app {
 namespace {

@@ -7,9 +7,9 @@
 #include <memory>
 
 #include "app/commands.h"
-#include "benchmarks/harness/eval_report.h"
-#include "benchmarks/harness/evaluation.h"
-#include "io/ground_truth.h"
+#include "dvio/benchmarks/harness/eval_report.h"
+#include "dvio/benchmarks/harness/evaluation.h"
+#include "dvio/io/ground_truth.h"
 
 namespace dvio::app {
 namespace {

@@ -13,11 +13,11 @@
 #include <string>
 
 #include "app/commands.h"
-#include "factors/imu_consistency.h"
-#include "factors/imu_params.h"
-#include "factors/imu_preintegration.h"
-#include "io/ground_truth.h"
-#include "io/imu_data.h"
+#include "dvio/factors/imu_consistency.h"
+#include "dvio/factors/imu_params.h"
+#include "dvio/factors/imu_preintegration.h"
+#include "dvio/io/ground_truth.h"
+#include "dvio/io/imu_data.h"
 
 namespace dvio::app {
 namespace {

@@ -4,7 +4,7 @@
 #include <cstdio>
 
 #include "app/commands.h"
-#include "solvers/nist_problem.h"
+#include "dvio/solvers/nist_problem.h"
 
 namespace dvio::app {
 

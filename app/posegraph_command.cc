@@ -5,10 +5,10 @@
 #include <iostream>
 
 #include "app/commands.h"
-#include "io/g2o.h"
-#include "solvers/ceres_bridge.h"
-#include "solvers/optimizer.h"
-#include "solvers/pose_graph.h"
+#include "dvio/io/g2o.h"
+#include "dvio/solvers/ceres_bridge.h"
+#include "dvio/solvers/optimizer.h"
+#include "dvio/solvers/pose_graph.h"
 
 namespace dvio::app {
 namespace {

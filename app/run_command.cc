@@ -17,14 +17,14 @@
 #include <sstream>
 
 #include "app/commands.h"
-#include "benchmarks/harness/run_outputs.h"
-#include "frontend/camera_from_calibration.h"
-#include "frontend/image_preprocessor.h"
-#include "frontend/visual_odometry.h"
-#include "frontend/vo_options_yaml.h"
-#include "graph/conventions.h"
-#include "io/euroc_dataset.h"
-#include "io/ground_truth.h"
+#include "dvio/benchmarks/harness/run_outputs.h"
+#include "dvio/frontend/camera_from_calibration.h"
+#include "dvio/frontend/image_preprocessor.h"
+#include "dvio/frontend/visual_odometry.h"
+#include "dvio/frontend/vo_options_yaml.h"
+#include "dvio/graph/conventions.h"
+#include "dvio/io/euroc_dataset.h"
+#include "dvio/io/ground_truth.h"
 
 namespace dvio::app {
 namespace {

@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "app/commands.h"
-#include "synth/image_stats.h"
-#include "synth/sequence.h"
+#include "dvio/synth/image_stats.h"
+#include "dvio/synth/sequence.h"
 
 namespace dvio::app {
 namespace {

@@ -1,5 +1,5 @@
 // YAML load/save of the backend and replay options (see options_yaml.h).
-#include "backend/options_yaml.h"
+#include "dvio/backend/options_yaml.h"
 
 #include <cmath>
 #include <cstdint>
@@ -8,8 +8,8 @@
 #include <stdexcept>
 #include <type_traits>
 
-#include "io/calibration.h"
-#include "io/text_parsing.h"
+#include "dvio/io/calibration.h"
+#include "dvio/io/text_parsing.h"
 
 namespace dvio {
 namespace {

@@ -21,8 +21,8 @@
 
 #include <string>
 
-#include "backend/replay.h"
-#include "backend/sliding_window.h"
+#include "dvio/backend/replay.h"
+#include "dvio/backend/sliding_window.h"
 
 namespace dvio {
 

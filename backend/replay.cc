@@ -1,5 +1,5 @@
 // Simulated-frontend replay and the Monte-Carlo NEES study; see replay.h.
-#include "backend/replay.h"
+#include "dvio/backend/replay.h"
 
 #include <chrono>
 #include <cmath>
@@ -7,7 +7,7 @@
 #include <random>
 #include <stdexcept>
 
-#include "graph/conventions.h"
+#include "dvio/graph/conventions.h"
 
 namespace dvio {
 namespace {

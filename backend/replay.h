@@ -17,9 +17,9 @@
 #include <string>
 #include <vector>
 
-#include "backend/sliding_window.h"
-#include "io/ground_truth.h"
-#include "io/imu_data.h"
+#include "dvio/backend/sliding_window.h"
+#include "dvio/io/ground_truth.h"
+#include "dvio/io/imu_data.h"
 
 namespace dvio {
 

@@ -3,7 +3,7 @@
 // written here (45-60 unknowns, first-estimate Jacobians, IMU re-integration between
 // iterations: dense LDLT is the right tool); batch mode uses the solvers' optimizer
 // (solvers/optimizer.h) on the full history.
-#include "backend/sliding_window.h"
+#include "dvio/backend/sliding_window.h"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -14,12 +14,12 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "factors/between_factor.h"
-#include "factors/imu_factor.h"
-#include "factors/prior_factor.h"
-#include "graph/conventions.h"
-#include "solvers/marginalizer.h"
-#include "solvers/optimizer.h"
+#include "dvio/factors/between_factor.h"
+#include "dvio/factors/imu_factor.h"
+#include "dvio/factors/prior_factor.h"
+#include "dvio/graph/conventions.h"
+#include "dvio/solvers/marginalizer.h"
+#include "dvio/solvers/optimizer.h"
 
 namespace dvio {
 namespace {

@@ -71,11 +71,11 @@
 #include <unordered_map>
 #include <vector>
 
-#include "factors/imu_params.h"
-#include "factors/relative_pose_factor.h"
-#include "graph/factor_graph.h"
-#include "graph/values.h"
-#include "io/imu_data.h"
+#include "dvio/factors/imu_params.h"
+#include "dvio/factors/relative_pose_factor.h"
+#include "dvio/graph/factor_graph.h"
+#include "dvio/graph/values.h"
+#include "dvio/io/imu_data.h"
 
 namespace dvio {
 

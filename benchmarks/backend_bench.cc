@@ -9,7 +9,7 @@
 
 #include <random>
 
-#include "backend/replay.h"
+#include "dvio/backend/replay.h"
 
 namespace dvio {
 namespace {

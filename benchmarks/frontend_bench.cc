@@ -10,11 +10,11 @@
 
 #include <memory>
 
-#include "frontend/coarse_tracker.h"
-#include "frontend/immature_point.h"
-#include "frontend/photometric_ba.h"
-#include "frontend/pixel_selector.h"
-#include "synth/renderer.h"
+#include "dvio/frontend/coarse_tracker.h"
+#include "dvio/frontend/immature_point.h"
+#include "dvio/frontend/photometric_ba.h"
+#include "dvio/frontend/pixel_selector.h"
+#include "dvio/synth/renderer.h"
 
 namespace dvio {
 namespace {

@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
-#include "factors/imu_factor.h"
-#include "factors/imu_preintegration.h"
+#include "dvio/factors/imu_factor.h"
+#include "dvio/factors/imu_preintegration.h"
 
 namespace dvio {
 namespace {

@@ -23,11 +23,11 @@
 
 #include <unistd.h>
 
-#include "graph/block_sparse_system.h"
-#include "io/g2o.h"
-#include "solvers/ceres_bridge.h"
-#include "solvers/optimizer.h"
-#include "solvers/pose_graph.h"
+#include "dvio/graph/block_sparse_system.h"
+#include "dvio/io/g2o.h"
+#include "dvio/solvers/ceres_bridge.h"
+#include "dvio/solvers/optimizer.h"
+#include "dvio/solvers/pose_graph.h"
 
 namespace {
 

@@ -16,11 +16,11 @@
 
 #include <cstdio>
 
-#include "factors/prior_factor.h"
-#include "graph/factor.h"
-#include "graph/jacobian_checker.h"
-#include "solvers/ceres_bridge.h"
-#include "solvers/optimizer.h"
+#include "dvio/factors/prior_factor.h"
+#include "dvio/graph/factor.h"
+#include "dvio/graph/jacobian_checker.h"
+#include "dvio/solvers/ceres_bridge.h"
+#include "dvio/solvers/optimizer.h"
 
 namespace dvio {
 

@@ -4,12 +4,12 @@
 //   build/bin/pose_graph [FILE.g2o]
 #include <cstdio>
 
-#include "factors/between_factor.h"
-#include "factors/prior_factor.h"
-#include "io/g2o.h"
-#include "solvers/ceres_bridge.h"
-#include "solvers/optimizer.h"
-#include "solvers/pose_graph.h"
+#include "dvio/factors/between_factor.h"
+#include "dvio/factors/prior_factor.h"
+#include "dvio/io/g2o.h"
+#include "dvio/solvers/ceres_bridge.h"
+#include "dvio/solvers/optimizer.h"
+#include "dvio/solvers/pose_graph.h"
 
 int main(int argc, char** argv) {
   using namespace dvio;

@@ -6,8 +6,8 @@
 #include <string>
 #include <type_traits>
 
-#include "factors/pose_residuals.h"
-#include "graph/factor.h"
+#include "dvio/factors/pose_residuals.h"
+#include "dvio/graph/factor.h"
 
 namespace dvio {
 

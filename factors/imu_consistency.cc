@@ -1,5 +1,5 @@
 // Real-data consistency and dead-reckoning evaluation (see imu_consistency.h).
-#include "factors/imu_consistency.h"
+#include "dvio/factors/imu_consistency.h"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -8,7 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "factors/imu_factor.h"
+#include "dvio/factors/imu_factor.h"
 
 namespace dvio {
 namespace {

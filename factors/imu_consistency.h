@@ -19,10 +19,10 @@
 #include <string>
 #include <vector>
 
-#include "factors/imu_params.h"
-#include "factors/imu_preintegration.h"
-#include "io/ground_truth.h"
-#include "io/imu_data.h"
+#include "dvio/factors/imu_params.h"
+#include "dvio/factors/imu_preintegration.h"
+#include "dvio/io/ground_truth.h"
+#include "dvio/io/imu_data.h"
 
 namespace dvio {
 

@@ -1,6 +1,6 @@
 // ImuFactor residual and Jacobians (Forster et al. T-RO 2017, eq. 45 and appendix C) and
 // the bias random walk (eq. 40); see imu_factor.h.
-#include "factors/imu_factor.h"
+#include "dvio/factors/imu_factor.h"
 
 #include <cmath>
 #include <stdexcept>

@@ -27,8 +27,8 @@
 #include <memory>
 #include <string>
 
-#include "factors/imu_preintegration.h"
-#include "graph/factor.h"
+#include "dvio/factors/imu_preintegration.h"
+#include "dvio/graph/factor.h"
 
 namespace dvio {
 

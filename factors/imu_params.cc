@@ -1,5 +1,5 @@
 // ImuParams loaders and checks (see imu_params.h; Forster et al. T-RO 2017 sec. IV-A).
-#include "factors/imu_params.h"
+#include "dvio/factors/imu_params.h"
 
 #include <cmath>
 #include <iomanip>
@@ -7,8 +7,8 @@
 #include <stdexcept>
 #include <type_traits>
 
-#include "io/calibration.h"
-#include "io/text_parsing.h"
+#include "dvio/io/calibration.h"
+#include "dvio/io/text_parsing.h"
 
 namespace dvio {
 

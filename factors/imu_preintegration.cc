@@ -1,5 +1,5 @@
 // IMU preintegration (Forster et al. T-RO 2017; equation numbers in imu_preintegration.h).
-#include "factors/imu_preintegration.h"
+#include "dvio/factors/imu_preintegration.h"
 
 #include <algorithm>
 #include <cmath>

@@ -33,10 +33,10 @@
 #include <string>
 #include <vector>
 
-#include "factors/imu_params.h"
-#include "graph/so3.h"
-#include "graph/variables.h"
-#include "io/imu_data.h"
+#include "dvio/factors/imu_params.h"
+#include "dvio/graph/so3.h"
+#include "dvio/graph/variables.h"
+#include "dvio/io/imu_data.h"
 
 namespace dvio {
 

@@ -1,5 +1,5 @@
 // First-estimate marginal prior (PAPER.md eq. 19); see the header for the maths.
-#include "factors/marginal_prior_factor.h"
+#include "dvio/factors/marginal_prior_factor.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>

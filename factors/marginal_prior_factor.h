@@ -31,7 +31,7 @@
 #include <string>
 #include <vector>
 
-#include "graph/factor.h"
+#include "dvio/graph/factor.h"
 
 namespace dvio {
 

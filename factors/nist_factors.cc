@@ -1,5 +1,5 @@
 // NIST StRD models as factors (nist_factors.h). Formulas from the NIST dataset pages.
-#include "factors/nist_factors.h"
+#include "dvio/factors/nist_factors.h"
 
 #include <ceres/jet.h>
 

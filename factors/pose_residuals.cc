@@ -8,7 +8,7 @@
 //   t = R_m^T (R_i^T (p_j - p_i) - p_m), u = R_i^T (p_j - p_i):
 //                                d t/d theta_i = R_m^T [u]x,  d t/d p_i = -R_m^T,
 //                                d t/d p_j = R_m^T R_i^T R_j,  d t/d theta_j = 0.
-#include "factors/pose_residuals.h"
+#include "dvio/factors/pose_residuals.h"
 
 namespace dvio {
 namespace {

@@ -5,8 +5,8 @@
 
 #include <Eigen/Core>
 
-#include "graph/se2.h"
-#include "graph/se3.h"
+#include "dvio/graph/se2.h"
+#include "dvio/graph/se3.h"
 
 namespace dvio {
 

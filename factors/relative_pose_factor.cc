@@ -1,5 +1,5 @@
 // Dense-tracking relative-pose factor (PAPER.md eq. 14-15, corrected); see the header.
-#include "factors/relative_pose_factor.h"
+#include "dvio/factors/relative_pose_factor.h"
 
 #include <Eigen/Eigenvalues>
 #include <sstream>

@@ -30,8 +30,8 @@
 #include <memory>
 #include <string>
 
-#include "factors/pose_residuals.h"
-#include "graph/factor.h"
+#include "dvio/factors/pose_residuals.h"
+#include "dvio/graph/factor.h"
 
 namespace dvio {
 

@@ -4,8 +4,8 @@
 
 #include <memory>
 
-#include "frontend/camera_model.h"
-#include "io/calibration.h"
+#include "dvio/frontend/camera_model.h"
+#include "dvio/io/calibration.h"
 
 namespace dvio {
 

@@ -1,5 +1,5 @@
 // Coarse-to-fine direct alignment (PAPER.md eq. 12-13; DSO TPAMI 2018, sec. IV-A).
-#include "frontend/coarse_tracker.h"
+#include "dvio/frontend/coarse_tracker.h"
 
 #include <Eigen/Cholesky>
 #include <algorithm>

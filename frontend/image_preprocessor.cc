@@ -1,5 +1,5 @@
 // Photometric correction then undistortion (see image_preprocessor.h).
-#include "frontend/image_preprocessor.h"
+#include "dvio/frontend/image_preprocessor.h"
 
 #include <stdexcept>
 #include <string>

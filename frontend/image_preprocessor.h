@@ -6,9 +6,9 @@
 #include <memory>
 #include <opencv2/core.hpp>
 
-#include "frontend/camera_model.h"
-#include "frontend/photometric_calibration.h"
-#include "frontend/undistorter.h"
+#include "dvio/frontend/camera_model.h"
+#include "dvio/frontend/photometric_calibration.h"
+#include "dvio/frontend/undistorter.h"
 
 namespace dvio {
 

@@ -1,5 +1,5 @@
 // Image pyramid with central-difference gradients (DSO, TPAMI 2018, sec. III-A).
-#include "frontend/image_pyramid.h"
+#include "dvio/frontend/image_pyramid.h"
 
 #include <stdexcept>
 

@@ -1,6 +1,6 @@
 // DSO's immature-point trace (TPAMI 2018, sec. IV-D; PAPER.md eq. 16-17): epipolar
 // discrete search, sub-pixel Gauss-Newton, inverse-depth interval from the pixel error.
-#include "frontend/immature_point.h"
+#include "dvio/frontend/immature_point.h"
 
 #include <algorithm>
 #include <cmath>

@@ -18,10 +18,10 @@
 #include <array>
 #include <limits>
 
-#include "frontend/camera_model.h"
-#include "frontend/image_pyramid.h"
-#include "frontend/photometric_residual.h"
-#include "graph/se3.h"
+#include "dvio/frontend/camera_model.h"
+#include "dvio/frontend/image_pyramid.h"
+#include "dvio/frontend/photometric_residual.h"
+#include "dvio/graph/se3.h"
 
 namespace dvio {
 

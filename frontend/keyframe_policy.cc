@@ -1,5 +1,5 @@
 // DSO's keyframe criterion (TPAMI 2018, sec. IV-C); see keyframe_policy.h.
-#include "frontend/keyframe_policy.h"
+#include "dvio/frontend/keyframe_policy.h"
 
 #include <cmath>
 

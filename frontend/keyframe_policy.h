@@ -9,7 +9,7 @@
 
 #include <string>
 
-#include "frontend/coarse_tracker.h"
+#include "dvio/frontend/coarse_tracker.h"
 
 namespace dvio {
 

@@ -1,6 +1,6 @@
 // Monocular two-view direct initialization with Schur-eliminated inverse depths (after
 // DSO's CoarseInitializer; see monocular_initializer.h).
-#include "frontend/monocular_initializer.h"
+#include "dvio/frontend/monocular_initializer.h"
 
 #include <Eigen/Cholesky>
 #include <algorithm>

@@ -15,10 +15,10 @@
 #include <string>
 #include <vector>
 
-#include "frontend/coarse_tracker.h"
-#include "frontend/image_pyramid.h"
-#include "frontend/pixel_selector.h"
-#include "graph/se3.h"
+#include "dvio/frontend/coarse_tracker.h"
+#include "dvio/frontend/image_pyramid.h"
+#include "dvio/frontend/pixel_selector.h"
+#include "dvio/graph/se3.h"
 
 namespace dvio {
 

@@ -1,6 +1,6 @@
 // Windowed photometric bundle adjustment (DSO TPAMI 2018 sec. II-C / IV-A; see
 // photometric_ba.h).
-#include "frontend/photometric_ba.h"
+#include "dvio/frontend/photometric_ba.h"
 
 #include <Eigen/Cholesky>
 #include <algorithm>

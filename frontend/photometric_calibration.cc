@@ -1,6 +1,6 @@
 // Photometric correction I' = G^-1(I) / V (DSO TPAMI 2018, eq. 1; pcalib format of the
 // TUM monoVO dataset).
-#include "frontend/photometric_calibration.h"
+#include "dvio/frontend/photometric_calibration.h"
 
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>

@@ -1,6 +1,6 @@
 // Projection of reference points with the factored Jacobian (DSO TPAMI 2018, sec. IV-A),
 // and the frontend-to-graph tangent conversion (DESIGN.md, "Conventions").
-#include "frontend/photometric_residual.h"
+#include "dvio/frontend/photometric_residual.h"
 
 namespace dvio {
 

@@ -21,9 +21,9 @@
 #include <array>
 #include <cmath>
 
-#include "frontend/camera_model.h"
-#include "frontend/image_pyramid.h"
-#include "graph/se3.h"
+#include "dvio/frontend/camera_model.h"
+#include "dvio/frontend/image_pyramid.h"
+#include "dvio/graph/se3.h"
 
 namespace dvio {
 

@@ -1,5 +1,5 @@
 // DSO candidate point selection (TPAMI 2018, sec. IV-D; see pixel_selector.h).
-#include "frontend/pixel_selector.h"
+#include "dvio/frontend/pixel_selector.h"
 
 #include <algorithm>
 #include <cmath>

@@ -14,7 +14,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "frontend/image_pyramid.h"
+#include "dvio/frontend/image_pyramid.h"
 
 namespace dvio {
 

@@ -1,5 +1,5 @@
 // Undistortion by a precomputed remap (DSO's Undistort::undistort, "crop" mode).
-#include "frontend/undistorter.h"
+#include "dvio/frontend/undistorter.h"
 
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>

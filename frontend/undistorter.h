@@ -8,7 +8,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "frontend/camera_model.h"
+#include "dvio/frontend/camera_model.h"
 
 namespace dvio {
 

@@ -1,6 +1,6 @@
 // Monocular direct VO orchestration (see visual_odometry.h; DSO TPAMI 2018 sec. IV, the
 // windowed BA without its marginalization prior).
-#include "frontend/visual_odometry.h"
+#include "dvio/frontend/visual_odometry.h"
 
 #include <algorithm>
 #include <cmath>

@@ -29,12 +29,12 @@
 #include <string>
 #include <vector>
 
-#include "frontend/coarse_tracker.h"
-#include "frontend/immature_point.h"
-#include "frontend/keyframe_policy.h"
-#include "frontend/monocular_initializer.h"
-#include "frontend/photometric_ba.h"
-#include "frontend/pixel_selector.h"
+#include "dvio/frontend/coarse_tracker.h"
+#include "dvio/frontend/immature_point.h"
+#include "dvio/frontend/keyframe_policy.h"
+#include "dvio/frontend/monocular_initializer.h"
+#include "dvio/frontend/photometric_ba.h"
+#include "dvio/frontend/pixel_selector.h"
 
 namespace dvio {
 

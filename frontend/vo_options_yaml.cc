@@ -1,5 +1,5 @@
 // YAML load/save of the frontend options (see vo_options_yaml.h).
-#include "frontend/vo_options_yaml.h"
+#include "dvio/frontend/vo_options_yaml.h"
 
 #include <functional>
 #include <map>

@@ -11,7 +11,7 @@
 
 #include <string>
 
-#include "frontend/visual_odometry.h"
+#include "dvio/frontend/visual_odometry.h"
 
 namespace dvio {
 

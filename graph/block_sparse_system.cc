@@ -1,6 +1,6 @@
 // Block-sparse Gauss-Newton normal equations (see block_sparse_system.h; Triggs et al. 2000,
 // "Bundle Adjustment - A Modern Synthesis", sec. 6, for the block structure of H).
-#include "graph/block_sparse_system.h"
+#include "dvio/graph/block_sparse_system.h"
 
 #include <algorithm>
 #include <stdexcept>

@@ -20,8 +20,8 @@
 #include <unordered_map>
 #include <vector>
 
-#include "graph/factor_graph.h"
-#include "graph/values.h"
+#include "dvio/graph/factor_graph.h"
+#include "dvio/graph/values.h"
 
 namespace dvio {
 

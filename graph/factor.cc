@@ -1,4 +1,4 @@
-#include "graph/factor.h"
+#include "dvio/graph/factor.h"
 
 #include <cmath>
 #include <stdexcept>

@@ -25,10 +25,10 @@
 #include <utility>
 #include <vector>
 
-#include "graph/key.h"
-#include "graph/noise_model.h"
-#include "graph/robust_kernel.h"
-#include "graph/values.h"
+#include "dvio/graph/key.h"
+#include "dvio/graph/noise_model.h"
+#include "dvio/graph/robust_kernel.h"
+#include "dvio/graph/values.h"
 
 namespace dvio {
 

@@ -1,4 +1,4 @@
-#include "graph/factor_graph.h"
+#include "dvio/graph/factor_graph.h"
 
 #include <algorithm>
 #include <stdexcept>

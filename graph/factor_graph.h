@@ -4,7 +4,7 @@
 #include <memory>
 #include <vector>
 
-#include "graph/factor.h"
+#include "dvio/graph/factor.h"
 
 namespace dvio {
 

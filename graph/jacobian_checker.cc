@@ -1,4 +1,4 @@
-#include "graph/jacobian_checker.h"
+#include "dvio/graph/jacobian_checker.h"
 
 #include <algorithm>
 #include <random>

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "graph/factor.h"
+#include "dvio/graph/factor.h"
 
 namespace dvio {
 

@@ -1,4 +1,4 @@
-#include "graph/key.h"
+#include "dvio/graph/key.h"
 
 #include <cctype>
 #include <stdexcept>

@@ -1,4 +1,4 @@
-#include "graph/noise_model.h"
+#include "dvio/graph/noise_model.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>

@@ -1,4 +1,4 @@
-#include "graph/robust_kernel.h"
+#include "dvio/graph/robust_kernel.h"
 
 #include <cmath>
 #include <stdexcept>

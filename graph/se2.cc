@@ -1,5 +1,5 @@
 // SE(2) maths; see se2.h for the references.
-#include "graph/se2.h"
+#include "dvio/graph/se2.h"
 
 #include <cmath>
 #include <numbers>

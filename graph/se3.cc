@@ -1,5 +1,5 @@
 // SE(3) maths; see se3.h for the references.
-#include "graph/se3.h"
+#include "dvio/graph/se3.h"
 
 #include <cmath>
 

@@ -11,7 +11,7 @@
 
 #include <Eigen/Core>
 
-#include "graph/so3.h"
+#include "dvio/graph/so3.h"
 
 namespace dvio {
 

@@ -1,5 +1,5 @@
 // SO(3) maths; see so3.h for the references.
-#include "graph/so3.h"
+#include "dvio/graph/so3.h"
 
 #include <cmath>
 

@@ -1,4 +1,4 @@
-#include "graph/values.h"
+#include "dvio/graph/values.h"
 
 namespace dvio {
 

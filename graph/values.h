@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "graph/key.h"
-#include "graph/variables.h"
+#include "dvio/graph/key.h"
+#include "dvio/graph/variables.h"
 
 namespace dvio {
 

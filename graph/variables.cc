@@ -1,4 +1,4 @@
-#include "graph/variables.h"
+#include "dvio/graph/variables.h"
 
 #include <type_traits>
 

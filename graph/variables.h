@@ -16,8 +16,8 @@
 #include <string>
 #include <variant>
 
-#include "graph/se2.h"
-#include "graph/se3.h"
+#include "dvio/graph/se2.h"
+#include "dvio/graph/se3.h"
 
 namespace dvio {
 

@@ -1,12 +1,12 @@
 // EuRoC sensor.yaml loaders and YAML helpers; see calibration.h.
-#include "io/calibration.h"
+#include "dvio/io/calibration.h"
 
 #include <Eigen/SVD>
 #include <cmath>
 #include <filesystem>
 #include <stdexcept>
 
-#include "io/text_parsing.h"
+#include "dvio/io/text_parsing.h"
 
 namespace dvio {
 namespace {

@@ -1,5 +1,5 @@
 // EuRoC ASL folder reader; layout and bad-input policy in euroc_dataset.h.
-#include "io/euroc_dataset.h"
+#include "dvio/io/euroc_dataset.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <filesystem>

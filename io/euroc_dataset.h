@@ -21,9 +21,9 @@
 #include <string>
 #include <vector>
 
-#include "io/ground_truth.h"
-#include "io/imu_data.h"
-#include "io/rig_calibration.h"
+#include "dvio/io/ground_truth.h"
+#include "dvio/io/imu_data.h"
+#include "dvio/io/rig_calibration.h"
 
 namespace dvio {
 

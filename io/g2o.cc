@@ -1,5 +1,5 @@
 // g2o reader/writer (g2o.h).
-#include "io/g2o.h"
+#include "dvio/io/g2o.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
@@ -10,7 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "io/text_parsing.h"
+#include "dvio/io/text_parsing.h"
 
 namespace dvio {
 namespace {

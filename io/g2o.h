@@ -23,8 +23,8 @@
 #include <string>
 #include <vector>
 
-#include "graph/se2.h"
-#include "graph/se3.h"
+#include "dvio/graph/se2.h"
+#include "dvio/graph/se3.h"
 
 namespace dvio {
 

@@ -1,11 +1,11 @@
 // ASL and TUM trajectory readers/writers; see ground_truth.h for the formats.
-#include "io/ground_truth.h"
+#include "dvio/io/ground_truth.h"
 
 #include <cmath>
 #include <fstream>
 #include <stdexcept>
 
-#include "io/number_format.h"
+#include "dvio/io/number_format.h"
 
 namespace dvio {
 namespace {

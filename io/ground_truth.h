@@ -22,8 +22,8 @@
 #include <string>
 #include <vector>
 
-#include "graph/se3.h"
-#include "io/text_parsing.h"
+#include "dvio/graph/se3.h"
+#include "dvio/io/text_parsing.h"
 
 namespace dvio {
 

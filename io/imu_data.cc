@@ -1,12 +1,12 @@
 // EuRoC ASL IMU csv reader/writer; see imu_data.h.
-#include "io/imu_data.h"
+#include "dvio/io/imu_data.h"
 
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
 
-#include "io/number_format.h"
+#include "dvio/io/number_format.h"
 
 namespace dvio {
 

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "io/text_parsing.h"
+#include "dvio/io/text_parsing.h"
 
 namespace dvio {
 

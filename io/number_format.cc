@@ -1,5 +1,5 @@
 // Round-trip number formatting; see number_format.h.
-#include "io/number_format.h"
+#include "dvio/io/number_format.h"
 
 #include <charconv>
 #include <cstdio>

@@ -1,5 +1,5 @@
 // Rig calibration from EuRoC, Kalibr, DSO and URDF; formats in rig_calibration.h.
-#include "io/rig_calibration.h"
+#include "dvio/io/rig_calibration.h"
 
 #include <urdf_parser/urdf_parser.h>
 
@@ -12,7 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "io/text_parsing.h"
+#include "dvio/io/text_parsing.h"
 
 namespace fs = std::filesystem;
 

@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "io/calibration.h"
+#include "dvio/io/calibration.h"
 
 namespace dvio {
 

@@ -1,5 +1,5 @@
 // Strict text parsing; see text_parsing.h for the rationale.
-#include "io/text_parsing.h"
+#include "dvio/io/text_parsing.h"
 
 #include <cerrno>
 #include <charconv>

@@ -1,5 +1,5 @@
 // Ceres bridge (ceres_bridge.h).
-#include "solvers/ceres_bridge.h"
+#include "dvio/solvers/ceres_bridge.h"
 
 #include <Eigen/Geometry>
 #include <stdexcept>

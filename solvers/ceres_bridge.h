@@ -23,9 +23,9 @@
 #include <memory>
 #include <set>
 
-#include "graph/factor_graph.h"
-#include "graph/values.h"
-#include "solvers/optimizer.h"
+#include "dvio/graph/factor_graph.h"
+#include "dvio/graph/values.h"
+#include "dvio/solvers/optimizer.h"
 
 namespace dvio {
 

@@ -1,5 +1,5 @@
 // Dense LDLT and CHOLMOD supernodal solvers (linear_solver.h).
-#include "solvers/linear_solver.h"
+#include "dvio/solvers/linear_solver.h"
 
 #include <cholmod.h>
 

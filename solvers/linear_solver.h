@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "graph/block_sparse_system.h"
+#include "dvio/graph/block_sparse_system.h"
 
 namespace dvio {
 

@@ -1,6 +1,6 @@
 // Schur-complement marginalization into a first-estimate prior (PAPER.md eq. 19); see the
 // header. Dense throughout: the sliding windows it serves are small.
-#include "solvers/marginalizer.h"
+#include "dvio/solvers/marginalizer.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>

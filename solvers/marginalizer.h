@@ -21,9 +21,9 @@
 #include <memory>
 #include <vector>
 
-#include "factors/marginal_prior_factor.h"
-#include "graph/factor_graph.h"
-#include "solvers/schur_complement.h"
+#include "dvio/factors/marginal_prior_factor.h"
+#include "dvio/graph/factor_graph.h"
+#include "dvio/solvers/schur_complement.h"
 
 namespace dvio {
 

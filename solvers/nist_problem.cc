@@ -1,14 +1,14 @@
 // NIST StRD reader and solve (nist_problem.h).
-#include "solvers/nist_problem.h"
+#include "dvio/solvers/nist_problem.h"
 
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
-#include "factors/nist_factors.h"
-#include "graph/factor_graph.h"
-#include "io/text_parsing.h"
+#include "dvio/factors/nist_factors.h"
+#include "dvio/graph/factor_graph.h"
+#include "dvio/io/text_parsing.h"
 
 namespace dvio {
 namespace {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "solvers/optimizer.h"
+#include "dvio/solvers/optimizer.h"
 
 namespace dvio {
 

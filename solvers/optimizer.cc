@@ -1,5 +1,5 @@
 // Gauss-Newton / Levenberg-Marquardt (optimizer.h).
-#include "solvers/optimizer.h"
+#include "dvio/solvers/optimizer.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -11,7 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "graph/block_sparse_system.h"
+#include "dvio/graph/block_sparse_system.h"
 
 namespace dvio {
 namespace {

@@ -25,9 +25,9 @@
 #include <string>
 #include <vector>
 
-#include "graph/factor_graph.h"
-#include "graph/values.h"
-#include "solvers/linear_solver.h"
+#include "dvio/graph/factor_graph.h"
+#include "dvio/graph/values.h"
+#include "dvio/solvers/linear_solver.h"
 
 namespace dvio {
 

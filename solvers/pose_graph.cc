@@ -1,5 +1,5 @@
 // Pose-graph problems, initializations and metrics (pose_graph.h).
-#include "solvers/pose_graph.h"
+#include "dvio/solvers/pose_graph.h"
 
 #include <Eigen/LU>
 #include <Eigen/SVD>
@@ -9,8 +9,8 @@
 #include <map>
 #include <stdexcept>
 
-#include "factors/between_factor.h"
-#include "factors/pose_residuals.h"
+#include "dvio/factors/between_factor.h"
+#include "dvio/factors/pose_residuals.h"
 
 namespace dvio {
 namespace {

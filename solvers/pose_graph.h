@@ -25,10 +25,10 @@
 #include <set>
 #include <string>
 
-#include "graph/factor.h"
-#include "graph/factor_graph.h"
-#include "graph/values.h"
-#include "io/g2o.h"
+#include "dvio/graph/factor.h"
+#include "dvio/graph/factor_graph.h"
+#include "dvio/graph/values.h"
+#include "dvio/io/g2o.h"
 
 namespace dvio {
 

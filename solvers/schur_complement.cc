@@ -1,5 +1,5 @@
 // Schur complement (schur_complement.h).
-#include "solvers/schur_complement.h"
+#include "dvio/solvers/schur_complement.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>

@@ -12,7 +12,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "graph/block_sparse_system.h"
+#include "dvio/graph/block_sparse_system.h"
 
 namespace dvio {
 

@@ -1,5 +1,5 @@
 // Gradient statistics and contact sheets: see image_stats.h.
-#include "synth/image_stats.h"
+#include "dvio/synth/image_stats.h"
 
 #include <algorithm>
 #include <cmath>

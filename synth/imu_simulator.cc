@@ -1,10 +1,10 @@
 // Analytic IMU with the Kalibr noise model: see imu_simulator.h.
-#include "synth/imu_simulator.h"
+#include "dvio/synth/imu_simulator.h"
 
 #include <cmath>
 #include <stdexcept>
 
-#include "synth/random.h"
+#include "dvio/synth/random.h"
 
 namespace dvio::synth {
 namespace {

@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "synth/trajectory.h"
+#include "dvio/synth/trajectory.h"
 
 namespace dvio::synth {
 

@@ -1,6 +1,6 @@
 // Ray-traced rendering with footprint-filtered textures, edge supersampling, motion blur
 // and DSO-style photometry: see renderer.h.
-#include "synth/renderer.h"
+#include "dvio/synth/renderer.h"
 
 #include <algorithm>
 #include <atomic>
@@ -10,7 +10,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "synth/random.h"
+#include "dvio/synth/random.h"
 
 namespace dvio::synth {
 namespace {

@@ -28,9 +28,9 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
-#include "frontend/camera_model.h"
-#include "graph/se3.h"
-#include "synth/scene.h"
+#include "dvio/frontend/camera_model.h"
+#include "dvio/graph/se3.h"
+#include "dvio/synth/scene.h"
 
 namespace dvio::synth {
 

@@ -1,12 +1,12 @@
 // Box scenes, slab intersection and Lambertian shading: see scene.h.
-#include "synth/scene.h"
+#include "dvio/synth/scene.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 
-#include "synth/random.h"
+#include "dvio/synth/random.h"
 
 namespace dvio::synth {
 

@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "graph/se3.h"
-#include "synth/texture.h"
+#include "dvio/graph/se3.h"
+#include "dvio/synth/texture.h"
 
 namespace dvio::synth {
 

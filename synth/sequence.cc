@@ -1,5 +1,5 @@
 // EuRoC-replay sequence writer: see sequence.h.
-#include "synth/sequence.h"
+#include "dvio/synth/sequence.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -17,9 +17,9 @@
 #include <thread>
 #include <type_traits>
 
-#include "io/ground_truth.h"
-#include "io/imu_data.h"
-#include "synth/random.h"
+#include "dvio/io/ground_truth.h"
+#include "dvio/io/imu_data.h"
+#include "dvio/synth/random.h"
 
 namespace dvio::synth {
 namespace fs = std::filesystem;

@@ -19,10 +19,10 @@
 #include <functional>
 #include <string>
 
-#include "synth/imu_simulator.h"
-#include "synth/renderer.h"
-#include "synth/scene.h"
-#include "synth/trajectory.h"
+#include "dvio/synth/imu_simulator.h"
+#include "dvio/synth/renderer.h"
+#include "dvio/synth/scene.h"
+#include "dvio/synth/trajectory.h"
 
 namespace dvio::synth {
 

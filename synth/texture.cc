@@ -1,5 +1,5 @@
 // Mipmapped textures: see texture.h.
-#include "synth/texture.h"
+#include "dvio/synth/texture.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "synth/random.h"
+#include "dvio/synth/random.h"
 
 namespace dvio::synth {
 namespace {

@@ -1,5 +1,5 @@
 // Cubic B-spline trajectories: see trajectory.h for the papers and equations.
-#include "synth/trajectory.h"
+#include "dvio/synth/trajectory.h"
 
 #include <Eigen/Geometry>
 #include <Eigen/Sparse>

@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "graph/se3.h"
-#include "graph/so3.h"
+#include "dvio/graph/se3.h"
+#include "dvio/graph/so3.h"
 
 namespace dvio::synth {
 

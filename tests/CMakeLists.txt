@@ -3,11 +3,11 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-set(DVIO_DATA_DIR_DEFAULT "${CMAKE_SOURCE_DIR}/../shared/data")
+set(DVIO_DATA_DIR_DEFAULT "${PROJECT_SOURCE_DIR}/../shared/data")
 
 file(GLOB support_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cc)
 add_library(dvio_test_support STATIC ${support_srcs})
-target_include_directories(dvio_test_support PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(dvio_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(dvio_test_support PUBLIC dvio_graph GTest::gtest PRIVATE dvio_warnings)
 target_compile_definitions(dvio_test_support PUBLIC DVIO_DEFAULT_DATA_DIR="${DVIO_DATA_DIR_DEFAULT}")
 
@@ -19,7 +19,7 @@ function(dvio_add_test_folder folder)
   add_executable(${folder}_tests ${srcs})
   target_link_libraries(${folder}_tests PRIVATE ${ARGN} dvio_test_support GTest::gtest_main dvio_warnings)
   gtest_discover_tests(${folder}_tests DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "DVIO_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+                       PROPERTIES ENVIRONMENT "DVIO_BIN_DIR=${PROJECT_BINARY_DIR}/bin")
 endfunction()
 
 dvio_add_test_folder(graph dvio_factors dvio_graph)

@@ -1,5 +1,5 @@
 // Umeyama (PAMI 1991, eq. 34-43) and 4-DoF yaw alignment; see alignment.h.
-#include "benchmarks/harness/alignment.h"
+#include "dvio/benchmarks/harness/alignment.h"
 
 #include <Eigen/SVD>
 #include <cmath>

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "graph/se3.h"
+#include "dvio/graph/se3.h"
 
 namespace dvio {
 

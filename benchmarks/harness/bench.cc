@@ -1,5 +1,5 @@
 // Benchmark runner and tables; see bench.h.
-#include "benchmarks/harness/bench.h"
+#include "dvio/benchmarks/harness/bench.h"
 
 #include <sys/wait.h>
 #include <fcntl.h>
@@ -14,9 +14,9 @@
 #include <stdexcept>
 #include <thread>
 
-#include "benchmarks/harness/eval_report.h"
-#include "io/ground_truth.h"
-#include "io/text_parsing.h"
+#include "dvio/benchmarks/harness/eval_report.h"
+#include "dvio/io/ground_truth.h"
+#include "dvio/io/text_parsing.h"
 
 namespace fs = std::filesystem;
 

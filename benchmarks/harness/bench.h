@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "benchmarks/harness/evaluation.h"
+#include "dvio/benchmarks/harness/evaluation.h"
 
 namespace dvio {
 

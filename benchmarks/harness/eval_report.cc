@@ -1,5 +1,5 @@
 // Text, JSON and plot output of an evaluation; see eval_report.h.
-#include "benchmarks/harness/eval_report.h"
+#include "dvio/benchmarks/harness/eval_report.h"
 
 #include <unistd.h>
 
@@ -13,7 +13,7 @@
 #include <sys/wait.h>
 #include <vector>
 
-#include "io/number_format.h"
+#include "dvio/io/number_format.h"
 
 namespace fs = std::filesystem;
 

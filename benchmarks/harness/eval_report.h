@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "benchmarks/harness/evaluation.h"
+#include "dvio/benchmarks/harness/evaluation.h"
 
 namespace dvio {
 

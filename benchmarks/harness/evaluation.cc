@@ -1,5 +1,5 @@
 // ATE/RPE/scale/completion; definitions and references in evaluation.h.
-#include "benchmarks/harness/evaluation.h"
+#include "dvio/benchmarks/harness/evaluation.h"
 
 #include <algorithm>
 #include <cmath>

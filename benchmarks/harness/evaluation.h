@@ -24,8 +24,8 @@
 #include <string>
 #include <vector>
 
-#include "benchmarks/harness/alignment.h"
-#include "io/ground_truth.h"
+#include "dvio/benchmarks/harness/alignment.h"
+#include "dvio/io/ground_truth.h"
 
 namespace dvio {
 

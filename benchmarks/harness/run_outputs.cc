@@ -1,12 +1,12 @@
 // Run-outputs writer; the contract is in run_outputs.h.
-#include "benchmarks/harness/run_outputs.h"
+#include "dvio/benchmarks/harness/run_outputs.h"
 
 #include <ctime>
 #include <filesystem>
 #include <stdexcept>
 
-#include "io/ground_truth.h"
-#include "io/number_format.h"
+#include "dvio/io/ground_truth.h"
+#include "dvio/io/number_format.h"
 
 namespace fs = std::filesystem;
 

@@ -23,7 +23,7 @@
 #include <utility>
 #include <vector>
 
-#include "graph/se3.h"
+#include "dvio/graph/se3.h"
 
 namespace dvio {
 

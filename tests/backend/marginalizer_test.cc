@@ -2,15 +2,15 @@
 // equals solving the full problem (estimate and covariance of the kept variables to 1e-9),
 // also when marginalizing twice in a row (a prior feeding the next prior); on a nonlinear
 // VIO-like graph, the Gauss-Newton step of the reduced problem equals the full step.
-#include "solvers/marginalizer.h"
+#include "dvio/solvers/marginalizer.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "factors/between_factor.h"
-#include "factors/prior_factor.h"
-#include "factors/relative_pose_factor.h"
+#include "dvio/factors/between_factor.h"
+#include "dvio/factors/prior_factor.h"
+#include "dvio/factors/relative_pose_factor.h"
 
 namespace dvio {
 namespace {

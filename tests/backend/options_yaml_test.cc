@@ -1,14 +1,14 @@
 // Backend / replay options YAML (backend/options_yaml.h): a round trip reproduces every
 // field exactly; malformed files (unknown key, wrong type, bad shape, syntax error, invalid
 // value, missing file) throw ParseError naming the file, the line and the key.
-#include "backend/options_yaml.h"
+#include "dvio/backend/options_yaml.h"
 
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
-#include "io/text_parsing.h"
+#include "dvio/io/text_parsing.h"
 
 namespace dvio {
 namespace {

@@ -2,11 +2,11 @@
 // marginalization policy (window size bounded, both kinds happen), the no-IMU and batch
 // modes, degenerate input (no motion, a missing IMU interval, non-positive-definite or
 // non-finite information, bad frame order) handled without NaN, and a small NEES study.
-#include "backend/sliding_window.h"
+#include "dvio/backend/sliding_window.h"
 
 #include <gtest/gtest.h>
 
-#include "backend/replay.h"
+#include "dvio/backend/replay.h"
 
 namespace dvio {
 namespace {

@@ -5,7 +5,7 @@
 
 #include <cstdio>
 
-#include "factors/imu_factor.h"
+#include "dvio/factors/imu_factor.h"
 #include "tests/factors/imu_scenarios.h"
 #include "tests/support/factor_checks.h"
 

@@ -2,8 +2,8 @@
 // trip through ToYaml), and located errors for bad files.
 #include <gtest/gtest.h>
 
-#include "factors/imu_params.h"
-#include "io/text_parsing.h"
+#include "dvio/factors/imu_params.h"
+#include "dvio/io/text_parsing.h"
 #include "tests/io/temp_files.h"
 #include "tests/support/test_data.h"
 

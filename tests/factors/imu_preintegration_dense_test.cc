@@ -11,8 +11,8 @@
 #include <random>
 #include <vector>
 
-#include "factors/imu_preintegration.h"
-#include "graph/so3.h"
+#include "dvio/factors/imu_preintegration.h"
+#include "dvio/graph/so3.h"
 
 namespace dvio {
 namespace {

@@ -8,8 +8,8 @@
 #include <random>
 #include <sstream>
 
-#include "factors/imu_preintegration.h"
-#include "io/imu_data.h"
+#include "dvio/factors/imu_preintegration.h"
+#include "dvio/io/imu_data.h"
 #include "tests/factors/imu_scenarios.h"
 #include "tests/io/temp_files.h"
 #include "tests/support/test_data.h"

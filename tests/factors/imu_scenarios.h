@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "factors/imu_preintegration.h"
-#include "io/imu_data.h"
+#include "dvio/factors/imu_preintegration.h"
+#include "dvio/io/imu_data.h"
 
 namespace dvio::testing {
 

@@ -1,7 +1,7 @@
 // MarginalPriorFactor (PAPER.md eq. 19): Jacobian checker on mixed-type variables at large
 // perturbations, the stored quadratic reproduces H and b, first-estimate Jacobians are used
 // by Linearize, rank-deficient H keeps its range, indefinite H is rejected.
-#include "factors/marginal_prior_factor.h"
+#include "dvio/factors/marginal_prior_factor.h"
 
 #include <gtest/gtest.h>
 

@@ -2,8 +2,8 @@
 // points with large residuals (tangent perturbations of 0.5 and 1.5).
 #include <gtest/gtest.h>
 
-#include "factors/between_factor.h"
-#include "factors/prior_factor.h"
+#include "dvio/factors/between_factor.h"
+#include "dvio/factors/prior_factor.h"
 #include "tests/support/factor_checks.h"
 
 namespace dvio {

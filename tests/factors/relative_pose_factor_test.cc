@@ -1,7 +1,7 @@
 // RelativePoseFactor (PAPER.md eq. 14-15 corrected): Jacobians against central differences
 // at random points with large residuals, zero residual at the truth, the camera extrinsic
 // really used, and non-positive-definite information rejected or regularized.
-#include "factors/relative_pose_factor.h"
+#include "dvio/factors/relative_pose_factor.h"
 
 #include <gtest/gtest.h>
 

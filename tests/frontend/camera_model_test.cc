@@ -1,6 +1,6 @@
 // Tests of frontend/camera_model.h: projection and unprojection Jacobians against central
 // differences at random points, round trips, invalid-domain handling, distortion Jacobians.
-#include "frontend/camera_model.h"
+#include "dvio/frontend/camera_model.h"
 
 #include <gtest/gtest.h>
 

@@ -1,13 +1,13 @@
 // Coarse tracker on noise-free rendered frames (tests/frontend/test_scene.h): recovers a
 // known motion to < 1 mm and < 0.05 deg, converges from 5 cm / 3 deg away, estimates the
 // brightness change, and reports failure on a black frame.
-#include "frontend/coarse_tracker.h"
+#include "dvio/frontend/coarse_tracker.h"
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
 
-#include "frontend/pixel_selector.h"
+#include "dvio/frontend/pixel_selector.h"
 #include "tests/frontend/test_scene.h"
 
 namespace dvio {

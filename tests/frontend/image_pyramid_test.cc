@@ -6,10 +6,10 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
-#include "frontend/image_pyramid.h"
-#include "frontend/photometric_calibration.h"
-#include "frontend/pixel_selector.h"
-#include "frontend/undistorter.h"
+#include "dvio/frontend/image_pyramid.h"
+#include "dvio/frontend/photometric_calibration.h"
+#include "dvio/frontend/pixel_selector.h"
+#include "dvio/frontend/undistorter.h"
 #include "tests/frontend/test_scene.h"
 #include "tests/support/test_data.h"
 

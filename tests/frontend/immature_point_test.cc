@@ -1,12 +1,12 @@
 // Depth filter (frontend/immature_point.h) on noise-free rendered frames: the inverse-depth
 // interval converges to the rendered depth and contains it.
-#include "frontend/immature_point.h"
+#include "dvio/frontend/immature_point.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 
-#include "frontend/pixel_selector.h"
+#include "dvio/frontend/pixel_selector.h"
 #include "tests/frontend/test_scene.h"
 
 namespace dvio {

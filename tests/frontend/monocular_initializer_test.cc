@@ -1,7 +1,7 @@
 // Monocular initialization (frontend/monocular_initializer.h) on rendered frames: succeeds
 // once there is parallax, recovers the motion direction and the depths up to scale; fails
 // clearly without motion.
-#include "frontend/monocular_initializer.h"
+#include "dvio/frontend/monocular_initializer.h"
 
 #include <gtest/gtest.h>
 

@@ -2,13 +2,13 @@
 // host and target keyframe (pose through the BA's retraction, brightness) and inverse depth
 // by central differences, with large residuals; one LM step against a dense Gauss-Newton
 // reference without the Schur complement; and convergence on noise-free rendered frames.
-#include "frontend/photometric_ba.h"
+#include "dvio/frontend/photometric_ba.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "frontend/pixel_selector.h"
+#include "dvio/frontend/pixel_selector.h"
 #include "tests/frontend/test_scene.h"
 
 namespace dvio {

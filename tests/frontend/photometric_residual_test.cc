@@ -2,13 +2,13 @@
 // respect to pose, brightness and inverse depth, by central differences; the conversion
 // to the graph convention (right perturbation) of T_cur_ref and T_ref_cur; and the
 // factored Jacobian of the tracker against per-pixel evaluation.
-#include "frontend/photometric_residual.h"
+#include "dvio/frontend/photometric_residual.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "frontend/coarse_tracker.h"
+#include "dvio/frontend/coarse_tracker.h"
 #include "tests/frontend/test_scene.h"
 
 namespace dvio {

@@ -7,8 +7,8 @@
 #include <opencv2/core.hpp>
 #include <random>
 
-#include "frontend/camera_model.h"
-#include "graph/se3.h"
+#include "dvio/frontend/camera_model.h"
+#include "dvio/graph/se3.h"
 
 namespace dvio::testing {
 

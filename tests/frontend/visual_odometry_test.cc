@@ -3,7 +3,7 @@
 // frozen (repeated) frame and a pose jump are detected as losses and the system
 // re-initializes, keeping the trajectory so far; an external (IMU) pose prediction bridges
 // a jump that the constant-velocity start cannot.
-#include "frontend/visual_odometry.h"
+#include "dvio/frontend/visual_odometry.h"
 
 #include <gtest/gtest.h>
 

@@ -1,13 +1,13 @@
 // YAML options round trip and bad-input errors (frontend/vo_options_yaml.h); camera from
 // io's CameraCalibration (frontend/camera_from_calibration.h).
-#include "frontend/vo_options_yaml.h"
+#include "dvio/frontend/vo_options_yaml.h"
 
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
-#include "frontend/camera_from_calibration.h"
+#include "dvio/frontend/camera_from_calibration.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {

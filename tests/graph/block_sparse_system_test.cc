@@ -2,10 +2,10 @@
 // Hessian, for the all-6D, all-3D fixed-size paths and the mixed-dimension path.
 #include <gtest/gtest.h>
 
-#include "factors/between_factor.h"
-#include "factors/prior_factor.h"
-#include "graph/block_sparse_system.h"
-#include "graph/jacobian_checker.h"
+#include "dvio/factors/between_factor.h"
+#include "dvio/factors/prior_factor.h"
+#include "dvio/graph/block_sparse_system.h"
+#include "dvio/graph/jacobian_checker.h"
 
 namespace dvio {
 namespace {

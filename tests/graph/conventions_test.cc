@@ -3,9 +3,9 @@
 
 #include <numbers>
 
-#include "graph/conventions.h"
-#include "graph/se3.h"
-#include "graph/values.h"
+#include "dvio/graph/conventions.h"
+#include "dvio/graph/se3.h"
+#include "dvio/graph/values.h"
 
 namespace dvio {
 namespace {

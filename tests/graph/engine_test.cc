@@ -4,10 +4,10 @@
 
 #include <Eigen/Cholesky>
 
-#include "factors/between_factor.h"
-#include "factors/prior_factor.h"
-#include "graph/factor_graph.h"
-#include "graph/jacobian_checker.h"
+#include "dvio/factors/between_factor.h"
+#include "dvio/factors/prior_factor.h"
+#include "dvio/graph/factor_graph.h"
+#include "dvio/graph/jacobian_checker.h"
 
 namespace dvio {
 namespace {

@@ -7,9 +7,9 @@
 #include <random>
 #include <vector>
 
-#include "graph/se2.h"
-#include "graph/se3.h"
-#include "graph/so3.h"
+#include "dvio/graph/se2.h"
+#include "dvio/graph/se3.h"
+#include "dvio/graph/so3.h"
 
 namespace dvio {
 namespace {

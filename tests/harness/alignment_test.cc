@@ -1,12 +1,12 @@
 // Alignment with known transforms (SE3, Sim3, 4-DoF recovered to 1e-9) and the
 // evaluation statistics on constructed cases.
-#include "benchmarks/harness/alignment.h"
+#include "dvio/benchmarks/harness/alignment.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "benchmarks/harness/evaluation.h"
+#include "dvio/benchmarks/harness/evaluation.h"
 
 namespace dvio {
 namespace {

@@ -1,6 +1,6 @@
 // dvio bench machinery with a fake runner (the pipeline is not needed to test the table),
 // ground-truth lookup, and `dvio eval` as a program (its last line and its errors).
-#include "benchmarks/harness/bench.h"
+#include "dvio/benchmarks/harness/bench.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -11,9 +11,9 @@
 #include <filesystem>
 #include <sstream>
 
-#include "benchmarks/harness/run_outputs.h"
-#include "io/ground_truth.h"
-#include "io/text_parsing.h"
+#include "dvio/benchmarks/harness/run_outputs.h"
+#include "dvio/io/ground_truth.h"
+#include "dvio/io/text_parsing.h"
 #include "tests/io/temp_files.h"
 #include "tests/support/test_data.h"
 

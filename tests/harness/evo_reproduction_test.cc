@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <map>
 
-#include "benchmarks/harness/evaluation.h"
-#include "io/text_parsing.h"
+#include "dvio/benchmarks/harness/evaluation.h"
+#include "dvio/io/text_parsing.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {

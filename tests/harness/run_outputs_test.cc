@@ -1,6 +1,6 @@
 // RunOutputs: every file of the contract, flushed per frame, summary on normal and
 // abnormal ends.
-#include "benchmarks/harness/run_outputs.h"
+#include "dvio/benchmarks/harness/run_outputs.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -9,7 +9,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "io/ground_truth.h"
+#include "dvio/io/ground_truth.h"
 #include "tests/io/temp_files.h"
 
 namespace dvio {

@@ -1,10 +1,10 @@
 // EuRoC sensor.yaml loaders: real files and malformed YAML.
-#include "io/calibration.h"
+#include "dvio/io/calibration.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include "io/text_parsing.h"
+#include "dvio/io/text_parsing.h"
 #include "tests/io/temp_files.h"
 #include "tests/support/test_data.h"
 

@@ -1,5 +1,5 @@
 // EuRoC ASL reader: the two real excerpts, time-ordered iteration, and bad folders.
-#include "io/euroc_dataset.h"
+#include "dvio/io/euroc_dataset.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

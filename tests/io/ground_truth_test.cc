@@ -1,5 +1,5 @@
 // Trajectory readers/writers: format detection, real files, round trips, bad input.
-#include "io/ground_truth.h"
+#include "dvio/io/ground_truth.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

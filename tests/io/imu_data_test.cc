@@ -1,5 +1,5 @@
 // EuRoC IMU csv reader: real data, round trip, and every bad-input case of issues 3/4.
-#include "io/imu_data.h"
+#include "dvio/io/imu_data.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

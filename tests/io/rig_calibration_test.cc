@@ -1,6 +1,6 @@
 // All calibration sources (EuRoC sensor.yaml, Kalibr camchain+imu, DSO camera.txt+pcalib,
 // the shipped URDF) give the same EuRoC rig to 1e-12; malformed inputs are located.
-#include "io/rig_calibration.h"
+#include "dvio/io/rig_calibration.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "io/text_parsing.h"
+#include "dvio/io/text_parsing.h"
 #include "tests/io/temp_files.h"
 #include "tests/support/test_data.h"
 

@@ -1,5 +1,5 @@
 // Tests of the strict number/timestamp parsing and the table reader.
-#include "io/text_parsing.h"
+#include "dvio/io/text_parsing.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

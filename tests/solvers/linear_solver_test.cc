@@ -3,12 +3,12 @@
 // optimizer's lagged-factorization path against always refactorizing.
 #include <gtest/gtest.h>
 
-#include "graph/block_sparse_system.h"
-#include "graph/jacobian_checker.h"
-#include "io/g2o.h"
-#include "solvers/linear_solver.h"
-#include "solvers/optimizer.h"
-#include "solvers/pose_graph.h"
+#include "dvio/graph/block_sparse_system.h"
+#include "dvio/graph/jacobian_checker.h"
+#include "dvio/io/g2o.h"
+#include "dvio/solvers/linear_solver.h"
+#include "dvio/solvers/optimizer.h"
+#include "dvio/solvers/pose_graph.h"
 #include "tests/support/factor_checks.h"
 #include "tests/support/test_data.h"
 

@@ -5,8 +5,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "factors/nist_factors.h"
-#include "solvers/nist_problem.h"
+#include "dvio/factors/nist_factors.h"
+#include "dvio/solvers/nist_problem.h"
 #include "tests/support/factor_checks.h"
 #include "tests/support/test_data.h"
 

@@ -6,13 +6,13 @@
 #include <filesystem>
 #include <fstream>
 
-#include "factors/between_factor.h"
-#include "factors/prior_factor.h"
-#include "graph/block_sparse_system.h"
-#include "io/g2o.h"
-#include "solvers/ceres_bridge.h"
-#include "solvers/optimizer.h"
-#include "solvers/pose_graph.h"
+#include "dvio/factors/between_factor.h"
+#include "dvio/factors/prior_factor.h"
+#include "dvio/graph/block_sparse_system.h"
+#include "dvio/io/g2o.h"
+#include "dvio/solvers/ceres_bridge.h"
+#include "dvio/solvers/optimizer.h"
+#include "dvio/solvers/pose_graph.h"
 #include "tests/support/factor_checks.h"
 #include "tests/support/test_data.h"
 

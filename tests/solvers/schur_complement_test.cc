@@ -3,10 +3,10 @@
 
 #include <Eigen/Cholesky>
 
-#include "factors/between_factor.h"
-#include "factors/prior_factor.h"
-#include "graph/jacobian_checker.h"
-#include "solvers/schur_complement.h"
+#include "dvio/factors/between_factor.h"
+#include "dvio/factors/prior_factor.h"
+#include "dvio/graph/jacobian_checker.h"
+#include "dvio/solvers/schur_complement.h"
 
 namespace dvio {
 namespace {

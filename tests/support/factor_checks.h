@@ -5,7 +5,7 @@
 
 #include <functional>
 
-#include "graph/jacobian_checker.h"
+#include "dvio/graph/jacobian_checker.h"
 
 namespace dvio::testing {
 

@@ -8,10 +8,10 @@
 #include <cstdlib>
 #include <opencv2/imgcodecs.hpp>
 
-#include "synth/renderer.h"
-#include "synth/scene.h"
-#include "synth/texture.h"
-#include "synth/trajectory.h"
+#include "dvio/synth/renderer.h"
+#include "dvio/synth/scene.h"
+#include "dvio/synth/texture.h"
+#include "dvio/synth/trajectory.h"
 
 namespace dvio::synth {
 namespace {

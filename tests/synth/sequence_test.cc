@@ -8,10 +8,10 @@
 #include <iomanip>
 #include <opencv2/imgcodecs.hpp>
 
-#include "io/calibration.h"
-#include "io/ground_truth.h"
-#include "io/imu_data.h"
-#include "synth/sequence.h"
+#include "dvio/io/calibration.h"
+#include "dvio/io/ground_truth.h"
+#include "dvio/io/imu_data.h"
+#include "dvio/synth/sequence.h"
 #include "tests/support/test_data.h"
 
 namespace dvio::synth {

@@ -7,9 +7,9 @@
 #include <cmath>
 #include <string>
 
-#include "io/ground_truth.h"
-#include "synth/imu_simulator.h"
-#include "synth/trajectory.h"
+#include "dvio/io/ground_truth.h"
+#include "dvio/synth/imu_simulator.h"
+#include "dvio/synth/trajectory.h"
 #include "tests/support/test_data.h"
 
 namespace dvio::synth {

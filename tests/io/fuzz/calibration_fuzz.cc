@@ -1,6 +1,6 @@
 // libFuzzer target: the YAML calibration loaders (EuRoC camera/IMU sensor.yaml, Kalibr
 // camchain + imu.yaml) and the DSO camera.txt / pcalib parsers (io/rig_calibration.h).
-#include "io/rig_calibration.h"
+#include "dvio/io/rig_calibration.h"
 #include "tests/io/fuzz/fuzz_common.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -1,5 +1,5 @@
 // libFuzzer target: EuRoC IMU csv reader (io/imu_data.h), strict and lenient policies.
-#include "io/imu_data.h"
+#include "dvio/io/imu_data.h"
 #include "tests/io/fuzz/fuzz_common.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

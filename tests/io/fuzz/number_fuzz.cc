@@ -3,7 +3,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "io/text_parsing.h"
+#include "dvio/io/text_parsing.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string token(reinterpret_cast<const char*>(data), size);

@@ -8,9 +8,10 @@ set -euo pipefail
 seconds="${1:-60}"
 root="$(cd "$(dirname "$0")/../../.." && pwd)"
 out="${DVIO_FUZZ_DIR:-$root/build-fuzz}"
-mkdir -p "$out"
+mkdir -p "$out/include"
+ln -sfn "$root" "$out/include/dvio"  # headers are included as "dvio/<folder>/..."
 flags=(-std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
-       -I"$root" -isystem /usr/include/eigen3)
+       -I"$root" -I"$out/include" -isystem /usr/include/eigen3)
 sources=("$root"/io/text_parsing.cc "$root"/io/number_format.cc "$root"/io/imu_data.cc
          "$root"/io/ground_truth.cc "$root"/io/calibration.cc "$root"/io/rig_calibration.cc
          "$root"/graph/so3.cc "$root"/graph/se3.cc)

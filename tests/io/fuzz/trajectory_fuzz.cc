@@ -1,6 +1,6 @@
 // libFuzzer target: trajectory format detection and the TUM/ASL readers
 // (io/ground_truth.h), strict and lenient policies.
-#include "io/ground_truth.h"
+#include "dvio/io/ground_truth.h"
 #include "tests/io/fuzz/fuzz_common.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
