@@ -1,13 +1,5 @@
 # Harness library (evaluation, run outputs, benchmark tables) and one executable per *_bench.cc.
-file(GLOB harness_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/harness/*.cc)
-if(harness_srcs)
-  add_library(dvio_harness STATIC ${harness_srcs})
-  target_include_directories(dvio_harness PUBLIC $<BUILD_INTERFACE:${DVIO_BUILD_INCLUDE_DIR}>)
-  target_link_libraries(dvio_harness PUBLIC dvio_io dvio_graph PRIVATE dvio_warnings)
-else()
-  add_library(dvio_harness INTERFACE)
-  target_link_libraries(dvio_harness INTERFACE dvio_io dvio_graph)
-endif()
+dvio_add_library(dvio_harness benchmarks/harness DEPS dvio_io dvio_graph)
 
 if(DVIO_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

@@ -16,6 +16,8 @@ PACKAGES=(
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   opencv-doc               # real photographs used as synthetic-scene textures
   python3-numpy python3-matplotlib   # scripts/plot_*.py (run with /usr/bin/python3)
+  python3-dev pybind11-dev python3-pybind11   # the Python module (python/)
+  python3-pytest                     # its tests (python/tests, run by CTest)
 )
 
 missing=()

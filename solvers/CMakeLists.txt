@@ -1,1 +1,1 @@
-dvio_add_library(dvio_solvers solvers DEPS dvio_factors dvio_io dvio_graph dvio_cholmod Ceres::ceres yaml-cpp)
+dvio_add_library(dvio_solvers solvers DEPS dvio_factors dvio_io dvio_graph SuiteSparse::CHOLMOD Ceres::ceres yaml-cpp)

@@ -136,8 +136,11 @@ std::string FindPlotScript() {
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) {
     for (fs::path dir = exe.parent_path(); !dir.empty() && dir != dir.root_path(); dir = dir.parent_path()) {
-      const fs::path candidate = dir / "scripts" / "plot_trajectory.py";
-      if (fs::exists(candidate)) return candidate.string();
+      // <checkout>/scripts (build tree) or <prefix>/share/dvio/scripts (installed).
+      for (const fs::path& candidate : {dir / "scripts" / "plot_trajectory.py",
+                                        dir / "share" / "dvio" / "scripts" / "plot_trajectory.py"}) {
+        if (fs::exists(candidate)) return candidate.string();
+      }
     }
   }
   if (fs::exists("scripts/plot_trajectory.py")) return "scripts/plot_trajectory.py";
