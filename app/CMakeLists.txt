@@ -1,7 +1,7 @@
 # The one `dvio` program: main.cc plus one <name>_command.cc per subcommand.
 file(GLOB app_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(dvio ${app_srcs})
-target_link_libraries(dvio PRIVATE dvio_harness dvio_synth dvio_frontend dvio_backend dvio_solvers dvio_factors
+target_link_libraries(dvio PRIVATE dvio_vio dvio_harness dvio_synth dvio_frontend dvio_backend dvio_solvers dvio_factors
                       dvio_io dvio_graph CLI11::CLI11 dvio_warnings)
 # The revision is taken at build time (not at configure time) into a generated header.
 set(dvio_revision_header ${CMAKE_CURRENT_BINARY_DIR}/generated/dvio_revision.h)

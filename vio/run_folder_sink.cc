@@ -1,0 +1,51 @@
+#include "dvio/vio/run_folder_sink.h"
+
+#include <stdexcept>
+
+namespace dvio {
+
+RunFolderSink::RunFolderSink(const std::string& out_dir, RunInfo info, const std::string& options_yaml,
+                             Console console)
+    : outputs_(out_dir, std::move(info)), console_(std::move(console)) {
+  frames_csv_.open(outputs_.Path("frames.csv"));
+  log_.open(outputs_.Path("log.txt"));
+  if (!frames_csv_ || !log_) throw std::runtime_error(out_dir + ": cannot write frames.csv / log.txt");
+  frames_csv_ << "t_ns,state,keyframe,rmse,residuals,inlier_fraction,flow_translation_px,active_points,"
+                 "immature_points,reference_points\n";
+  std::ofstream opt(outputs_.Path("options.yaml"));
+  opt << options_yaml << "\n";
+  if (!opt) throw std::runtime_error(outputs_.Path("options.yaml") + ": cannot write");
+}
+
+void RunFolderSink::OnFrame(const FrameRecord& f) {
+  if (f.has_pose) {
+    outputs_.WriteFrame(f.t_ns, f.T_w_b);
+    if (f.is_keyframe) outputs_.WriteKeyframe(f.t_ns, f.T_w_b);
+  }
+  outputs_.WriteTiming(f.t_ns, f.total_ms, f.stages_ms);
+  frames_csv_ << f.t_ns << "," << f.state << "," << (f.is_keyframe ? 1 : 0) << "," << f.tracking.rmse << ","
+              << f.tracking.num_residuals << "," << f.tracking.inlier_fraction << ","
+              << f.tracking.flow_translation << "," << f.num_active << "," << f.num_immature << ","
+              << f.num_reference << "\n";
+  frames_csv_.flush();
+}
+
+void RunFolderSink::OnEvent(const std::string& line, bool notable) {
+  log_ << line << "\n";
+  log_.flush();
+  if (notable && console_) console_(line);
+}
+
+void RunFolderSink::OnMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& grey) {
+  if (!points_w.empty()) outputs_.WriteMap(points_w, grey);
+}
+
+void RunFolderSink::OnFinish(const RunSummary& summary) {
+  for (const auto& [name, value] : summary.counts) outputs_.SetCount(name, value);
+  for (const auto& [name, value] : summary.results) outputs_.SetResult(name, value);
+  log_.flush();
+  frames_csv_.flush();
+  outputs_.Finish(summary.exit_status, summary.message);
+}
+
+}  // namespace dvio

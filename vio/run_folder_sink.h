@@ -1,0 +1,38 @@
+// The run-outputs folder as a RunSink (benchmarks/harness/run_outputs.h's contract, plus):
+//   frames.csv   per frame: state, keyframe, tracking statistics, point counts
+//   log.txt      every event (initialization, loss, recovery, warnings)
+//   options.yaml the options of the run (written by the constructor)
+// trajectory.txt / keyframes.txt / timing.csv / map.ply / summary.yaml via RunOutputs.
+// `console` receives the notable events (the command prints them on stderr).
+#pragma once
+
+#include <fstream>
+#include <functional>
+#include <string>
+
+#include "dvio/benchmarks/harness/run_outputs.h"
+#include "dvio/vio/run_sink.h"
+
+namespace dvio {
+
+class RunFolderSink final : public RunSink {
+ public:
+  using Console = std::function<void(const std::string&)>;
+  // Creates the folder (RunOutputs), frames.csv, log.txt and options.yaml (`options_yaml`
+  // verbatim). Throws std::runtime_error naming the file it cannot write.
+  RunFolderSink(const std::string& out_dir, RunInfo info, const std::string& options_yaml, Console console = nullptr);
+
+  void OnFrame(const FrameRecord& frame) override;
+  void OnEvent(const std::string& line, bool notable) override;
+  void OnMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& grey) override;
+  void OnFinish(const RunSummary& summary) override;
+
+  RunOutputs& outputs() { return outputs_; }
+
+ private:
+  RunOutputs outputs_;
+  std::ofstream frames_csv_, log_;
+  Console console_;
+};
+
+}  // namespace dvio

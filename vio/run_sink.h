@@ -1,0 +1,74 @@
+// What a System emits, and where it goes: the outputs seam.
+//
+//   FrameRecord   one settled frame (its pose will not change any more): pose of the body
+//                 in the world, state, tracking statistics, per-stage timing.
+//   RunSummary    counts and results at the end of a run (summary.yaml's counts/results).
+//   RunSink       the receiver. RunFolderSink (run_folder_sink.h) writes the run-outputs
+//                 folder; a test or the Python bindings collect records in memory
+//                 (MemorySink).
+// A sink sees frames in time order, each exactly once, and OnFinish last.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "dvio/frontend/coarse_tracker.h"
+#include "dvio/graph/se3.h"
+
+namespace dvio {
+
+struct FrameRecord {
+  uint64_t id = 0;      // frame id: index of the frame in the run (0, 1, ...)
+  int64_t t_ns = 0;     // image timestamp [ns]
+  std::string origin;   // input item, e.g. ".../cam0/data.csv:12"
+  bool has_pose = false;
+  SE3 T_w_b;            // body (IMU) pose in the world (valid if has_pose)
+  bool is_keyframe = false;
+  std::string state;    // frontend state: initializing, initialized, tracked, lost
+  std::string detail;   // frontend detail (initializer message, keyframe reason, loss cause)
+  TrackingResult tracking;  // valid when state is tracked or lost
+  int num_active = 0, num_immature = 0, num_reference = 0;  // frontend point counts
+  double total_ms = 0.0;                                  // sum of the stages [ms]
+  std::vector<std::pair<std::string, double>> stages_ms;  // named stages, fixed order [ms]
+};
+
+struct RunSummary {
+  std::map<std::string, int64_t> counts;       // frames, keyframes, initializations, ...
+  std::map<std::string, std::string> results;  // initialized, losses, ...
+  std::string exit_status = "ok";
+  std::string message;                         // empty, or why the run is not usable
+};
+
+class RunSink {
+ public:
+  virtual ~RunSink() = default;
+  virtual void OnFrame(const FrameRecord& frame) = 0;
+  // A logged event (initialization, loss, recovery, warning); `notable` events are also
+  // worth showing on the console.
+  virtual void OnEvent(const std::string& line, bool notable) = 0;
+  // The map at the end of the run (world frame, grey values 0-255).
+  virtual void OnMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& grey) = 0;
+  virtual void OnFinish(const RunSummary& summary) = 0;
+};
+
+// Keeps everything in memory (tests, bindings).
+class MemorySink final : public RunSink {
+ public:
+  void OnFrame(const FrameRecord& frame) override { frames.push_back(frame); }
+  void OnEvent(const std::string& line, bool /*notable*/) override { events.push_back(line); }
+  void OnMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& /*grey*/) override {
+    map = points_w;
+  }
+  void OnFinish(const RunSummary& s) override { summary = s; }
+
+  std::vector<FrameRecord> frames;
+  std::vector<std::string> events;
+  std::vector<Eigen::Vector3d> map;
+  RunSummary summary;
+};
+
+}  // namespace dvio

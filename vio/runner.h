@@ -1,0 +1,25 @@
+// The loop that feeds a SensorSource into a System (what `dvio run`, the bench and the
+// bindings call): events in time order, IMU samples to System::AddImu, images to
+// System::AddImage, then System::Finish.
+#pragma once
+
+#include <cstddef>
+#include <functional>
+
+#include "dvio/vio/sensor_source.h"
+#include "dvio/vio/system.h"
+
+namespace dvio {
+
+struct RunLoopOptions {
+  // Called after every image with (images done, images the source announced; 0 if unknown).
+  std::function<void(size_t, size_t)> progress;
+  // Polled before every event; true ends the input early (the run still finishes cleanly,
+  // summary.message says so).
+  std::function<bool()> stop_requested;
+};
+
+// Runs the whole source through the system and returns System::Finish()'s summary.
+RunSummary RunSource(SensorSource& source, System& system, const RunLoopOptions& options = {});
+
+}  // namespace dvio
