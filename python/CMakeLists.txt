@@ -41,7 +41,8 @@ target_link_libraries(dvio_python PRIVATE dvio_harness dvio_backend dvio_fronten
                       dvio_io dvio_graph pybind11::opt_size $<BUILD_INTERFACE:dvio_warnings>)
 if(TARGET dvio_vio)
   target_link_libraries(dvio_python PRIVATE dvio_vio)
-  target_compile_definitions(dvio_python PRIVATE DVIO_PYTHON_HAS_VIO=1)
+  # On that one file only, so the other binding files do not rebuild when vio/ appears.
+  set_source_files_properties(src/bind_system.cc PROPERTIES COMPILE_DEFINITIONS DVIO_PYTHON_HAS_VIO=1)
 endif()
 # The compiled module sits inside the package folder of the build tree: PYTHONPATH=build/python.
 file(RELATIVE_PATH dvio_py_rpath /p/${DVIO_PYTHON_INSTALL_DIR}/dvio /p/${CMAKE_INSTALL_LIBDIR})
@@ -66,14 +67,15 @@ if(DVIO_INSTALL)
   install(FILES ${dvio_py_files} DESTINATION ${DVIO_PYTHON_INSTALL_DIR}/dvio)
 endif()
 
-# pytest, one CTest per file (python/tests/test_*.py), against the build tree.
+# pytest, one CTest per file (python/tests/test_*.py), against the build tree (from tests/, so
+# the source folder python/dvio, which has no compiled module, does not shadow it).
 if(DVIO_BUILD_TESTS)
   file(GLOB py_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_*.py)
   foreach(test ${py_tests})
     get_filename_component(name ${test} NAME_WE)
     add_test(NAME python.${name}
              COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${test}
-             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/tests)
     set_tests_properties(python.${name} PROPERTIES ENVIRONMENT
       "PYTHONPATH=${DVIO_PYTHON_BUILD_DIR};DVIO_DEFAULT_DATA_DIR=${PROJECT_SOURCE_DIR}/../shared/data;DVIO_BIN_DIR=${PROJECT_BINARY_DIR}/bin;MPLBACKEND=Agg"
       TIMEOUT 600)

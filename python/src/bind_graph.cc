@@ -1,6 +1,7 @@
 // Values, noise models, robust kernels, the Factor base, FactorGraph, the Jacobian checker
 // and CustomFactor: a factor whose residual and Jacobians come from a Python callable (as
 // GTSAM's CustomFactor), checked by the same checker and solved by the same optimizer.
+#include <chrono>
 #include <sstream>
 
 #include "bindings.h"
@@ -142,16 +143,16 @@ void BindGraph(py::module_& m) {
                      "ImuBias, a 3-vector or any other vector (numpy).")
       .def(py::init<>())
       .def(py::init<const Values&>(), "A copy.")
-      .def("insert", py::overload_cast<Key, Variable>(&Values::Insert), py::arg("key"), py::arg("value"),
+      .def("insert", [](Values& v, Key k, Variable x) { v.Insert(k, std::move(x)); }, py::arg("key"), py::arg("value"),
            "Raises ValueError if the key is present.")
-      .def("update", py::overload_cast<Key, Variable>(&Values::Update), py::arg("key"), py::arg("value"),
+      .def("update", [](Values& v, Key k, Variable x) { v.Update(k, std::move(x)); }, py::arg("key"), py::arg("value"),
            "Overwrites an existing key of the same type.")
-      .def("insert_or_assign", py::overload_cast<Key, Variable>(&Values::InsertOrAssign), py::arg("key"),
+      .def("insert_or_assign", [](Values& v, Key k, Variable x) { v.InsertOrAssign(k, std::move(x)); }, py::arg("key"),
            py::arg("value"))
       .def("erase", &Values::Erase, py::arg("key"))
       .def("at", &Values::variable, py::arg("key"), "The value (KeyError-like IndexError if absent).")
       .def("__getitem__", &Values::variable)
-      .def("__setitem__", py::overload_cast<Key, Variable>(&Values::InsertOrAssign))
+      .def("__setitem__", [](Values& v, Key k, Variable x) { v.InsertOrAssign(k, std::move(x)); })
       .def("__contains__", &Values::contains)
       .def("__len__", &Values::size)
       .def("contains", &Values::contains, py::arg("key"))

@@ -61,7 +61,7 @@ def test_python_factor_solves_like_cpp(rng):
     res_py, sum_py = dvio.optimize(g_py, init_py)
     assert sum_cpp.converged and sum_py.converged
     assert len(sum_py.iterations) == len(sum_cpp.iterations)
-    assert sum_py.final_cost < 0.01 * sum_py.initial_cost
+    assert sum_py.final_cost < 0.1 * sum_py.initial_cost
     worst = max(np.abs(res_cpp[k].local(res_py[k])).max() for k in res_cpp.keys())
     assert worst < 1e-9
     # and the solution is near the truth

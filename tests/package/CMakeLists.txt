@@ -5,7 +5,9 @@
 # with LM; each test fails if configuring, building or running it fails.
 set(prefix ${CMAKE_CURRENT_BINARY_DIR}/prefix)
 set(consumer ${CMAKE_CURRENT_SOURCE_DIR}/consumer)
-# ccache (when the developer's environment sets it) shortens the add_subdirectory build.
+# ccache (when the developer's environment sets it) shortens the rebuilds. The consumers
+# are built with build type None (no optimization flags): they test the packaging, and
+# compile fastest that way.
 set(launcher "")
 if(CMAKE_CXX_COMPILER_LAUNCHER)
   set(launcher -DCMAKE_CXX_COMPILER_LAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER})
@@ -20,7 +22,7 @@ add_test(NAME package.find_package
          COMMAND ${CMAKE_CTEST_COMMAND}
                  --build-and-test ${consumer} ${CMAKE_CURRENT_BINARY_DIR}/find_package
                  --build-generator ${CMAKE_GENERATOR}
-                 --build-options -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=Release
+                 --build-options -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=None
                                  -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER} ${launcher}
                  --test-command consumer)
 set_tests_properties(package.find_package PROPERTIES FIXTURES_REQUIRED dvio_installed
@@ -33,13 +35,14 @@ set_tests_properties(package.pkg_config PROPERTIES FIXTURES_REQUIRED dvio_instal
                      PASS_REGULAR_EXPRESSION "consumer: ok" TIMEOUT 600)
 
 # Builds dvio's graph, factors, io and solvers again from the source tree (only what the
-# consumer links: EXCLUDE_FROM_ALL), with the build's -j.
+# consumer links: EXCLUDE_FROM_ALL), unoptimized (build type None: no -O flags, about 3x
+# faster to compile than Release; the consumer's small problem does not need speed).
 add_test(NAME package.add_subdirectory
          COMMAND ${CMAKE_CTEST_COMMAND}
                  --build-and-test ${consumer} ${CMAKE_CURRENT_BINARY_DIR}/add_subdirectory
                  --build-generator ${CMAKE_GENERATOR}
                  --build-options -DDVIO_CONSUMER_MODE=add_subdirectory -DDVIO_SOURCE_DIR=${PROJECT_SOURCE_DIR}
-                                 -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER} ${launcher}
+                                 -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER} ${launcher}
                  --build-target consumer --build-noclean
                  --test-command consumer)
 set_tests_properties(package.add_subdirectory PROPERTIES PASS_REGULAR_EXPRESSION "consumer: ok"

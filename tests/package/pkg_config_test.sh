@@ -14,5 +14,5 @@ libs=$(pkg-config --libs dvio)
 echo "cflags: $flags"
 echo "libs: $libs"
 # shellcheck disable=SC2086
-"$cxx" -O2 $flags -I"$src" "$src/consumer.cc" -o "$work/consumer" $libs
+"$cxx" $flags -I"$src" "$src/consumer.cc" -o "$work/consumer" $libs
 "$work/consumer"

@@ -30,7 +30,9 @@ int main() {
   int failures = 0;
   std::mt19937 rng(7);
   std::normal_distribution<double> gauss(0.0, 1.0);
-  auto noise3 = [&](double sigma) { return Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)) * sigma; };
+  auto noise3 = [&](double sigma) -> Eigen::Vector3d {
+    return Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)) * sigma;
+  };
 
   // 1. The user's factor through dvio's Jacobian checker, at random poses with large residuals.
   for (int trial = 0; trial < 5; ++trial) {
