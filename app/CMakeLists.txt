@@ -13,3 +13,13 @@ add_custom_target(dvio_revision
 add_dependencies(dvio dvio_revision)
 target_include_directories(dvio PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated ${PROJECT_SOURCE_DIR})
 target_compile_definitions(dvio PRIVATE DVIO_VERSION="${PROJECT_VERSION}")
+
+# Installed layout: <prefix>/bin/dvio, with the files it finds beside itself under
+# <prefix>/share/dvio (plot scripts for --plot, published results for `dvio bench`; see
+# FindPlotScript in benchmarks/harness/eval_report.h and FindPublishedResults in bench.h).
+include(GNUInstallDirs)
+install(TARGETS dvio RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/scripts/plot_trajectory.py ${PROJECT_SOURCE_DIR}/scripts/plot_biases.py
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/dvio/scripts)
+install(FILES ${PROJECT_SOURCE_DIR}/benchmarks/reference/euroc_published.csv
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/dvio/reference)

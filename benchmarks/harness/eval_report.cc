@@ -135,6 +135,9 @@ std::string FindPlotScript() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) {
+    // Installed: <prefix>/bin/dvio and <prefix>/share/dvio/scripts/plot_trajectory.py.
+    const fs::path installed = exe.parent_path().parent_path() / "share" / "dvio" / "scripts" / "plot_trajectory.py";
+    if (fs::exists(installed)) return installed.string();
     for (fs::path dir = exe.parent_path(); !dir.empty() && dir != dir.root_path(); dir = dir.parent_path()) {
       const fs::path candidate = dir / "scripts" / "plot_trajectory.py";
       if (fs::exists(candidate)) return candidate.string();

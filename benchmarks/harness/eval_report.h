@@ -21,8 +21,10 @@ void WriteEvaluationJson(const std::string& path, const EvaluationResult& result
 // Per associated pair: t_s, gt xyz, aligned estimate xyz, ATE error (CSV for the plot script).
 void WriteAlignedPairsCsv(const std::string& path, const EvaluationResult& result);
 
-// Where the plot script is: $DVIO_PLOT_SCRIPT, else <exe>/../../scripts/plot_trajectory.py
-// (build tree), else ./scripts/plot_trajectory.py. Empty if none exists.
+// Where the plot script is: $DVIO_PLOT_SCRIPT, else <exe dir>/../share/dvio/scripts/
+// plot_trajectory.py (an installed dvio: `cmake --install`), else scripts/plot_trajectory.py
+// in the nearest ancestor of the executable's folder (the build tree), else
+// ./scripts/plot_trajectory.py. Empty if none exists.
 std::string FindPlotScript();
 
 // Writes the pairs CSV next to `png_path` (png_path + ".pairs.csv") and runs the plot

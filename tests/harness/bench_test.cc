@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "dvio/benchmarks/harness/run_outputs.h"
@@ -21,6 +22,13 @@ namespace dvio {
 namespace {
 
 namespace fs = std::filesystem;
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
 
 std::vector<TrajectoryState> Circle(int n, double offset_z) {
   std::vector<TrajectoryState> states;
@@ -95,6 +103,117 @@ TEST(Bench, FakeRunnerTablesAndFailures) {
   ASSERT_TRUE(csv.Next());
   EXPECT_EQ(csv.fields()[0], "seqA_part");
   EXPECT_NE(progress.str().find("seq 3/3"), std::string::npos);
+}
+
+// A runner whose runs differ by repeat: run k zigzags by amplitude[k-1] and scales the
+// trajectory by `scale` (what monocular VO does), and records `mode` in summary.yaml.
+class RepeatRunner : public SequenceRunner {
+ public:
+  RepeatRunner(std::vector<double> amplitude, double scale, std::string mode)
+      : amplitude_(std::move(amplitude)), scale_(scale), mode_(std::move(mode)) {}
+  std::string Name() const override { return "repeat"; }
+  SequenceRunReport Run(const SequenceRunRequest& request) override {
+    const int k = calls_++ % static_cast<int>(amplitude_.size());
+    YAML::Node options;
+    options["run"]["mode"] = mode_;
+    RunOutputs outputs(request.out_dir, RunInfo{"fake", "0", "x", request.dataset, options});
+    for (auto s : Circle(100, amplitude_[k])) {
+      s.T_w_b = SE3(s.T_w_b.rotation(), scale_ * s.T_w_b.translation());
+      outputs.WriteFrame(s.t_ns, s.T_w_b);
+    }
+    outputs.Finish("ok");
+    SequenceRunReport report;
+    report.trajectory_path = outputs.Path("trajectory.txt");
+    report.wall_s = 1.0;
+    return report;
+  }
+
+ private:
+  std::vector<double> amplitude_;
+  double scale_;
+  std::string mode_;
+  int calls_ = 0;
+};
+
+TEST(Bench, RepeatsGiveMedianSpreadAverageAndModeAlignment) {
+  testing::TempDir dir;
+  fs::create_directories(dir.Path("gt"));
+  WriteTumTrajectory(dir.Path("gt/V1_01.txt"), Circle(100, 0.0));
+  WriteTumTrajectory(dir.Path("gt/seqB.txt"), Circle(100, 0.0));
+  fs::create_directories(dir.Path("data/V1_01_synth"));
+  fs::create_directories(dir.Path("data/seqB"));
+  dir.Write("pub.csv",
+            "# test\nmethod,sequence,ate_rmse_m,alignment,source\nDM-VIO,V1_01_easy,0.048,se3,RA-L 2022 Table I\n"
+            "Other,V1_01_easy,x,se3,somewhere\n");
+  BenchOptions options;
+  options.datasets = {dir.Path("data/V1_01_synth"), dir.Path("data/seqB")};
+  options.out_dir = dir.Path("out");
+  options.gt_dir = dir.Path("gt");
+  options.repeats = 3;
+  options.plots = false;
+  options.progress = false;
+  options.published_path = dir.Path("pub.csv");
+  std::ostringstream progress;
+  // z zigzags of 0.02, 0.06, 0.04 m: the aligned estimate oscillates +-amplitude/2 about the
+  // truth, so the per-run ATE is 0.01, 0.03, 0.02: median 0.02, spread 0.01-0.03.
+  RepeatRunner vo({0.02, 0.06, 0.04}, 0.5, "vo");
+  const std::vector<BenchRow> rows = RunBench(options, vo, "test", progress);
+  ASSERT_EQ(rows.size(), 6u);
+  for (const BenchRow& r : rows) {
+    EXPECT_EQ(r.status, "ok") << r.message;
+    EXPECT_EQ(r.align, "sim3");  // monocular: scale 0.5 is aligned away
+    EXPECT_EQ(r.mode, "vo");
+    EXPECT_NEAR(r.scale_error_pct, 100.0, 1.0);  // Sim(3) scale 2 -> |1 - 2| = 100 %
+  }
+  EXPECT_TRUE(fs::exists(dir.Path("out/V1_01_synth/run1/summary.yaml")));
+  EXPECT_TRUE(fs::exists(dir.Path("out/seqB/run3/eval.json")));
+  const std::vector<BenchSummary> summaries = SummarizeRuns(rows);
+  ASSERT_EQ(summaries.size(), 2u);
+  EXPECT_EQ(summaries[0].runs_ok, 3);
+  EXPECT_NEAR(summaries[0].ate_m.median, 0.02, 1e-4);
+  EXPECT_NEAR(summaries[0].ate_m.min, 0.01, 1e-4);
+  EXPECT_NEAR(summaries[0].ate_m.max, 0.03, 1e-4);
+  const std::string md = ReadFile(dir.Path("out/bench.md"));
+  EXPECT_NE(md.find("| **average** |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| V1_01_synth (V1_01_easy) | 0.0200 | 0.048 | x |"), std::string::npos) << md;
+  EXPECT_NE(md.find("DM-VIO (se3): RA-L 2022 Table I"), std::string::npos) << md;
+  EXPECT_NE(md.find("0.0100–0.0300"), std::string::npos) << md;
+  EXPECT_TRUE(fs::exists(dir.Path("out/bench_summary.csv")));
+
+  // The same trajectories from a "vio" run are aligned in SE(3): the halved scale stays an error.
+  options.out_dir = dir.Path("out_vio");
+  RepeatRunner vio({0.02, 0.06, 0.04}, 0.5, "vio");
+  const std::vector<BenchRow> vio_rows = RunBench(options, vio, "test", progress);
+  EXPECT_EQ(vio_rows[0].align, "se3");
+  EXPECT_GT(vio_rows[0].ate_rmse_m, 0.2);
+  // An explicit alignment overrides the mode.
+  options.out_dir = dir.Path("out_explicit");
+  options.auto_align = false;
+  options.eval.align = AlignMode::kSim3;
+  RepeatRunner vio2({0.02, 0.06, 0.04}, 0.5, "vio");
+  EXPECT_EQ(RunBench(options, vio2, "test", progress)[0].align, "sim3");
+}
+
+TEST(Bench, PublishedResultsFileErrorsNameTheLine) {
+  testing::TempDir dir;
+  EXPECT_EQ(EurocSequenceFor("V1_01_synth"), "V1_01_easy");
+  EXPECT_EQ(EurocSequenceFor("MH05_x"), "MH_05_difficult");
+  EXPECT_EQ(EurocSequenceFor("room"), "");
+  try {
+    LoadPublishedResults(dir.Write("p.csv", "method,sequence,ate_rmse_m,alignment,source\nA,V1_01_easy,abc,se3,s\n"));
+    FAIL() << "no error";
+  } catch (const ParseError& e) {
+    EXPECT_NE(std::string(e.what()).find("p.csv:2:"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(LoadPublishedResults(dir.Write("q.csv", "A,V1_01_easy,0.1\n")), ParseError);
+  const std::string shipped = FindPublishedResults();
+  ASSERT_FALSE(shipped.empty()) << "benchmarks/reference/euroc_published.csv not found from the test binary";
+  const std::vector<PublishedResult> rows = LoadPublishedResults(shipped);
+  EXPECT_GE(rows.size(), 11u);
+  for (const PublishedResult& r : rows) {
+    EXPECT_FALSE(r.source.empty()) << r.method << " " << r.sequence;
+    EXPECT_FALSE(EurocSequenceFor(r.sequence).empty()) << r.sequence;
+  }
 }
 
 TEST(Bench, GroundTruthLookupByPrefix) {
