@@ -32,6 +32,9 @@ struct SynthArgs {
   int motion_blur = 0;
   std::string compare_real;
   std::string contact_sheet;
+  std::string camera;
+  int camera_downscale = 0;
+  int camera_width = 0, camera_height = 0;
 };
 
 // Sorted PNG paths of an ASL camera folder: accepts DIR (containing mav0), DIR/mav0 or
@@ -92,6 +95,10 @@ void RunSynth(const SynthArgs& a) {
   if (a.depth) options.write_depth = true;
   if (a.threads > 0) options.num_threads = a.threads;
   if (a.motion_blur > 0) options.motion_blur_samples = a.motion_blur;
+  if (!a.camera.empty()) options.camera.model = a.camera;
+  if (a.camera_downscale > 0) options.camera.downscale = a.camera_downscale;
+  if (a.camera_width > 0) options.camera.width = a.camera_width;
+  if (a.camera_height > 0) options.camera.height = a.camera_height;
 
   std::printf("synth: trajectory %s, start %.3f s, duration %s, seed %llu, noise %s\n",
               options.trajectory_path.empty() ? "(built-in flight)" : options.trajectory_path.c_str(),
@@ -160,6 +167,13 @@ void RegisterSynthCommand(CLI::App& app) {
   cmd->add_flag("--depth", args->depth, "also write depth0/data/*.png (16-bit, mm)");
   cmd->add_option("--threads", args->threads, "render threads (default: all cores)");
   cmd->add_option("--motion-blur", args->motion_blur, "sub-poses over the 5 ms exposure (default 1: off)");
+  cmd->add_option("--camera", args->camera,
+                  "euroc (EuRoC cam0, pinhole-radtan, sensor.yaml; default) or equidistant (TUM-VI-like "
+                  "Kannala-Brandt fisheye, Kalibr camchain-imucam.yaml + imu.yaml, mocap0 ground truth)")
+      ->check(CLI::IsMember({"euroc", "equidistant"}));
+  cmd->add_option("--camera-downscale", args->camera_downscale, "euroc camera: divide the 752x480 image by this");
+  cmd->add_option("--camera-width", args->camera_width, "equidistant camera width [px] (default 512)");
+  cmd->add_option("--camera-height", args->camera_height, "equidistant camera height [px] (default 512)");
   cmd->add_option("--compare-real", args->compare_real,
                   "real ASL folder (e.g. V1_01_easy_head): print its gradient statistics too");
   cmd->add_option("--contact-sheet", args->contact_sheet,

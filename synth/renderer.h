@@ -103,5 +103,11 @@ class Renderer {
 // integer factor (for fast tests); and EuRoC's cam0 T_BS (T_b_c, body = IMU).
 std::unique_ptr<CameraModel> MakeEuRoCCam0(int downscale = 1);
 SE3 EuRoCCam0ToBody();
+// A TUM-VI-like equidistant (Kannala-Brandt) fisheye: TUM-VI cam0's 512x512 calibration
+// (fx ~ 191 px, k1..k4 of its Kalibr camchain; ~190 deg across the image diagonal),
+// optionally resized to width x height (focal length and centre scaled with the width),
+// and the camera-in-body transform the sequence writer uses for it (EuRoC's cam0 T_BS, so
+// the rig geometry matches the EuRoC-replay sequences).
+std::unique_ptr<CameraModel> MakeTumViLikeCam0(int width = 512, int height = 512);
 
 }  // namespace dvio::synth

@@ -57,6 +57,13 @@ void VisitImu(ImuSimOptions& o, Visitor&& v) {
   v("accel_random_walk", o.accel_random_walk);
 }
 template <typename Visitor>
+void VisitCamera(SynthCameraOptions& o, Visitor&& v) {
+  v("model", o.model);
+  v("downscale", o.downscale);
+  v("width", o.width);
+  v("height", o.height);
+}
+template <typename Visitor>
 void VisitRender(RenderOptions& o, Visitor&& v) {
   v("edge_supersampling", o.edge_supersampling);
   v("max_anisotropy", o.max_anisotropy);
@@ -166,6 +173,42 @@ std::string ImuYaml(const ImuSimOptions& imu) {
   return out.str();
 }
 
+// Kalibr camchain-imucam.yaml for cam0 (T_cam_imu = T_c_b with body = IMU).
+std::string KalibrCamchainYaml(const CameraModel& camera, const SE3& T_b_c) {
+  const std::vector<double> p = camera.Parameters();
+  const Eigen::Matrix4d T = T_b_c.inverse().matrix();
+  std::ostringstream out;
+  out << std::setprecision(17);
+  out << "# dvio synth: TUM-VI-like equidistant fisheye (Kalibr camchain-imucam format)\ncam0:\n  T_cam_imu:\n";
+  for (int r = 0; r < 4; ++r) {
+    out << "  - [" << T(r, 0) << ", " << T(r, 1) << ", " << T(r, 2) << ", " << T(r, 3) << "]\n";
+  }
+  out << "  camera_model: pinhole\n  distortion_coeffs: [" << p[4] << ", " << p[5] << ", " << p[6] << ", " << p[7]
+      << "]\n  distortion_model: equidistant\n  intrinsics: [" << p[0] << ", " << p[1] << ", " << p[2] << ", " << p[3]
+      << "]\n  resolution: [" << camera.width() << ", " << camera.height() << "]\n  rostopic: /cam0/image_raw\n"
+      << "  timeshift_cam_imu: 0.0\n";
+  return out.str();
+}
+
+// Kalibr's input imu.yaml (flat keys).
+std::string KalibrImuYaml(const ImuSimOptions& imu) {
+  std::ostringstream out;
+  out << std::setprecision(12);
+  out << "# dvio synth IMU noise (Kalibr imu.yaml format)\n"
+      << "accelerometer_noise_density: " << imu.accel_noise_density << "\n"
+      << "accelerometer_random_walk: " << imu.accel_random_walk << "\n"
+      << "gyroscope_noise_density: " << imu.gyro_noise_density << "\n"
+      << "gyroscope_random_walk: " << imu.gyro_random_walk << "\n"
+      << "rostopic: /imu0\nupdate_rate: " << imu.rate_hz << "\n";
+  return out.str();
+}
+
+std::unique_ptr<CameraModel> MakeSynthCamera(const SynthCameraOptions& o) {
+  if (o.model == "euroc") return MakeEuRoCCam0(o.downscale);
+  if (o.model == "equidistant") return MakeTumViLikeCam0(o.width, o.height);
+  throw std::runtime_error("camera.model '" + o.model + "': use euroc or equidistant");
+}
+
 // Removes the partial folder unless released (so an error never leaves one behind).
 class PartialFolder {
  public:
@@ -204,6 +247,7 @@ void LoadSequenceOptions(const std::string& path, SequenceOptions* options) {
       visit([&](const char* key, auto& value) { Get(node, key, &value, &inner); });
       CheckKeys(node, inner, path + ": " + name);
     };
+    nested("camera", [&](auto&& v) { VisitCamera(options->camera, v); });
     nested("imu", [&](auto&& v) { VisitImu(options->imu, v); });
     nested("render", [&](auto&& v) { VisitRender(options->render, v); });
     nested("scene", [&](auto&& v) { VisitScene(options->scene, v); });
@@ -236,6 +280,8 @@ std::string SequenceOptionsYaml(const SequenceOptions& options) {
   out << "# dvio synth options (load with --config)\n";
   VisitTop(o, line(""));
   out << "scene_kind: " << SceneKindName(o.scene.kind) << "\n";
+  out << "camera:\n";
+  VisitCamera(o.camera, line("  "));
   out << "imu:\n";
   VisitImu(o.imu, line("  "));
   out << "  # initial biases (noise on): gyro " << Vec3(o.imu.initial_gyro_bias) << " rad/s, accel "
@@ -265,6 +311,8 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
     throw std::runtime_error("--start and --duration must be >= 0");
   }
   if (options.motion_blur_samples < 1) throw std::runtime_error("motion_blur_samples must be >= 1");
+  auto camera = MakeSynthCamera(options.camera);  // fails early on bad camera options
+  const bool tumvi_layout = options.camera.model == "equidistant";
 
   // Output folder first: fail before any work if it cannot be written.
   const fs::path root(out_dir);
@@ -361,7 +409,7 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
 
   fs::remove_all(partial, ec);
   PartialFolder guard(partial);
-  for (const char* sub : {"cam0/data", "imu0", "state_groundtruth_estimate0"}) {
+  for (const char* sub : {"cam0/data", "imu0", tumvi_layout ? "mocap0" : "state_groundtruth_estimate0"}) {
     fs::create_directories(partial / sub, ec);
     if (ec) throw std::runtime_error("cannot create '" + (partial / sub).string() + "': " + ec.message());
   }
@@ -381,7 +429,11 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
     gt_rows.push_back(row);
   }
   WriteImuCsv((partial / "imu0/data.csv").string(), imu_rows);
-  WriteAslGroundTruth((partial / "state_groundtruth_estimate0/data.csv").string(), gt_rows);
+  if (tumvi_layout) {
+    WriteAslPoseCsv((partial / "mocap0/data.csv").string(), gt_rows);
+  } else {
+    WriteAslGroundTruth((partial / "state_groundtruth_estimate0/data.csv").string(), gt_rows);
+  }
 
   // Frames: times of every imu_per_frame-th IMU sample; exposure gain drifts smoothly.
   std::vector<int64_t> frame_times;
@@ -397,7 +449,6 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
                          std::sin(2.0 * M_PI * t / options.exposure_period_s + phase);
   }
 
-  auto camera = MakeEuRoCCam0();
   RenderOptions render = options.render;
   render.num_threads = 1;  // parallel over frames instead
   const Renderer renderer(*camera, scene, render);
@@ -464,8 +515,13 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
   }
   WriteText(partial / "cam0/data.csv", cam_csv.str());
   WriteText(partial / "cam0/exposure.csv", exposure_csv.str());
-  WriteText(partial / "cam0/sensor.yaml", CameraYaml(*camera, T_b_c, options.camera_rate_hz));
-  WriteText(partial / "imu0/sensor.yaml", ImuYaml(options.imu));
+  if (tumvi_layout) {
+    // TUM-VI ships Kalibr files beside mav0 (dvio run --calib DIR/camchain-imucam.yaml
+    // --imu-calib DIR/imu.yaml); written at the end so a failed render leaves none behind.
+  } else {
+    WriteText(partial / "cam0/sensor.yaml", CameraYaml(*camera, T_b_c, options.camera_rate_hz));
+    WriteText(partial / "imu0/sensor.yaml", ImuYaml(options.imu));
+  }
   WriteText(partial / "body.yaml", "%YAML:1.0\ncomment: dvio synthetic MAV (EuRoC-replay)\n");
   {
     // Vignetting map as rendered (V = 1 at the centre), 16-bit.
@@ -485,6 +541,10 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
   fs::rename(partial, final_dir, ec);
   if (ec) throw std::runtime_error("cannot rename '" + partial.string() + "' to '" + final_dir.string() + "': " + ec.message());
   guard.Release();
+  if (tumvi_layout) {
+    WriteText(root / "camchain-imucam.yaml", KalibrCamchainYaml(*camera, T_b_c));
+    WriteText(root / "imu.yaml", KalibrImuYaml(options.imu));
+  }
 
   SequenceReport report;
   report.num_frames = static_cast<int>(frame_times.size());

@@ -10,6 +10,7 @@
 //   DIR/mav0/state_groundtruth_estimate0/data.csv  200 Hz pose, velocity, biases
 //   DIR/mav0/depth0/data/<t_ns>.png     optional 16-bit depth [mm] (camera z)
 //   DIR/mav0/body.yaml, DIR/mav0/synth_options.yaml (everything that produced the folder)
+// With camera.model = "equidistant" the folder is TUM-VI-like instead (SynthCameraOptions).
 //
 // The folder is assembled as DIR/mav0.partial and renamed to DIR/mav0 only when complete;
 // on any error the partial folder is removed, so a DIR/mav0 is always whole.
@@ -26,6 +27,18 @@
 
 namespace dvio::synth {
 
+// The rendered camera. "euroc": EuRoC's cam0 (752x480 pinhole-radtan, written as
+// cam0/sensor.yaml), `downscale` an integer factor for fast tests. "equidistant": a
+// TUM-VI-like Kannala-Brandt fisheye at width x height, written the TUM-VI way: Kalibr
+// DIR/camchain-imucam.yaml + DIR/imu.yaml (no sensor.yaml) and the ground truth as
+// mav0/mocap0/data.csv (ASL pose, body = IMU) instead of state_groundtruth_estimate0.
+struct SynthCameraOptions {
+  std::string model = "euroc";  // "euroc" or "equidistant"
+  int downscale = 1;            // euroc only: image and intrinsics divided by this
+  int width = 512;              // equidistant only [px]
+  int height = 512;             // equidistant only [px]
+};
+
 struct SequenceOptions {
   std::string trajectory_path;   // ground truth (TUM or ASL); empty: built-in flight
   double start_s = 0.0;          // segment start after the first ground-truth pose [s]
@@ -40,6 +53,7 @@ struct SequenceOptions {
   int motion_blur_samples = 1;       // sub-poses over the exposure (1 = no blur)
   bool write_depth = false;          // write depth0/
   int num_threads = 0;               // frame-parallel rendering; 0 = all cores
+  SynthCameraOptions camera;
   ImuSimOptions imu;
   RenderOptions render;
   SceneOptions scene;
