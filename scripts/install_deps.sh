@@ -16,6 +16,11 @@ PACKAGES=(
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   opencv-doc               # real photographs used as synthetic-scene textures
   python3-numpy python3-matplotlib   # scripts/plot_*.py (run with /usr/bin/python3)
+  curl unzip zip           # scripts/download_euroc.sh (zip: its file:// mirror test)
+  parallel                 # GNU parallel: dvio bench --emit-jobs sweeps on one machine (and their test)
+  librosbag-storage-dev libroslz4-dev   # EuRoC ROS1 .bag files without a ROS install
+  libjs-three              # three.js r111 (Debian), inlined into `dvio view` pages
+  chromium                 # headless browser for the `dvio view` page test
 )
 
 missing=()

@@ -9,7 +9,8 @@ file(GLOB support_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.c
 add_library(dvio_test_support STATIC ${support_srcs})
 target_include_directories(dvio_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(dvio_test_support PUBLIC dvio_graph GTest::gtest PRIVATE dvio_warnings)
-target_compile_definitions(dvio_test_support PUBLIC DVIO_DEFAULT_DATA_DIR="${DVIO_DATA_DIR_DEFAULT}")
+target_compile_definitions(dvio_test_support PUBLIC DVIO_DEFAULT_DATA_DIR="${DVIO_DATA_DIR_DEFAULT}"
+                           DVIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 function(dvio_add_test_folder folder)
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cc)
