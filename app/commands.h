@@ -23,6 +23,7 @@ void RegisterBenchCommand(CLI::App& app);
 void RegisterSynthCommand(CLI::App& app);
 void RegisterBackendReplayCommand(CLI::App& app);
 void RegisterRunCommand(CLI::App& app);
+void RegisterViewCommand(CLI::App& app);
 
 // The build's version string and git revision, for summary.yaml and --version.
 const char* Version();

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   dvio::app::RegisterPosegraphCommand(app);
   dvio::app::RegisterRunCommand(app);
   dvio::app::RegisterSynthCommand(app);
+  dvio::app::RegisterViewCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

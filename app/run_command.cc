@@ -33,6 +33,7 @@ struct RunArgs {
   int width = 640;
   int height = 480;
   std::string pcalib;
+  std::string calib, imu_calib;
   std::string vignette;
   bool no_progress = false;
   bool no_auto_vignette = false;
@@ -59,6 +60,8 @@ void Run(const RunArgs& a, const std::string& command_line) {
   EurocSourceOptions source_options;
   source_options.start_s = a.start_s;
   source_options.duration_s = a.duration_s;
+  if (!a.imu_calib.empty() && a.calib.empty()) throw std::invalid_argument("--imu-calib needs --calib");
+  if (!a.calib.empty()) source_options.rig = LoadRigFromKalibr(a.calib, a.imu_calib);
   EurocSource source(a.dataset, source_options);
   // Vignette: --vignette, else the sequence's own cam0/vignette.png when present (TUM-mono
   // convention; EuRoC-replay writes one, real EuRoC has none), unless --no-auto-vignette.
@@ -77,6 +80,8 @@ void Run(const RunArgs& a, const std::string& command_line) {
   info.options["run"]["duration_s"] = a.duration_s;
   info.options["run"]["pinhole_size"] = std::vector<int>{a.width, a.height};
   info.options["run"]["pcalib"] = a.pcalib;
+  info.options["run"]["calib"] = a.calib;
+  info.options["run"]["imu_calib"] = a.imu_calib;
   info.options["run"]["vignette"] = vignette;
   info.options["frontend"] = VisualOdometryOptionsToYaml(options.frontend);
   std::ostringstream options_yaml;
@@ -129,6 +134,12 @@ void RegisterRunCommand(CLI::App& app) {
   cmd->add_option("--duration", args->duration_s, "process this many seconds (0: to the end) [s]");
   cmd->add_option("--width", args->width, "undistorted pinhole width [px]");
   cmd->add_option("--height", args->height, "undistorted pinhole height [px]");
+  cmd->add_option("--calib", args->calib,
+                  "Kalibr camchain-imucam.yaml replacing the folder's sensor.yaml (TUM-VI-style folders; "
+                  "pinhole radtan/equidistant)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--imu-calib", args->imu_calib, "Kalibr imu.yaml (noise densities) with --calib")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--pcalib", args->pcalib, "DSO pcalib.txt inverse response (default: identity)");
   cmd->add_option("--vignette", args->vignette, "vignette PNG (default: cam0/vignette.png if present, else none)");
   cmd->add_flag("--no-progress", args->no_progress, "no progress bar on stderr");
@@ -138,6 +149,8 @@ void RegisterRunCommand(CLI::App& app) {
     std::string line = "dvio run";
     line += " --dataset " + args->dataset + " --mode " + args->mode + " --out " + args->out;
     if (!args->config.empty()) line += " --config " + args->config;
+    if (!args->calib.empty()) line += " --calib " + args->calib;
+    if (!args->imu_calib.empty()) line += " --imu-calib " + args->imu_calib;
     if (args->start_s != 0.0) line += " --start " + std::to_string(args->start_s);
     if (args->duration_s != 0.0) line += " --duration " + std::to_string(args->duration_s);
     Run(*args, line);

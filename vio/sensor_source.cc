@@ -17,7 +17,15 @@ EurocOptions EurocSource::DefaultEurocOptions() {
 
 EurocSource::EurocSource(const std::string& path, const EurocSourceOptions& options, const EurocOptions& euroc)
     : dataset_(path, euroc), options_(options) {
-  if (!dataset_.rig()) throw std::runtime_error(dataset_.mav0() + ": no " + options_.camera + "/sensor.yaml calibration");
+  if (options_.rig) {
+    rig_ = *options_.rig;
+  } else if (dataset_.rig()) {
+    rig_ = *dataset_.rig();
+  } else {
+    throw std::runtime_error(dataset_.mav0() + ": no " + options_.camera +
+                             "/sensor.yaml calibration (a TUM-VI/Kalibr folder: pass --calib camchain-imucam.yaml)");
+  }
+  rig_.Camera(options_.camera);  // throws naming the known cameras if it is not there
   const std::vector<ImageEntry>& images = dataset_.Images(options_.camera);
   if (images.empty()) throw std::runtime_error(dataset_.mav0() + "/" + options_.camera + "/data.csv: no images");
   const int64_t t_first = images.front().t_ns;
@@ -42,9 +50,9 @@ EurocSource::EurocSource(const std::string& path, const EurocSourceOptions& opti
   }
 }
 
-const CameraCalibration& EurocSource::camera() const { return dataset_.rig()->Camera(options_.camera); }
+const CameraCalibration& EurocSource::camera() const { return rig_.Camera(options_.camera); }
 
-std::optional<ImuCalibration> EurocSource::imu_calibration() const { return dataset_.rig()->imu; }
+std::optional<ImuCalibration> EurocSource::imu_calibration() const { return rig_.imu; }
 
 int64_t EurocSource::first_image_t_ns() const { return dataset_.Images(options_.camera)[selected_.front()].t_ns; }
 

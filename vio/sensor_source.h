@@ -23,6 +23,7 @@
 #include "dvio/io/calibration.h"
 #include "dvio/io/euroc_dataset.h"
 #include "dvio/io/imu_data.h"
+#include "dvio/io/rig_calibration.h"
 
 namespace dvio {
 
@@ -59,6 +60,9 @@ struct EurocSourceOptions {
   double start_s = 0.0;     // skip this much from the first image [s]
   double duration_s = 0.0;  // deliver this much (0: to the end) [s]
   bool with_imu = true;     // false: no IMU events even if imu0 exists
+  // Calibration replacing the folder's sensor.yaml files (dvio run --calib: a Kalibr
+  // camchain for TUM-VI-style folders, which have none); unset: mav0/<camera>/sensor.yaml.
+  std::optional<RigCalibration> rig;
 };
 
 class EurocSource final : public SensorSource {
@@ -86,6 +90,7 @@ class EurocSource final : public SensorSource {
  private:
   EurocDataset dataset_;
   EurocSourceOptions options_;
+  RigCalibration rig_;  // options.rig, else the folder's
   std::vector<size_t> selected_;  // image indices in the window
   size_t next_image_ = 0;         // into selected_
   size_t next_imu_ = 0, imu_end_ = 0;  // IMU indices still to deliver: [next_imu_, imu_end_)
