@@ -101,8 +101,10 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
   out.state = "initialized";
   frames_[init_frames_[0]].is_keyframe = true;
   MakeKeyframe(initializer_.first_frame(), frames_[init_frames_[0]].t_ns, T_w_0, {}, points);
+  window_.back().frame = init_frames_[0];
   const AffineBrightness ab_cur = initializer_.brightness();
   MakeKeyframe(pyramid, out.t_ns, T_w_k.back(), ab_cur, {});
+  window_.back().frame = index;
   out.is_keyframe = true;
   tracking_ = true;
   ++num_initializations_;
@@ -126,6 +128,7 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
     if (second.status == TrackingStatus::kOk || second.rmse < res.rmse) res = second;
   }
   out.tracking = res;
+  out.reference_frame = static_cast<int>(ref.frame);
   // Frozen frame: the same image again (a stalled driver) tracks "perfectly" with zero
   // motion; it is detected by comparing coarse images.
   const cv::Mat coarse = pyramid.IntensityImage(std::min(2, pyramid.num_levels() - 1));
@@ -142,11 +145,17 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
     StartReinitialization();
     return;
   }
-  const SE3 T_w_cur = ref.T_w_c * res.T_cur_ref.inverse();
+  SE3 T_w_cur = ref.T_w_c * res.T_cur_ref.inverse();
   const AffineBrightness ab_abs = AffineBrightness::Compose(res.brightness, ref.brightness);
   out.state = "tracked";
   out.has_pose = true;
   out.T_w_c = T_w_cur;
+  if (tracked_pose_hook_) {
+    if (const std::optional<SE3> external = tracked_pose_hook_(index, out)) {
+      T_w_cur = *external;
+      out.T_w_c = T_w_cur;
+    }
+  }
   last_brightness_rel_ = res.brightness;
   T_w_prev_ = T_w_last_;
   T_w_last_ = T_w_cur;
@@ -157,6 +166,7 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
   if (NeedKeyframe(res, 1e-9 * static_cast<double>(out.t_ns - ref.t_ns), first_rmse_on_reference_,
                    options_.keyframes, &reason)) {
     MakeKeyframe(pyramid, out.t_ns, T_w_cur, ab_abs, {});
+    window_.back().frame = index;
     out.is_keyframe = true;
     out.detail = "keyframe: " + reason;
     AdoptNewestKeyframePose(&out);

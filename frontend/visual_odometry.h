@@ -24,6 +24,7 @@
 #pragma once
 
 #include <deque>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -75,6 +76,8 @@ struct FrameOutput {
   int num_active = 0;       // active points over the window after this frame (count)
   int num_immature = 0;     // immature points over the window after this frame (count)
   int num_reference = 0;    // points projected into the tracking reference (count)
+  // frames() index of the keyframe this frame was tracked against (tracked/lost), else -1.
+  int reference_frame = -1;
 };
 
 struct MapPoint {
@@ -85,7 +88,18 @@ struct MapPoint {
 
 class VisualOdometry {
  public:
+  // Called once per successfully tracked frame (state "tracked", has_pose, tracking and
+  // reference_frame filled, pose = the tracker's), before that pose is used for depth
+  // tracing, the keyframe decision and a new keyframe: a returned pose replaces it (also in
+  // frames()). The VIO system returns the backend's pose here, so frames and new keyframes
+  // enter the photometric window at the IMU-fused pose. The hook must not call AddFrame.
+  using TrackedPoseHook = std::function<std::optional<SE3>(size_t frame_index, const FrameOutput& tracked)>;
+
   VisualOdometry(const PinholeCamera& camera, const VisualOdometryOptions& options = {});
+
+  void SetTrackedPoseHook(TrackedPoseHook hook) { tracked_pose_hook_ = std::move(hook); }
+  // frames() index of the keyframe the next frame is tracked against (the newest), or -1.
+  int reference_frame() const { return tracking_ && !window_.empty() ? static_cast<int>(window_.back().frame) : -1; }
 
   // Processes one undistorted, photometrically corrected frame (CV_8UC1 or CV_32FC1, the
   // camera's size). T_w_c_prediction: an external (IMU) prediction of this frame's pose.
@@ -122,6 +136,7 @@ class VisualOdometry {
   };
   struct Keyframe {
     int id = 0;
+    size_t frame = 0;  // frames() index of its frame
     int64_t t_ns = 0;
     ImagePyramid pyramid;
     SE3 T_w_c;
@@ -149,6 +164,7 @@ class VisualOdometry {
 
   PinholeCamera camera_;
   VisualOdometryOptions options_;
+  TrackedPoseHook tracked_pose_hook_;
   PixelSelector selector_;
   CoarseTracker tracker_;
   MonocularInitializer initializer_;
