@@ -94,7 +94,7 @@ TEST(ViewPage, LoadsOfflineWithoutErrorsAndShowsErrorColors) {
   // 1) The DOM after load: title set by the page's last statement, the probe, no errors.
   ASSERT_EQ(Shell(Chromium(dir.Path("profile1")) + "--dump-dom 'file://" + page + "'", &out), 0) << out;
   EXPECT_NE(out.find("<title>dvio view: ready</title>"), std::string::npos) << out.substr(0, 4000);
-  for (const char* bad : {"Uncaught", "dvio view: error", ":ERROR:CONSOLE"}) {
+  for (const char* bad : {"Uncaught", "<title>dvio view: error", ":ERROR:CONSOLE", "CONSOLE(0)"}) {
     EXPECT_EQ(out.find(bad), std::string::npos) << bad << "\n" << out.substr(0, 4000);
   }
   const std::regex probe_re("\\{\"index\":(\\d+),\"x\":(-?\\d+),\"y\":(-?\\d+),\"rgb\":\\[(\\d+),(\\d+),(\\d+)\\]\\}");
