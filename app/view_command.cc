@@ -252,7 +252,7 @@ constexpr const char* kPageScript = R"JS(
     estLine.geometry.setDrawRange(0, i + 1);
     frustums.forEach(function (f) { f.visible = f.userData.t <= D.est_t[i] + 1e-9; });
     if (n > 0) marker.position.set(D.est[3 * i], D.est[3 * i + 1], D.est[3 * i + 2]);
-    label.textContent = n > 0 ? (D.est_t[i] - D.est_t[0]).toFixed(2) + ' s' +
+    label.textContent = n > 0 ? D.est_t[i].toFixed(2) + ' s' +
         (D.est_err[i] >= 0 ? ', error ' + (100 * D.est_err[i]).toFixed(2) + ' cm' : '') : '';
   }
   slider.addEventListener('input', function () { setTime(parseInt(slider.value, 10)); render(); });
@@ -365,8 +365,10 @@ void RunView(const ViewArgs& a) {
     const Eigen::Vector3d c = err[i] < 0 ? Eigen::Vector3d(0.6, 0.6, 0.6) : ErrorColor(err[i] / std::max(max_err, 1e-12));
     js << (i ? "," : "") << Num(c.x()) << "," << Num(c.y()) << "," << Num(c.z());
   }
+  // Times in seconds from the first pose (absolute ns do not survive 5 significant digits).
+  const int64_t t0 = est.states.empty() ? 0 : est.states.front().t_ns;
   js << "],\"est_t\":[";
-  for (size_t i = 0; i < est.states.size(); ++i) js << (i ? "," : "") << Num(est.states[i].t_ns * 1e-9);
+  for (size_t i = 0; i < est.states.size(); ++i) js << (i ? "," : "") << Num((est.states[i].t_ns - t0) * 1e-9);
   js << "],\"est_err\":[";
   for (size_t i = 0; i < est.states.size(); ++i) js << (i ? "," : "") << Num(err[i]);
   js << "],\"gt\":[";
@@ -379,7 +381,7 @@ void RunView(const ViewArgs& a) {
     const SE3 T_w_c = alignment.Apply(keyframes.states[i].T_w_b) * T_b_c;
     const Eigen::Quaterniond q(T_w_c.rotation().matrix());
     const Eigen::Vector3d p = T_w_c.translation();
-    js << (i ? "," : "") << "{\"t\":" << Num(keyframes.states[i].t_ns * 1e-9) << ",\"p\":[" << Num(p.x()) << ","
+    js << (i ? "," : "") << "{\"t\":" << Num((keyframes.states[i].t_ns - t0) * 1e-9) << ",\"p\":[" << Num(p.x()) << ","
        << Num(p.y()) << "," << Num(p.z()) << "],\"q\":[" << Num(q.x()) << "," << Num(q.y()) << "," << Num(q.z()) << ","
        << Num(q.w()) << "]}";
   }
