@@ -18,6 +18,11 @@ PACKAGES=(
   python3-numpy python3-matplotlib   # scripts/plot_*.py (run with /usr/bin/python3)
   python3-dev pybind11-dev python3-pybind11   # the Python module (python/)
   python3-pytest                     # its tests (python/tests, run by CTest)
+  curl unzip zip           # scripts/download_euroc.sh (zip: its file:// mirror test)
+  parallel                 # GNU parallel: dvio bench --emit-jobs sweeps on one machine (and their test)
+  librosbag-storage-dev libroslz4-dev   # EuRoC ROS1 .bag files without a ROS install
+  libjs-three              # three.js r111 (Debian), inlined into `dvio view` pages
+  chromium                 # headless browser for the `dvio view` page test
 )
 
 missing=()
