@@ -6,7 +6,7 @@
 #                                                           targets, find modules
 #   P/lib/pkgconfig/dvio.pc                                 pkg-config
 #   P/bin/dvio                                              the program (DVIO_BUILD_APP)
-#   P/share/dvio/scripts/plot_*.py                          plot scripts the program runs
+#   P/share/dvio/scripts, reference/ (app/CMakeLists.txt)   what the program reads beside it
 #   P/lib/python3/dist-packages/dvio/ (python/CMakeLists.txt) the Python package
 #   P/share/doc/dvio/                                       LICENSE, README.md, docs
 include(CMakePackageConfigHelpers)
@@ -88,10 +88,6 @@ string(REGEX REPLACE "/$" "" DVIO_PC_PREFIX_FROM_PCFILEDIR "${DVIO_PC_PREFIX_FRO
 configure_file(${PROJECT_SOURCE_DIR}/cmake/dvio.pc.in ${PROJECT_BINARY_DIR}/package/dvio.pc @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/package/dvio.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
-if(TARGET dvio)
-  install(TARGETS dvio RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-endif()
-install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_trajectory.py ${PROJECT_SOURCE_DIR}/scripts/plot_biases.py
-        DESTINATION ${CMAKE_INSTALL_DATADIR}/dvio/scripts)
+# The dvio program, its plot scripts and published results: app/CMakeLists.txt.
 install(FILES ${PROJECT_SOURCE_DIR}/LICENSE ${PROJECT_SOURCE_DIR}/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)

@@ -139,11 +139,8 @@ std::string FindPlotScript() {
     const fs::path installed = exe.parent_path().parent_path() / "share" / "dvio" / "scripts" / "plot_trajectory.py";
     if (fs::exists(installed)) return installed.string();
     for (fs::path dir = exe.parent_path(); !dir.empty() && dir != dir.root_path(); dir = dir.parent_path()) {
-      // <checkout>/scripts (build tree) or <prefix>/share/dvio/scripts (installed).
-      for (const fs::path& candidate : {dir / "scripts" / "plot_trajectory.py",
-                                        dir / "share" / "dvio" / "scripts" / "plot_trajectory.py"}) {
-        if (fs::exists(candidate)) return candidate.string();
-      }
+      const fs::path candidate = dir / "scripts" / "plot_trajectory.py";
+      if (fs::exists(candidate)) return candidate.string();
     }
   }
   if (fs::exists("scripts/plot_trajectory.py")) return "scripts/plot_trajectory.py";
