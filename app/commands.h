@@ -20,6 +20,7 @@ void RegisterNistCommand(CLI::App& app);
 void RegisterImuCommand(CLI::App& app);
 void RegisterEvalCommand(CLI::App& app);
 void RegisterBenchCommand(CLI::App& app);
+void RegisterConvertCommand(CLI::App& app);
 void RegisterSynthCommand(CLI::App& app);
 void RegisterBackendReplayCommand(CLI::App& app);
 void RegisterRunCommand(CLI::App& app);

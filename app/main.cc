@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   // Each line registers one subcommand (app/<name>_command.cc). Keep them sorted.
   dvio::app::RegisterBackendReplayCommand(app);
   dvio::app::RegisterBenchCommand(app);
+  dvio::app::RegisterConvertCommand(app);
   dvio::app::RegisterEvalCommand(app);
   dvio::app::RegisterImuCommand(app);
   dvio::app::RegisterNistCommand(app);

@@ -10,12 +10,14 @@
 //   options.yaml    the frontend options, loadable with --config
 // The per-frame loop is vio/runner.h's RunSource; this file only parses flags.
 #include <cstdio>
+#include <memory>
 #include <iostream>
 #include <sstream>
 
 #include "app/commands.h"
 #include "dvio/frontend/vo_options_yaml.h"
 #include "dvio/vio/run_folder_sink.h"
+#include "dvio/vio/rosbag_source.h"
 #include "dvio/vio/runner.h"
 #include "dvio/vio/sensor_source.h"
 #include "dvio/vio/system.h"
@@ -62,11 +64,24 @@ void Run(const RunArgs& a, const std::string& command_line) {
   source_options.duration_s = a.duration_s;
   if (!a.imu_calib.empty() && a.calib.empty()) throw std::invalid_argument("--imu-calib needs --calib");
   if (!a.calib.empty()) source_options.rig = LoadRigFromKalibr(a.calib, a.imu_calib);
-  EurocSource source(a.dataset, source_options);
+  // A ROS1 bag is read directly (it has no calibration: --calib is required); anything else
+  // is an ASL folder.
+  std::unique_ptr<SensorSource> source_ptr;
+  std::string default_vignette;
+  if (IsRosbagPath(a.dataset)) {
+    if (!source_options.rig) throw std::invalid_argument(a.dataset + ": a bag has no calibration; pass --calib camchain-imucam.yaml");
+    if (a.start_s != 0.0 || a.duration_s != 0.0) throw std::invalid_argument("--start/--duration: not supported for bags yet (dvio convert first)");
+    source_ptr = std::make_unique<RosbagSource>(a.dataset, *source_options.rig);
+  } else {
+    auto euroc = std::make_unique<EurocSource>(a.dataset, source_options);
+    default_vignette = euroc->DefaultVignette();
+    source_ptr = std::move(euroc);
+  }
+  SensorSource& source = *source_ptr;
   // Vignette: --vignette, else the sequence's own cam0/vignette.png when present (TUM-mono
   // convention; EuRoC-replay writes one, real EuRoC has none), unless --no-auto-vignette.
   std::string vignette = a.vignette;
-  if (vignette.empty() && !a.no_auto_vignette) vignette = source.DefaultVignette();
+  if (vignette.empty() && !a.no_auto_vignette) vignette = default_vignette;
   PhotometricCalibration photometric;
   if (!a.pcalib.empty() || !vignette.empty()) photometric = PhotometricCalibration::Load(a.pcalib, vignette);
 

@@ -86,7 +86,7 @@ EurocDataset::EurocDataset(const std::string& path, const EurocOptions& options)
   }
   if (images_.empty() && imu_.empty()) throw ParseError(mav0_, 0, "neither imu0/data.csv nor cam0/data.csv");
 
-  for (const char* folder : {"state_groundtruth_estimate0", "gt0"}) {
+  for (const char* folder : {"state_groundtruth_estimate0", "gt0", "mocap0"}) {
     const fs::path gt = mav0 / folder / "data.csv";
     if (!fs::exists(gt)) continue;
     TrajectoryReadOptions gt_options = options.ground_truth;

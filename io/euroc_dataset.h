@@ -1,7 +1,7 @@
 // EuRoC MAV ASL folder reader (Burri et al., IJRR 2016, sec. 3 "dataset format"):
 //   <seq>/mav0/cam0/{data.csv, data/<t>.png, sensor.yaml}   (cam1 likewise, optional)
 //   <seq>/mav0/imu0/{data.csv, sensor.yaml}
-//   <seq>/mav0/state_groundtruth_estimate0/data.csv or mav0/gt0/data.csv   (optional)
+//   <seq>/mav0/state_groundtruth_estimate0/data.csv, mav0/gt0/ or mav0/mocap0/ (TUM-VI) data.csv (optional)
 //   <seq>/mav0/body.yaml                                                     (optional)
 // Opening reads the small things (IMU, image list, ground truth, calibration) and checks
 // that every listed image file exists; images are decoded only on request (LoadImage or
