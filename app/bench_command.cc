@@ -82,7 +82,9 @@ void RunBenchCommand(const BenchArgs& a) {
   if (!a.emit_jobs.empty()) {
     if (a.runner != "run") throw std::invalid_argument("--emit-jobs needs --runner run");
     for (const std::string& d : a.datasets) {
-      if (!fs::is_directory(d)) throw std::invalid_argument("--dataset " + d + ": no such folder");
+      if (!fs::is_directory(d) && !(fs::is_regular_file(d) && fs::path(d).extension() == ".bag")) {
+        throw std::invalid_argument("--dataset " + d + ": no such folder (or .bag file)");
+      }
     }
     const std::vector<BenchJob> jobs = EmitJobs(options, SelfExecutable(), a.run_args, a.emit_jobs);
     const std::string dir = fs::absolute(a.emit_jobs).lexically_normal().string();
@@ -100,7 +102,9 @@ void RunBenchCommand(const BenchArgs& a) {
     runner = std::make_unique<ExistingTrajectoryRunner>(a.est_dir);
   } else {
     for (const std::string& d : a.datasets) {
-      if (!fs::is_directory(d)) throw std::invalid_argument("--dataset " + d + ": no such folder");
+      if (!fs::is_directory(d) && !(fs::is_regular_file(d) && fs::path(d).extension() == ".bag")) {
+        throw std::invalid_argument("--dataset " + d + ": no such folder (or .bag file)");
+      }
     }
     runner = std::make_unique<SubprocessRunner>(SelfExecutable(), a.run_args);
   }

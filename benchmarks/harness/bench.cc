@@ -80,6 +80,7 @@ std::string SequenceName(const std::string& dataset) {
   fs::path p = fs::path(dataset).lexically_normal();
   if (p.filename().empty()) p = p.parent_path();
   if (p.filename() == "mav0") p = p.parent_path();
+  if (p.extension() == ".bag") return p.stem().string();  // "V1_01_easy.bag" -> "V1_01_easy"
   return p.filename().string();
 }
 

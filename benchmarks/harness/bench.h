@@ -94,7 +94,8 @@ class ExistingTrajectoryRunner : public SequenceRunner {
   std::string dir_;
 };
 
-// The sequence name of a dataset path ("…/V1_01_easy_head/mav0" -> "V1_01_easy_head").
+// The sequence name of a dataset path ("…/V1_01_easy_head/mav0" -> "V1_01_easy_head",
+// "…/V1_01_easy.bag" -> "V1_01_easy"). A bag's ground truth comes from --gt-dir.
 std::string SequenceName(const std::string& dataset);
 // The file in `dir` (extensions .txt, .tum, .csv) best matching `name` by prefix; empty if
 // none.

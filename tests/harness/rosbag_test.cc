@@ -117,6 +117,21 @@ TEST(Rosbag, RoundTripAgainstTheAslFolderFrameByFrameAndDirectRun) {
   const std::string ta = ReadFile(dir.Path("run_asl/trajectory.txt")), tb = ReadFile(dir.Path("run_bag/trajectory.txt"));
   EXPECT_GT(ta.size(), 1000u);
   EXPECT_TRUE(ta == tb) << "trajectories differ (" << ta.size() << " vs " << tb.size() << " bytes)";
+  // dvio bench takes the bag too (ground truth from --gt-dir, matched by the bag's stem).
+  fs::create_directories(dir.Path("gt"));
+  fs::copy_file(seq + "/mav0/mocap0/data.csv", dir.Path("gt/seq.csv"));
+  ASSERT_EQ(Shell(dvio + " bench --dataset '" + bag + "' --gt-dir '" + dir.Path("gt") + "' --no-plots --no-progress "
+                         "--out '" + dir.Path("bench") + "' --run-arg=--calib --run-arg='" + seq +
+                         "/camchain-imucam.yaml' --run-arg=--width=320 --run-arg=--height=240 "
+                         "--run-arg=--no-progress --run-arg=--no-auto-vignette",
+                  &out),
+            0)
+      << out;
+  std::ifstream csv(dir.Path("bench/bench.csv"));
+  std::string header, row;
+  std::getline(csv, header);
+  std::getline(csv, row);
+  EXPECT_EQ(row.rfind("seq,default,1,ok,sim3,50,", 0), 0u) << row;
   // Without calibration a bag is refused, naming the flag.
   EXPECT_NE(Shell(dvio + " run --dataset '" + bag + "' --out '" + dir.Path("run_nocalib") + "'", &out), 0);
   EXPECT_NE(out.find("--calib"), std::string::npos) << out;
