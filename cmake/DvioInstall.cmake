@@ -25,6 +25,20 @@ foreach(lib ${dvio_libraries})
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${folder}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dvio/${folder}
           FILES_MATCHING PATTERN "*.h")
 endforeach()
+# Helper INTERFACE targets the libraries link (absolute paths of Debian libraries without a
+# CMake config; io/CMakeLists.txt's dvio_rosbag): exported with them as dvio::<x>.
+set(dvio_pc_helper_libs "")
+foreach(helper dvio_rosbag)
+  if(TARGET ${helper})
+    string(REGEX REPLACE "^dvio_" "" short ${helper})
+    set_target_properties(${helper} PROPERTIES EXPORT_NAME ${short})
+    install(TARGETS ${helper} EXPORT dvioTargets)
+    get_target_property(helper_libs ${helper} INTERFACE_LINK_LIBRARIES)
+    foreach(l ${helper_libs})
+      string(APPEND dvio_pc_helper_libs " ${l}")
+    endforeach()
+  endif()
+endforeach()
 install(EXPORT dvioTargets NAMESPACE dvio:: DESTINATION ${DVIO_CMAKE_INSTALL_DIR})
 
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/dvioConfig.cmake.in
@@ -68,6 +82,7 @@ endforeach()
 string(STRIP "${DVIO_PC_LIBS}" DVIO_PC_LIBS)
 # Dependencies without a pkg-config file on Debian 12: Ceres, CHOLMOD, OpenCV's modules.
 set(dvio_pc_external "-lceres -lgflags -lcholmod -lopencv_imgcodecs -lopencv_imgproc -lopencv_core -pthread")
+string(APPEND dvio_pc_external "${dvio_pc_helper_libs}")
 get_target_property(dvio_opencv_includes opencv_core INTERFACE_INCLUDE_DIRECTORIES)
 set(DVIO_PC_CFLAGS "")
 foreach(dir ${dvio_opencv_includes})
