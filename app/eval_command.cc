@@ -3,12 +3,14 @@
 // Both files may be TUM or EuRoC ASL csv (detected from content). Prints one statistic
 // per line; the last line is `ate_rmse_m: <value>`.
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
 #include "app/commands.h"
 #include "dvio/benchmarks/harness/eval_report.h"
 #include "dvio/benchmarks/harness/evaluation.h"
+#include "dvio/benchmarks/harness/run_outputs.h"
 #include "dvio/io/ground_truth.h"
 
 namespace dvio::app {
@@ -48,6 +50,18 @@ void RunEval(const EvalArgs& args) {
     } catch (const std::exception& e) {
       std::cerr << "error: " << e.what() << "\n";
       exit_code = 1;
+    }
+  }
+  // When --est lies in a run folder, say how that run ended (issue 19): a killed or
+  // aborted run, or a trajectory its summary does not account for, is named first.
+  const std::filesystem::path run_dir = std::filesystem::path(args.est).parent_path();
+  if (std::filesystem::exists(run_dir / "summary.yaml")) {
+    const RunStatus run = ReadRunStatus(run_dir.empty() ? "." : run_dir.string());
+    if (run.has_summary) {
+      std::cout << "run_status: " << run.exit_status << "\n";
+      if (run.exit_status != "ok") std::cerr << "warning: the run in " << run_dir.string() << " is " << run.exit_status
+                                             << (run.message.empty() ? "" : ": " + run.message) << "\n";
+      for (const std::string& stale : run.stale) std::cerr << "warning: " << run_dir.string() << "/" << stale << "\n";
     }
   }
   std::cout << FormatEvaluation(result, options) << std::flush;

@@ -34,6 +34,9 @@ struct ImuCommandOptions {
   double max_gap_ms = -1.0;    // < 0: ImuParams default
   bool tables = false;
   std::string params_out;
+  bool allow_short_span = false;      // a span the data does not cover: warn instead of fail
+  bool allow_float_notation = false;  // timestamps.allow_float_notation for both files
+  double span_tolerance_ms = 50.0;    // the end state may be this far from --from + --duration
 };
 
 void Run(const ImuCommandOptions& o) {
@@ -60,8 +63,11 @@ void Run(const ImuCommandOptions& o) {
 
   ImuReadOptions read;
   read.max_gap_ns = params.max_sample_gap_ns;
+  read.timestamps.allow_float_notation = o.allow_float_notation;
   const std::vector<ImuSample> imu = ReadImuCsv(o.imu_path, read);
-  const Trajectory gt = ReadTrajectory(o.gt_path);
+  TrajectoryReadOptions gt_read;
+  gt_read.timestamps.allow_float_notation = o.allow_float_notation;
+  const Trajectory gt = ReadTrajectory(o.gt_path, gt_read);
   std::cout << "imu: " << imu.size() << " samples [" << imu.front().t_ns << ", " << imu.back().t_ns << "] ns from "
             << o.imu_path << "\n"
             << "ground_truth: " << gt.states.size() << " states (" << TrajectoryFormatName(gt.format) << ") from "
@@ -97,9 +103,23 @@ void Run(const ImuCommandOptions& o) {
   const int64_t target = st[k0].t_ns + static_cast<int64_t>(std::llround(o.duration_s * 1e9));
   size_t k1 = k0 + 1;
   while (k1 + 1 < st.size() && std::llabs(st[k1 + 1].t_ns - target) <= std::llabs(st[k1].t_ns - target)) ++k1;
-  if (k1 >= st.size() || st[k1].t_ns > imu.back().t_ns) {
+  // The span must be the one asked for (issue 19): an end state far from the target (the
+  // data ends early, or a hole in the ground truth) is an error, or with --allow-short-span
+  // a warning on stderr and a `span_shortened:` line.
+  while (k1 > k0 + 1 && st[k1].t_ns > imu.back().t_ns) --k1;
+  if (k1 >= st.size() || k1 <= k0 || st[k1].t_ns > imu.back().t_ns) {
     throw std::invalid_argument("imu: ground truth/IMU end before --from + --duration (" + std::to_string(target) +
                                 " ns)");
+  }
+  const int64_t tolerance_ns = static_cast<int64_t>(std::llround(o.span_tolerance_ms * 1e6));
+  std::string shortened;
+  if (std::llabs(st[k1].t_ns - target) > tolerance_ns) {
+    shortened = "the data covers " + std::to_string(1e-9 * static_cast<double>(st[k1].t_ns - st[k0].t_ns)) +
+                " s from the start state, not the " + std::to_string(o.duration_s) + " s asked (nearest state to " +
+                std::to_string(target) + " ns is " + std::to_string(st[k1].t_ns) + " ns; IMU ends " +
+                std::to_string(imu.back().t_ns) + ", ground truth " + std::to_string(st.back().t_ns) + ")";
+    if (!o.allow_short_span) throw std::invalid_argument("imu: " + shortened + "; pass --allow-short-span to accept");
+    std::cerr << "warning: imu: " << shortened << "\n";
   }
   const bool has_bias = st[k0].gyro_bias_rad_s && st[k0].accel_bias_m_s2;
   const ImuBias bias = GroundTruthBias(st[k0]);
@@ -115,6 +135,7 @@ void Run(const ImuCommandOptions& o) {
               bias.gyro.x(), bias.gyro.y(), bias.gyro.z(), bias.accel.x(), bias.accel.y(), bias.accel.z());
   std::printf("predicted_position_m: %.6f %.6f %.6f\nground_truth_position_m: %.6f %.6f %.6f\n", pred.p_w_b.x(),
               pred.p_w_b.y(), pred.p_w_b.z(), truth.p_w_b.x(), truth.p_w_b.y(), truth.p_w_b.z());
+  if (!shortened.empty()) std::printf("span_shortened: %s\n", shortened.c_str());
   std::printf("velocity_error_m_s: %.6g\nrotation_error_deg: %.6g\nposition_error_m: %.6g\n", vel_err, rot_err_deg,
               pos_err);
 }
@@ -138,6 +159,13 @@ void RegisterImuCommand(CLI::App& app) {
   cmd->add_option("--max-gap-ms", opts->max_gap_ms, "largest allowed IMU sample gap [ms] (default 50)");
   cmd->add_flag("--tables", opts->tables, "print the consistency and dead-reckoning tables first");
   cmd->add_option("--params-out", opts->params_out, "write the ImuParams used as YAML");
+  cmd->add_flag("--allow-short-span", opts->allow_short_span,
+                "accept a span the data does not fully cover (warning + span_shortened: line) instead of an error");
+  cmd->add_option("--span-tolerance-ms", opts->span_tolerance_ms,
+                  "largest distance of the end state from --from + --duration [ms]")
+      ->capture_default_str();
+  cmd->add_flag("--allow-float-notation", opts->allow_float_notation,
+                "accept integer-ns timestamps in floating-point notation (converted as written, with a warning)");
   cmd->callback([opts] { Run(*opts); });
 }
 

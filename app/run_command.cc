@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "app/commands.h"
+#include "app/run_guard.h"
 #include "dvio/frontend/vo_options_yaml.h"
 #include "dvio/vio/run_folder_sink.h"
 #include "dvio/vio/rosbag_source.h"
@@ -39,6 +40,7 @@ struct RunArgs {
   std::string vignette;
   bool no_progress = false;
   bool no_auto_vignette = false;
+  bool allow_float_notation = false;
 };
 
 void Progress(size_t done, size_t total, bool enabled) {
@@ -73,7 +75,11 @@ void Run(const RunArgs& a, const std::string& command_line) {
     if (a.start_s != 0.0 || a.duration_s != 0.0) throw std::invalid_argument("--start/--duration: not supported for bags yet (dvio convert first)");
     source_ptr = std::make_unique<RosbagSource>(a.dataset, *source_options.rig);
   } else {
-    auto euroc = std::make_unique<EurocSource>(a.dataset, source_options);
+    EurocOptions euroc_options = EurocSource::DefaultEurocOptions();
+    euroc_options.timestamps.allow_float_notation = a.allow_float_notation;
+    euroc_options.imu.timestamps.allow_float_notation = a.allow_float_notation;
+    euroc_options.ground_truth.timestamps.allow_float_notation = a.allow_float_notation;
+    auto euroc = std::make_unique<EurocSource>(a.dataset, source_options, euroc_options);
     default_vignette = euroc->DefaultVignette();
     source_ptr = std::move(euroc);
   }
@@ -116,6 +122,7 @@ void Run(const RunArgs& a, const std::string& command_line) {
 
   RunLoopOptions loop;
   loop.progress = [progress](size_t done, size_t total) { Progress(done, total, progress); };
+  loop.stop_requested = StopRequested;
   const RunSummary summary = RunSource(source, system, loop);
 
   auto count = [&summary](const char* name) {
@@ -158,6 +165,10 @@ void RegisterRunCommand(CLI::App& app) {
   cmd->add_option("--pcalib", args->pcalib, "DSO pcalib.txt inverse response (default: identity)");
   cmd->add_option("--vignette", args->vignette, "vignette PNG (default: cam0/vignette.png if present, else none)");
   cmd->add_flag("--no-progress", args->no_progress, "no progress bar on stderr");
+  cmd->add_flag("--allow-float-notation", args->allow_float_notation,
+                "accept integer-ns timestamps written in floating-point notation (a spreadsheet's "
+                "1.40363657975856E+018) in cam/imu/ground-truth csv files, converted as written with a warning "
+                "(default: refused, the digits are lost)");
   cmd->add_flag("--no-auto-vignette", args->no_auto_vignette,
                 "do not use DIR/mav0/cam0/vignette.png when --vignette is not given");
   cmd->callback([args]() {
@@ -168,7 +179,8 @@ void RegisterRunCommand(CLI::App& app) {
     if (!args->imu_calib.empty()) line += " --imu-calib " + args->imu_calib;
     if (args->start_s != 0.0) line += " --start " + std::to_string(args->start_s);
     if (args->duration_s != 0.0) line += " --duration " + std::to_string(args->duration_s);
-    Run(*args, line);
+    if (args->allow_float_notation) line += " --allow-float-notation";
+    RunGuarded(args->out, line, [&] { Run(*args, line); });
   });
 }
 

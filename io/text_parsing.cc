@@ -202,8 +202,8 @@ bool ParseTimestampNs(std::string_view token, const TimestampParseOptions& optio
                              std::to_string(number.significant_digits) +
                              " significant digits; a spreadsheet may have rounded it)";
     if (!options.allow_float_notation) {
-      *why = what + "; EuRoC timestamps are integer nanoseconds (set allow_float_notation to "
-                    "accept it as written)";
+      *why = what + "; EuRoC timestamps are integer nanoseconds (dvio run/imu --allow-float-notation, or "
+                    "TimestampParseOptions::allow_float_notation, accepts it as written)";
       return false;
     }
     if (!number.exact) {

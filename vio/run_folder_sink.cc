@@ -10,6 +10,9 @@ RunFolderSink::RunFolderSink(const std::string& out_dir, RunInfo info, const std
   frames_csv_.open(outputs_.Path("frames.csv"));
   log_.open(outputs_.Path("log.txt"));
   if (!frames_csv_ || !log_) throw std::runtime_error(out_dir + ": cannot write frames.csv / log.txt");
+  outputs_.RegisterFile("frames.csv");
+  outputs_.RegisterFile("log.txt");
+  outputs_.RegisterFile("options.yaml");
   frames_csv_ << "t_ns,state,keyframe,rmse,residuals,inlier_fraction,flow_translation_px,active_points,"
                  "immature_points,reference_points\n";
   std::ofstream opt(outputs_.Path("options.yaml"));
@@ -18,6 +21,12 @@ RunFolderSink::RunFolderSink(const std::string& out_dir, RunInfo info, const std
 }
 
 void RunFolderSink::OnFrame(const FrameRecord& f) {
+  // Counts so far, so that a run that aborts still says how far it got (OnFinish replaces
+  // them with the system's own).
+  outputs_.AddCount("frames");
+  if (f.has_pose) outputs_.AddCount("frames_with_pose");
+  if (f.is_keyframe) outputs_.AddCount("keyframes");
+  outputs_.SetResult("last_settled_frame", std::to_string(f.id) + " (t_ns " + std::to_string(f.t_ns) + ", " + f.origin + ")");
   if (f.has_pose) {
     outputs_.WriteFrame(f.t_ns, f.T_w_b);
     if (f.is_keyframe) outputs_.WriteKeyframe(f.t_ns, f.T_w_b);

@@ -1,5 +1,8 @@
 #include "dvio/vio/runner.h"
 
+#include <stdexcept>
+#include <string>
+
 namespace dvio {
 
 RunSummary RunSource(SensorSource& source, System& system, const RunLoopOptions& options) {
@@ -16,7 +19,15 @@ RunSummary RunSource(SensorSource& source, System& system, const RunLoopOptions&
       system.AddImu(event.imu);
       continue;
     }
-    system.AddImage(event.t_ns, event.image, event.origin, event.read_ms);
+    try {
+      system.AddImage(event.t_ns, event.image, event.origin, event.read_ms);
+    } catch (const std::exception& e) {
+      // Every message names its input item (file:line), like the readers' own: a frame of
+      // the wrong size or type is found only here.
+      const std::string what = e.what();
+      if (event.origin.empty() || what.find(event.origin) != std::string::npos) throw;
+      throw std::runtime_error(event.origin + ": " + what);
+    }
     ++images;
     if (options.progress) options.progress(images, source.num_images());
   }

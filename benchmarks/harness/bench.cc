@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "dvio/benchmarks/harness/eval_report.h"
+#include "dvio/benchmarks/harness/run_outputs.h"
 #include "dvio/io/ground_truth.h"
 #include "dvio/io/text_parsing.h"
 
@@ -196,7 +197,9 @@ SequenceRunReport SubprocessRunner::Run(const SequenceRunRequest& request) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
   report.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+  // Exit code 3: the run finished but gave no frame a pose (app/run_guard.h); scored as
+  // "no poses" below, not as a failure of the program.
+  if (!WIFEXITED(status) || (WEXITSTATUS(status) != 0 && WEXITSTATUS(status) != 3)) {
     report.exit_status = "failed";
     std::string last_line;
     std::ifstream in(log);
@@ -295,6 +298,21 @@ BenchRow EvaluateRun(const BenchOptions& options, const BenchJob& job, const Seq
   const double duration = SequenceDurationSeconds(job.dataset);
   if (report.wall_s > 0 && duration > 0) row.realtime_factor = duration / report.wall_s;
   row.mode = RunModeFromSummary(out);
+  // The folder must be this run's (issue 19): a run whose process died without finishing,
+  // or files the run's manifest does not account for, are not scored.
+  if (row.status == "ok" && report.exit_status == "ok") {
+    const RunStatus run = ReadRunStatus(out);
+    if (run.has_summary && run.exit_status == "killed") {
+      row.status = "failed";
+      row.message = "killed: " + run.message;
+      return row;
+    }
+    if (run.has_summary && !run.stale.empty()) {
+      row.status = "failed";
+      row.message = "stale outputs in " + out + ": " + run.stale.front();
+      return row;
+    }
+  }
   EvaluationOptions eval = options.eval;
   if (options.auto_align) eval.align = AlignForMode(row.mode, options.auto_fallback);
   row.align = AlignModeName(eval.align);
@@ -936,7 +954,7 @@ std::vector<BenchRow> CollectJobs(const std::string& dir_in, const std::string& 
       } catch (const YAML::Exception& e) {
         report.message = status_path.string() + ": " + e.what();
       }
-      if (code != 0) {
+      if (code != 0 && code != 3) {
         report.exit_status = "failed";
         std::string last_line;
         std::ifstream in(job.out_dir + "/run.log");

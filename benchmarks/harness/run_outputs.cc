@@ -1,8 +1,14 @@
 // Run-outputs writer; the contract is in run_outputs.h.
 #include "dvio/benchmarks/harness/run_outputs.h"
 
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <ctime>
 #include <filesystem>
+#include <random>
 #include <stdexcept>
 
 #include "dvio/io/ground_truth.h"
@@ -28,13 +34,161 @@ std::string UtcNow() {
   return buffer;
 }
 
+std::string HostName() {
+  char buffer[256] = {0};
+  if (gethostname(buffer, sizeof(buffer) - 1) != 0) return "unknown";
+  return buffer;
+}
+
+std::string MakeRunId(const std::string& start_utc) {
+  std::string compact;
+  for (char c : start_utc) {
+    if (c != '-' && c != ':') compact += c;
+  }
+  // Not a seed of any result: only makes two runs started in the same second distinct.
+  std::random_device device;
+  char suffix[8];
+  std::snprintf(suffix, sizeof(suffix), "%04x", static_cast<unsigned>(device() & 0xffffu));
+  return compact + "-" + HostName() + "-" + std::to_string(static_cast<long long>(getpid())) + "-" + suffix;
+}
+
+// A plain file name (no folder part, not . or ..): the only names a manifest may hold.
+bool IsPlainName(const std::string& name) {
+  return !name.empty() && name != "." && name != ".." && name.find('/') == std::string::npos;
+}
+
+// The manifest of DIR/summary.yaml (empty if there is none or it is unreadable).
+std::vector<std::string> ManifestNames(const fs::path& dir) {
+  std::vector<std::string> names;
+  try {
+    const YAML::Node root = YAML::LoadFile((dir / "summary.yaml").string());
+    const YAML::Node files = root["files"];
+    if (files && files.IsMap()) {
+      for (const auto& entry : files) names.push_back(entry.first.as<std::string>());
+    }
+  } catch (const std::exception&) {
+  }
+  return names;
+}
+
+bool ProcessGone(int64_t pid) {
+  if (pid <= 0) return false;
+  return kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH;
+}
+
 }  // namespace
+
+const std::vector<std::string>& RunContractFiles() {
+  static const std::vector<std::string> files = {
+      "trajectory.txt", "keyframes.txt", "map.ply",   "timing.csv", "summary.yaml", "summary.yaml.tmp",
+      "frames.csv",     "log.txt",       "options.yaml", "biases.csv", "velocities.csv", "eval.png", "eval.json"};
+  return files;
+}
+
+std::vector<std::string> ClearRunFolder(const std::string& dir) {
+  std::vector<std::string> removed;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return removed;
+  std::vector<std::string> names = RunContractFiles();
+  for (const std::string& name : ManifestNames(dir)) {
+    if (IsPlainName(name) && std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+  }
+  for (const std::string& name : names) {
+    const fs::path path = fs::path(dir) / name;
+    if (fs::is_regular_file(path, ec) || fs::is_symlink(path, ec)) {
+      if (!fs::remove(path, ec) || ec) throw std::runtime_error(path.string() + ": cannot remove the earlier run's file: " + ec.message());
+      removed.push_back(name);
+    }
+  }
+  return removed;
+}
+
+RunStatus ReadRunStatus(const std::string& dir) {
+  RunStatus status;
+  const fs::path summary = fs::path(dir) / "summary.yaml";
+  std::error_code ec;
+  if (!fs::exists(summary, ec)) {
+    status.error = summary.string() + ": no summary (not a dvio run folder, or the run never started)";
+    return status;
+  }
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(summary.string());
+    status.has_summary = true;
+    status.exit_status = root["exit_status"].as<std::string>("");
+    status.message = root["message"].as<std::string>("");
+    status.run_id = root["run_id"].as<std::string>("");
+    status.host = root["host"].as<std::string>("");
+    status.pid = root["pid"].as<int64_t>(0);
+  } catch (const std::exception& e) {
+    status.error = summary.string() + ": unreadable: " + e.what();
+    return status;
+  }
+  if (status.exit_status == "running" && status.host == HostName() && ProcessGone(status.pid)) {
+    status.exit_status = "killed";
+    status.message = "the run's process (pid " + std::to_string(status.pid) +
+                     ") is gone without finishing (killed or crashed); its outputs stop where it stopped";
+  }
+  const YAML::Node files = root["files"];
+  if (!files || !files.IsMap()) {
+    status.stale.push_back("summary.yaml: no files: manifest (written by a dvio older than run ownership)");
+    return status;
+  }
+  std::map<std::string, int64_t> manifest;
+  for (const auto& entry : files) manifest[entry.first.as<std::string>()] = entry.second.as<int64_t>(-1);
+  // A live run's files grow after its summary was written: sizes are checked once it ended.
+  const bool ended = status.exit_status != "running";
+  for (const std::string& name : RunContractFiles()) {
+    if (name == "summary.yaml" || name == "summary.yaml.tmp" || name == "eval.png" || name == "eval.json") continue;
+    const fs::path path = fs::path(dir) / name;
+    if (!fs::is_regular_file(path, ec)) continue;
+    const auto it = manifest.find(name);
+    if (it == manifest.end()) {
+      status.stale.push_back(name + ": not written by this run (" + status.run_id + ")");
+    } else if (ended && static_cast<int64_t>(fs::file_size(path, ec)) != it->second) {
+      status.stale.push_back(name + ": " + std::to_string(fs::file_size(path, ec)) + " bytes, summary says " +
+                             std::to_string(it->second));
+    }
+  }
+  return status;
+}
+
+void UpdateRunSummary(const std::string& dir, const std::string& exit_status, const std::string& message,
+                      const std::map<std::string, std::string>& extra_results) {
+  const fs::path summary = fs::path(dir) / "summary.yaml";
+  YAML::Node root = YAML::LoadFile(summary.string());
+  root["exit_status"] = exit_status;
+  if (!message.empty()) root["message"] = message;
+  for (const auto& [name, value] : extra_results) root["results"][name] = value;
+  if (root["files"] && root["files"].IsMap()) {
+    for (auto entry : root["files"]) {
+      const fs::path path = fs::path(dir) / entry.first.as<std::string>();
+      std::error_code ec;
+      if (fs::is_regular_file(path, ec)) entry.second = static_cast<int64_t>(fs::file_size(path, ec));
+    }
+  }
+  YAML::Emitter y;
+  y << root;
+  const fs::path tmp = fs::path(dir) / "summary.yaml.tmp";
+  {
+    std::ofstream out = Open(tmp.string());
+    out << y.c_str() << '\n';
+    out.flush();
+    if (!out) throw std::runtime_error(tmp.string() + ": write failed");
+  }
+  std::error_code ec;
+  fs::rename(tmp, summary, ec);
+  if (ec) throw std::runtime_error(summary.string() + ": cannot write: " + ec.message());
+}
 
 RunOutputs::RunOutputs(const std::string& out_dir, RunInfo info)
     : dir_(out_dir), info_(std::move(info)), start_(std::chrono::steady_clock::now()), start_utc_(UtcNow()) {
+  run_id_ = MakeRunId(start_utc_);
   std::error_code ec;
   fs::create_directories(dir_, ec);
   if (ec || !fs::is_directory(dir_)) throw std::runtime_error(dir_ + ": cannot create output folder: " + ec.message());
+  ClearRunFolder(dir_);
+  files_ = {"trajectory.txt", "keyframes.txt", "timing.csv"};
   trajectory_ = Open(Path("trajectory.txt"));
   keyframes_ = Open(Path("keyframes.txt"));
   timing_ = Open(Path("timing.csv"));
@@ -96,7 +250,13 @@ void RunOutputs::WriteMap(const std::vector<Eigen::Vector3d>& points_w, const st
   }
   out.flush();
   if (!out) throw std::runtime_error(Path("map.ply") + ": write failed");
+  RegisterFile("map.ply");
   counts_["map_points"] = static_cast<int64_t>(points_w.size());
+}
+
+void RunOutputs::RegisterFile(const std::string& file) {
+  if (!IsPlainName(file)) throw std::invalid_argument("RegisterFile: '" + file + "' is not a plain file name");
+  if (std::find(files_.begin(), files_.end(), file) == files_.end()) files_.push_back(file);
 }
 
 double RunOutputs::WallSeconds() const {
@@ -118,6 +278,9 @@ void RunOutputs::WriteSummary(const std::string& exit_status, const std::string&
   y << YAML::Key << "version" << YAML::Value << info_.version;
   y << YAML::Key << "git_revision" << YAML::Value << info_.git_revision;
   y << YAML::Key << "dataset" << YAML::Value << info_.dataset;
+  y << YAML::Key << "run_id" << YAML::Value << run_id_;
+  y << YAML::Key << "host" << YAML::Value << HostName();
+  y << YAML::Key << "pid" << YAML::Value << static_cast<long long>(getpid());
   y << YAML::Key << "started_utc" << YAML::Value << start_utc_;
   y << YAML::Key << "wall_time_s" << YAML::Value << WallSeconds();
   y << YAML::Key << "exit_status" << YAML::Value << exit_status;
@@ -130,6 +293,13 @@ void RunOutputs::WriteSummary(const std::string& exit_status, const std::string&
     for (const auto& [name, value] : results_) y << YAML::Key << name << YAML::Value << value;
     y << YAML::EndMap;
   }
+  y << YAML::Key << "files" << YAML::Value << YAML::BeginMap;
+  for (const std::string& file : files_) {
+    std::error_code ec;
+    const auto bytes = fs::file_size(Path(file), ec);
+    y << YAML::Key << file << YAML::Value << (ec ? int64_t{-1} : static_cast<int64_t>(bytes));
+  }
+  y << YAML::EndMap;
   y << YAML::Key << "options" << YAML::Value;
   if (info_.options && !info_.options.IsNull()) {
     y << info_.options;

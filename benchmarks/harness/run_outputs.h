@@ -10,6 +10,15 @@
 // SetCount as you go, Finish("ok") at the end. If the object is destroyed without
 // Finish (an exception unwinding), summary.yaml is still written, with exit status
 // "aborted", so every run directory says how it ended.
+//
+// A run owns its folder (issue 19). The constructor first removes what an earlier run
+// left there (ClearRunFolder: every file of this contract, and every file the earlier
+// summary.yaml listed under files:); files the user put there are left alone. summary.yaml
+// carries the run's identity (run_id, pid, host) and a manifest, files: {name: bytes}, of
+// every file the run wrote (RegisterFile for files written beside RunOutputs). Readers
+// (dvio bench, dvio eval) check the folder with ReadRunStatus: a file missing from the
+// manifest or with another size is stale, and a summary still "running" whose process is
+// gone (same host) is reported as "killed".
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -45,6 +54,11 @@ class RunOutputs {
   RunOutputs& operator=(const RunOutputs&) = delete;
 
   const std::string& dir() const { return dir_; }
+  // Unique per run: <start UTC, compact>-<host>-<pid>-<4 hex digits>.
+  const std::string& run_id() const { return run_id_; }
+  // A file written into dir() by someone else for this run (frames.csv, log.txt, ...): it
+  // is listed in the summary's manifest (and cleared by the next run).
+  void RegisterFile(const std::string& file);
   std::string Path(const std::string& file) const { return dir_ + "/" + file; }
 
   void WriteFrame(int64_t t_ns, const SE3& T_w_b);
@@ -77,7 +91,37 @@ class RunOutputs {
   std::map<std::string, std::string> results_;
   std::chrono::steady_clock::time_point start_;
   std::string start_utc_;
+  std::string run_id_;
+  std::vector<std::string> files_;  // manifest, in registration order
   bool finished_ = false;
 };
+
+// The files of the run-outputs contract (those RunOutputs and the run commands write).
+const std::vector<std::string>& RunContractFiles();
+
+// Removes from `dir` every contract file and every file listed in its summary.yaml's
+// files: manifest (only plain names inside `dir`). Returns the names removed. A missing
+// folder is not an error.
+std::vector<std::string> ClearRunFolder(const std::string& dir);
+
+struct RunStatus {
+  bool has_summary = false;
+  std::string exit_status;  // as written; "killed" if it says running and its process is gone
+  std::string message;
+  std::string run_id, host;
+  int64_t pid = 0;
+  // Manifest problems: "<file>: not written by this run" / "<file>: <n> bytes, summary says <m>".
+  std::vector<std::string> stale;
+  std::string error;        // the summary could not be read (text of the problem)
+};
+
+// Reads DIR/summary.yaml and checks the folder against it; never throws.
+RunStatus ReadRunStatus(const std::string& dir);
+
+// Rewrites DIR/summary.yaml's exit_status (and message, if not empty), keeping everything
+// else, then re-measures the manifest. For what only the command knows after the run
+// object is gone (an exception's text, a signal, no pose). Throws if there is no summary.
+void UpdateRunSummary(const std::string& dir, const std::string& exit_status, const std::string& message,
+                      const std::map<std::string, std::string>& extra_results = {});
 
 }  // namespace dvio

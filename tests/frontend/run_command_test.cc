@@ -3,12 +3,22 @@
 // keeps the poses before the loss (issue 7, "tracking loss ... reported in the run's summary
 // and log"). Runs through ctest (DVIO_BIN_DIR); skipped otherwise.
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <thread>
 
 #include <cstdio>
 #include <cstdlib>
+#include <fcntl.h>
+
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "tests/frontend/test_scene.h"
@@ -99,6 +109,157 @@ TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
   EXPECT_EQ(before, kBlack);
   EXPECT_EQ(at, 0);
   EXPECT_GT(after, 0);
+}
+
+// Writes a rendered room sequence (ASL) into `dir`/seq/mav0 and a small VO config; frames
+// all at Pose(0) when `still`.
+std::string WriteRoomSequence(testing::TempDir& dir, int frames, bool still) {
+  const PinholeCamera cam(376, 240, 229.0, 229.0, 187.5, 119.5);
+  const testing::TestRoom room;
+  const int64_t t0 = 1'000'000'000'000LL;
+  std::ostringstream csv;
+  csv << "#timestamp [ns],filename\n";
+  fs::create_directories(dir.Path("seq/mav0/cam0/data"));
+  for (int k = 0; k < frames; ++k) {
+    const int64_t t = t0 + k * 50'000'000LL;
+    cv::Mat img8;
+    room.Render(cam, Pose(still ? 0 : k)).convertTo(img8, CV_8U);
+    EXPECT_TRUE(cv::imwrite(dir.Path("seq/mav0/cam0/data/" + std::to_string(t) + ".png"), img8));
+    csv << t << "," << t << ".png\n";
+  }
+  dir.Write("seq/mav0/cam0/data.csv", csv.str());
+  dir.Write("seq/mav0/cam0/sensor.yaml",
+            "%YAML:1.0\nsensor_type: camera\ncomment: rendered test room\nT_BS:\n  cols: 4\n  rows: 4\n"
+            "  data: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]\n"
+            "rate_hz: 20\nresolution: [376, 240]\ncamera_model: pinhole\n"
+            "intrinsics: [229.0, 229.0, 187.5, 119.5]\ndistortion_model: radial-tangential\n"
+            "distortion_coefficients: [0.0, 0.0, 0.0, 0.0]\n");
+  return dir.Write("vo.yaml",
+                   "vo: {pyramid_levels: 4, candidates_per_keyframe: 800}\ntracker: {num_levels: 4}\n"
+                   "initializer: {num_levels: 3, num_points: 800}\nselector: {target_points: 800}\n");
+}
+
+int CountPoses(const std::string& path) {
+  std::ifstream in(path);
+  int n = 0;
+  for (std::string line; std::getline(in, line);) n += !line.empty() && line[0] != '#';
+  return n;
+}
+
+// Issue 19: a run that fails at open into the folder of an earlier good run must not leave
+// that run's "ok" summary (or its map) behind.
+TEST(RunCommandTest, FailureAtOpenReplacesAnEarlierRunsOkSummary) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  dir.Write("out/summary.yaml", "exit_status: ok\nmessage: ''\ncounts: {frames: 100}\n");
+  dir.Write("out/map.ply", "ply\n");
+  dir.Write("out/mine.txt", "a user's file");
+  std::string out;
+  const int rc = RunProgram(dvio + " run --dataset '" + dir.Path("nowhere/mav0") + "' --mode vo --out '" +
+                                dir.Path("out") + "' --no-progress",
+                            &out);
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 1) << out;
+  const YAML::Node s = YAML::LoadFile(dir.Path("out/summary.yaml"));
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "failed");
+  EXPECT_NE(s["message"].as<std::string>().find("nowhere"), std::string::npos) << s["message"].as<std::string>();
+  EXPECT_FALSE(fs::exists(dir.Path("out/map.ply")));
+  EXPECT_TRUE(fs::exists(dir.Path("out/mine.txt")));
+}
+
+// SIGINT: the frame finishes, every output is written, the summary says interrupted, exit
+// 130; the trajectory holds exactly the frames the summary counts.
+TEST(RunCommandTest, SigintWritesEveryOutputAndExits130) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  constexpr int kFrames = 80;
+  const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
+  const std::string seq = dir.Path("seq/mav0"), out_dir = dir.Path("out"), log = dir.Path("run.log");
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    execl(dvio.c_str(), dvio.c_str(), "run", "--dataset", seq.c_str(), "--mode", "vo", "--out", out_dir.c_str(),
+          "--width", "376", "--height", "240", "--config", config.c_str(), "--no-progress", static_cast<char*>(nullptr));
+    std::_Exit(127);
+  }
+  // Wait until the run has settled some poses after initialization, then interrupt it.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (CountPoses(out_dir + "/trajectory.txt") < 15 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(kill(child, SIGINT), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status)) << ReadAll(log);
+  EXPECT_EQ(WEXITSTATUS(status), 130) << ReadAll(log);
+  const YAML::Node s = YAML::LoadFile(out_dir + "/summary.yaml");
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "interrupted");
+  EXPECT_EQ(s["results"]["signal"].as<std::string>(), "SIGINT");
+  const int frames = s["counts"]["frames"].as<int>();
+  EXPECT_LT(frames, kFrames) << "the run ended before the signal: make the sequence longer";
+  EXPECT_EQ(CountPoses(out_dir + "/trajectory.txt"), s["counts"]["frames_with_pose"].as<int>());
+  EXPECT_TRUE(fs::exists(out_dir + "/map.ply"));
+  EXPECT_NE(s["results"]["ended_early"].as<std::string>("").find("stop requested"), std::string::npos);
+}
+
+// An abort mid-run (a frame with three channels): the summary carries the error text with
+// the item's file:line and the counts so far; the trajectory before it is kept.
+TEST(RunCommandTest, AbortMidRunKeepsCountsAndNamesTheItem) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  constexpr int kFrames = 40, kBad = 30;
+  const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
+  const int64_t t_bad = 1'000'000'000'000LL + kBad * 50'000'000LL;
+  const std::string bad_png = dir.Path("seq/mav0/cam0/data/" + std::to_string(t_bad) + ".png");
+  cv::Mat grey = cv::imread(bad_png, cv::IMREAD_UNCHANGED), colour;
+  ASSERT_FALSE(grey.empty());
+  cv::cvtColor(grey, colour, cv::COLOR_GRAY2BGR);
+  ASSERT_TRUE(cv::imwrite(bad_png, colour));
+  std::string out;
+  const int rc = RunProgram(dvio + " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --out '" +
+                                dir.Path("out") + "' --width 376 --height 240 --config '" + config + "' --no-progress",
+                            &out);
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 1) << out;
+  const YAML::Node s = YAML::LoadFile(dir.Path("out/summary.yaml"));
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "aborted");
+  const std::string message = s["message"].as<std::string>();
+  // The csv row of frame kBad is line kBad + 2 (header, 1-based).
+  EXPECT_NE(message.find("cam0/data.csv:" + std::to_string(kBad + 2)), std::string::npos) << message;
+  EXPECT_NE(message.find("8-bit grey"), std::string::npos) << message;
+  const int with_pose = s["counts"]["frames_with_pose"].as<int>(-1);
+  EXPECT_GT(with_pose, 0);
+  EXPECT_LE(s["counts"]["frames"].as<int>(-1), kBad);
+  EXPECT_EQ(CountPoses(dir.Path("out/trajectory.txt")), with_pose);
+}
+
+// A run that gives no frame a pose (a camera that never moves: no initialization) is not
+// "ok": exit code 3, exit_status no_pose, the reason kept.
+TEST(RunCommandTest, NoPoseIsExitCode3) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  const std::string config = WriteRoomSequence(dir, 12, /*still=*/true);
+  std::string out;
+  const int rc = RunProgram(dvio + " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --out '" +
+                                dir.Path("out") + "' --width 376 --height 240 --config '" + config + "' --no-progress",
+                            &out);
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 3) << out;
+  const YAML::Node s = YAML::LoadFile(dir.Path("out/summary.yaml"));
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "no_pose");
+  EXPECT_NE(s["message"].as<std::string>().find("not initialized"), std::string::npos) << s["message"].as<std::string>();
+  EXPECT_EQ(CountPoses(dir.Path("out/trajectory.txt")), 0);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include "dvio/benchmarks/harness/bench.h"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -64,6 +65,47 @@ class FakeRunner : public SequenceRunner {
     return report;
   }
 };
+
+// Writes a trajectory the way a run killed mid-way leaves it: the process (a child) started
+// the run folder and died without finishing (no destructor ran: SIGKILL).
+class KilledRunner : public SequenceRunner {
+ public:
+  std::string Name() const override { return "killed"; }
+  SequenceRunReport Run(const SequenceRunRequest& request) override {
+    const pid_t child = fork();
+    if (child == 0) {
+      RunOutputs outputs(request.out_dir, RunInfo{"fake", "0", "x", request.dataset, {}});
+      for (const auto& s : Circle(100, 0.02)) outputs.WriteFrame(s.t_ns, s.T_w_b);
+      std::_Exit(0);
+    }
+    int status = 0;
+    waitpid(child, &status, 0);
+    SequenceRunReport report;  // the runner itself saw nothing wrong
+    report.trajectory_path = request.out_dir + "/trajectory.txt";
+    report.wall_s = 1.0;
+    return report;
+  }
+};
+
+// Issue 19: a folder whose run was killed is reported as such, not scored as a good run.
+TEST(Bench, KilledRunIsReportedNotScored) {
+  testing::TempDir dir;
+  fs::create_directories(dir.Path("gt"));
+  WriteTumTrajectory(dir.Path("gt/seqA.txt"), Circle(100, 0.0));
+  fs::create_directories(dir.Path("data/seqA/mav0/cam0"));
+  BenchOptions options;
+  options.datasets = {dir.Path("data/seqA")};
+  options.out_dir = dir.Path("out");
+  options.gt_dir = dir.Path("gt");
+  options.plots = false;
+  std::ostringstream progress;
+  KilledRunner runner;
+  const std::vector<BenchRow> rows = RunBench(options, runner, "test", progress);
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].status, "failed");
+  EXPECT_NE(rows[0].message.find("killed"), std::string::npos) << rows[0].message;
+  EXPECT_LT(rows[0].ate_rmse_m, 0);
+}
 
 TEST(Bench, FakeRunnerTablesAndFailures) {
   testing::TempDir dir;

@@ -3,6 +3,7 @@
 #include "dvio/benchmarks/harness/run_outputs.h"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -91,6 +92,96 @@ TEST(RunOutputs, UnwritableFolderIsAClearError) {
   testing::TempDir dir;
   const std::string file = dir.Write("plainfile", "x");
   EXPECT_THROW(RunOutputs(file + "/sub", Info()), std::runtime_error);
+}
+
+// Issue 19: a run owns its folder. An earlier run's outputs (contract files and whatever
+// its manifest listed) are removed; the user's own files stay.
+TEST(RunOutputs, NewRunClearsTheEarlierRunsFilesAndKeepsTheUsers) {
+  testing::TempDir dir;
+  const std::string out = dir.Path("r");
+  {
+    RunOutputs first(out, Info());
+    first.WriteFrame(1, SE3());
+    first.WriteMap({Eigen::Vector3d(1, 2, 3)});
+    std::ofstream(first.Path("extra_plot.csv")) << "x\n";
+    first.RegisterFile("extra_plot.csv");
+    first.Finish("ok");
+  }
+  dir.Write("r/notes.txt", "mine");
+  const std::string first_id = YAML::LoadFile(out + "/summary.yaml")["run_id"].as<std::string>();
+  ASSERT_TRUE(std::filesystem::exists(out + "/map.ply"));
+  {
+    RunOutputs second(out, Info());
+    EXPECT_NE(second.run_id(), first_id);
+    EXPECT_FALSE(std::filesystem::exists(out + "/map.ply"));         // contract file of the earlier run
+    EXPECT_FALSE(std::filesystem::exists(out + "/extra_plot.csv"));  // listed in its manifest
+    EXPECT_TRUE(std::filesystem::exists(out + "/notes.txt"));        // not a run's file
+    const std::string traj = Slurp(out + "/trajectory.txt");  // the header only, no pose
+    EXPECT_EQ(traj.find('#'), 0u);
+    EXPECT_EQ(traj.find('\n'), traj.size() - 1) << traj;
+    second.Finish("ok");
+  }
+  const RunStatus status = ReadRunStatus(out);
+  EXPECT_EQ(status.exit_status, "ok");
+  EXPECT_TRUE(status.stale.empty()) << status.stale.front();
+  EXPECT_EQ(status.pid, static_cast<int64_t>(getpid()));
+}
+
+TEST(RunOutputs, ReadRunStatusNamesFilesNotFromThisRun) {
+  testing::TempDir dir;
+  const std::string out = dir.Path("r");
+  {
+    RunOutputs run(out, Info());
+    run.WriteFrame(1, SE3());
+    run.Finish("ok");
+  }
+  EXPECT_TRUE(ReadRunStatus(out).stale.empty());
+  // Someone else's map.ply appears, and the trajectory is changed after the run ended.
+  dir.Write("r/map.ply", "ply\n");
+  std::ofstream(out + "/trajectory.txt", std::ios::app) << "2 0 0 0 0 0 0 1\n";
+  const RunStatus status = ReadRunStatus(out);
+  ASSERT_EQ(status.stale.size(), 2u);
+  EXPECT_NE(status.stale[0].find("trajectory.txt"), std::string::npos) << status.stale[0];
+  EXPECT_NE(status.stale[1].find("map.ply: not written by this run"), std::string::npos) << status.stale[1];
+}
+
+TEST(RunOutputs, ARunningSummaryWhoseProcessIsGoneIsKilled) {
+  testing::TempDir dir;
+  const std::string out = dir.Path("r");
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    // The child starts a run and dies without unwinding (as under SIGKILL).
+    RunOutputs run(out, Info());
+    run.WriteFrame(1, SE3());
+    std::_Exit(0);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  EXPECT_EQ(YAML::LoadFile(out + "/summary.yaml")["exit_status"].as<std::string>(), "running");
+  const RunStatus run = ReadRunStatus(out);
+  EXPECT_EQ(run.exit_status, "killed") << run.message;
+  EXPECT_EQ(run.pid, static_cast<int64_t>(child));
+  // A live run (this process) stays "running".
+  RunOutputs live(dir.Path("live"), Info());
+  EXPECT_EQ(ReadRunStatus(dir.Path("live")).exit_status, "running");
+  live.Finish("ok");
+}
+
+TEST(RunOutputs, UpdateRunSummaryKeepsCountsAndRemeasuresFiles) {
+  testing::TempDir dir;
+  const std::string out = dir.Path("r");
+  {
+    RunOutputs run(out, Info());
+    run.SetCount("frames", 7);
+    run.Finish("aborted", "generic");
+  }
+  UpdateRunSummary(out, "aborted", "cam0/data.csv:12: image missing", {{"signal", "none"}});
+  const YAML::Node s = YAML::LoadFile(out + "/summary.yaml");
+  EXPECT_EQ(s["message"].as<std::string>(), "cam0/data.csv:12: image missing");
+  EXPECT_EQ(s["counts"]["frames"].as<int>(), 7);
+  EXPECT_EQ(s["results"]["signal"].as<std::string>(), "none");
+  EXPECT_TRUE(ReadRunStatus(out).stale.empty());
 }
 
 }  // namespace
