@@ -163,6 +163,56 @@ void BM_WindowBA(benchmark::State& state) {
 }
 BENCHMARK(BM_WindowBA)->Unit(benchmark::kMillisecond);
 
+// The same BA with the old gauge (oldest keyframe fixed, no gauge projection).
+void BM_WindowBAFixedGauge(benchmark::State& state) {
+  static const BaFixture f;
+  PhotometricBAOptions opt;
+  opt.marginalize = false;
+  PhotometricBASummary s;
+  for (auto _ : state) {
+    state.PauseTiming();
+    std::vector<PhotometricBAKeyframe> k = f.keyframes;
+    std::vector<PhotometricBAPoint> p = f.points;
+    state.ResumeTiming();
+    s = RunPhotometricBA(f.camera, opt, &k, &p);
+    benchmark::DoNotOptimize(p);
+  }
+  state.counters["iterations"] = s.iterations;
+  state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
+}
+BENCHMARK(BM_WindowBAFixedGauge)->Unit(benchmark::kMillisecond);
+
+// What a keyframe costs with marginalization: the oldest keyframe (400 points) leaves
+// (MarginalizePhotometricKeyframe), then the BA of the remaining five with the new prior
+// and first-estimate Jacobians.
+void BM_MarginalizeAndWindowBA(benchmark::State& state) {
+  static const BaFixture f;
+  PhotometricBAOptions opt;
+  PhotometricBASummary s;
+  double rank = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    std::vector<PhotometricBAKeyframe> k = f.keyframes;
+    for (size_t i = 0; i < k.size(); ++i) k[i].id = static_cast<int>(i);
+    std::vector<PhotometricBAPoint> p = f.points;
+    state.ResumeTiming();
+    const PhotometricMarginalization m = MarginalizePhotometricKeyframe(f.camera, opt, 0, &k, p, {}, nullptr);
+    std::vector<PhotometricBAPoint> kept;
+    for (size_t i = 0; i < p.size(); ++i) {
+      if (m.fate[i] != PointFate::kKept) continue;
+      kept.push_back(p[i]);
+      --kept.back().host;
+    }
+    k.erase(k.begin());
+    s = RunPhotometricBA(f.camera, opt, &k, &kept, m.prior.get());
+    rank = m.prior_rank;
+    benchmark::DoNotOptimize(kept);
+  }
+  state.counters["prior_rank"] = rank;
+  state.counters["iterations"] = s.iterations;
+}
+BENCHMARK(BM_MarginalizeAndWindowBA)->Unit(benchmark::kMillisecond);
+
 }  // namespace
 }  // namespace dvio
 

@@ -3,8 +3,13 @@
 #include "dvio/frontend/photometric_ba.h"
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <stdexcept>
+
+#include "dvio/solvers/schur_complement.h"
 
 namespace dvio {
 namespace {
@@ -21,21 +26,222 @@ std::array<float, kPatternSize> HostPattern(const PyramidLevel& image, const Eig
   return out;
 }
 
-// Frame-pair table, index h * n + t.
-std::vector<PhotometricBAFramePair> FramePairs(const std::vector<PhotometricBAKeyframe>& k) {
+double HuberEnergy(double r, double k) {
+  const double a = std::abs(r);
+  return a <= k ? r * r : k * (2.0 * a - k);
+}
+
+// A keyframe's Jacobian linearization point: the first estimate when it has one (and FEJ is
+// on), else the current estimate.
+const SE3& LinPose(const PhotometricBAKeyframe& k, bool fej) { return fej && k.has_lin ? k.lin_T_w_c : k.T_w_c; }
+const AffineBrightness& LinBrightness(const PhotometricBAKeyframe& k, bool fej) {
+  return fej && k.has_lin ? k.lin_brightness : k.brightness;
+}
+
+// Frame-pair table, index h * n + t, at the current estimates (lin = false) or at the
+// Jacobians' linearization points.
+std::vector<PhotometricBAFramePair> FramePairs(const std::vector<PhotometricBAKeyframe>& k, bool lin = false,
+                                               bool fej = true) {
   const size_t n = k.size();
   std::vector<PhotometricBAFramePair> out(n * n);
   for (size_t h = 0; h < n; ++h) {
     for (size_t t = 0; t < n; ++t) {
-      if (h != t) out[h * n + t] = PhotometricBAFramePair(k[h].T_w_c, k[h].brightness, k[t].T_w_c, k[t].brightness);
+      if (h == t) continue;
+      out[h * n + t] = lin ? PhotometricBAFramePair(LinPose(k[h], fej), LinBrightness(k[h], fej), LinPose(k[t], fej),
+                                                    LinBrightness(k[t], fej))
+                           : PhotometricBAFramePair(k[h].T_w_c, k[h].brightness, k[t].T_w_c, k[t].brightness);
     }
   }
   return out;
 }
 
-double HuberEnergy(double r, double k) {
-  const double a = std::abs(r);
-  return a <= k ? r * r : k * (2.0 * a - k);
+std::vector<std::array<float, kPatternSize>> HostPatterns(const std::vector<PhotometricBAKeyframe>& kfs,
+                                                          const std::vector<PhotometricBAPoint>& pts) {
+  std::vector<std::array<float, kPatternSize>> out(pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) out[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
+  return out;
+}
+
+using Matrix8d = Eigen::Matrix<double, 8, 8>;
+using Vector8d = Eigen::Matrix<double, 8, 1>;
+
+// The factored accumulation of the window's normal equations (see
+// LinearizePhotometricWindow).
+void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
+               const std::vector<PhotometricBAKeyframe>& kfs, const std::vector<PhotometricBAPoint>& pts,
+               const std::vector<std::array<float, kPatternSize>>& host_pattern, const std::vector<uint8_t>& use,
+               PhotometricWindowSystem* sys) {
+  const int nk = static_cast<int>(kfs.size());
+  const int dim = kKf * nk;
+  const size_t np = pts.size();
+  const double k_huber = options.huber_threshold;
+  bool fej = false;
+  for (const PhotometricBAKeyframe& k : kfs) fej = fej || (options.first_estimate_jacobians && k.has_lin);
+  sys->H.setZero(dim, dim);
+  sys->g.setZero(dim);
+  sys->Hcr.setZero(dim, static_cast<Eigen::Index>(np));
+  sys->Hrr.assign(np, 0.0);
+  sys->gr.assign(np, 0.0);
+  sys->point_energy.assign(np, 0.0);
+  sys->pair.assign(np * nk, 0);
+  sys->energy = 0.0;
+  const std::vector<PhotometricBAFramePair> fps = FramePairs(kfs);
+  const std::vector<PhotometricBAFramePair> fls = fej ? FramePairs(kfs, true, true) : fps;
+  std::vector<Matrix8d> M_pair(static_cast<size_t>(nk * nk), Matrix8d::Zero());
+  std::vector<Vector8d> v_pair(static_cast<size_t>(nk * nk), Vector8d::Zero());
+  for (size_t i = 0; i < np; ++i) {
+    if (!use.empty() && !use[i]) continue;
+    const PhotometricBAPoint& p = pts[i];
+    const Eigen::Vector3d ray((p.pixel.x() - camera.cx()) / camera.fx(), (p.pixel.y() - camera.cy()) / camera.fy(),
+                              1.0);
+    double hrr = 0.0, grr = 0.0, e_point = 0.0;
+    for (int t = 0; t < nk; ++t) {
+      if (t == p.host) continue;
+      uint8_t& state = sys->pair[i * nk + t];
+      const PhotometricBAFramePair& fp = fps[p.host * nk + t];  // residual: current estimate
+      const PhotometricBAFramePair& fl = fls[p.host * nk + t];  // Jacobians: linearization points
+      // Factored accumulation (DSO): with j = [grad^T D (6), ea ih, 1] (D = d u / d xi
+      // shared by the pattern) the residual's Jacobian is J_host = P j, J_target = -j,
+      // P = diag(Adj(T_t_h)^T, 1, ea); sums over the pattern are kept in the image
+      // gradient space and mapped through D once per (point, target). With first-estimate
+      // Jacobians D, d u / d rho, Adj, ea and ih come from the linearization points, the
+      // residual and the image gradient from the current estimate.
+      Matrix26 D;
+      Eigen::Vector2d e_rho;
+      Eigen::Matrix2d gg = Eigen::Matrix2d::Zero();
+      Eigen::Vector2d gI = Eigen::Vector2d::Zero(), g1 = Eigen::Vector2d::Zero(), g_res = Eigen::Vector2d::Zero();
+      double II = 0.0, I1 = 0.0, S1 = 0.0, Ir = 0.0, r1 = 0.0, ep = 0.0;
+      const double db_h = fp.b_h - fl.b_h;
+      const bool in = EvaluatePhotometricBAPattern(
+          camera, fp, *kfs[t].image, p.pixel, p.idepth, host_pattern[i], &D, &e_rho,
+          [&](int, double r, const Eigen::Vector2d& grad, double ih) {
+            const double a = std::abs(r);
+            const double w = a <= k_huber ? 1.0 : k_huber / a;
+            ep += HuberEnergy(r, k_huber);
+            const double eih = fl.ea * (ih + db_h);
+            const Eigen::Vector2d wg = w * grad;
+            gg.noalias() += wg * grad.transpose();
+            gI += wg * eih;
+            g1 += wg;
+            g_res += wg * r;
+            II += w * eih * eih;
+            I1 += w * eih;
+            S1 += w;
+            Ir += w * r * eih;
+            r1 += w * r;
+          });
+      state = !in ? 0 : (ep > options.outlier_energy ? 2 : 1);
+      if (state != 1) continue;
+      if (fej && (kfs[p.host].has_lin || kfs[t].has_lin)) {
+        Eigen::Vector2d u_lin;
+        Matrix26 D_lin;
+        Eigen::Vector2d e_lin;
+        if (ProjectReferencePoint(camera, fl.T_t_h, ray, p.idepth, &u_lin, &D_lin, &e_lin)) {
+          D = D_lin;
+          e_rho = e_lin;
+        }
+      }
+      e_point += ep;
+      const Eigen::Matrix<double, 6, 2> Dt = D.transpose();
+      Matrix8d M;
+      M.topLeftCorner<6, 6>().noalias() = Dt * gg * D;
+      M.block<6, 1>(0, 6).noalias() = Dt * gI;
+      M.block<6, 1>(0, 7).noalias() = Dt * g1;
+      M(6, 6) = II;
+      M(6, 7) = I1;
+      M(7, 7) = S1;
+      M.bottomLeftCorner<2, 6>() = M.topRightCorner<6, 2>().transpose();
+      M(7, 6) = I1;
+      Vector8d v;
+      v.head<6>().noalias() = Dt * g_res;
+      v[6] = Ir;
+      v[7] = r1;
+      Vector8d c;  // sum w J_rho j
+      const Eigen::Vector2d gg_e = gg * e_rho;
+      c.head<6>().noalias() = Dt * gg_e;
+      c[6] = gI.dot(e_rho);
+      c[7] = g1.dot(e_rho);
+      M_pair[p.host * nk + t] += M;
+      v_pair[p.host * nk + t] += v;
+      auto col = sys->Hcr.col(static_cast<Eigen::Index>(i));
+      const int bh = p.host;
+      col.segment<6>(kKf * bh).noalias() += fl.adj.transpose() * c.head<6>();
+      col[kKf * bh + 6] += c[6];
+      col[kKf * bh + 7] += fl.ea * c[7];
+      col.segment<kKf>(kKf * t) -= c;
+      hrr += e_rho.dot(gg_e);
+      grr += g_res.dot(e_rho);
+    }
+    sys->Hrr[i] = hrr;
+    sys->gr[i] = grr;
+    sys->point_energy[i] = e_point;
+    sys->energy += e_point;
+  }
+  // Keyframe blocks, once per (host, target): H_hh += P M P^T, H_ht += -P M, H_tt += M.
+  for (int h = 0; h < nk; ++h) {
+    for (int t = 0; t < nk; ++t) {
+      if (h == t) continue;
+      const Matrix8d& M = M_pair[h * nk + t];
+      const Vector8d& v = v_pair[h * nk + t];
+      const PhotometricBAFramePair& fl = fls[h * nk + t];
+      Matrix8d P = Matrix8d::Zero();
+      P.topLeftCorner<6, 6>() = fl.adj.transpose();
+      P(6, 6) = 1.0;
+      P(7, 7) = fl.ea;
+      const Matrix8d PM = P * M;
+      sys->H.block<kKf, kKf>(kKf * h, kKf * h).noalias() += PM * P.transpose();
+      sys->g.segment<kKf>(kKf * h).noalias() += P * v;
+      sys->H.block<kKf, kKf>(kKf * h, kKf * t) -= PM;
+      sys->H.block<kKf, kKf>(kKf * t, kKf * h) -= PM.transpose();
+      sys->H.block<kKf, kKf>(kKf * t, kKf * t) += M;
+      sys->g.segment<kKf>(kKf * t) -= v;
+    }
+  }
+}
+
+// Window index of each keyframe id.
+std::map<int, int> IndexOfId(const std::vector<PhotometricBAKeyframe>& kfs) {
+  std::map<int, int> out;
+  for (size_t i = 0; i < kfs.size(); ++i) out[kfs[i].id] = static_cast<int>(i);
+  return out;
+}
+
+// Window indices of the prior's variables (pairs of pose and affine key per keyframe).
+std::vector<int> PriorBlocks(const MarginalPriorFactor& prior, const std::vector<PhotometricBAKeyframe>& kfs) {
+  const std::map<int, int> index = IndexOfId(kfs);
+  std::vector<int> blocks;
+  const std::vector<Key>& keys = prior.keys();
+  if (keys.size() % 2 != 0) throw std::invalid_argument("photometric prior: keys are not (pose, affine) pairs");
+  for (size_t j = 0; j < keys.size(); j += 2) {
+    const int id = static_cast<int>(keys[j].index());
+    const auto it = index.find(id);
+    if (keys[j] != PhotometricPoseKey(id) || keys[j + 1] != PhotometricAffineKey(id) || it == index.end()) {
+      throw std::invalid_argument("photometric prior: keyframe " + std::to_string(id) + " is not in the window");
+    }
+    blocks.push_back(it->second);
+  }
+  return blocks;
+}
+
+Values PriorValues(const std::vector<Key>& keys, const std::vector<PhotometricBAKeyframe>& kfs,
+                   const std::vector<int>& blocks, bool lin) {
+  Values v;
+  for (size_t j = 0; j < blocks.size(); ++j) {
+    const PhotometricBAKeyframe& k = kfs[blocks[j]];
+    const SE3& T = lin ? k.lin_T_w_c : k.T_w_c;
+    const AffineBrightness& ab = lin ? k.lin_brightness : k.brightness;
+    v.Insert(keys[2 * j], T);
+    v.Insert(keys[2 * j + 1], Eigen::Vector2d(ab.a, ab.b));
+  }
+  return v;
+}
+
+// r = S Local(x0, x) + r0 at the keyframes' current estimates.
+Eigen::VectorXd PriorResidual(const MarginalPriorFactor& prior, const std::vector<PhotometricBAKeyframe>& kfs,
+                              const std::vector<int>& blocks) {
+  Eigen::VectorXd r(prior.rank());
+  prior.EvaluateUnwhitened(PriorValues(prior.keys(), kfs, blocks, false), r.data(), nullptr);
+  return r;
 }
 
 // Tangent of `current` relative to `initial` in the update's convention
@@ -50,30 +256,81 @@ Eigen::Matrix<double, 6, 1> PoseDelta(const SE3& initial, const SE3& current) {
 
 }  // namespace
 
+
+PhotometricWindowSystem LinearizePhotometricWindow(const PinholeCamera& camera, const PhotometricBAOptions& options,
+                                                   const std::vector<PhotometricBAKeyframe>& keyframes,
+                                                   const std::vector<PhotometricBAPoint>& points,
+                                                   const std::vector<uint8_t>& use) {
+  PhotometricWindowSystem sys;
+  Linearize(camera, options, keyframes, points, HostPatterns(keyframes, points), use, &sys);
+  return sys;
+}
+
+double AddPhotometricPrior(const MarginalPriorFactor& prior, const std::vector<PhotometricBAKeyframe>& kfs,
+                           Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+  const std::vector<int> blocks = PriorBlocks(prior, kfs);
+  const Eigen::VectorXd r = PriorResidual(prior, kfs, blocks);
+  const Eigen::MatrixXd& Hp = prior.CachedHessian();
+  const Eigen::VectorXd gp = prior.sqrt_information().transpose() * r;
+  for (size_t a = 0; a < blocks.size(); ++a) {
+    g->segment<kKf>(kKf * blocks[a]) += gp.segment<kKf>(kKf * a);
+    for (size_t b = 0; b < blocks.size(); ++b) {
+      H->block<kKf, kKf>(kKf * blocks[a], kKf * blocks[b]) += Hp.block<kKf, kKf>(kKf * a, kKf * b);
+    }
+  }
+  return r.squaredNorm();
+}
+
+Eigen::MatrixXd PhotometricGaugeDirections(const std::vector<PhotometricBAKeyframe>& kfs,
+                                           const std::vector<PhotometricBAPoint>* points,
+                                           bool at_linearization_points) {
+  const int nk = static_cast<int>(kfs.size());
+  const int np = points ? static_cast<int>(points->size()) : 0;
+  Eigen::MatrixXd N = Eigen::MatrixXd::Zero(kKf * nk + np, 7);
+  for (int k = 0; k < nk; ++k) {
+    const SE3& T = LinPose(kfs[k], at_linearization_points);
+    const Eigen::Matrix3d Rt = T.rotation().matrix().transpose();
+    const Eigen::Vector3d p = T.translation();
+    // World-frame rotation w: R <- Exp(w) R, p <- Exp(w) p (right tangent: R^T w,
+    // R^T (w x p)); translation v: p <- p + v (R^T v); scale s: p <- (1 + s) p (R^T p).
+    for (int j = 0; j < 3; ++j) {
+      const Eigen::Vector3d e = Eigen::Vector3d::Unit(j);
+      N.block<3, 1>(kKf * k, j) = Rt * e;
+      N.block<3, 1>(kKf * k + 3, j) = Rt * e.cross(p);
+      N.block<3, 1>(kKf * k + 3, 3 + j) = Rt * e;
+    }
+    N.block<3, 1>(kKf * k + 3, 6) = Rt * p;
+  }
+  for (int i = 0; i < np; ++i) N(kKf * nk + i, 6) = -(*points)[i].idepth;  // rho <- rho / (1 + s)
+  return N;
+}
+
 PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const PhotometricBAOptions& options,
                                       std::vector<PhotometricBAKeyframe>* keyframes_io,
-                                      std::vector<PhotometricBAPoint>* points_io) {
+                                      std::vector<PhotometricBAPoint>* points_io, const MarginalPriorFactor* prior) {
   PhotometricBASummary summary;
   std::vector<PhotometricBAKeyframe>& kfs = *keyframes_io;
   std::vector<PhotometricBAPoint>& pts = *points_io;
   const int nk = static_cast<int>(kfs.size());
-  const int fixed = std::clamp(options.fixed_keyframes, 1, std::max(1, nk));
-  const int nfree = nk - fixed;
   if (nk < 2 || pts.empty()) return summary;
-  const int dim = kKf * nfree;
-  const double k_huber = options.huber_threshold;
-  std::vector<std::array<float, kPatternSize>> host_pattern(pts.size());
-  for (size_t i = 0; i < pts.size(); ++i) host_pattern[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
+  // With marginalization the gauge is free once the window has a prior; before its first
+  // marginalization the oldest keyframe is held fixed (what DSO's strong prior on its first
+  // frame does).
+  const bool free_gauge = options.marginalize && prior != nullptr;
+  const int fixed = free_gauge ? 0 : options.marginalize ? 1 : std::clamp(options.fixed_keyframes, 1, nk);
+  const int nfree = nk - fixed;
+  const int dim = kKf * nfree, off = kKf * fixed;
+  const bool project_gauge = free_gauge && options.project_gauge;
+  const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts);
+  std::vector<int> prior_blocks;
+  if (prior) prior_blocks = PriorBlocks(*prior, kfs);
 
-  // Pair states, decided at every linearization: 0 out of view, 1 used, 2 outlier.
-  std::vector<uint8_t> pair(pts.size() * nk, 0);
   std::vector<SE3> initial_T;  // the values before this call (for the priors)
   std::vector<AffineBrightness> initial_ab;
   for (const PhotometricBAKeyframe& k : kfs) {
     initial_T.push_back(k.T_w_c);
     initial_ab.push_back(k.brightness);
   }
-
   auto prior_energy = [&](const std::vector<PhotometricBAKeyframe>& k) {
     double e = 0.0;
     for (int f = fixed; f < nk; ++f) {
@@ -81,152 +338,41 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
       const double da = k[f].brightness.a - initial_ab[f].a, db = k[f].brightness.b - initial_ab[f].b;
       e += options.brightness_prior_weight * (da * da + db * db);
     }
+    if (prior) e += PriorResidual(*prior, k, prior_blocks).squaredNorm();
     return e;
   };
-  // Energy over the used pairs (leaving the image costs outlier_energy).
+  PhotometricWindowSystem sys;
+  // Energy over the pairs of the last linearization (leaving the image costs outlier_energy).
   auto energy_of = [&](const std::vector<PhotometricBAKeyframe>& k, const std::vector<double>& rho) {
     const std::vector<PhotometricBAFramePair> fps = FramePairs(k);
     double e = 0.0;
     for (size_t i = 0; i < pts.size(); ++i) {
       for (int t = 0; t < nk; ++t) {
-        if (pair[i * nk + t] != 1) continue;
+        if (sys.pair[i * nk + t] != 1) continue;
         double ep = 0.0;
         const bool in = EvaluatePhotometricBAPattern(
             camera, fps[pts[i].host * nk + t], *k[t].image, pts[i].pixel, rho[i], host_pattern[i], nullptr, nullptr,
-            [&](int, double r, const Eigen::Vector2d&, double) { ep += HuberEnergy(r, k_huber); });
+            [&](int, double r, const Eigen::Vector2d&, double) { ep += HuberEnergy(r, options.huber_threshold); });
         e += in ? ep : options.outlier_energy;
       }
     }
     return e + prior_energy(k);
   };
 
-  Eigen::MatrixXd H(dim, dim), Hcr(dim, static_cast<Eigen::Index>(pts.size()));
-  Eigen::VectorXd g(dim);
-  std::vector<double> Hrr(pts.size()), gr(pts.size());
-  std::vector<double> point_energy(pts.size());  // over the used pairs, last linearization
-  auto free_of = [&](int k) { return k - fixed; };  // < 0: fixed
+  Eigen::MatrixXd H, Hcr, N, A, Arows;
+  Eigen::VectorXd g;
   // Linearizes at the current keyframes / depths and decides the pairs again (DSO
   // re-evaluates its residuals' in/outlier state at every linearization); returns the
   // energy over the used pairs plus the priors.
-  using Matrix8d = Eigen::Matrix<double, 8, 8>;
-  using Vector8d = Eigen::Matrix<double, 8, 1>;
-  std::vector<Matrix8d> M_pair(static_cast<size_t>(nk * nk));
-  std::vector<Vector8d> v_pair(static_cast<size_t>(nk * nk));
   auto linearize = [&]() {
-    H.setZero();
-    g.setZero();
-    Hcr.setZero();
-    const std::vector<PhotometricBAFramePair> fps = FramePairs(kfs);
-    for (int q = 0; q < nk * nk; ++q) {
-      M_pair[q].setZero();
-      v_pair[q].setZero();
-    }
-    double e = 0.0;
-    for (size_t i = 0; i < pts.size(); ++i) {
-      const PhotometricBAPoint& p = pts[i];
-      double hrr = 0.0, grr = 0.0, e_point = 0.0;
-      for (int t = 0; t < nk; ++t) {
-        if (t == p.host) continue;
-        uint8_t& state = pair[i * nk + t];
-        const PhotometricBAFramePair& fp = fps[p.host * nk + t];
-        // Factored accumulation (DSO): with j = [grad^T D (6), ea ih, 1] (D = d u / d xi
-        // shared by the pattern) the residual's Jacobian is J_host = P j, J_target = -j,
-        // P = diag(Adj(T_t_h)^T, 1, ea); sums over the pattern are kept in the image
-        // gradient space and mapped through D once per (point, target).
-        Matrix26 D;
-        Eigen::Vector2d e_rho;
-        Eigen::Matrix2d gg = Eigen::Matrix2d::Zero();
-        Eigen::Vector2d gI = Eigen::Vector2d::Zero(), g1 = Eigen::Vector2d::Zero(), g_res = Eigen::Vector2d::Zero();
-        double II = 0.0, I1 = 0.0, S1 = 0.0, Ir = 0.0, r1 = 0.0, ep = 0.0;
-        const bool in = EvaluatePhotometricBAPattern(
-            camera, fp, *kfs[t].image, p.pixel, p.idepth, host_pattern[i], &D, &e_rho,
-            [&](int, double r, const Eigen::Vector2d& grad, double ih) {
-              const double a = std::abs(r);
-              const double w = a <= k_huber ? 1.0 : k_huber / a;
-              ep += HuberEnergy(r, k_huber);
-              const double eih = fp.ea * ih;
-              const Eigen::Vector2d wg = w * grad;
-              gg.noalias() += wg * grad.transpose();
-              gI += wg * eih;
-              g1 += wg;
-              g_res += wg * r;
-              II += w * eih * eih;
-              I1 += w * eih;
-              S1 += w;
-              Ir += w * r * eih;
-              r1 += w * r;
-            });
-        state = !in ? 0 : (ep > options.outlier_energy ? 2 : 1);
-        if (state != 1) continue;
-        e_point += ep;
-        // j-space normal equations of this (point, target).
-        const Eigen::Matrix<double, 6, 2> Dt = D.transpose();
-        Matrix8d M;
-        M.topLeftCorner<6, 6>().noalias() = Dt * gg * D;
-        M.block<6, 1>(0, 6).noalias() = Dt * gI;
-        M.block<6, 1>(0, 7).noalias() = Dt * g1;
-        M(6, 6) = II;
-        M(6, 7) = I1;
-        M(7, 7) = S1;
-        M.bottomLeftCorner<2, 6>() = M.topRightCorner<6, 2>().transpose();
-        M(7, 6) = I1;
-        Vector8d v;
-        v.head<6>().noalias() = Dt * g_res;
-        v[6] = Ir;
-        v[7] = r1;
-        Vector8d c;  // sum w J_rho j
-        const Eigen::Vector2d gg_e = gg * e_rho;
-        c.head<6>().noalias() = Dt * gg_e;
-        c[6] = gI.dot(e_rho);
-        c[7] = g1.dot(e_rho);
-        M_pair[p.host * nk + t] += M;
-        v_pair[p.host * nk + t] += v;
-        const int bh = free_of(p.host), bt = free_of(t);
-        auto col = Hcr.col(static_cast<Eigen::Index>(i));
-        if (bh >= 0) {
-          col.segment<6>(kKf * bh).noalias() += fp.adj.transpose() * c.head<6>();
-          col[kKf * bh + 6] += c[6];
-          col[kKf * bh + 7] += fp.ea * c[7];
-        }
-        if (bt >= 0) col.segment<kKf>(kKf * bt) -= c;
-        hrr += e_rho.dot(gg_e);
-        grr += g_res.dot(e_rho);
-      }
-      Hrr[i] = hrr;
-      gr[i] = grr;
-      point_energy[i] = e_point;
-      e += e_point;
-    }
-    // Keyframe blocks, once per (host, target): H_hh += P M P^T, H_ht += -P M, H_tt += M.
-    for (int h = 0; h < nk; ++h) {
-      for (int t = 0; t < nk; ++t) {
-        if (h == t) continue;
-        const Matrix8d& M = M_pair[h * nk + t];
-        const Vector8d& v = v_pair[h * nk + t];
-        const PhotometricBAFramePair& fp = fps[h * nk + t];
-        Matrix8d P = Matrix8d::Zero();
-        P.topLeftCorner<6, 6>() = fp.adj.transpose();
-        P(6, 6) = 1.0;
-        P(7, 7) = fp.ea;
-        const int bh = free_of(h), bt = free_of(t);
-        if (bh >= 0) {
-          const Matrix8d PM = P * M;
-          H.block<kKf, kKf>(kKf * bh, kKf * bh).noalias() += PM * P.transpose();
-          g.segment<kKf>(kKf * bh).noalias() += P * v;
-          if (bt >= 0) {
-            H.block<kKf, kKf>(kKf * bh, kKf * bt) -= PM;
-            H.block<kKf, kKf>(kKf * bt, kKf * bh) -= PM.transpose();
-          }
-        }
-        if (bt >= 0) {
-          H.block<kKf, kKf>(kKf * bt, kKf * bt) += M;
-          g.segment<kKf>(kKf * bt) -= v;
-        }
-      }
-    }
+    Linearize(camera, options, kfs, pts, host_pattern, {}, &sys);
+    if (prior) AddPhotometricPrior(*prior, kfs, &sys.H, &sys.g);
+    H = sys.H.bottomRightCorner(dim, dim);
+    g = sys.g.tail(dim);
+    Hcr = sys.Hcr.bottomRows(dim);
     // Priors towards the values before this call.
     for (int f = fixed; f < nk; ++f) {
-      const int o = kKf * free_of(f);
+      const int o = kKf * f - off;
       const Eigen::Matrix<double, 6, 1> d = PoseDelta(initial_T[f], kfs[f].T_w_c);
       for (int j = 0; j < 6; ++j) {
         H(o + j, o + j) += options.pose_prior_weight;
@@ -237,13 +383,31 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
       g[o + 6] += options.brightness_prior_weight * (kfs[f].brightness.a - initial_ab[f].a);
       g[o + 7] += options.brightness_prior_weight * (kfs[f].brightness.b - initial_ab[f].b);
     }
-    return e + prior_energy(kfs);
+    if (project_gauge) {
+      N = PhotometricGaugeDirections(kfs, nullptr, options.first_estimate_jacobians);
+      if (options.anchor_oldest_pose) {
+        // The gauge component that keeps the oldest keyframe's pose and leaves no step along
+        // the scale direction: rows [its 6 pose dims; the scale direction].
+        A.resize(7, 7);
+        A.topRows(6) = N.topRows(6);
+        A.row(6) = N.col(6).transpose() * N;
+        Arows.resize(7, N.rows());
+        Arows.setZero();
+        Arows.topLeftCorner(6, 6).setIdentity();
+        Arows.row(6) = N.col(6).transpose();
+      } else {
+        // Orthonormal basis of the gauge directions (Householder QR): minimum-norm steps.
+        N = Eigen::HouseholderQR<Eigen::MatrixXd>(N).householderQ() * Eigen::MatrixXd::Identity(N.rows(), N.cols());
+      }
+    }
+    return sys.energy + prior_energy(kfs);
   };
 
   double E = linearize();
   summary.initial_energy = E;
   double lambda = options.lambda_initial;
   bool relinearize = false;
+  const size_t np = pts.size();
   for (int it = 0; it < options.max_iterations; ++it) {
     if (relinearize) E = linearize();
     relinearize = false;
@@ -252,36 +416,44 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
     Eigen::MatrixXd S = H;
     Eigen::VectorXd gs = g;
     for (int d = 0; d < dim; ++d) S(d, d) *= 1.0 + lambda;
-    std::vector<double> hrr_d(pts.size());
-    for (size_t i = 0; i < pts.size(); ++i) {
-      hrr_d[i] = Hrr[i] * (1.0 + lambda) + 1e-9;
-      if (Hrr[i] <= 0.0) continue;
+    std::vector<double> hrr_d(np);
+    for (size_t i = 0; i < np; ++i) {
+      hrr_d[i] = sys.Hrr[i] * (1.0 + lambda) + 1e-9;
+      if (sys.Hrr[i] <= 0.0) continue;
       const auto c = Hcr.col(static_cast<Eigen::Index>(i));
       S.selfadjointView<Eigen::Lower>().rankUpdate(c, -1.0 / hrr_d[i]);
-      gs -= c * (gr[i] / hrr_d[i]);
+      gs -= c * (sys.gr[i] / hrr_d[i]);
     }
     S = S.selfadjointView<Eigen::Lower>();
     Eigen::VectorXd dx = Eigen::VectorXd::Zero(dim);
     if (dim > 0) dx = -S.ldlt().solve(gs);
     if (!dx.allFinite()) break;
+    if (project_gauge) {
+      if (options.anchor_oldest_pose) {
+        dx -= N * A.fullPivLu().solve(Arows * dx);
+      } else {
+        dx -= N * (N.transpose() * dx);  // DSO: orthogonalize x after solving
+      }
+    }
     // Trial state.
     std::vector<PhotometricBAKeyframe> trial = kfs;
     for (int f = fixed; f < nk; ++f) {
-      const auto x = dx.segment<kKf>(kKf * free_of(f));
+      const auto x = dx.segment<kKf>(kKf * f - off);
       trial[f].T_w_c = kfs[f].T_w_c * SE3(SO3::Exp(x.head<3>()), x.segment<3>(3));
       trial[f].brightness.a += x[6];
       trial[f].brightness.b += x[7];
     }
-    std::vector<double> rho(pts.size());
-    for (size_t i = 0; i < pts.size(); ++i) {
-      const double dr = Hrr[i] > 0.0 ? -(gr[i] + Hcr.col(static_cast<Eigen::Index>(i)).dot(dx)) / hrr_d[i] : 0.0;
+    std::vector<double> rho(np);
+    for (size_t i = 0; i < np; ++i) {
+      const double dr =
+          sys.Hrr[i] > 0.0 ? -(sys.gr[i] + Hcr.col(static_cast<Eigen::Index>(i)).dot(dx)) / hrr_d[i] : 0.0;
       rho[i] = std::clamp(pts[i].idepth + dr, 1e-4, 1e4);
     }
     const double E_new = energy_of(trial, rho);
     if (E_new < E) {
       const double gain = (E - E_new) / std::max(E, 1e-12);
       kfs.swap(trial);
-      for (size_t i = 0; i < pts.size(); ++i) pts[i].idepth = rho[i];
+      for (size_t i = 0; i < np; ++i) pts[i].idepth = rho[i];
       E = E_new;
       ++summary.accepted;
       lambda = std::max(1e-7, 0.5 * lambda);
@@ -294,21 +466,114 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   }
   // Per-point outputs at the solution.
   if (relinearize) linearize();
-  for (size_t i = 0; i < pts.size(); ++i) {
+  for (size_t i = 0; i < np; ++i) {
     PhotometricBAPoint& p = pts[i];
-    p.hessian = Hrr[i];
-    p.energy = point_energy[i];
+    p.hessian = sys.Hrr[i];
+    p.energy = sys.point_energy[i];
     p.num_pairs = 0;
     p.num_outlier_pairs = 0;
     for (int t = 0; t < nk; ++t) {
-      p.num_pairs += pair[i * nk + t] == 1;
-      p.num_outlier_pairs += pair[i * nk + t] == 2;
+      p.num_pairs += sys.pair[i * nk + t] == 1;
+      p.num_outlier_pairs += sys.pair[i * nk + t] == 2;
     }
     summary.num_pairs += p.num_pairs;
     summary.num_outlier_pairs += p.num_outlier_pairs;
   }
   summary.final_energy = E;
   return summary;
+}
+
+PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& camera,
+                                                          const PhotometricBAOptions& options, int leaving,
+                                                          std::vector<PhotometricBAKeyframe>* keyframes_io,
+                                                          const std::vector<PhotometricBAPoint>& pts,
+                                                          const std::vector<uint8_t>& out_of_view,
+                                                          const MarginalPriorFactor* prior) {
+  std::vector<PhotometricBAKeyframe>& kfs = *keyframes_io;
+  const int nk = static_cast<int>(kfs.size());
+  if (leaving < 0 || leaving >= nk) {
+    throw std::invalid_argument("MarginalizePhotometricKeyframe: no keyframe " + std::to_string(leaving));
+  }
+  if (!out_of_view.empty() && out_of_view.size() != pts.size()) {
+    throw std::invalid_argument("MarginalizePhotometricKeyframe: out_of_view has the wrong size");
+  }
+  PhotometricMarginalization out;
+  out.fate.assign(pts.size(), PointFate::kKept);
+  // Points that leave: hosted by the leaving keyframe, or out of view of the incoming one.
+  std::vector<uint8_t> leaves(pts.size(), 0);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (pts[i].host < 0 || pts[i].host >= nk) throw std::invalid_argument("MarginalizePhotometricKeyframe: bad host");
+    leaves[i] = pts[i].host == leaving || (options.marginalize_out_of_view && !out_of_view.empty() && out_of_view[i]);
+  }
+  PhotometricWindowSystem sys;
+  Linearize(camera, options, kfs, pts, HostPatterns(kfs, pts), leaves, &sys);
+  // Fates: enough used pairs (DSO's isInlierNew) -> marginalized, else dropped.
+  std::vector<uint8_t> marg(pts.size(), 0);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (!leaves[i]) continue;
+    int used = 0;
+    for (int t = 0; t < nk; ++t) used += sys.pair[i * nk + t] == 1;
+    const bool ok = used >= options.min_pairs_to_marginalize && sys.Hrr[i] > 0.0;
+    out.fate[i] = ok ? PointFate::kMarginalized : PointFate::kDropped;
+    marg[i] = ok;
+    ++(ok ? out.num_marginalized : out.num_dropped);
+  }
+  // The marginalized points' residuals (dropped points' residuals are discarded).
+  if (out.num_dropped > 0) Linearize(camera, options, kfs, pts, HostPatterns(kfs, pts), marg, &sys);
+  // Points out: H -= Hcr Hrr^-1 Hcr^T (the point block is diagonal).
+  Eigen::MatrixXd H = sys.H;
+  Eigen::VectorXd g = sys.g;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (!marg[i]) continue;
+    const auto c = sys.Hcr.col(static_cast<Eigen::Index>(i));
+    H.noalias() -= c * c.transpose() / sys.Hrr[i];
+    g.noalias() -= c * (sys.gr[i] / sys.Hrr[i]);
+  }
+  if (prior) AddPhotometricPrior(*prior, kfs, &H, &g);
+  // Keyframe out: leaving first, then the others in window order.
+  const int dim = kKf * nk;
+  std::vector<int> order = {leaving};
+  for (int k = 0; k < nk; ++k) {
+    if (k != leaving) order.push_back(k);
+  }
+  Eigen::MatrixXd Hp(dim, dim);
+  Eigen::VectorXd gp(dim);
+  for (int a = 0; a < nk; ++a) {
+    gp.segment<kKf>(kKf * a) = g.segment<kKf>(kKf * order[a]);
+    for (int b = 0; b < nk; ++b) {
+      Hp.block<kKf, kKf>(kKf * a, kKf * b) = H.block<kKf, kKf>(kKf * order[a], kKf * order[b]);
+    }
+  }
+  const SchurResult reduced = SchurComplementDense(Hp, gp, kKf, options.prior_rank_tolerance);
+  // The remaining keyframes enter the prior: their linearization points are fixed now (the
+  // current estimate for those that had none). The gradient moves to the linearization
+  // point: b0 = b - H Local(x0, x) (zero for the new ones; FEJ keeps the Jacobians there).
+  std::vector<int> blocks(order.begin() + 1, order.end());
+  std::vector<Key> keys;
+  for (int k : blocks) {
+    PhotometricBAKeyframe& kf = kfs[k];
+    if (!kf.has_lin || !options.first_estimate_jacobians) {
+      kf.has_lin = true;
+      kf.lin_T_w_c = kf.T_w_c;
+      kf.lin_brightness = kf.brightness;
+    }
+    keys.push_back(PhotometricPoseKey(kf.id));
+    keys.push_back(PhotometricAffineKey(kf.id));
+  }
+  const Values x0 = PriorValues(keys, kfs, blocks, true);
+  Eigen::VectorXd delta(kKf * static_cast<int>(blocks.size()));
+  for (size_t j = 0; j < blocks.size(); ++j) {
+    const PhotometricBAKeyframe& kf = kfs[blocks[j]];
+    delta.segment<6>(kKf * j) = kf.lin_T_w_c.Local(kf.T_w_c);
+    delta[kKf * j + 6] = kf.brightness.a - kf.lin_brightness.a;
+    delta[kKf * j + 7] = kf.brightness.b - kf.lin_brightness.b;
+  }
+  const Eigen::VectorXd b0 = reduced.b - reduced.H * delta;
+  const Eigen::MatrixXd Hs = 0.5 * (reduced.H + reduced.H.transpose());
+  const double scale = std::max(1.0, Hp.cwiseAbs().maxCoeff());
+  out.prior = MarginalPriorFactor::FromHessian(keys, x0, Hs, b0, options.prior_rank_tolerance, 1e-6, 1e-12 * scale);
+  out.prior_rank = out.prior ? out.prior->rank() : 0;
+  return out;
 }
 
 }  // namespace dvio

@@ -1,9 +1,35 @@
 // Windowed photometric bundle adjustment over the keyframe window (DSO TPAMI 2018, sec. II-C
 // and IV-A: the energy of eq. 4-5 over all active points and all window keyframes, solved
 // by Gauss-Newton / Levenberg-Marquardt with the inverse depths eliminated by a Schur
-// complement; PAPER.md eq. 12-13), without DSO's marginalization prior: the oldest
-// `fixed_keyframes` keyframes are held fixed (pose and brightness), which fixes the gauge
-// (6 DoF of pose, brightness) and, with two or more, the monocular scale.
+// complement; PAPER.md eq. 12-13) with DSO's marginalization prior (sec. II-C/IV-C):
+//
+//  * ba.marginalize = true (default): a keyframe leaving the window is marginalized
+//    (MarginalizePhotometricKeyframe): the points it hosts with enough used residual pairs
+//    (and, with marginalize_out_of_view, points of other hosts that the incoming keyframe
+//    does not see) are Schur-complemented out together with all their residuals (the
+//    point block is diagonal), the existing prior is added, and the keyframe's 8 unknowns
+//    are Schur-complemented with the engine's dense kernel (solvers/schur_complement.h) into
+//    a MarginalPriorFactor (factors/marginal_prior_factor.h) over the remaining keyframes,
+//    keys X(id) (pose) and Key('a', id) (affine [a, b]). Points that cannot be marginalized
+//    are dropped; residuals of kept points into the leaving keyframe are dropped (DSO: that
+//    keeps the points out of the prior). First-estimate Jacobians: a keyframe's
+//    linearization point (PhotometricBAKeyframe::lin_*) is fixed when it first enters the
+//    prior; from then on every residual's Jacobian w.r.t. it (adjoint, projection, affine
+//    terms) is evaluated there, with the point at its current inverse depth, while the
+//    residual itself and the image gradient are taken at the current estimate (DSO's
+//    evalPT). The prior's gradient is S^T (S Local(x0, x) + r0) at the current estimate.
+//    Gauge: once the window has a prior no keyframe is fixed (before the first
+//    marginalization the oldest keyframe is, as DSO's strong prior on its first frame
+//    holds it; that information then enters the prior); the 7 monocular null directions (SE(3) of the world
+//    frame + scale, at the linearization points) are removed from every LM step: DSO's
+//    minimum-norm projection (SOLVER_ORTHOGONALIZE_X_LATER) with anchor_oldest_pose false;
+//    by default the gauge component is chosen instead so that the oldest keyframe's pose
+//    does not move and the step has no scale component (the same solution up to the gauge,
+//    expressed in the frame the frames already output live in). The affine gauge is held
+//    by the brightness prior as DSO holds it by its affine priors.
+//  * ba.marginalize = false: the oldest `fixed_keyframes` keyframes are held fixed (pose and
+//    brightness), which fixes the gauge (6 DoF of pose, brightness) and, with two or more,
+//    the monocular scale; a leaving keyframe's information is dropped.
 //
 // Unknowns: per free keyframe k, x_k = [dtheta, dp, a, b] (graph convention: T_w_k <-
 // T_w_k (Exp(dtheta), dp), absolute brightness (a_k, b_k) with I_k ~ exp(a_k) I_0 + b_k);
@@ -24,8 +50,10 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <vector>
 
+#include "dvio/factors/marginal_prior_factor.h"
 #include "dvio/frontend/camera_model.h"
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/frontend/photometric_residual.h"
@@ -47,13 +75,33 @@ struct PhotometricBAOptions {
   double pose_prior_weight = 1e2;
   double brightness_prior_weight = 1e2;  // same, for (a, b) (intensity^2 per unit^2)
   double min_relative_decrease = 1e-4;   // stop when an accepted step gains less (fraction)
+  // DSO's marginalization prior (see the top of this file); false: fixed_keyframes fixed.
+  bool marginalize = true;
+  bool first_estimate_jacobians = true;  // with marginalize: FEJ for keyframes in the prior
+  bool project_gauge = true;             // with marginalize: 7 gauge directions out of each step
+  // With project_gauge: the steps' gauge component is chosen so that the oldest keyframe's
+  // pose does not move (and none along the scale direction), instead of DSO's minimum-norm
+  // projection, which moves every keyframe and with them the world frame of the frames
+  // already output (the online trajectory).
+  bool anchor_oldest_pose = true;
+  int min_pairs_to_marginalize = 2;      // used (in view, inlier) pairs a point needs (count)
+  bool marginalize_out_of_view = true;   // points the incoming keyframe does not see leave too
+  double prior_rank_tolerance = 1e-12;   // eigenvalues of the prior dropped below this x max
 };
 
 struct PhotometricBAKeyframe {
   SE3 T_w_c;
   AffineBrightness brightness;         // absolute
   const PyramidLevel* image = nullptr;  // level 0
+  int id = 0;                          // prior keys X(id), Key('a', id)
+  // First-estimate linearization point (set when the keyframe enters the prior).
+  bool has_lin = false;
+  SE3 lin_T_w_c;
+  AffineBrightness lin_brightness;
 };
+
+inline Key PhotometricPoseKey(int id) { return X(static_cast<uint64_t>(id)); }
+inline Key PhotometricAffineKey(int id) { return Key('a', static_cast<uint64_t>(id)); }
 
 struct PhotometricBAPoint {
   int host = 0;             // index into the keyframe vector
@@ -75,11 +123,67 @@ struct PhotometricBASummary {
   double final_energy = 0.0;
 };
 
-// Optimizes keyframes (all but the first options.fixed_keyframes) and point inverse depths
-// in place. Keyframes must be ordered oldest first.
+// Optimizes keyframes (with options.marginalize and a prior all of them, the gauge projected
+// out; with options.marginalize and no prior all but the oldest; else all but the first
+// options.fixed_keyframes) and point inverse depths in place, with
+// `prior` (keys of window keyframes only; nullptr: none). Keyframes ordered oldest first.
 PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const PhotometricBAOptions& options,
                                       std::vector<PhotometricBAKeyframe>* keyframes,
-                                      std::vector<PhotometricBAPoint>* points);
+                                      std::vector<PhotometricBAPoint>* points,
+                                      const MarginalPriorFactor* prior = nullptr);
+
+// The window's Gauss-Newton system at the current estimate (Jacobians at the linearization
+// points of keyframes with has_lin when options.first_estimate_jacobians), over all
+// keyframes (8 each: [dtheta, dp, a, b]) and the points with use[i] (all if empty):
+//   H = sum w J_k J_k^T, g = sum w J_k r (keyframe blocks), Hcr (keyframe x point),
+//   Hrr, gr (point diagonal), pair states per (point, target) (0 out of view, 1 used,
+//   2 outlier), energy over the used pairs.
+struct PhotometricWindowSystem {
+  Eigen::MatrixXd H, Hcr;
+  Eigen::VectorXd g;
+  std::vector<double> Hrr, gr, point_energy;
+  std::vector<uint8_t> pair;  // index i * num_keyframes + t
+  double energy = 0.0;
+};
+PhotometricWindowSystem LinearizePhotometricWindow(const PinholeCamera& camera, const PhotometricBAOptions& options,
+                                                   const std::vector<PhotometricBAKeyframe>& keyframes,
+                                                   const std::vector<PhotometricBAPoint>& points,
+                                                   const std::vector<uint8_t>& use = {});
+
+// The prior's H (S^T S, the first-estimate Jacobian) and gradient S^T r at the current
+// estimate, added into the 8-per-keyframe blocks of (H, g); returns |r|^2 (its energy in the
+// BA's units). Throws std::invalid_argument if a key is not a window keyframe.
+double AddPhotometricPrior(const MarginalPriorFactor& prior, const std::vector<PhotometricBAKeyframe>& keyframes,
+                           Eigen::MatrixXd* H, Eigen::VectorXd* g);
+
+// The 7 gauge directions of the window (columns: rotation, translation of the world frame,
+// scale about its origin) in the keyframes' 8-blocks, at each keyframe's linearization point
+// (has_lin, when at_linearization_points) or current estimate; with points (inverse depths,
+// current) appended when given.
+Eigen::MatrixXd PhotometricGaugeDirections(const std::vector<PhotometricBAKeyframe>& keyframes,
+                                           const std::vector<PhotometricBAPoint>* points = nullptr,
+                                           bool at_linearization_points = true);
+
+enum class PointFate : uint8_t { kKept = 0, kMarginalized = 1, kDropped = 2 };
+
+struct PhotometricMarginalization {
+  std::shared_ptr<MarginalPriorFactor> prior;  // over the remaining keyframes (nullptr: none)
+  std::vector<PointFate> fate;                 // per input point
+  int num_marginalized = 0, num_dropped = 0;
+  int prior_rank = 0;
+};
+
+// Marginalizes keyframe `leaving` (DSO's rules, see the top): points hosted by it, and the
+// points with out_of_view[i] when options.marginalize_out_of_view, are marginalized when they
+// have at least min_pairs_to_marginalize used pairs, else dropped; `prior` (may be null) is
+// folded in. Sets the linearization point of every remaining keyframe that has none (the
+// current estimate). The caller removes the keyframe and every point whose fate is not kept.
+PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& camera,
+                                                          const PhotometricBAOptions& options, int leaving,
+                                                          std::vector<PhotometricBAKeyframe>* keyframes,
+                                                          const std::vector<PhotometricBAPoint>& points,
+                                                          const std::vector<uint8_t>& out_of_view,
+                                                          const MarginalPriorFactor* prior);
 
 using Vector17 = Eigen::Matrix<double, 17, 1>;
 

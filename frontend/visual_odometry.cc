@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 namespace dvio {
 namespace {
@@ -267,10 +268,15 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   // It counts the points the new keyframe sees (DSO's point density target): with DSO's
   // keyframe dropping the window keeps keyframes whose points are mostly out of view.
   const std::vector<int> visible = VisibleActivePoints(T_w_c);
-  const int leaving = LeavingKeyframe(T_w_c, visible);
+  int leaving = LeavingKeyframe(T_w_c, visible);
   size_t total = kf.active.size();
   for (size_t i = 0; i < window_.size(); ++i) {
     if (static_cast<int>(i) != leaving) total += visible[i];
+  }
+  const bool marginalize = options_.ba.enabled && options_.ba.marginalize;
+  if (leaving >= 0 && marginalize) {  // at the state of the last BA, before new points join
+    RemoveKeyframe(static_cast<size_t>(leaving), T_w_c);
+    leaving = -1;
   }
   // Starved window (few points, e.g. far scenes with little parallax): relaxed interval.
   ImmaturePointOptions criteria = options_.immature;
@@ -332,8 +338,12 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   window_.push_back(std::move(kf));
   ++num_keyframes_;
   while (static_cast<int>(window_.size()) > options_.window_keyframes) {  // window_keyframes lowered
-    Retire(window_.front());
-    window_.pop_front();
+    if (marginalize) {
+      RemoveKeyframe(0, std::nullopt);
+    } else {
+      Retire(window_.front());
+      window_.pop_front();
+    }
   }
   if (options_.ba.enabled) BundleAdjustWindow();
   SetTrackerReference();
@@ -393,11 +403,25 @@ void VisualOdometry::RefineActivePoints(Keyframe* host, const Keyframe& target) 
   host->active = std::move(keep);
 }
 
-void VisualOdometry::BundleAdjustWindow() {
+std::vector<PhotometricBAKeyframe> VisualOdometry::WindowKeyframesForBA() const {
   std::vector<PhotometricBAKeyframe> kfs;
+  for (const Keyframe& k : window_) {
+    PhotometricBAKeyframe b;
+    b.T_w_c = k.T_w_c;
+    b.brightness = k.brightness;
+    b.image = &k.pyramid.level(0);
+    b.id = k.id;
+    b.has_lin = k.has_lin;
+    b.lin_T_w_c = k.lin_T_w_c;
+    b.lin_brightness = k.lin_brightness;
+    kfs.push_back(b);
+  }
+  return kfs;
+}
+
+std::vector<PhotometricBAPoint> VisualOdometry::WindowPointsForBA() const {
   std::vector<PhotometricBAPoint> pts;
   for (size_t h = 0; h < window_.size(); ++h) {
-    kfs.push_back({window_[h].T_w_c, window_[h].brightness, &window_[h].pyramid.level(0)});
     for (const ActivePoint& p : window_[h].active) {
       PhotometricBAPoint b;
       b.host = static_cast<int>(h);
@@ -406,8 +430,57 @@ void VisualOdometry::BundleAdjustWindow() {
       pts.push_back(b);
     }
   }
+  return pts;
+}
+
+void VisualOdometry::RemoveKeyframe(size_t index, const std::optional<SE3>& T_w_new) {
+  if (options_.ba.enabled && options_.ba.marginalize && window_.size() >= 2) {
+    std::vector<PhotometricBAKeyframe> kfs = WindowKeyframesForBA();
+    const std::vector<PhotometricBAPoint> pts = WindowPointsForBA();
+    std::vector<uint8_t> out_of_view(pts.size(), 0);
+    if (T_w_new) {
+      const SE3 T_new_w = T_w_new->inverse();
+      size_t j = 0;
+      for (const Keyframe& h : window_) {
+        const SE3 T_n_h = T_new_w * h.T_w_c;
+        for (const ActivePoint& p : h.active) {
+          Eigen::Vector2d u;
+          out_of_view[j++] = !(camera_.Project(T_n_h * PointInHost(p), &u) && camera_.InImage(u, kPatternRadius + 2));
+        }
+      }
+    }
+    const PhotometricMarginalization m = MarginalizePhotometricKeyframe(
+        camera_, options_.ba, static_cast<int>(index), &kfs, pts, out_of_view, prior_.get());
+    prior_ = m.prior;
+    num_marginalized_points_ += m.num_marginalized;
+    num_dropped_points_ += m.num_dropped;
+    size_t j = 0;
+    for (size_t h = 0; h < window_.size(); ++h) {
+      Keyframe& kf = window_[h];
+      kf.has_lin = kfs[h].has_lin;
+      kf.lin_T_w_c = kfs[h].lin_T_w_c;
+      kf.lin_brightness = kfs[h].lin_brightness;
+      std::vector<ActivePoint> keep;
+      for (const ActivePoint& p : kf.active) {
+        const PointFate fate = m.fate[j++];
+        if (fate == PointFate::kKept || (h == index && fate == PointFate::kMarginalized)) {
+          keep.push_back(p);  // the leaving keyframe's marginalized points retire with it
+        } else if (fate == PointFate::kMarginalized) {
+          retired_points_.push_back({kf.id, p});
+        }
+      }
+      kf.active = std::move(keep);
+    }
+  }
+  Retire(window_[index]);
+  window_.erase(window_.begin() + static_cast<std::ptrdiff_t>(index));
+}
+
+void VisualOdometry::BundleAdjustWindow() {
+  std::vector<PhotometricBAKeyframe> kfs = WindowKeyframesForBA();
+  std::vector<PhotometricBAPoint> pts = WindowPointsForBA();
   if (kfs.size() < 2 || pts.empty()) return;
-  RunPhotometricBA(camera_, options_.ba, &kfs, &pts);
+  RunPhotometricBA(camera_, options_.ba, &kfs, &pts, options_.ba.marginalize ? prior_.get() : nullptr);
   size_t j = 0;
   for (size_t h = 0; h < window_.size(); ++h) {
     Keyframe& kf = window_[h];
@@ -455,6 +528,7 @@ void VisualOdometry::StartReinitialization() {
   if (median > 0.0) origin_median_depth_ = median;
   for (const Keyframe& kf : window_) Retire(kf);
   window_.clear();
+  prior_.reset();  // the new segment has its own gauge and scale
   initializer_ = MonocularInitializer(options_.initializer, options_.selector);
   init_frames_.clear();
   have_prev_ = false;
@@ -463,18 +537,31 @@ void VisualOdometry::StartReinitialization() {
 }
 
 void VisualOdometry::Retire(const Keyframe& kf) {
-  for (const ActivePoint& p : kf.active) {
-    retired_points_.push_back({kf.T_w_c * PointInHost(p), p.intensity, kf.id});
-  }
+  for (const ActivePoint& p : kf.active) retired_points_.push_back({kf.id, p});
+  retired_keyframes_.push_back({kf.id, kf.frame, kf.t_ns, kf.T_w_c, false});
 }
 
 std::vector<MapPoint> VisualOdometry::MapPoints() const {
-  std::vector<MapPoint> out = retired_points_;
+  // Each point at its final depth in its host's final pose.
+  std::map<int, SE3> host_pose;
+  for (const KeyframePose& k : retired_keyframes_) host_pose[k.id] = k.T_w_c;
+  for (const Keyframe& kf : window_) host_pose[kf.id] = kf.T_w_c;
+  std::vector<MapPoint> out;
+  for (const RetiredPoint& r : retired_points_) {
+    out.push_back({host_pose.at(r.host) * PointInHost(r.point), r.point.intensity, r.host, 1.0 / r.point.idepth});
+  }
   for (const Keyframe& kf : window_) {
     for (const ActivePoint& p : kf.active) {
-      out.push_back({kf.T_w_c * PointInHost(p), p.intensity, kf.id});
+      out.push_back({kf.T_w_c * PointInHost(p), p.intensity, kf.id, 1.0 / p.idepth});
     }
   }
+  return out;
+}
+
+std::vector<KeyframePose> VisualOdometry::KeyframePoses() const {
+  std::vector<KeyframePose> out = retired_keyframes_;
+  for (const Keyframe& kf : window_) out.push_back({kf.id, kf.frame, kf.t_ns, kf.T_w_c, true});
+  std::sort(out.begin(), out.end(), [](const KeyframePose& a, const KeyframePose& b) { return a.id < b.id; });
   return out;
 }
 

@@ -11,11 +11,18 @@
 //            active points the new keyframe sees), select new candidates, drop one
 //            keyframe from a full window (DSO's rule, see dso_keyframe_dropping; its
 //            points go to the map), run the windowed photometric BA (photometric_ba.h: poses, brightness
-//            and inverse depths of the window, oldest keyframe fixed; or, with ba.enabled
-//            false, a 1-D Gauss-Newton refinement of each point's inverse depth on the new
-//            keyframe fused with its variance), and project all active points into the new
-//            keyframe as the tracker's reference. The new keyframe's frame reports the
-//            BA's pose; earlier frames keep the pose they were tracked with (online output).
+//            and inverse depths of the window; or, with ba.enabled false, a 1-D Gauss-Newton
+//            refinement of each point's inverse depth on the new keyframe fused with its
+//            variance), and project all active points into the new keyframe as the
+//            tracker's reference. The new keyframe's frame reports the BA's pose; earlier
+//            frames keep the pose they were tracked with (online output).
+//            With ba.marginalize (default) the leaving keyframe is marginalized into the
+//            window's prior before the new keyframe's points are activated (at the window's
+//            state after the last BA; photometric_ba.h MarginalizePhotometricKeyframe): its
+//            points with enough residuals and the points the new keyframe does not see are
+//            marginalized (to the map), the others dropped; the prior and the keyframes'
+//            first-estimate linearization points are cleared at a reset. Without it the
+//            oldest keyframe is held fixed and a leaving keyframe's information is lost.
 //
 // Tracking loss (the tracker fails from both starts: black or frozen frame, jump) is
 // reported per frame; the system re-initializes from the next frames, anchoring the new
@@ -83,7 +90,18 @@ struct FrameOutput {
 struct MapPoint {
   Eigen::Vector3d p_w;
   float intensity = 0.f;
-  int host_keyframe = 0;
+  int host_keyframe = 0;   // KeyframePose::id of its host
+  double depth = 0.0;      // camera z in the host (1 / inverse depth), final
+};
+
+// A keyframe's final pose: the window's estimate after the last BA while it is in the
+// window, frozen when it leaves (marginalized or dropped, or at a reset).
+struct KeyframePose {
+  int id = 0;          // 0, 1, ... in creation order
+  size_t frame = 0;    // frames() index of its frame
+  int64_t t_ns = 0;
+  SE3 T_w_c;
+  bool in_window = false;  // still in the window (its pose may still change)
 };
 
 class VisualOdometry {
@@ -112,8 +130,11 @@ class VisualOdometry {
   // Frames before this index are final (their pose will not change); frames held by the
   // initializer may still get a pose.
   size_t first_unsettled_frame() const { return init_frames_.empty() ? frames_.size() : init_frames_.front(); }
-  // Active points of the window plus all points of dropped keyframes.
+  // Active points of the window plus all points of keyframes that left it (their depth and
+  // host pose when they left: marginalized, or with the keyframe at a reset).
   std::vector<MapPoint> MapPoints() const;
+  // Every keyframe so far, ordered by id, with its final pose (see KeyframePose).
+  std::vector<KeyframePose> KeyframePoses() const;
   int num_keyframes() const { return num_keyframes_; }
   // Ids of the window's keyframes, oldest first (diagnostics).
   std::vector<int> window_keyframe_ids() const {
@@ -122,6 +143,10 @@ class VisualOdometry {
     return ids;
   }
   int num_losses() const { return num_losses_; }
+  int num_marginalized_points() const { return num_marginalized_points_; }
+  int num_dropped_points() const { return num_dropped_points_; }
+  // The window's marginalization prior (nullptr: none yet, or marginalization off).
+  const MarginalPriorFactor* prior() const { return prior_.get(); }
   int num_initializations() const { return num_initializations_; }
   bool initialized() const { return tracking_; }
   const PinholeCamera& camera() const { return camera_; }
@@ -141,6 +166,9 @@ class VisualOdometry {
     ImagePyramid pyramid;
     SE3 T_w_c;
     AffineBrightness brightness;  // absolute: I_kf ~ exp(a) I_first + b
+    bool has_lin = false;         // first-estimate linearization point (in the prior)
+    SE3 lin_T_w_c;
+    AffineBrightness lin_brightness;
     std::vector<ImmaturePoint> immature;
     std::vector<ActivePoint> active;
   };
@@ -159,6 +187,11 @@ class VisualOdometry {
   int LeavingKeyframe(const SE3& T_w_new, const std::vector<int>& visible) const;
   Eigen::Vector3d PointInHost(const ActivePoint& p) const;  // host camera frame
   void SetTrackerReference();
+  std::vector<PhotometricBAKeyframe> WindowKeyframesForBA() const;
+  std::vector<PhotometricBAPoint> WindowPointsForBA() const;
+  // Marginalizes (ba.marginalize) and retires window_[index]; T_w_new: the incoming
+  // keyframe (its view decides which other points leave), if any.
+  void RemoveKeyframe(size_t index, const std::optional<SE3>& T_w_new);
   void StartReinitialization();
   void Retire(const Keyframe& kf);
 
@@ -177,7 +210,14 @@ class VisualOdometry {
   double first_rmse_on_reference_ = 0.0;
   AffineBrightness last_brightness_rel_;  // last frame vs the newest keyframe
   std::vector<FrameOutput> frames_;
-  std::vector<MapPoint> retired_points_;
+  struct RetiredPoint {
+    int host = 0;  // keyframe id
+    ActivePoint point;
+  };
+  std::vector<RetiredPoint> retired_points_;  // world position from the host's final pose
+  std::vector<KeyframePose> retired_keyframes_;
+  std::shared_ptr<MarginalPriorFactor> prior_;
+  int num_marginalized_points_ = 0, num_dropped_points_ = 0;
   int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0;
   SE3 T_w_last_, T_w_prev_;
   bool have_prev_ = false;

@@ -94,6 +94,13 @@ void VisitVoOptions(Options& o, F&& f) {
   f("ba", "pose_prior_weight", b.pose_prior_weight);
   f("ba", "brightness_prior_weight", b.brightness_prior_weight);
   f("ba", "min_relative_decrease", b.min_relative_decrease);
+  f("ba", "marginalize", b.marginalize);
+  f("ba", "first_estimate_jacobians", b.first_estimate_jacobians);
+  f("ba", "project_gauge", b.project_gauge);
+  f("ba", "anchor_oldest_pose", b.anchor_oldest_pose);
+  f("ba", "min_pairs_to_marginalize", b.min_pairs_to_marginalize);
+  f("ba", "marginalize_out_of_view", b.marginalize_out_of_view);
+  f("ba", "prior_rank_tolerance", b.prior_rank_tolerance);
 }
 
 std::string Where(const std::string& path, const YAML::Node& node, const std::string& key) {

@@ -36,8 +36,25 @@ void RunFolderSink::OnEvent(const std::string& line, bool notable) {
   if (notable && console_) console_(line);
 }
 
-void RunFolderSink::OnMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& grey) {
-  if (!points_w.empty()) outputs_.WriteMap(points_w, grey);
+void RunFolderSink::OnKeyframes(const std::vector<KeyframeRecord>& keyframes) {
+  std::vector<std::pair<int64_t, SE3>> lines;
+  for (const KeyframeRecord& k : keyframes) lines.emplace_back(k.t_ns, k.T_w_b);
+  outputs_.RewriteKeyframes(lines);
+}
+
+void RunFolderSink::OnMap(const std::vector<MapPointRecord>& points) {
+  if (points.empty()) return;
+  std::vector<Eigen::Vector3d> p_w;
+  std::vector<uint8_t> grey;
+  std::vector<int> host;
+  std::vector<double> depth;
+  for (const MapPointRecord& p : points) {
+    p_w.push_back(p.p_w);
+    grey.push_back(p.grey);
+    host.push_back(p.host_keyframe);
+    depth.push_back(p.depth);
+  }
+  outputs_.WriteMap(p_w, grey, host, depth);
 }
 
 void RunFolderSink::OnFinish(const RunSummary& summary) {

@@ -24,7 +24,10 @@ class RunFolderSink final : public RunSink {
 
   void OnFrame(const FrameRecord& frame) override;
   void OnEvent(const std::string& line, bool notable) override;
-  void OnMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& grey) override;
+  // Replaces the online keyframes.txt by the final keyframe poses.
+  void OnKeyframes(const std::vector<KeyframeRecord>& keyframes) override;
+  // map.ply with grey, host keyframe and depth per point.
+  void OnMap(const std::vector<MapPointRecord>& points) override;
   void OnFinish(const RunSummary& summary) override;
 
   RunOutputs& outputs() { return outputs_; }

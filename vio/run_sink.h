@@ -2,6 +2,9 @@
 //
 //   FrameRecord   one settled frame (its pose will not change any more): pose of the body
 //                 in the world, state, tracking statistics, per-stage timing.
+//   KeyframeRecord / MapPointRecord  the final keyframe poses and map at the end of a run
+//                 (the photometric window's last estimates: after the last BA, or when the
+//                 keyframe / point left the window).
 //   RunSummary    counts and results at the end of a run (summary.yaml's counts/results).
 //   RunSink       the receiver. RunFolderSink (run_folder_sink.h) writes the run-outputs
 //                 folder; a test or the Python bindings collect records in memory
@@ -36,6 +39,20 @@ struct FrameRecord {
   std::vector<std::pair<std::string, double>> stages_ms;  // named stages, fixed order [ms]
 };
 
+struct KeyframeRecord {
+  int id = 0;            // keyframe id: 0, 1, ... in creation order (MapPointRecord::host_keyframe)
+  uint64_t frame_id = 0;  // FrameRecord::id of its frame
+  int64_t t_ns = 0;
+  SE3 T_w_b;             // final body pose in the world
+};
+
+struct MapPointRecord {
+  Eigen::Vector3d p_w;   // world frame
+  uint8_t grey = 0;      // host intensity 0-255
+  int host_keyframe = 0;  // KeyframeRecord::id of its host
+  double depth = 0.0;    // depth (camera z) in the host camera, final [world units]
+};
+
 struct RunSummary {
   std::map<std::string, int64_t> counts;       // frames, keyframes, initializations, ...
   std::map<std::string, std::string> results;  // initialized, losses, ...
@@ -50,8 +67,11 @@ class RunSink {
   // A logged event (initialization, loss, recovery, warning); `notable` events are also
   // worth showing on the console.
   virtual void OnEvent(const std::string& line, bool notable) = 0;
-  // The map at the end of the run (world frame, grey values 0-255).
-  virtual void OnMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& grey) = 0;
+  // The final keyframe poses at the end of the run, ordered by id (once, after the last
+  // frame, before OnMap).
+  virtual void OnKeyframes(const std::vector<KeyframeRecord>& keyframes) = 0;
+  // The map at the end of the run (world frame, final depths).
+  virtual void OnMap(const std::vector<MapPointRecord>& points) = 0;
   virtual void OnFinish(const RunSummary& summary) = 0;
 };
 
@@ -60,14 +80,19 @@ class MemorySink final : public RunSink {
  public:
   void OnFrame(const FrameRecord& frame) override { frames.push_back(frame); }
   void OnEvent(const std::string& line, bool /*notable*/) override { events.push_back(line); }
-  void OnMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& /*grey*/) override {
-    map = points_w;
+  void OnKeyframes(const std::vector<KeyframeRecord>& k) override { keyframes = k; }
+  void OnMap(const std::vector<MapPointRecord>& points) override {
+    map_points = points;
+    map.clear();
+    for (const MapPointRecord& p : points) map.push_back(p.p_w);
   }
   void OnFinish(const RunSummary& s) override { summary = s; }
 
   std::vector<FrameRecord> frames;
   std::vector<std::string> events;
-  std::vector<Eigen::Vector3d> map;
+  std::vector<KeyframeRecord> keyframes;   // final keyframe poses
+  std::vector<Eigen::Vector3d> map;        // map_points' positions
+  std::vector<MapPointRecord> map_points;
   RunSummary summary;
 };
 

@@ -106,15 +106,18 @@ RunSummary System::Finish(const std::string& ended_early) {
   } else if (!frames.empty() && frames.back().state == "initializing") {
     sink_->OnEvent("end of data while re-initializing: " + frames.back().detail, false);
   }
+  // Final keyframe poses (the window's last estimates) and the map with final depths.
+  std::vector<KeyframeRecord> keyframes;
+  for (const KeyframePose& k : vo_->KeyframePoses()) keyframes.push_back({k.id, k.frame, k.t_ns, BodyPose(k.T_w_c)});
+  sink_->OnKeyframes(keyframes);
   const std::vector<MapPoint> map = vo_->MapPoints();
   if (!map.empty()) {
-    std::vector<Eigen::Vector3d> pts;
-    std::vector<uint8_t> grey;
+    std::vector<MapPointRecord> pts;
     for (const MapPoint& p : map) {
-      pts.push_back(T_b_c_ * p.p_w);
-      grey.push_back(static_cast<uint8_t>(std::clamp(static_cast<int>(p.intensity), 0, 255)));
+      pts.push_back({T_b_c_ * p.p_w, static_cast<uint8_t>(std::clamp(static_cast<int>(p.intensity), 0, 255)),
+                     p.host_keyframe, p.depth});
     }
-    sink_->OnMap(pts, grey);
+    sink_->OnMap(pts);
   }
   RunSummary s;
   s.counts["frames"] = static_cast<int64_t>(frames.size());

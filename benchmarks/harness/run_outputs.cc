@@ -82,16 +82,36 @@ void RunOutputs::WriteTiming(int64_t t_ns, double total_ms, const std::vector<st
   timing_ << '\n' << std::flush;
 }
 
-void RunOutputs::WriteMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& grey) {
+void RunOutputs::RewriteKeyframes(const std::vector<std::pair<int64_t, SE3>>& keyframes) {
+  keyframes_.close();
+  keyframes_ = Open(Path("keyframes.txt"));
+  keyframes_ << "# timestamp[s] tx ty tz qx qy qz qw (keyframe T_w_b, final)\n";
+  for (const auto& [t_ns, T_w_b] : keyframes) keyframes_ << FormatTumLine(t_ns, T_w_b) << '\n';
+  keyframes_.flush();
+  if (!keyframes_) throw std::runtime_error(Path("keyframes.txt") + ": write failed");
+}
+
+void RunOutputs::WriteMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& grey,
+                          const std::vector<int>& host_keyframe, const std::vector<double>& depth) {
   if (!grey.empty() && grey.size() != points_w.size()) throw std::invalid_argument("WriteMap: grey/points size mismatch");
+  if (!host_keyframe.empty() && host_keyframe.size() != points_w.size()) {
+    throw std::invalid_argument("WriteMap: host_keyframe/points size mismatch");
+  }
+  if (!depth.empty() && depth.size() != points_w.size()) {
+    throw std::invalid_argument("WriteMap: depth/points size mismatch");
+  }
   std::ofstream out = Open(Path("map.ply"));
   out << "ply\nformat ascii 1.0\ncomment dvio map, world frame [m]\nelement vertex " << points_w.size()
       << "\nproperty float x\nproperty float y\nproperty float z\n";
   if (!grey.empty()) out << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  if (!host_keyframe.empty()) out << "property int host_keyframe\n";
+  if (!depth.empty()) out << "property float depth\n";
   out << "end_header\n";
   for (size_t i = 0; i < points_w.size(); ++i) {
     out << FormatDouble(points_w[i].x()) << ' ' << FormatDouble(points_w[i].y()) << ' ' << FormatDouble(points_w[i].z());
     if (!grey.empty()) out << ' ' << int{grey[i]} << ' ' << int{grey[i]} << ' ' << int{grey[i]};
+    if (!host_keyframe.empty()) out << ' ' << host_keyframe[i];
+    if (!depth.empty()) out << ' ' << FormatDouble(depth[i]);
     out << '\n';
   }
   out.flush();

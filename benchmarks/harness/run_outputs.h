@@ -1,8 +1,10 @@
 // The run-outputs contract (issue 4) every command that runs a sequence follows:
 //   DIR/trajectory.txt  TUM, T_w_b (body = IMU frame in the world frame), one line per
 //                       frame, flushed as soon as it is written (a crash keeps what ran)
-//   DIR/keyframes.txt   TUM, keyframe body poses (flushed per keyframe)
-//   DIR/map.ply         ASCII PLY point cloud, only when a map exists (WriteMap)
+//   DIR/keyframes.txt   TUM, keyframe body poses (flushed per keyframe; a VO run replaces
+//                       them at its end by the final poses, RewriteKeyframes)
+//   DIR/map.ply         ASCII PLY point cloud, only when a map exists (WriteMap; optional
+//                       per-point host keyframe and depth in the host camera)
 //   DIR/timing.csv      per frame: t_ns, total_ms, then the named stage columns [ms]
 //   DIR/summary.yaml    command, options used, version, git revision, dataset, counts,
 //                       start time (UTC), wall time [s], exit status and message
@@ -52,8 +54,14 @@ class RunOutputs {
   // One timing row. The stage names of the first call become the header; later calls
   // must give the same names in the same order (std::invalid_argument otherwise).
   void WriteTiming(int64_t t_ns, double total_ms, const std::vector<std::pair<std::string, double>>& stages_ms = {});
-  // map.ply with optional per-point grey value (0-255); sizes must match if given.
-  void WriteMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& grey = {});
+  // Replaces keyframes.txt with these lines (same format), e.g. the final keyframe poses
+  // of the window (after the last BA / at marginalization) at the end of a run.
+  void RewriteKeyframes(const std::vector<std::pair<int64_t, SE3>>& keyframes);
+  // map.ply with optional per-point grey value (0-255), host keyframe (property int
+  // host_keyframe: index into the final keyframes.txt) and depth in the host camera (property
+  // float depth, same unit as x y z); each given vector must match points_w in size.
+  void WriteMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& grey = {},
+                const std::vector<int>& host_keyframe = {}, const std::vector<double>& depth = {});
 
   void SetCount(const std::string& name, int64_t value) { counts_[name] = value; }
   void AddCount(const std::string& name, int64_t delta = 1) { counts_[name] += delta; }

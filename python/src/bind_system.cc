@@ -36,9 +36,13 @@ class TeeSink final : public RunSink {
     memory_->OnEvent(line, notable);
     if (folder_) folder_->OnEvent(line, notable);
   }
-  void OnMap(const std::vector<Eigen::Vector3d>& p, const std::vector<uint8_t>& grey) override {
-    memory_->OnMap(p, grey);
-    if (folder_) folder_->OnMap(p, grey);
+  void OnKeyframes(const std::vector<KeyframeRecord>& k) override {
+    memory_->OnKeyframes(k);
+    if (folder_) folder_->OnKeyframes(k);
+  }
+  void OnMap(const std::vector<MapPointRecord>& p) override {
+    memory_->OnMap(p);
+    if (folder_) folder_->OnMap(p);
   }
   void OnFinish(const RunSummary& s) override {
     memory_->OnFinish(s);

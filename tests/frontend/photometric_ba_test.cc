@@ -2,6 +2,9 @@
 // host and target keyframe (pose through the BA's retraction, brightness) and inverse depth
 // by central differences, with large residuals; one LM step against a dense Gauss-Newton
 // reference without the Schur complement; and convergence on noise-free rendered frames.
+// Marginalization (issue 13): the prior equals the dense Schur complement of the window's
+// Hessian; the 7 gauge directions stay null in prior + remaining factors with first-estimate
+// Jacobians (and not without); points of the leaving host are marginalized or dropped.
 #include "dvio/frontend/photometric_ba.h"
 
 #include <gtest/gtest.h>
@@ -9,6 +12,7 @@
 #include <random>
 
 #include "dvio/frontend/pixel_selector.h"
+#include "dvio/solvers/schur_complement.h"
 #include "tests/frontend/test_scene.h"
 
 namespace dvio {
@@ -134,7 +138,13 @@ struct Window {
   }
   std::vector<PhotometricBAKeyframe> Keyframes(const std::vector<SE3>& T) const {
     std::vector<PhotometricBAKeyframe> k;
-    for (size_t i = 0; i < T.size(); ++i) k.push_back({T[i], {}, &pyramids[i].level(0)});
+    for (size_t i = 0; i < T.size(); ++i) {
+      PhotometricBAKeyframe b;
+      b.T_w_c = T[i];
+      b.image = &pyramids[i].level(0);
+      b.id = static_cast<int>(i) + 10;  // ids are not window indices
+      k.push_back(b);
+    }
     return k;
   }
 };
@@ -155,6 +165,7 @@ TEST(PhotometricBATest, OneStepMatchesDenseGaussNewton) {
   for (int i = 0; i < np; ++i) pts[i].idepth *= 1.0 + 0.03 * ((i % 7) - 3) / 3.0;
   PhotometricBAOptions opt;
   opt.max_iterations = 1;
+  opt.marginalize = false;  // the fixed-keyframe gauge
   opt.fixed_keyframes = 2;
   opt.huber_threshold = 1e9;
   opt.outlier_energy = 1e12;
@@ -225,6 +236,7 @@ TEST(PhotometricBATest, ConvergesToTruthOnRenderedFrames) {
   for (PhotometricBAPoint& p : pts) p.idepth *= 1.0 + 0.05 * u(rng);
   std::vector<PhotometricBAKeyframe> kfs = w.Keyframes(T);
   PhotometricBAOptions opt;
+  opt.marginalize = false;  // the fixed-keyframe gauge
   opt.fixed_keyframes = 2;
   opt.max_iterations = 30;
   opt.min_relative_decrease = 0.0;
@@ -247,6 +259,240 @@ TEST(PhotometricBATest, ConvergesToTruthOnRenderedFrames) {
   std::sort(rel.begin(), rel.end());
   EXPECT_LT(rel[rel.size() / 2], 0.01);  // median inverse-depth error under 1%
   EXPECT_LT(rel[rel.size() * 9 / 10], 0.05);
+}
+
+
+// Host intensities of a point's pattern (as the BA samples them).
+std::array<float, kPatternSize> HostPatternOf(const PhotometricBAKeyframe& host, const PhotometricBAPoint& p) {
+  std::array<float, kPatternSize> hp;
+  for (int k = 0; k < kPatternSize; ++k) {
+    hp[k] = host.image->InterpolateIntensity(static_cast<float>(p.pixel.x() + kResidualPattern[k][0]),
+                                             static_cast<float>(p.pixel.y() + kResidualPattern[k][1]));
+  }
+  return hp;
+}
+
+// Dense normal equations of the points `which` over [keyframes (8 each), those points], from
+// the reference Jacobian (PhotometricBAJacobian) at the current estimate, no robust weights.
+void DenseWindowSystem(const PinholeCamera& cam, const std::vector<PhotometricBAKeyframe>& kfs,
+                       const std::vector<PhotometricBAPoint>& pts, const std::vector<int>& which, Eigen::MatrixXd* H,
+                       Eigen::VectorXd* b) {
+  const int nk = static_cast<int>(kfs.size()), dim = 8 * nk + static_cast<int>(which.size());
+  H->setZero(dim, dim);
+  b->setZero(dim);
+  for (size_t j = 0; j < which.size(); ++j) {
+    const PhotometricBAPoint& p = pts[which[j]];
+    const std::array<float, kPatternSize> hp = HostPatternOf(kfs[p.host], p);
+    for (int t = 0; t < nk; ++t) {
+      if (t == p.host) continue;
+      EvaluatePhotometricBAPair(cam, kfs[p.host].T_w_c, kfs[p.host].brightness, kfs[t].T_w_c, kfs[t].brightness,
+                                *kfs[t].image, p.pixel, p.idepth, hp, true, [&](int, double r, const Vector17& J) {
+                                  Eigen::VectorXd row = Eigen::VectorXd::Zero(dim);
+                                  row.segment<8>(8 * p.host) += J.segment<8>(0);
+                                  row.segment<8>(8 * t) += J.segment<8>(8);
+                                  row[8 * nk + static_cast<int>(j)] = J[16];
+                                  *H += row * row.transpose();
+                                  *b += row * r;
+                                });
+    }
+  }
+}
+
+PhotometricBAOptions QuadraticOptions() {
+  PhotometricBAOptions opt;
+  opt.huber_threshold = 1e9;  // no robust weights, no outliers: a plain quadratic
+  opt.outlier_energy = 1e12;
+  opt.marginalize_out_of_view = false;
+  return opt;
+}
+
+// Removes keyframe `leaving` and every point not kept from (kfs, pts), re-indexing hosts.
+void ApplyMarginalization(const PhotometricMarginalization& m, int leaving, std::vector<PhotometricBAKeyframe>* kfs,
+                          std::vector<PhotometricBAPoint>* pts) {
+  std::vector<PhotometricBAPoint> keep;
+  for (size_t i = 0; i < pts->size(); ++i) {
+    if (m.fate[i] != PointFate::kKept) continue;
+    PhotometricBAPoint p = (*pts)[i];
+    ASSERT_NE(p.host, leaving) << "a point of the leaving keyframe was kept";
+    if (p.host > leaving) --p.host;
+    keep.push_back(p);
+  }
+  *pts = keep;
+  kfs->erase(kfs->begin() + leaving);
+}
+
+TEST(PhotometricBATest, MarginalPriorEqualsDenseSchurComplementOfTheWindow) {
+  const Window w(60);
+  std::vector<PhotometricBAKeyframe> kfs = w.Keyframes(w.T_true);
+  for (size_t k = 0; k < kfs.size(); ++k) kfs[k].brightness = {0.04 * k - 0.05, 3.0 * k - 2.0};
+  std::vector<PhotometricBAPoint> pts = w.points_true;
+  for (size_t i = 0; i < pts.size(); ++i) pts[i].idepth *= 1.0 + 0.02 * ((i % 5) - 2.0) / 2.0;  // nonzero gradient
+  const PhotometricBAOptions opt = QuadraticOptions();
+  const std::vector<PhotometricBAKeyframe> before = kfs;
+  // Stage 1: keyframe 0 and its points leave, no prior yet.
+  const PhotometricMarginalization m1 = MarginalizePhotometricKeyframe(w.cam, opt, 0, &kfs, pts, {}, nullptr);
+  ASSERT_TRUE(m1.prior);
+  ASSERT_GT(m1.num_marginalized, 40);
+  std::vector<int> which;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (m1.fate[i] == PointFate::kMarginalized) which.push_back(static_cast<int>(i));
+  }
+  Eigen::MatrixXd H;
+  Eigen::VectorXd b;
+  DenseWindowSystem(w.cam, before, pts, which, &H, &b);
+  std::vector<int> eliminate;
+  for (int d = 0; d < 8; ++d) eliminate.push_back(d);
+  for (size_t j = 0; j < which.size(); ++j) eliminate.push_back(32 + static_cast<int>(j));
+  Eigen::MatrixXd Hr;
+  Eigen::VectorXd br;
+  SchurComplement(H, b, eliminate, &Hr, &br);
+  const double h_scale = Hr.cwiseAbs().maxCoeff(), b_scale = br.cwiseAbs().maxCoeff();
+  EXPECT_LT((m1.prior->CachedHessian() - Hr).cwiseAbs().maxCoeff(), 1e-9 * h_scale);
+  EXPECT_LT((m1.prior->Gradient() - br).cwiseAbs().maxCoeff(), 1e-9 * b_scale);
+  ASSERT_EQ(m1.prior->keys().size(), 6u);
+  EXPECT_EQ(m1.prior->keys()[0], PhotometricPoseKey(11));
+  EXPECT_EQ(m1.prior->keys()[1], PhotometricAffineKey(11));
+  for (size_t k = 1; k < kfs.size(); ++k) EXPECT_TRUE(kfs[k].has_lin) << "keyframe " << k << " entered the prior";
+
+  // Stage 2: keyframe 1 (now index 0) leaves with the stage-1 prior folded in (estimates
+  // unchanged, so the first-estimate Jacobians are the current ones).
+  std::vector<PhotometricBAKeyframe> kfs2 = kfs;
+  std::vector<PhotometricBAPoint> pts2 = pts;
+  ApplyMarginalization(m1, 0, &kfs2, &pts2);
+  const std::vector<PhotometricBAKeyframe> before2 = kfs2;
+  const PhotometricMarginalization m2 =
+      MarginalizePhotometricKeyframe(w.cam, opt, 0, &kfs2, pts2, {}, m1.prior.get());
+  ASSERT_TRUE(m2.prior);
+  which.clear();
+  for (size_t i = 0; i < pts2.size(); ++i) {
+    if (m2.fate[i] == PointFate::kMarginalized) which.push_back(static_cast<int>(i));
+  }
+  ASSERT_GT(which.size(), 40u);
+  DenseWindowSystem(w.cam, before2, pts2, which, &H, &b);
+  H.topLeftCorner(24, 24) += m1.prior->CachedHessian();
+  b.head(24) += m1.prior->Gradient();
+  eliminate.clear();
+  for (int d = 0; d < 8; ++d) eliminate.push_back(d);
+  for (size_t j = 0; j < which.size(); ++j) eliminate.push_back(24 + static_cast<int>(j));
+  SchurComplement(H, b, eliminate, &Hr, &br);
+  EXPECT_LT((m2.prior->CachedHessian() - Hr).cwiseAbs().maxCoeff(), 1e-9 * Hr.cwiseAbs().maxCoeff());
+  EXPECT_LT((m2.prior->Gradient() - br).cwiseAbs().maxCoeff(), 1e-9 * br.cwiseAbs().maxCoeff());
+}
+
+// Largest |H n| / (|H| |n|) over the 7 gauge directions n of the window (keyframes at their
+// linearization points, points at their current inverse depths), H = the remaining factors'
+// full Hessian [keyframes, points] plus the prior.
+double GaugeLeak(const PinholeCamera& cam, const PhotometricBAOptions& opt,
+                 const std::vector<PhotometricBAKeyframe>& kfs,
+                 const std::vector<PhotometricBAPoint>& pts, const MarginalPriorFactor& prior, double* prior_leak) {
+  const PhotometricWindowSystem sys = LinearizePhotometricWindow(cam, opt, kfs, pts);
+  const int nk = static_cast<int>(kfs.size()), np = static_cast<int>(pts.size()), dk = 8 * nk;
+  Eigen::MatrixXd Hk = sys.H;
+  Eigen::VectorXd gk = sys.g;
+  Eigen::MatrixXd Hp = Eigen::MatrixXd::Zero(dk, dk);
+  Eigen::VectorXd gp = Eigen::VectorXd::Zero(dk);
+  AddPhotometricPrior(prior, kfs, &Hp, &gp);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dk + np, dk + np);
+  H.topLeftCorner(dk, dk) = Hk + Hp;
+  H.topRightCorner(dk, np) = sys.Hcr;
+  H.bottomLeftCorner(np, dk) = sys.Hcr.transpose();
+  for (int i = 0; i < np; ++i) H(dk + i, dk + i) = sys.Hrr[i];
+  const Eigen::MatrixXd N = PhotometricGaugeDirections(kfs, &pts, opt.first_estimate_jacobians);
+  double leak = 0.0;
+  *prior_leak = 0.0;
+  for (int j = 0; j < 7; ++j) {
+    leak = std::max(leak, (H * N.col(j)).norm() / (H.norm() * N.col(j).norm()));
+    const Eigen::VectorXd nk_j = N.col(j).head(dk);
+    *prior_leak = std::max(*prior_leak, (Hp * nk_j).norm() / (Hp.norm() * nk_j.norm()));
+  }
+  return leak;
+}
+
+TEST(PhotometricBATest, GaugeDirectionsStayNullInPriorPlusFactorsWithFirstEstimateJacobians) {
+  const Window w(60);
+  std::vector<double> leaks;
+  for (const bool fej : {true, false}) {
+    PhotometricBAOptions opt = QuadraticOptions();
+    opt.first_estimate_jacobians = fej;
+    std::vector<PhotometricBAKeyframe> kfs = w.Keyframes(w.T_true);
+    std::vector<PhotometricBAPoint> pts = w.points_true;
+    const PhotometricMarginalization m = MarginalizePhotometricKeyframe(w.cam, opt, 0, &kfs, pts, {}, nullptr);
+    ASSERT_TRUE(m.prior);
+    ApplyMarginalization(m, 0, &kfs, &pts);
+    ASSERT_GT(pts.size(), 40u);
+    // The estimates move on after the marginalization (as the next BA moves them).
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (PhotometricBAKeyframe& k : kfs) {
+      k.T_w_c = k.T_w_c * SE3(SO3::Exp(0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
+                              0.02 * Eigen::Vector3d(u(rng), u(rng), u(rng)));
+      k.brightness.a += 0.02 * u(rng);
+      k.brightness.b += 1.0 * u(rng);
+    }
+    for (PhotometricBAPoint& p : pts) p.idepth *= 1.0 + 0.05 * u(rng);
+    double prior_leak = 0.0;
+    const double leak = GaugeLeak(w.cam, opt, kfs, pts, *m.prior, &prior_leak);
+    std::printf("FEJ %s: gauge leak %.3g (prior alone %.3g)\n", fej ? "on" : "off", leak, prior_leak);
+    if (fej) {
+      EXPECT_LT(prior_leak, 1e-9);
+      EXPECT_LT(leak, 1e-9);
+    }
+    leaks.push_back(leak);
+  }
+  // Jacobians at the current estimate while the prior keeps its own point: the directions
+  // are not null any more (the check can fail).
+  EXPECT_GT(leaks[1], 1e3 * leaks[0]);
+}
+
+TEST(PhotometricBATest, PointsOfTheLeavingHostAreMarginalizedOrDroppedNeverKept) {
+  const Window w(60);
+  std::vector<PhotometricBAKeyframe> kfs = w.Keyframes(w.T_true);
+  std::vector<PhotometricBAPoint> pts = w.points_true;
+  // Unusable points of host 0: projecting out of every target (very near).
+  std::vector<size_t> bad;
+  for (size_t i = 0; i < pts.size() && bad.size() < 5; ++i) {
+    if (pts[i].host == 0 && i % 7 == 0) {
+      pts[i].idepth = 50.0;
+      bad.push_back(i);
+    }
+  }
+  ASSERT_EQ(bad.size(), 5u);
+  // One in-view point of host 1 flagged as not seen by the incoming keyframe.
+  size_t flagged = 0;
+  while (pts[flagged].host != 1) ++flagged;
+  std::vector<uint8_t> out_of_view(pts.size(), 0);
+  out_of_view[flagged] = 1;
+  for (const bool out_of_view_leaves : {true, false}) {
+    PhotometricBAOptions opt;
+    opt.marginalize_out_of_view = out_of_view_leaves;
+    std::vector<PhotometricBAKeyframe> k = kfs;
+    const PhotometricMarginalization m = MarginalizePhotometricKeyframe(w.cam, opt, 0, &k, pts, out_of_view, nullptr);
+    int marginalized = 0, dropped = 0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      if (pts[i].host == 0) {
+        EXPECT_NE(m.fate[i], PointFate::kKept) << "point " << i << " kept with a leaving host";
+        marginalized += m.fate[i] == PointFate::kMarginalized;
+        dropped += m.fate[i] == PointFate::kDropped;
+      } else if (i != flagged) {
+        EXPECT_EQ(m.fate[i], PointFate::kKept) << "point " << i;
+      }
+    }
+    for (size_t i : bad) EXPECT_EQ(m.fate[i], PointFate::kDropped) << "point " << i << " has no residual";
+    EXPECT_GT(marginalized, 40);
+    EXPECT_GE(dropped, 5);
+    EXPECT_EQ(m.fate[flagged], out_of_view_leaves ? PointFate::kMarginalized : PointFate::kKept);
+    EXPECT_EQ(m.num_marginalized, marginalized + (out_of_view_leaves ? 1 : 0));
+    EXPECT_EQ(m.num_dropped, dropped);
+  }
+  // A prior naming a keyframe that is not in the window is refused.
+  std::vector<PhotometricBAKeyframe> k = kfs;
+  const PhotometricMarginalization m =
+      MarginalizePhotometricKeyframe(w.cam, PhotometricBAOptions(), 0, &k, pts, {}, nullptr);
+  std::vector<PhotometricBAKeyframe> other = w.Keyframes(w.T_true);  // still holds id 10
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(32, 32);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(32);
+  other.erase(other.begin() + 1);  // id 11 missing
+  EXPECT_THROW(AddPhotometricPrior(*m.prior, other, &H, &g), std::invalid_argument);
 }
 
 }  // namespace

@@ -1,7 +1,9 @@
 // `dvio run --mode vo` as a program on a small rendered ASL folder with a black frame: the
 // loss is reported in summary.yaml and log.txt, the run re-initializes, and trajectory.txt
 // keeps the poses before the loss (issue 7, "tracking loss ... reported in the run's summary
-// and log"). Runs through ctest (DVIO_BIN_DIR); skipped otherwise.
+// and log"); keyframes.txt holds every keyframe's final pose and map.ply each point's host
+// and depth, consistent with it (issue 13). Runs through ctest (DVIO_BIN_DIR); skipped
+// otherwise.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -99,6 +101,52 @@ TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
   EXPECT_EQ(before, kBlack);
   EXPECT_EQ(at, 0);
   EXPECT_GT(after, 0);
+
+  // keyframes.txt: the final pose of every keyframe (as many as summary's count, at keyframe
+  // frames of frames.csv), in id order; map.ply: each point's host (a keyframes.txt row) and
+  // its depth in that host, consistent with the host's final pose (body = camera here).
+  std::vector<std::pair<double, SE3>> kfs;
+  std::ifstream kf_in(dir.Path("out/keyframes.txt"));
+  while (std::getline(kf_in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream w(line);
+    double t, x, y, z, qx, qy, qz, qw;
+    w >> t >> x >> y >> z >> qx >> qy >> qz >> qw;
+    kfs.emplace_back(t, SE3(SO3(Eigen::Quaterniond(qw, qx, qy, qz)), Eigen::Vector3d(x, y, z)));
+  }
+  EXPECT_NE(summary.find("keyframes: " + std::to_string(kfs.size()) + "\n"), std::string::npos) << summary;
+  std::ifstream frames_csv(dir.Path("out/frames.csv"));
+  std::getline(frames_csv, line);
+  size_t keyframe_rows = 0;
+  while (std::getline(frames_csv, line)) keyframe_rows += line.find(",1,") != std::string::npos;
+  EXPECT_EQ(keyframe_rows, kfs.size());
+  for (size_t i = 1; i < kfs.size(); ++i) EXPECT_LT(kfs[i - 1].first, kfs[i].first) << "keyframes in id order";
+  std::ifstream ply(dir.Path("out/map.ply"));
+  std::vector<std::string> properties;
+  size_t vertices = 0;
+  while (std::getline(ply, line) && line != "end_header") {
+    std::istringstream w(line);
+    std::string a, b, c;
+    w >> a >> b >> c;
+    if (a == "property") properties.push_back(c);
+    if (a == "element") vertices = std::stoul(c);
+  }
+  ASSERT_EQ(properties, (std::vector<std::string>{"x", "y", "z", "red", "green", "blue", "host_keyframe", "depth"}));
+  ASSERT_GT(vertices, 300u);
+  size_t checked = 0, consistent = 0;
+  while (std::getline(ply, line)) {
+    std::istringstream w(line);
+    double x, y, z, depth;
+    int r, g, b, host;
+    w >> x >> y >> z >> r >> g >> b >> host >> depth;
+    ASSERT_GE(host, 0);
+    ASSERT_LT(host, static_cast<int>(kfs.size()));
+    ++checked;
+    const double z_host = (kfs[host].second.inverse() * Eigen::Vector3d(x, y, z)).z();
+    consistent += std::abs(z_host - depth) < 1e-4 * depth + 1e-6;
+  }
+  EXPECT_EQ(checked, vertices);
+  EXPECT_EQ(consistent, checked) << "map depths agree with the final host poses";
 }
 
 }  // namespace

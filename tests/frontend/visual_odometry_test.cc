@@ -89,6 +89,16 @@ TEST(VisualOdometryTest, TracksRenderedSequenceAndRecoversFromABlackFrame) {
               vo.num_keyframes(), first_tracked, 100 * rel, path);
   EXPECT_LT(rel, 0.02);
   EXPECT_GT(vo.MapPoints().size(), 500u);
+  // Final keyframe poses: every keyframe once, in id order; every map point's host is one
+  // of them (marginalized points keep their host, none dangles).
+  const std::vector<KeyframePose> kfs = vo.KeyframePoses();
+  ASSERT_EQ(static_cast<int>(kfs.size()), vo.num_keyframes());
+  for (size_t i = 0; i < kfs.size(); ++i) EXPECT_EQ(kfs[i].id, static_cast<int>(i));
+  for (const MapPoint& p : vo.MapPoints()) {
+    ASSERT_GE(p.host_keyframe, 0);
+    ASSERT_LT(p.host_keyframe, vo.num_keyframes());
+    EXPECT_NEAR((kfs[p.host_keyframe].T_w_c.inverse() * p.p_w).z(), p.depth, 1e-9 * p.depth);
+  }
 }
 
 // Frames 0..n-1 of TruePose, rendered once for all the loss tests.
@@ -122,7 +132,9 @@ void ExpectLossAndRecovery(const cv::Mat& bad, const std::string& cause) {
   EXPECT_EQ(vo.num_initializations(), 2) << "re-initialized after the loss";
   EXPECT_TRUE(f.back().has_pose);
   double path = 0;
-  EXPECT_LT(ScaleAlignedError(f, 0, kLossFrame - 1, &path), 0.02) << "trajectory before the loss intact";
+  const double err = ScaleAlignedError(f, 0, kLossFrame - 1, &path);
+  std::printf("pre-loss error %.4f%% of %.2f m\n", 100 * err, path);
+  EXPECT_LT(err, 0.02) << "trajectory before the loss intact";
 }
 
 TEST(VisualOdometryTest, FrozenFrameIsALossAndRecovers) {
@@ -238,6 +250,63 @@ TEST(VisualOdometryTest, DsoKeyframeDroppingKeepsTheNewestAndNotOnlyConsecutive)
       EXPECT_EQ(gapped, 0);
     }
   }
+}
+
+// Marginalization in the VO (issue 13): with a small window keyframes leave all the time;
+// the prior only ever names window keyframes, points are marginalized to the map, the final
+// keyframe poses are accurate, and a loss clears the prior (the new segment has its own
+// gauge and scale).
+TEST(VisualOdometryTest, MarginalizationPriorStaysOnTheWindowAndIsClearedAtALoss) {
+  const std::vector<cv::Mat>& frames = RoomFrames();
+  VisualOdometryOptions opt = SmallOptions();
+  opt.window_keyframes = 4;
+  opt.keyframes.max_interval_s = 0.2;
+  ASSERT_TRUE(opt.ba.marginalize);
+  VisualOdometry vo(SmallCamera(), opt);
+  constexpr int kFrozen = 55;
+  int frames_with_prior = 0;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const int ki = static_cast<int>(k);
+    vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, ki == kFrozen ? frames[k - 1].clone() : frames[k]);
+    if (ki == kFrozen) {
+      EXPECT_EQ(vo.frames().back().state, "lost");
+      EXPECT_EQ(vo.prior(), nullptr) << "a loss clears the prior";
+    }
+    if (!vo.prior()) continue;
+    ++frames_with_prior;
+    const std::vector<int> ids = vo.window_keyframe_ids();
+    for (const Key& key : vo.prior()->keys()) {
+      EXPECT_NE(std::find(ids.begin(), ids.end(), static_cast<int>(key.index())), ids.end())
+          << "prior names keyframe " << key.index() << " outside the window at frame " << k;
+    }
+  }
+  EXPECT_EQ(vo.num_losses(), 1);
+  EXPECT_GT(frames_with_prior, 15);
+  EXPECT_GT(vo.num_marginalized_points(), 300);
+  // Final keyframe poses of the first segment against the truth (positions relative to
+  // the first keyframe, best scale).
+  std::vector<Eigen::Vector3d> est, tru;
+  const std::vector<KeyframePose> kfs = vo.KeyframePoses();
+  const SE3 E0 = kfs.front().T_w_c.inverse(), T0 = TruePose(static_cast<int>(kfs.front().frame)).inverse();
+  for (const KeyframePose& k : kfs) {
+    if (static_cast<int>(k.frame) >= kFrozen) break;
+    est.push_back((E0 * k.T_w_c).translation());
+    tru.push_back((T0 * TruePose(static_cast<int>(k.frame))).translation());
+  }
+  ASSERT_GT(est.size(), 8u);
+  double num = 0, den = 0, err = 0, path = 0;
+  for (size_t i = 0; i < est.size(); ++i) {
+    num += est[i].dot(tru[i]);
+    den += est[i].squaredNorm();
+  }
+  for (size_t i = 0; i < est.size(); ++i) {
+    err += (num / den * est[i] - tru[i]).squaredNorm();
+    if (i > 0) path += (tru[i] - tru[i - 1]).norm();
+  }
+  const double rel = std::sqrt(err / est.size()) / path;
+  std::printf("final keyframe poses: %zu keyframes, scale-aligned RMS %.3f%% of %.2f m; marginalized %d, dropped %d\n",
+              est.size(), 100 * rel, path, vo.num_marginalized_points(), vo.num_dropped_points());
+  EXPECT_LT(rel, 0.02);
 }
 
 }  // namespace

@@ -74,6 +74,29 @@ TEST(RunOutputs, WritesTheWholeContract) {
   EXPECT_EQ(summary["results"]["ate_rmse_m"].as<std::string>(), "0.1");
 }
 
+TEST(RunOutputs, FinalKeyframesReplaceTheOnlineOnesAndTheMapCarriesHostAndDepth) {
+  testing::TempDir dir;
+  const std::string out = dir.Path("run");
+  {
+    RunOutputs outputs(out, Info());
+    const SE3 T(SO3::Exp(Eigen::Vector3d(0.1, 0.2, 0.3)), Eigen::Vector3d(1, 2, 3));
+    outputs.WriteKeyframe(1000000000LL, T);
+    outputs.WriteKeyframe(2000000000LL, T);
+    outputs.WriteKeyframe(3000000000LL, T);
+    outputs.RewriteKeyframes({{1000000000LL, SE3()}, {2000000000LL, T}});
+    EXPECT_THROW(outputs.WriteMap({Eigen::Vector3d(1, 2, 3)}, {10}, {0, 1}), std::invalid_argument);
+    outputs.WriteMap({Eigen::Vector3d(1, 2, 3), Eigen::Vector3d(4, 5, 6)}, {10, 200}, {0, 1}, {2.5, 0.75});
+    outputs.Finish("ok");
+  }
+  const Trajectory k = ReadTrajectory(out + "/keyframes.txt");
+  ASSERT_EQ(k.states.size(), 2u);
+  EXPECT_LT(k.states[0].T_w_b.translation().norm(), 1e-12);
+  EXPECT_NEAR(k.states[1].T_w_b.translation().z(), 3.0, 1e-9);
+  const std::string ply = Slurp(out + "/map.ply");
+  EXPECT_NE(ply.find("property int host_keyframe\nproperty float depth\nend_header"), std::string::npos) << ply;
+  EXPECT_NE(ply.find("4 5 6 200 200 200 1 0.75\n"), std::string::npos) << ply;
+}
+
 TEST(RunOutputs, SummarySaysAbortedWhenUnwound) {
   testing::TempDir dir;
   try {
