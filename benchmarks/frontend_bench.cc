@@ -126,7 +126,9 @@ struct BaFixture {
       frames.push_back(renderer.Render(T, fs));
       pyramids.emplace_back(frames.back().image, 1);
       const SE3 off = k == 0 ? SE3() : SE3(SO3::Exp(Eigen::Vector3d(0.001, -0.001, 0.0015)), Eigen::Vector3d(0.002, -0.002, 0.001));
-      keyframes.push_back({T * off, {}, nullptr});
+      PhotometricBAKeyframe kf;
+      kf.T_w_c = T * off;
+      keyframes.push_back(kf);
     }
     for (int k = 0; k < 6; ++k) keyframes[k].image = &pyramids[k].level(0);
     for (int k = 0; k < 5; ++k) {

@@ -118,7 +118,10 @@ TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
   std::ifstream frames_csv(dir.Path("out/frames.csv"));
   std::getline(frames_csv, line);
   size_t keyframe_rows = 0;
-  while (std::getline(frames_csv, line)) keyframe_rows += line.find(",1,") != std::string::npos;
+  while (std::getline(frames_csv, line)) {  // t_ns,state,keyframe,...
+    const size_t c1 = line.find(','), c2 = line.find(',', c1 + 1);
+    keyframe_rows += line.substr(c2 + 1, line.find(',', c2 + 1) - c2 - 1) == "1";
+  }
   EXPECT_EQ(keyframe_rows, kfs.size());
   for (size_t i = 1; i < kfs.size(); ++i) EXPECT_LT(kfs[i - 1].first, kfs[i].first) << "keyframes in id order";
   std::ifstream ply(dir.Path("out/map.ply"));
