@@ -41,6 +41,7 @@ struct RunArgs {
   bool no_progress = false;
   bool no_auto_vignette = false;
   bool allow_float_notation = false;
+  bool strict = false;
 };
 
 void Progress(size_t done, size_t total, bool enabled) {
@@ -64,6 +65,7 @@ void Run(const RunArgs& a, const std::string& command_line) {
   EurocSourceOptions source_options;
   source_options.start_s = a.start_s;
   source_options.duration_s = a.duration_s;
+  source_options.strict = a.strict;
   if (!a.imu_calib.empty() && a.calib.empty()) throw std::invalid_argument("--imu-calib needs --calib");
   if (!a.calib.empty()) source_options.rig = LoadRigFromKalibr(a.calib, a.imu_calib);
   // A ROS1 bag is read directly (it has no calibration: --calib is required); anything else
@@ -75,7 +77,7 @@ void Run(const RunArgs& a, const std::string& command_line) {
     if (a.start_s != 0.0 || a.duration_s != 0.0) throw std::invalid_argument("--start/--duration: not supported for bags yet (dvio convert first)");
     source_ptr = std::make_unique<RosbagSource>(a.dataset, *source_options.rig);
   } else {
-    EurocOptions euroc_options = EurocSource::DefaultEurocOptions();
+    EurocOptions euroc_options = EurocSource::DefaultEurocOptions(a.strict);
     euroc_options.timestamps.allow_float_notation = a.allow_float_notation;
     euroc_options.imu.timestamps.allow_float_notation = a.allow_float_notation;
     euroc_options.ground_truth.timestamps.allow_float_notation = a.allow_float_notation;
@@ -104,6 +106,8 @@ void Run(const RunArgs& a, const std::string& command_line) {
   info.options["run"]["calib"] = a.calib;
   info.options["run"]["imu_calib"] = a.imu_calib;
   info.options["run"]["vignette"] = vignette;
+  info.options["run"]["strict"] = a.strict;
+  info.options["run"]["allow_float_notation"] = a.allow_float_notation;
   info.options["frontend"] = VisualOdometryOptionsToYaml(options.frontend);
   std::ostringstream options_yaml;
   options_yaml << VisualOdometryOptionsToYaml(options.frontend);
@@ -123,6 +127,10 @@ void Run(const RunArgs& a, const std::string& command_line) {
   RunLoopOptions loop;
   loop.progress = [progress](size_t done, size_t total) { Progress(done, total, progress); };
   loop.stop_requested = StopRequested;
+  loop.on_skip = [&sink](const SkippedItem& item) {
+    sink.outputs().AddSkipped(item.cause);
+    sink.OnEvent("skipped (" + item.cause + "): " + item.message, true);
+  };
   const RunSummary summary = RunSource(source, system, loop);
 
   auto count = [&summary](const char* name) {
@@ -165,6 +173,10 @@ void RegisterRunCommand(CLI::App& app) {
   cmd->add_option("--pcalib", args->pcalib, "DSO pcalib.txt inverse response (default: identity)");
   cmd->add_option("--vignette", args->vignette, "vignette PNG (default: cam0/vignette.png if present, else none)");
   cmd->add_flag("--no-progress", args->no_progress, "no progress bar on stderr");
+  cmd->add_flag("--strict", args->strict,
+                "fail on the first bad input item (image missing/undecodable/wrong size or type, bad or out-of-order "
+                "csv row, non-finite IMU row) instead of dropping it (default: dropped, logged with file:line, "
+                "counted in summary.yaml skipped:)");
   cmd->add_flag("--allow-float-notation", args->allow_float_notation,
                 "accept integer-ns timestamps written in floating-point notation (a spreadsheet's "
                 "1.40363657975856E+018) in cam/imu/ground-truth csv files, converted as written with a warning "
@@ -180,6 +192,7 @@ void RegisterRunCommand(CLI::App& app) {
     if (args->start_s != 0.0) line += " --start " + std::to_string(args->start_s);
     if (args->duration_s != 0.0) line += " --duration " + std::to_string(args->duration_s);
     if (args->allow_float_notation) line += " --allow-float-notation";
+    if (args->strict) line += " --strict";
     RunGuarded(args->out, line, [&] { Run(*args, line); });
   });
 }

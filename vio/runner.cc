@@ -8,13 +8,21 @@ namespace dvio {
 RunSummary RunSource(SensorSource& source, System& system, const RunLoopOptions& options) {
   SourceEvent event;
   size_t images = 0;
+  // Items dropped while the source was opened come first.
+  if (options.on_skip) {
+    for (const SkippedItem& item : source.TakeSkipped()) options.on_skip(item);
+  }
   bool stopped = false;
   while (true) {
     if (options.stop_requested && options.stop_requested()) {
       stopped = true;
       break;
     }
-    if (!source.Next(&event)) break;
+    const bool more = source.Next(&event);
+    if (options.on_skip) {
+      for (const SkippedItem& item : source.TakeSkipped()) options.on_skip(item);
+    }
+    if (!more) break;
     if (event.kind == SourceEvent::Kind::kImu) {
       system.AddImu(event.imu);
       continue;

@@ -17,6 +17,9 @@ struct RunLoopOptions {
   // Polled before every event; true ends the input early (the run still finishes cleanly,
   // summary.message says so).
   std::function<bool()> stop_requested;
+  // Called for every input item the source dropped (SensorSource::TakeSkipped), in order;
+  // `dvio run` logs it (log.txt, stderr) and counts it in summary.yaml's skipped:.
+  std::function<void(const SkippedItem&)> on_skip;
 };
 
 // Runs the whole source through the system and returns System::Finish()'s summary.

@@ -9,14 +9,58 @@
 
 namespace dvio {
 
-EurocOptions EurocSource::DefaultEurocOptions() {
+EurocOptions EurocSource::DefaultEurocOptions(bool strict) {
   EurocOptions euroc;
   euroc.require_images = true;
+  const RowPolicy policy = strict ? RowPolicy::kError : RowPolicy::kSkip;
+  euroc.image_rows = euroc.non_monotonic = euroc.missing_image = euroc.unreadable_image = policy;
+  euroc.imu.malformed = euroc.imu.non_finite = euroc.imu.non_monotonic = policy;
   return euroc;
 }
 
+namespace {
+
+// The reader's skip warnings ("file:line: reason") sorted into causes.
+std::string CauseOf(const std::string& message) {
+  const bool imu = message.find("imu0/data.csv") != std::string::npos;
+  const bool gt = message.find("groundtruth") != std::string::npos || message.find("state_groundtruth") != std::string::npos ||
+                  message.find("mocap0") != std::string::npos || message.find("leica0") != std::string::npos;
+  if (imu) return "imu_row";
+  if (gt) return "ground_truth_row";
+  if (message.find("does not exist") != std::string::npos) return "missing_image";
+  if (message.find("cannot be decoded") != std::string::npos) return "unreadable_image";
+  return "image_row";
+}
+
+// `euroc` with its warning sinks feeding `skipped` (the caller's own sink still sees each).
+EurocOptions WithSkipSink(EurocOptions euroc, const std::shared_ptr<std::vector<SkippedItem>>& skipped) {
+  WarningSink user = euroc.warn;
+  WarningSink user_imu = euroc.imu.warn;
+  euroc.warn = [skipped, user](const std::string& message) {
+    skipped->push_back({CauseOf(message), message});
+    if (user) user(message);
+  };
+  euroc.imu.warn = [skipped, user_imu, user](const std::string& message) {
+    skipped->push_back({"imu_row", message});
+    if (user_imu) {
+      user_imu(message);
+    } else if (user) {
+      user(message);
+    }
+  };
+  return euroc;
+}
+
+}  // namespace
+
+std::vector<SkippedItem> EurocSource::TakeSkipped() {
+  std::vector<SkippedItem> out;
+  out.swap(*skipped_);
+  return out;
+}
+
 EurocSource::EurocSource(const std::string& path, const EurocSourceOptions& options, const EurocOptions& euroc)
-    : dataset_(path, euroc), options_(options) {
+    : dataset_(path, WithSkipSink(euroc, skipped_)), options_(options) {
   if (options_.rig) {
     rig_ = *options_.rig;
   } else if (dataset_.rig()) {
@@ -85,7 +129,35 @@ bool EurocSource::Next(SourceEvent* event) {
   event->t_ns = entry.t_ns;
   event->origin = dataset_.mav0() + "/" + options_.camera + "/data.csv:" + std::to_string(entry.csv_line);
   const auto t0 = std::chrono::steady_clock::now();
-  event->image = dataset_.LoadImage(index, options_.camera);
+  // A bad image is dropped like a dropped frame (unless strict): undecodable, or not the
+  // calibration's size, or not 8-bit single-channel (what the frontend takes).
+  std::string problem, cause;
+  try {
+    event->image = dataset_.LoadImage(index, options_.camera);
+  } catch (const ParseError& e) {
+    if (options_.strict) throw;
+    problem = e.what();
+    cause = "unreadable_image";
+  }
+  if (problem.empty()) {
+    const CameraCalibration& cam = camera();
+    if (cam.width > 0 && cam.height > 0 && (event->image.cols != cam.width || event->image.rows != cam.height)) {
+      problem = event->origin + ": image " + entry.path + " is " + std::to_string(event->image.cols) + "x" +
+                std::to_string(event->image.rows) + ", the calibration says " + std::to_string(cam.width) + "x" +
+                std::to_string(cam.height);
+      cause = "image_size";
+    } else if (event->image.type() != CV_8UC1) {
+      problem = event->origin + ": image " + entry.path + " has " + std::to_string(event->image.channels()) +
+                " channel(s) of " + (event->image.depth() == CV_8U ? "8" : "more than 8") +
+                " bits; an 8-bit monochrome image was expected";
+      cause = "image_type";
+    }
+    if (!problem.empty() && options_.strict) throw std::runtime_error(problem);
+  }
+  if (!problem.empty()) {
+    skipped_->push_back({cause, problem});
+    return Next(event);  // the next event (IMU or image), as if the frame had been dropped
+  }
   event->read_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return true;
 }

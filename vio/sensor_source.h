@@ -37,6 +37,14 @@ struct SourceEvent {
   double read_ms = 0.0;  // time the source spent reading/decoding it [ms]
 };
 
+// One input item a source dropped instead of failing (the per-item policy of issue 17):
+// why (a short cause, the key of summary.yaml's skipped: counts) and the full message
+// naming the item (file:line).
+struct SkippedItem {
+  std::string cause;    // image_row, missing_image, unreadable_image, image_size, image_type, imu_row, ...
+  std::string message;  // "<file>:<line>: what was wrong"
+};
+
 class SensorSource {
  public:
   virtual ~SensorSource() = default;
@@ -53,6 +61,9 @@ class SensorSource {
   // The next event in time order; false at the end. Throws (naming the item) on input it
   // cannot read.
   virtual bool Next(SourceEvent* event) = 0;
+  // The items dropped since the last call (at opening and by Next), oldest first. A source
+  // that never skips returns none.
+  virtual std::vector<SkippedItem> TakeSkipped() { return {}; }
 };
 
 struct EurocSourceOptions {
@@ -63,6 +74,11 @@ struct EurocSourceOptions {
   // Calibration replacing the folder's sensor.yaml files (dvio run --calib: a Kalibr
   // camchain for TUM-VI-style folders, which have none); unset: mav0/<camera>/sensor.yaml.
   std::optional<RigCalibration> rig;
+  // false (default): a bad item (an image missing, undecodable, of the wrong size or type; a
+  // malformed, duplicate or out-of-order csv row; a non-finite or out-of-order IMU row) is
+  // dropped, reported through TakeSkipped and the run goes on (a dropped IMU row is a gap
+  // the backend bridges). true: it is an error (ParseError naming file:line), as before.
+  bool strict = false;
 };
 
 class EurocSource final : public SensorSource {
@@ -72,7 +88,10 @@ class EurocSource final : public SensorSource {
   // no camera calibration.
   EurocSource(const std::string& path, const EurocSourceOptions& options = {},
               const EurocOptions& euroc = EurocSource::DefaultEurocOptions());
-  static EurocOptions DefaultEurocOptions();
+  // The reader options EurocSource uses by default: images required, and every row policy
+  // kSkip unless `strict`.
+  static EurocOptions DefaultEurocOptions(bool strict);
+  static EurocOptions DefaultEurocOptions() { return DefaultEurocOptions(false); }
 
   std::string Description() const override { return dataset_.mav0(); }
   const CameraCalibration& camera() const override;
@@ -82,12 +101,16 @@ class EurocSource final : public SensorSource {
   int64_t first_image_t_ns() const override;
   int64_t last_image_t_ns() const override;
   bool Next(SourceEvent* event) override;
+  std::vector<SkippedItem> TakeSkipped() override;
 
   const EurocDataset& dataset() const { return dataset_; }
   // The sequence's cam0/vignette.png if it exists (EuRoC-replay writes one), else "".
   std::string DefaultVignette() const;
 
  private:
+  // Before dataset_: the reader's warning sink (set up in the constructor's initializer)
+  // appends here while dataset_ is being read.
+  std::shared_ptr<std::vector<SkippedItem>> skipped_ = std::make_shared<std::vector<SkippedItem>>();
   EurocDataset dataset_;
   EurocSourceOptions options_;
   RigCalibration rig_;  // options.rig, else the folder's

@@ -308,6 +308,9 @@ void RunOutputs::WriteSummary(const std::string& exit_status, const std::string&
   y << YAML::Key << "counts" << YAML::Value << YAML::BeginMap;
   for (const auto& [name, value] : counts_) y << YAML::Key << name << YAML::Value << value;
   y << YAML::EndMap;
+  y << YAML::Key << "skipped" << YAML::Value << YAML::BeginMap;
+  for (const auto& [cause, n] : skipped_) y << YAML::Key << cause << YAML::Value << n;
+  y << YAML::EndMap;
   if (!results_.empty()) {
     y << YAML::Key << "results" << YAML::Value << YAML::BeginMap;
     for (const auto& [name, value] : results_) y << YAML::Key << name << YAML::Value << value;

@@ -79,6 +79,8 @@ class RunOutputs {
 
   void SetCount(const std::string& name, int64_t value) { counts_[name] = value; }
   void AddCount(const std::string& name, int64_t delta = 1) { counts_[name] += delta; }
+  // One input item dropped instead of failing the run, by cause (summary.yaml's skipped:).
+  void AddSkipped(const std::string& cause) { skipped_[cause] += 1; }
   // Extra key/value entries for summary.yaml (e.g. "ate_rmse_m").
   void SetResult(const std::string& name, const std::string& value) { results_[name] = value; }
 
@@ -96,6 +98,7 @@ class RunOutputs {
   std::vector<std::string> timing_stages_;
   bool timing_header_written_ = false;
   std::map<std::string, int64_t> counts_;
+  std::map<std::string, int64_t> skipped_;
   std::map<std::string, std::string> results_;
   std::chrono::steady_clock::time_point start_;
   std::string start_utc_;

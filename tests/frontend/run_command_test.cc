@@ -260,7 +260,7 @@ TEST(RunCommandTest, SigintWritesEveryOutputAndExits130) {
   EXPECT_NE(s["results"]["ended_early"].as<std::string>("").find("stop requested"), std::string::npos);
 }
 
-// An abort mid-run (a frame with three channels): the summary carries the error text with
+// An abort mid-run under --strict (a frame with three channels): the summary carries the error text with
 // the item's file:line and the counts so far; the trajectory before it is kept.
 TEST(RunCommandTest, AbortMidRunKeepsCountsAndNamesTheItem) {
   const char* bin = std::getenv("DVIO_BIN_DIR");
@@ -277,7 +277,8 @@ TEST(RunCommandTest, AbortMidRunKeepsCountsAndNamesTheItem) {
   ASSERT_TRUE(cv::imwrite(bad_png, colour));
   std::string out;
   const int rc = RunProgram(dvio + " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --out '" +
-                                dir.Path("out") + "' --width 376 --height 240 --config '" + config + "' --no-progress",
+                                dir.Path("out") + "' --width 376 --height 240 --config '" + config +
+                                "' --no-progress --strict",
                             &out);
   ASSERT_TRUE(WIFEXITED(rc));
   EXPECT_EQ(WEXITSTATUS(rc), 1) << out;
@@ -286,11 +287,80 @@ TEST(RunCommandTest, AbortMidRunKeepsCountsAndNamesTheItem) {
   const std::string message = s["message"].as<std::string>();
   // The csv row of frame kBad is line kBad + 2 (header, 1-based).
   EXPECT_NE(message.find("cam0/data.csv:" + std::to_string(kBad + 2)), std::string::npos) << message;
-  EXPECT_NE(message.find("8-bit grey"), std::string::npos) << message;
+  EXPECT_NE(message.find("3 channel(s)"), std::string::npos) << message;
   const int with_pose = s["counts"]["frames_with_pose"].as<int>(-1);
   EXPECT_GT(with_pose, 0);
   EXPECT_LE(s["counts"]["frames"].as<int>(-1), kBad);
   EXPECT_EQ(CountPoses(dir.Path("out/trajectory.txt")), with_pose);
+}
+
+// Issue 17: one bad item never ends a run. Each kind of bad item (a missing image, a
+// truncated PNG, a frame of the wrong size, one with three channels, a duplicated csv row,
+// two swapped rows, a NaN IMU row in a VO run) is dropped, logged with file:line and
+// counted by cause; --strict fails at the first one, naming it.
+TEST(RunCommandTest, BadItemsAreSkippedAndCountedStrictFails) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  constexpr int kFrames = 44;
+  const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
+  const int64_t t0 = 1'000'000'000'000LL;
+  auto png = [&](int k) { return dir.Path("seq/mav0/cam0/data/" + std::to_string(t0 + k * 50'000'000LL) + ".png"); };
+  fs::remove(png(30));                                                   // missing
+  fs::resize_file(png(32), 200);                                         // truncated
+  cv::Mat img = cv::imread(png(34), cv::IMREAD_UNCHANGED), other;
+  cv::resize(img, other, cv::Size(188, 120));
+  ASSERT_TRUE(cv::imwrite(png(34), other));                              // wrong size
+  cv::cvtColor(cv::imread(png(36), cv::IMREAD_UNCHANGED), other, cv::COLOR_GRAY2BGR);
+  ASSERT_TRUE(cv::imwrite(png(36), other));                              // three channels
+  // data.csv: row of frame 38 duplicated, rows of frames 40 and 41 swapped.
+  std::ifstream in(dir.Path("seq/mav0/cam0/data.csv"));
+  std::vector<std::string> rows;
+  for (std::string line; std::getline(in, line);) rows.push_back(line);
+  in.close();
+  std::swap(rows[1 + 40], rows[1 + 41]);
+  rows.insert(rows.begin() + 1 + 38 + 1, rows[1 + 38]);
+  std::ofstream csv(dir.Path("seq/mav0/cam0/data.csv"));
+  for (const std::string& r : rows) csv << r << "\n";
+  csv.close();
+  std::ostringstream imu;
+  imu << "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+         "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n";
+  for (int k = 0; k <= 10 * kFrames; ++k) {
+    imu << (t0 + k * 5'000'000LL) << (k == 100 ? ",nan,0,0,0,0,9.81\n" : ",0,0,0,0,0,9.81\n");
+  }
+  fs::create_directories(dir.Path("seq/mav0/imu0"));
+  dir.Write("seq/mav0/imu0/data.csv", imu.str());
+  const std::string base = dvio + " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --width 376 --height 240 "
+                           "--config '" + config + "' --no-progress --out '";
+  std::string out;
+  const int rc = RunProgram(base + dir.Path("out") + "'", &out);
+  ASSERT_TRUE(WIFEXITED(rc));
+  ASSERT_EQ(WEXITSTATUS(rc), 0) << out;
+  const YAML::Node s = YAML::LoadFile(dir.Path("out/summary.yaml"));
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "ok");
+  const YAML::Node skipped = s["skipped"];
+  EXPECT_EQ(skipped["missing_image"].as<int>(0), 1) << out;
+  EXPECT_EQ(skipped["unreadable_image"].as<int>(0), 1) << out;
+  EXPECT_EQ(skipped["image_size"].as<int>(0), 1) << out;
+  EXPECT_EQ(skipped["image_type"].as<int>(0), 1) << out;
+  EXPECT_EQ(skipped["image_row"].as<int>(0), 2) << out;  // the duplicate and the out-of-order row
+  EXPECT_EQ(skipped["imu_row"].as<int>(0), 1) << out;
+  EXPECT_EQ(s["counts"]["frames"].as<int>(), kFrames - 5) << out;  // 44 - missing, truncated, size, type, swapped
+  EXPECT_GT(s["counts"]["frames_with_pose"].as<int>(), 30);
+  const std::string log = ReadAll(dir.Path("out/log.txt"));
+  EXPECT_NE(log.find("skipped (image_type): " + dir.Path("seq/mav0") + "/cam0/data.csv:" + std::to_string(36 + 2)),
+            std::string::npos)
+      << log;
+  EXPECT_NE(log.find("imu0/data.csv:" + std::to_string(100 + 2)), std::string::npos) << log;
+  // --strict: the first bad item (the NaN IMU row, read at opening) ends the run, named.
+  std::string strict_out;
+  const int strict_rc = RunProgram(base + dir.Path("strict") + "' --strict", &strict_out);
+  ASSERT_TRUE(WIFEXITED(strict_rc));
+  EXPECT_EQ(WEXITSTATUS(strict_rc), 1) << strict_out;
+  EXPECT_NE(strict_out.find("imu0/data.csv:102"), std::string::npos) << strict_out;
+  EXPECT_EQ(YAML::LoadFile(dir.Path("strict/summary.yaml"))["exit_status"].as<std::string>(), "failed");
 }
 
 // A run that gives no frame a pose (a camera that never moves: no initialization) is not
