@@ -128,6 +128,10 @@ void Run(const RunArgs& a, const std::string& command_line) {
   loop.progress = [progress](size_t done, size_t total) { Progress(done, total, progress); };
   loop.stop_requested = StopRequested;
   loop.on_skip = [&sink](const SkippedItem& item) {
+    if (item.cause.empty()) {
+      sink.OnEvent("warning: " + item.message, true);
+      return;
+    }
     sink.outputs().AddSkipped(item.cause);
     sink.OnEvent("skipped (" + item.cause + "): " + item.message, true);
   };

@@ -22,6 +22,9 @@ namespace {
 
 // The reader's skip warnings ("file:line: reason") sorted into causes.
 std::string CauseOf(const std::string& message) {
+  // Not a skip: an item accepted with a warning (a float-notation timestamp under
+  // allow_float_notation, io/text_parsing.cc).
+  if (message.find("; accepted as ") != std::string::npos) return "";
   const bool imu = message.find("imu0/data.csv") != std::string::npos;
   const bool gt = message.find("groundtruth") != std::string::npos || message.find("state_groundtruth") != std::string::npos ||
                   message.find("mocap0") != std::string::npos || message.find("leica0") != std::string::npos;
@@ -41,7 +44,8 @@ EurocOptions WithSkipSink(EurocOptions euroc, const std::shared_ptr<std::vector<
     if (user) user(message);
   };
   euroc.imu.warn = [skipped, user_imu, user](const std::string& message) {
-    skipped->push_back({"imu_row", message});
+    const std::string cause = CauseOf(message);
+    skipped->push_back({cause.empty() ? cause : "imu_row", message});
     if (user_imu) {
       user_imu(message);
     } else if (user) {

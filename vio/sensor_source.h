@@ -39,9 +39,10 @@ struct SourceEvent {
 
 // One input item a source dropped instead of failing (the per-item policy of issue 17):
 // why (a short cause, the key of summary.yaml's skipped: counts) and the full message
-// naming the item (file:line).
+// naming the item (file:line). An empty cause is a warning about an item that was kept
+// (e.g. a float-notation timestamp accepted under allow_float_notation): logged, not counted.
 struct SkippedItem {
-  std::string cause;    // image_row, missing_image, unreadable_image, image_size, image_type, imu_row, ...
+  std::string cause;    // image_row, missing_image, unreadable_image, image_size, image_type, imu_row, ...; "" = kept
   std::string message;  // "<file>:<line>: what was wrong"
 };
 

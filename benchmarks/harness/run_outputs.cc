@@ -137,7 +137,7 @@ RunStatus ReadRunStatus(const std::string& dir) {
   std::map<std::string, int64_t> manifest;
   for (const auto& entry : files) manifest[entry.first.as<std::string>()] = entry.second.as<int64_t>(-1);
   // A live run's files grow after its summary was written: sizes are checked once it ended.
-  const bool ended = status.exit_status != "running";
+  const bool ended = status.exit_status != "running" && status.exit_status != "killed";
   for (const std::string& name : RunContractFiles()) {
     if (name == "summary.yaml" || name == "summary.yaml.tmp" || name == "eval.png" || name == "eval.json") continue;
     const fs::path path = fs::path(dir) / name;

@@ -185,6 +185,7 @@ TEST(RunOutputs, ARunningSummaryWhoseProcessIsGoneIsKilled) {
   const RunStatus run = ReadRunStatus(out);
   EXPECT_EQ(run.exit_status, "killed") << run.message;
   EXPECT_EQ(run.pid, static_cast<int64_t>(child));
+  EXPECT_TRUE(run.stale.empty()) << run.stale.front();  // a killed run's files grew after its summary
   // A live run (this process) stays "running".
   RunOutputs live(dir.Path("live"), Info());
   EXPECT_EQ(ReadRunStatus(dir.Path("live")).exit_status, "running");
