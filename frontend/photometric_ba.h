@@ -22,11 +22,10 @@
 //    marginalization the oldest keyframe is, as DSO's strong prior on its first frame
 //    holds it; that information then enters the prior); the 7 monocular null directions (SE(3) of the world
 //    frame + scale, at the linearization points) are removed from every LM step: DSO's
-//    minimum-norm projection (SOLVER_ORTHOGONALIZE_X_LATER) with anchor_oldest_pose false;
-//    by default the gauge component is chosen instead so that the oldest keyframe's pose
-//    does not move and the step has no scale component (the same solution up to the gauge,
-//    expressed in the frame the frames already output live in). The affine gauge is held
-//    by the brightness prior as DSO holds it by its affine priors.
+//    minimum-norm projection (SOLVER_ORTHOGONALIZE_X_LATER, default), or with
+//    anchor_oldest_pose the gauge component that keeps the oldest keyframe's pose (and no
+//    scale component). The affine gauge is held by the brightness prior as DSO holds it by
+//    its affine priors.
 //  * ba.marginalize = false: the oldest `fixed_keyframes` keyframes are held fixed (pose and
 //    brightness), which fixes the gauge (6 DoF of pose, brightness) and, with two or more,
 //    the monocular scale; a leaving keyframe's information is dropped.
@@ -79,11 +78,12 @@ struct PhotometricBAOptions {
   bool marginalize = true;
   bool first_estimate_jacobians = true;  // with marginalize: FEJ for keyframes in the prior
   bool project_gauge = true;             // with marginalize: 7 gauge directions out of each step
-  // With project_gauge: the steps' gauge component is chosen so that the oldest keyframe's
-  // pose does not move (and none along the scale direction), instead of DSO's minimum-norm
-  // projection, which moves every keyframe and with them the world frame of the frames
-  // already output (the online trajectory).
-  bool anchor_oldest_pose = true;
+  // With project_gauge: false (default) DSO's minimum-norm projection; true: the steps'
+  // gauge component is chosen so that the oldest keyframe's pose does not move (and none
+  // along the scale direction). Measured (camera-frame Sim(3) ATE of the final keyframes,
+  // % of path): V1_01 s35 0.0104 vs 0.0195, V1_02 s7.5 0.0179 vs 0.0293, V1_01 s4 0.0177
+  // vs 0.0174; the anchored steps fight the non-gauge-invariant damping and pose priors.
+  bool anchor_oldest_pose = false;
   int min_pairs_to_marginalize = 2;      // used (in view, inlier) pairs a point needs (count)
   bool marginalize_out_of_view = true;   // points the incoming keyframe does not see leave too
   double prior_rank_tolerance = 1e-12;   // eigenvalues of the prior dropped below this x max
