@@ -22,6 +22,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
+#include <vector>
 
 #include "tests/frontend/test_scene.h"
 #include "tests/io/temp_files.h"
@@ -361,6 +362,36 @@ TEST(RunCommandTest, BadItemsAreSkippedAndCountedStrictFails) {
   EXPECT_EQ(WEXITSTATUS(strict_rc), 1) << strict_out;
   EXPECT_NE(strict_out.find("imu0/data.csv:102"), std::string::npos) << strict_out;
   EXPECT_EQ(YAML::LoadFile(dir.Path("strict/summary.yaml"))["exit_status"].as<std::string>(), "failed");
+}
+
+// Issue 17: offline runs are bit-for-bit repeatable: the same trajectory.txt, keyframes.txt
+// and map.ply bytes run to run and pinned to one core (taskset -c 0, when present).
+TEST(RunCommandTest, RunsAreBitForBitRepeatable) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  const std::string config = WriteRoomSequence(dir, 50, /*still=*/false);
+  const std::string args = " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --width 376 --height 240 --config '" +
+                           config + "' --no-progress --out '";
+  const bool taskset = std::system("taskset -c 0 true > /dev/null 2>&1") == 0;
+  const std::vector<std::string> prefixes = {"", "", taskset ? "taskset -c 0 " : ""};
+  std::vector<std::string> trajectories, keyframes, maps;
+  for (size_t i = 0; i < prefixes.size(); ++i) {
+    const std::string out_dir = dir.Path("out" + std::to_string(i));
+    std::string out;
+    ASSERT_EQ(RunProgram(prefixes[i] + dvio + args + out_dir + "'", &out), 0) << out;
+    trajectories.push_back(ReadAll(out_dir + "/trajectory.txt"));
+    keyframes.push_back(ReadAll(out_dir + "/keyframes.txt"));
+    maps.push_back(ReadAll(out_dir + "/map.ply"));
+  }
+  ASSERT_GT(CountPoses(dir.Path("out0/trajectory.txt")), 40);
+  for (size_t i = 1; i < prefixes.size(); ++i) {
+    EXPECT_EQ(trajectories[i], trajectories[0]) << "run " << i << (prefixes[i].empty() ? "" : " under taskset");
+    EXPECT_EQ(keyframes[i], keyframes[0]) << "run " << i;
+    EXPECT_EQ(maps[i], maps[0]) << "run " << i;
+  }
+  if (!taskset) std::printf("note: taskset not found; the third run was not pinned\n");
 }
 
 // A run that gives no frame a pose (a camera that never moves: no initialization) is not
