@@ -21,6 +21,7 @@ void RegisterImuCommand(CLI::App& app);
 void RegisterEvalCommand(CLI::App& app);
 void RegisterBenchCommand(CLI::App& app);
 void RegisterConvertCommand(CLI::App& app);
+void RegisterCorruptCommand(CLI::App& app);
 void RegisterSynthCommand(CLI::App& app);
 void RegisterBackendReplayCommand(CLI::App& app);
 void RegisterRunCommand(CLI::App& app);

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   dvio::app::RegisterBackendReplayCommand(app);
   dvio::app::RegisterBenchCommand(app);
   dvio::app::RegisterConvertCommand(app);
+  dvio::app::RegisterCorruptCommand(app);
   dvio::app::RegisterEvalCommand(app);
   dvio::app::RegisterImuCommand(app);
   dvio::app::RegisterNistCommand(app);

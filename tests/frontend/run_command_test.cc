@@ -394,6 +394,75 @@ TEST(RunCommandTest, RunsAreBitForBitRepeatable) {
   if (!taskset) std::printf("note: taskset not found; the third run was not pinned\n");
 }
 
+// `dvio corrupt` (issue 17's fault injection) and what `dvio run` does with each fault: the
+// fault is where faults.yaml says, and the run goes to the end (exit 0) with the fault
+// logged where the policy drops items.
+TEST(RunCommandTest, CorruptedSequencesRunToTheEnd) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  constexpr int kFrames = 40;
+  const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
+  const int64_t t0 = 1'000'000'000'000LL;
+  std::ostringstream imu;
+  imu << "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+         "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n";
+  for (int k = 0; k <= 10 * kFrames; ++k) imu << (t0 + k * 5'000'000LL) << ",0,0,0,0,0,9.81\n";
+  fs::create_directories(dir.Path("seq/mav0/imu0"));
+  dir.Write("seq/mav0/imu0/data.csv", imu.str());
+  std::string out;
+  EXPECT_NE(RunProgram(dvio + " corrupt --dataset '" + dir.Path("seq") + "' --out '" + dir.Path("x") +
+                           "' --fault no_such_fault",
+                       &out),
+            0);
+  EXPECT_NE(out.find("unknown fault 'no_such_fault'"), std::string::npos) << out;
+  struct Case {
+    std::string fault, log;  // expected log.txt text ("" = none required)
+  };
+  const std::vector<Case> cases = {{"missing_images", "skipped (missing_image)"},
+                                   {"truncated_images", "skipped (unreadable_image)"},
+                                   {"nan_imu", "skipped (imu_row)"},
+                                   {"duplicated_timestamps", "skipped (image_row)"},
+                                   {"blackout", ""},
+                                   {"imu_gap_1s", ""}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.fault);
+    const std::string corrupted = dir.Path("c_" + c.fault), run_dir = dir.Path("r_" + c.fault);
+    out.clear();
+    ASSERT_EQ(RunProgram(dvio + " corrupt --dataset '" + dir.Path("seq") + "' --out '" + corrupted + "' --fault " +
+                             c.fault + " --at 0.6",
+                         &out),
+              0)
+        << out;
+    const YAML::Node faults = YAML::LoadFile(corrupted + "/mav0/faults.yaml")["faults"];
+    ASSERT_TRUE(faults && faults.size() >= 1u);
+    const int64_t f0 = faults[0]["t0_ns"].as<int64_t>();
+    EXPECT_GE(f0, t0 + 600'000'000LL);
+    if (c.fault == "blackout") {
+      // 1 s of black frames from 0.6 s: 20 images.
+      const cv::Mat img = cv::imread(corrupted + "/mav0/cam0/data/" + std::to_string(f0) + ".png", cv::IMREAD_UNCHANGED);
+      ASSERT_FALSE(img.empty());
+      EXPECT_EQ(cv::countNonZero(img), 0);
+      EXPECT_EQ(faults[0]["what"].as<std::string>(), "20 images");
+    }
+    if (c.fault == "imu_gap_1s") {
+      EXPECT_EQ(faults[0]["what"].as<std::string>(), "200 IMU rows");
+    }
+    out.clear();
+    const int rc = RunProgram(dvio + " run --dataset '" + corrupted + "/mav0' --mode vo --width 376 --height 240 "
+                              "--config '" + config + "' --no-progress --out '" + run_dir + "'",
+                              &out);
+    ASSERT_TRUE(WIFEXITED(rc));
+    EXPECT_EQ(WEXITSTATUS(rc), 0) << out;
+    const YAML::Node s = YAML::LoadFile(run_dir + "/summary.yaml");
+    EXPECT_EQ(s["exit_status"].as<std::string>(), "ok");
+    if (!c.log.empty()) {
+      EXPECT_NE(ReadAll(run_dir + "/log.txt").find(c.log), std::string::npos) << ReadAll(run_dir + "/log.txt");
+    }
+  }
+}
+
 // A run that gives no frame a pose (a camera that never moves: no initialization) is not
 // "ok": exit code 3, exit_status no_pose, the reason kept.
 TEST(RunCommandTest, NoPoseIsExitCode3) {
