@@ -21,13 +21,14 @@
 #include "dvio/vio/runner.h"
 #include "dvio/vio/sensor_source.h"
 #include "dvio/vio/system.h"
+#include "dvio/vio/system_options_yaml.h"
 
 namespace dvio::app {
 namespace {
 
 struct RunArgs {
   std::string dataset;
-  std::string mode = "vo";
+  std::string mode;  // empty: vio if the dataset has imu0, else vo
   std::string out;
   std::string config;
   double start_s = 0.0;
@@ -51,13 +52,12 @@ void Progress(size_t done, size_t total, bool enabled) {
   std::fflush(stderr);
 }
 
-void Run(const RunArgs& a, const std::string& command_line) {
+void Run(RunArgs a, std::string command_line) {
   SystemOptions options;
-  options.mode = a.mode;
+  options.mode = a.mode.empty() ? "vo" : a.mode;
   options.pinhole_width = a.width;
   options.pinhole_height = a.height;
   ValidateSystemOptions(options);
-  if (!a.config.empty()) options.frontend = LoadVisualOdometryOptions(a.config);
 
   EurocSourceOptions source_options;
   source_options.start_s = a.start_s;
@@ -78,6 +78,20 @@ void Run(const RunArgs& a, const std::string& command_line) {
     source_ptr = std::move(euroc);
   }
   SensorSource& source = *source_ptr;
+  // Mode: --mode, else vio when the dataset has an IMU stream.
+  if (a.mode.empty()) a.mode = source.has_imu() ? "vio" : "vo";
+  if (a.mode == "vio" && !source.has_imu()) {
+    throw std::invalid_argument(source.Description() + ": --mode vio needs an IMU stream (imu0), none found");
+  }
+  options.mode = a.mode;
+  const size_t mode_at = command_line.find(" --mode ");
+  if (mode_at == std::string::npos) command_line.insert(command_line.find(" --out "), " --mode " + a.mode);
+  if (options.mode == "vio") {
+    if (const std::optional<ImuCalibration> imu = source.imu_calibration()) {
+      if (imu->noise.gyro_noise_density > 0) options.backend.imu = ImuParams::FromNoise(imu->noise);
+    }
+  }
+  if (!a.config.empty()) ApplySystemOptionsFile(a.config, &options);
   // Vignette: --vignette, else the sequence's own cam0/vignette.png when present (TUM-mono
   // convention; EuRoC-replay writes one, real EuRoC has none), unless --no-auto-vignette.
   std::string vignette = a.vignette;
@@ -100,7 +114,7 @@ void Run(const RunArgs& a, const std::string& command_line) {
   info.options["run"]["vignette"] = vignette;
   info.options["frontend"] = VisualOdometryOptionsToYaml(options.frontend);
   std::ostringstream options_yaml;
-  options_yaml << VisualOdometryOptionsToYaml(options.frontend);
+  options_yaml << SystemOptionsToYaml(options);
   const bool progress = !a.no_progress;
   RunFolderSink sink(a.out, info, options_yaml.str(), [progress](const std::string& line) {
     std::fprintf(stderr, "%s%s\n", progress ? "\n" : "", line.c_str());
@@ -128,6 +142,15 @@ void Run(const RunArgs& a, const std::string& command_line) {
               static_cast<long long>(count("tracking_losses")));
   const auto reason = summary.results.find("not_initialized_reason");
   if (reason != summary.results.end()) std::printf("not initialized: %s\n", reason->second.c_str());
+  if (options.mode == "vio") {
+    auto result = [&summary](const char* name) {
+      const auto it = summary.results.find(name);
+      return it == summary.results.end() ? std::string("-") : it->second;
+    };
+    std::printf("vi_initialized: %s\nvi_init_scale: %s\nstatic_start: %s\nimu_only_frames: %lld\n",
+                result("vi_initialized").c_str(), result("vi_init_scale").c_str(), result("static_start").c_str(),
+                static_cast<long long>(count("imu_only_frames")));
+  }
   std::printf("ms_per_frame: %.2f\nwrote: %s\n", std::stod(summary.results.at("ms_per_frame_frontend")), a.out.c_str());
 }
 
@@ -140,10 +163,13 @@ void RegisterRunCommand(CLI::App& app) {
       "Run the direct frontend over an EuRoC ASL sequence and write the run outputs\n"
       "(trajectory.txt, keyframes.txt, map.ply, timing.csv, summary.yaml, log.txt) to --out.");
   cmd->add_option("--dataset", args->dataset, "EuRoC sequence folder or its mav0 folder")->required();
-  cmd->add_option("--mode", args->mode, "vo: monocular direct visual odometry (the only mode so far)");
+  cmd->add_option("--mode", args->mode,
+                  "vio: camera + IMU (metric, gravity-aligned; default when the dataset has imu0); "
+                  "vo: monocular direct visual odometry (arbitrary scale)");
   cmd->add_option("--out", args->out, "output folder (created)")->required();
-  cmd->add_option("--config", args->config, "YAML with frontend options (sections vo, selector, tracker, "
-                                            "immature, initializer, keyframes); options.yaml in --out lists all")
+  cmd->add_option("--config", args->config, "YAML with options (frontend sections vo, selector, tracker, "
+                                            "immature, initializer, keyframes, ba; vio: backend, vio); "
+                                            "options.yaml in --out lists all")
       ->check(CLI::ExistingFile);
   cmd->add_option("--start", args->start_s, "skip this many seconds from the first image [s]");
   cmd->add_option("--duration", args->duration_s, "process this many seconds (0: to the end) [s]");
@@ -162,7 +188,7 @@ void RegisterRunCommand(CLI::App& app) {
                 "do not use DIR/mav0/cam0/vignette.png when --vignette is not given");
   cmd->callback([args]() {
     std::string line = "dvio run";
-    line += " --dataset " + args->dataset + " --mode " + args->mode + " --out " + args->out;
+    line += " --dataset " + args->dataset + (args->mode.empty() ? "" : " --mode " + args->mode) + " --out " + args->out;
     if (!args->config.empty()) line += " --config " + args->config;
     if (!args->calib.empty()) line += " --calib " + args->calib;
     if (!args->imu_calib.empty()) line += " --imu-calib " + args->imu_calib;

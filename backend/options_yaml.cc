@@ -25,6 +25,7 @@ void VisitBackendScalars(Options& o, F&& f) {
   f("front_translation_scale_m", o.front_translation_scale_m, "[m]");
   f("front_rotation_scale_rad", o.front_rotation_scale_rad, "[rad]");
   f("max_frames_per_keyframe", o.max_frames_per_keyframe, "[frames], 0 = no limit");
+  f("external_keyframes", o.external_keyframes, "the caller decides keyframes (the vio System)");
   f("max_iterations", o.max_iterations, "Gauss-Newton iterations per update");
   f("step_tolerance", o.step_tolerance, "[tangent units]");
   f("relative_cost_tolerance", o.relative_cost_tolerance, "[-]");

@@ -306,7 +306,13 @@ uint64_t SlidingWindowBackend::AddFrame(int64_t t_ns, const std::vector<ImuSampl
   ++frames_since_keyframe_;
 
   Solve(report);
-  if (static_cast<int>(states_.size()) > 1 + options_.num_recent_frames) MarginalizeOne(report);
+  if (static_cast<int>(states_.size()) > 1 + options_.num_recent_frames) {
+    if (options_.external_keyframes) {
+      MarginalizeState(states_.size() - 2, true, report);  // the second-newest (a regular frame)
+    } else {
+      MarginalizeOne(report);
+    }
+  }
   return s.frame_id;
 }
 
@@ -443,7 +449,29 @@ void SlidingWindowBackend::MarginalizeOne(UpdateReport* report) {
   const bool kf_too_old = options_.max_frames_per_keyframe > 0 &&
                           frames_since_keyframe_ >= options_.max_frames_per_keyframe;
   const bool front = cand >= 1 && tracking_good_[cand] && distance < 1.0 && !kf_too_old;
-  const size_t remove = front ? cand : 0;
+  MarginalizeState(front ? cand : 0, front, report);
+}
+
+void SlidingWindowBackend::MarkNewestKeyframe(UpdateReport* report) {
+  if (!options_.external_keyframes) throw std::logic_error("MarkNewestKeyframe: not in external-keyframe mode");
+  if (states_.empty()) throw std::logic_error("MarkNewestKeyframe: not initialized");
+  UpdateReport local;
+  if (!report) report = &local;
+  while (states_.size() > 1) MarginalizeState(0, false, report);
+  states_.front().keyframe = true;
+  history_[history_index_.at(states_.front().frame_id)].keyframe = true;
+  frames_since_keyframe_ = 0;
+}
+
+void SlidingWindowBackend::SetNextFrameId(uint64_t id) {
+  if (id < next_id_) {
+    throw std::invalid_argument("SlidingWindowBackend::SetNextFrameId(" + std::to_string(id) +
+                                "): ids up to " + std::to_string(next_id_ - 1) + " are used");
+  }
+  next_id_ = id;
+}
+
+void SlidingWindowBackend::MarginalizeState(size_t remove, bool front, UpdateReport* report) {
   const uint64_t id = states_[remove].frame_id;
   {
     const std::vector<Key> keys = StateKeys(id);

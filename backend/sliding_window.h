@@ -92,6 +92,13 @@ struct BackendOptions {
   // > 0: force a new keyframe (back marginalization) once the keyframe is this many frames
   // old (the replay's --kf-every). 0: no limit [frames].
   int max_frames_per_keyframe = 0;
+  // true: the caller (the vio System) decides the keyframes: AddFrame never back-
+  // marginalizes; over capacity it front-marginalizes the second-newest state (a regular
+  // frame: the paper's front marginalization without the closeness test; the keyframe
+  // stays), and MarkNewestKeyframe() makes the newest
+  // state the keyframe (marginalizing every older state), so the backend's reference
+  // keyframe is always the frontend's tracking reference. false: the policy above.
+  bool external_keyframes = false;
   // Gauss-Newton per update: at most this many iterations [-]; stop when
   // the max-norm of the step is below step_tolerance [tangent units] or the cost decreased
   // (or the linear model predicts a decrease) by less than relative_cost_tolerance of
@@ -172,6 +179,15 @@ class SlidingWindowBackend {
                     const std::optional<RelativePoseMeasurement>& measurement,
                     UpdateReport* report = nullptr);
 
+  // External keyframes (BackendOptions::external_keyframes): the newest state becomes the
+  // reference keyframe; every older state is marginalized (oldest first) into the prior.
+  // Throws std::logic_error if not initialized or not in external-keyframe mode.
+  void MarkNewestKeyframe(UpdateReport* report = nullptr);
+  // The id the next Initialize / AddFrame assigns (default: 0, 1, 2, ...). The vio System
+  // sets it to its frame id so both windows use the same ids. Throws std::invalid_argument
+  // if `id` is below an id already used.
+  void SetNextFrameId(uint64_t id);
+
   uint64_t reference_keyframe_id() const;
   const BackendState& Newest() const { return states_.back(); }
   // States in the window, oldest (the keyframe) first.
@@ -203,6 +219,9 @@ class SlidingWindowBackend {
   void AddMotionPrior(const BackendState& from, const BackendState& to, UpdateReport* report);
   void Solve(UpdateReport* report);
   void MarginalizeOne(UpdateReport* report);
+  // Marginalizes states_[remove]; `front`: a regular frame (the keyframe stays), else the
+  // oldest state (the next-oldest becomes the keyframe).
+  void MarginalizeState(size_t remove, bool front, UpdateReport* report);
   void RefreshStatesFromValues();
 
   BackendOptions options_;

@@ -4,9 +4,10 @@
 #   2. generates the default EuRoC-replay sequence once (`dvio synth`: the built-in 10 s
 #      procedural flight through the textured room, 752x480 at 20 Hz, IMU at 200 Hz) and
 #      caches it in build/default_sequence (delete it to regenerate),
-#   3. runs the pipeline on it (`dvio run --mode vo`) into out/default,
-#   4. evaluates the trajectory against the sequence's ground truth (`dvio eval`, Sim(3)
-#      alignment for monocular VO) with a plot in out/default/eval.png.
+#   3. runs the pipeline on it (`dvio run --mode vio`: camera + IMU, metric) into out/default,
+#   4. evaluates the trajectory against the sequence's ground truth (`dvio eval`, SE(3)
+#      alignment: no scale correction; the printed scale_error_pct is from a Sim(3) fit)
+#      with a plot in out/default/eval.png. The last line is `ate_rmse_m: <value>`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${DVIO_BUILD_DIR:-build}
@@ -25,8 +26,8 @@ if [ ! -f "$SEQ/.complete" ]; then
 fi
 
 OUT=${DVIO_OUT:-out/default}
-echo "== dvio run --mode vo on $SEQ/mav0 -> $OUT"
-"$DVIO" run --dataset "$SEQ/mav0" --mode vo --out "$OUT"
-echo "== dvio eval"
+echo "== dvio run --mode vio on $SEQ/mav0 -> $OUT"
+"$DVIO" run --dataset "$SEQ/mav0" --mode vio --out "$OUT"
+echo "== dvio eval (SE(3))"
 "$DVIO" eval --gt "$SEQ/mav0/state_groundtruth_estimate0/data.csv" --est "$OUT/trajectory.txt" \
-  --align sim3 --plot "$OUT/eval.png" --json "$OUT/eval.json"
+  --align se3 --plot "$OUT/eval.png" --json "$OUT/eval.json"

@@ -22,6 +22,20 @@ void RunFolderSink::OnFrame(const FrameRecord& f) {
     outputs_.WriteFrame(f.t_ns, f.T_w_b);
     if (f.is_keyframe) outputs_.WriteKeyframe(f.t_ns, f.T_w_b);
   }
+  if (f.has_imu_state) {
+    if (!biases_csv_.is_open()) {
+      biases_csv_.open(outputs_.Path("biases.csv"));
+      velocities_csv_.open(outputs_.Path("velocities.csv"));
+      if (!biases_csv_ || !velocities_csv_) throw std::runtime_error(outputs_.dir() + ": cannot write biases.csv");
+      biases_csv_ << "t_ns,bg_x,bg_y,bg_z,ba_x,ba_y,ba_z\n";
+      velocities_csv_ << "t_ns,v_x,v_y,v_z\n";
+      biases_csv_.precision(9);
+      velocities_csv_.precision(9);
+    }
+    biases_csv_ << f.t_ns << "," << f.bias.gyro.x() << "," << f.bias.gyro.y() << "," << f.bias.gyro.z() << ","
+                << f.bias.accel.x() << "," << f.bias.accel.y() << "," << f.bias.accel.z() << "\n";
+    velocities_csv_ << f.t_ns << "," << f.v_w.x() << "," << f.v_w.y() << "," << f.v_w.z() << "\n";
+  }
   outputs_.WriteTiming(f.t_ns, f.total_ms, f.stages_ms);
   frames_csv_ << f.t_ns << "," << f.state << "," << (f.is_keyframe ? 1 : 0) << "," << f.tracking.rmse << ","
               << f.tracking.num_residuals << "," << f.tracking.inlier_fraction << ","
@@ -45,6 +59,10 @@ void RunFolderSink::OnFinish(const RunSummary& summary) {
   for (const auto& [name, value] : summary.results) outputs_.SetResult(name, value);
   log_.flush();
   frames_csv_.flush();
+  if (biases_csv_.is_open()) {
+    biases_csv_.flush();
+    velocities_csv_.flush();
+  }
   outputs_.Finish(summary.exit_status, summary.message);
 }
 

@@ -2,6 +2,8 @@
 //   frames.csv   per frame: state, keyframe, tracking statistics, point counts
 //   log.txt      every event (initialization, loss, recovery, warnings)
 //   options.yaml the options of the run (written by the constructor)
+//   biases.csv, velocities.csv  (vio) per frame with an IMU state: t_ns, gyro and accel
+//                bias [rad/s, m/s^2]; t_ns, world velocity [m/s]
 // trajectory.txt / keyframes.txt / timing.csv / map.ply / summary.yaml via RunOutputs.
 // `console` receives the notable events (the command prints them on stderr).
 #pragma once
@@ -32,6 +34,7 @@ class RunFolderSink final : public RunSink {
  private:
   RunOutputs outputs_;
   std::ofstream frames_csv_, log_;
+  std::ofstream biases_csv_, velocities_csv_;  // vio: opened with the first IMU state
   Console console_;
 };
 

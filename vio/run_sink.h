@@ -18,6 +18,7 @@
 
 #include "dvio/frontend/coarse_tracker.h"
 #include "dvio/graph/se3.h"
+#include "dvio/graph/variables.h"
 
 namespace dvio {
 
@@ -32,6 +33,10 @@ struct FrameRecord {
   std::string detail;   // frontend detail (initializer message, keyframe reason, loss cause)
   TrackingResult tracking;  // valid when state is tracked or lost
   int num_active = 0, num_immature = 0, num_reference = 0;  // frontend point counts
+  // vio: the backend's velocity and biases at this frame (valid if has_imu_state).
+  bool has_imu_state = false;
+  Eigen::Vector3d v_w = Eigen::Vector3d::Zero();  // [m/s], world
+  ImuBias bias;                                   // [rad/s], [m/s^2]
   double total_ms = 0.0;                                  // sum of the stages [ms]
   std::vector<std::pair<std::string, double>> stages_ms;  // named stages, fixed order [ms]
 };

@@ -5,13 +5,31 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dvio/factors/imu_preintegration.h"
 #include "dvio/frontend/camera_from_calibration.h"
 
 namespace dvio {
 
+BackendOptions SystemOptions::DefaultVioBackendOptions() {
+  BackendOptions b;
+  b.external_keyframes = true;
+  // The tracker's Hessian (photometric_sigma 1 intensity unit, ~10^4 correlated pixel
+  // residuals) trusted as is overrules the IMU completely (see RelativePoseOptions). On the
+  // default rendered flight (scripts/run_default.sh's sequence, 3 s alignment window) 0.005
+  // gave SE(3) ATE 8.6 mm / 0.5% scale error, 0.05 17 mm / 0.85% (reports/vio.md).
+  b.relative_pose.information_scale = 0.005;
+  return b;
+}
+
 void ValidateSystemOptions(const SystemOptions& options) {
-  if (options.mode != "vo") {
-    throw std::invalid_argument("mode '" + options.mode + "': only 'vo' (monocular visual odometry) exists in this build");
+  if (options.mode != "vo" && options.mode != "vio") {
+    throw std::invalid_argument("mode '" + options.mode + "': expected 'vo' (monocular visual odometry) or 'vio' "
+                                "(visual-inertial)");
+  }
+  if (options.mode == "vio") {
+    ValidateBackendOptions(options.backend);
+    ValidateViInitOptions(options.init);
+    if (!(options.max_imu_only_s >= 0)) throw std::invalid_argument("max_imu_only_s must be >= 0");
   }
   if (options.pinhole_width <= 0 || options.pinhole_height <= 0) {
     throw std::invalid_argument("pinhole size " + std::to_string(options.pinhole_width) + "x" +
@@ -30,6 +48,13 @@ System::System(const SystemOptions& options, const CameraCalibration& camera,
   vo_ = std::make_unique<VisualOdometry>(preprocessor_->target(), options_.frontend);
   T_b_c_ = calibration_.T_b_c;
   T_c_b_ = T_b_c_.inverse();
+  vio_ = options_.mode == "vio";
+  if (vio_) {
+    options_.backend.T_b_c = T_b_c_;
+    options_.backend.external_keyframes = true;
+    vo_->SetTrackedPoseHook(
+        [this](size_t index, const FrameOutput& tracked) { return OnTracked(index, tracked); });
+  }
 }
 
 System::~System() = default;
@@ -39,25 +64,55 @@ SE3 System::BodyPose(const SE3& T_w_c) const {
   return T_b_c_ * T_w_c * T_c_b_;
 }
 
-void System::AddImu(const ImuSample& /*sample*/) {}
+void System::AddImu(const ImuSample& sample) {
+  if (!vio_) return;
+  if (!imu_.empty() && sample.t_ns <= imu_.back().t_ns) {
+    sink_->OnEvent("IMU sample at t_ns " + std::to_string(sample.t_ns) + " is not after the previous one; dropped",
+                   false);
+    return;
+  }
+  if (!sample.gyro_rad_s.allFinite() || !sample.accel_m_s2.allFinite()) {
+    sink_->OnEvent("IMU sample at t_ns " + std::to_string(sample.t_ns) + " is not finite; dropped", false);
+    return;
+  }
+  imu_.push_back(sample);
+  // Keep what the backend and the prediction still need (a margin before its newest state).
+  if (backend_ && imu_.size() > 4000) {
+    const int64_t keep_from = backend_->window().front().t_ns - 1'000'000'000LL;
+    const auto it = std::lower_bound(imu_.begin(), imu_.end(), keep_from,
+                                     [](const ImuSample& a, int64_t t) { return a.t_ns < t; });
+    if (it - imu_.begin() > 1000) imu_.erase(imu_.begin(), it - 1);
+  }
+}
 
 void System::AddImage(int64_t t_ns, const cv::Mat& raw, const std::string& origin, double read_ms) {
   if (finished_) throw std::logic_error("System::AddImage after Finish");
   const auto t0 = std::chrono::steady_clock::now();
   const cv::Mat img = preprocessor_->Process(raw);
   const auto t1 = std::chrono::steady_clock::now();
-  const FrameOutput f = vo_->AddFrame(t_ns, img);
-  const auto t2 = std::chrono::steady_clock::now();
-  const double ms_pre = read_ms + std::chrono::duration<double, std::milli>(t1 - t0).count();
-  const double ms_track = std::chrono::duration<double, std::milli>(t2 - t1).count();
-  sum_frontend_ms_ += ms_track;
+  const size_t index = records_.size();
   FrameRecord record;
-  record.id = records_.size();
+  record.id = index;
   record.t_ns = t_ns;
   record.origin = origin;
-  record.total_ms = ms_pre + ms_track;
-  record.stages_ms = {{"preprocess_ms", ms_pre}, {"frontend_ms", ms_track}};
   records_.push_back(std::move(record));
+  double ms_track = 0.0, ms_backend = 0.0, ms_init = 0.0;
+  if (vio_) {
+    AddImageVio(index, t_ns, img, &ms_track, &ms_backend, &ms_init);
+  } else {
+    vo_->AddFrame(t_ns, img);
+    ms_track = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+  }
+  const FrameOutput& f = vo_->frames()[index];
+  const double ms_pre = read_ms + std::chrono::duration<double, std::milli>(t1 - t0).count();
+  sum_frontend_ms_ += ms_track;
+  FrameRecord& r = records_[index];
+  r.total_ms = ms_pre + ms_track + ms_backend + ms_init;
+  r.stages_ms = {{"preprocess_ms", ms_pre}, {"frontend_ms", ms_track}};
+  if (vio_) {
+    r.stages_ms.emplace_back("backend_ms", ms_backend);
+    r.stages_ms.emplace_back("init_ms", ms_init);
+  }
 
   const bool restarted = f.detail.rfind("restarted", 0) == 0;
   if (f.state == "lost" || f.state == "initialized" || restarted ||
@@ -67,7 +122,211 @@ void System::AddImage(int64_t t_ns, const cv::Mat& raw, const std::string& origi
     sink_->OnEvent(line.str(), f.state != "initializing");
   }
   last_state_ = f.state;
-  EmitSettled(vo_->first_unsettled_frame());
+  EmitSettled(vio_ ? EmittableVio() : vo_->first_unsettled_frame());
+}
+
+SE3 System::ToMetricCamera(const SE3& T_wf_c) const { return map_.ToWorld(T_wf_c); }
+
+SE3 System::ToFrontendCamera(const SE3& T_w_c) const { return map_.ToFrontend(T_w_c); }
+
+std::vector<ImuSample> System::ImuCovering(int64_t t_from_ns, int64_t t_to_ns) const {
+  // The samples from the last one at or before t_from to the first at or after t_to; if
+  // the stream has not reached t_to yet (a camera stamp between IMU samples), the last
+  // sample is held until t_to (zero-order hold, at most one IMU period in practice).
+  auto first = std::upper_bound(imu_.begin(), imu_.end(), t_from_ns,
+                                [](int64_t t, const ImuSample& a) { return t < a.t_ns; });
+  if (first != imu_.begin()) --first;
+  auto last = std::lower_bound(imu_.begin(), imu_.end(), t_to_ns,
+                               [](const ImuSample& a, int64_t t) { return a.t_ns < t; });
+  std::vector<ImuSample> out(first, last == imu_.end() ? last : last + 1);
+  if (!out.empty() && out.back().t_ns < t_to_ns) {
+    ImuSample held = out.back();
+    held.t_ns = t_to_ns;
+    out.push_back(held);
+  }
+  return out;
+}
+
+std::optional<SE3> System::PredictFrontendCamera(int64_t t_ns) const {
+  const BackendState& n = backend_->Newest();
+  try {
+    const ImuPreintegration pim = ImuPreintegration::Integrate(options_.backend.imu, n.bias,
+                                                               ImuCovering(n.t_ns, t_ns), n.t_ns, t_ns);
+    NavState nav;
+    nav.R_w_b = n.T_w_b.rotation();
+    nav.p_w_b = n.T_w_b.translation();
+    nav.v_w_b = n.v_w;
+    const NavState p = pim.Predict(nav, n.bias);
+    if (!p.p_w_b.allFinite()) return std::nullopt;
+    return ToFrontendCamera(SE3(p.R_w_b, p.p_w_b) * T_b_c_);
+  } catch (const std::exception&) {
+    return std::nullopt;  // the backend logs the gap when the frame is added
+  }
+}
+
+void System::AddBackendFrame(size_t index, int64_t t_ns, const std::optional<RelativePoseMeasurement>& m) {
+  backend_->SetNextFrameId(index);
+  UpdateReport report;
+  const BackendState& prev = backend_->Newest();
+  backend_->AddFrame(t_ns, ImuCovering(prev.t_ns, t_ns), m, &report);
+  VioFrame& v = vio_frames_[index];
+  v.in_backend = true;
+  v.history_index = backend_->history().size() - 1;
+  v.imu_only = !m;
+  if (m) last_measured_t_ns_ = t_ns;
+  added_this_frame_ = true;
+}
+
+std::optional<SE3> System::OnTracked(size_t index, const FrameOutput& tracked) {
+  if (!backend_) return std::nullopt;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::optional<RelativePoseMeasurement> m;
+  if (options_.tracking_factor) {
+    if (tracked.reference_frame < 0 ||
+        static_cast<uint64_t>(tracked.reference_frame) != backend_->reference_keyframe_id()) {
+      ++reference_mismatches_;
+      sink_->OnEvent("t_ns " + std::to_string(tracked.t_ns) + ": tracked against frame " +
+                         std::to_string(tracked.reference_frame) + " but the backend's keyframe is frame " +
+                         std::to_string(backend_->reference_keyframe_id()) + "; measurement dropped",
+                     false);
+    } else {
+      const RelativePoseMeasurement meas =
+          MeasurementFromTracking(static_cast<uint64_t>(tracked.reference_frame), tracked.tracking, map_.scale);
+      m = meas;
+    }
+  }
+  AddBackendFrame(index, tracked.t_ns, m);
+  backend_ms_in_hook_ += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (!options_.feed_back_pose) return std::nullopt;
+  return ToFrontendCamera(backend_->Newest().T_w_b * T_b_c_);
+}
+
+void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double* frontend_ms, double* backend_ms,
+                         double* init_ms) {
+  vio_frames_.emplace_back();
+  current_t_ns_ = t_ns;
+  added_this_frame_ = false;
+  backend_ms_in_hook_ = 0.0;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::optional<SE3> prediction;
+  if (backend_ && options_.imu_prediction) prediction = PredictFrontendCamera(t_ns);
+  const auto t1 = std::chrono::steady_clock::now();
+  const FrameOutput f = vo_->AddFrame(t_ns, img, prediction);
+  const auto t2 = std::chrono::steady_clock::now();
+  *frontend_ms = std::chrono::duration<double, std::milli>(t2 - t1).count() - backend_ms_in_hook_;
+  double ms_backend = backend_ms_in_hook_ + std::chrono::duration<double, std::milli>(t1 - t0).count();
+  if (backend_) {
+    const auto b0 = std::chrono::steady_clock::now();
+    if (!added_this_frame_) {
+      // Not tracked (lost, or the initializer holds it): the IMU alone carries the state.
+      if (last_measured_t_ns_ > 0 && 1e-9 * static_cast<double>(t_ns - last_measured_t_ns_) > options_.max_imu_only_s) {
+        // Beyond the bridge: the backend is dropped; a new alignment restarts it.
+        sink_->OnEvent("t_ns " + std::to_string(t_ns) + ": no visual measurement for more than " +
+                           std::to_string(options_.max_imu_only_s) +
+                           " s; IMU-only bridge ended, frames get no pose until the visual-inertial alignment "
+                           "succeeds again",
+                       true);
+        for (VioFrame& v : vio_frames_) {
+          if (!v.in_backend) continue;
+          const BackendState& b = backend_->history()[v.history_index];
+          v = VioFrame{true, b.T_w_b, b.v_w, b.bias, false, 0, v.imu_only};
+        }
+        backend_.reset();
+        ++backend_restarts_;
+      } else {
+        AddBackendFrame(index, t_ns, std::nullopt);
+        ++imu_only_frames_;
+      }
+    }
+    if (backend_ && f.is_keyframe) {
+      if (f.state == "initialized") {
+        // The frontend re-initialized: its new segment is mapped onto the backend's pose of
+        // this frame (same world, the alignment's scale kept; the new segment's monocular
+        // scale follows the old median depth).
+        const SE3 T_w_c = backend_->Newest().T_w_b * T_b_c_;
+        const SE3& T_wf_c = vo_->frames()[index].T_w_c;
+        map_ = FrontendToWorld::Anchored(map_.scale, T_wf_c, T_w_c);
+        sink_->OnEvent("t_ns " + std::to_string(t_ns) + ": frontend re-initialized; its segment joins the backend's "
+                       "world at this frame",
+                       true);
+      }
+      backend_->MarkNewestKeyframe();
+    }
+    ms_backend += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
+  }
+  *backend_ms = ms_backend;
+  const auto i0 = std::chrono::steady_clock::now();
+  if (!backend_ && vo_->initialized() && f.is_keyframe) TryAlignment(index);
+  *init_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - i0).count();
+  sum_backend_ms_ += *backend_ms;
+  sum_init_ms_ += *init_ms;
+}
+
+void System::TryAlignment(size_t index) {
+  const std::vector<FrameOutput>& frames = vo_->frames();
+  const int64_t t_ns = frames[index].t_ns;
+  // The frames of the current frontend segment (back to its initialization or a loss),
+  // at most max_window_s.
+  size_t first = index;
+  while (first > 0 && frames[first - 1].has_pose && frames[first - 1].state != "lost" &&
+         1e-9 * static_cast<double>(t_ns - frames[first - 1].t_ns) <= options_.init.max_window_s) {
+    --first;
+  }
+  if (frames[first].state == "lost") ++first;
+  const double span = 1e-9 * static_cast<double>(t_ns - frames[first].t_ns);
+  if (span < options_.init.min_window_s) return;
+  if (last_attempt_t_ns_ > 0 &&
+      1e-9 * static_cast<double>(t_ns - last_attempt_t_ns_) < options_.init.retry_interval_s) {
+    return;
+  }
+  last_attempt_t_ns_ = t_ns;
+  if (!static_checked_) {
+    static_checked_ = true;
+    static_start_ = DetectStaticStart(imu_, options_.backend.imu, options_.init);
+    sink_->OnEvent(static_start_.message, static_start_.detected);
+  }
+  std::vector<AlignmentFrame> af;
+  for (size_t k = first; k <= index; ++k) af.push_back({k, frames[k].t_ns, frames[k].T_w_c});
+  ++alignment_attempts_;
+  const Eigen::Vector3d bg0 = static_start_.detected ? static_start_.gyro_bias : Eigen::Vector3d::Zero();
+  AlignmentResult res = AlignVisualInertial(af, imu_, T_b_c_, options_.backend.imu, options_.init, bg0);
+  sink_->OnEvent("t_ns " + std::to_string(t_ns) + ": visual-inertial alignment attempt " +
+                     std::to_string(alignment_attempts_) + ": " + res.message,
+                 res.success);
+  if (!res.success) {
+    alignment_rejections_.push_back(std::to_string(t_ns) + ": " + res.message);
+    return;
+  }
+  alignment_ = res;
+  aligned_t_ns_ = t_ns;
+  aligned_frame_ = index;
+  map_ = FrontendToWorld{res.scale, res.R_w_wf, Eigen::Vector3d::Zero()};
+  // Frames so far get metric poses (the aligned segment's with its velocities).
+  for (size_t k = 0; k <= index; ++k) {
+    if (!frames[k].has_pose || vio_frames_[k].has_state || vio_frames_[k].in_backend) continue;
+    VioFrame& v = vio_frames_[k];
+    v.has_state = true;
+    v.T_w_b = ToMetricCamera(frames[k].T_w_c) * T_c_b_;
+    v.bias = res.bias;
+    if (k >= first) v.v_w = res.velocities_w[k - first];
+  }
+  backend_ = std::make_unique<SlidingWindowBackend>(options_.backend, [this](const std::string& m) {
+    sink_->OnEvent("backend: " + m, false);
+  });
+  backend_->SetNextFrameId(index);
+  backend_->Initialize(t_ns, vio_frames_[index].T_w_b, vio_frames_[index].v_w, res.bias);
+  vio_frames_[index].in_backend = true;
+  vio_frames_[index].history_index = backend_->history().size() - 1;
+  last_measured_t_ns_ = t_ns;
+}
+
+size_t System::EmittableVio() const {
+  // Frames whose estimate is final: not in the backend's window any more (or never there),
+  // and settled in the frontend; before the alignment nothing is final.
+  if (!backend_) return emitted_;
+  size_t upto = std::min(vo_->first_unsettled_frame(), vio_frames_.size());
+  const uint64_t oldest = backend_->window().front().frame_id;
+  return std::max(emitted_, std::min<size_t>(upto, oldest));
 }
 
 void System::EmitSettled(size_t upto) {
@@ -75,10 +334,29 @@ void System::EmitSettled(size_t upto) {
   for (; emitted_ < upto; ++emitted_) {
     const FrameOutput& f = frames[emitted_];
     FrameRecord& r = records_[emitted_];
-    r.has_pose = f.has_pose;
-    if (f.has_pose) {
-      r.T_w_b = BodyPose(f.T_w_c);
-      ++frames_with_pose_;
+    if (vio_) {
+      VioFrame& v = vio_frames_[emitted_];
+      if (v.in_backend && backend_) {
+        const BackendState& b = backend_->history()[v.history_index];
+        v.has_state = true;
+        v.T_w_b = b.T_w_b;
+        v.v_w = b.v_w;
+        v.bias = b.bias;
+      }
+      r.has_pose = v.has_state;
+      if (v.has_state) {
+        r.T_w_b = v.T_w_b;
+        r.has_imu_state = true;
+        r.v_w = v.v_w;
+        r.bias = v.bias;
+        ++frames_with_pose_;
+      }
+    } else {
+      r.has_pose = f.has_pose;
+      if (f.has_pose) {
+        r.T_w_b = BodyPose(f.T_w_c);
+        ++frames_with_pose_;
+      }
     }
     r.is_keyframe = f.is_keyframe;
     r.state = f.state;
@@ -94,6 +372,22 @@ void System::EmitSettled(size_t upto) {
 RunSummary System::Finish(const std::string& ended_early) {
   if (finished_) throw std::logic_error("System::Finish called twice");
   finished_ = true;
+  if (vio_ && !backend_ && alignment_attempts_ >= 0 && aligned_t_ns_ == 0) {
+    // Never aligned: the frames keep the frontend's poses (arbitrary scale), said loudly.
+    for (size_t k = 0; k < vio_frames_.size(); ++k) {
+      const FrameOutput& f = vo_->frames()[k];
+      if (f.has_pose && !vio_frames_[k].has_state) {
+        vio_frames_[k].has_state = true;
+        vio_frames_[k].T_w_b = BodyPose(f.T_w_c);
+        vio_failed_emitted_vo_ = true;
+      }
+    }
+    if (vio_failed_emitted_vo_) {
+      sink_->OnEvent("visual-inertial alignment never succeeded: the trajectory is the VO's (not metric, not "
+                     "gravity-aligned)",
+                     true);
+    }
+  }
   EmitSettled(vo_->frames().size());
   const std::vector<FrameOutput>& frames = vo_->frames();
   std::string not_initialized;
@@ -111,7 +405,9 @@ RunSummary System::Finish(const std::string& ended_early) {
     std::vector<Eigen::Vector3d> pts;
     std::vector<uint8_t> grey;
     for (const MapPoint& p : map) {
-      pts.push_back(T_b_c_ * p.p_w);
+      // vo: world = the first body frame; vio: the frontend world through the alignment.
+      pts.push_back(vio_ && aligned_t_ns_ > 0 ? Eigen::Vector3d(map_.scale * (map_.R_w_wf * p.p_w) + map_.t_w_wf)
+                                              : Eigen::Vector3d(T_b_c_ * p.p_w));
       grey.push_back(static_cast<uint8_t>(std::clamp(static_cast<int>(p.intensity), 0, 255)));
     }
     sink_->OnMap(pts, grey);
@@ -134,10 +430,60 @@ RunSummary System::Finish(const std::string& ended_early) {
   const double ms_per_frame = frames.empty() ? 0.0 : sum_frontend_ms_ / static_cast<double>(frames.size());
   s.results["ms_per_frame_frontend"] = std::to_string(ms_per_frame);
   if (!ended_early.empty()) s.results["ended_early"] = ended_early;
+  if (vio_) WriteVioSummary(&s);
   s.exit_status = "ok";
   s.message = vo_->num_initializations() > 0 ? "" : "not initialized: " + not_initialized;
   sink_->OnFinish(s);
   return s;
+}
+
+namespace {
+std::string Vec(const Eigen::Vector3d& v) {
+  std::ostringstream o;
+  o.precision(6);
+  o << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
+  return o.str();
+}
+}  // namespace
+
+void System::WriteVioSummary(RunSummary* s) const {
+  s->counts["vi_alignment_attempts"] = alignment_attempts_;
+  s->counts["imu_only_frames"] = imu_only_frames_;
+  s->counts["backend_restarts"] = backend_restarts_;
+  s->counts["reference_mismatches"] = reference_mismatches_;
+  s->results["static_start"] = static_checked_ ? static_start_.message : "not checked (no alignment attempt)";
+  if (static_start_.detected) {
+    s->results["static_start_gravity_b"] = Vec(static_start_.gravity_b);
+    s->results["static_start_gyro_bias"] = Vec(static_start_.gyro_bias);
+  }
+  s->results["vi_initialized"] = aligned_t_ns_ > 0 ? "true" : "false";
+  if (aligned_t_ns_ > 0) {
+    const AlignmentResult& a = alignment_;
+    s->results["vi_init_t_ns"] = std::to_string(aligned_t_ns_);
+    s->results["vi_init_frame"] = std::to_string(aligned_frame_);
+    s->results["vi_init_time_after_start_s"] =
+        std::to_string(1e-9 * static_cast<double>(aligned_t_ns_ - (records_.empty() ? 0 : records_[0].t_ns)));
+    s->results["vi_init_scale"] = std::to_string(a.scale);
+    s->results["vi_init_gravity_frontend_world"] = Vec(a.gravity_wf);
+    s->results["vi_init_gravity_norm_free"] = std::to_string(a.gravity_norm_free);
+    s->results["vi_init_gyro_bias"] = Vec(a.bias.gyro);
+    s->results["vi_init_accel_bias"] = Vec(a.bias.accel);
+    s->results["vi_init_scale_rel_sigma"] = std::to_string(a.scale_rel_sigma);
+    s->results["vi_init_condition_number"] = std::to_string(a.condition_number);
+    s->results["vi_init_pairs"] = std::to_string(a.pairs);
+  }
+  std::string rejections;
+  for (const std::string& r : alignment_rejections_) rejections += (rejections.empty() ? "" : "; ") + r;
+  s->results["vi_init_rejections"] = rejections.empty() ? "none" : rejections;
+  if (vio_failed_emitted_vo_) s->results["trajectory_metric"] = "false (alignment failed: VO poses)";
+  else s->results["trajectory_metric"] = aligned_t_ns_ > 0 ? "true" : "false";
+  if (backend_) {
+    s->results["final_gyro_bias"] = Vec(backend_->Newest().bias.gyro);
+    s->results["final_accel_bias"] = Vec(backend_->Newest().bias.accel);
+  }
+  const double n = records_.empty() ? 1.0 : static_cast<double>(records_.size());
+  s->results["ms_per_frame_backend"] = std::to_string(sum_backend_ms_ / n);
+  s->results["ms_per_frame_init"] = std::to_string(sum_init_ms_ / n);
 }
 
 }  // namespace dvio

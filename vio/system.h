@@ -10,6 +10,29 @@
 //
 // Mode "vo": monocular direct VO, world = the first frame's body frame, arbitrary scale.
 //
+// Mode "vio" (needs IMU samples): the frontend and the tightly coupled backend window
+// (backend/sliding_window.h) exchange poses through one seam, per frame id:
+//   prediction   IMU since the backend's newest state, preintegrated from its estimate
+//                (pose, velocity, bias) -> the camera pose -> VisualOdometry::AddFrame's
+//                start for the coarse tracker (options.imu_prediction);
+//   measurement  the tracker's T_cur_ref, its Gauss-Newton Hessian and verdict, taken in
+//                the tracked-pose hook (before depth tracing and the keyframe decision) ->
+//                RelativePoseMeasurement (T_ref_cur, CAMERA frames, translation in metres)
+//                against the frontend's tracking reference keyframe, which is always the
+//                backend's reference keyframe (BackendOptions::external_keyframes: a new
+//                frontend keyframe is MarkNewestKeyframe'd in the backend);
+//   estimate     the backend's pose goes back through the hook: the frame's pose in the
+//                frontend (depth tracing, a new keyframe's start) is the backend's.
+// The frontend keeps its own world and units; a fixed Sim(3) from the visual-inertial
+// alignment (scale, gravity rotation; vio/vi_initializer.h) maps it to the metric,
+// gravity-aligned world (p_w = s R_w_wf p_wf + t_w_wf). Since frames and keyframes enter
+// the frontend at backend poses, the frontend's map follows the metric scale (its unit is
+// 1/s metres). Before the alignment the frontend runs as VO; its frames get metric poses
+// from the alignment; afterwards every output pose is the backend's (body frame, the
+// estimate when the frame left the window). A frame the tracker loses is propagated by
+// the IMU alone (backend without measurement) until the frontend re-initializes; the new
+// segment's Sim(3) maps its first keyframe onto the backend's pose (same world, scale kept).
+//
 // Frames get ids 0, 1, 2, ... in input order (FrameRecord::id), the same ids the frontend
 // uses (FrameOutput index).
 #pragma once
@@ -17,6 +40,7 @@
 #include <cstdint>
 #include <memory>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,15 +50,35 @@
 #include "dvio/frontend/visual_odometry.h"
 #include "dvio/io/calibration.h"
 #include "dvio/io/imu_data.h"
+#include "dvio/backend/sliding_window.h"
 #include "dvio/vio/run_sink.h"
+#include "dvio/vio/seam.h"
+#include "dvio/vio/vi_initializer.h"
 
 namespace dvio {
 
 struct SystemOptions {
-  std::string mode = "vo";  // "vo": monocular direct visual odometry
+  std::string mode = "vo";  // "vo": monocular direct visual odometry; "vio": + IMU (see above)
   int pinhole_width = 640;  // undistorted pinhole target size [px]
   int pinhole_height = 480;
   VisualOdometryOptions frontend;
+  // vio only. backend.T_b_c is replaced by the camera calibration's; backend.imu's noise
+  // comes from the caller (dvio run: the dataset's imu0/sensor.yaml);
+  // backend.external_keyframes is forced true.
+  BackendOptions backend = DefaultVioBackendOptions();
+  ViInitOptions init;
+  bool imu_prediction = true;   // IMU-predicted pose as the tracker's start (false: ablation)
+  bool tracking_factor = true;  // dense-tracking factor into the backend (false: ablation)
+  // The backend's pose replaces the tracked one in the frontend (depth tracing, new
+  // keyframes); false: the frontend stays pure VO and only the output is fused (ablation).
+  bool feed_back_pose = true;
+  // Tracking loss: the IMU alone bridges at most this long [s]; longer, the frames get no
+  // pose until the frontend re-initializes (and the backend restarts from a new alignment).
+  double max_imu_only_s = 1.0;
+  // Tracker Hessian (photometric, correlated pixels) -> information: see
+  // backend.relative_pose.information_scale.
+
+  static BackendOptions DefaultVioBackendOptions();
 };
 
 // Throws std::invalid_argument naming the option if `options` is not usable.
@@ -66,10 +110,34 @@ class System {
   RunSummary Finish(const std::string& ended_early = "");
 
   size_t num_frames() const { return records_.size(); }
+  // vio: the backend (null before the visual-inertial alignment).
+  const SlidingWindowBackend* backend() const { return backend_.get(); }
 
  private:
+  struct VioFrame {
+    bool has_state = false;  // metric pose (and v, bias) known
+    SE3 T_w_b;
+    Eigen::Vector3d v_w = Eigen::Vector3d::Zero();
+    ImuBias bias;
+    bool in_backend = false;  // its estimate lives in the backend's history
+    size_t history_index = 0;
+    bool imu_only = false;
+  };
+
   void EmitSettled(size_t upto);
   SE3 BodyPose(const SE3& T_w_c) const;
+  // vio
+  void AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double* frontend_ms, double* backend_ms,
+                   double* init_ms);
+  std::optional<SE3> PredictFrontendCamera(int64_t t_ns) const;
+  std::optional<SE3> OnTracked(size_t index, const FrameOutput& tracked);
+  void AddBackendFrame(size_t index, int64_t t_ns, const std::optional<RelativePoseMeasurement>& m);
+  void TryAlignment(size_t index);
+  SE3 ToMetricCamera(const SE3& T_wf_c) const;
+  SE3 ToFrontendCamera(const SE3& T_w_c) const;
+  std::vector<ImuSample> ImuCovering(int64_t t_from_ns, int64_t t_to_ns) const;
+  size_t EmittableVio() const;
+  void WriteVioSummary(RunSummary* s) const;
 
   SystemOptions options_;
   CameraCalibration calibration_;
@@ -84,6 +152,27 @@ class System {
   std::string last_state_;
   double sum_frontend_ms_ = 0.0;
   bool finished_ = false;
+  // vio
+  bool vio_ = false;
+  std::vector<ImuSample> imu_;
+  std::unique_ptr<SlidingWindowBackend> backend_;
+  std::vector<VioFrame> vio_frames_;
+  FrontendToWorld map_;  // frontend world -> metric world (Sim(3))
+  double backend_ms_in_hook_ = 0.0;
+  bool added_this_frame_ = false;
+  int64_t current_t_ns_ = 0;
+  int64_t last_measured_t_ns_ = 0;  // last frame with a visual measurement in the backend
+  int64_t last_attempt_t_ns_ = 0;
+  int alignment_attempts_ = 0;
+  std::vector<std::string> alignment_rejections_;
+  AlignmentResult alignment_;
+  StaticStart static_start_;
+  bool static_checked_ = false;
+  int64_t aligned_t_ns_ = 0;
+  uint64_t aligned_frame_ = 0;
+  int imu_only_frames_ = 0, unposed_frames_ = 0, reference_mismatches_ = 0, backend_restarts_ = 0;
+  double sum_backend_ms_ = 0.0, sum_init_ms_ = 0.0;
+  bool vio_failed_emitted_vo_ = false;
 };
 
 }  // namespace dvio

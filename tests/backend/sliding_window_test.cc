@@ -70,6 +70,46 @@ TEST(SlidingWindowTest, WindowIsBoundedAndKeyframeIsOldest) {
   EXPECT_EQ(backend.NewestCovariance().rows(), 15);
 }
 
+// External keyframes (the vio System's mode): ids follow SetNextFrameId, the reference
+// keyframe changes only by MarkNewestKeyframe, the window stays bounded, and measurements
+// against the reference keep the estimate on the ground truth.
+TEST(SlidingWindowTest, ExternalKeyframesFollowTheCaller) {
+  ReplayOptions o;
+  const SyntheticScenario sc = MakeSyntheticScenario(3.0, o.backend.imu, 2);
+  BackendOptions bo;
+  bo.external_keyframes = true;
+  SlidingWindowBackend backend(bo, [](const std::string&) {});
+  EXPECT_THROW(SlidingWindowBackend(BackendOptions()).MarkNewestKeyframe(), std::logic_error);
+  backend.SetNextFrameId(100);
+  backend.Initialize(sc.gt.states[0].t_ns, sc.gt.states[0].T_w_b, *sc.gt.states[0].v_w_b, ImuBias());
+  EXPECT_EQ(backend.reference_keyframe_id(), 100u);
+  uint64_t ref = 100, id = 100;
+  size_t ref_index = 0;
+  int max_size = 0;
+  for (size_t i = 10; i < sc.gt.states.size(); i += 10) {
+    id += 2;  // frame ids need not be consecutive
+    backend.SetNextFrameId(id);
+    RelativePoseMeasurement m;
+    m.ref_frame_id = ref;
+    m.T_ref_cur = (sc.gt.states[ref_index].T_w_b * bo.T_b_c).inverse() * (sc.gt.states[i].T_w_b * bo.T_b_c);
+    m.information = Matrix6d::Identity() * 1e4;
+    EXPECT_EQ(backend.AddFrame(sc.gt.states[i].t_ns, sc.imu, m), id);
+    EXPECT_EQ(backend.reference_keyframe_id(), ref);  // never moves by itself
+    max_size = std::max(max_size, backend.window_size());
+    if ((i / 10) % 7 == 0) {
+      backend.MarkNewestKeyframe();
+      ref = id;
+      ref_index = i;
+      EXPECT_EQ(backend.window_size(), 1);
+      EXPECT_EQ(backend.reference_keyframe_id(), id);
+      EXPECT_TRUE(backend.window().front().keyframe);
+    }
+    EXPECT_LT((backend.Newest().T_w_b.translation() - sc.gt.states[i].T_w_b.translation()).norm(), 0.02);
+  }
+  EXPECT_EQ(max_size, 1 + bo.num_recent_frames);
+  EXPECT_THROW(backend.SetNextFrameId(5), std::invalid_argument);
+}
+
 // Standard deviations of the newest state along the unobservable directions: world
 // position (3) and yaw (the body-frame image of world z in the rotation tangent).
 struct GaugeSigmas {
