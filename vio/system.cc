@@ -30,6 +30,9 @@ void ValidateSystemOptions(const SystemOptions& options) {
     ValidateBackendOptions(options.backend);
     ValidateViInitOptions(options.init);
     if (!(options.max_imu_only_s >= 0)) throw std::invalid_argument("max_imu_only_s must be >= 0");
+    if (options.pose_feedback != "relative" && options.pose_feedback != "absolute" && options.pose_feedback != "none") {
+      throw std::invalid_argument("pose_feedback '" + options.pose_feedback + "': expected relative, absolute or none");
+    }
   }
   if (options.pinhole_width <= 0 || options.pinhole_height <= 0) {
     throw std::invalid_argument("pinhole size " + std::to_string(options.pinhole_width) + "x" +
@@ -197,8 +200,15 @@ std::optional<SE3> System::OnTracked(size_t index, const FrameOutput& tracked) {
   }
   AddBackendFrame(index, tracked.t_ns, m);
   backend_ms_in_hook_ += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  if (!options_.feed_back_pose) return std::nullopt;
-  return ToFrontendCamera(backend_->Newest().T_w_b * T_b_c_);
+  if (options_.pose_feedback == "none") return std::nullopt;
+  if (options_.pose_feedback == "absolute") return ToFrontendCamera(backend_->Newest().T_w_b * T_b_c_);
+  // relative: the backend's T_ref_cur (camera frames, metres -> frontend units) onto the
+  // frontend's pose of the reference keyframe (the one the tracker used).
+  const SE3 T_wf_ref = tracked.T_w_c * tracked.tracking.T_cur_ref;
+  const BackendState& ref = backend_->window().front();
+  if (ref.frame_id != static_cast<uint64_t>(tracked.reference_frame)) return std::nullopt;
+  const SE3 T_ref_cur_m = (ref.T_w_b * T_b_c_).inverse() * (backend_->Newest().T_w_b * T_b_c_);
+  return T_wf_ref * SE3(T_ref_cur_m.rotation(), T_ref_cur_m.translation() / map_.scale);
 }
 
 void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double* frontend_ms, double* backend_ms,
@@ -400,17 +410,30 @@ RunSummary System::Finish(const std::string& ended_early) {
   } else if (!frames.empty() && frames.back().state == "initializing") {
     sink_->OnEvent("end of data while re-initializing: " + frames.back().detail, false);
   }
+  // Final keyframe poses (the window's last estimates) and the map with final depths.
+  std::vector<KeyframeRecord> keyframes;
+  // vio: the trajectory's (backend) pose of the keyframe's frame, when it has one.
+  for (const KeyframePose& k : vo_->KeyframePoses()) {
+    SE3 T_w_b = BodyPose(k.T_w_c);
+    if (vio_) {
+      if (k.frame >= records_.size() || !records_[k.frame].has_pose) continue;
+      T_w_b = records_[k.frame].T_w_b;
+    }
+    keyframes.push_back({k.id, k.frame, k.t_ns, T_w_b});
+  }
+  sink_->OnKeyframes(keyframes);
   const std::vector<MapPoint> map = vo_->MapPoints();
   if (!map.empty()) {
-    std::vector<Eigen::Vector3d> pts;
-    std::vector<uint8_t> grey;
+    std::vector<MapPointRecord> pts;
     for (const MapPoint& p : map) {
       // vo: world = the first body frame; vio: the frontend world through the alignment.
-      pts.push_back(vio_ && aligned_t_ns_ > 0 ? Eigen::Vector3d(map_.scale * (map_.R_w_wf * p.p_w) + map_.t_w_wf)
-                                              : Eigen::Vector3d(T_b_c_ * p.p_w));
-      grey.push_back(static_cast<uint8_t>(std::clamp(static_cast<int>(p.intensity), 0, 255)));
+      const bool metric = vio_ && aligned_t_ns_ > 0;
+      pts.push_back({metric ? Eigen::Vector3d(map_.scale * (map_.R_w_wf * p.p_w) + map_.t_w_wf)
+                            : Eigen::Vector3d(T_b_c_ * p.p_w),
+                     static_cast<uint8_t>(std::clamp(static_cast<int>(p.intensity), 0, 255)), p.host_keyframe,
+                     metric ? map_.scale * p.depth : p.depth});
     }
-    sink_->OnMap(pts, grey);
+    sink_->OnMap(pts);
   }
   RunSummary s;
   s.counts["frames"] = static_cast<int64_t>(frames.size());

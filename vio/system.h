@@ -69,9 +69,17 @@ struct SystemOptions {
   ViInitOptions init;
   bool imu_prediction = true;   // IMU-predicted pose as the tracker's start (false: ablation)
   bool tracking_factor = true;  // dense-tracking factor into the backend (false: ablation)
-  // The backend's pose replaces the tracked one in the frontend (depth tracing, new
-  // keyframes); false: the frontend stays pure VO and only the output is fused (ablation).
-  bool feed_back_pose = true;
+  // What the backend sends back into the frontend for a tracked frame (depth tracing, the
+  // keyframe decision, a new keyframe's pose):
+  //   "relative"  the backend's motion from the reference keyframe, in frontend units,
+  //               composed onto the frontend's own pose of that keyframe (the map stays
+  //               consistent with the photometric window's keyframe poses; the IMU-fused
+  //               metric translation still sets where new keyframes go);
+  //   "absolute"  the backend's world pose through the Sim(3) (frames and photometric
+  //               window disagree by whatever the BA moved the keyframes);
+  //   "none"      the frontend stays pure VO; only the output is fused (ablation).
+  // Measured on the default rendered flight: relative/absolute/none in reports/vio.md.
+  std::string pose_feedback = "relative";
   // Tracking loss: the IMU alone bridges at most this long [s]; longer, the frames get no
   // pose until the frontend re-initializes (and the backend restarts from a new alignment).
   double max_imu_only_s = 1.0;

@@ -18,7 +18,7 @@ template <typename Options, typename F>
 void VisitVioScalars(Options& o, F&& f) {
   f("imu_prediction", o.imu_prediction, "IMU-predicted pose as the tracker's start");
   f("tracking_factor", o.tracking_factor, "dense-tracking factor into the backend");
-  f("feed_back_pose", o.feed_back_pose, "backend pose replaces the tracked one in the frontend");
+  f("pose_feedback", o.pose_feedback, "backend pose into the frontend: relative, absolute or none");
   f("max_imu_only_s", o.max_imu_only_s, "IMU-only bridge of a tracking loss [s]");
   f("static_window_s", o.init.static_window_s, "static start test window [s]");
   f("static_accel_std", o.init.static_accel_std, "[m/s^2]");
@@ -93,6 +93,8 @@ std::string SystemOptionsToYaml(const SystemOptions& options) {
     v.precision(17);
     if constexpr (std::is_same_v<std::decay_t<decltype(field)>, bool>) {
       v << (field ? "true" : "false");
+    } else if constexpr (std::is_same_v<std::decay_t<decltype(field)>, std::string>) {
+      v << "\"" << field << "\"";
     } else {
       v << field;
     }
