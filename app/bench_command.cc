@@ -33,6 +33,7 @@ struct BenchArgs {
   std::vector<std::string> configs;
   std::string out, gt_dir, runner = "run", est_dir, align = "auto", auto_fallback = "se3";
   std::vector<std::string> run_args;
+  std::string mode;  // --mode: passed to `dvio run` (vio -> SE(3) + scale error, vo -> Sim(3))
   double max_dt_s = 0.01;
   int repeats = 1;
   std::string published;
@@ -163,7 +164,15 @@ void RegisterBenchCommand(CLI::App& app) {
   cmd->add_option("--collect", args->collect, "build the tables from the finished jobs of an --emit-jobs folder");
   cmd->add_flag("--no-plots", args->no_plots, "skip the PNG per run");
   cmd->add_flag("--no-progress", args->no_progress, "no progress bar");
-  cmd->callback([args] { RunBenchCommand(*args); });
+  cmd->add_option("--mode", args->mode,
+                  "run mode passed to `dvio run` (vio: camera + IMU, evaluated in SE(3) with the scale error; "
+                  "vo: Sim(3)); default: dvio run's (vio when the dataset has imu0)")
+      ->check(CLI::IsMember({"vo", "vio"}));
+  cmd->callback([args] {
+    BenchArgs a = *args;
+    if (!a.mode.empty()) a.run_args.insert(a.run_args.begin(), {"--mode", a.mode});
+    RunBenchCommand(a);
+  });
 }
 
 }  // namespace dvio::app

@@ -253,11 +253,27 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
         // The frontend re-initialized: its new segment is mapped onto the backend's pose of
         // this frame (same world, the alignment's scale kept; the new segment's monocular
         // scale follows the old median depth).
+        // Its monocular scale is re-measured against the backend's (IMU-propagated) motion
+        // over the initializer's frames when that baseline is long enough.
+        const std::vector<FrameOutput>& fr = vo_->frames();
+        size_t j0 = index;
+        while (j0 > 0 && fr[j0 - 1].has_pose && fr[j0 - 1].state == "initializing" && vio_frames_[j0 - 1].in_backend) --j0;
         const SE3 T_w_c = backend_->Newest().T_w_b * T_b_c_;
-        const SE3& T_wf_c = vo_->frames()[index].T_w_c;
-        map_ = FrontendToWorld::Anchored(map_.scale, T_wf_c, T_w_c);
+        const SE3& T_wf_c = fr[index].T_w_c;
+        double scale = map_.scale;
+        std::string how = "scale kept";
+        if (j0 < index && vio_frames_[j0].in_backend) {
+          const SE3 T_w_c0 = backend_->history()[vio_frames_[j0].history_index].T_w_b * T_b_c_;
+          const double d_w = (T_w_c.translation() - T_w_c0.translation()).norm();
+          const double d_f = (T_wf_c.translation() - fr[j0].T_w_c.translation()).norm();
+          if (d_w > options_.reinit_min_baseline_m && d_f > 0) {
+            scale = d_w / d_f;
+            how = "scale " + std::to_string(scale) + " from the IMU-propagated baseline " + std::to_string(d_w) + " m";
+          }
+        }
+        map_ = FrontendToWorld::Anchored(scale, T_wf_c, T_w_c);
         sink_->OnEvent("t_ns " + std::to_string(t_ns) + ": frontend re-initialized; its segment joins the backend's "
-                       "world at this frame",
+                       "world at this frame (" + how + ")",
                        true);
       }
       backend_->MarkNewestKeyframe();

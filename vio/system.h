@@ -82,7 +82,11 @@ struct SystemOptions {
   std::string pose_feedback = "relative";
   // Tracking loss: the IMU alone bridges at most this long [s]; longer, the frames get no
   // pose until the frontend re-initializes (and the backend restarts from a new alignment).
-  double max_imu_only_s = 1.0;
+  double max_imu_only_s = 2.0;
+  // A visual re-initialization while the backend runs: the new segment's scale is the
+  // backend's (IMU-propagated) camera displacement over the initializer's frames divided
+  // by the frontend's, if the former exceeds this [m]; else the previous scale is kept.
+  double reinit_min_baseline_m = 0.05;
   // Tracker Hessian (photometric, correlated pixels) -> information: see
   // backend.relative_pose.information_scale.
 

@@ -20,6 +20,7 @@ void VisitVioScalars(Options& o, F&& f) {
   f("tracking_factor", o.tracking_factor, "dense-tracking factor into the backend");
   f("pose_feedback", o.pose_feedback, "backend pose into the frontend: relative, absolute or none");
   f("max_imu_only_s", o.max_imu_only_s, "IMU-only bridge of a tracking loss [s]");
+  f("reinit_min_baseline_m", o.reinit_min_baseline_m, "re-initialization scale from the IMU above this baseline [m]");
   f("static_window_s", o.init.static_window_s, "static start test window [s]");
   f("static_accel_std", o.init.static_accel_std, "[m/s^2]");
   f("static_gyro_std", o.init.static_gyro_std, "[rad/s]");

@@ -81,7 +81,10 @@ TEST(BenchSweep, ParallelAndSlurmJobsCollectToTheDirectTable) {
                 &out),
             0)
       << out;
-  const std::string run_args = " --run-arg=--width=256 --run-arg=--height=160 --run-arg=--no-progress --no-plots";
+  // --mode vo: this 2.5 s sequence is too short for the visual-inertial alignment (vio, the
+  // default with imu0, needs 3 s of tracking); the sweep plumbing is what is tested here.
+  const std::string run_args =
+      " --run-arg=--mode=vo --run-arg=--width=256 --run-arg=--height=160 --run-arg=--no-progress --no-plots";
   ASSERT_EQ(Shell(dvio + " bench --dataset '" + dir.Path("data/V1_01_tiny") + "' --repeats 3 --emit-jobs '" +
                     dir.Path("sweep") + "'" + run_args,
                 &out),

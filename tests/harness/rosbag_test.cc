@@ -123,7 +123,7 @@ TEST(Rosbag, RoundTripAgainstTheAslFolderFrameByFrameAndDirectRun) {
   ASSERT_EQ(Shell(dvio + " bench --dataset '" + bag + "' --gt-dir '" + dir.Path("gt") + "' --no-plots --no-progress "
                          "--out '" + dir.Path("bench") + "' --run-arg=--calib --run-arg='" + seq +
                          "/camchain-imucam.yaml' --run-arg=--width=320 --run-arg=--height=240 "
-                         "--run-arg=--no-progress --run-arg=--no-auto-vignette",
+                         "--run-arg=--no-progress --run-arg=--no-auto-vignette --run-arg=--mode=vo",
                   &out),
             0)
       << out;

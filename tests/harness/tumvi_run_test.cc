@@ -60,7 +60,7 @@ TEST(TumViStyle, KalibrCalibEquidistantCameraAndMocapGroundTruth) {
   EXPECT_NE(out.find("initializations: 1"), std::string::npos) << out;
   // dvio bench finds mocap0/data.csv and aligns the VO run in Sim(3).
   ASSERT_EQ(Shell(dvio + " bench --dataset '" + seq + "' --no-progress --no-plots --out '" + dir.Path("bench") +
-                      "' --run-arg=--width=320 --run-arg=--height=240 --run-arg=--no-progress" +
+                      "' --run-arg=--width=320 --run-arg=--height=240 --run-arg=--no-progress --run-arg=--mode=vo" +
                       " --run-arg=--calib --run-arg='" + seq + "/camchain-imucam.yaml'",
                   &out),
             0)
