@@ -1,22 +1,41 @@
 #include "dvio/vio/runner.h"
 
+#include <stdexcept>
+#include <string>
+
 namespace dvio {
 
 RunSummary RunSource(SensorSource& source, System& system, const RunLoopOptions& options) {
   SourceEvent event;
   size_t images = 0;
+  // Items dropped while the source was opened come first.
+  if (options.on_skip) {
+    for (const SkippedItem& item : source.TakeSkipped()) options.on_skip(item);
+  }
   bool stopped = false;
   while (true) {
     if (options.stop_requested && options.stop_requested()) {
       stopped = true;
       break;
     }
-    if (!source.Next(&event)) break;
+    const bool more = source.Next(&event);
+    if (options.on_skip) {
+      for (const SkippedItem& item : source.TakeSkipped()) options.on_skip(item);
+    }
+    if (!more) break;
     if (event.kind == SourceEvent::Kind::kImu) {
       system.AddImu(event.imu);
       continue;
     }
-    system.AddImage(event.t_ns, event.image, event.origin, event.read_ms);
+    try {
+      system.AddImage(event.t_ns, event.image, event.origin, event.read_ms);
+    } catch (const std::exception& e) {
+      // Every message names its input item (file:line), like the readers' own: a frame of
+      // the wrong size or type is found only here.
+      const std::string what = e.what();
+      if (event.origin.empty() || what.find(event.origin) != std::string::npos) throw;
+      throw std::runtime_error(event.origin + ": " + what);
+    }
     ++images;
     if (options.progress) options.progress(images, source.num_images());
   }

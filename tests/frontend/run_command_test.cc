@@ -5,12 +5,22 @@
 // and depth, consistent with it (issue 13). Runs through ctest (DVIO_BIN_DIR); skipped
 // otherwise.
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <thread>
 
 #include <cstdio>
 #include <cstdlib>
+#include <fcntl.h>
+
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "tests/frontend/test_scene.h"
@@ -150,6 +160,227 @@ TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
   }
   EXPECT_EQ(checked, vertices);
   EXPECT_EQ(consistent, checked) << "map depths agree with the final host poses";
+}
+
+// Writes a rendered room sequence (ASL) into `dir`/seq/mav0 and a small VO config; frames
+// all at Pose(0) when `still`.
+std::string WriteRoomSequence(testing::TempDir& dir, int frames, bool still) {
+  const PinholeCamera cam(376, 240, 229.0, 229.0, 187.5, 119.5);
+  const testing::TestRoom room;
+  const int64_t t0 = 1'000'000'000'000LL;
+  std::ostringstream csv;
+  csv << "#timestamp [ns],filename\n";
+  fs::create_directories(dir.Path("seq/mav0/cam0/data"));
+  for (int k = 0; k < frames; ++k) {
+    const int64_t t = t0 + k * 50'000'000LL;
+    cv::Mat img8;
+    room.Render(cam, Pose(still ? 0 : k)).convertTo(img8, CV_8U);
+    EXPECT_TRUE(cv::imwrite(dir.Path("seq/mav0/cam0/data/" + std::to_string(t) + ".png"), img8));
+    csv << t << "," << t << ".png\n";
+  }
+  dir.Write("seq/mav0/cam0/data.csv", csv.str());
+  dir.Write("seq/mav0/cam0/sensor.yaml",
+            "%YAML:1.0\nsensor_type: camera\ncomment: rendered test room\nT_BS:\n  cols: 4\n  rows: 4\n"
+            "  data: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]\n"
+            "rate_hz: 20\nresolution: [376, 240]\ncamera_model: pinhole\n"
+            "intrinsics: [229.0, 229.0, 187.5, 119.5]\ndistortion_model: radial-tangential\n"
+            "distortion_coefficients: [0.0, 0.0, 0.0, 0.0]\n");
+  return dir.Write("vo.yaml",
+                   "vo: {pyramid_levels: 4, candidates_per_keyframe: 800}\ntracker: {num_levels: 4}\n"
+                   "initializer: {num_levels: 3, num_points: 800}\nselector: {target_points: 800}\n");
+}
+
+int CountPoses(const std::string& path) {
+  std::ifstream in(path);
+  int n = 0;
+  for (std::string line; std::getline(in, line);) n += !line.empty() && line[0] != '#';
+  return n;
+}
+
+// Issue 19: a run that fails at open into the folder of an earlier good run must not leave
+// that run's "ok" summary (or its map) behind.
+TEST(RunCommandTest, FailureAtOpenReplacesAnEarlierRunsOkSummary) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  dir.Write("out/summary.yaml", "exit_status: ok\nmessage: ''\ncounts: {frames: 100}\n");
+  dir.Write("out/map.ply", "ply\n");
+  dir.Write("out/mine.txt", "a user's file");
+  std::string out;
+  const int rc = RunProgram(dvio + " run --dataset '" + dir.Path("nowhere/mav0") + "' --mode vo --out '" +
+                                dir.Path("out") + "' --no-progress",
+                            &out);
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 1) << out;
+  const YAML::Node s = YAML::LoadFile(dir.Path("out/summary.yaml"));
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "failed");
+  EXPECT_NE(s["message"].as<std::string>().find("nowhere"), std::string::npos) << s["message"].as<std::string>();
+  EXPECT_FALSE(fs::exists(dir.Path("out/map.ply")));
+  EXPECT_TRUE(fs::exists(dir.Path("out/mine.txt")));
+}
+
+// SIGINT: the frame finishes, every output is written, the summary says interrupted, exit
+// 130; the trajectory holds exactly the frames the summary counts.
+TEST(RunCommandTest, SigintWritesEveryOutputAndExits130) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  constexpr int kFrames = 80;
+  const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
+  const std::string seq = dir.Path("seq/mav0"), out_dir = dir.Path("out"), log = dir.Path("run.log");
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    execl(dvio.c_str(), dvio.c_str(), "run", "--dataset", seq.c_str(), "--mode", "vo", "--out", out_dir.c_str(),
+          "--width", "376", "--height", "240", "--config", config.c_str(), "--no-progress", static_cast<char*>(nullptr));
+    std::_Exit(127);
+  }
+  // Wait until the run has settled some poses after initialization, then interrupt it.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (CountPoses(out_dir + "/trajectory.txt") < 15 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(kill(child, SIGINT), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status)) << ReadAll(log);
+  EXPECT_EQ(WEXITSTATUS(status), 130) << ReadAll(log);
+  const YAML::Node s = YAML::LoadFile(out_dir + "/summary.yaml");
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "interrupted");
+  EXPECT_EQ(s["results"]["signal"].as<std::string>(), "SIGINT");
+  const int frames = s["counts"]["frames"].as<int>();
+  EXPECT_LT(frames, kFrames) << "the run ended before the signal: make the sequence longer";
+  EXPECT_EQ(CountPoses(out_dir + "/trajectory.txt"), s["counts"]["frames_with_pose"].as<int>());
+  EXPECT_TRUE(fs::exists(out_dir + "/map.ply"));
+  EXPECT_NE(s["results"]["ended_early"].as<std::string>("").find("stop requested"), std::string::npos);
+}
+
+// An abort mid-run under --strict (a frame with three channels): the summary carries the error text with
+// the item's file:line and the counts so far; the trajectory before it is kept.
+TEST(RunCommandTest, AbortMidRunKeepsCountsAndNamesTheItem) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  constexpr int kFrames = 40, kBad = 30;
+  const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
+  const int64_t t_bad = 1'000'000'000'000LL + kBad * 50'000'000LL;
+  const std::string bad_png = dir.Path("seq/mav0/cam0/data/" + std::to_string(t_bad) + ".png");
+  cv::Mat grey = cv::imread(bad_png, cv::IMREAD_UNCHANGED), colour;
+  ASSERT_FALSE(grey.empty());
+  cv::cvtColor(grey, colour, cv::COLOR_GRAY2BGR);
+  ASSERT_TRUE(cv::imwrite(bad_png, colour));
+  std::string out;
+  const int rc = RunProgram(dvio + " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --out '" +
+                                dir.Path("out") + "' --width 376 --height 240 --config '" + config +
+                                "' --no-progress --strict",
+                            &out);
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 1) << out;
+  const YAML::Node s = YAML::LoadFile(dir.Path("out/summary.yaml"));
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "aborted");
+  const std::string message = s["message"].as<std::string>();
+  // The csv row of frame kBad is line kBad + 2 (header, 1-based).
+  EXPECT_NE(message.find("cam0/data.csv:" + std::to_string(kBad + 2)), std::string::npos) << message;
+  EXPECT_NE(message.find("3 channel(s)"), std::string::npos) << message;
+  const int with_pose = s["counts"]["frames_with_pose"].as<int>(-1);
+  EXPECT_GT(with_pose, 0);
+  EXPECT_LE(s["counts"]["frames"].as<int>(-1), kBad);
+  EXPECT_EQ(CountPoses(dir.Path("out/trajectory.txt")), with_pose);
+}
+
+// Issue 17: one bad item never ends a run. Each kind of bad item (a missing image, a
+// truncated PNG, a frame of the wrong size, one with three channels, a duplicated csv row,
+// two swapped rows, a NaN IMU row in a VO run) is dropped, logged with file:line and
+// counted by cause; --strict fails at the first one, naming it.
+TEST(RunCommandTest, BadItemsAreSkippedAndCountedStrictFails) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  constexpr int kFrames = 44;
+  const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
+  const int64_t t0 = 1'000'000'000'000LL;
+  auto png = [&](int k) { return dir.Path("seq/mav0/cam0/data/" + std::to_string(t0 + k * 50'000'000LL) + ".png"); };
+  fs::remove(png(30));                                                   // missing
+  fs::resize_file(png(32), 200);                                         // truncated
+  cv::Mat img = cv::imread(png(34), cv::IMREAD_UNCHANGED), other;
+  cv::resize(img, other, cv::Size(188, 120));
+  ASSERT_TRUE(cv::imwrite(png(34), other));                              // wrong size
+  cv::cvtColor(cv::imread(png(36), cv::IMREAD_UNCHANGED), other, cv::COLOR_GRAY2BGR);
+  ASSERT_TRUE(cv::imwrite(png(36), other));                              // three channels
+  // data.csv: row of frame 38 duplicated, rows of frames 40 and 41 swapped.
+  std::ifstream in(dir.Path("seq/mav0/cam0/data.csv"));
+  std::vector<std::string> rows;
+  for (std::string line; std::getline(in, line);) rows.push_back(line);
+  in.close();
+  std::swap(rows[1 + 40], rows[1 + 41]);
+  rows.insert(rows.begin() + 1 + 38 + 1, rows[1 + 38]);
+  std::ofstream csv(dir.Path("seq/mav0/cam0/data.csv"));
+  for (const std::string& r : rows) csv << r << "\n";
+  csv.close();
+  std::ostringstream imu;
+  imu << "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+         "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n";
+  for (int k = 0; k <= 10 * kFrames; ++k) {
+    imu << (t0 + k * 5'000'000LL) << (k == 100 ? ",nan,0,0,0,0,9.81\n" : ",0,0,0,0,0,9.81\n");
+  }
+  fs::create_directories(dir.Path("seq/mav0/imu0"));
+  dir.Write("seq/mav0/imu0/data.csv", imu.str());
+  const std::string base = dvio + " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --width 376 --height 240 "
+                           "--config '" + config + "' --no-progress --out '";
+  std::string out;
+  const int rc = RunProgram(base + dir.Path("out") + "'", &out);
+  ASSERT_TRUE(WIFEXITED(rc));
+  ASSERT_EQ(WEXITSTATUS(rc), 0) << out;
+  const YAML::Node s = YAML::LoadFile(dir.Path("out/summary.yaml"));
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "ok");
+  const YAML::Node skipped = s["skipped"];
+  EXPECT_EQ(skipped["missing_image"].as<int>(0), 1) << out;
+  EXPECT_EQ(skipped["unreadable_image"].as<int>(0), 1) << out;
+  EXPECT_EQ(skipped["image_size"].as<int>(0), 1) << out;
+  EXPECT_EQ(skipped["image_type"].as<int>(0), 1) << out;
+  EXPECT_EQ(skipped["image_row"].as<int>(0), 2) << out;  // the duplicate and the out-of-order row
+  EXPECT_EQ(skipped["imu_row"].as<int>(0), 1) << out;
+  EXPECT_EQ(s["counts"]["frames"].as<int>(), kFrames - 5) << out;  // 44 - missing, truncated, size, type, swapped
+  EXPECT_GT(s["counts"]["frames_with_pose"].as<int>(), 30);
+  const std::string log = ReadAll(dir.Path("out/log.txt"));
+  EXPECT_NE(log.find("skipped (image_type): " + dir.Path("seq/mav0") + "/cam0/data.csv:" + std::to_string(36 + 2)),
+            std::string::npos)
+      << log;
+  EXPECT_NE(log.find("imu0/data.csv:" + std::to_string(100 + 2)), std::string::npos) << log;
+  // --strict: the first bad item (the NaN IMU row, read at opening) ends the run, named.
+  std::string strict_out;
+  const int strict_rc = RunProgram(base + dir.Path("strict") + "' --strict", &strict_out);
+  ASSERT_TRUE(WIFEXITED(strict_rc));
+  EXPECT_EQ(WEXITSTATUS(strict_rc), 1) << strict_out;
+  EXPECT_NE(strict_out.find("imu0/data.csv:102"), std::string::npos) << strict_out;
+  EXPECT_EQ(YAML::LoadFile(dir.Path("strict/summary.yaml"))["exit_status"].as<std::string>(), "failed");
+}
+
+// A run that gives no frame a pose (a camera that never moves: no initialization) is not
+// "ok": exit code 3, exit_status no_pose, the reason kept.
+TEST(RunCommandTest, NoPoseIsExitCode3) {
+  const char* bin = std::getenv("DVIO_BIN_DIR");
+  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
+  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  const std::string config = WriteRoomSequence(dir, 12, /*still=*/true);
+  std::string out;
+  const int rc = RunProgram(dvio + " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --out '" +
+                                dir.Path("out") + "' --width 376 --height 240 --config '" + config + "' --no-progress",
+                            &out);
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 3) << out;
+  const YAML::Node s = YAML::LoadFile(dir.Path("out/summary.yaml"));
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "no_pose");
+  EXPECT_NE(s["message"].as<std::string>().find("not initialized"), std::string::npos) << s["message"].as<std::string>();
+  EXPECT_EQ(CountPoses(dir.Path("out/trajectory.txt")), 0);
 }
 
 }  // namespace
