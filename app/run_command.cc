@@ -142,6 +142,10 @@ void Run(RunArgs a, std::string command_line) {
   loop.progress = [progress](size_t done, size_t total) { Progress(done, total, progress); };
   loop.stop_requested = StopRequested;
   loop.on_skip = [&sink](const SkippedItem& item) {
+    if (item.cause.empty()) {
+      sink.OnEvent("warning: " + item.message, true);
+      return;
+    }
     sink.outputs().AddSkipped(item.cause);
     sink.OnEvent("skipped (" + item.cause + "): " + item.message, true);
   };
