@@ -398,6 +398,12 @@ void System::EmitSettled(size_t upto) {
 RunSummary System::Finish(const std::string& ended_early) {
   if (finished_) throw std::logic_error("System::Finish called twice");
   finished_ = true;
+  if (vio_ && !static_checked_) {
+    // No alignment attempt (e.g. the camera never moved enough): still say what the IMU saw.
+    static_checked_ = true;
+    static_start_ = DetectStaticStart(imu_, options_.backend.imu, options_.init);
+    sink_->OnEvent(static_start_.message, static_start_.detected);
+  }
   if (vio_ && !backend_ && alignment_attempts_ >= 0 && aligned_t_ns_ == 0) {
     // Never aligned: the frames keep the frontend's poses (arbitrary scale), said loudly.
     for (size_t k = 0; k < vio_frames_.size(); ++k) {
