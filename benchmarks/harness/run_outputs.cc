@@ -221,7 +221,10 @@ void RunOutputs::WriteTiming(int64_t t_ns, double total_ms, const std::vector<st
   if (!timing_header_written_) {
     timing_ << "t_ns,total_ms";
     for (const auto& [name, ms] : stages_ms) {
-      timing_ << ',' << name << "_ms";
+      // The unit suffix once: a stage already named "<x>_ms" keeps its name (issue 16: the
+      // columns used to come out as preprocess_ms_ms).
+      const bool has_unit = name.size() >= 3 && name.compare(name.size() - 3, 3, "_ms") == 0;
+      timing_ << ',' << name << (has_unit ? "" : "_ms");
       timing_stages_.push_back(name);
     }
     timing_ << '\n';

@@ -111,6 +111,17 @@ TEST(RunOutputs, SummarySaysAbortedWhenUnwound) {
   EXPECT_EQ(ReadTrajectory(dir.Path("r/trajectory.txt")).states.size(), 1u);
 }
 
+TEST(RunOutputs, TimingColumnsGetTheUnitOnce) {
+  testing::TempDir dir;
+  {
+    RunOutputs run(dir.Path("r"), Info());
+    run.WriteTiming(1, 3.0, {{"preprocess_ms", 1.0}, {"track", 2.0}});
+    run.Finish("ok");
+  }
+  const std::string timing = Slurp(dir.Path("r/timing.csv"));
+  EXPECT_EQ(timing.substr(0, timing.find('\n')), "t_ns,total_ms,preprocess_ms,track_ms");
+}
+
 TEST(RunOutputs, UnwritableFolderIsAClearError) {
   testing::TempDir dir;
   const std::string file = dir.Write("plainfile", "x");
