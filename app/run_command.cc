@@ -9,6 +9,8 @@
 //   log.txt         initialization, loss and re-initialization events
 //   options.yaml    the frontend options, loadable with --config
 // The per-frame loop is vio/runner.h's RunSource; this file only parses flags.
+#include <unistd.h>
+
 #include <cstdio>
 #include <memory>
 #include <iostream>
@@ -125,7 +127,9 @@ void Run(RunArgs a, std::string command_line) {
   info.options["frontend"] = VisualOdometryOptionsToYaml(options.frontend);
   std::ostringstream options_yaml;
   options_yaml << SystemOptionsToYaml(options);
-  const bool progress = !a.no_progress;
+  // The bar redraws one line with \r: only on a terminal (into a log it would be one
+  // ever-growing line); --no-progress turns it off there too.
+  const bool progress = !a.no_progress && isatty(STDERR_FILENO) != 0;
   RunFolderSink sink(a.out, info, options_yaml.str(), [progress](const std::string& line) {
     std::fprintf(stderr, "%s%s\n", progress ? "\n" : "", line.c_str());
   });
@@ -202,7 +206,7 @@ void RegisterRunCommand(CLI::App& app) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--pcalib", args->pcalib, "DSO pcalib.txt inverse response (default: identity)");
   cmd->add_option("--vignette", args->vignette, "vignette PNG (default: cam0/vignette.png if present, else none)");
-  cmd->add_flag("--no-progress", args->no_progress, "no progress bar on stderr");
+  cmd->add_flag("--no-progress", args->no_progress, "no progress bar on stderr (it is shown only when stderr is a terminal)");
   cmd->add_flag("--strict", args->strict,
                 "fail on the first bad input item (image missing/undecodable/wrong size or type, bad or out-of-order "
                 "csv row, non-finite IMU row) instead of dropping it (default: dropped, logged with file:line, "
