@@ -570,6 +570,17 @@ PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& c
   }
   const Eigen::VectorXd b0 = reduced.b - reduced.H * delta;
   const Eigen::MatrixXd Hs = 0.5 * (reduced.H + reduced.H.transpose());
+  if (!Hs.allFinite() || !b0.allFinite() || !Hp.allFinite()) {
+    // Non-finite information (a diverged keyframe or point, e.g. after re-initializing on
+    // noise frames): the window forgets instead of carrying NaN into every later BA (found
+    // by `dvio corrupt --fault noise_frames`, which used to abort the run here). No
+    // keyframe keeps a linearization point; the caller counts the reset.
+    for (PhotometricBAKeyframe& kf : kfs) kf.has_lin = false;
+    out.prior = nullptr;
+    out.prior_rank = 0;
+    out.non_finite = true;
+    return out;
+  }
   const double scale = std::max(1.0, Hp.cwiseAbs().maxCoeff());
   out.prior = MarginalPriorFactor::FromHessian(keys, x0, Hs, b0, options.prior_rank_tolerance, 1e-6, 1e-12 * scale);
   out.prior_rank = out.prior ? out.prior->rank() : 0;

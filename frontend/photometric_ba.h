@@ -171,6 +171,7 @@ struct PhotometricMarginalization {
   std::vector<PointFate> fate;                 // per input point
   int num_marginalized = 0, num_dropped = 0;
   int prior_rank = 0;
+  bool non_finite = false;  // the information was not finite: no prior, linearization points cleared
 };
 
 // Marginalizes keyframe `leaving` (DSO's rules, see the top): points hosted by it, and the

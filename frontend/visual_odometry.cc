@@ -452,6 +452,7 @@ void VisualOdometry::RemoveKeyframe(size_t index, const std::optional<SE3>& T_w_
     const PhotometricMarginalization m = MarginalizePhotometricKeyframe(
         camera_, options_.ba, static_cast<int>(index), &kfs, pts, out_of_view, prior_.get());
     prior_ = m.prior;
+    num_prior_resets_ += m.non_finite ? 1 : 0;
     num_marginalized_points_ += m.num_marginalized;
     num_dropped_points_ += m.num_dropped;
     size_t j = 0;

@@ -144,6 +144,9 @@ class VisualOdometry {
   }
   int num_losses() const { return num_losses_; }
   int num_marginalized_points() const { return num_marginalized_points_; }
+  // Marginalizations whose information was not finite: the prior was dropped (the window
+  // forgot) instead of carrying NaN (PhotometricMarginalization::non_finite).
+  int num_prior_resets() const { return num_prior_resets_; }
   int num_dropped_points() const { return num_dropped_points_; }
   // The window's marginalization prior (nullptr: none yet, or marginalization off).
   const MarginalPriorFactor* prior() const { return prior_.get(); }
@@ -218,6 +221,7 @@ class VisualOdometry {
   std::vector<KeyframePose> retired_keyframes_;
   std::shared_ptr<MarginalPriorFactor> prior_;
   int num_marginalized_points_ = 0, num_dropped_points_ = 0;
+  int num_prior_resets_ = 0;
   int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0;
   SE3 T_w_last_, T_w_prev_;
   bool have_prev_ = false;

@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <random>
 
 #include "dvio/frontend/pixel_selector.h"
@@ -442,6 +444,27 @@ TEST(PhotometricBATest, GaugeDirectionsStayNullInPriorPlusFactorsWithFirstEstima
   // Jacobians at the current estimate while the prior keeps its own point: the directions
   // are not null any more (the check can fail).
   EXPECT_GT(leaks[1], 1e3 * leaks[0]);
+}
+
+// A diverged keyframe (non-finite affine parameters) must not abort the run or carry NaN
+// into the window: the prior is dropped and no keyframe keeps a linearization point.
+TEST(PhotometricBATest, NonFiniteInformationDropsThePriorInsteadOfThrowing) {
+  const Window w(60);
+  std::vector<PhotometricBAKeyframe> kfs = w.Keyframes(w.T_true);
+  kfs[2].brightness.a = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<uint8_t> out_of_view(w.points_true.size(), 0);
+  PhotometricMarginalization m;
+  ASSERT_NO_THROW(m = MarginalizePhotometricKeyframe(w.cam, PhotometricBAOptions{}, 0, &kfs, w.points_true,
+                                                     out_of_view, nullptr));
+  EXPECT_TRUE(m.non_finite);
+  EXPECT_EQ(m.prior, nullptr);
+  for (const PhotometricBAKeyframe& kf : kfs) EXPECT_FALSE(kf.has_lin);
+  // The same window without the NaN gives a prior.
+  std::vector<PhotometricBAKeyframe> good = w.Keyframes(w.T_true);
+  const PhotometricMarginalization ok =
+      MarginalizePhotometricKeyframe(w.cam, PhotometricBAOptions{}, 0, &good, w.points_true, out_of_view, nullptr);
+  EXPECT_FALSE(ok.non_finite);
+  EXPECT_NE(ok.prior, nullptr);
 }
 
 TEST(PhotometricBATest, PointsOfTheLeavingHostAreMarginalizedOrDroppedNeverKept) {
