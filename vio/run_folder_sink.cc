@@ -20,13 +20,22 @@ RunFolderSink::RunFolderSink(const std::string& out_dir, RunInfo info, const std
   if (!opt) throw std::runtime_error(outputs_.Path("options.yaml") + ": cannot write");
 }
 
+RunFolderSink::~RunFolderSink() {
+  if (finished_ || !have_frame_) return;
+  outputs_.SetResult("last_settled_frame",
+                     std::to_string(last_id_) + " (t_ns " + std::to_string(last_t_ns_) + ", " + last_origin_ + ")");
+}
+
 void RunFolderSink::OnFrame(const FrameRecord& f) {
   // Counts so far, so that a run that aborts still says how far it got (OnFinish replaces
   // them with the system's own).
   outputs_.AddCount("frames");
   if (f.has_pose) outputs_.AddCount("frames_with_pose");
   if (f.is_keyframe) outputs_.AddCount("keyframes");
-  outputs_.SetResult("last_settled_frame", std::to_string(f.id) + " (t_ns " + std::to_string(f.t_ns) + ", " + f.origin + ")");
+  have_frame_ = true;
+  last_id_ = f.id;
+  last_t_ns_ = f.t_ns;
+  last_origin_ = f.origin;
   if (f.has_pose) {
     outputs_.WriteFrame(f.t_ns, f.T_w_b);
     if (f.is_keyframe) outputs_.WriteKeyframe(f.t_ns, f.T_w_b);
@@ -83,6 +92,7 @@ void RunFolderSink::OnMap(const std::vector<MapPointRecord>& points) {
 }
 
 void RunFolderSink::OnFinish(const RunSummary& summary) {
+  finished_ = true;
   for (const auto& [name, value] : summary.counts) outputs_.SetCount(name, value);
   for (const auto& [name, value] : summary.results) outputs_.SetResult(name, value);
   log_.flush();

@@ -23,6 +23,9 @@ class RunFolderSink final : public RunSink {
   // Creates the folder (RunOutputs), frames.csv, log.txt and options.yaml (`options_yaml`
   // verbatim). Throws std::runtime_error naming the file it cannot write.
   RunFolderSink(const std::string& out_dir, RunInfo info, const std::string& options_yaml, Console console = nullptr);
+  // A run that ends without OnFinish (an exception) gets results.last_settled_frame (id, t_ns,
+  // input item of the last frame written) before RunOutputs writes its "aborted" summary.
+  ~RunFolderSink() override;
 
   void OnFrame(const FrameRecord& frame) override;
   void OnEvent(const std::string& line, bool notable) override;
@@ -39,6 +42,11 @@ class RunFolderSink final : public RunSink {
   std::ofstream frames_csv_, log_;
   std::ofstream biases_csv_, velocities_csv_;  // vio: opened with the first IMU state
   Console console_;
+  bool finished_ = false;
+  bool have_frame_ = false;
+  uint64_t last_id_ = 0;
+  int64_t last_t_ns_ = 0;
+  std::string last_origin_;
 };
 
 }  // namespace dvio

@@ -27,6 +27,10 @@ namespace fs = std::filesystem;
 namespace dvio {
 namespace {
 
+// `dvio run`'s exit code 3 means the run finished but gave no frame a pose (app/run_guard.h):
+// scored as "no poses" from its (empty) trajectory, not as a failure of the program.
+bool RunExitIsFailure(int code) { return code != 0 && code != 3; }
+
 std::string G(double v, const char* format = "%.4f") {
   if (v < 0) return "n/a";
   char b[40];
@@ -197,9 +201,7 @@ SequenceRunReport SubprocessRunner::Run(const SequenceRunRequest& request) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
   report.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  // Exit code 3: the run finished but gave no frame a pose (app/run_guard.h); scored as
-  // "no poses" below, not as a failure of the program.
-  if (!WIFEXITED(status) || (WEXITSTATUS(status) != 0 && WEXITSTATUS(status) != 3)) {
+  if (!WIFEXITED(status) || RunExitIsFailure(WEXITSTATUS(status))) {
     report.exit_status = "failed";
     std::string last_line;
     std::ifstream in(log);
@@ -954,7 +956,7 @@ std::vector<BenchRow> CollectJobs(const std::string& dir_in, const std::string& 
       } catch (const YAML::Exception& e) {
         report.message = status_path.string() + ": " + e.what();
       }
-      if (code != 0 && code != 3) {
+      if (RunExitIsFailure(code)) {
         report.exit_status = "failed";
         std::string last_line;
         std::ifstream in(job.out_dir + "/run.log");

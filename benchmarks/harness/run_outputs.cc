@@ -145,9 +145,11 @@ RunStatus ReadRunStatus(const std::string& dir) {
     const auto it = manifest.find(name);
     if (it == manifest.end()) {
       status.stale.push_back(name + ": not written by this run (" + status.run_id + ")");
-    } else if (ended && static_cast<int64_t>(fs::file_size(path, ec)) != it->second) {
-      status.stale.push_back(name + ": " + std::to_string(fs::file_size(path, ec)) + " bytes, summary says " +
-                             std::to_string(it->second));
+    } else if (ended) {
+      const auto bytes = static_cast<int64_t>(fs::file_size(path, ec));
+      if (bytes != it->second) {
+        status.stale.push_back(name + ": " + std::to_string(bytes) + " bytes, summary says " + std::to_string(it->second));
+      }
     }
   }
   return status;

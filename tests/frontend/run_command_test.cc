@@ -53,23 +53,30 @@ int RunProgram(const std::string& command, std::string* output) {
   return pclose(pipe);
 }
 
-TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
+// The dvio program (DVIO_BIN_DIR/dvio, set by ctest), or "" when it is not there.
+std::string DvioProgram() {
   const char* bin = std::getenv("DVIO_BIN_DIR");
   const std::string dvio = std::string(bin ? bin : "") + "/dvio";
-  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
-  testing::TempDir dir;
+  return bin && fs::exists(dvio) ? dvio : std::string();
+}
+
+constexpr int64_t kT0 = 1'000'000'000'000LL;  // first image [ns]; frames every 50 ms
+
+// Writes a rendered room sequence (ASL) into `dir`/seq/mav0 and returns a small VO config;
+// frames all at Pose(0) when `still`; frame `black_frame` (if >= 0) all black.
+std::string WriteRoomSequence(testing::TempDir& dir, int frames, bool still, int black_frame = -1) {
   const PinholeCamera cam(376, 240, 229.0, 229.0, 187.5, 119.5);
   const testing::TestRoom room;
-  constexpr int kFrames = 80, kBlack = 40;
-  const int64_t t0 = 1'000'000'000'000LL;
+  const int64_t t0 = kT0;
   std::ostringstream csv;
   csv << "#timestamp [ns],filename\n";
   fs::create_directories(dir.Path("seq/mav0/cam0/data"));
-  for (int k = 0; k < kFrames; ++k) {
+  for (int k = 0; k < frames; ++k) {
     const int64_t t = t0 + k * 50'000'000LL;
     cv::Mat img8;
-    (k == kBlack ? cv::Mat(240, 376, CV_32F, cv::Scalar(0)) : room.Render(cam, Pose(k))).convertTo(img8, CV_8U);
-    ASSERT_TRUE(cv::imwrite(dir.Path("seq/mav0/cam0/data/" + std::to_string(t) + ".png"), img8));
+    (k == black_frame ? cv::Mat(240, 376, CV_32F, cv::Scalar(0)) : room.Render(cam, Pose(still ? 0 : k)))
+        .convertTo(img8, CV_8U);
+    EXPECT_TRUE(cv::imwrite(dir.Path("seq/mav0/cam0/data/" + std::to_string(t) + ".png"), img8));
     csv << t << "," << t << ".png\n";
   }
   dir.Write("seq/mav0/cam0/data.csv", csv.str());
@@ -79,10 +86,38 @@ TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
             "rate_hz: 20\nresolution: [376, 240]\ncamera_model: pinhole\n"
             "intrinsics: [229.0, 229.0, 187.5, 119.5]\ndistortion_model: radial-tangential\n"
             "distortion_coefficients: [0.0, 0.0, 0.0, 0.0]\n");
-  const std::string config = dir.Write(
-      "vo.yaml",
-      "vo: {pyramid_levels: 4, candidates_per_keyframe: 800}\ntracker: {num_levels: 4}\n"
-      "initializer: {num_levels: 3, num_points: 800}\nselector: {target_points: 800}\n");
+  return dir.Write("vo.yaml",
+                   "vo: {pyramid_levels: 4, candidates_per_keyframe: 800}\ntracker: {num_levels: 4}\n"
+                   "initializer: {num_levels: 3, num_points: 800}\nselector: {target_points: 800}\n");
+}
+
+// imu0/data.csv at rest (gravity only) at 200 Hz over `frames` images; row `nan_row` (if >= 0)
+// has a NaN gyro value.
+void WriteStaticImu(testing::TempDir& dir, int frames, int nan_row = -1) {
+  std::ostringstream imu;
+  imu << "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+         "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n";
+  for (int k = 0; k <= 10 * frames; ++k) {
+    imu << (kT0 + k * 5'000'000LL) << (k == nan_row ? ",nan,0,0,0,0,9.81\n" : ",0,0,0,0,0,9.81\n");
+  }
+  fs::create_directories(dir.Path("seq/mav0/imu0"));
+  dir.Write("seq/mav0/imu0/data.csv", imu.str());
+}
+
+int CountPoses(const std::string& path) {
+  std::ifstream in(path);
+  int n = 0;
+  for (std::string line; std::getline(in, line);) n += !line.empty() && line[0] != '#';
+  return n;
+}
+
+TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
+  const std::string dvio = DvioProgram();
+  if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  constexpr int kFrames = 80, kBlack = 40;
+  const int64_t t0 = kT0;
+  const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false, kBlack);
   std::string out;
   ASSERT_EQ(RunProgram(dvio + " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --out '" + dir.Path("out") +
                     "' --width 376 --height 240 --config '" + config + "' --no-progress",
@@ -163,47 +198,11 @@ TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
   EXPECT_EQ(consistent, checked) << "map depths agree with the final host poses";
 }
 
-// Writes a rendered room sequence (ASL) into `dir`/seq/mav0 and a small VO config; frames
-// all at Pose(0) when `still`.
-std::string WriteRoomSequence(testing::TempDir& dir, int frames, bool still) {
-  const PinholeCamera cam(376, 240, 229.0, 229.0, 187.5, 119.5);
-  const testing::TestRoom room;
-  const int64_t t0 = 1'000'000'000'000LL;
-  std::ostringstream csv;
-  csv << "#timestamp [ns],filename\n";
-  fs::create_directories(dir.Path("seq/mav0/cam0/data"));
-  for (int k = 0; k < frames; ++k) {
-    const int64_t t = t0 + k * 50'000'000LL;
-    cv::Mat img8;
-    room.Render(cam, Pose(still ? 0 : k)).convertTo(img8, CV_8U);
-    EXPECT_TRUE(cv::imwrite(dir.Path("seq/mav0/cam0/data/" + std::to_string(t) + ".png"), img8));
-    csv << t << "," << t << ".png\n";
-  }
-  dir.Write("seq/mav0/cam0/data.csv", csv.str());
-  dir.Write("seq/mav0/cam0/sensor.yaml",
-            "%YAML:1.0\nsensor_type: camera\ncomment: rendered test room\nT_BS:\n  cols: 4\n  rows: 4\n"
-            "  data: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]\n"
-            "rate_hz: 20\nresolution: [376, 240]\ncamera_model: pinhole\n"
-            "intrinsics: [229.0, 229.0, 187.5, 119.5]\ndistortion_model: radial-tangential\n"
-            "distortion_coefficients: [0.0, 0.0, 0.0, 0.0]\n");
-  return dir.Write("vo.yaml",
-                   "vo: {pyramid_levels: 4, candidates_per_keyframe: 800}\ntracker: {num_levels: 4}\n"
-                   "initializer: {num_levels: 3, num_points: 800}\nselector: {target_points: 800}\n");
-}
-
-int CountPoses(const std::string& path) {
-  std::ifstream in(path);
-  int n = 0;
-  for (std::string line; std::getline(in, line);) n += !line.empty() && line[0] != '#';
-  return n;
-}
-
 // Issue 19: a run that fails at open into the folder of an earlier good run must not leave
 // that run's "ok" summary (or its map) behind.
 TEST(RunCommandTest, FailureAtOpenReplacesAnEarlierRunsOkSummary) {
-  const char* bin = std::getenv("DVIO_BIN_DIR");
-  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
-  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  const std::string dvio = DvioProgram();
+  if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
   testing::TempDir dir;
   dir.Write("out/summary.yaml", "exit_status: ok\nmessage: ''\ncounts: {frames: 100}\n");
   dir.Write("out/map.ply", "ply\n");
@@ -224,9 +223,8 @@ TEST(RunCommandTest, FailureAtOpenReplacesAnEarlierRunsOkSummary) {
 // SIGINT: the frame finishes, every output is written, the summary says interrupted, exit
 // 130; the trajectory holds exactly the frames the summary counts.
 TEST(RunCommandTest, SigintWritesEveryOutputAndExits130) {
-  const char* bin = std::getenv("DVIO_BIN_DIR");
-  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
-  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  const std::string dvio = DvioProgram();
+  if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
   testing::TempDir dir;
   constexpr int kFrames = 80;
   const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
@@ -264,13 +262,12 @@ TEST(RunCommandTest, SigintWritesEveryOutputAndExits130) {
 // An abort mid-run under --strict (a frame with three channels): the summary carries the error text with
 // the item's file:line and the counts so far; the trajectory before it is kept.
 TEST(RunCommandTest, AbortMidRunKeepsCountsAndNamesTheItem) {
-  const char* bin = std::getenv("DVIO_BIN_DIR");
-  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
-  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  const std::string dvio = DvioProgram();
+  if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
   testing::TempDir dir;
   constexpr int kFrames = 40, kBad = 30;
   const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
-  const int64_t t_bad = 1'000'000'000'000LL + kBad * 50'000'000LL;
+  const int64_t t_bad = kT0 + kBad * 50'000'000LL;
   const std::string bad_png = dir.Path("seq/mav0/cam0/data/" + std::to_string(t_bad) + ".png");
   cv::Mat grey = cv::imread(bad_png, cv::IMREAD_UNCHANGED), colour;
   ASSERT_FALSE(grey.empty());
@@ -293,6 +290,8 @@ TEST(RunCommandTest, AbortMidRunKeepsCountsAndNamesTheItem) {
   EXPECT_GT(with_pose, 0);
   EXPECT_LE(s["counts"]["frames"].as<int>(-1), kBad);
   EXPECT_EQ(CountPoses(dir.Path("out/trajectory.txt")), with_pose);
+  // The frame it stopped at: the last one written, before the bad item's row.
+  EXPECT_NE(s["results"]["last_settled_frame"].as<std::string>("").find("cam0/data.csv:"), std::string::npos);
 }
 
 // Issue 17: one bad item never ends a run. Each kind of bad item (a missing image, a
@@ -300,13 +299,12 @@ TEST(RunCommandTest, AbortMidRunKeepsCountsAndNamesTheItem) {
 // two swapped rows, a NaN IMU row in a VO run) is dropped, logged with file:line and
 // counted by cause; --strict fails at the first one, naming it.
 TEST(RunCommandTest, BadItemsAreSkippedAndCountedStrictFails) {
-  const char* bin = std::getenv("DVIO_BIN_DIR");
-  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
-  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  const std::string dvio = DvioProgram();
+  if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
   testing::TempDir dir;
   constexpr int kFrames = 44;
   const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
-  const int64_t t0 = 1'000'000'000'000LL;
+  const int64_t t0 = kT0;
   auto png = [&](int k) { return dir.Path("seq/mav0/cam0/data/" + std::to_string(t0 + k * 50'000'000LL) + ".png"); };
   fs::remove(png(30));                                                   // missing
   fs::resize_file(png(32), 200);                                         // truncated
@@ -325,14 +323,7 @@ TEST(RunCommandTest, BadItemsAreSkippedAndCountedStrictFails) {
   std::ofstream csv(dir.Path("seq/mav0/cam0/data.csv"));
   for (const std::string& r : rows) csv << r << "\n";
   csv.close();
-  std::ostringstream imu;
-  imu << "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
-         "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n";
-  for (int k = 0; k <= 10 * kFrames; ++k) {
-    imu << (t0 + k * 5'000'000LL) << (k == 100 ? ",nan,0,0,0,0,9.81\n" : ",0,0,0,0,0,9.81\n");
-  }
-  fs::create_directories(dir.Path("seq/mav0/imu0"));
-  dir.Write("seq/mav0/imu0/data.csv", imu.str());
+  WriteStaticImu(dir, kFrames, /*nan_row=*/100);
   const std::string base = dvio + " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --width 376 --height 240 "
                            "--config '" + config + "' --no-progress --out '";
   std::string out;
@@ -367,9 +358,8 @@ TEST(RunCommandTest, BadItemsAreSkippedAndCountedStrictFails) {
 // Issue 17: offline runs are bit-for-bit repeatable: the same trajectory.txt, keyframes.txt
 // and map.ply bytes run to run and pinned to one core (taskset -c 0, when present).
 TEST(RunCommandTest, RunsAreBitForBitRepeatable) {
-  const char* bin = std::getenv("DVIO_BIN_DIR");
-  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
-  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  const std::string dvio = DvioProgram();
+  if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
   testing::TempDir dir;
   const std::string config = WriteRoomSequence(dir, 50, /*still=*/false);
   const std::string args = " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --width 376 --height 240 --config '" +
@@ -398,19 +388,13 @@ TEST(RunCommandTest, RunsAreBitForBitRepeatable) {
 // fault is where faults.yaml says, and the run goes to the end (exit 0) with the fault
 // logged where the policy drops items.
 TEST(RunCommandTest, CorruptedSequencesRunToTheEnd) {
-  const char* bin = std::getenv("DVIO_BIN_DIR");
-  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
-  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  const std::string dvio = DvioProgram();
+  if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
   testing::TempDir dir;
   constexpr int kFrames = 40;
   const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
-  const int64_t t0 = 1'000'000'000'000LL;
-  std::ostringstream imu;
-  imu << "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
-         "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n";
-  for (int k = 0; k <= 10 * kFrames; ++k) imu << (t0 + k * 5'000'000LL) << ",0,0,0,0,0,9.81\n";
-  fs::create_directories(dir.Path("seq/mav0/imu0"));
-  dir.Write("seq/mav0/imu0/data.csv", imu.str());
+  const int64_t t0 = kT0;
+  WriteStaticImu(dir, kFrames);
   std::string out;
   EXPECT_NE(RunProgram(dvio + " corrupt --dataset '" + dir.Path("seq") + "' --out '" + dir.Path("x") +
                            "' --fault no_such_fault",
@@ -466,9 +450,8 @@ TEST(RunCommandTest, CorruptedSequencesRunToTheEnd) {
 // A run that gives no frame a pose (a camera that never moves: no initialization) is not
 // "ok": exit code 3, exit_status no_pose, the reason kept.
 TEST(RunCommandTest, NoPoseIsExitCode3) {
-  const char* bin = std::getenv("DVIO_BIN_DIR");
-  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
-  if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  const std::string dvio = DvioProgram();
+  if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
   testing::TempDir dir;
   const std::string config = WriteRoomSequence(dir, 12, /*still=*/true);
   std::string out;
