@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "app/commands.h"
 #include "dvio/benchmarks/harness/eval_report.h"
@@ -17,7 +18,8 @@ namespace dvio::app {
 namespace {
 
 struct EvalArgs {
-  std::string gt, est, align = "se3", plot, json;
+  std::string gt, est, align = "se3", plot, json, segments;
+  bool per_segment = false;
   double max_dt_s = 0.01;
   int align_first_n = -1;
   double completion_gap_s = 1.0;
@@ -34,7 +36,16 @@ void RunEval(const EvalArgs& args) {
   options.rpe_segment_lengths_m = args.rpe_lengths_m;
   const Trajectory gt = ReadTrajectory(args.gt);
   const Trajectory est = ReadTrajectory(args.est);
-  const EvaluationResult result = EvaluateTrajectory(gt, est, options);
+  std::string segments_path = args.segments;
+  if (args.per_segment && segments_path.empty()) {
+    segments_path = (std::filesystem::path(args.est).parent_path() / "segments.csv").string();
+    if (!std::filesystem::exists(segments_path)) {
+      throw std::invalid_argument("--per-segment: no segments.csv next to " + args.est + " (give --segments FILE)");
+    }
+  }
+  std::optional<SegmentedEvaluation> segmented;
+  if (!segments_path.empty()) segmented = EvaluatePerSegment(gt, est, ReadSegments(segments_path), options);
+  const EvaluationResult result = segmented ? segmented->combined : EvaluateTrajectory(gt, est, options);
   int exit_code = 0;
   if (!args.json.empty()) {
     try {
@@ -64,7 +75,8 @@ void RunEval(const EvalArgs& args) {
       for (const std::string& stale : run.stale) std::cerr << "warning: " << run_dir.string() << "/" << stale << "\n";
     }
   }
-  std::cout << FormatEvaluation(result, options) << std::flush;
+  std::cout << (segmented ? FormatSegmentedEvaluation(*segmented, options) : FormatEvaluation(result, options))
+            << std::flush;
   if (exit_code != 0) throw ExitRequest{exit_code};
 }
 
@@ -92,6 +104,11 @@ void RegisterEvalCommand(CLI::App& app) {
   cmd->add_option("--completion-gap", args->completion_gap_s,
                   "estimate gaps longer than this [s] count as not covered in completion")
       ->capture_default_str();
+  cmd->add_flag("--per-segment", args->per_segment,
+               "align each trajectory segment (a run's segments.csv: re-initializations after a loss) on its own; "
+               "the ATE is over all evaluated segments' poses, completion counts evaluated segments only");
+  cmd->add_option("--segments", args->segments, "segments.csv to use with --per-segment (default: next to --est)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--plot", args->plot, "write a PNG: top view, 3D, error over time, per axis");
   cmd->add_option("--json", args->json, "write all statistics as JSON");
   cmd->callback([args] { RunEval(*args); });

@@ -97,6 +97,7 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
     FrameOutput& f = frames_[init_frames_[j]];
     f.has_pose = true;
     f.T_w_c = T_w_k.back();
+    f.segment = num_initializations_;
     if (j + 1 < init_frames_.size()) f.state = j == 0 ? "initialized" : "initializing";
   }
   out.state = "initialized";
@@ -151,6 +152,7 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
   out.state = "tracked";
   out.has_pose = true;
   out.T_w_c = T_w_cur;
+  out.segment = num_initializations_ - 1;
   if (tracked_pose_hook_) {
     if (const std::optional<SE3> external = tracked_pose_hook_(index, out)) {
       T_w_cur = *external;

@@ -85,6 +85,11 @@ struct FrameOutput {
   int num_reference = 0;    // points projected into the tracking reference (count)
   // frames() index of the keyframe this frame was tracked against (tracked/lost), else -1.
   int reference_frame = -1;
+  // Trajectory segment of this pose (valid if has_pose): 0 for the first initialization,
+  // +1 per re-initialization after a loss. A monocular segment has its own scale (and,
+  // without an external anchor, its own gauge), so poses of different segments must not
+  // be aligned as one trajectory (`dvio eval --per-segment`).
+  int segment = -1;
 };
 
 struct MapPoint {

@@ -9,12 +9,19 @@ RunFolderSink::RunFolderSink(const std::string& out_dir, RunInfo info, const std
     : outputs_(out_dir, std::move(info)), console_(std::move(console)) {
   frames_csv_.open(outputs_.Path("frames.csv"));
   log_.open(outputs_.Path("log.txt"));
-  if (!frames_csv_ || !log_) throw std::runtime_error(out_dir + ": cannot write frames.csv / log.txt");
+  segments_csv_.open(outputs_.Path("segments.csv"));
+  if (!frames_csv_ || !log_ || !segments_csv_) {
+    throw std::runtime_error(out_dir + ": cannot write frames.csv / log.txt / segments.csv");
+  }
   outputs_.RegisterFile("frames.csv");
   outputs_.RegisterFile("log.txt");
+  outputs_.RegisterFile("segments.csv");
   outputs_.RegisterFile("options.yaml");
   frames_csv_ << "t_ns,state,keyframe,rmse,residuals,inlier_fraction,flow_translation_px,active_points,"
-                 "immature_points,reference_points\n";
+                 "immature_points,reference_points,segment\n";
+  segments_csv_ << "segment,first_frame_id,first_t_ns,cause,loss_t_ns\n";
+  segments_csv_.flush();
+  outputs_.SetCount("segments", 0);
   std::ofstream opt(outputs_.Path("options.yaml"));
   opt << options_yaml << "\n";
   if (!opt) throw std::runtime_error(outputs_.Path("options.yaml") + ": cannot write");
@@ -36,6 +43,23 @@ void RunFolderSink::OnFrame(const FrameRecord& f) {
   last_id_ = f.id;
   last_t_ns_ = f.t_ns;
   last_origin_ = f.origin;
+  if (f.state == "lost") last_lost_t_ns_ = f.t_ns;
+  if (f.has_pose && f.segment != last_segment_) {
+    // A new segment (the first, or after a re-initialization): one row, flushed, so a
+    // killed run's folder still says where its segments begin.
+    const bool first = last_segment_ < 0;
+    segments_csv_ << f.segment << "," << f.id << "," << f.t_ns << "," << (first ? "start" : "reinit_after_loss") << ","
+                  << (first ? -1 : last_lost_t_ns_) << "\n";
+    segments_csv_.flush();
+    if (!first) {
+      OnEvent("t_ns " + std::to_string(f.t_ns) + ": trajectory segment " + std::to_string(f.segment) +
+                  " begins (its own world frame/scale; segments.csv)",
+              false);
+    }
+    last_segment_ = f.segment;
+    last_lost_t_ns_ = -1;
+    outputs_.SetCount("segments", f.segment + 1);
+  }
   if (f.has_pose) {
     outputs_.WriteFrame(f.t_ns, f.T_w_b);
     if (f.is_keyframe) outputs_.WriteKeyframe(f.t_ns, f.T_w_b);
@@ -60,7 +84,7 @@ void RunFolderSink::OnFrame(const FrameRecord& f) {
   frames_csv_ << f.t_ns << "," << f.state << "," << (f.is_keyframe ? 1 : 0) << "," << f.tracking.rmse << ","
               << f.tracking.num_residuals << "," << f.tracking.inlier_fraction << ","
               << f.tracking.flow_translation << "," << f.num_active << "," << f.num_immature << ","
-              << f.num_reference << "\n";
+              << f.num_reference << "," << (f.has_pose ? f.segment : -1) << "\n";
   frames_csv_.flush();
 }
 
@@ -97,6 +121,7 @@ void RunFolderSink::OnFinish(const RunSummary& summary) {
   for (const auto& [name, value] : summary.results) outputs_.SetResult(name, value);
   log_.flush();
   frames_csv_.flush();
+  segments_csv_.flush();
   if (biases_csv_.is_open()) {
     biases_csv_.flush();
     velocities_csv_.flush();

@@ -4,6 +4,12 @@
 //   options.yaml the options of the run (written by the constructor)
 //   biases.csv, velocities.csv  (vio) per frame with an IMU state: t_ns, gyro and accel
 //                bias [rad/s, m/s^2]; t_ns, world velocity [m/s]
+//   segments.csv one row per trajectory segment (FrameRecord::segment), written when its
+//                first pose is: segment,first_frame_id,first_t_ns,cause,loss_t_ns with cause
+//                `start` (the first) or `reinit_after_loss` (loss_t_ns: the last lost
+//                frame before it, -1 if none). A segment runs until the next row's
+//                first_t_ns; poses of different segments have different world frames or
+//                scales (`dvio eval --per-segment` aligns each on its own).
 // trajectory.txt / keyframes.txt / timing.csv / map.ply / summary.yaml via RunOutputs.
 // `console` receives the notable events (the command prints them on stderr).
 #pragma once
@@ -41,6 +47,9 @@ class RunFolderSink final : public RunSink {
   RunOutputs outputs_;
   std::ofstream frames_csv_, log_;
   std::ofstream biases_csv_, velocities_csv_;  // vio: opened with the first IMU state
+  std::ofstream segments_csv_;
+  int last_segment_ = -1;       // segment of the last pose written
+  int64_t last_lost_t_ns_ = -1;  // last frame in state "lost" since the last pose's segment began
   Console console_;
   bool finished_ = false;
   bool have_frame_ = false;

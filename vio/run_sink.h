@@ -31,6 +31,12 @@ struct FrameRecord {
   std::string origin;   // input item, e.g. ".../cam0/data.csv:12"
   bool has_pose = false;
   SE3 T_w_b;            // body (IMU) pose in the world (valid if has_pose)
+  // Trajectory segment of the pose (valid if has_pose), 0, 1, ... in time order: poses of
+  // one segment share one world frame and scale. vo: +1 per re-initialization after a
+  // tracking loss (a new monocular scale); vio: +1 per backend restart after a loss longer
+  // than the IMU bridge (a new visual-inertial alignment). RunFolderSink writes the
+  // boundaries to segments.csv.
+  int segment = 0;
   bool is_keyframe = false;
   std::string state;    // frontend state: initializing, initialized, tracked, lost
   std::string detail;   // frontend detail (initializer message, keyframe reason, loss cause)

@@ -176,6 +176,7 @@ void System::AddBackendFrame(size_t index, int64_t t_ns, const std::optional<Rel
   v.in_backend = true;
   v.history_index = backend_->history().size() - 1;
   v.imu_only = !m;
+  v.segment = backend_restarts_;
   if (m) last_measured_t_ns_ = t_ns;
   added_this_frame_ = true;
 }
@@ -239,7 +240,7 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
         for (VioFrame& v : vio_frames_) {
           if (!v.in_backend) continue;
           const BackendState& b = backend_->history()[v.history_index];
-          v = VioFrame{true, b.T_w_b, b.v_w, b.bias, false, 0, v.imu_only};
+          v = VioFrame{true, b.T_w_b, b.v_w, b.bias, false, 0, v.imu_only, v.segment};
         }
         backend_.reset();
         ++backend_restarts_;
@@ -334,6 +335,7 @@ void System::TryAlignment(size_t index) {
     v.has_state = true;
     v.T_w_b = ToMetricCamera(frames[k].T_w_c) * T_c_b_;
     v.bias = res.bias;
+    v.segment = backend_restarts_;
     if (k >= first) v.v_w = res.velocities_w[k - first];
   }
   backend_ = std::make_unique<SlidingWindowBackend>(options_.backend, [this](const std::string& m) {
@@ -343,6 +345,7 @@ void System::TryAlignment(size_t index) {
   backend_->Initialize(t_ns, vio_frames_[index].T_w_b, vio_frames_[index].v_w, res.bias);
   vio_frames_[index].in_backend = true;
   vio_frames_[index].history_index = backend_->history().size() - 1;
+  vio_frames_[index].segment = backend_restarts_;
   last_measured_t_ns_ = t_ns;
 }
 
@@ -372,6 +375,7 @@ void System::EmitSettled(size_t upto) {
       r.has_pose = v.has_state;
       if (v.has_state) {
         r.T_w_b = v.T_w_b;
+        r.segment = v.segment;
         r.has_imu_state = true;
         r.v_w = v.v_w;
         r.bias = v.bias;
@@ -381,6 +385,7 @@ void System::EmitSettled(size_t upto) {
       r.has_pose = f.has_pose;
       if (f.has_pose) {
         r.T_w_b = BodyPose(f.T_w_c);
+        r.segment = f.segment;
         ++frames_with_pose_;
       }
     }
@@ -411,6 +416,7 @@ RunSummary System::Finish(const std::string& ended_early) {
       if (f.has_pose && !vio_frames_[k].has_state) {
         vio_frames_[k].has_state = true;
         vio_frames_[k].T_w_b = BodyPose(f.T_w_c);
+        vio_frames_[k].segment = f.segment;
         vio_failed_emitted_vo_ = true;
       }
     }

@@ -134,6 +134,7 @@ class System {
     bool in_backend = false;  // its estimate lives in the backend's history
     size_t history_index = 0;
     bool imu_only = false;
+    int segment = 0;  // metric world it lives in: the number of backend restarts before it
   };
 
   void EmitSettled(size_t upto);

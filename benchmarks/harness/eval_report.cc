@@ -83,6 +83,30 @@ std::string FormatEvaluation(const EvaluationResult& r, const EvaluationOptions&
   return out.str();
 }
 
+std::string FormatSegmentedEvaluation(const SegmentedEvaluation& r, const EvaluationOptions& options) {
+  std::ostringstream out;
+  out << "segments: " << r.segments.size() << "\nsegments_evaluated: " << r.num_evaluated << "\n";
+  for (const SegmentEvaluation& s : r.segments) {
+    out << "segment_" << s.segment << ": poses " << s.num_est << " t_ns " << s.first_t_ns << " " << s.last_t_ns;
+    if (s.evaluated) {
+      out << " pairs " << s.result.num_pairs << " align_scale " << G(s.result.alignment.scale) << " ate_rmse_m "
+          << G(s.result.ate_m.rmse) << " scale_error_pct " << G(s.result.scale_error_pct) << " gt_path_length_m "
+          << G(s.result.gt_path_length_m) << "\n";
+    } else {
+      out << " not_evaluated (" << s.not_evaluated << ")\n";
+    }
+  }
+  std::string combined = FormatEvaluation(r.combined, options);
+  const std::string key = "\nalign: ";
+  const size_t at = combined.find(key);
+  if (at != std::string::npos) {
+    const size_t end = combined.find('\n', at + key.size());
+    combined.insert(end, " per segment");
+  }
+  out << combined;
+  return out.str();
+}
+
 void WriteEvaluationJson(const std::string& path, const EvaluationResult& r, const EvaluationOptions& options,
                          const std::string& gt_path, const std::string& est_path) {
   std::ofstream out(path);

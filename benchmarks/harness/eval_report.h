@@ -12,6 +12,11 @@ namespace dvio {
 // Human-readable statistics, one "key: value" per line; the LAST line is always
 // "ate_rmse_m: <value>" (the contract for `dvio eval`).
 std::string FormatEvaluation(const EvaluationResult& result, const EvaluationOptions& options);
+// Per-segment evaluation: `segments: <n>`, `segments_evaluated: <m>`, one `segment_<id>:`
+// line per segment (poses, time span, pairs, its alignment scale, ATE rmse, scale error,
+// or why it was not evaluated), then FormatEvaluation of the combined result with
+// `align: <mode> per segment` (last line `ate_rmse_m:` over every evaluated pose).
+std::string FormatSegmentedEvaluation(const SegmentedEvaluation& result, const EvaluationOptions& options);
 
 // JSON with the options, counts, alignment, every statistic and the RPE segments.
 // Throws std::runtime_error on I/O failure.

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "dvio/io/text_parsing.h"
+
 namespace dvio {
 namespace {
 
@@ -168,6 +170,104 @@ EvaluationResult EvaluateTrajectory(const Trajectory& gt, const Trajectory& est,
     r.completion = 1.0;
   }
   return r;
+}
+
+std::vector<SegmentStart> ReadSegments(const std::string& path) {
+  TableReader reader(path, Delimiter::kComma);
+  std::vector<SegmentStart> out;
+  bool header = false;
+  while (reader.Next()) {
+    const auto& f = reader.fields();
+    if (!header) {
+      if (f.size() < 5 || Trim(f[0]) != "segment" || Trim(f[2]) != "first_t_ns") {
+        reader.Fail("expected the header 'segment,first_frame_id,first_t_ns,cause,loss_t_ns'");
+      }
+      header = true;
+      continue;
+    }
+    if (f.size() != 5) reader.Fail("expected 5 fields, got " + std::to_string(f.size()));
+    auto integer = [&](size_t i, const char* what) {
+      const std::string token(Trim(f[i]));
+      size_t used = 0;
+      long long v = 0;
+      try {
+        v = std::stoll(token, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (token.empty() || used != token.size()) reader.Fail(std::string(what) + " '" + token + "' is not an integer");
+      return static_cast<int64_t>(v);
+    };
+    SegmentStart seg;
+    seg.segment = static_cast<int>(integer(0, "segment"));
+    const int64_t frame = integer(1, "first_frame_id");
+    if (frame < 0) reader.Fail("first_frame_id must be >= 0");
+    seg.first_frame_id = static_cast<uint64_t>(frame);
+    seg.first_t_ns = integer(2, "first_t_ns");
+    seg.cause = std::string(Trim(f[3]));
+    seg.loss_t_ns = integer(4, "loss_t_ns");
+    if (!out.empty() && (seg.segment <= out.back().segment || seg.first_t_ns <= out.back().first_t_ns)) {
+      reader.Fail("segments must be in increasing segment and first_t_ns order");
+    }
+    out.push_back(seg);
+  }
+  if (!header) throw ParseError(path, 0, "empty file (no header)");
+  return out;
+}
+
+SegmentedEvaluation EvaluatePerSegment(const Trajectory& gt, const Trajectory& est,
+                                       const std::vector<SegmentStart>& segments, const EvaluationOptions& options) {
+  SegmentedEvaluation out;
+  // Segment k holds the poses with first_t_ns[k] <= t < first_t_ns[k+1]; poses before the
+  // first row (none in a dvio run) form a segment of their own (-1).
+  std::vector<int64_t> starts;
+  for (const SegmentStart& s : segments) starts.push_back(s.first_t_ns);
+  std::vector<Trajectory> parts;
+  std::vector<int> ids;
+  int current = -2;
+  for (const TrajectoryState& x : est.states) {
+    const size_t k = static_cast<size_t>(std::upper_bound(starts.begin(), starts.end(), x.t_ns) - starts.begin());
+    const int id = k == 0 ? -1 : segments[k - 1].segment;
+    if (id != current) {
+      parts.emplace_back();
+      parts.back().format = est.format;
+      ids.push_back(id);
+      current = id;
+    }
+    parts.back().states.push_back(x);
+  }
+  Trajectory aligned;
+  aligned.format = est.format;
+  for (size_t i = 0; i < parts.size(); ++i) {
+    SegmentEvaluation e;
+    e.segment = ids[i];
+    e.num_est = parts[i].states.size();
+    e.first_t_ns = parts[i].states.front().t_ns;
+    e.last_t_ns = parts[i].states.back().t_ns;
+    try {
+      e.result = EvaluateTrajectory(gt, parts[i], options);
+      if (e.result.num_pairs < 3) throw std::invalid_argument("fewer than 3 associated poses");
+      e.evaluated = true;
+    } catch (const std::invalid_argument& ex) {
+      e.not_evaluated = ex.what();
+    }
+    if (e.evaluated) {
+      ++out.num_evaluated;
+      for (const TrajectoryState& x : parts[i].states) {
+        TrajectoryState y = x;
+        y.T_w_b = e.result.alignment.Apply(x.T_w_b);
+        aligned.states.push_back(y);
+      }
+    }
+    out.segments.push_back(std::move(e));
+  }
+  if (aligned.states.empty()) throw std::invalid_argument("no segment of the estimate can be evaluated");
+  EvaluationOptions combined_options = options;
+  combined_options.align = AlignMode::kNone;
+  combined_options.align_num_poses = -1;
+  out.combined = EvaluateTrajectory(gt, aligned, combined_options);
+  out.combined.align = options.align;
+  return out;
 }
 
 }  // namespace dvio

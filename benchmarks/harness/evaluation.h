@@ -86,4 +86,47 @@ struct EvaluationResult {
 EvaluationResult EvaluateTrajectory(const Trajectory& gt, const Trajectory& est,
                                     const EvaluationOptions& options = {});
 
+// ---- Per-segment evaluation (a run's segments.csv, vio/run_folder_sink.h) ----
+// After a tracking loss and re-initialization, monocular VO continues in a new segment
+// with its own scale (and frame); one alignment over all segments would score the
+// segments' mutual misplacement, not the odometry. Per segment: each segment's poses are
+// aligned on their own (options.align, options.align_num_poses per segment); segments
+// whose poses do not associate with at least 3 ground-truth poses are not evaluated (said
+// in SegmentEvaluation::not_evaluated) and count as not covered.
+// `combined` is the evaluation of all evaluated segments' aligned poses together without
+// further alignment: its ATE is over every evaluated pose (each in its own segment's
+// alignment), its completion counts only evaluated segments (so a run that loses half its
+// frames in short unalignable pieces shows it); its per-frame RPE includes the pairs that
+// straddle two segments (the step between their alignments): read the segments' own RPE.
+struct SegmentStart {
+  int segment = 0;
+  uint64_t first_frame_id = 0;
+  int64_t first_t_ns = 0;
+  std::string cause;       // "start", "reinit_after_loss"
+  int64_t loss_t_ns = -1;  // the last lost frame before it (-1: none)
+};
+// Reads segments.csv (header `segment,first_frame_id,first_t_ns,cause,loss_t_ns`); rows in
+// strictly increasing segment and first_t_ns. ParseError naming file and line otherwise.
+std::vector<SegmentStart> ReadSegments(const std::string& path);
+
+struct SegmentEvaluation {
+  int segment = 0;
+  int64_t first_t_ns = 0, last_t_ns = 0;  // of its estimated poses
+  size_t num_est = 0;                     // estimated poses in it
+  bool evaluated = false;
+  std::string not_evaluated;  // why not (too few associated poses, degenerate alignment)
+  EvaluationResult result;    // valid if evaluated
+};
+
+struct SegmentedEvaluation {
+  std::vector<SegmentEvaluation> segments;
+  size_t num_evaluated = 0;
+  EvaluationResult combined;  // see above; combined.align = the per-segment mode
+};
+
+// Throws std::invalid_argument when no segment can be evaluated.
+SegmentedEvaluation EvaluatePerSegment(const Trajectory& gt, const Trajectory& est,
+                                       const std::vector<SegmentStart>& segments,
+                                       const EvaluationOptions& options = {});
+
 }  // namespace dvio

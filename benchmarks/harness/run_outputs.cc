@@ -81,7 +81,8 @@ bool ProcessGone(int64_t pid) {
 const std::vector<std::string>& RunContractFiles() {
   static const std::vector<std::string> files = {
       "trajectory.txt", "keyframes.txt", "map.ply",   "timing.csv", "summary.yaml", "summary.yaml.tmp",
-      "frames.csv",     "log.txt",       "options.yaml", "biases.csv", "velocities.csv", "eval.png", "eval.json"};
+      "frames.csv",     "log.txt",       "options.yaml", "biases.csv", "velocities.csv", "eval.png", "eval.json",
+      "segments.csv"};
   return files;
 }
 

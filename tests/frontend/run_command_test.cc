@@ -148,6 +148,71 @@ TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
   EXPECT_EQ(at, 0);
   EXPECT_GT(after, 0);
 
+  // segments.csv (issue 17): the re-initialized part is a segment of its own, starting after
+  // the loss; frames.csv's last column names each pose's segment.
+  std::ifstream seg_in(dir.Path("out/segments.csv"));
+  std::vector<std::string> seg_rows;
+  while (std::getline(seg_in, line)) seg_rows.push_back(line);
+  ASSERT_EQ(seg_rows.size(), 3u) << ReadAll(dir.Path("out/segments.csv"));
+  EXPECT_EQ(seg_rows[0], "segment,first_frame_id,first_t_ns,cause,loss_t_ns");
+  EXPECT_EQ(seg_rows[1], "0,0," + std::to_string(t0) + ",start,-1");
+  EXPECT_EQ(seg_rows[2].rfind("1,", 0), 0u) << seg_rows[2];
+  EXPECT_NE(seg_rows[2].find(",reinit_after_loss," + black_t), std::string::npos) << seg_rows[2];
+  const int64_t seg1_t = std::stoll(seg_rows[2].substr(seg_rows[2].find(',', 2) + 1));
+  EXPECT_GT(seg1_t, t0 + kBlack * 50'000'000LL);
+  EXPECT_NE(summary.find("segments: 2"), std::string::npos) << summary;
+  {
+    std::ifstream fc(dir.Path("out/frames.csv"));
+    std::getline(fc, line);
+    EXPECT_EQ(line.substr(line.rfind(',') + 1), "segment");
+    int in0 = 0, in1 = 0, none = 0;
+    while (std::getline(fc, line)) {
+      const std::string s = line.substr(line.rfind(',') + 1);
+      in0 += s == "0";
+      in1 += s == "1";
+      none += s == "-1";
+    }
+    EXPECT_EQ(in0, kBlack);
+    EXPECT_EQ(in1, after);
+    EXPECT_EQ(in0 + in1 + none, kFrames);
+  }
+  // dvio eval --per-segment against the rendered poses: each segment aligned on its own is
+  // never worse than one alignment over both (a superset of the freedoms), and good here.
+  {
+    std::ostringstream gt;
+    for (int k = 0; k < kFrames; ++k) {
+      const SE3 T = Pose(k);
+      const Eigen::Quaterniond q = T.rotation().quaternion();
+      gt.precision(17);
+      gt << 1e-9 * static_cast<double>(t0 + k * 50'000'000LL) << " " << T.translation().x() << " "
+         << T.translation().y() << " " << T.translation().z() << " " << q.x() << " " << q.y() << " " << q.z()
+         << " " << q.w() << "\n";
+    }
+    const std::string gt_path = dir.Write("gt.txt", gt.str());
+    auto ate = [](const std::string& text) {
+      const size_t at = text.rfind("ate_rmse_m: ");
+      return at == std::string::npos ? -1.0 : std::stod(text.substr(at + 12));
+    };
+    std::string whole_out, seg_out;
+    ASSERT_EQ(RunProgram(dvio + " eval --gt '" + gt_path + "' --est '" + dir.Path("out/trajectory.txt") +
+                             "' --align sim3",
+                         &whole_out),
+              0)
+        << whole_out;
+    ASSERT_EQ(RunProgram(dvio + " eval --gt '" + gt_path + "' --est '" + dir.Path("out/trajectory.txt") +
+                             "' --align sim3 --per-segment",
+                         &seg_out),
+              0)
+        << seg_out;
+    EXPECT_NE(seg_out.find("segments: 2\nsegments_evaluated: 2\n"), std::string::npos) << seg_out;
+    EXPECT_NE(seg_out.find("align: sim3 per segment"), std::string::npos) << seg_out;
+    EXPECT_NE(seg_out.find("segment_1: poses " + std::to_string(after)), std::string::npos) << seg_out;
+    const double whole = ate(whole_out), per_segment = ate(seg_out);
+    EXPECT_GT(per_segment, 0.0);
+    EXPECT_LE(per_segment, whole * (1 + 1e-9)) << whole_out << seg_out;
+    EXPECT_LT(per_segment, 0.02) << seg_out;  // path ~1.5 m: under 1.5 % of it
+  }
+
   // keyframes.txt: the final pose of every keyframe (as many as summary's count, at keyframe
   // frames of frames.csv), in id order; map.ply: each point's host (a keyframes.txt row) and
   // its depth in that host, consistent with the host's final pose (body = camera here).
