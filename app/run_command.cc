@@ -6,6 +6,8 @@
 //   summary.yaml (counts, losses, initialized or why not), plus
 //   frames.csv      per frame: state (initializing/initialized/tracked/lost), keyframe,
 //                   tracking rmse, residuals, inlier fraction, rotation-compensated flow
+//   segments.csv    where each trajectory segment starts (a re-initialization after a loss
+//                   begins a new one: its own scale/frame; `dvio eval --per-segment`)
 //   log.txt         initialization, loss and re-initialization events
 //   options.yaml    the frontend options, loadable with --config
 // The per-frame loop is vio/runner.h's RunSource; this file only parses flags.
