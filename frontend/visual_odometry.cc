@@ -23,7 +23,8 @@ VisualOdometry::VisualOdometry(const PinholeCamera& camera, const VisualOdometry
       options_(options),
       selector_(options.selector),
       tracker_(options.tracker),
-      initializer_(options.initializer, options.selector) {}
+      initializer_(options.initializer, options.selector),
+      health_(options.health) {}
 
 FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
                                      const std::optional<SE3>& prediction) {
@@ -49,6 +50,15 @@ FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
     for (const ImmaturePoint& p : kf.immature) done.num_immature += p.ShouldDelete() ? 0 : 1;
   }
   done.num_reference = tracker_.has_reference() ? tracker_.num_reference_points(0) : 0;
+  if (done.state == "tracked") {
+    health_.OnTracked(done.tracking.rmse, done.tracking.inlier_fraction, done.num_active, options_.max_active_points,
+                      &done.health);
+    if (pending_health_.valid) {
+      health_.OnKeyframe(pending_health_.baseline_before, pending_health_.baseline_after, pending_health_.median_depth,
+                         &done.health);
+    }
+  }
+  pending_health_ = {};
   return done;
 }
 
@@ -101,6 +111,7 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
     if (j + 1 < init_frames_.size()) f.state = j == 0 ? "initialized" : "initializing";
   }
   out.state = "initialized";
+  health_.Reset();
   frames_[init_frames_[0]].is_keyframe = true;
   MakeKeyframe(initializer_.first_frame(), frames_[init_frames_[0]].t_ns, T_w_0, {}, points);
   window_.back().frame = init_frames_[0];
@@ -168,7 +179,33 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
   std::string reason;
   if (NeedKeyframe(res, 1e-9 * static_cast<double>(out.t_ns - ref.t_ns), first_rmse_on_reference_,
                    options_.keyframes, &reason)) {
+    // Health (tracker vs window scale): the new keyframe's baseline to its reference as
+    // tracked, and after the BA (`ref` may leave the window in MakeKeyframe: copy first).
+    const int ref_id = ref.id;
+    const double baseline_before = (T_w_cur.translation() - ref.T_w_c.translation()).norm();
     MakeKeyframe(pyramid, out.t_ns, T_w_cur, ab_abs, {});
+    pending_health_ = {};
+    for (const Keyframe& kf : window_) {
+      if (kf.id != ref_id) continue;
+      pending_health_.valid = true;
+      pending_health_.baseline_before = baseline_before;
+      pending_health_.baseline_after = (window_.back().T_w_c.translation() - kf.T_w_c.translation()).norm();
+    }
+    // Median depth of the window's active points in the new keyframe (what it will track).
+    const SE3 T_new_w = window_.back().T_w_c.inverse();
+    std::vector<double> idepths;
+    for (const Keyframe& h : window_) {
+      const SE3 T_n_h = T_new_w * h.T_w_c;
+      for (const ActivePoint& p : h.active) {
+        const double z = (T_n_h * PointInHost(p)).z();
+        if (z > 0.0) idepths.push_back(1.0 / z);
+      }
+    }
+    const double median = MedianDepth(idepths);
+    if (median > 0.0) {
+      pending_health_.valid = true;
+      pending_health_.median_depth = median;
+    }
     window_.back().frame = index;
     out.is_keyframe = true;
     out.detail = "keyframe: " + reason;

@@ -43,6 +43,7 @@
 #include "dvio/frontend/monocular_initializer.h"
 #include "dvio/frontend/photometric_ba.h"
 #include "dvio/frontend/pixel_selector.h"
+#include "dvio/frontend/tracking_health.h"
 
 namespace dvio {
 
@@ -70,6 +71,7 @@ struct VisualOdometryOptions {
   MonocularInitializerOptions initializer;
   KeyframePolicyOptions keyframes;
   PhotometricBAOptions ba;  // windowed photometric BA at every new keyframe
+  TrackingHealthOptions health;  // self-checks per frame (frontend/tracking_health.h)
 };
 
 struct FrameOutput {
@@ -90,6 +92,7 @@ struct FrameOutput {
   // without an external anchor, its own gauge), so poses of different segments must not
   // be aligned as one trajectory (`dvio eval --per-segment`).
   int segment = -1;
+  FrameHealth health;  // tracked frames (and keyframes' scale checks); flags "" = healthy
 };
 
 struct MapPoint {
@@ -231,6 +234,12 @@ class VisualOdometry {
   SE3 T_w_last_, T_w_prev_;
   bool have_prev_ = false;
   cv::Mat last_coarse_;  // level-2 image of the last frame (frozen-frame detection)
+  TrackingHealthMonitor health_;
+  struct PendingKeyframeHealth {
+    bool valid = false;
+    double baseline_before = 0.0, baseline_after = 0.0, median_depth = 0.0;
+  };
+  PendingKeyframeHealth pending_health_;  // set by TrackFrame at a new keyframe
 };
 
 }  // namespace dvio

@@ -101,6 +101,15 @@ void VisitVoOptions(Options& o, F&& f) {
   f("ba", "min_pairs_to_marginalize", b.min_pairs_to_marginalize);
   f("ba", "marginalize_out_of_view", b.marginalize_out_of_view);
   f("ba", "prior_rank_tolerance", b.prior_rank_tolerance);
+  auto& h = o.health;
+  f("health", "baseline_frames", h.baseline_frames);
+  f("health", "max_energy_ratio", h.max_energy_ratio);
+  f("health", "energy_persistence", h.energy_persistence);
+  f("health", "min_inlier_fraction", h.min_inlier_fraction);
+  f("health", "min_active_fraction", h.min_active_fraction);
+  f("health", "scale_window_keyframes", h.scale_window_keyframes);
+  f("health", "max_window_scale", h.max_window_scale);
+  f("health", "max_depth_ratio", h.max_depth_ratio);
 }
 
 std::string Where(const std::string& path, const YAML::Node& node, const std::string& key) {

@@ -1,8 +1,22 @@
 #include "dvio/vio/run_folder_sink.h"
 
+#include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 namespace dvio {
+namespace {
+
+// frames.csv number: empty for NaN (not measured at this frame).
+std::string Num(double v) {
+  if (!std::isfinite(v)) return "";
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+}  // namespace
 
 RunFolderSink::RunFolderSink(const std::string& out_dir, RunInfo info, const std::string& options_yaml,
                              Console console)
@@ -18,10 +32,12 @@ RunFolderSink::RunFolderSink(const std::string& out_dir, RunInfo info, const std
   outputs_.RegisterFile("segments.csv");
   outputs_.RegisterFile("options.yaml");
   frames_csv_ << "t_ns,state,keyframe,rmse,residuals,inlier_fraction,flow_translation_px,active_points,"
-                 "immature_points,reference_points,segment\n";
+                 "immature_points,reference_points,segment,energy_ratio,active_fraction,window_scale,depth_ratio,"
+                 "imu_scale,health\n";
   segments_csv_ << "segment,first_frame_id,first_t_ns,cause,loss_t_ns\n";
   segments_csv_.flush();
   outputs_.SetCount("segments", 0);
+  outputs_.SetCount("health_flagged_frames", 0);
   std::ofstream opt(outputs_.Path("options.yaml"));
   opt << options_yaml << "\n";
   if (!opt) throw std::runtime_error(outputs_.Path("options.yaml") + ": cannot write");
@@ -84,7 +100,21 @@ void RunFolderSink::OnFrame(const FrameRecord& f) {
   frames_csv_ << f.t_ns << "," << f.state << "," << (f.is_keyframe ? 1 : 0) << "," << f.tracking.rmse << ","
               << f.tracking.num_residuals << "," << f.tracking.inlier_fraction << ","
               << f.tracking.flow_translation << "," << f.num_active << "," << f.num_immature << ","
-              << f.num_reference << "," << (f.has_pose ? f.segment : -1) << "\n";
+              << f.num_reference << "," << (f.has_pose ? f.segment : -1) << "," << Num(f.health.energy_ratio) << ","
+              << Num(f.health.active_fraction) << "," << Num(f.health.window_scale) << ","
+              << Num(f.health.depth_ratio) << "," << Num(f.health.imu_scale) << ","
+              << (f.health.flags.empty() ? "ok" : f.health.flags) << "\n";
+  if (!f.health.flags.empty()) {
+    outputs_.AddCount("health_flagged_frames");
+    if (!flagged_) {
+      flagged_ = true;
+      outputs_.SetResult("health_first_flag", std::to_string(f.t_ns) + ": " + f.health.flags + " (frame " +
+                                                  std::to_string(f.id) + ")");
+      OnEvent("t_ns " + std::to_string(f.t_ns) + ": health check flagged " + f.health.flags +
+                  " (frames.csv health column; the trajectory may be drifting)",
+              true);
+    }
+  }
   frames_csv_.flush();
 }
 

@@ -1,5 +1,8 @@
 // The run-outputs folder as a RunSink (benchmarks/harness/run_outputs.h's contract, plus):
-//   frames.csv   per frame: state, keyframe, tracking statistics, point counts
+//   frames.csv   per frame: state, keyframe, tracking statistics, point counts, segment, the
+//                health measures (frontend/tracking_health.h; empty = not measured) and
+//                `health` (ok or the flags); summary counts.health_flagged_frames and
+//                results.health_first_flag
 //   log.txt      every event (initialization, loss, recovery, warnings)
 //   options.yaml the options of the run (written by the constructor)
 //   biases.csv, velocities.csv  (vio) per frame with an IMU state: t_ns, gyro and accel
@@ -49,6 +52,7 @@ class RunFolderSink final : public RunSink {
   std::ofstream biases_csv_, velocities_csv_;  // vio: opened with the first IMU state
   std::ofstream segments_csv_;
   int last_segment_ = -1;       // segment of the last pose written
+  bool flagged_ = false;        // a health flag was seen (summary results.health_first_flag)
   int64_t last_lost_t_ns_ = -1;  // last frame in state "lost" since the last pose's segment began
   Console console_;
   bool finished_ = false;

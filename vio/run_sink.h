@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "dvio/frontend/coarse_tracker.h"
+#include "dvio/frontend/tracking_health.h"
 #include "dvio/graph/se3.h"
 #include "dvio/graph/variables.h"
 
@@ -42,6 +43,7 @@ struct FrameRecord {
   std::string detail;   // frontend detail (initializer message, keyframe reason, loss cause)
   TrackingResult tracking;  // valid when state is tracked or lost
   int num_active = 0, num_immature = 0, num_reference = 0;  // frontend point counts
+  FrameHealth health;  // self-checks (frontend/tracking_health.h; vio adds imu_scale)
   // vio: the backend's velocity and biases at this frame (valid if has_imu_state).
   bool has_imu_state = false;
   Eigen::Vector3d v_w = Eigen::Vector3d::Zero();  // [m/s], world

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
@@ -30,6 +31,9 @@ void ValidateSystemOptions(const SystemOptions& options) {
     ValidateBackendOptions(options.backend);
     ValidateViInitOptions(options.init);
     if (!(options.max_imu_only_s >= 0)) throw std::invalid_argument("max_imu_only_s must be >= 0");
+    if (options.imu_scale_keyframes < 1) throw std::invalid_argument("imu_scale_keyframes must be >= 1");
+    if (!(options.imu_scale_min_path_m > 0)) throw std::invalid_argument("imu_scale_min_path_m must be > 0");
+    if (!(options.max_imu_scale_error > 0)) throw std::invalid_argument("max_imu_scale_error must be > 0");
     if (options.pose_feedback != "relative" && options.pose_feedback != "absolute" && options.pose_feedback != "none") {
       throw std::invalid_argument("pose_feedback '" + options.pose_feedback + "': expected relative, absolute or none");
     }
@@ -243,6 +247,7 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
           v = VioFrame{true, b.T_w_b, b.v_w, b.bias, false, 0, v.imu_only, v.segment};
         }
         backend_.reset();
+        scale_check_.clear();
         ++backend_restarts_;
       } else {
         AddBackendFrame(index, t_ns, std::nullopt);
@@ -273,11 +278,13 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
           }
         }
         map_ = FrontendToWorld::Anchored(scale, T_wf_c, T_w_c);
+        scale_check_.clear();
         sink_->OnEvent("t_ns " + std::to_string(t_ns) + ": frontend re-initialized; its segment joins the backend's "
                        "world at this frame (" + how + ")",
                        true);
       }
       backend_->MarkNewestKeyframe();
+      UpdateImuScaleCheck(index);
     }
     ms_backend += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
   }
@@ -287,6 +294,25 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
   *init_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - i0).count();
   sum_backend_ms_ += *backend_ms;
   sum_init_ms_ += *init_ms;
+}
+
+void System::UpdateImuScaleCheck(size_t index) {
+  const FrameOutput& f = vo_->frames()[index];
+  if (f.state != "tracked" || f.reference_frame < 0) return;
+  const VioFrame& cur = vio_frames_[index];
+  const VioFrame& ref = vio_frames_[static_cast<size_t>(f.reference_frame)];
+  if (!cur.in_backend || !ref.in_backend || cur.segment != ref.segment) return;
+  const Eigen::Vector3d c_cur = (backend_->history()[cur.history_index].T_w_b * T_b_c_).translation();
+  const Eigen::Vector3d c_ref = (backend_->history()[ref.history_index].T_w_b * T_b_c_).translation();
+  // |translation of T_cur_ref| is the distance between the two camera centres.
+  scale_check_.emplace_back((c_cur - c_ref).norm(), map_.scale * f.tracking.T_cur_ref.translation().norm());
+  while (static_cast<int>(scale_check_.size()) > std::max(1, options_.imu_scale_keyframes)) scale_check_.pop_front();
+  double backend_path = 0.0, visual_path = 0.0;
+  for (const auto& [b, v] : scale_check_) {
+    backend_path += b;
+    visual_path += v;
+  }
+  if (visual_path >= options_.imu_scale_min_path_m) vio_frames_[index].imu_scale = backend_path / visual_path;
 }
 
 void System::TryAlignment(size_t index) {
@@ -396,6 +422,14 @@ void System::EmitSettled(size_t upto) {
     r.num_active = f.num_active;
     r.num_immature = f.num_immature;
     r.num_reference = f.num_reference;
+    r.health = f.health;
+    if (vio_) {
+      const VioFrame& v = vio_frames_[emitted_];
+      if (std::isfinite(v.imu_scale)) {
+        r.health.imu_scale = v.imu_scale;
+        if (std::abs(std::log(v.imu_scale)) > std::log1p(options_.max_imu_scale_error)) r.health.AddFlag("imu_scale");
+      }
+    }
     sink_->OnFrame(r);
   }
 }

@@ -38,6 +38,8 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
+#include <limits>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -87,6 +89,13 @@ struct SystemOptions {
   // backend's (IMU-propagated) camera displacement over the initializer's frames divided
   // by the frontend's, if the former exceeds this [m]; else the previous scale is kept.
   double reinit_min_baseline_m = 0.05;
+  // Health (issue 17): at each keyframe, the backend's camera path over the last
+  // imu_scale_keyframes keyframe intervals divided by the tracker's (visual) path over the
+  // same intervals (in metres through the alignment scale): FrameHealth::imu_scale, flagged
+  // "imu_scale" beyond a factor 1 + max_imu_scale_error. Needs imu_scale_min_path_m of path.
+  int imu_scale_keyframes = 10;        // [keyframes]
+  double imu_scale_min_path_m = 0.3;   // [m]
+  double max_imu_scale_error = 0.15;   // [-]
   // Tracker Hessian (photometric, correlated pixels) -> information: see
   // backend.relative_pose.information_scale.
 
@@ -135,6 +144,7 @@ class System {
     size_t history_index = 0;
     bool imu_only = false;
     int segment = 0;  // metric world it lives in: the number of backend restarts before it
+    double imu_scale = std::numeric_limits<double>::quiet_NaN();  // health at keyframes
   };
 
   void EmitSettled(size_t upto);
@@ -146,6 +156,7 @@ class System {
   std::optional<SE3> OnTracked(size_t index, const FrameOutput& tracked);
   void AddBackendFrame(size_t index, int64_t t_ns, const std::optional<RelativePoseMeasurement>& m);
   void TryAlignment(size_t index);
+  void UpdateImuScaleCheck(size_t index);  // a new keyframe: FrameHealth::imu_scale
   SE3 ToMetricCamera(const SE3& T_wf_c) const;
   SE3 ToFrontendCamera(const SE3& T_w_c) const;
   std::vector<ImuSample> ImuCovering(int64_t t_from_ns, int64_t t_to_ns) const;
@@ -186,6 +197,7 @@ class System {
   int imu_only_frames_ = 0, unposed_frames_ = 0, reference_mismatches_ = 0, backend_restarts_ = 0;
   double sum_backend_ms_ = 0.0, sum_init_ms_ = 0.0;
   bool vio_failed_emitted_vo_ = false;
+  std::deque<std::pair<double, double>> scale_check_;  // per keyframe interval: backend, visual path [m]
 };
 
 }  // namespace dvio

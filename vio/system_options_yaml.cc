@@ -21,6 +21,9 @@ void VisitVioScalars(Options& o, F&& f) {
   f("pose_feedback", o.pose_feedback, "backend pose into the frontend: relative, absolute or none");
   f("max_imu_only_s", o.max_imu_only_s, "IMU-only bridge of a tracking loss [s]");
   f("reinit_min_baseline_m", o.reinit_min_baseline_m, "re-initialization scale from the IMU above this baseline [m]");
+  f("imu_scale_keyframes", o.imu_scale_keyframes, "keyframes summed in the visual-vs-IMU scale check [keyframes]");
+  f("imu_scale_min_path_m", o.imu_scale_min_path_m, "the scale check needs this much visual path [m]");
+  f("max_imu_scale_error", o.max_imu_scale_error, "flag imu_scale when |log ratio| exceeds log(1 + this) [-]");
   f("static_window_s", o.init.static_window_s, "static start test window [s]");
   f("static_accel_std", o.init.static_accel_std, "[m/s^2]");
   f("static_gyro_std", o.init.static_gyro_std, "[rad/s]");

@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <fcntl.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -163,11 +164,22 @@ TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
   EXPECT_NE(summary.find("segments: 2"), std::string::npos) << summary;
   {
     std::ifstream fc(dir.Path("out/frames.csv"));
+    auto fields = [](const std::string& row) {
+      std::vector<std::string> f;
+      std::stringstream ss(row);
+      for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+      return f;
+    };
     std::getline(fc, line);
-    EXPECT_EQ(line.substr(line.rfind(',') + 1), "segment");
+    const std::vector<std::string> header = fields(line);
+    const size_t col = std::find(header.begin(), header.end(), "segment") - header.begin();
+    ASSERT_LT(col, header.size()) << line;
+    EXPECT_EQ(header.back(), "health");
     int in0 = 0, in1 = 0, none = 0;
     while (std::getline(fc, line)) {
-      const std::string s = line.substr(line.rfind(',') + 1);
+      const std::vector<std::string> row = fields(line);
+      ASSERT_GT(row.size(), col) << line;
+      const std::string s = row[col];
       in0 += s == "0";
       in1 += s == "1";
       none += s == "-1";

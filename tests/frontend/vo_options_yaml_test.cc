@@ -24,12 +24,16 @@ TEST(VoOptionsYamlTest, RoundTripAndOverrides) {
   o.tracker.huber_threshold = 5.5;
   o.selector.target_points = 1234;
   o.tracker.max_iterations = {1, 2, 3};
+  o.health.max_energy_ratio = 7.5;
+  o.health.scale_window_keyframes = 4;
   const YAML::Node y = VisualOdometryOptionsToYaml(o);
   VisualOdometryOptions back;
   ApplyVisualOdometryOptions(YAML::Load(YAML::Dump(y)), "mem", &back);
   EXPECT_EQ(back.selector.target_points, 1234);
   EXPECT_DOUBLE_EQ(back.tracker.huber_threshold, 5.5);
   EXPECT_EQ(back.tracker.max_iterations, std::vector<int>({1, 2, 3}));
+  EXPECT_DOUBLE_EQ(back.health.max_energy_ratio, 7.5);
+  EXPECT_EQ(back.health.scale_window_keyframes, 4);
   const std::string path = WriteTemp("dvio_vo_opts.yaml", "keyframes:\n  max_interval_s: 0.25\n");
   EXPECT_DOUBLE_EQ(LoadVisualOdometryOptions(path).keyframes.max_interval_s, 0.25);
   EXPECT_EQ(LoadVisualOdometryOptions(path).window_keyframes, VisualOdometryOptions().window_keyframes);
