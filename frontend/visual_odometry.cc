@@ -18,6 +18,16 @@ double MedianDepth(const std::vector<double>& idepths) {
 
 }  // namespace
 
+const char* ToString(FrameState state) {
+  switch (state) {
+    case FrameState::kInitializing: return "initializing";
+    case FrameState::kInitialized: return "initialized";
+    case FrameState::kTracked: return "tracked";
+    case FrameState::kLost: return "lost";
+  }
+  return "unknown";
+}
+
 VisualOdometry::VisualOdometry(const PinholeCamera& camera, const VisualOdometryOptions& options)
     : camera_(camera),
       options_(options),
@@ -50,7 +60,7 @@ FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
     for (const ImmaturePoint& p : kf.immature) done.num_immature += p.ShouldDelete() ? 0 : 1;
   }
   done.num_reference = tracker_.has_reference() ? tracker_.num_reference_points(0) : 0;
-  if (done.state == "tracked") {
+  if (done.state == FrameState::kTracked) {
     health_.OnTracked(done.tracking.rmse, done.tracking.inlier_fraction, done.num_active, options_.max_active_points,
                       &done.health);
     if (pending_health_.valid) {
@@ -64,7 +74,7 @@ FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
 
 void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t index) {
   FrameOutput& out = frames_[index];
-  out.state = "initializing";
+  out.state = FrameState::kInitializing;
   if (initializer_.state() == MonocularInitializer::State::kNoFirstFrame ||
       initializer_.state() == MonocularInitializer::State::kFailed) {
     const bool restarted = initializer_.state() == MonocularInitializer::State::kFailed;
@@ -108,9 +118,9 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
     f.has_pose = true;
     f.T_w_c = T_w_k.back();
     f.segment = num_initializations_;
-    if (j + 1 < init_frames_.size()) f.state = j == 0 ? "initialized" : "initializing";
+    if (j + 1 < init_frames_.size()) f.state = j == 0 ? FrameState::kInitialized : FrameState::kInitializing;
   }
-  out.state = "initialized";
+  out.state = FrameState::kInitialized;
   health_.Reset();
   frames_[init_frames_[0]].is_keyframe = true;
   MakeKeyframe(initializer_.first_frame(), frames_[init_frames_[0]].t_ns, T_w_0, {}, points);
@@ -149,7 +159,7 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
                       cv::norm(coarse, last_coarse_, cv::NORM_L1) < 1e-3 * coarse.total();
   last_coarse_ = coarse;
   if (res.status != TrackingStatus::kOk || frozen) {
-    out.state = "lost";
+    out.state = FrameState::kLost;
     out.detail = frozen ? std::string("frozen frame (identical to the previous one)")
                         : std::string("tracking ") + ToString(res.status) + " (" + std::to_string(num_reference) +
                               " reference points, rmse " +
@@ -160,7 +170,7 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
   }
   SE3 T_w_cur = ref.T_w_c * res.T_cur_ref.inverse();
   const AffineBrightness ab_abs = AffineBrightness::Compose(res.brightness, ref.brightness);
-  out.state = "tracked";
+  out.state = FrameState::kTracked;
   out.has_pose = true;
   out.T_w_c = T_w_cur;
   out.segment = num_initializations_ - 1;

@@ -74,14 +74,24 @@ struct VisualOdometryOptions {
   TrackingHealthOptions health;  // self-checks per frame (frontend/tracking_health.h)
 };
 
+// What the frontend did with a frame (frames.csv and log.txt spell them ToString's way).
+enum class FrameState {
+  kInitializing,  // held by the monocular initializer (gets a pose if it succeeds)
+  kInitialized,   // the initializer succeeded on this frame (first keyframe pair)
+  kTracked,       // tracked against the newest keyframe
+  kLost,          // the tracker failed (or a frozen frame): no pose, re-initialization starts
+};
+// "initializing", "initialized", "tracked", "lost".
+const char* ToString(FrameState state);
+
 struct FrameOutput {
   int64_t t_ns = 0;
   bool has_pose = false;
   SE3 T_w_c;
   bool is_keyframe = false;
-  std::string state;   // "initializing", "initialized", "tracked", "lost"
+  FrameState state = FrameState::kInitializing;
   std::string detail;  // initializer message, keyframe reason, loss cause
-  TrackingResult tracking;  // valid when state is "tracked" or "lost"
+  TrackingResult tracking;  // valid when state is kTracked or kLost
   int num_active = 0;       // active points over the window after this frame (count)
   int num_immature = 0;     // immature points over the window after this frame (count)
   int num_reference = 0;    // points projected into the tracking reference (count)
@@ -114,7 +124,7 @@ struct KeyframePose {
 
 class VisualOdometry {
  public:
-  // Called once per successfully tracked frame (state "tracked", has_pose, tracking and
+  // Called once per successfully tracked frame (state kTracked, has_pose, tracking and
   // reference_frame filled, pose = the tracker's), before that pose is used for depth
   // tracing, the keyframe decision and a new keyframe: a returned pose replaces it (also in
   // frames()). The VIO system returns the backend's pose here, so frames and new keyframes

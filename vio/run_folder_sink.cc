@@ -59,7 +59,7 @@ void RunFolderSink::OnFrame(const FrameRecord& f) {
   last_id_ = f.id;
   last_t_ns_ = f.t_ns;
   last_origin_ = f.origin;
-  if (f.state == "lost") last_lost_t_ns_ = f.t_ns;
+  if (f.state == FrameState::kLost) last_lost_t_ns_ = f.t_ns;
   if (f.has_pose && f.segment != last_segment_) {
     // A new segment (the first, or after a re-initialization): one row, flushed, so a
     // killed run's folder still says where its segments begin.
@@ -97,7 +97,7 @@ void RunFolderSink::OnFrame(const FrameRecord& f) {
     velocities_csv_ << f.t_ns << "," << f.v_w.x() << "," << f.v_w.y() << "," << f.v_w.z() << "\n";
   }
   outputs_.WriteTiming(f.t_ns, f.total_ms, f.stages_ms);
-  frames_csv_ << f.t_ns << "," << f.state << "," << (f.is_keyframe ? 1 : 0) << "," << f.tracking.rmse << ","
+  frames_csv_ << f.t_ns << "," << ToString(f.state) << "," << (f.is_keyframe ? 1 : 0) << "," << f.tracking.rmse << ","
               << f.tracking.num_residuals << "," << f.tracking.inlier_fraction << ","
               << f.tracking.flow_translation << "," << f.num_active << "," << f.num_immature << ","
               << f.num_reference << "," << (f.has_pose ? f.segment : -1) << "," << Num(f.health.energy_ratio) << ","

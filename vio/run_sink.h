@@ -21,6 +21,7 @@
 
 #include "dvio/frontend/coarse_tracker.h"
 #include "dvio/frontend/tracking_health.h"
+#include "dvio/frontend/visual_odometry.h"
 #include "dvio/graph/se3.h"
 #include "dvio/graph/variables.h"
 
@@ -39,7 +40,7 @@ struct FrameRecord {
   // boundaries to segments.csv.
   int segment = 0;
   bool is_keyframe = false;
-  std::string state;    // frontend state: initializing, initialized, tracked, lost
+  FrameState state = FrameState::kInitializing;  // frontend state (ToString: frames.csv)
   std::string detail;   // frontend detail (initializer message, keyframe reason, loss cause)
   TrackingResult tracking;  // valid when state is tracked or lost
   int num_active = 0, num_immature = 0, num_reference = 0;  // frontend point counts

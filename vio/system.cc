@@ -122,11 +122,11 @@ void System::AddImage(int64_t t_ns, const cv::Mat& raw, const std::string& origi
   }
 
   const bool restarted = f.detail.rfind("restarted", 0) == 0;
-  if (f.state == "lost" || f.state == "initialized" || restarted ||
-      (f.state != last_state_ && f.state == "initializing")) {
+  if (f.state == FrameState::kLost || f.state == FrameState::kInitialized || restarted ||
+      (f.state != last_state_ && f.state == FrameState::kInitializing)) {
     std::ostringstream line;
-    line << "t_ns " << t_ns << " (" << origin << "): " << f.state << (f.detail.empty() ? "" : ": " + f.detail);
-    sink_->OnEvent(line.str(), f.state != "initializing");
+    line << "t_ns " << t_ns << " (" << origin << "): " << ToString(f.state) << (f.detail.empty() ? "" : ": " + f.detail);
+    sink_->OnEvent(line.str(), f.state != FrameState::kInitializing);
   }
   last_state_ = f.state;
   EmitSettled(vio_ ? EmittableVio() : vo_->first_unsettled_frame());
@@ -255,7 +255,7 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
       }
     }
     if (backend_ && f.is_keyframe) {
-      if (f.state == "initialized") {
+      if (f.state == FrameState::kInitialized) {
         // The frontend re-initialized: its new segment is mapped onto the backend's pose of
         // this frame (same world, the alignment's scale kept; the new segment's monocular
         // scale follows the old median depth).
@@ -263,7 +263,7 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
         // over the initializer's frames when that baseline is long enough.
         const std::vector<FrameOutput>& fr = vo_->frames();
         size_t j0 = index;
-        while (j0 > 0 && fr[j0 - 1].has_pose && fr[j0 - 1].state == "initializing" && vio_frames_[j0 - 1].in_backend) --j0;
+        while (j0 > 0 && fr[j0 - 1].has_pose && fr[j0 - 1].state == FrameState::kInitializing && vio_frames_[j0 - 1].in_backend) --j0;
         const SE3 T_w_c = backend_->Newest().T_w_b * T_b_c_;
         const SE3& T_wf_c = fr[index].T_w_c;
         double scale = map_.scale;
@@ -298,7 +298,7 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
 
 void System::UpdateImuScaleCheck(size_t index) {
   const FrameOutput& f = vo_->frames()[index];
-  if (f.state != "tracked" || f.reference_frame < 0) return;
+  if (f.state != FrameState::kTracked || f.reference_frame < 0) return;
   const VioFrame& cur = vio_frames_[index];
   const VioFrame& ref = vio_frames_[static_cast<size_t>(f.reference_frame)];
   if (!cur.in_backend || !ref.in_backend || cur.segment != ref.segment) return;
@@ -321,11 +321,11 @@ void System::TryAlignment(size_t index) {
   // The frames of the current frontend segment (back to its initialization or a loss),
   // at most max_window_s.
   size_t first = index;
-  while (first > 0 && frames[first - 1].has_pose && frames[first - 1].state != "lost" &&
+  while (first > 0 && frames[first - 1].has_pose && frames[first - 1].state != FrameState::kLost &&
          1e-9 * static_cast<double>(t_ns - frames[first - 1].t_ns) <= options_.init.max_window_s) {
     --first;
   }
-  if (frames[first].state == "lost") ++first;
+  if (frames[first].state == FrameState::kLost) ++first;
   const double span = 1e-9 * static_cast<double>(t_ns - frames[first].t_ns);
   if (span < options_.init.min_window_s) return;
   if (last_attempt_t_ns_ > 0 &&
@@ -469,7 +469,7 @@ RunSummary System::Finish(const std::string& ended_early) {
       not_initialized = "the camera did not move enough for monocular initialization: " + not_initialized;
     }
     sink_->OnEvent("never initialized: " + not_initialized, false);
-  } else if (!frames.empty() && frames.back().state == "initializing") {
+  } else if (!frames.empty() && frames.back().state == FrameState::kInitializing) {
     sink_->OnEvent("end of data while re-initializing: " + frames.back().detail, false);
   }
   // Final keyframe poses (the window's last estimates) and the map with final depths.
@@ -506,7 +506,7 @@ RunSummary System::Finish(const std::string& ended_early) {
   s.counts["map_points"] = static_cast<int64_t>(map.size());
   std::string losses;
   for (const FrameOutput& f : frames) {
-    if (f.state == "lost") losses += (losses.empty() ? "" : "; ") + std::to_string(f.t_ns) + ": " + f.detail;
+    if (f.state == FrameState::kLost) losses += (losses.empty() ? "" : "; ") + std::to_string(f.t_ns) + ": " + f.detail;
   }
   s.results["losses"] = losses.empty() ? "none" : losses;
   s.results["initialized"] = vo_->num_initializations() > 0 ? "true" : "false";

@@ -173,7 +173,7 @@ class System {
   std::vector<FrameRecord> records_;  // per frame id: origin and timing until emitted
   size_t emitted_ = 0;
   int64_t frames_with_pose_ = 0;
-  std::string last_state_;
+  std::optional<FrameState> last_state_;  // of the previous frame (log on change)
   double sum_frontend_ms_ = 0.0;
   bool finished_ = false;
   // vio

@@ -203,7 +203,7 @@ void BindSystem(py::module_& m) {
       .def_readonly("has_pose", &FrameRecord::has_pose)
       .def_readonly("T_w_b", &FrameRecord::T_w_b, "body pose in the world (valid if has_pose)")
       .def_readonly("is_keyframe", &FrameRecord::is_keyframe)
-      .def_readonly("state", &FrameRecord::state)
+      .def_property_readonly("state", [](const FrameRecord& r) { return std::string(ToString(r.state)); })
       .def_readonly("detail", &FrameRecord::detail)
       .def_readonly("tracking", &FrameRecord::tracking)
       .def_readonly("num_active", &FrameRecord::num_active)

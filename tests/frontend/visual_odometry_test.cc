@@ -73,12 +73,12 @@ TEST(VisualOdometryTest, TracksRenderedSequenceAndRecoversFromABlackFrame) {
   int first_tracked = -1, posed_before_black = 0;
   for (int k = 0; k < kBlack; ++k) {
     if (f[k].has_pose) ++posed_before_black;
-    if (first_tracked < 0 && f[k].state == "tracked") first_tracked = k;
+    if (first_tracked < 0 && f[k].state == FrameState::kTracked) first_tracked = k;
   }
   EXPECT_EQ(posed_before_black, kBlack) << "every frame before the loss has a pose";
   ASSERT_GE(first_tracked, 0);
   EXPECT_LT(first_tracked, 25) << "initialized within about a second";
-  EXPECT_EQ(f[kBlack].state, "lost");
+  EXPECT_EQ(f[kBlack].state, FrameState::kLost);
   EXPECT_FALSE(f[kBlack].has_pose);
   EXPECT_EQ(vo.num_losses(), 1);
   EXPECT_EQ(vo.num_initializations(), 2) << "re-initialized after the black frame";
@@ -125,7 +125,7 @@ void ExpectLossAndRecovery(const cv::Mat& bad, const std::string& cause) {
   }
   const std::vector<FrameOutput>& f = vo.frames();
   for (int k = 0; k < kLossFrame; ++k) EXPECT_TRUE(f[k].has_pose) << "frame " << k << " keeps its pose";
-  EXPECT_EQ(f[kLossFrame].state, "lost");
+  EXPECT_EQ(f[kLossFrame].state, FrameState::kLost);
   EXPECT_FALSE(f[kLossFrame].has_pose);
   EXPECT_NE(f[kLossFrame].detail.find(cause), std::string::npos) << f[kLossFrame].detail;
   EXPECT_EQ(vo.num_losses(), 1);
@@ -176,14 +176,14 @@ TEST(VisualOdometryTest, ExternalPredictionBridgesAJump) {
       vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, img, prediction);
     }
     const FrameOutput& f = vo.frames()[kLossFrame];
-    std::printf("jump of 0.35 m / 8 deg, %s prediction: %s %s\n", predict ? "with" : "without", f.state.c_str(),
+    std::printf("jump of 0.35 m / 8 deg, %s prediction: %s %s\n", predict ? "with" : "without", ToString(f.state),
                 f.detail.c_str());
     if (predict) {
-      EXPECT_EQ(f.state, "tracked") << f.detail;
+      EXPECT_EQ(f.state, FrameState::kTracked) << f.detail;
       EXPECT_EQ(vo.num_losses(), 0);
-      for (int k = kLossFrame; k < kLossFrame + 4; ++k) EXPECT_EQ(vo.frames()[k].state, "tracked") << k;
+      for (int k = kLossFrame; k < kLossFrame + 4; ++k) EXPECT_EQ(vo.frames()[k].state, FrameState::kTracked) << k;
     } else {
-      EXPECT_EQ(f.state, "lost") << "the jump is outside the constant-velocity basin";
+      EXPECT_EQ(f.state, FrameState::kLost) << "the jump is outside the constant-velocity basin";
     }
   }
 }
@@ -213,7 +213,7 @@ TEST(VisualOdometryTest, ActivationBudgetExcludesTheLeavingKeyframe) {
   ASSERT_GT(vo.num_keyframes(), opt.window_keyframes + 2) << "the initial keyframe has left the window";
   int min_active_after_init = 1 << 30;
   for (const FrameOutput& o : f) {
-    if (o.state == "tracked") min_active_after_init = std::min(min_active_after_init, o.num_active);
+    if (o.state == FrameState::kTracked) min_active_after_init = std::min(min_active_after_init, o.num_active);
   }
   EXPECT_GE(min_active_after_init, opt.max_active_points / 3)
       << "the window never collapses to a few points when a keyframe leaves";
@@ -269,7 +269,7 @@ TEST(VisualOdometryTest, MarginalizationPriorStaysOnTheWindowAndIsClearedAtALoss
     const int ki = static_cast<int>(k);
     vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, ki == kFrozen ? frames[k - 1].clone() : frames[k]);
     if (ki == kFrozen) {
-      EXPECT_EQ(vo.frames().back().state, "lost");
+      EXPECT_EQ(vo.frames().back().state, FrameState::kLost);
       EXPECT_EQ(vo.prior(), nullptr) << "a loss clears the prior";
     }
     if (!vo.prior()) continue;

@@ -32,7 +32,7 @@ TEST(FrontendHookTest, TrackedPoseHookSeesEveryTrackedFrameAndItsPoseIsKept) {
   std::vector<SE3> hook_poses;
   const Eigen::Vector3d nudge(1e-4, -2e-4, 5e-5);
   vo.SetTrackedPoseHook([&](size_t index, const FrameOutput& tracked) -> std::optional<SE3> {
-    EXPECT_EQ(tracked.state, "tracked");
+    EXPECT_EQ(tracked.state, FrameState::kTracked);
     EXPECT_TRUE(tracked.has_pose);
     hooked.push_back(index);
     refs.push_back(tracked.reference_frame);
@@ -43,14 +43,14 @@ TEST(FrontendHookTest, TrackedPoseHookSeesEveryTrackedFrameAndItsPoseIsKept) {
   for (int k = 0; k < kFrames; ++k) {
     const int ref_before = vo.reference_frame();
     const FrameOutput f = vo.AddFrame(testing::kTestT0 + k * 50'000'000LL, images[k]);
-    if (f.state == "tracked") {
+    if (f.state == FrameState::kTracked) {
       ASSERT_FALSE(hooked.empty());
       EXPECT_EQ(hooked.back(), static_cast<size_t>(k));
       EXPECT_EQ(f.reference_frame, ref_before);
       EXPECT_EQ(f.reference_frame, last_keyframe);
     }
     if (f.is_keyframe) last_keyframe = k;
-    if (f.state == "initialized") last_keyframe = k;
+    if (f.state == FrameState::kInitialized) last_keyframe = k;
     EXPECT_EQ(vo.reference_frame(), vo.initialized() ? last_keyframe : -1);
   }
   ASSERT_GT(hooked.size(), 10u);
