@@ -114,11 +114,15 @@ NistProblem ReadNistProblem(const std::string& path) {
 OptimizerOptions NistOptimizerOptions() {
   OptimizerOptions o;
   o.linear_solver = "dense";
-  o.max_iterations = 1000;
+  o.max_iterations = 5000;
   o.function_tolerance = 1e-15;
   o.parameter_tolerance = 1e-15;
   o.gradient_tolerance = 1e-20;
   o.max_lambda = 1e32;
+  o.stationarity_tolerance = 1e-6;
+  o.scaling = OptimizerOptions::Scaling::kMore;
+  o.geodesic_acceleration = true;
+  o.max_relative_step = 1.0;
   return o;
 }
 

@@ -34,8 +34,12 @@ struct NistResult {
   double rss_lre = 0;
 };
 
-// Options used for NIST: LM on the dense solver, max 1000 iterations and tight tolerances
-// (the certified values have 11 digits; stopping early would lose them).
+// Options used for NIST: LM on the dense solver, max 5000 iterations (MGH10 from start 1
+// takes ~1200; each costs microseconds) and tight tolerances (the certified values have 11
+// digits; stopping early would lose them), and the core's robust settings
+// (solvers/trust_region.h): Moré scaling, geodesic acceleration, relative step bound 1 (a
+// parameter may at most double or vanish per step), the stationarity check at 1e-6.
+// Measured on all 27 problems from both starts (docs/DESIGN.md, "one optimizer core").
 OptimizerOptions NistOptimizerOptions();
 
 NistResult SolveNist(const NistProblem& problem, int start /* 0 or 1 */,

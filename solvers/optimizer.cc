@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <sstream>
+#include <limits>
 #include <stdexcept>
 
 #include "dvio/graph/block_sparse_system.h"
@@ -38,41 +38,237 @@ double AmbientSquaredNorm(const Variable& v) {
       v);
 }
 
+// The factor graph as a trust-region problem: block-sparse linearization, the sparse
+// Cholesky of the damped system with lagged factorization (PCG preconditioned by the last
+// factor, OptimizerOptions), retraction through BlockSparseSystem.
+class GraphProblem final : public TrustRegionProblem {
+ public:
+  GraphProblem(const FactorGraph& graph, const OptimizerOptions& options,
+               const std::set<Key>& constant_keys, Values* values)
+      : graph_(graph), options_(options), values_(values), system_(graph, *values, constant_keys),
+        solver_(MakeLinearSolver(options.linear_solver)) {
+    if (solver_->Analyze(system_.pattern()) != LinearSolverStatus::kOk) {
+      throw std::runtime_error("linear solver analysis failed: " + solver_->message());
+    }
+    const int n = system_.dim();
+    candidates_[0] = *values;
+    if (options.step_extension) candidates_[1] = *values;
+    r_.resize(n);
+    z_.resize(n);
+    p_.resize(n);
+    ap_.resize(n);
+    damped_.reserve(system_.hessian_values().size());
+    forcing_ = std::max(options.pcg_relative_tolerance, options.pcg_forcing_max);
+    pcg_cap_ = static_cast<int>(std::min<double>(
+        options.pcg_max_iterations,
+        options.pcg_cost_fraction * solver_->SolvesPerFactorization()));
+    reuse_ = options.reuse_factorization && pcg_cap_ >= 2;
+  }
+
+  int NumParameters() const override { return system_.dim(); }
+  double Linearize() override { return system_.Linearize(*values_); }
+  const Eigen::VectorXd& Rhs() const override { return system_.rhs(); }
+  void HessianDiagonal(Eigen::VectorXd* d) const override {
+    const std::vector<int>& pos = system_.diagonal_positions();
+    const std::vector<double>& h = system_.hessian_values();
+    d->resize(system_.dim());
+    for (int k = 0; k < system_.dim(); ++k) (*d)(k) = h[pos[k]];
+  }
+
+  bool SolveDamped(const Eigen::VectorXd* damping, const Eigen::VectorXd& rhs,
+                   Eigen::VectorXd* dx, double* residual_dot, IterationSummary* it) override {
+    damped_.assign(system_.hessian_values().begin(), system_.hessian_values().end());
+    if (damping) {
+      const std::vector<int>& pos = system_.diagonal_positions();
+      for (int k = 0; k < system_.dim(); ++k) damped_[pos[k]] += (*damping)(k);
+    }
+    dx->resize(system_.dim());
+    *residual_dot = 0;
+    if (reuse_ && have_factor_ && Pcg(rhs, dx, &it->pcg_iterations) && dx->allFinite()) {
+      *residual_dot = dx->dot(r_);
+      return true;
+    }
+    if (reuse_ && have_factor_) it->pcg_wasted_iterations = it->pcg_iterations;
+    it->pcg_iterations = 0;
+    const auto t_fact = Clock::now();
+    LinearSolverStatus status = solver_->Factorize(damped_.data());
+    it->factorize_time_s = Seconds(t_fact, Clock::now());
+    it->factorized = true;
+    have_factor_ = status == LinearSolverStatus::kOk;
+    if (status == LinearSolverStatus::kOk) status = solver_->Solve(rhs.data(), dx->data());
+    return status == LinearSolverStatus::kOk;
+  }
+  std::string LinearSolverMessage() const override { return solver_->message(); }
+
+  double EvaluateCandidate(const Eigen::VectorXd& step, int slot) override {
+    system_.Retract(*values_, step, &candidates_[slot]);
+    return system_.Cost(candidates_[slot]);
+  }
+  // The slot then holds the previous point: every free key is overwritten by the next
+  // Retract, constant and foreign keys are equal in both, so no copy is needed.
+  void AcceptCandidate(int slot) override { std::swap(*values_, candidates_[slot]); }
+  double StateNorm() const override {
+    double x_norm2 = 0;
+    for (Key key : system_.keys()) x_norm2 += AmbientSquaredNorm(values_->variable(key));
+    return std::sqrt(x_norm2);
+  }
+  // Only when every free variable is a plain vector (Vector3 / VectorN: its coordinates are
+  // its tangent coordinates).
+  bool ParameterMagnitudes(Eigen::VectorXd* m) const override {
+    m->resize(system_.dim());
+    for (int var = 0; var < system_.num_variables(); ++var) {
+      const Variable& x = values_->variable(system_.keys()[var]);
+      const Eigen::VectorXd* v = std::get_if<Eigen::VectorXd>(&x);
+      const Eigen::Vector3d* v3 = std::get_if<Eigen::Vector3d>(&x);
+      if (v) {
+        m->segment(system_.offset(var), v->size()) = v->cwiseAbs();
+      } else if (v3) {
+        m->segment(system_.offset(var), 3) = v3->cwiseAbs();
+      } else {
+        return false;
+      }
+    }
+    return true;
+  }
+  void StepAccepted(double relative_cost_decrease) override {
+    forcing_ = std::clamp(relative_cost_decrease, options_.pcg_relative_tolerance,
+                          std::max(options_.pcg_relative_tolerance, options_.pcg_forcing_max));
+  }
+
+  // r_vv by the forward difference of Transtrum & Sethna, (2/h) ((r(x + h v) - r(x)) / h - J v),
+  // of each factor's whitened residual (h = acceleration_difference_step; one-sided, so a
+  // step at the edge of a model's domain is not sampled beyond it), the IRLS weight
+  // sqrt(rho') at x applied like to the Jacobian; rhs = -sum_f J_f^T r_vv,f. False when
+  // |r_vv| h^2 / 2 is within 1e3 x its rounding (4 eps |r|).
+  bool SecondDirectionalRhs(const Eigen::VectorXd& v, Eigen::VectorXd* rhs) override {
+    const double h = options_.acceleration_difference_step;
+    plus_ = *values_;
+    system_.Retract(*values_, h * v, &plus_);
+    rhs->setZero(system_.dim());
+    std::vector<Eigen::MatrixXd> jac;
+    std::vector<double*> jac_ptr;
+    Eigen::VectorXd e_w, jv;
+    double r_vv_norm2 = 0, e_norm2 = 0;
+    for (const auto& factor : graph_) {
+      const int m = factor->residual_dim();
+      const size_t num_keys = factor->keys().size();
+      jac.resize(num_keys);
+      jac_ptr.assign(num_keys, nullptr);
+      bool any_free = false;
+      for (size_t i = 0; i < num_keys; ++i) {
+        if (system_.IndexOf(factor->keys()[i]) < 0) continue;
+        jac[i].resize(m, factor->variable_dim(i));
+        jac_ptr[i] = jac[i].data();
+        any_free = true;
+      }
+      if (!any_free) continue;
+      e_w.resize(m);
+      factor->Linearize(*values_, e_w.data(), jac_ptr.data());
+      const Eigen::VectorXd e0 = factor->WhitenedResidual(*values_);
+      const double e0_norm = e0.norm();
+      const double weight = e0_norm > 0 ? e_w.norm() / e0_norm : 1.0;
+      if (!(weight > 0)) continue;  // no information from this factor at x
+      jv.setZero(m);
+      for (size_t i = 0; i < num_keys; ++i) {
+        if (!jac_ptr[i]) continue;
+        const int var = system_.IndexOf(factor->keys()[i]);
+        jv += jac[i] * v.segment(system_.offset(var), system_.var_dim(var));
+      }
+      const Eigen::VectorXd r_vv =
+          (2.0 / h) * ((factor->WhitenedResidual(plus_) - e0) / h - jv / weight);
+      r_vv_norm2 += r_vv.squaredNorm();
+      e_norm2 += e0_norm * e0_norm;
+      for (size_t i = 0; i < num_keys; ++i) {
+        if (!jac_ptr[i]) continue;
+        const int var = system_.IndexOf(factor->keys()[i]);
+        rhs->segment(system_.offset(var), system_.var_dim(var)) -=
+            weight * jac[i].transpose() * r_vv;
+      }
+    }
+    constexpr double kEps = std::numeric_limits<double>::epsilon();
+    if (std::isfinite(r_vv_norm2) &&
+        std::sqrt(r_vv_norm2) * h * h / 2 <= 4e3 * kEps * std::sqrt(e_norm2)) {
+      return false;
+    }
+    return true;  // a non-finite rhs rejects the step
+  }
+
+ private:
+  // PCG on the damped system, preconditioned by the last factorization. True if converged
+  // (|b - A dx| <= forcing |b|; r_ holds b - A dx). Abandoned as soon as the observed mean
+  // residual reduction per iteration predicts more than pcg_cap_ iterations, so a stale
+  // factor costs a few iterations, not pcg_cap_.
+  bool Pcg(const Eigen::VectorXd& b, Eigen::VectorXd* dx, int* iterations) {
+    const double tol = forcing_ * b.norm();
+    *iterations = 0;
+    if (solver_->Solve(b.data(), dx->data()) != LinearSolverStatus::kOk) return false;
+    system_.MultiplySymmetric(damped_.data(), dx->data(), ap_.data());
+    r_ = b - ap_;
+    const double r0 = r_.norm();
+    if (r0 <= tol) return true;
+    if (solver_->Solve(r_.data(), z_.data()) != LinearSolverStatus::kOk) return false;
+    p_ = z_;
+    double rz = r_.dot(z_);
+    for (int k = 1; k <= pcg_cap_; ++k) {
+      system_.MultiplySymmetric(damped_.data(), p_.data(), ap_.data());
+      const double pap = p_.dot(ap_);
+      if (!(pap > 0)) return false;
+      const double alpha = rz / pap;
+      *dx += alpha * p_;
+      r_ -= alpha * ap_;
+      *iterations = k;
+      const double rk = r_.norm();
+      if (rk <= tol) return true;
+      if (k >= 2) {
+        const double rate = std::pow(rk / r0, 1.0 / k);
+        if (!(rate < 1.0) || k + std::log(tol / rk) / std::log(rate) > pcg_cap_) return false;
+      }
+      if (solver_->Solve(r_.data(), z_.data()) != LinearSolverStatus::kOk) return false;
+      const double rz_new = r_.dot(z_);
+      p_ = z_ + (rz_new / rz) * p_;
+      rz = rz_new;
+    }
+    return false;
+  }
+
+  const FactorGraph& graph_;
+  const OptimizerOptions& options_;
+  Values* values_;
+  BlockSparseSystem system_;
+  std::unique_ptr<LinearSolver> solver_;
+  Values candidates_[2];
+  Values plus_;  // x + h v of SecondDirectionalRhs
+  Eigen::VectorXd r_, z_, p_, ap_;
+  std::vector<double> damped_;
+  bool have_factor_ = false;
+  // Inexact-Newton forcing term of the PCG path: the relative cost decrease of the last
+  // accepted step, clamped to [pcg_relative_tolerance, pcg_forcing_max].
+  double forcing_ = 0;
+  int pcg_cap_ = 0;
+  bool reuse_ = false;
+};
+
 }  // namespace
 
 OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path) {
+  return LoadOptimizerOptions(yaml_path, OptimizerOptions());
+}
+
+OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path, OptimizerOptions o) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(yaml_path);
   } catch (const YAML::Exception& e) {
     throw std::runtime_error(yaml_path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }
-  OptimizerOptions o;
   if (!root || root.IsNull()) return o;
   if (!root.IsMap()) throw std::runtime_error(yaml_path + ": expected a YAML map of options");
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
     const YAML::Node& v = kv.second;
     try {
-      if (key == "algorithm") {
-        const std::string a = v.as<std::string>();
-        if (a == "lm") o.algorithm = OptimizerOptions::Algorithm::kLevenbergMarquardt;
-        else if (a == "gn") o.algorithm = OptimizerOptions::Algorithm::kGaussNewton;
-        else throw std::runtime_error("algorithm must be lm or gn, not '" + a + "'");
+      if (ReadTrustRegionOption(key, v, &o)) {
       } else if (key == "linear_solver") { o.linear_solver = v.as<std::string>();
-      } else if (key == "max_iterations") { o.max_iterations = v.as<int>();
-      } else if (key == "function_tolerance") { o.function_tolerance = v.as<double>();
-      } else if (key == "gradient_tolerance") { o.gradient_tolerance = v.as<double>();
-      } else if (key == "parameter_tolerance") { o.parameter_tolerance = v.as<double>();
-      } else if (key == "initial_lambda") { o.initial_lambda = v.as<double>();
-      } else if (key == "min_lambda") { o.min_lambda = v.as<double>();
-      } else if (key == "max_lambda") { o.max_lambda = v.as<double>();
-      } else if (key == "min_gain_ratio") { o.min_gain_ratio = v.as<double>();
-      } else if (key == "min_diagonal") { o.min_diagonal = v.as<double>();
-      } else if (key == "max_diagonal") { o.max_diagonal = v.as<double>();
-      } else if (key == "verbose") { o.verbose = v.as<bool>();
-      } else if (key == "step_extension") { o.step_extension = v.as<bool>();
-      } else if (key == "max_step_extension") { o.max_step_extension = v.as<double>();
       } else if (key == "reuse_factorization") { o.reuse_factorization = v.as<bool>();
       } else if (key == "pcg_max_iterations") { o.pcg_max_iterations = v.as<int>();
       } else if (key == "pcg_forcing_max") { o.pcg_forcing_max = v.as<double>();
@@ -96,55 +292,12 @@ void SaveOptimizerOptions(const OptimizerOptions& o, const std::string& yaml_pat
   std::ofstream out(yaml_path);
   if (!out) throw std::runtime_error(yaml_path + ": cannot open for writing");
   out.precision(17);
-  out << "algorithm: "
-      << (o.algorithm == OptimizerOptions::Algorithm::kGaussNewton ? "gn" : "lm") << "\n"
-      << "linear_solver: " << o.linear_solver << "\n"
-      << "max_iterations: " << o.max_iterations << "\n"
-      << "function_tolerance: " << o.function_tolerance << "\n"
-      << "gradient_tolerance: " << o.gradient_tolerance << "\n"
-      << "parameter_tolerance: " << o.parameter_tolerance << "\n"
-      << "initial_lambda: " << o.initial_lambda << "\n"
-      << "min_lambda: " << o.min_lambda << "\n"
-      << "max_lambda: " << o.max_lambda << "\n"
-      << "min_gain_ratio: " << o.min_gain_ratio << "\n"
-      << "min_diagonal: " << o.min_diagonal << "\n"
-      << "max_diagonal: " << o.max_diagonal << "\n"
-      << "verbose: " << (o.verbose ? "true" : "false") << "\n"
-      << "step_extension: " << (o.step_extension ? "true" : "false") << "\n"
-      << "max_step_extension: " << o.max_step_extension << "\n"
+  out << TrustRegionOptionsYaml(o) << "linear_solver: " << o.linear_solver << "\n"
       << "reuse_factorization: " << (o.reuse_factorization ? "true" : "false") << "\n"
       << "pcg_max_iterations: " << o.pcg_max_iterations << "\n"
       << "pcg_cost_fraction: " << o.pcg_cost_fraction << "\n"
       << "pcg_forcing_max: " << o.pcg_forcing_max << "\n"
       << "pcg_relative_tolerance: " << o.pcg_relative_tolerance << "\n";
-}
-
-std::string OptimizerSummary::Header() {
-  return "iter          cost     cost_change   |gradient|        |step|       lambda   "
-         "gain_ratio  accepted  solve_s  fact_s  lin_s  pcg  waste  scale    iter_s   total_s";
-}
-
-std::string OptimizerSummary::Line(const IterationSummary& it) {
-  char buf[256];
-  std::snprintf(buf, sizeof(buf),
-                "%4d %13.6e %15.6e %12.4e %13.4e %12.4e %12.4e  %8s %8.4f %7.4f %6.4f %4d %6d %5.2f %9.4f "
-                "%9.4f",
-                it.iteration, it.cost, it.cost_change, it.gradient_max_norm, it.step_norm,
-                it.lambda, it.gain_ratio, it.step_accepted ? "yes" : "no",
-                it.linear_solver_time_s, it.factorize_time_s, it.linearize_time_s,
-                it.pcg_iterations, it.pcg_wasted_iterations, it.step_scale, it.iteration_time_s,
-                it.cumulative_time_s);
-  return buf;
-}
-
-std::string OptimizerSummary::Report() const {
-  std::ostringstream os;
-  os << Header() << "\n";
-  for (const auto& it : iterations) os << Line(it) << "\n";
-  os.precision(10);
-  os << "initial cost " << initial_cost << ", final cost " << final_cost << ", "
-     << iterations.size() << " iterations, " << total_time_s << " s, " << termination;
-  return os.str();
 }
 
 Optimizer::Optimizer(const FactorGraph& graph, OptimizerOptions options,
@@ -153,211 +306,9 @@ Optimizer::Optimizer(const FactorGraph& graph, OptimizerOptions options,
 
 OptimizerSummary Optimizer::Optimize(Values* values) {
   const auto t_start = Clock::now();
-  const bool lm = options_.algorithm == OptimizerOptions::Algorithm::kLevenbergMarquardt;
-  OptimizerSummary summary;
-  BlockSparseSystem system(graph_, *values, constant_keys_);
-  std::unique_ptr<LinearSolver> solver = MakeLinearSolver(options_.linear_solver);
-  if (solver->Analyze(system.pattern()) != LinearSolverStatus::kOk) {
-    throw std::runtime_error("linear solver analysis failed: " + solver->message());
-  }
-  const int n = system.dim();
-  Values candidate = *values;
-  Values extended = options_.step_extension ? *values : Values();
-  Eigen::VectorXd dx(n), diag(n), r(n), z(n), p(n), ap(n);
-  bool have_factor = false;
-  // Inexact-Newton forcing term of the PCG path: the relative cost decrease of the last
-  // accepted step, clamped to [pcg_relative_tolerance, pcg_forcing_max].
-  double forcing = std::max(options_.pcg_relative_tolerance, options_.pcg_forcing_max);
-  const int pcg_cap = static_cast<int>(std::min<double>(
-      options_.pcg_max_iterations, options_.pcg_cost_fraction * solver->SolvesPerFactorization()));
-  const bool reuse = options_.reuse_factorization && pcg_cap >= 2;
-  // PCG on the damped system, preconditioned by the last factorization. True if converged
-  // (|b - A dx| <= pcg_relative_tolerance |b|; r holds b - A dx). Abandoned as soon as the
-  // observed mean residual reduction per iteration predicts more than pcg_cap iterations,
-  // so a stale factor costs a few iterations, not pcg_cap.
-  auto pcg = [&](const std::vector<double>& a, int* iterations) {
-    const Eigen::VectorXd& b = system.rhs();
-    const double tol = forcing * b.norm();
-    *iterations = 0;
-    if (solver->Solve(b.data(), dx.data()) != LinearSolverStatus::kOk) return false;
-    system.MultiplySymmetric(a.data(), dx.data(), ap.data());
-    r = b - ap;
-    const double r0 = r.norm();
-    if (r0 <= tol) return true;
-    if (solver->Solve(r.data(), z.data()) != LinearSolverStatus::kOk) return false;
-    p = z;
-    double rz = r.dot(z);
-    for (int k = 1; k <= pcg_cap; ++k) {
-      system.MultiplySymmetric(a.data(), p.data(), ap.data());
-      const double pap = p.dot(ap);
-      if (!(pap > 0)) return false;
-      const double alpha = rz / pap;
-      dx += alpha * p;
-      r -= alpha * ap;
-      *iterations = k;
-      const double rk = r.norm();
-      if (rk <= tol) return true;
-      if (k >= 2) {
-        const double rate = std::pow(rk / r0, 1.0 / k);
-        if (!(rate < 1.0) || k + std::log(tol / rk) / std::log(rate) > pcg_cap) return false;
-      }
-      if (solver->Solve(r.data(), z.data()) != LinearSolverStatus::kOk) return false;
-      const double rz_new = r.dot(z);
-      p = z + (rz_new / rz) * p;
-      rz = rz_new;
-    }
-    return false;
-  };
-  std::vector<double> damped;
-  damped.reserve(system.hessian_values().size());
-  const std::vector<int>& diag_pos = system.diagonal_positions();
-
-  double cost = system.Linearize(*values);
-  summary.num_linearizations = 1;
-  summary.initial_cost = cost;
-  double lambda = options_.initial_lambda;
-  double nu = 2.0;
-  auto t_prev = Clock::now();
-  summary.termination = "max_iterations reached";
-  for (int iter = 0; iter < options_.max_iterations; ++iter) {
-    IterationSummary it;
-    it.iteration = iter;
-    it.cost = cost;
-    it.lambda = lm ? lambda : 0.0;
-    it.gradient_max_norm = n > 0 ? system.rhs().cwiseAbs().maxCoeff() : 0.0;
-    auto finish = [&](bool stop) {
-      const auto now = Clock::now();
-      it.iteration_time_s = Seconds(t_prev, now);
-      it.cumulative_time_s = Seconds(t_start, now);
-      t_prev = now;
-      summary.iterations.push_back(it);
-      if (options_.verbose) std::cout << OptimizerSummary::Line(it) << std::endl;
-      return stop;
-    };
-    if (it.gradient_max_norm <= options_.gradient_tolerance) {
-      summary.converged = true;
-      summary.termination = "gradient tolerance reached";
-      finish(true);
-      break;
-    }
-    // Damped system.
-    damped.assign(system.hessian_values().begin(), system.hessian_values().end());
-    if (lm) {
-      for (int k = 0; k < n; ++k) {
-        const double d = std::clamp(damped[diag_pos[k]], options_.min_diagonal,
-                                    options_.max_diagonal);
-        diag(k) = d;
-        damped[diag_pos[k]] += lambda * d;
-      }
-    }
-    const auto t_solve = Clock::now();
-    LinearSolverStatus status = LinearSolverStatus::kFailed;
-    bool inexact = false;
-    if (reuse && have_factor && pcg(damped, &it.pcg_iterations) && dx.allFinite()) {
-      status = LinearSolverStatus::kOk;
-      inexact = true;
-    } else {
-      if (reuse && have_factor) it.pcg_wasted_iterations = it.pcg_iterations;
-      it.pcg_iterations = 0;
-      const auto t_fact = Clock::now();
-      status = solver->Factorize(damped.data());
-      it.factorize_time_s = Seconds(t_fact, Clock::now());
-      it.factorized = true;
-      ++summary.num_factorizations;
-      have_factor = status == LinearSolverStatus::kOk;
-      if (status == LinearSolverStatus::kOk) status = solver->Solve(system.rhs().data(), dx.data());
-    }
-    it.linear_solver_time_s = Seconds(t_solve, Clock::now());
-    if (status != LinearSolverStatus::kOk || !dx.allFinite()) {
-      if (!lm) {
-        summary.termination = std::string("linear solver: ") + solver->message();
-        finish(true);
-        break;
-      }
-      lambda *= nu;
-      nu *= 2;
-      if (finish(lambda > options_.max_lambda)) {
-        summary.termination = "lambda exceeded max_lambda (linear solver failing)";
-        break;
-      }
-      continue;
-    }
-    it.step_norm = dx.norm();
-    double x_norm2 = 0;
-    for (Key key : system.keys()) x_norm2 += AmbientSquaredNorm(values->variable(key));
-    const double x_norm = std::sqrt(x_norm2);
-    if (it.step_norm <= options_.parameter_tolerance * (x_norm + options_.parameter_tolerance)) {
-      summary.converged = true;
-      summary.termination = "parameter tolerance reached";
-      finish(true);
-      break;
-    }
-    system.Retract(*values, dx, &candidate);
-    const auto t_cost = Clock::now();
-    const double new_cost = system.Cost(candidate);
-    it.cost_time_s = Seconds(t_cost, Clock::now());
-    it.cost_change = cost - new_cost;
-    // Model decrease: b^T dx - 0.5 dx^T H dx = 0.5 (b^T dx + dx^T r + lambda dx^T D dx) with
-    // r = b - (H + lambda D) dx (zero for a direct solve, the PCG residual otherwise).
-    double model = system.rhs().dot(dx);
-    if (inexact) model += dx.dot(r);
-    if (lm) model += lambda * dx.dot(diag.cwiseProduct(dx));
-    model *= 0.5;
-    it.gain_ratio = model > 0 ? it.cost_change / model : 0.0;
-    const bool function_converged =
-        std::isfinite(new_cost) &&
-        std::abs(it.cost_change) <= options_.function_tolerance * cost;
-    const bool accept = !lm || (std::isfinite(new_cost) && it.gain_ratio > options_.min_gain_ratio);
-    it.step_accepted = accept;
-    if (accept && options_.step_extension && lm) {
-      const double slope = -system.rhs().dot(dx);  // f'(0) along dx
-      const double curvature = new_cost - cost - slope;
-      if (slope < 0 && curvature > 0) {
-        const double alpha = std::min(-slope / (2 * curvature), options_.max_step_extension);
-        if (alpha > 1.2) {
-          system.Retract(*values, alpha * dx, &extended);
-          const double extended_cost = system.Cost(extended);
-          if (std::isfinite(extended_cost) && extended_cost < new_cost) {
-            std::swap(candidate, extended);
-            it.step_scale = alpha;
-            it.cost_change = cost - extended_cost;
-            it.step_norm *= alpha;
-          }
-        }
-      }
-    }
-    if (accept) {
-      forcing = std::clamp(it.cost_change / cost, options_.pcg_relative_tolerance,
-                           std::max(options_.pcg_relative_tolerance, options_.pcg_forcing_max));
-      std::swap(*values, candidate);
-      const auto t_lin = Clock::now();
-      cost = system.Linearize(*values);
-      it.linearize_time_s = Seconds(t_lin, Clock::now());
-      ++summary.num_linearizations;
-      if (lm) {
-        const double r = 2 * it.gain_ratio - 1;
-        lambda *= std::max(1.0 / 3.0, 1.0 - r * r * r);
-        lambda = std::max(lambda, options_.min_lambda);
-        nu = 2;
-      }
-      // candidate now holds the previous point: every free key is overwritten by the next
-      // Retract, constant and foreign keys are equal in both, so no copy is needed.
-    } else {
-      lambda *= nu;
-      nu *= 2;
-    }
-    if (function_converged) {
-      summary.converged = true;
-      summary.termination = "function tolerance reached";
-      finish(true);
-      break;
-    }
-    if (finish(lm && lambda > options_.max_lambda)) {
-      summary.termination = "lambda exceeded max_lambda";
-      break;
-    }
-  }
-  summary.final_cost = cost;
+  GraphProblem problem(graph_, options_, constant_keys_, values);
+  OptimizerSummary summary = TrustRegionMinimizer(options_).Minimize(&problem);
+  // Include the system's construction and analysis, as before the core existed.
   summary.total_time_s = Seconds(t_start, Clock::now());
   return summary;
 }

@@ -1,9 +1,12 @@
-// NIST StRD: every model's Jacobian against central differences, and every problem in
-// ../shared/data/nist solved to the certified digits from both start vectors.
+// NIST StRD: every model's Jacobian against central differences, and all 27 problems (18 in
+// ../shared/data/nist, the 9 hard ones in tests/data/nist, see its README) solved to the
+// certified digits from both start vectors, each with a "converged" verdict.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <set>
 
 #include "dvio/factors/nist_factors.h"
 #include "dvio/solvers/nist_problem.h"
@@ -37,15 +40,19 @@ TEST(NistFactors, JacobiansOfEveryModel) {
   }
 }
 
-std::vector<std::string> NistFiles() {
+std::vector<std::string> DatFiles(const std::string& dir) {
   std::vector<std::string> files;
-  const std::string dir = ::dvio::testing::DataPath("nist");
-  if (dir.empty()) return files;
+  if (dir.empty() || !std::filesystem::is_directory(dir)) return files;
   for (const auto& e : std::filesystem::directory_iterator(dir)) {
     if (e.path().extension() == ".dat") files.push_back(e.path().string());
   }
   std::sort(files.begin(), files.end());
   return files;
+}
+
+// The 9 problems the shared data lacks, committed with the tests (tests/data/nist/README.md).
+std::vector<std::string> RepoNistFiles() {
+  return DatFiles(std::string(DVIO_SOURCE_DIR) + "/tests/data/nist");
 }
 
 double RssAt(const NistProblem& p, const Eigen::VectorXd& b) {
@@ -72,25 +79,54 @@ TEST(Nist, Roszman1FileHasATypoInTheCertifiedB1) {
   EXPECT_NEAR(RssAt(p, p.certified), p.certified_rss, 1e-8 * p.certified_rss);
 }
 
+TEST(Nist, RepositoryHoldsTheNineHardProblems) {
+  std::vector<std::string> names;
+  for (const std::string& f : RepoNistFiles()) names.push_back(ReadNistProblem(f).name);
+  EXPECT_EQ(names, (std::vector<std::string>{"Bennett5", "BoxBOD", "Eckerle4", "Hahn1", "Lanczos1",
+                                             "MGH09", "MGH10", "Rat43", "Thurber"}));
+}
+
 TEST(Nist, EveryProblemReachesTheCertifiedValuesFromBothStarts) {
   DVIO_REQUIRE_DATA(dir, "nist");
-  const auto files = NistFiles();
+  std::vector<std::string> files = DatFiles(dir);
   EXPECT_EQ(files.size(), 18u);
+  for (const std::string& f : RepoNistFiles()) files.push_back(f);
+  std::set<std::string> names;
   for (const std::string& file : files) {
     NistProblem p = ReadNistProblem(file);
+    names.insert(p.name);
     if (p.name == "Roszman1" && p.certified(0) == 1.20196866396) p.certified(0) = 0.20196866396;
-    // Every certified vector reproduces the certified RSS with our model (formula check).
-    EXPECT_NEAR(RssAt(p, p.certified), p.certified_rss, 1e-6 * p.certified_rss) << p.name;
+    // Below N (eps max|y|)^2 x 1e6 the certified RSS is under the rounding of double-precision
+    // residuals (Lanczos1: 1.4e-25), and its LRE measures rounding, not the solver.
+    const double eps = std::numeric_limits<double>::epsilon();
+    const double rounding_floor =
+        1e6 * p.y.size() * std::pow(eps * p.y.cwiseAbs().maxCoeff(), 2);
+    // Every certified vector reproduces the certified RSS with our model (formula check);
+    // below the floor, the model at the 11-digit certified values reproduces the data to 8
+    // digits (Lanczos1: RSS 4e-21 from the parameters' rounding alone).
+    if (p.certified_rss > rounding_floor) {
+      EXPECT_NEAR(RssAt(p, p.certified), p.certified_rss, 1e-6 * p.certified_rss) << p.name;
+    } else {
+      EXPECT_LE(RssAt(p, p.certified), 1e-16 * p.y.squaredNorm()) << p.name;
+    }
     for (int start = 0; start < 2; ++start) {
       const NistResult r = SolveNist(p, start);
+      EXPECT_TRUE(r.summary.converged) << p.name << " start " << start + 1 << ": "
+                                       << r.summary.termination;
       EXPECT_GE(r.min_parameter_lre, 6.0) << p.name << " start " << start + 1 << "\n"
                                           << r.parameters.transpose() << "\n"
                                           << p.certified.transpose() << "\n"
                                           << r.summary.termination;
-      EXPECT_GE(r.rss_lre, 6.0) << p.name << " start " << start + 1 << " rss " << r.rss
-                                << " certified " << p.certified_rss;
+      if (p.certified_rss > rounding_floor) {
+        EXPECT_GE(r.rss_lre, 6.0) << p.name << " start " << start + 1 << " rss " << r.rss
+                                  << " certified " << p.certified_rss;
+      } else {
+        EXPECT_LE(r.rss, rounding_floor) << p.name << " start " << start + 1;
+      }
     }
   }
+  EXPECT_EQ(names.size(), 27u);
+  for (const NistModelInfo& m : NistModels()) EXPECT_TRUE(names.count(m.name)) << m.name;
 }
 
 TEST(Nist, MalformedFilesNameFileAndLine) {

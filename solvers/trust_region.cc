@@ -1,0 +1,397 @@
+// The trust-region / Gauss-Newton core (trust_region.h).
+#include "dvio/solvers/trust_region.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace dvio {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+// Largest cosine between the residual and a column of J (trust_region.h).
+double Stationarity(const Eigen::VectorXd& b, const Eigen::VectorXd& h_diag, double cost) {
+  if (!(cost > 0)) return 0.0;
+  const double r_norm = std::sqrt(2.0 * cost);
+  double s = 0;
+  for (int i = 0; i < b.size(); ++i) {
+    if (h_diag(i) > 0) s = std::max(s, std::abs(b(i)) / (std::sqrt(h_diag(i)) * r_norm));
+  }
+  return s;
+}
+
+}  // namespace
+
+void ValidateTrustRegionOptions(const TrustRegionOptions& o) {
+  auto fail = [](const std::string& what) {
+    throw std::invalid_argument("TrustRegionOptions: " + what);
+  };
+  if (o.max_iterations < 0) fail("max_iterations must be >= 0");
+  if (!(o.function_tolerance >= 0)) fail("function_tolerance must be >= 0");
+  if (!(o.gradient_tolerance >= 0)) fail("gradient_tolerance must be >= 0");
+  if (!(o.parameter_tolerance >= 0)) fail("parameter_tolerance must be >= 0");
+  if (std::isnan(o.stationarity_tolerance)) fail("stationarity_tolerance must be a number");
+  if (!(o.zero_cost_fraction >= 0)) fail("zero_cost_fraction must be >= 0");
+  if (!(o.initial_lambda > 0)) fail("initial_lambda must be > 0");
+  if (!(o.min_lambda >= 0) || !(o.max_lambda > o.min_lambda)) {
+    fail("need 0 <= min_lambda < max_lambda");
+  }
+  if (!(o.min_diagonal > 0) || !(o.max_diagonal >= o.min_diagonal)) {
+    fail("need 0 < min_diagonal <= max_diagonal");
+  }
+  if (!(o.max_step_extension >= 1)) fail("max_step_extension must be >= 1");
+  if (!(o.max_step_growth >= 0)) fail("max_step_growth must be >= 0");
+  if (!(o.max_relative_step >= 0)) fail("max_relative_step must be >= 0");
+  if (!(o.relative_step_floor > 0)) fail("relative_step_floor must be > 0");
+  if (!(o.max_acceleration_ratio > 0)) fail("max_acceleration_ratio must be > 0");
+  if (!(o.acceleration_difference_step > 0)) fail("acceleration_difference_step must be > 0");
+}
+
+bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustRegionOptions* o) {
+  if (key == "algorithm") {
+    const std::string a = v.as<std::string>();
+    if (a == "lm") o->algorithm = TrustRegionOptions::Algorithm::kLevenbergMarquardt;
+    else if (a == "gn") o->algorithm = TrustRegionOptions::Algorithm::kGaussNewton;
+    else throw std::runtime_error("algorithm must be lm or gn, not '" + a + "'");
+  } else if (key == "scaling") {
+    const std::string s = v.as<std::string>();
+    if (s == "marquardt") o->scaling = TrustRegionOptions::Scaling::kMarquardt;
+    else if (s == "more") o->scaling = TrustRegionOptions::Scaling::kMore;
+    else throw std::runtime_error("scaling must be marquardt or more, not '" + s + "'");
+  } else if (key == "max_iterations") { o->max_iterations = v.as<int>();
+  } else if (key == "function_tolerance") { o->function_tolerance = v.as<double>();
+  } else if (key == "gradient_tolerance") { o->gradient_tolerance = v.as<double>();
+  } else if (key == "parameter_tolerance") { o->parameter_tolerance = v.as<double>();
+  } else if (key == "stationarity_tolerance") { o->stationarity_tolerance = v.as<double>();
+  } else if (key == "zero_cost_fraction") { o->zero_cost_fraction = v.as<double>();
+  } else if (key == "initial_lambda") { o->initial_lambda = v.as<double>();
+  } else if (key == "min_lambda") { o->min_lambda = v.as<double>();
+  } else if (key == "max_lambda") { o->max_lambda = v.as<double>();
+  } else if (key == "min_gain_ratio") { o->min_gain_ratio = v.as<double>();
+  } else if (key == "min_diagonal") { o->min_diagonal = v.as<double>();
+  } else if (key == "max_diagonal") { o->max_diagonal = v.as<double>();
+  } else if (key == "step_extension") { o->step_extension = v.as<bool>();
+  } else if (key == "max_step_extension") { o->max_step_extension = v.as<double>();
+  } else if (key == "max_step_growth") { o->max_step_growth = v.as<double>();
+  } else if (key == "max_relative_step") { o->max_relative_step = v.as<double>();
+  } else if (key == "relative_step_floor") { o->relative_step_floor = v.as<double>();
+  } else if (key == "geodesic_acceleration") { o->geodesic_acceleration = v.as<bool>();
+  } else if (key == "max_acceleration_ratio") { o->max_acceleration_ratio = v.as<double>();
+  } else if (key == "acceleration_difference_step") {
+    o->acceleration_difference_step = v.as<double>();
+  } else if (key == "verbose") { o->verbose = v.as<bool>();
+  } else {
+    return false;
+  }
+  return true;
+}
+
+std::string TrustRegionOptionsYaml(const TrustRegionOptions& o) {
+  std::ostringstream out;
+  out.precision(17);
+  out << "algorithm: "
+      << (o.algorithm == TrustRegionOptions::Algorithm::kGaussNewton ? "gn" : "lm") << "\n"
+      << "max_iterations: " << o.max_iterations << "\n"
+      << "function_tolerance: " << o.function_tolerance << "\n"
+      << "gradient_tolerance: " << o.gradient_tolerance << "\n"
+      << "parameter_tolerance: " << o.parameter_tolerance << "\n"
+      << "stationarity_tolerance: " << o.stationarity_tolerance << "\n"
+      << "zero_cost_fraction: " << o.zero_cost_fraction << "\n"
+      << "initial_lambda: " << o.initial_lambda << "\n"
+      << "min_lambda: " << o.min_lambda << "\n"
+      << "max_lambda: " << o.max_lambda << "\n"
+      << "min_gain_ratio: " << o.min_gain_ratio << "\n"
+      << "scaling: " << (o.scaling == TrustRegionOptions::Scaling::kMore ? "more" : "marquardt")
+      << "\n"
+      << "min_diagonal: " << o.min_diagonal << "\n"
+      << "max_diagonal: " << o.max_diagonal << "\n"
+      << "verbose: " << (o.verbose ? "true" : "false") << "\n"
+      << "step_extension: " << (o.step_extension ? "true" : "false") << "\n"
+      << "max_step_extension: " << o.max_step_extension << "\n"
+      << "max_step_growth: " << o.max_step_growth << "\n"
+      << "max_relative_step: " << o.max_relative_step << "\n"
+      << "relative_step_floor: " << o.relative_step_floor << "\n"
+      << "geodesic_acceleration: " << (o.geodesic_acceleration ? "true" : "false") << "\n"
+      << "max_acceleration_ratio: " << o.max_acceleration_ratio << "\n"
+      << "acceleration_difference_step: " << o.acceleration_difference_step << "\n";
+  return out.str();
+}
+
+TrustRegionOptions LoadTrustRegionOptions(const std::string& yaml_path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(yaml_path);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(yaml_path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+  TrustRegionOptions o;
+  if (!root || root.IsNull()) return o;
+  if (!root.IsMap()) throw std::runtime_error(yaml_path + ": expected a YAML map of options");
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    try {
+      if (!ReadTrustRegionOption(key, kv.second, &o)) {
+        throw std::runtime_error("unknown option '" + key + "'");
+      }
+    } catch (const YAML::Exception& e) {
+      throw std::runtime_error(yaml_path + ":" + std::to_string(kv.second.Mark().line + 1) +
+                               ": option '" + key + "': " + e.msg);
+    } catch (const std::runtime_error& e) {
+      throw std::runtime_error(yaml_path + ":" + std::to_string(kv.first.Mark().line + 1) + ": " +
+                               e.what());
+    }
+  }
+  return o;
+}
+
+std::string TrustRegionSummary::Header() {
+  return "iter          cost     cost_change   |gradient|        |step|       lambda   "
+         "gain_ratio  accepted  solve_s  fact_s  lin_s  pcg  waste  scale    iter_s   total_s";
+}
+
+std::string TrustRegionSummary::Line(const IterationSummary& it) {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf),
+                "%4d %13.6e %15.6e %12.4e %13.4e %12.4e %12.4e  %8s %8.4f %7.4f %6.4f %4d %6d "
+                "%5.2f %9.4f %9.4f",
+                it.iteration, it.cost, it.cost_change, it.gradient_max_norm, it.step_norm,
+                it.lambda, it.gain_ratio, it.step_accepted ? "yes" : "no",
+                it.linear_solver_time_s, it.factorize_time_s, it.linearize_time_s,
+                it.pcg_iterations, it.pcg_wasted_iterations, it.step_scale, it.iteration_time_s,
+                it.cumulative_time_s);
+  return buf;
+}
+
+std::string TrustRegionSummary::Report() const {
+  std::ostringstream os;
+  os << Header() << "\n";
+  for (const auto& it : iterations) os << Line(it) << "\n";
+  os.precision(10);
+  os << "initial cost " << initial_cost << ", final cost " << final_cost << ", "
+     << iterations.size() << " iterations, " << total_time_s << " s, " << termination;
+  return os.str();
+}
+
+TrustRegionMinimizer::TrustRegionMinimizer(TrustRegionOptions options)
+    : options_(std::move(options)) {
+  ValidateTrustRegionOptions(options_);
+}
+
+TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) const {
+  const auto t_start = Clock::now();
+  const TrustRegionOptions& o = options_;
+  const bool lm = o.algorithm == TrustRegionOptions::Algorithm::kLevenbergMarquardt;
+  const bool more = o.scaling == TrustRegionOptions::Scaling::kMore;
+  const bool check_stationarity = o.stationarity_tolerance > 0;
+  TrustRegionSummary summary;
+  const int n = problem->NumParameters();
+  Eigen::VectorXd dx(n), diag(n), damping(n), h_diag(n), running_max = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd accel, accel_rhs, accel_step, magnitude;
+
+  double cost = problem->Linearize();
+  summary.num_linearizations = 1;
+  summary.initial_cost = cost;
+  double lambda = o.initial_lambda;
+  double nu = 2.0;
+  auto t_prev = Clock::now();
+  summary.termination = "max_iterations reached";
+  // A step / cost stop that the stationarity check vetoed (for the final message).
+  bool vetoed = false;
+  double last_scaled_step = 0;  // |dx|_D of the last accepted step (0: none yet)
+  for (int iter = 0; iter < o.max_iterations; ++iter) {
+    const Eigen::VectorXd& b = problem->Rhs();
+    IterationSummary it;
+    it.iteration = iter;
+    it.cost = cost;
+    it.lambda = lm ? lambda : 0.0;
+    it.gradient_max_norm = n > 0 ? b.cwiseAbs().maxCoeff() : 0.0;
+    auto finish = [&](bool stop) {
+      const auto now = Clock::now();
+      it.iteration_time_s = Seconds(t_prev, now);
+      it.cumulative_time_s = Seconds(t_start, now);
+      t_prev = now;
+      summary.iterations.push_back(it);
+      if (o.verbose) std::cout << TrustRegionSummary::Line(it) << std::endl;
+      return stop;
+    };
+    if (it.gradient_max_norm <= o.gradient_tolerance) {
+      summary.converged = true;
+      summary.termination = "gradient tolerance reached";
+      finish(true);
+      break;
+    }
+    if (lm || check_stationarity) problem->HessianDiagonal(&h_diag);
+    if (check_stationarity) it.stationarity = Stationarity(b, h_diag, cost);
+    const bool stationary = !check_stationarity || it.stationarity <= o.stationarity_tolerance ||
+                            cost <= o.zero_cost_fraction * summary.initial_cost;
+    if (lm) {
+      for (int k = 0; k < n; ++k) {
+        double d = h_diag(k);
+        if (more) d = running_max(k) = std::max(running_max(k), d);
+        d = std::clamp(d, o.min_diagonal, o.max_diagonal);
+        diag(k) = d;
+        damping(k) = lambda * d;
+      }
+    }
+    const auto t_solve = Clock::now();
+    double residual_dot = 0;
+    bool ok = problem->SolveDamped(lm ? &damping : nullptr, b, &dx, &residual_dot, &it) &&
+              dx.allFinite();
+    if (it.factorized) ++summary.num_factorizations;
+    // Bounded steps: |dx|_D <= max_step_growth |last accepted dx|_D and |dx_i| <=
+    // max_relative_step max(|x_i|, relative_step_floor), both by raising lambda.
+    const bool bound_growth = o.max_step_growth > 0 && last_scaled_step > 0;
+    const bool bound_relative = o.max_relative_step > 0 && problem->ParameterMagnitudes(&magnitude);
+    if (ok && lm && (bound_growth || bound_relative)) {
+      const double radius = o.max_step_growth * last_scaled_step;
+      for (int k = 0; k < 60 && ok; ++k) {
+        double excess = 1.0;  // how far the step is beyond its bound (> 1: too long)
+        if (bound_growth) excess = diag.cwiseSqrt().cwiseProduct(dx).norm() / radius;
+        if (bound_relative) {
+          for (int i = 0; i < n; ++i) {
+            const double bound = o.max_relative_step * std::max(magnitude(i), o.relative_step_floor);
+            excess = std::max(excess, std::abs(dx(i)) / bound);
+          }
+        }
+        if (excess <= 1.0) break;
+        lambda = std::max(lambda, o.min_lambda) * 2.0 * excess;
+        damping = lambda * diag;
+        it.lambda = lambda;
+        IterationSummary solve_info;
+        ok = problem->SolveDamped(&damping, b, &dx, &residual_dot, &solve_info) &&
+             dx.allFinite();
+        if (solve_info.factorized) ++summary.num_factorizations;
+      }
+    }
+    // Geodesic acceleration: the second-order correction of the same damped system.
+    bool accel_rejected = false;
+    if (ok && lm && o.geodesic_acceleration && problem->SecondDirectionalRhs(dx, &accel_rhs)) {
+      double unused = 0;
+      IterationSummary solve_info;
+      if (!accel_rhs.allFinite()) {
+        accel_rejected = true;  // the residual is not even finite a fraction along the step
+      } else if (problem->SolveDamped(&damping, accel_rhs, &accel, &unused, &solve_info) &&
+                 accel.allFinite()) {
+        if (solve_info.factorized) ++summary.num_factorizations;
+        const double v_norm = diag.cwiseSqrt().cwiseProduct(dx).norm();
+        const double a_norm = diag.cwiseSqrt().cwiseProduct(accel).norm();
+        it.accelerated = 2 * a_norm <= o.max_acceleration_ratio * v_norm;
+        accel_rejected = !it.accelerated;
+      }
+    }
+    it.linear_solver_time_s = Seconds(t_solve, Clock::now());
+    if (!ok) {
+      if (!lm) {
+        summary.termination = "linear solver: " + problem->LinearSolverMessage();
+        finish(true);
+        break;
+      }
+      lambda *= nu;
+      nu *= 2;
+      if (finish(lambda > o.max_lambda)) {
+        summary.termination = "lambda exceeded max_lambda (linear solver failing)";
+        break;
+      }
+      continue;
+    }
+    it.step_norm = dx.norm();
+    const double x_norm = problem->StateNorm();
+    if (it.step_norm <= o.parameter_tolerance * (x_norm + o.parameter_tolerance)) {
+      if (stationary) {
+        summary.converged = true;
+        summary.termination = "parameter tolerance reached";
+        finish(true);
+        break;
+      }
+      vetoed = true;  // a tiny step at a non-stationary point: try it like any other
+    }
+    const Eigen::VectorXd* step = &dx;
+    if (it.accelerated) {
+      accel_step = dx + 0.5 * accel;
+      step = &accel_step;
+    }
+    const auto t_cost = Clock::now();
+    // A rejected acceleration rejects the step (Transtrum & Sethna): lambda grows.
+    const double new_cost = accel_rejected ? std::numeric_limits<double>::quiet_NaN()
+                                           : problem->EvaluateCandidate(*step, 0);
+    it.cost_change = cost - new_cost;
+    // Model decrease: b^T dx - 0.5 dx^T H dx = 0.5 (b^T dx + dx^T r + lambda dx^T D dx) with
+    // r = b - (H + lambda D) dx (zero for a direct solve, the iterative residual otherwise);
+    // of the velocity step dx alone when accelerated (Transtrum & Sethna).
+    double model = b.dot(dx) + residual_dot;
+    if (lm) model += lambda * dx.dot(diag.cwiseProduct(dx));
+    model *= 0.5;
+    it.gain_ratio = model > 0 ? it.cost_change / model : 0.0;
+    const bool function_converged =
+        std::isfinite(new_cost) && std::abs(it.cost_change) <= o.function_tolerance * cost;
+    const bool accept = !lm || (std::isfinite(new_cost) && it.gain_ratio > o.min_gain_ratio);
+    it.step_accepted = accept;
+    int slot = 0;
+    if (accept && o.step_extension && lm) {
+      const double slope = -b.dot(*step);  // f'(0) along the step
+      const double curvature = new_cost - cost - slope;
+      if (slope < 0 && curvature > 0) {
+        const double alpha = std::min(-slope / (2 * curvature), o.max_step_extension);
+        if (alpha > 1.2) {
+          const double extended_cost = problem->EvaluateCandidate(alpha * *step, 1);
+          if (std::isfinite(extended_cost) && extended_cost < new_cost) {
+            slot = 1;
+            it.step_scale = alpha;
+            it.cost_change = cost - extended_cost;
+            it.step_norm *= alpha;
+          }
+        }
+      }
+    }
+    it.cost_time_s = Seconds(t_cost, Clock::now());
+    if (accept) {
+      last_scaled_step = it.step_scale * diag.cwiseSqrt().cwiseProduct(*step).norm();
+      problem->StepAccepted(it.cost_change / cost);
+      problem->AcceptCandidate(slot);
+      const auto t_lin = Clock::now();
+      cost = problem->Linearize();
+      it.linearize_time_s = Seconds(t_lin, Clock::now());
+      ++summary.num_linearizations;
+      if (lm) {
+        const double r = 2 * it.gain_ratio - 1;
+        lambda *= std::max(1.0 / 3.0, 1.0 - r * r * r);
+        lambda = std::max(lambda, o.min_lambda);
+        nu = 2;
+      }
+    } else {
+      lambda *= nu;
+      nu *= 2;
+    }
+    if (function_converged) {
+      if (stationary) {
+        summary.converged = true;
+        summary.termination = "function tolerance reached";
+        finish(true);
+        break;
+      }
+      vetoed = true;
+    }
+    if (finish(lm && lambda > o.max_lambda)) {
+      summary.termination = vetoed ? "no progress: lambda exceeded max_lambda at a non-stationary "
+                                     "point (step / cost tolerance reached, gradient not small)"
+                                   : "lambda exceeded max_lambda";
+      break;
+    }
+  }
+  summary.final_cost = cost;
+  summary.total_time_s = Seconds(t_start, Clock::now());
+  return summary;
+}
+
+}  // namespace dvio

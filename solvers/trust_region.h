@@ -1,0 +1,214 @@
+// The one trust-region / Gauss-Newton core of dvio (issue 18): iteration, Levenberg-Marquardt
+// damping and its update, acceptance by gain ratio, step extension, stopping rules with a
+// stationarity check, optional geodesic acceleration, per-iteration summary. A problem
+// supplies only what is its own (TrustRegionProblem): how it linearizes, how it solves the
+// damped system (generic block-sparse Cholesky with lagged factorization/PCG, a dense
+// LDLT, a Schur-reduced system, ...), how it applies a step and evaluates the cost. The
+// structure follows Ceres' TrustRegionMinimizer (a minimizer over interchangeable linear
+// solvers); the algorithms are:
+//
+// Damping (Marquardt 1963; Madsen, Nielsen, Tingleff 2004, sec. 3.2): the step solves
+//   (H + lambda D) dx = b,   b = -J^T r (the Gauss-Newton right-hand side, -gradient),
+// with D a diagonal scaling clamped to [min_diagonal, max_diagonal]:
+//   scaling = kMarquardt: D = diag(H) at the current iterate (Ceres' choice);
+//   scaling = kMore:      D = max over all iterations so far of diag(H) (Moré 1978, "The
+//                         Levenberg-Marquardt algorithm: implementation and theory": the
+//                         running maximum of the squared column norms of J, which keeps a
+//                         parameter whose column has vanished from taking huge steps).
+// A step is accepted when rho = (cost - cost_new) / (model decrease) > min_gain_ratio; then
+// lambda *= max(1/3, 1 - (2 rho - 1)^3), nu = 2; otherwise lambda *= nu, nu *= 2.
+// Gauss-Newton (algorithm = kGaussNewton) takes every step undamped (lambda = 0).
+//
+// Stopping, checked in this order every iteration (Ceres' definitions):
+//   gradient:   max_i |g_i| <= gradient_tolerance                      -> converged
+//   step:       |dx| <= parameter_tolerance * (|x| + parameter_tolerance) -> converged
+//               (|x|: TrustRegionProblem::StateNorm, e.g. the ambient parameter norm)
+//   cost:       |cost - cost_new| <= function_tolerance * cost (on a computed step) -> converged
+//   no progress: lambda > max_lambda                                   -> not converged
+//   iterations: max_iterations reached                                 -> not converged
+// Stationarity (More, Garbow, Hillstrom, MINPACK-1 (1980) gtol test): a step or cost stop is
+// a "converged" verdict only at a stationary point, measured scale-free as the largest cosine
+// between the residual vector and a column of J,
+//   s = max_i |g_i| / (sqrt(H_ii) sqrt(2 cost))   (0 if the cost is 0),
+// s <= stationarity_tolerance (or cost <= zero_cost_fraction * initial cost). Elsewhere the step / cost test is ignored: LM keeps
+// iterating (a tiny step still gets tried, rejections raise lambda), and the run ends
+// either converged at a stationary point or with "no progress" (lambda > max_lambda) /
+// max_iterations, never "converged" at a non-stationary point.
+// stationarity_tolerance <= 0 switches the check off.
+//
+// Step extension (LM only): after an accepted step dx whose cost along alpha dx, fitted by
+// the parabola through f(0), f'(0) = -b^T dx and f(1), is minimal at alpha* > 1.2, try
+// alpha = min(alpha*, max_step_extension) and keep it if the cost is lower.
+//
+// Geodesic acceleration (Transtrum & Sethna 2012, "Improvements to the Levenberg-Marquardt
+// algorithm for nonlinear least-squares minimization", LM only, if the problem provides
+// TrustRegionProblem::SecondDirectionalRhs): the step is dx + a/2 with
+//   (H + lambda D) a = -J^T r_vv,  r_vv = the second directional derivative of the residual
+// along v = dx. If 2|a|_D / |dx|_D > max_acceleration_ratio (|.|_D the D-scaled norm) the
+// step is rejected (lambda grows): a step along which the residual curves strongly is too
+// long for the linear model. A problem returns false from SecondDirectionalRhs when its r_vv
+// is at rounding level (a finite difference near the solution), and the plain step is used.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace YAML {
+class Node;
+}
+
+namespace dvio {
+
+struct TrustRegionOptions {
+  enum class Algorithm { kLevenbergMarquardt, kGaussNewton };
+  enum class Scaling { kMarquardt, kMore };
+  Algorithm algorithm = Algorithm::kLevenbergMarquardt;
+  int max_iterations = 100;                // [iterations]
+  double function_tolerance = 1e-6;        // relative cost decrease [-]
+  double gradient_tolerance = 1e-10;       // max-norm of the gradient [cost units / tangent unit]
+  double parameter_tolerance = 1e-8;       // relative step [-]
+  // Largest cosine between the residual and a column of J at which a step / cost stop is
+  // "converged" (see above) [-]; <= 0: no check (a step / cost stop is always converged).
+  double stationarity_tolerance = 0.0;
+  // A cost below this fraction of the initial cost is a zero-residual fit and counts as
+  // stationary: the residual is rounding there, and so is its cosine with J (NIST
+  // Lanczos1: 135 -> 7e-26) [-].
+  double zero_cost_fraction = 1e-20;
+  double initial_lambda = 1e-4;            // LM damping (Ceres: 1 / initial_trust_region_radius)
+  double min_lambda = 1e-32;               // [-]
+  double max_lambda = 1e16;                // beyond this LM gives up [-]
+  double min_gain_ratio = 1e-3;            // accept a step above this gain ratio [-]
+  Scaling scaling = Scaling::kMarquardt;   // D of the damping (see above)
+  double min_diagonal = 1e-6;              // clamp of D [-]
+  double max_diagonal = 1e32;
+  // Step extension (see above); off: plain LM.
+  bool step_extension = true;
+  double max_step_extension = 4.0;         // [-]
+  // Bounded step growth (the trust-region radius update of Moré 1978 / MINPACK, radius =
+  // this factor times the last accepted step, in the D-scaled norm |sqrt(D) dx|): a longer
+  // step raises lambda (lambda *= 2 |dx|_D / radius, re-solved, up to 30 times) until it
+  // fits. Keeps one lucky step from throwing a parameter onto a plateau where its column of
+  // J vanishes (NIST BoxBOD, MGH17 from start 1) [-]; 0: unbounded.
+  double max_step_growth = 0.0;
+  // Relative step bound (problems with TrustRegionProblem::ParameterMagnitudes): every
+  // coordinate moves by at most max_relative_step * max(|x_i|, relative_step_floor) per
+  // step, lambda raised until it does (as above). A unit-free bound: a parameter can at
+  // most double or vanish in one step at 1, so the linear parameters of a model get fitted
+  // before a nonlinear one whose column is tiny flies onto a plateau (NIST MGH17 start 1:
+  // exp(-b5 x) with b5 2 -> 122 in one step, where its column is zero) [-]; 0: unbounded.
+  double max_relative_step = 0.0;
+  double relative_step_floor = 1e-6;       // [parameter units]
+  // Geodesic acceleration (see above); ignored by problems without second derivatives.
+  bool geodesic_acceleration = false;
+  double max_acceleration_ratio = 0.75;    // 2|a|_D / |dx|_D [-] (Transtrum & Sethna: 0.75)
+  // Finite-difference step of r_vv along h v, as a fraction of the step v [-] (Transtrum &
+  // Sethna: 0.1); used by problems that difference their residuals.
+  double acceleration_difference_step = 0.1;
+  bool verbose = false;                    // print each iteration's summary to std::cout
+};
+
+// Throws std::invalid_argument naming the option if `options` is not usable.
+void ValidateTrustRegionOptions(const TrustRegionOptions& options);
+
+// Reads one option of a YAML map into `options`: true if `key` is a trust-region option,
+// false if not (the caller reads its own keys or reports it unknown). Throws
+// YAML::Exception (bad value type) or std::runtime_error (bad enum value); the callers turn
+// both into "<file>:<line>: option '<key>': ..." (LoadOptimizerOptions's style).
+bool ReadTrustRegionOption(const std::string& key, const YAML::Node& value,
+                           TrustRegionOptions* options);
+// "key: value" lines of every trust-region option (YAML), for option dumps.
+std::string TrustRegionOptionsYaml(const TrustRegionOptions& options);
+// Reads a YAML file holding trust-region options only ("<file>:<line>: ..." errors).
+TrustRegionOptions LoadTrustRegionOptions(const std::string& yaml_path);
+
+struct IterationSummary {
+  int iteration = 0;
+  double cost = 0;            // before the step
+  double cost_change = 0;     // cost - cost_new (0 if no step was computed)
+  double gradient_max_norm = 0;
+  double stationarity = 0;    // the cosine s above at the iterate (not printed by Line)
+  double step_norm = 0;
+  double lambda = 0;
+  double gain_ratio = 0;
+  bool step_accepted = false;
+  double linear_solver_time_s = 0;   // damping + factorization + solve (incl. PCG)
+  double factorize_time_s = 0;       // numeric factorization alone (0 if none)
+  double linearize_time_s = 0;       // re-linearization after an accepted step
+  double cost_time_s = 0;            // cost evaluations of the candidate (and extension)
+  int pcg_iterations = 0;     // 0: direct solve with a fresh factorization
+  int pcg_wasted_iterations = 0;     // iterations of a PCG attempt that was abandoned
+  bool factorized = false;           // a fresh numeric factorization was done
+  double step_scale = 1.0;    // alpha of the step extension (1: plain LM step)
+  bool accelerated = false;   // the geodesic acceleration was added to the step
+  double iteration_time_s = 0;
+  double cumulative_time_s = 0;
+};
+
+struct TrustRegionSummary {
+  std::vector<IterationSummary> iterations;
+  double initial_cost = 0;
+  double final_cost = 0;
+  int num_linearizations = 0;
+  int num_factorizations = 0;
+  bool converged = false;
+  std::string termination;    // which criterion stopped it, or the failure
+  double total_time_s = 0;
+  // Column header and one line per iteration, as printed by the CLI.
+  static std::string Header();
+  static std::string Line(const IterationSummary& it);
+  std::string Report() const;
+};
+
+// What a problem supplies. The core calls, per iteration: (Rhs, HessianDiagonal at the
+// current linearization) -> SolveDamped -> EvaluateCandidate (1-3 times) -> AcceptCandidate +
+// Linearize on an accepted step.
+class TrustRegionProblem {
+ public:
+  virtual ~TrustRegionProblem() = default;
+  virtual int NumParameters() const = 0;          // tangent dimension
+  // Linearizes at the current state and returns its cost (sum of 0.5 rho(|r|^2)).
+  virtual double Linearize() = 0;
+  // b = -J^T r at the last linearization (the cost gradient is -b).
+  virtual const Eigen::VectorXd& Rhs() const = 0;
+  // diag(H) = diag(J^T J) at the last linearization.
+  virtual void HessianDiagonal(Eigen::VectorXd* diagonal) const = 0;
+  // Solves (H + diag(damping)) dx = rhs (damping == nullptr: undamped). Returns false if the
+  // linear solver failed (message: LinearSolverMessage). *residual_dot = dx^T (rhs - A dx)
+  // for an inexact (iterative) solve, 0 for a direct one. May fill the solver fields of
+  // `it` (factorize_time_s, pcg_iterations, pcg_wasted_iterations, factorized).
+  virtual bool SolveDamped(const Eigen::VectorXd* damping, const Eigen::VectorXd& rhs,
+                           Eigen::VectorXd* dx, double* residual_dot, IterationSummary* it) = 0;
+  virtual std::string LinearSolverMessage() const { return ""; }
+  // Cost at the current state retracted by `step`, kept in candidate slot 0 or 1 (not
+  // finite: the step is rejected).
+  virtual double EvaluateCandidate(const Eigen::VectorXd& step, int slot) = 0;
+  // The candidate of `slot` becomes the current state (Linearize follows).
+  virtual void AcceptCandidate(int slot) = 0;
+  // Norm of the current state's parameters for the relative step test.
+  virtual double StateNorm() const = 0;
+  // |x_i| per tangent coordinate (vector parameters), for max_relative_step. False: no
+  // meaningful magnitudes (e.g. rotations); the bound is then off.
+  virtual bool ParameterMagnitudes(Eigen::VectorXd* /*magnitudes*/) const { return false; }
+  // After an accepted step: its relative cost decrease (e.g. an inexact solver's forcing).
+  virtual void StepAccepted(double /*relative_cost_decrease*/) {}
+  // Geodesic acceleration: *rhs = -J^T r_vv for the second directional derivative r_vv of
+  // the (whitened) residual along v at the current state. False: not supported, or r_vv is
+  // not resolved above rounding (the core then takes the plain step). A non-finite *rhs
+  // (the residual is not finite along v) rejects the step.
+  virtual bool SecondDirectionalRhs(const Eigen::VectorXd& /*v*/, Eigen::VectorXd* /*rhs*/) {
+    return false;
+  }
+};
+
+class TrustRegionMinimizer {
+ public:
+  explicit TrustRegionMinimizer(TrustRegionOptions options);
+  // Minimizes from the problem's current state (left at the best point found).
+  TrustRegionSummary Minimize(TrustRegionProblem* problem) const;
+
+ private:
+  TrustRegionOptions options_;
+};
+
+}  // namespace dvio
