@@ -70,7 +70,10 @@ struct TrustRegionOptions {
   double parameter_tolerance = 1e-8;       // relative step [-]
   // Largest cosine between the residual and a column of J at which a step / cost stop is
   // "converged" (see above) [-]; <= 0: no check (a step / cost stop is always converged).
-  double stationarity_tolerance = 0.0;
+  // 1e-3 leaves every pose-graph benchmark result and iteration count as it was without the
+  // check (at 1e-6 torus3D took 62 iterations instead of 18 for a 1e-5 lower cost); NIST
+  // uses 1e-6 (NistOptimizerOptions).
+  double stationarity_tolerance = 1e-3;
   // A cost below this fraction of the initial cost is a zero-residual fit and counts as
   // stationary: the residual is rounding there, and so is its cosine with J (NIST
   // Lanczos1: 135 -> 7e-26) [-].

@@ -33,7 +33,16 @@ void BindSolvers(py::module_& m) {
       .def_readwrite("pcg_max_iterations", &O::pcg_max_iterations)
       .def_readwrite("pcg_cost_fraction", &O::pcg_cost_fraction)
       .def_readwrite("pcg_relative_tolerance", &O::pcg_relative_tolerance)
-      .def_readwrite("pcg_forcing_max", &O::pcg_forcing_max);
+      .def_readwrite("pcg_forcing_max", &O::pcg_forcing_max)
+      .def_readwrite("stationarity_tolerance", &O::stationarity_tolerance,
+                     "a step / cost stop is 'converged' only below this residual-Jacobian cosine")
+      .def_readwrite("zero_cost_fraction", &O::zero_cost_fraction)
+      .def_readwrite("max_step_growth", &O::max_step_growth)
+      .def_readwrite("max_relative_step", &O::max_relative_step)
+      .def_readwrite("relative_step_floor", &O::relative_step_floor)
+      .def_readwrite("geodesic_acceleration", &O::geodesic_acceleration)
+      .def_readwrite("max_acceleration_ratio", &O::max_acceleration_ratio)
+      .def_readwrite("acceleration_difference_step", &O::acceleration_difference_step);
   m.def("load_optimizer_options", &LoadOptimizerOptions, py::arg("yaml_path"));
   m.def("save_optimizer_options", &SaveOptimizerOptions, py::arg("options"), py::arg("yaml_path"));
 
@@ -50,6 +59,8 @@ void BindSolvers(py::module_& m) {
       .def_readonly("pcg_iterations", &I::pcg_iterations)
       .def_readonly("factorized", &I::factorized)
       .def_readonly("step_scale", &I::step_scale)
+      .def_readonly("stationarity", &I::stationarity)
+      .def_readonly("accelerated", &I::accelerated)
       .def_readonly("iteration_time_s", &I::iteration_time_s)
       .def_readonly("cumulative_time_s", &I::cumulative_time_s)
       .def("__str__", &OptimizerSummary::Line);
