@@ -43,7 +43,8 @@ void BindSolvers(py::module_& m) {
       .def_readwrite("geodesic_acceleration", &O::geodesic_acceleration)
       .def_readwrite("max_acceleration_ratio", &O::max_acceleration_ratio)
       .def_readwrite("acceleration_difference_step", &O::acceleration_difference_step);
-  m.def("load_optimizer_options", &LoadOptimizerOptions, py::arg("yaml_path"));
+  m.def("load_optimizer_options", [](const std::string& path) { return LoadOptimizerOptions(path); },
+        py::arg("yaml_path"));
   m.def("save_optimizer_options", &SaveOptimizerOptions, py::arg("options"), py::arg("yaml_path"));
 
   using I = IterationSummary;
