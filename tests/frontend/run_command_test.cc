@@ -22,6 +22,7 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <set>
 #include <sstream>
 #include <vector>
 
@@ -103,6 +104,20 @@ void WriteStaticImu(testing::TempDir& dir, int frames, int nan_row = -1) {
   }
   fs::create_directories(dir.Path("seq/mav0/imu0"));
   dir.Write("seq/mav0/imu0/data.csv", imu.str());
+}
+
+// The rendered poses of WriteRoomSequence's frames as a TUM file `dir`/gt.txt (body = camera).
+std::string WriteRoomGroundTruth(testing::TempDir& dir, int frames) {
+  std::ostringstream gt;
+  gt.precision(17);
+  for (int k = 0; k < frames; ++k) {
+    const SE3 T = Pose(k);
+    const Eigen::Quaterniond q = T.rotation().quaternion();
+    gt << 1e-9 * static_cast<double>(kT0 + k * 50'000'000LL) << " " << T.translation().x() << " "
+       << T.translation().y() << " " << T.translation().z() << " " << q.x() << " " << q.y() << " " << q.z() << " "
+       << q.w() << "\n";
+  }
+  return dir.Write("gt.txt", gt.str());
 }
 
 int CountPoses(const std::string& path) {
@@ -191,16 +206,7 @@ TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
   // dvio eval --per-segment against the rendered poses: each segment aligned on its own is
   // never worse than one alignment over both (a superset of the freedoms), and good here.
   {
-    std::ostringstream gt;
-    for (int k = 0; k < kFrames; ++k) {
-      const SE3 T = Pose(k);
-      const Eigen::Quaterniond q = T.rotation().quaternion();
-      gt.precision(17);
-      gt << 1e-9 * static_cast<double>(t0 + k * 50'000'000LL) << " " << T.translation().x() << " "
-         << T.translation().y() << " " << T.translation().z() << " " << q.x() << " " << q.y() << " " << q.z()
-         << " " << q.w() << "\n";
-    }
-    const std::string gt_path = dir.Write("gt.txt", gt.str());
+    const std::string gt_path = WriteRoomGroundTruth(dir, kFrames);
     auto ate = [](const std::string& text) {
       const size_t at = text.rfind("ate_rmse_m: ");
       return at == std::string::npos ? -1.0 : std::stod(text.substr(at + 12));
@@ -334,6 +340,72 @@ TEST(RunCommandTest, SigintWritesEveryOutputAndExits130) {
   EXPECT_EQ(CountPoses(out_dir + "/trajectory.txt"), s["counts"]["frames_with_pose"].as<int>());
   EXPECT_TRUE(fs::exists(out_dir + "/map.ply"));
   EXPECT_NE(s["results"]["ended_early"].as<std::string>("").find("stop requested"), std::string::npos);
+}
+
+// SIGKILL (no handler, no unwinding): every frame the run finished (a frames.csv row with a
+// pose) is in trajectory.txt, every trajectory line is whole, segments.csv has the first
+// segment, summary.yaml still says "running" and `dvio eval` reports the run as killed.
+TEST(RunCommandTest, SigkillKeepsEveryFinishedFrame) {
+  const std::string dvio = DvioProgram();
+  if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  constexpr int kFrames = 80;
+  const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
+  const std::string seq = dir.Path("seq/mav0"), out_dir = dir.Path("out"), log = dir.Path("run.log");
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    execl(dvio.c_str(), dvio.c_str(), "run", "--dataset", seq.c_str(), "--mode", "vo", "--out", out_dir.c_str(),
+          "--width", "376", "--height", "240", "--config", config.c_str(), "--no-progress", static_cast<char*>(nullptr));
+    std::_Exit(127);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (CountPoses(out_dir + "/trajectory.txt") < 25 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(kill(child, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before the kill: make the sequence longer\n" << ReadAll(log);
+  const YAML::Node s = YAML::LoadFile(out_dir + "/summary.yaml");
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "running");
+  // trajectory.txt: whole lines only (t x y z qx qy qz qw), their times.
+  std::set<std::string> traj_t;
+  std::ifstream traj(out_dir + "/trajectory.txt");
+  for (std::string line; std::getline(traj, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream w(line);
+    double v[8];
+    for (double& x : v) ASSERT_TRUE(static_cast<bool>(w >> x)) << "partial line '" << line << "'";
+    traj_t.insert(line.substr(0, line.find(' ')));
+  }
+  EXPECT_GE(traj_t.size(), 25u);
+  // Every posed frames.csv row (segment column >= 0) is in the trajectory.
+  std::ifstream fc(out_dir + "/frames.csv");
+  std::string header;
+  std::getline(fc, header);
+  int posed_rows = 0, missing = 0;
+  for (std::string line; std::getline(fc, line);) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    if (f.size() < 11 || f[10] == "-1") continue;
+    ++posed_rows;
+    std::ostringstream t;
+    t.precision(9);
+    t << std::fixed << 1e-9 * static_cast<double>(std::stoll(f[0]));
+    missing += traj_t.count(t.str()) ? 0 : 1;
+  }
+  EXPECT_GE(posed_rows, 24);
+  EXPECT_EQ(missing, 0) << "frames.csv rows with a pose missing from trajectory.txt";
+  EXPECT_NE(ReadAll(out_dir + "/segments.csv").find("\n0,0,"), std::string::npos);
+  std::string eval_out;
+  RunProgram(dvio + " eval --gt '" + WriteRoomGroundTruth(dir, kFrames) + "' --est '" + out_dir + "/trajectory.txt'",
+             &eval_out);
+  EXPECT_NE(eval_out.find("run_status: killed"), std::string::npos) << eval_out;
 }
 
 // An abort mid-run under --strict (a frame with three channels): the summary carries the error text with
