@@ -32,7 +32,7 @@ RunFolderSink::RunFolderSink(const std::string& out_dir, RunInfo info, const std
   outputs_.RegisterFile("segments.csv");
   outputs_.RegisterFile("options.yaml");
   frames_csv_ << "t_ns,state,keyframe,rmse,residuals,inlier_fraction,flow_translation_px,active_points,"
-                 "immature_points,reference_points,segment,energy_ratio,active_fraction,window_scale,depth_ratio,"
+                 "immature_points,reference_points,segment,pose_source,energy_ratio,active_fraction,window_scale,depth_ratio,"
                  "imu_scale,health\n";
   segments_csv_ << "segment,first_frame_id,first_t_ns,cause,loss_t_ns\n";
   segments_csv_.flush();
@@ -100,7 +100,8 @@ void RunFolderSink::OnFrame(const FrameRecord& f) {
   frames_csv_ << f.t_ns << "," << ToString(f.state) << "," << (f.is_keyframe ? 1 : 0) << "," << f.tracking.rmse << ","
               << f.tracking.num_residuals << "," << f.tracking.inlier_fraction << ","
               << f.tracking.flow_translation << "," << f.num_active << "," << f.num_immature << ","
-              << f.num_reference << "," << (f.has_pose ? f.segment : -1) << "," << Num(f.health.energy_ratio) << ","
+              << f.num_reference << "," << (f.has_pose ? f.segment : -1) << "," << (f.has_pose ? f.pose_source : "")
+              << "," << Num(f.health.energy_ratio) << ","
               << Num(f.health.active_fraction) << "," << Num(f.health.window_scale) << ","
               << Num(f.health.depth_ratio) << "," << Num(f.health.imu_scale) << ","
               << (f.health.flags.empty() ? "ok" : f.health.flags) << "\n";

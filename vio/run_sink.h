@@ -39,6 +39,11 @@ struct FrameRecord {
   // than the IMU bridge (a new visual-inertial alignment). RunFolderSink writes the
   // boundaries to segments.csv.
   int segment = 0;
+  // Where the pose comes from (valid if has_pose): "vo" (the frontend's, mode vo or a vio run
+  // that never aligned), "alignment" (vio: the frontend's pose through the visual-inertial
+  // alignment, frames before the backend started), "backend" (the backend window's
+  // estimate with a visual measurement), "imu_only" (the backend bridged a tracking loss).
+  std::string pose_source;
   bool is_keyframe = false;
   FrameState state = FrameState::kInitializing;  // frontend state (ToString: frames.csv)
   std::string detail;   // frontend detail (initializer message, keyframe reason, loss cause)

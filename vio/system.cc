@@ -244,7 +244,7 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
         for (VioFrame& v : vio_frames_) {
           if (!v.in_backend) continue;
           const BackendState& b = backend_->history()[v.history_index];
-          v = VioFrame{true, b.T_w_b, b.v_w, b.bias, false, 0, v.imu_only, v.segment};
+          v = VioFrame{true, b.T_w_b, b.v_w, b.bias, false, 0, v.imu_only, v.segment, v.imu_scale};
         }
         backend_.reset();
         scale_check_.clear();
@@ -359,6 +359,7 @@ void System::TryAlignment(size_t index) {
     if (!frames[k].has_pose || vio_frames_[k].has_state || vio_frames_[k].in_backend) continue;
     VioFrame& v = vio_frames_[k];
     v.has_state = true;
+    v.from_alignment = true;
     v.T_w_b = ToMetricCamera(frames[k].T_w_c) * T_c_b_;
     v.bias = res.bias;
     v.segment = backend_restarts_;
@@ -372,6 +373,7 @@ void System::TryAlignment(size_t index) {
   vio_frames_[index].in_backend = true;
   vio_frames_[index].history_index = backend_->history().size() - 1;
   vio_frames_[index].segment = backend_restarts_;
+  vio_frames_[index].from_alignment = false;  // its state is the backend's first
   last_measured_t_ns_ = t_ns;
 }
 
@@ -402,6 +404,7 @@ void System::EmitSettled(size_t upto) {
       if (v.has_state) {
         r.T_w_b = v.T_w_b;
         r.segment = v.segment;
+        r.pose_source = v.from_vo ? "vo" : v.from_alignment ? "alignment" : v.imu_only ? "imu_only" : "backend";
         r.has_imu_state = true;
         r.v_w = v.v_w;
         r.bias = v.bias;
@@ -412,6 +415,7 @@ void System::EmitSettled(size_t upto) {
       if (f.has_pose) {
         r.T_w_b = BodyPose(f.T_w_c);
         r.segment = f.segment;
+        r.pose_source = "vo";
         ++frames_with_pose_;
       }
     }
@@ -449,6 +453,7 @@ RunSummary System::Finish(const std::string& ended_early) {
       const FrameOutput& f = vo_->frames()[k];
       if (f.has_pose && !vio_frames_[k].has_state) {
         vio_frames_[k].has_state = true;
+        vio_frames_[k].from_vo = true;
         vio_frames_[k].T_w_b = BodyPose(f.T_w_c);
         vio_frames_[k].segment = f.segment;
         vio_failed_emitted_vo_ = true;

@@ -145,6 +145,8 @@ class System {
     bool imu_only = false;
     int segment = 0;  // metric world it lives in: the number of backend restarts before it
     double imu_scale = std::numeric_limits<double>::quiet_NaN();  // health at keyframes
+    bool from_alignment = false;  // VO pose through the alignment's Sim(3) (before the backend)
+    bool from_vo = false;         // the alignment never succeeded: the VO's pose as is
   };
 
   void EmitSettled(size_t upto);

@@ -132,6 +132,27 @@ TEST(VioSystemTest, RenderedFlightIsMetricWithinTwoPercent) {
   int with_state = 0;
   for (const FrameRecord& f : run->sink.frames) with_state += f.has_imu_state ? 1 : 0;
   EXPECT_GT(with_state, static_cast<int>(run->sink.frames.size()) / 2);
+  // Pose sources in time order: the alignment's (frames before the backend), then the
+  // backend's; no IMU-only frame without a loss; one metric segment.
+  int alignment = 0, backend = 0, other = 0;
+  bool backend_seen = false, order_ok = true;
+  for (const FrameRecord& f : run->sink.frames) {
+    if (!f.has_pose) continue;
+    EXPECT_EQ(f.segment, 0);
+    if (f.pose_source == "alignment") {
+      ++alignment;
+      order_ok = order_ok && !backend_seen;
+    } else if (f.pose_source == "backend") {
+      ++backend;
+      backend_seen = true;
+    } else {
+      ++other;
+    }
+  }
+  EXPECT_GT(alignment, 0);
+  EXPECT_GT(backend, alignment);
+  EXPECT_EQ(other, 0);
+  EXPECT_TRUE(order_ok) << "an 'alignment' pose after the backend started";
 }
 
 // A fault at t = 3.3 s (after the alignment at ~2.6 s): the run goes on to the end with poses,
@@ -147,6 +168,7 @@ void ExpectSurvives(const VioRun& run, const std::string& log_word, double fault
   ASSERT_FALSE(f.empty());
   double max_step = 0.0;
   int posed_after = 0, frames_after = 0;
+  int segment_errors_if_not_zero[2] = {0, 0};
   const FrameRecord* prev = nullptr;
   for (const FrameRecord& r : f) {
     const double t = 1e-9 * static_cast<double>(r.t_ns - f.front().t_ns);
@@ -155,11 +177,13 @@ void ExpectSurvives(const VioRun& run, const std::string& log_word, double fault
       posed_after += r.has_pose ? 1 : 0;
     }
     if (!r.has_pose) continue;
+    ++segment_errors_if_not_zero[r.segment == 0 ? 0 : 1];
     if (prev) max_step = std::max(max_step, (r.T_w_b.translation() - prev->T_w_b.translation()).norm());
     prev = &r;
   }
   EXPECT_GT(frames_after, 0);
   EXPECT_EQ(posed_after, frames_after) << "frames without pose after the fault";
+  EXPECT_EQ(segment_errors_if_not_zero[1], 0) << "a bridged fault keeps one metric segment";
   // The flight moves < 2 m/s: 0.1 m per 50 ms frame is a jump.
   EXPECT_LT(max_step, 0.1);
   const EvaluationResult se3 = Evaluate(f, AlignMode::kSe3);
