@@ -12,6 +12,7 @@
 #include "dvio/frontend/undistorter.h"
 #include "tests/frontend/test_scene.h"
 #include "tests/support/test_data.h"
+#include "tests/io/temp_files.h"
 
 namespace dvio {
 namespace {
@@ -69,8 +70,8 @@ TEST(PhotometricCalibrationTest, IdentityFileAndErrors) {
   cv::Mat img(4, 5, CV_8U, cv::Scalar(77));
   EXPECT_FLOAT_EQ(identity.Apply(img).at<float>(2, 3), 77.0f);
 
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "dvio_pcalib_test";
-  std::filesystem::create_directories(dir);
+  const testing::TempDir temp;  // unique per test and process (ctest -j)
+  const std::filesystem::path dir = temp.Path();
   {  // gamma-like inverse response, and a vignette darker on the left.
     std::ofstream f(dir / "pcalib.txt");
     for (int i = 0; i < 256; ++i) f << 255.0 * std::pow(i / 255.0, 2.0) << " ";

@@ -8,15 +8,16 @@
 #include <fstream>
 
 #include "dvio/frontend/camera_from_calibration.h"
+#include "tests/io/temp_files.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {
 namespace {
 
+// Files in a directory unique to this process (ctest -j runs tests side by side).
 std::string WriteTemp(const std::string& name, const std::string& text) {
-  const std::filesystem::path p = std::filesystem::temp_directory_path() / name;
-  std::ofstream(p) << text;
-  return p.string();
+  static const testing::TempDir dir;
+  return dir.Write(name, text);
 }
 
 TEST(VoOptionsYamlTest, RoundTripAndOverrides) {
