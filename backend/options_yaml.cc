@@ -29,6 +29,11 @@ void VisitBackendScalars(Options& o, F&& f) {
   f("max_iterations", o.max_iterations, "Gauss-Newton iterations per update");
   f("step_tolerance", o.step_tolerance, "[tangent units]");
   f("relative_cost_tolerance", o.relative_cost_tolerance, "[-]");
+  f("max_damping_attempts", o.max_damping_attempts, "damped retries of a non-descent step");
+  f("initial_damping", o.initial_damping, "first lambda of a retry [-]");
+  f("damping_factor", o.damping_factor, "lambda x this per retry, / this per accepted step [-]");
+  f("acceptance_slack", o.acceptance_slack, "cost may rise by this (relative + absolute) [-]");
+  f("min_step_max_norm", o.min_step_max_norm, "a rejected step below this is the minimum [tangent units]");
   f("relative_pose_huber", o.relative_pose_huber, "[sigma], 0 = none");
   f("imu_huber", o.imu_huber, "[sigma], 0 = none");
   f("relative_pose_information_scale", o.relative_pose.information_scale, "[-]");

@@ -20,6 +20,7 @@
 #include "dvio/graph/conventions.h"
 #include "dvio/solvers/marginalizer.h"
 #include "dvio/solvers/optimizer.h"
+#include "dvio/solvers/trust_region.h"
 
 namespace dvio {
 namespace {
@@ -34,12 +35,44 @@ bool AllFinite(const BackendState& s) {
 
 }  // namespace
 
+TrustRegionOptions WindowTrustRegionOptions(const BackendOptions& b) {
+  TrustRegionOptions o;
+  o.algorithm = TrustRegionOptions::Algorithm::kLevenbergMarquardt;
+  o.max_iterations = b.max_iterations;  // accepted steps (max_consecutive_rejections > 0)
+  o.initial_lambda = 0.0;               // Gauss-Newton first
+  o.damping_update = TrustRegionOptions::DampingUpdate::kMultiplicative;
+  o.lambda_restart = b.initial_damping;
+  o.lambda_increase = b.damping_factor;
+  o.lambda_decrease = b.damping_factor;
+  o.scaling = TrustRegionOptions::Scaling::kShiftedDiagonal;
+  o.acceptance = TrustRegionOptions::Acceptance::kCostNonIncrease;
+  o.acceptance_slack = b.acceptance_slack;
+  o.max_consecutive_rejections = b.max_damping_attempts;
+  o.rejected_step_tolerance = b.min_step_max_norm;
+  o.step_max_norm_tolerance = b.step_tolerance;
+  o.function_tolerance = b.relative_cost_tolerance;
+  o.model_decrease_tolerance = b.relative_cost_tolerance;
+  // The first-estimate fixed point is not a stationary point of the cost (J_fej^T r = 0), so
+  // the stationarity check would veto every stop; no gradient / relative-step tests either.
+  o.stationarity_tolerance = 0.0;
+  o.gradient_tolerance = -1.0;
+  o.parameter_tolerance = -1.0;
+  o.step_extension = false;
+  return o;
+}
+
 void ValidateBackendOptions(const BackendOptions& o) {
   if (o.num_recent_frames < 1) {
     throw std::invalid_argument("BackendOptions: num_recent_frames must be >= 1");
   }
   if (o.max_iterations < 1)
     throw std::invalid_argument("BackendOptions: max_iterations must be >= 1");
+  if (o.max_damping_attempts < 1 || !(o.initial_damping > 0) || !(o.damping_factor > 1) ||
+      !(o.acceptance_slack >= 0) || !(o.min_step_max_norm >= 0)) {
+    throw std::invalid_argument(
+        "BackendOptions: need max_damping_attempts >= 1, initial_damping > 0, damping_factor > 1, "
+        "acceptance_slack >= 0, min_step_max_norm >= 0");
+  }
   if (!(o.front_translation_scale_m > 0) || !(o.front_rotation_scale_rad > 0)) {
     throw std::invalid_argument(
         "BackendOptions: front_translation_scale_m and front_rotation_scale_rad must be > 0");
@@ -334,96 +367,112 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
       factor_index.push_back(i);
     }
   }
-  double lambda = 0.0;
-  bool converged = false;
-  for (int it = 0; it <= options_.max_iterations; ++it) {
-    ApplyFirstEstimates();
-    DenseLinearSystem sys = LinearizeDense(factors, values_, ordering);
-    if (it == 0) report->initial_cost = sys.cost;
-    report->final_cost = sys.cost;
-    last_H_ = sys.H;  // the full system: the covariance is the prior-anchored one
-    last_ordering_ = ordering;
-    last_dims_ = sys.dims;
-    if (converged || it == options_.max_iterations) break;
-    // Gauss-Newton step; damped only if the system is singular or the step does not descend.
-    Eigen::VectorXd dx;
-    Values trial;
-    double trial_cost = 0.0;
-    bool accepted = false;
-    // The model's predicted decrease -b^T dx - dx^T H dx / 2: with first-estimate Jacobians
-    // the Gauss-Newton fixed point (J_fej^T r = 0) is not exactly the cost minimum, so the
-    // cost alone can keep "improving" or rise by rounding-level amounts near it; once the
-    // model predicts less than relative_cost_tolerance of the cost, the solve is done.
-    double predicted = 0.0;
-    bool nothing_left = false;
-    for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
-      Eigen::MatrixXd A = sys.H;
-      if (lambda > 0) A.diagonal().array() += lambda * (1.0 + sys.H.diagonal().array());
-      Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
-      dx = -ldlt.solve(sys.b);
-      const bool ok = ldlt.info() == Eigen::Success && ldlt.isPositive() && dx.allFinite();
-      if (ok) {
-        predicted = -sys.b.dot(dx) - 0.5 * dx.dot(sys.H * dx);
-        trial = values_;
-        for (size_t k = 0; k < ordering.size(); ++k) {
-          trial.RetractInPlace(ordering[k], dx.data() + sys.offsets[k]);
-        }
-        double cost = 0.0;
-        for (const auto& f : factors) cost += f->Error(trial);
-        trial_cost = cost;
-        if (std::isfinite(cost) && cost <= sys.cost * (1.0 + 1e-12) + 1e-12) {
-          accepted = true;
-          break;
-        }
-        if (lambda == 0.0 && predicted <= options_.relative_cost_tolerance * sys.cost) {
-          nothing_left = true;  // converged; the step would only add rounding
-          break;
-        }
+  // The window on the trust-region core (solvers/trust_region.h): dense linearization with
+  // first-estimate Jacobians, dense LDLT, key-by-key retraction, IMU re-integration after
+  // every accepted step. The core's policy options reproduce the window's Gauss-Newton
+  // (WindowTrustRegionOptions).
+  class WindowProblem final : public TrustRegionProblem {
+   public:
+    WindowProblem(SlidingWindowBackend& w, const std::vector<Key>& ordering,
+                  const std::set<Key>& active,
+                  std::vector<std::shared_ptr<const Factor>>& factors,
+                  const std::vector<size_t>& factor_index)
+        : w_(w), ordering_(ordering), active_(active), factors_(factors),
+          factor_index_(factor_index) {
+      for (Key k : ordering_) dim_ += w_.values_.Dim(k);
+    }
+    int NumParameters() const override { return dim_; }
+    double Linearize() override {
+      w_.ApplyFirstEstimates();
+      sys_ = LinearizeDense(factors_, w_.values_, ordering_);
+      w_.last_H_ = sys_.H;  // the full system: the covariance is the prior-anchored one
+      w_.last_ordering_ = ordering_;
+      w_.last_dims_ = sys_.dims;
+      rhs_ = -sys_.b;
+      return sys_.cost;
+    }
+    const Eigen::VectorXd& Rhs() const override { return rhs_; }
+    void HessianDiagonal(Eigen::VectorXd* d) const override { *d = sys_.H.diagonal(); }
+    bool SolveDamped(const Eigen::VectorXd* damping, const Eigen::VectorXd& rhs,
+                     Eigen::VectorXd* dx, double* residual_dot, IterationSummary* it) override {
+      Eigen::MatrixXd a = sys_.H;
+      if (damping) a.diagonal() += *damping;
+      Eigen::LDLT<Eigen::MatrixXd> ldlt(a);
+      *dx = ldlt.solve(rhs);
+      *residual_dot = 0;
+      it->factorized = true;
+      return ldlt.info() == Eigen::Success && ldlt.isPositive();
+    }
+    double EvaluateCandidate(const Eigen::VectorXd& step, int slot) override {
+      trial_[slot] = w_.values_;
+      for (size_t k = 0; k < ordering_.size(); ++k) {
+        trial_[slot].RetractInPlace(ordering_[k], step.data() + sys_.offsets[k]);
       }
-      lambda = lambda == 0.0 ? 1e-6 : lambda * 10.0;
+      double cost = 0.0;
+      for (const auto& f : factors_) cost += f->Error(trial_[slot]);
+      return cost;
     }
-    if (!accepted && (nothing_left || (dx.allFinite() && dx.cwiseAbs().maxCoeff() < 1e-5))) {
-      break;  // at the minimum: rounding (or the first-estimate prior) stops the descent
+    void AcceptCandidate(int slot) override {
+      w_.values_ = std::move(trial_[slot]);
+      ReintegrateImu();
     }
-    if (!accepted) {
-      Warn("Gauss-Newton could not find a descent step (window of " +
-               std::to_string(states_.size()) + " states); keeping the estimate",
-           report);
-      break;
+    double StateNorm() const override { return 0.0; }  // no relative step test
+    // -g^T dx - dx^T H dx / 2 as the window always computed it.
+    bool UndampedModelDecrease(const Eigen::VectorXd& dx, double* decrease) const override {
+      *decrease = -sys_.b.dot(dx) - 0.5 * dx.dot(sys_.H * dx);
+      return true;
     }
-    lambda = lambda > 0 ? lambda / 10.0 : 0.0;
-    if (lambda < 1e-6) lambda = 0.0;
-    values_ = std::move(trial);
-    ++report->iterations;
-    converged = dx.cwiseAbs().maxCoeff() < options_.step_tolerance ||
-                sys.cost - trial_cost <= options_.relative_cost_tolerance * sys.cost ||
-                predicted <= options_.relative_cost_tolerance * sys.cost;
+
+   private:
     // Re-integrate IMU factors whose bias moved past the thresholds.
-    if (options_.use_imu) {
+    void ReintegrateImu() {
+      if (!w_.options_.use_imu) return;
       bool changed = false;
       FactorGraph rebuilt;
-      for (size_t i = 0; i < graph_.size(); ++i) {
-        const auto* imu = dynamic_cast<const ImuFactor*>(graph_[i].get());
+      for (size_t i = 0; i < w_.graph_.size(); ++i) {
+        const auto* imu = dynamic_cast<const ImuFactor*>(w_.graph_[i].get());
         std::shared_ptr<const Factor> replacement;
-        if (imu && active.count(imu->keys()[4])) {
-          std::unique_ptr<ImuFactor> re = imu->Reintegrated(values_.at<ImuBias>(imu->keys()[4]));
+        if (imu && active_.count(imu->keys()[4])) {
+          std::unique_ptr<ImuFactor> re =
+              imu->Reintegrated(w_.values_.at<ImuBias>(imu->keys()[4]));
           if (re) {
             std::shared_ptr<Factor> handle = std::move(re);
-            handles_[handle.get()] = handle;
+            w_.handles_[handle.get()] = handle;
             replacement = std::move(handle);
           }
         }
         if (replacement) {
           changed = true;
           rebuilt.Add(replacement);
-          const auto pos = std::find(factor_index.begin(), factor_index.end(), i);
-          if (pos != factor_index.end()) factors[pos - factor_index.begin()] = replacement;
+          const auto pos = std::find(factor_index_.begin(), factor_index_.end(), i);
+          if (pos != factor_index_.end()) factors_[pos - factor_index_.begin()] = replacement;
         } else {
-          rebuilt.Add(graph_[i]);
+          rebuilt.Add(w_.graph_[i]);
         }
       }
-      if (changed) graph_ = std::move(rebuilt);
+      if (changed) w_.graph_ = std::move(rebuilt);
     }
+
+    SlidingWindowBackend& w_;
+    const std::vector<Key>& ordering_;
+    const std::set<Key>& active_;
+    std::vector<std::shared_ptr<const Factor>>& factors_;
+    const std::vector<size_t>& factor_index_;
+    int dim_ = 0;
+    DenseLinearSystem sys_;
+    Eigen::VectorXd rhs_;
+    Values trial_[2];
+  };
+  WindowProblem problem(*this, ordering, active, factors, factor_index);
+  const TrustRegionSummary summary =
+      TrustRegionMinimizer(WindowTrustRegionOptions(options_)).Minimize(&problem);
+  report->initial_cost = summary.initial_cost;
+  report->final_cost = summary.final_cost;
+  for (const IterationSummary& it : summary.iterations) report->iterations += it.step_accepted;
+  if (summary.termination.rfind("no descent step", 0) == 0) {
+    Warn("Gauss-Newton could not find a descent step (window of " +
+             std::to_string(states_.size()) + " states); keeping the estimate",
+         report);
   }
   RefreshStatesFromValues();
 }

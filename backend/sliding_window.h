@@ -76,6 +76,7 @@
 #include "dvio/graph/factor_graph.h"
 #include "dvio/graph/values.h"
 #include "dvio/io/imu_data.h"
+#include "dvio/solvers/trust_region.h"
 
 namespace dvio {
 
@@ -110,6 +111,18 @@ struct BackendOptions {
   int max_iterations = 6;
   double step_tolerance = 1e-6;
   double relative_cost_tolerance = 1e-4;
+  // Damping of a step that does not descend (the window's Gauss-Newton runs on the
+  // trust-region core, WindowTrustRegionOptions): a step is accepted when the cost does not
+  // rise by more than acceptance_slack (relative and absolute) [-]; else it is retried with
+  // A = H + lambda (1 + diag H), lambda = initial_damping, then x damping_factor, at most
+  // max_damping_attempts times in a row (then: at the minimum if the last step's max-norm
+  // is below min_step_max_norm [tangent units], else a warning, estimate kept). After an
+  // accepted step lambda /= damping_factor, back to 0 (undamped) below initial_damping.
+  int max_damping_attempts = 12;
+  double initial_damping = 1e-6;   // [-]
+  double damping_factor = 10.0;    // [-]
+  double acceptance_slack = 1e-12; // [-]
+  double min_step_max_norm = 1e-5; // [tangent units]
   // First-estimate Jacobians for every factor on a marginal-prior variable (see the file
   // comment); false: only the marginal prior is first-estimate (ablation).
   bool first_estimate_jacobians = true;
@@ -136,6 +149,9 @@ struct BackendOptions {
 // Throws std::invalid_argument naming the option if `options` is not usable.
 // (YAML load/save: backend/options_yaml.h.)
 void ValidateBackendOptions(const BackendOptions& options);
+
+// The trust-region core's options that make it the window's Gauss-Newton (above).
+TrustRegionOptions WindowTrustRegionOptions(const BackendOptions& options);
 
 // The frontend's dense-tracking output for one frame.
 struct RelativePoseMeasurement {

@@ -39,11 +39,24 @@ void ValidateTrustRegionOptions(const TrustRegionOptions& o) {
   };
   if (o.max_iterations < 0) fail("max_iterations must be >= 0");
   if (!(o.function_tolerance >= 0)) fail("function_tolerance must be >= 0");
-  if (!(o.gradient_tolerance >= 0)) fail("gradient_tolerance must be >= 0");
-  if (!(o.parameter_tolerance >= 0)) fail("parameter_tolerance must be >= 0");
+  if (std::isnan(o.gradient_tolerance)) fail("gradient_tolerance must be a number");
+  if (std::isnan(o.parameter_tolerance)) fail("parameter_tolerance must be a number");
   if (std::isnan(o.stationarity_tolerance)) fail("stationarity_tolerance must be a number");
   if (!(o.zero_cost_fraction >= 0)) fail("zero_cost_fraction must be >= 0");
-  if (!(o.initial_lambda > 0)) fail("initial_lambda must be > 0");
+  const bool multiplicative =
+      o.damping_update == TrustRegionOptions::DampingUpdate::kMultiplicative;
+  if (!(o.initial_lambda > 0) && !(multiplicative && o.initial_lambda == 0)) {
+    fail("initial_lambda must be > 0 (or 0 with damping_update multiplicative)");
+  }
+  if (!(o.lambda_increase > 1) || !(o.lambda_decrease > 1) || !(o.lambda_restart > 0)) {
+    fail("need lambda_increase > 1, lambda_decrease > 1, lambda_restart > 0");
+  }
+  if (!(o.acceptance_slack >= 0)) fail("acceptance_slack must be >= 0");
+  if (!(o.model_decrease_tolerance >= 0) || !(o.step_max_norm_tolerance >= 0) ||
+      !(o.rejected_step_tolerance >= 0) || o.max_consecutive_rejections < 0) {
+    fail("model_decrease_tolerance, step_max_norm_tolerance, rejected_step_tolerance and "
+         "max_consecutive_rejections must be >= 0");
+  }
   if (!(o.min_lambda >= 0) || !(o.max_lambda > o.min_lambda)) {
     fail("need 0 <= min_lambda < max_lambda");
   }
@@ -68,7 +81,8 @@ bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustReg
     const std::string s = v.as<std::string>();
     if (s == "marquardt") o->scaling = TrustRegionOptions::Scaling::kMarquardt;
     else if (s == "more") o->scaling = TrustRegionOptions::Scaling::kMore;
-    else throw std::runtime_error("scaling must be marquardt or more, not '" + s + "'");
+    else if (s == "shifted") o->scaling = TrustRegionOptions::Scaling::kShiftedDiagonal;
+    else throw std::runtime_error("scaling must be marquardt, more or shifted, not '" + s + "'");
   } else if (key == "max_iterations") { o->max_iterations = v.as<int>();
   } else if (key == "function_tolerance") { o->function_tolerance = v.as<double>();
   } else if (key == "gradient_tolerance") { o->gradient_tolerance = v.as<double>();
@@ -83,6 +97,24 @@ bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustReg
   } else if (key == "max_diagonal") { o->max_diagonal = v.as<double>();
   } else if (key == "step_extension") { o->step_extension = v.as<bool>();
   } else if (key == "max_step_extension") { o->max_step_extension = v.as<double>();
+  } else if (key == "damping_update") {
+    const std::string d = v.as<std::string>();
+    if (d == "nielsen") o->damping_update = TrustRegionOptions::DampingUpdate::kNielsen;
+    else if (d == "multiplicative") o->damping_update = TrustRegionOptions::DampingUpdate::kMultiplicative;
+    else throw std::runtime_error("damping_update must be nielsen or multiplicative, not '" + d + "'");
+  } else if (key == "acceptance") {
+    const std::string a = v.as<std::string>();
+    if (a == "gain_ratio") o->acceptance = TrustRegionOptions::Acceptance::kGainRatio;
+    else if (a == "cost_non_increase") o->acceptance = TrustRegionOptions::Acceptance::kCostNonIncrease;
+    else throw std::runtime_error("acceptance must be gain_ratio or cost_non_increase, not '" + a + "'");
+  } else if (key == "lambda_increase") { o->lambda_increase = v.as<double>();
+  } else if (key == "lambda_decrease") { o->lambda_decrease = v.as<double>();
+  } else if (key == "lambda_restart") { o->lambda_restart = v.as<double>();
+  } else if (key == "acceptance_slack") { o->acceptance_slack = v.as<double>();
+  } else if (key == "model_decrease_tolerance") { o->model_decrease_tolerance = v.as<double>();
+  } else if (key == "step_max_norm_tolerance") { o->step_max_norm_tolerance = v.as<double>();
+  } else if (key == "max_consecutive_rejections") { o->max_consecutive_rejections = v.as<int>();
+  } else if (key == "rejected_step_tolerance") { o->rejected_step_tolerance = v.as<double>();
   } else if (key == "max_step_growth") { o->max_step_growth = v.as<double>();
   } else if (key == "max_relative_step") { o->max_relative_step = v.as<double>();
   } else if (key == "relative_step_floor") { o->relative_step_floor = v.as<double>();
@@ -112,8 +144,27 @@ std::string TrustRegionOptionsYaml(const TrustRegionOptions& o) {
       << "min_lambda: " << o.min_lambda << "\n"
       << "max_lambda: " << o.max_lambda << "\n"
       << "min_gain_ratio: " << o.min_gain_ratio << "\n"
-      << "scaling: " << (o.scaling == TrustRegionOptions::Scaling::kMore ? "more" : "marquardt")
+      << "scaling: "
+      << (o.scaling == TrustRegionOptions::Scaling::kMore
+              ? "more"
+              : o.scaling == TrustRegionOptions::Scaling::kShiftedDiagonal ? "shifted" : "marquardt")
       << "\n"
+      << "damping_update: "
+      << (o.damping_update == TrustRegionOptions::DampingUpdate::kMultiplicative ? "multiplicative"
+                                                                                : "nielsen")
+      << "\n"
+      << "lambda_increase: " << o.lambda_increase << "\n"
+      << "lambda_decrease: " << o.lambda_decrease << "\n"
+      << "lambda_restart: " << o.lambda_restart << "\n"
+      << "acceptance: "
+      << (o.acceptance == TrustRegionOptions::Acceptance::kCostNonIncrease ? "cost_non_increase"
+                                                                          : "gain_ratio")
+      << "\n"
+      << "acceptance_slack: " << o.acceptance_slack << "\n"
+      << "model_decrease_tolerance: " << o.model_decrease_tolerance << "\n"
+      << "step_max_norm_tolerance: " << o.step_max_norm_tolerance << "\n"
+      << "max_consecutive_rejections: " << o.max_consecutive_rejections << "\n"
+      << "rejected_step_tolerance: " << o.rejected_step_tolerance << "\n"
       << "min_diagonal: " << o.min_diagonal << "\n"
       << "max_diagonal: " << o.max_diagonal << "\n"
       << "verbose: " << (o.verbose ? "true" : "false") << "\n"
@@ -204,12 +255,26 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
   summary.initial_cost = cost;
   double lambda = o.initial_lambda;
   double nu = 2.0;
+  const bool multiplicative = o.damping_update == TrustRegionOptions::DampingUpdate::kMultiplicative;
+  const bool cost_acceptance = o.acceptance == TrustRegionOptions::Acceptance::kCostNonIncrease;
+  const bool shifted = o.scaling == TrustRegionOptions::Scaling::kShiftedDiagonal;
+  const bool count_accepted = o.max_consecutive_rejections > 0;
+  int accepted_steps = 0, rejections_in_a_row = 0;
+  auto raise_lambda = [&] {
+    if (multiplicative) {
+      lambda = lambda > 0 ? lambda * o.lambda_increase : o.lambda_restart;
+    } else {
+      lambda *= nu;
+      nu *= 2;
+    }
+  };
   auto t_prev = Clock::now();
   summary.termination = "max_iterations reached";
   // A step / cost stop that the stationarity check vetoed (for the final message).
   bool vetoed = false;
   double last_scaled_step = 0;  // |dx|_D of the last accepted step (0: none yet)
-  for (int iter = 0; iter < o.max_iterations; ++iter) {
+  for (int iter = 0; count_accepted || iter < o.max_iterations; ++iter) {
+    if (count_accepted && accepted_steps >= o.max_iterations) break;
     const Eigen::VectorXd& b = problem->Rhs();
     IterationSummary it;
     it.iteration = iter;
@@ -239,7 +304,7 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
       for (int k = 0; k < n; ++k) {
         double d = h_diag(k);
         if (more) d = running_max(k) = std::max(running_max(k), d);
-        d = std::clamp(d, o.min_diagonal, o.max_diagonal);
+        d = shifted ? 1.0 + d : std::clamp(d, o.min_diagonal, o.max_diagonal);
         diag(k) = d;
         damping(k) = lambda * d;
       }
@@ -297,8 +362,15 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
         finish(true);
         break;
       }
-      lambda *= nu;
-      nu *= 2;
+      raise_lambda();
+      if (count_accepted && ++rejections_in_a_row >= o.max_consecutive_rejections) {
+        const bool tiny = dx.allFinite() && dx.cwiseAbs().maxCoeff() < o.rejected_step_tolerance;
+        summary.converged = tiny && stationary;
+        summary.termination = tiny ? "rejected step below rejected_step_tolerance (at the minimum)"
+                                   : "no descent step found (linear solver failing)";
+        finish(true);
+        break;
+      }
       if (finish(lambda > o.max_lambda)) {
         summary.termination = "lambda exceeded max_lambda (linear solver failing)";
         break;
@@ -306,8 +378,9 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
       continue;
     }
     it.step_norm = dx.norm();
-    const double x_norm = problem->StateNorm();
-    if (it.step_norm <= o.parameter_tolerance * (x_norm + o.parameter_tolerance)) {
+    const double x_norm = o.parameter_tolerance >= 0 ? problem->StateNorm() : 0.0;
+    if (o.parameter_tolerance >= 0 &&
+        it.step_norm <= o.parameter_tolerance * (x_norm + o.parameter_tolerance)) {
       if (stationary) {
         summary.converged = true;
         summary.termination = "parameter tolerance reached";
@@ -332,10 +405,29 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
     double model = b.dot(dx) + residual_dot;
     if (lm) model += lambda * dx.dot(diag.cwiseProduct(dx));
     model *= 0.5;
+    // The undamped model's decrease, for model_decrease_tolerance (the problem's own
+    // evaluation if it has one).
+    double undamped_model = model;  // = b^T dx - dx^T H dx / 2 for the step dx
+    if (o.model_decrease_tolerance > 0) problem->UndampedModelDecrease(dx, &undamped_model);
     it.gain_ratio = model > 0 ? it.cost_change / model : 0.0;
+    bool accept;
+    if (cost_acceptance) {
+      accept = std::isfinite(new_cost) && new_cost <= cost * (1.0 + o.acceptance_slack) +
+                                                         o.acceptance_slack;
+    } else {
+      accept = !lm || (std::isfinite(new_cost) && it.gain_ratio > o.min_gain_ratio);
+    }
+    // With cost acceptance the cost test applies to accepted steps only (a rejected step
+    // raised the cost; the next, more damped, one may still descend).
     const bool function_converged =
-        std::isfinite(new_cost) && std::abs(it.cost_change) <= o.function_tolerance * cost;
-    const bool accept = !lm || (std::isfinite(new_cost) && it.gain_ratio > o.min_gain_ratio);
+        std::isfinite(new_cost) && std::abs(it.cost_change) <= o.function_tolerance * cost &&
+        (accept || !cost_acceptance);
+    // Model stop: after an accepted step, or on a rejected undamped one (nothing left).
+    const bool model_converged =
+        o.model_decrease_tolerance > 0 && (accept || lambda == 0.0) &&
+        undamped_model <= o.model_decrease_tolerance * cost;
+    const bool step_converged = o.step_max_norm_tolerance > 0 && accept &&
+                                dx.cwiseAbs().maxCoeff() < o.step_max_norm_tolerance;
     it.step_accepted = accept;
     int slot = 0;
     if (accept && o.step_extension && lm) {
@@ -356,6 +448,8 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
     }
     it.cost_time_s = Seconds(t_cost, Clock::now());
     if (accept) {
+      ++accepted_steps;
+      rejections_in_a_row = 0;
       last_scaled_step = it.step_scale * diag.cwiseSqrt().cwiseProduct(*step).norm();
       problem->StepAccepted(it.cost_change / cost);
       problem->AcceptCandidate(slot);
@@ -363,15 +457,25 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
       cost = problem->Linearize();
       it.linearize_time_s = Seconds(t_lin, Clock::now());
       ++summary.num_linearizations;
-      if (lm) {
+      if (lm && multiplicative) {
+        if (lambda > 0) lambda /= o.lambda_decrease;
+        if (lambda < o.lambda_restart) lambda = 0.0;
+      } else if (lm) {
         const double r = 2 * it.gain_ratio - 1;
         lambda *= std::max(1.0 / 3.0, 1.0 - r * r * r);
         lambda = std::max(lambda, o.min_lambda);
         nu = 2;
       }
     } else {
-      lambda *= nu;
-      nu *= 2;
+      ++rejections_in_a_row;
+      raise_lambda();
+    }
+    if ((model_converged || step_converged) && stationary) {
+      summary.converged = true;
+      summary.termination = step_converged ? "step max-norm tolerance reached"
+                                           : "model decrease tolerance reached";
+      finish(true);
+      break;
     }
     if (function_converged) {
       if (stationary) {
@@ -381,6 +485,14 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
         break;
       }
       vetoed = true;
+    }
+    if (count_accepted && rejections_in_a_row >= o.max_consecutive_rejections) {
+      const bool tiny = dx.allFinite() && dx.cwiseAbs().maxCoeff() < o.rejected_step_tolerance;
+      summary.converged = tiny && stationary;
+      summary.termination = tiny ? "rejected step below rejected_step_tolerance (at the minimum)"
+                                 : "no descent step found";
+      finish(true);
+      break;
     }
     if (finish(lm && lambda > o.max_lambda)) {
       summary.termination = vetoed ? "no progress: lambda exceeded max_lambda at a non-stationary "

@@ -62,12 +62,23 @@ namespace dvio {
 
 struct TrustRegionOptions {
   enum class Algorithm { kLevenbergMarquardt, kGaussNewton };
-  enum class Scaling { kMarquardt, kMore };
+  // kShiftedDiagonal: D = 1 + diag(H), unclamped (the backend window's damping).
+  enum class Scaling { kMarquardt, kMore, kShiftedDiagonal };
+  // kNielsen: the update above. kMultiplicative: a rejected step sets lambda = lambda *
+  // lambda_increase (lambda_restart from 0), an accepted one lambda /= lambda_decrease, and a
+  // lambda below lambda_restart becomes 0 (undamped Gauss-Newton again); initial_lambda may
+  // be 0 (start undamped).
+  enum class DampingUpdate { kNielsen, kMultiplicative };
+  // kGainRatio: rho > min_gain_ratio. kCostNonIncrease: cost_new <= cost (1 + s) + s with
+  // s = acceptance_slack (any step that does not raise the cost beyond rounding); the cost
+  // test then applies to accepted steps only.
+  enum class Acceptance { kGainRatio, kCostNonIncrease };
   Algorithm algorithm = Algorithm::kLevenbergMarquardt;
   int max_iterations = 100;                // [iterations]
   double function_tolerance = 1e-6;        // relative cost decrease [-]
   double gradient_tolerance = 1e-10;       // max-norm of the gradient [cost units / tangent unit]
   double parameter_tolerance = 1e-8;       // relative step [-]
+  // (gradient_tolerance / parameter_tolerance < 0: that test is off.)
   // Largest cosine between the residual and a column of J at which a step / cost stop is
   // "converged" (see above) [-]; <= 0: no check (a step / cost stop is always converged).
   // 1e-3 leaves every pose-graph benchmark result and iteration count as it was without the
@@ -108,6 +119,24 @@ struct TrustRegionOptions {
   // Finite-difference step of r_vv along h v, as a fraction of the step v [-] (Transtrum &
   // Sethna: 0.1); used by problems that difference their residuals.
   double acceleration_difference_step = 0.1;
+  DampingUpdate damping_update = DampingUpdate::kNielsen;
+  double lambda_increase = 10.0;           // [-] (kMultiplicative)
+  double lambda_decrease = 10.0;           // divisor [-] (kMultiplicative)
+  double lambda_restart = 1e-6;            // [-] (kMultiplicative)
+  Acceptance acceptance = Acceptance::kGainRatio;
+  double acceptance_slack = 1e-12;         // [-] (kCostNonIncrease)
+  // Further stops, 0 = off. model_decrease_tolerance: converged when the undamped model
+  // predicts a decrease b^T dx - dx^T H dx / 2 below this fraction of the cost, after an
+  // accepted step or on a rejected undamped one (nothing left to gain) [-].
+  double model_decrease_tolerance = 0.0;
+  // step_max_norm_tolerance: converged after an accepted step with max_i |dx_i| below it
+  // [tangent units].
+  double step_max_norm_tolerance = 0.0;
+  // > 0: max_iterations counts accepted steps, and after this many rejected steps in a row
+  // the run ends, converged if the last step's max_i |dx_i| < rejected_step_tolerance
+  // (rounding stops the descent at the minimum), else "no descent step found".
+  int max_consecutive_rejections = 0;
+  double rejected_step_tolerance = 1e-5;   // [tangent units]
   bool verbose = false;                    // print each iteration's summary to std::cout
 };
 
@@ -193,6 +222,11 @@ class TrustRegionProblem {
   // |x_i| per tangent coordinate (vector parameters), for max_relative_step. False: no
   // meaningful magnitudes (e.g. rotations); the bound is then off.
   virtual bool ParameterMagnitudes(Eigen::VectorXd* /*magnitudes*/) const { return false; }
+  // The undamped model decrease b^T dx - dx^T H dx / 2 of a step by the problem's own
+  // arithmetic (model_decrease_tolerance). False: the core's (equal up to rounding).
+  virtual bool UndampedModelDecrease(const Eigen::VectorXd& /*dx*/, double* /*decrease*/) const {
+    return false;
+  }
   // After an accepted step: its relative cost decrease (e.g. an inexact solver's forcing).
   virtual void StepAccepted(double /*relative_cost_decrease*/) {}
   // Geodesic acceleration: *rhs = -J^T r_vv for the second directional derivative r_vv of

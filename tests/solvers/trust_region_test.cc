@@ -334,5 +334,48 @@ TEST(TrustRegion, OptionsFromYamlNameFileLineAndKey) {
   EXPECT_THROW(TrustRegionMinimizer{bad}, std::invalid_argument);
 }
 
+// The backend window's policy: Gauss-Newton first, lambda from lambda_restart x
+// lambda_increase while steps raise the cost, / lambda_decrease after a success, D = 1 +
+// diag(H), acceptance by cost non-increase, a limit on rejections in a row.
+TEST(TrustRegion, MultiplicativeDampingRetriesThenGivesUp) {
+  TrustRegionOptions o = Tight();
+  o.initial_lambda = 0;
+  o.damping_update = TrustRegionOptions::DampingUpdate::kMultiplicative;
+  o.acceptance = TrustRegionOptions::Acceptance::kCostNonIncrease;
+  o.scaling = TrustRegionOptions::Scaling::kShiftedDiagonal;
+  o.step_extension = false;
+  o.stationarity_tolerance = 0;
+  o.max_consecutive_rejections = 12;
+  DenseProblem p = Rosenbrock(-1.2, 1.0);  // the Gauss-Newton step lands at cost 1171 > 12.1
+  const TrustRegionSummary s = TrustRegionMinimizer(o).Minimize(&p);
+  ASSERT_GE(s.iterations.size(), 3u);
+  EXPECT_EQ(s.iterations[0].lambda, 0.0);
+  EXPECT_FALSE(s.iterations[0].step_accepted);
+  EXPECT_EQ(s.iterations[1].lambda, 1e-6);
+  int first_accepted = -1;
+  for (size_t k = 0; k < s.iterations.size(); ++k) {
+    if (s.iterations[k].step_accepted) {
+      first_accepted = static_cast<int>(k);
+      break;
+    }
+  }
+  ASSERT_GT(first_accepted, 1);
+  for (int k = 2; k <= first_accepted; ++k) {
+    EXPECT_DOUBLE_EQ(s.iterations[k].lambda, s.iterations[k - 1].lambda * 10) << k;
+  }
+  const double after = s.iterations[first_accepted].lambda / 10;
+  EXPECT_EQ(s.iterations[first_accepted + 1].lambda, after < 1e-6 ? 0.0 : after);
+  EXPECT_TRUE(s.converged) << s.Report();
+  EXPECT_NEAR(p.x()(0), 1.0, 1e-7);
+
+  o.max_consecutive_rejections = 2;  // give up after two rejected steps
+  DenseProblem q = Rosenbrock(-1.2, 1.0);
+  const TrustRegionSummary g = TrustRegionMinimizer(o).Minimize(&q);
+  EXPECT_FALSE(g.converged);
+  EXPECT_EQ(g.termination, "no descent step found");
+  EXPECT_EQ(g.iterations.size(), 2u);
+  EXPECT_EQ(q.x(), Eigen::Vector2d(-1.2, 1.0));
+}
+
 }  // namespace
 }  // namespace dvio
