@@ -21,6 +21,7 @@
 
 #include "dvio/frontend/coarse_tracker.h"
 #include "dvio/frontend/tracking_health.h"
+#include "dvio/frontend/visual_odometry.h"
 #include "dvio/graph/se3.h"
 #include "dvio/graph/variables.h"
 
@@ -38,8 +39,13 @@ struct FrameRecord {
   // than the IMU bridge (a new visual-inertial alignment). RunFolderSink writes the
   // boundaries to segments.csv.
   int segment = 0;
+  // Where the pose comes from (valid if has_pose): "vo" (the frontend's, mode vo or a vio run
+  // that never aligned), "alignment" (vio: the frontend's pose through the visual-inertial
+  // alignment, frames before the backend started), "backend" (the backend window's
+  // estimate with a visual measurement), "imu_only" (the backend bridged a tracking loss).
+  std::string pose_source;
   bool is_keyframe = false;
-  std::string state;    // frontend state: initializing, initialized, tracked, lost
+  FrameState state = FrameState::kInitializing;  // frontend state (ToString: frames.csv)
   std::string detail;   // frontend detail (initializer message, keyframe reason, loss cause)
   TrackingResult tracking;  // valid when state is tracked or lost
   int num_active = 0, num_immature = 0, num_reference = 0;  // frontend point counts

@@ -145,6 +145,8 @@ class System {
     bool imu_only = false;
     int segment = 0;  // metric world it lives in: the number of backend restarts before it
     double imu_scale = std::numeric_limits<double>::quiet_NaN();  // health at keyframes
+    bool from_alignment = false;  // VO pose through the alignment's Sim(3) (before the backend)
+    bool from_vo = false;         // the alignment never succeeded: the VO's pose as is
   };
 
   void EmitSettled(size_t upto);
@@ -173,7 +175,7 @@ class System {
   std::vector<FrameRecord> records_;  // per frame id: origin and timing until emitted
   size_t emitted_ = 0;
   int64_t frames_with_pose_ = 0;
-  std::string last_state_;
+  std::optional<FrameState> last_state_;  // of the previous frame (log on change)
   double sum_frontend_ms_ = 0.0;
   bool finished_ = false;
   // vio
