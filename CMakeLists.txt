@@ -24,9 +24,13 @@ option(DVIO_INSTALL "Generate the install rules and the dvio CMake package" ${PR
 # The libraries are position-independent code either way (dvio_add_library), so the static
 # ones link into the Python module and into a user's own shared libraries.
 include(GNUInstallDirs)
-option(DVIO_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# libFuzzer targets of every text reader (tests/fuzz; clang only; scripts/fuzz.sh builds and
+# runs them in build-fuzz/, never in CI).
+option(DVIO_BUILD_FUZZERS "Build the libFuzzer targets (clang, with -fsanitize=fuzzer-no-link in CMAKE_CXX_FLAGS)" OFF)
+option(DVIO_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer (scripts/sanitize.sh)" OFF)
 if(DVIO_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  # -fno-sanitize-recover: a UB report ends the program (the test fails), not a log line.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -140,4 +144,7 @@ if(DVIO_INSTALL)
 endif()
 if(DVIO_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(DVIO_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -2,16 +2,54 @@
 // TUM monoVO dataset).
 #include "dvio/frontend/photometric_calibration.h"
 
+#include <cmath>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
 
+#include "dvio/io/text_parsing.h"
+
 namespace dvio {
 
 PhotometricCalibration::PhotometricCalibration() {
   for (int i = 0; i < 256; ++i) inverse_response_[i] = static_cast<float>(i);
+}
+
+PhotometricCalibration PhotometricCalibration::LoadResponse(std::istream& in, const std::string& name) {
+  PhotometricCalibration calib;
+  std::vector<double> values;
+  std::string token;
+  while (in >> token) {
+    // Strict and finite: std::stod took "inf", and an infinite last value made every
+    // rescaled entry 0 or NaN without an error.
+    double v = 0.0;
+    if (!ParseDouble(token, &v) || !std::isfinite(v)) {
+      throw std::runtime_error(name + ": value " + std::to_string(values.size() + 1) +
+                               " '" + token + "' is not a finite number");
+    }
+    values.push_back(v);
+  }
+  if (values.size() != 256) {
+    throw std::runtime_error(name + ": expected 256 inverse-response values, got " +
+                             std::to_string(values.size()));
+  }
+  for (int i = 0; i < 256; ++i) {
+    if (i > 0 && !(values[i] >= values[i - 1])) {
+      throw std::runtime_error(name + ": inverse response not monotonic at value " +
+                               std::to_string(i + 1));
+    }
+  }
+  // Rescale to [0, 255] as DSO does.
+  const double lo = values.front(), hi = values.back();
+  if (!(hi > lo)) throw std::runtime_error(name + ": constant inverse response");
+  if (!std::isfinite(hi - lo)) throw std::runtime_error(name + ": inverse response range overflows a double");
+  for (int i = 0; i < 256; ++i) {
+    calib.inverse_response_[i] = static_cast<float>(255.0 * (values[i] - lo) / (hi - lo));
+  }
+  calib.has_response_ = true;
+  return calib;
 }
 
 PhotometricCalibration PhotometricCalibration::Load(const std::string& pcalib_path,
@@ -20,35 +58,7 @@ PhotometricCalibration PhotometricCalibration::Load(const std::string& pcalib_pa
   if (!pcalib_path.empty()) {
     std::ifstream in(pcalib_path);
     if (!in) throw std::runtime_error(pcalib_path + ": cannot open photometric calibration");
-    std::vector<double> values;
-    std::string token;
-    while (in >> token) {
-      try {
-        size_t used = 0;
-        values.push_back(std::stod(token, &used));
-        if (used != token.size()) throw std::invalid_argument(token);
-      } catch (const std::exception&) {
-        throw std::runtime_error(pcalib_path + ": value " + std::to_string(values.size() + 1) +
-                                 " '" + token + "' is not a number");
-      }
-    }
-    if (values.size() != 256) {
-      throw std::runtime_error(pcalib_path + ": expected 256 inverse-response values, got " +
-                               std::to_string(values.size()));
-    }
-    for (int i = 0; i < 256; ++i) {
-      if (i > 0 && !(values[i] >= values[i - 1])) {
-        throw std::runtime_error(pcalib_path + ": inverse response not monotonic at value " +
-                                 std::to_string(i + 1));
-      }
-    }
-    // Rescale to [0, 255] as DSO does.
-    const double lo = values.front(), hi = values.back();
-    if (!(hi > lo)) throw std::runtime_error(pcalib_path + ": constant inverse response");
-    for (int i = 0; i < 256; ++i) {
-      calib.inverse_response_[i] = static_cast<float>(255.0 * (values[i] - lo) / (hi - lo));
-    }
-    calib.has_response_ = true;
+    calib = LoadResponse(in, pcalib_path);
   }
   if (!vignette_path.empty()) {
     const cv::Mat v = cv::imread(vignette_path, cv::IMREAD_UNCHANGED);

@@ -9,6 +9,7 @@
 
 #include <array>
 #include <opencv2/core.hpp>
+#include <istream>
 #include <string>
 
 namespace dvio {
@@ -22,6 +23,9 @@ class PhotometricCalibration {
   // path: no vignette). Throws std::runtime_error naming the file and what is wrong.
   static PhotometricCalibration Load(const std::string& pcalib_path,
                                      const std::string& vignette_path);
+  // The inverse response alone from a stream holding a pcalib file's text (256 finite,
+  // non-decreasing values); `name` stands for the file in messages.
+  static PhotometricCalibration LoadResponse(std::istream& in, const std::string& name);
 
   bool has_response() const { return has_response_; }
   bool has_vignette() const { return !vignette_.empty(); }

@@ -55,8 +55,9 @@ int DistortionCoefficientCount(const std::string& canonical_model) {
   throw std::invalid_argument("unknown distortion model '" + canonical_model + "'");
 }
 
-YAML::Node LoadYamlFile(const std::string& path) {
-  std::string text = ReadTextFile(path);
+YAML::Node LoadYamlFile(const std::string& path) { return LoadYamlText(ReadTextFile(path), path); }
+
+YAML::Node LoadYamlText(std::string text, const std::string& path) {
   // OpenCV's "%YAML:1.0" first line is not a valid YAML directive; blank it (keeping the
   // line count so error lines stay right).
   if (text.rfind("%YAML:", 0) == 0) {
@@ -136,9 +137,16 @@ SE3 YamlTransform(const YAML::Node& parent, const std::string& key, const std::s
 }
 
 CameraCalibration LoadEurocCameraYaml(const std::string& path, const std::string& name) {
-  const YAML::Node root = LoadYamlFile(path);
+  return CameraFromYaml(LoadYamlFile(path), path, name.empty() ? FolderName(path) : name);
+}
+
+CameraCalibration LoadEurocCameraYaml(std::istream& in, const std::string& path, const std::string& name) {
+  return CameraFromYaml(LoadYamlText(ReadTextStream(in), path), path, name);
+}
+
+CameraCalibration CameraFromYaml(const YAML::Node& root, const std::string& path, const std::string& name) {
   CameraCalibration cam;
-  cam.name = name.empty() ? FolderName(path) : name;
+  cam.name = name;
   cam.T_b_c = YamlTransform(root, "T_BS", path);
   cam.rate_hz = YamlDouble(root, "rate_hz", path);
   const std::vector<double> resolution = YamlDoubles(root, "resolution", path, 2);
@@ -172,8 +180,9 @@ CameraCalibration LoadEurocCameraYaml(const std::string& path, const std::string
   return cam;
 }
 
-ImuNoise LoadEurocImuNoise(const std::string& path) {
-  const YAML::Node root = LoadYamlFile(path);
+ImuNoise LoadEurocImuNoise(const std::string& path) { return ImuNoiseFromYaml(LoadYamlFile(path), path); }
+
+ImuNoise ImuNoiseFromYaml(const YAML::Node& root, const std::string& path) {
   ImuNoise noise;
   noise.rate_hz = YamlDouble(root, "rate_hz", path);
   noise.gyro_noise_density = YamlDouble(root, "gyroscope_noise_density", path);
@@ -189,10 +198,18 @@ ImuNoise LoadEurocImuNoise(const std::string& path) {
 }
 
 ImuCalibration LoadEurocImuYaml(const std::string& path, const std::string& name) {
+  return ImuFromYaml(LoadYamlFile(path), path, name.empty() ? FolderName(path) : name);
+}
+
+ImuCalibration LoadEurocImuYaml(std::istream& in, const std::string& path, const std::string& name) {
+  return ImuFromYaml(LoadYamlText(ReadTextStream(in), path), path, name);
+}
+
+ImuCalibration ImuFromYaml(const YAML::Node& root, const std::string& path, const std::string& name) {
   ImuCalibration imu;
-  imu.name = name.empty() ? FolderName(path) : name;
-  imu.noise = LoadEurocImuNoise(path);
-  imu.T_b_i = YamlTransform(LoadYamlFile(path), "T_BS", path);
+  imu.name = name;
+  imu.noise = ImuNoiseFromYaml(root, path);
+  imu.T_b_i = YamlTransform(root, "T_BS", path);
   return imu;
 }
 

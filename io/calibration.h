@@ -18,6 +18,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Core>
+#include <istream>
 #include <string>
 #include <vector>
 
@@ -64,6 +65,8 @@ int DistortionCoefficientCount(const std::string& canonical_model);
 
 // YAML helpers with located errors (all throw ParseError naming the file and line).
 YAML::Node LoadYamlFile(const std::string& path);
+// The same on text already read; `name` stands for the file in messages.
+YAML::Node LoadYamlText(std::string text, const std::string& name);
 double YamlDouble(const YAML::Node& parent, const std::string& key, const std::string& path);
 std::vector<double> YamlDoubles(const YAML::Node& parent, const std::string& key, const std::string& path,
                                 int expected_count = -1);
@@ -80,5 +83,13 @@ CameraCalibration LoadEurocCameraYaml(const std::string& path, const std::string
 // EuRoC mav0/imu0/sensor.yaml: the noise model, and T_BS.
 ImuNoise LoadEurocImuNoise(const std::string& path);
 ImuCalibration LoadEurocImuYaml(const std::string& path, const std::string& name = "");
+// The same from a stream (e.g. in-memory text): `display_name` stands for the file in
+// messages; `name` is the camera/IMU name as given (no folder default).
+CameraCalibration LoadEurocCameraYaml(std::istream& in, const std::string& display_name, const std::string& name);
+ImuCalibration LoadEurocImuYaml(std::istream& in, const std::string& display_name, const std::string& name);
+// ... and from a parsed YAML root (`path` for messages).
+CameraCalibration CameraFromYaml(const YAML::Node& root, const std::string& path, const std::string& name);
+ImuNoise ImuNoiseFromYaml(const YAML::Node& root, const std::string& path);
+ImuCalibration ImuFromYaml(const YAML::Node& root, const std::string& path, const std::string& name);
 
 }  // namespace dvio

@@ -2,7 +2,10 @@
 #include "dvio/io/euroc_dataset.h"
 
 #include <opencv2/imgcodecs.hpp>
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 namespace fs = std::filesystem;
@@ -17,6 +20,45 @@ void Merge(ReadReport* into, const ReadReport& from) {
 }
 
 }  // namespace
+
+std::vector<ImageEntry> ReadImageList(std::istream& in, const std::string& name, const std::string& image_dir,
+                                      const EurocOptions& options, ReadReport* report, bool check_files) {
+  const WarningSink& warn = options.warn;
+  std::vector<ImageEntry> list;
+  TableReader reader(in, name, Delimiter::kComma);
+  while (reader.Next()) {
+    const auto& f = reader.fields();
+    if (f.size() != 2 || f[1].empty()) {
+      HandleBadRow(reader, options.image_rows,
+                   "expected 2 columns (timestamp [ns], filename), got " + std::to_string(f.size()), warn, report);
+      continue;
+    }
+    ImageEntry image;
+    image.csv_line = reader.line_number();
+    std::string why, warning;
+    if (!ParseTimestampNs(f[0], options.timestamps, &image.t_ns, &why, &warning)) {
+      HandleBadRow(reader, options.image_rows, why, warn, report);
+      continue;
+    }
+    if (!warning.empty()) EmitWarning(warn, reader.Where(warning));
+    if (!list.empty() && image.t_ns <= list.back().t_ns) {
+      HandleBadRow(reader, options.non_monotonic,
+                   std::string(image.t_ns == list.back().t_ns ? "duplicate" : "decreasing") + " image timestamp " +
+                       std::to_string(image.t_ns) + " (previous " + std::to_string(list.back().t_ns) + ")",
+                   warn, report);
+      continue;
+    }
+    image.path = (fs::path(image_dir) / std::string(f[1])).string();
+    std::error_code ec;
+    if (check_files && !fs::is_regular_file(image.path, ec)) {
+      HandleBadRow(reader, options.missing_image, "listed image " + image.path + " does not exist", warn, report);
+      continue;
+    }
+    list.push_back(image);
+    if (report != nullptr) ++report->rows_read;
+  }
+  return list;
+}
 
 EurocDataset::EurocDataset(const std::string& path, const EurocOptions& options) : options_(options) {
   fs::path mav0 = path;
@@ -47,39 +89,10 @@ EurocDataset::EurocDataset(const std::string& path, const EurocOptions& options)
     const fs::path csv = entry.path() / "data.csv";
     if (!fs::exists(csv)) throw ParseError(csv.string(), 0, "missing: camera folder " + name + " has no data.csv");
     image_csv_[name] = csv.string();
-    std::vector<ImageEntry>& list = images_[name];
-    TableReader reader(csv.string(), Delimiter::kComma);
-    while (reader.Next()) {
-      const auto& f = reader.fields();
-      if (f.size() != 2 || f[1].empty()) {
-        HandleBadRow(reader, options.image_rows,
-                     "expected 2 columns (timestamp [ns], filename), got " + std::to_string(f.size()), warn, &report_);
-        continue;
-      }
-      ImageEntry image;
-      image.csv_line = reader.line_number();
-      std::string why, warning;
-      if (!ParseTimestampNs(f[0], options.timestamps, &image.t_ns, &why, &warning)) {
-        HandleBadRow(reader, options.image_rows, why, warn, &report_);
-        continue;
-      }
-      if (!warning.empty()) EmitWarning(warn, reader.Where(warning));
-      if (!list.empty() && image.t_ns <= list.back().t_ns) {
-        HandleBadRow(reader, options.non_monotonic,
-                     std::string(image.t_ns == list.back().t_ns ? "duplicate" : "decreasing") + " image timestamp " +
-                         std::to_string(image.t_ns) + " (previous " + std::to_string(list.back().t_ns) + ")",
-                     warn, &report_);
-        continue;
-      }
-      image.path = (entry.path() / "data" / std::string(f[1])).string();
-      std::error_code ec;
-      if (!fs::is_regular_file(image.path, ec)) {
-        HandleBadRow(reader, options.missing_image, "listed image " + image.path + " does not exist", warn, &report_);
-        continue;
-      }
-      list.push_back(image);
-      ++report_.rows_read;
-    }
+    if (fs::is_directory(csv)) throw ParseError(csv.string(), 0, "is a directory, expected a text file");
+    std::ifstream in(csv, std::ios::binary);
+    if (!in) throw ParseError(csv.string(), 0, std::string("cannot open file: ") + std::strerror(errno));
+    images_[name] = ReadImageList(in, csv.string(), (entry.path() / "data").string(), options, &report_);
   }
   if (images_.empty() && options.require_images) {
     throw ParseError(mav0_, 0, "no camera folder (mav0/cam0/data.csv) and this run needs images");

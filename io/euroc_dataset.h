@@ -46,6 +46,14 @@ struct EurocOptions {
   WarningSink warn;             // skip warnings (default stderr)
 };
 
+// Reads a camera's image list (cam*/data.csv rows "timestamp [ns],filename") from `in`;
+// `name` stands for the file in messages. Entries get path `image_dir`/filename; with
+// `check_files` a listed file that does not exist is handled under options.missing_image.
+// Skipped rows are counted (and their warnings kept) in `report` when given.
+std::vector<ImageEntry> ReadImageList(std::istream& in, const std::string& name, const std::string& image_dir,
+                                      const EurocOptions& options, ReadReport* report = nullptr,
+                                      bool check_files = true);
+
 class EurocDataset {
  public:
   // `path` is the sequence folder or its mav0 folder.

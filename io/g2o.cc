@@ -101,6 +101,10 @@ std::vector<int> G2oGraph::VertexIds() const {
 G2oGraph ReadG2o(const std::string& path, const G2oReadOptions& options) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open g2o file");
+  return ReadG2o(in, path, options);
+}
+
+G2oGraph ReadG2o(std::istream& in, const std::string& path, const G2oReadOptions& options) {
   G2oGraph g;
   g.path = path;
   std::string text;

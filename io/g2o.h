@@ -19,6 +19,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <istream>
 #include <map>
 #include <string>
 #include <vector>
@@ -64,6 +65,8 @@ struct G2oReadOptions {
 };
 
 G2oGraph ReadG2o(const std::string& path, const G2oReadOptions& options = {});
+// The same from a stream (e.g. in-memory text); `name` stands for the file in messages.
+G2oGraph ReadG2o(std::istream& in, const std::string& name, const G2oReadOptions& options = {});
 // Writes the vertices in `graph.poses3/poses2` and all edges (information back in g2o's
 // [translation, rotation] order), 17 significant digits.
 void WriteG2o(const G2oGraph& graph, const std::string& path);

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 #include "dvio/io/number_format.h"
@@ -76,9 +77,10 @@ bool Trajectory::HasVelocityAndBiases() const {
   return true;
 }
 
-TrajectoryFormat DetectTrajectoryFormat(const std::string& path) {
-  TableReader reader(path, Delimiter::kAuto);
-  if (!reader.Next()) throw ParseError(path, 0, "no data rows (empty trajectory file)");
+namespace {
+
+TrajectoryFormat DetectFormat(TableReader& reader) {
+  if (!reader.Next()) throw ParseError(reader.path(), 0, "no data rows (empty trajectory file)");
   const bool comma = reader.line().find(',') != std::string::npos;
   const size_t n = reader.fields().size();
   if (comma && n == 17) return TrajectoryFormat::kAslGroundTruth;
@@ -90,15 +92,13 @@ TrajectoryFormat DetectTrajectoryFormat(const std::string& path) {
               "ASL ground truth (17 comma-separated)");
 }
 
-Trajectory ReadTrajectory(const std::string& path, const TrajectoryReadOptions& options,
-                          ReadReport* report) {
-  return ReadTrajectoryAs(path, DetectTrajectoryFormat(path), options, report);
+Delimiter DelimiterOf(TrajectoryFormat format) {
+  return format == TrajectoryFormat::kTum ? Delimiter::kWhitespace : Delimiter::kComma;
 }
 
-Trajectory ReadTrajectoryAs(const std::string& path, TrajectoryFormat format,
-                            const TrajectoryReadOptions& options, ReadReport* report) {
+Trajectory ReadRows(TableReader& reader, TrajectoryFormat format, const TrajectoryReadOptions& options,
+                    ReadReport* report) {
   const bool tum = format == TrajectoryFormat::kTum;
-  TableReader reader(path, tum ? Delimiter::kWhitespace : Delimiter::kComma);
   Trajectory trajectory;
   trajectory.format = format;
   auto& states = trajectory.states;
@@ -170,8 +170,46 @@ Trajectory ReadTrajectoryAs(const std::string& path, TrajectoryFormat format,
     states.push_back(s);
     if (report != nullptr) ++report->rows_read;
   }
-  if (states.empty()) throw ParseError(path, 0, "no trajectory states (empty file or only comments)");
+  if (states.empty()) throw ParseError(reader.path(), 0, "no trajectory states (empty file or only comments)");
   return trajectory;
+}
+
+}  // namespace
+
+TrajectoryFormat DetectTrajectoryFormat(const std::string& path) {
+  TableReader reader(path, Delimiter::kAuto);
+  return DetectFormat(reader);
+}
+
+TrajectoryFormat DetectTrajectoryFormat(std::istream& in, const std::string& name) {
+  TableReader reader(in, name, Delimiter::kAuto);
+  return DetectFormat(reader);
+}
+
+Trajectory ReadTrajectory(const std::string& path, const TrajectoryReadOptions& options,
+                          ReadReport* report) {
+  return ReadTrajectoryAs(path, DetectTrajectoryFormat(path), options, report);
+}
+
+Trajectory ReadTrajectory(std::istream& in, const std::string& name, const TrajectoryReadOptions& options,
+                          ReadReport* report) {
+  const std::string text = ReadTextStream(in);
+  std::istringstream first(text);
+  const TrajectoryFormat format = DetectTrajectoryFormat(first, name);
+  std::istringstream all(text);
+  return ReadTrajectoryAs(all, name, format, options, report);
+}
+
+Trajectory ReadTrajectoryAs(const std::string& path, TrajectoryFormat format,
+                            const TrajectoryReadOptions& options, ReadReport* report) {
+  TableReader reader(path, DelimiterOf(format));
+  return ReadRows(reader, format, options, report);
+}
+
+Trajectory ReadTrajectoryAs(std::istream& in, const std::string& name, TrajectoryFormat format,
+                            const TrajectoryReadOptions& options, ReadReport* report) {
+  TableReader reader(in, name, DelimiterOf(format));
+  return ReadRows(reader, format, options, report);
 }
 
 std::string FormatTumLine(int64_t t_ns, const SE3& T_w_b) {

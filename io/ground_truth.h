@@ -68,6 +68,12 @@ Trajectory ReadTrajectory(const std::string& path, const TrajectoryReadOptions& 
 // Reads a file that must be in `format` (ParseError on the first row that is not).
 Trajectory ReadTrajectoryAs(const std::string& path, TrajectoryFormat format,
                             const TrajectoryReadOptions& options = {}, ReadReport* report = nullptr);
+// The same three from a stream (e.g. in-memory text); `name` stands for the file in messages.
+TrajectoryFormat DetectTrajectoryFormat(std::istream& in, const std::string& name);
+Trajectory ReadTrajectory(std::istream& in, const std::string& name, const TrajectoryReadOptions& options = {},
+                          ReadReport* report = nullptr);
+Trajectory ReadTrajectoryAs(std::istream& in, const std::string& name, TrajectoryFormat format,
+                            const TrajectoryReadOptions& options = {}, ReadReport* report = nullptr);
 
 // One TUM line (no newline): exact seconds with 9 decimals, round-trip doubles.
 std::string FormatTumLine(int64_t t_ns, const SE3& T_w_b);

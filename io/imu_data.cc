@@ -10,9 +10,9 @@
 
 namespace dvio {
 
-std::vector<ImuSample> ReadImuCsv(const std::string& path, const ImuReadOptions& options,
-                                  ReadReport* report) {
-  TableReader reader(path, Delimiter::kComma);
+namespace {
+
+std::vector<ImuSample> ReadImuRows(TableReader& reader, const ImuReadOptions& options, ReadReport* report) {
   std::vector<ImuSample> samples;
   while (reader.Next()) {
     const auto& f = reader.fields();
@@ -71,8 +71,22 @@ std::vector<ImuSample> ReadImuCsv(const std::string& path, const ImuReadOptions&
     samples.push_back(s);
     if (report != nullptr) ++report->rows_read;
   }
-  if (samples.empty()) throw ParseError(path, 0, "no IMU samples (empty file or only comments)");
+  if (samples.empty()) throw ParseError(reader.path(), 0, "no IMU samples (empty file or only comments)");
   return samples;
+}
+
+}  // namespace
+
+std::vector<ImuSample> ReadImuCsv(const std::string& path, const ImuReadOptions& options,
+                                  ReadReport* report) {
+  TableReader reader(path, Delimiter::kComma);
+  return ReadImuRows(reader, options, report);
+}
+
+std::vector<ImuSample> ReadImuCsv(std::istream& in, const std::string& name, const ImuReadOptions& options,
+                                  ReadReport* report) {
+  TableReader reader(in, name, Delimiter::kComma);
+  return ReadImuRows(reader, options, report);
 }
 
 void WriteImuCsv(const std::string& path, const std::vector<ImuSample>& samples) {

@@ -39,6 +39,9 @@ struct ImuReadOptions {
 // (no data rows) is an error too.
 std::vector<ImuSample> ReadImuCsv(const std::string& path, const ImuReadOptions& options = {},
                                   ReadReport* report = nullptr);
+// The same from a stream (e.g. in-memory text); `name` stands for the file in messages.
+std::vector<ImuSample> ReadImuCsv(std::istream& in, const std::string& name, const ImuReadOptions& options = {},
+                                  ReadReport* report = nullptr);
 
 // Writes the same format (EuRoC header, full double precision, integer ns) so that
 // ReadImuCsv(WriteImuCsv(x)) == x bit for bit. Throws std::runtime_error on I/O failure.

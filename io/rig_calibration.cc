@@ -111,12 +111,16 @@ RigCalibration LoadRigFromEuroc(const std::string& dir) {
   return rig;
 }
 
-RigCalibration LoadRigFromKalibr(const std::string& camchain_yaml, const std::string& imu_yaml) {
+namespace {
+
+// Kalibr camchain (+ imu.yaml when imu_root is given); the names are for messages.
+RigCalibration KalibrFromYaml(const YAML::Node& camchain_root, const std::string& camchain_yaml,
+                              const YAML::Node* imu_root, const std::string& imu_yaml) {
   RigCalibration rig;
   rig.source = "kalibr:" + camchain_yaml;
   SE3 T_b_i;
-  if (!imu_yaml.empty()) {
-    const YAML::Node root = LoadYamlFile(imu_yaml);
+  if (imu_root != nullptr) {
+    const YAML::Node& root = *imu_root;
     // Kalibr's input imu.yaml is flat; its results file nests everything under imu0.
     const bool nested = root["imu0"] && root["imu0"].IsMap();
     const YAML::Node node = nested ? root["imu0"] : root;
@@ -132,7 +136,7 @@ RigCalibration LoadRigFromKalibr(const std::string& camchain_yaml, const std::st
     imu.T_b_i = T_b_i;
     rig.imu = imu;
   }
-  const YAML::Node root = LoadYamlFile(camchain_yaml);
+  const YAML::Node& root = camchain_root;
   for (int i = 0;; ++i) {
     const std::string name = "cam" + std::to_string(i);
     const YAML::Node node = root[name];
@@ -173,8 +177,28 @@ RigCalibration LoadRigFromKalibr(const std::string& camchain_yaml, const std::st
   return rig;
 }
 
+}  // namespace
+
+RigCalibration LoadRigFromKalibr(const std::string& camchain_yaml, const std::string& imu_yaml) {
+  YAML::Node imu_root;
+  if (!imu_yaml.empty()) imu_root = LoadYamlFile(imu_yaml);
+  return KalibrFromYaml(LoadYamlFile(camchain_yaml), camchain_yaml, imu_yaml.empty() ? nullptr : &imu_root, imu_yaml);
+}
+
+RigCalibration LoadRigFromKalibr(std::istream& camchain, const std::string& camchain_name, std::istream* imu,
+                                 const std::string& imu_name) {
+  YAML::Node imu_root;
+  if (imu != nullptr) imu_root = LoadYamlText(ReadTextStream(*imu), imu_name);
+  return KalibrFromYaml(LoadYamlText(ReadTextStream(camchain), camchain_name), camchain_name,
+                        imu == nullptr ? nullptr : &imu_root, imu_name);
+}
+
 DsoCameraFile LoadDsoCameraFile(const std::string& path) {
   std::istringstream text(ReadTextFile(path));
+  return LoadDsoCameraFile(text, path);
+}
+
+DsoCameraFile LoadDsoCameraFile(std::istream& text, const std::string& path) {
   std::vector<std::string> lines;
   for (std::string line; std::getline(text, line);) {
     while (!line.empty() && line.back() == '\r') line.pop_back();
@@ -259,6 +283,10 @@ DsoCameraFile LoadDsoCameraFile(const std::string& path) {
 
 std::vector<double> LoadDsoPhotometricResponse(const std::string& path) {
   std::istringstream text(ReadTextFile(path));
+  return LoadDsoPhotometricResponse(text, path);
+}
+
+std::vector<double> LoadDsoPhotometricResponse(std::istream& text, const std::string& path) {
   std::vector<double> values;
   int line_number = 0;
   for (std::string line; std::getline(text, line);) {
@@ -292,7 +320,13 @@ RigCalibration LoadRigFromDso(const std::string& camera_txt, const std::string& 
 }
 
 std::map<std::string, SE3> LoadUrdfTransforms(const std::string& urdf_path, const std::string& root_link) {
-  const std::string xml = ReadTextFile(urdf_path);
+  std::istringstream xml(ReadTextFile(urdf_path));
+  return LoadUrdfTransforms(xml, urdf_path, root_link);
+}
+
+std::map<std::string, SE3> LoadUrdfTransforms(std::istream& in, const std::string& urdf_path,
+                                              const std::string& root_link) {
+  const std::string xml = ReadTextStream(in);
   const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(xml);
   if (!model) throw ParseError(urdf_path, 0, "urdfdom could not parse the URDF (its message is printed above)");
   if (!model->getLink(root_link)) throw ParseError(urdf_path, 0, "no link '" + root_link + "'");

@@ -12,6 +12,7 @@
 // otherwise. See urdf/euroc_rig.urdf for the shipped EuRoC rig.
 #pragma once
 
+#include <istream>
 #include <map>
 #include <optional>
 #include <string>
@@ -43,6 +44,10 @@ RigCalibration LoadRigFromEuroc(const std::string& mav0_dir);
 
 // Kalibr. `imu_yaml` may be empty (body = IMU, no noise model).
 RigCalibration LoadRigFromKalibr(const std::string& camchain_yaml, const std::string& imu_yaml = "");
+// The same from streams (e.g. in-memory text; `imu` may be null); the names stand for the
+// files in messages.
+RigCalibration LoadRigFromKalibr(std::istream& camchain, const std::string& camchain_name, std::istream* imu,
+                                 const std::string& imu_name);
 
 // DSO camera.txt: the input camera; rectification settings kept for the frontend.
 struct DsoCameraFile {
@@ -54,6 +59,9 @@ struct DsoCameraFile {
 DsoCameraFile LoadDsoCameraFile(const std::string& camera_txt);
 // pcalib: G^-1 values on one line, at least 2, finite, non-decreasing.
 std::vector<double> LoadDsoPhotometricResponse(const std::string& pcalib_txt);
+// Both from a stream (e.g. in-memory text); `name` stands for the file in messages.
+DsoCameraFile LoadDsoCameraFile(std::istream& in, const std::string& name);
+std::vector<double> LoadDsoPhotometricResponse(std::istream& in, const std::string& name);
 // camera.txt (+ pcalib if non-empty) with the given extrinsic and optional IMU.
 RigCalibration LoadRigFromDso(const std::string& camera_txt, const std::string& pcalib_txt, const SE3& T_b_c,
                               const std::optional<ImuCalibration>& imu = std::nullopt);
@@ -61,6 +69,9 @@ RigCalibration LoadRigFromDso(const std::string& camera_txt, const std::string& 
 // URDF: T_root_link for every link reachable from `root_link` through fixed joints
 // (ParseError if the file does not parse, the root is missing, or a joint is not fixed).
 std::map<std::string, SE3> LoadUrdfTransforms(const std::string& urdf_path, const std::string& root_link = "body");
+// The same from a stream (URDF XML text); `name` stands for the file in messages.
+std::map<std::string, SE3> LoadUrdfTransforms(std::istream& in, const std::string& name,
+                                              const std::string& root_link = "body");
 // URDF extrinsics applied to `intrinsics` (cameras matched by link name; IMU link by
 // intrinsics.imu->name): a copy of it with T_b_c / T_b_i from the URDF.
 RigCalibration LoadRigFromUrdf(const std::string& urdf_path, const RigCalibration& intrinsics,

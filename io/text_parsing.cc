@@ -236,19 +236,22 @@ bool ParseTimestampSeconds(std::string_view token, int64_t* t_ns, std::string* w
 }
 
 TableReader::TableReader(const std::string& path, Delimiter delimiter)
-    : path_(path), delimiter_(delimiter) {
+    : path_(path), delimiter_(delimiter), stream_(&file_) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) {
     throw ParseError(path, 0, "is a directory, expected a text file");
   }
-  stream_.open(path, std::ios::binary);
-  if (!stream_) {
+  file_.open(path, std::ios::binary);
+  if (!file_) {
     throw ParseError(path, 0, std::string("cannot open file: ") + std::strerror(errno));
   }
 }
 
+TableReader::TableReader(std::istream& in, const std::string& name, Delimiter delimiter)
+    : path_(name), delimiter_(delimiter), stream_(&in) {}
+
 bool TableReader::Next() {
-  while (std::getline(stream_, line_)) {
+  while (std::getline(*stream_, line_)) {
     ++line_number_;
     if (line_number_ == 1 && line_.size() >= 3 && line_.compare(0, 3, "\xEF\xBB\xBF") == 0) {
       line_.erase(0, 3);
@@ -260,7 +263,7 @@ bool TableReader::Next() {
     fields_ = SplitFields(line_, delimiter_);
     return true;
   }
-  if (stream_.bad()) throw ParseError(path_, line_number_, "read error");
+  if (stream_->bad()) throw ParseError(path_, line_number_, "read error");
   fields_.clear();
   return false;
 }
@@ -291,8 +294,12 @@ std::string ReadTextFile(const std::string& path) {
   }
   std::ifstream stream(path, std::ios::binary);
   if (!stream) throw ParseError(path, 0, std::string("cannot open file: ") + std::strerror(errno));
+  return ReadTextStream(stream);
+}
+
+std::string ReadTextStream(std::istream& in) {
   std::ostringstream buffer;
-  buffer << stream.rdbuf();
+  if (in.peek() != std::char_traits<char>::eof()) buffer << in.rdbuf();
   return buffer.str();
 }
 

@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <fstream>
+#include <istream>
 #include <functional>
 #include <stdexcept>
 #include <string>
@@ -104,6 +105,11 @@ class TableReader {
  public:
   // Throws ParseError(path, 0, ...) if the file cannot be opened or is a directory.
   explicit TableReader(const std::string& path, Delimiter delimiter = Delimiter::kAuto);
+  // Reads `in` (not owned; must outlive the reader); `name` stands for the file in
+  // messages ("<name>:<line>: ...").
+  TableReader(std::istream& in, const std::string& name, Delimiter delimiter = Delimiter::kAuto);
+  TableReader(const TableReader&) = delete;
+  TableReader& operator=(const TableReader&) = delete;
 
   // Advances to the next data row; false at end of file.
   bool Next();
@@ -120,7 +126,8 @@ class TableReader {
  private:
   std::string path_;
   Delimiter delimiter_;
-  std::ifstream stream_;
+  std::ifstream file_;    // the opened file (path constructor)
+  std::istream* stream_;  // what is read: &file_ or the caller's stream
   std::string line_;
   std::vector<std::string_view> fields_;
   int line_number_ = 0;
@@ -133,5 +140,7 @@ void HandleBadRow(const TableReader& reader, RowPolicy policy, const std::string
 
 // Reads a whole small text file (YAML, camera.txt); ParseError(path, 0) if unreadable.
 std::string ReadTextFile(const std::string& path);
+// Reads what is left of `in` (the in-memory readers' std::istream overloads).
+std::string ReadTextStream(std::istream& in);
 
 }  // namespace dvio

@@ -35,6 +35,10 @@ double LogRelativeError(double value, double certified) {
 NistProblem ReadNistProblem(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open NIST StRD file");
+  return ReadNistProblem(in, path);
+}
+
+NistProblem ReadNistProblem(std::istream& in, const std::string& path) {
   NistProblem p;
   p.path = path;
   std::vector<std::string> lines;

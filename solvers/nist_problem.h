@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <istream>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,8 @@ struct NistProblem {
 // Throws std::runtime_error "<file>:<line>: ..." on malformed input (missing sections,
 // non-numbers, NaN, a parameter count that does not match the named model).
 NistProblem ReadNistProblem(const std::string& path);
+// The same from a stream (e.g. in-memory text); `name` stands for the file in messages.
+NistProblem ReadNistProblem(std::istream& in, const std::string& name);
 
 struct NistResult {
   Eigen::VectorXd parameters;

@@ -235,6 +235,20 @@ void LoadSequenceOptions(const std::string& path, SequenceOptions* options) {
   } catch (const YAML::Exception& e) {
     throw std::runtime_error(path + ": " + e.what());
   }
+  ApplySequenceOptionsYaml(root, path, options);
+}
+
+void LoadSequenceOptions(std::istream& in, const std::string& name, SequenceOptions* options) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(in);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(name + ": " + e.what());
+  }
+  ApplySequenceOptionsYaml(root, name, options);
+}
+
+void ApplySequenceOptionsYaml(const YAML::Node& root, const std::string& path, SequenceOptions* options) {
   try {
     std::vector<std::string> seen;
     auto top = [&](const char* key, auto& value) { Get(root, key, &value, &seen); };

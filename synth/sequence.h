@@ -18,12 +18,17 @@
 
 #include <cstdint>
 #include <functional>
+#include <istream>
 #include <string>
 
 #include "dvio/synth/imu_simulator.h"
 #include "dvio/synth/renderer.h"
 #include "dvio/synth/scene.h"
 #include "dvio/synth/trajectory.h"
+
+namespace YAML {
+class Node;
+}  // namespace YAML
 
 namespace dvio::synth {
 
@@ -65,6 +70,10 @@ struct SequenceOptions {
 // scene, fit, flight); unknown keys are an error naming the file. Missing keys keep
 // their defaults.
 void LoadSequenceOptions(const std::string& path, SequenceOptions* options);
+// The same from a stream (e.g. in-memory text); `name` stands for the file in messages.
+void LoadSequenceOptions(std::istream& in, const std::string& name, SequenceOptions* options);
+// ... and from a parsed YAML root (`path` for messages).
+void ApplySequenceOptionsYaml(const YAML::Node& root, const std::string& path, SequenceOptions* options);
 // The options as YAML text (written as synth_options.yaml).
 std::string SequenceOptionsYaml(const SequenceOptions& options);
 

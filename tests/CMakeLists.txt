@@ -31,7 +31,7 @@ dvio_add_test_folder(harness dvio_harness dvio_io dvio_graph)
 dvio_add_test_folder(frontend dvio_frontend dvio_synth dvio_factors dvio_io dvio_graph)
 dvio_add_test_folder(backend dvio_backend dvio_solvers dvio_factors dvio_io dvio_graph)
 dvio_add_test_folder(synth dvio_synth dvio_frontend dvio_io dvio_graph)
-dvio_add_test_folder(app dvio_harness dvio_io dvio_graph)
+dvio_add_test_folder(app dvio_harness dvio_frontend dvio_io dvio_graph)
 dvio_add_test_folder(vio dvio_vio dvio_frontend dvio_backend dvio_harness dvio_synth dvio_solvers dvio_factors dvio_io dvio_graph)
 
 # dvio as an outside project uses it (install + find_package, pkg-config, add_subdirectory)

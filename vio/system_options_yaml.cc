@@ -43,7 +43,14 @@ int LineOf(const YAML::Node& n) { return n.Mark().line >= 0 ? n.Mark().line + 1 
 }  // namespace
 
 void ApplySystemOptionsFile(const std::string& path, SystemOptions* options) {
-  const YAML::Node root = LoadYamlFile(path);
+  ApplySystemOptionsYaml(LoadYamlFile(path), path, options);
+}
+
+void ApplySystemOptions(std::istream& in, const std::string& name, SystemOptions* options) {
+  ApplySystemOptionsYaml(LoadYamlText(ReadTextStream(in), name), name, options);
+}
+
+void ApplySystemOptionsYaml(const YAML::Node& root, const std::string& path, SystemOptions* options) {
   if (!root.IsMap()) throw ParseError(path, LineOf(root), "options must be a YAML map");
   YAML::Node frontend = YAML::Clone(root);
   if (root["backend"]) {

@@ -8,6 +8,9 @@
 // naming the file, line and key.
 #pragma once
 
+#include <yaml-cpp/yaml.h>
+
+#include <istream>
 #include <string>
 
 #include "dvio/vio/system.h"
@@ -16,6 +19,10 @@ namespace dvio {
 
 // Applies the file's keys over `options` (mode and pinhole size are not in the file).
 void ApplySystemOptionsFile(const std::string& path, SystemOptions* options);
+// The same from a stream (e.g. in-memory text); `name` stands for the file in messages.
+void ApplySystemOptions(std::istream& in, const std::string& name, SystemOptions* options);
+// ... and from a parsed YAML root (`path` for messages).
+void ApplySystemOptionsYaml(const YAML::Node& root, const std::string& path, SystemOptions* options);
 // The documented YAML (precision 17 for the backend: loading it gives the same options).
 std::string SystemOptionsToYaml(const SystemOptions& options);
 

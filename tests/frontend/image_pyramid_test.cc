@@ -2,6 +2,8 @@
 // undistorter.h.
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -99,6 +101,30 @@ TEST(PhotometricCalibrationTest, IdentityFileAndErrors) {
   }
   EXPECT_THROW(PhotometricCalibration::Load((dir / "missing.txt").string(), ""), std::runtime_error);
   std::filesystem::remove_all(dir);
+}
+
+// Found by reading the pcalib loader for the fuzz targets (issue 17): std::stod accepted
+// "inf", and an infinite (or overflowing) last value rescaled every entry to 0 or NaN with
+// no error. Now a non-finite value or range is an error naming the file.
+TEST(PhotometricCalibrationTest, NonFiniteResponseIsAnError) {
+  auto response = [](const std::string& last, double first = 0.0) {
+    std::ostringstream text;
+    text << first << " ";
+    for (int i = 1; i < 255; ++i) text << i << " ";
+    text << last << "\n";
+    return text.str();
+  };
+  std::istringstream good(response("255"));
+  EXPECT_NEAR(PhotometricCalibration::LoadResponse(good, "pcalib.txt").inverse_response()[128], 128.0, 1e-4);
+  for (const std::string& text : {response("inf"), response("nan"), response("1e308", -1e308)}) {
+    std::istringstream in(text);
+    try {
+      PhotometricCalibration::LoadResponse(in, "pcalib.txt");
+      FAIL() << "accepted a non-finite response";
+    } catch (const std::runtime_error& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("pcalib.txt: ", 0), 0u) << e.what();
+    }
+  }
 }
 
 TEST(PhotometricCalibrationTest, SharedLinearResponseIsIdentity) {

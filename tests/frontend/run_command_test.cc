@@ -24,92 +24,23 @@
 #include <sstream>
 #include <vector>
 
-#include "tests/frontend/test_scene.h"
+#include "tests/frontend/room_sequence.h"
 #include "tests/io/temp_files.h"
+#include "tests/support/run_program.h"
 
 namespace dvio {
 namespace {
 
 namespace fs = std::filesystem;
 
-SE3 Pose(int k) {
-  const double t = 0.05 * k;
-  return SE3(SO3::Exp(Eigen::Vector3d(0.03 * std::sin(0.7 * t), 0.15 * std::sin(0.4 * t), 0.02 * t)),
-             Eigen::Vector3d(0.8 * std::sin(0.5 * t), 0.2 * std::sin(0.9 * t), 0.5 * std::sin(0.3 * t)));
-}
-
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-int RunProgram(const std::string& command, std::string* output) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (!pipe) return -1;
-  char buffer[4096];
-  while (fgets(buffer, sizeof buffer, pipe)) *output += buffer;
-  return pclose(pipe);
-}
-
-// The dvio program (DVIO_BIN_DIR/dvio, set by ctest), or "" when it is not there.
-std::string DvioProgram() {
-  const char* bin = std::getenv("DVIO_BIN_DIR");
-  const std::string dvio = std::string(bin ? bin : "") + "/dvio";
-  return bin && fs::exists(dvio) ? dvio : std::string();
-}
-
-constexpr int64_t kT0 = 1'000'000'000'000LL;  // first image [ns]; frames every 50 ms
-
-// Writes a rendered room sequence (ASL) into `dir`/seq/mav0 and returns a small VO config;
-// frames all at Pose(0) when `still`; frame `black_frame` (if >= 0) all black.
-std::string WriteRoomSequence(testing::TempDir& dir, int frames, bool still, int black_frame = -1) {
-  const PinholeCamera cam(376, 240, 229.0, 229.0, 187.5, 119.5);
-  const testing::TestRoom room;
-  const int64_t t0 = kT0;
-  std::ostringstream csv;
-  csv << "#timestamp [ns],filename\n";
-  fs::create_directories(dir.Path("seq/mav0/cam0/data"));
-  for (int k = 0; k < frames; ++k) {
-    const int64_t t = t0 + k * 50'000'000LL;
-    cv::Mat img8;
-    (k == black_frame ? cv::Mat(240, 376, CV_32F, cv::Scalar(0)) : room.Render(cam, Pose(still ? 0 : k)))
-        .convertTo(img8, CV_8U);
-    EXPECT_TRUE(cv::imwrite(dir.Path("seq/mav0/cam0/data/" + std::to_string(t) + ".png"), img8));
-    csv << t << "," << t << ".png\n";
-  }
-  dir.Write("seq/mav0/cam0/data.csv", csv.str());
-  dir.Write("seq/mav0/cam0/sensor.yaml",
-            "%YAML:1.0\nsensor_type: camera\ncomment: rendered test room\nT_BS:\n  cols: 4\n  rows: 4\n"
-            "  data: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]\n"
-            "rate_hz: 20\nresolution: [376, 240]\ncamera_model: pinhole\n"
-            "intrinsics: [229.0, 229.0, 187.5, 119.5]\ndistortion_model: radial-tangential\n"
-            "distortion_coefficients: [0.0, 0.0, 0.0, 0.0]\n");
-  return dir.Write("vo.yaml",
-                   "vo: {pyramid_levels: 4, candidates_per_keyframe: 800}\ntracker: {num_levels: 4}\n"
-                   "initializer: {num_levels: 3, num_points: 800}\nselector: {target_points: 800}\n");
-}
-
-// imu0/data.csv at rest (gravity only) at 200 Hz over `frames` images; row `nan_row` (if >= 0)
-// has a NaN gyro value.
-void WriteStaticImu(testing::TempDir& dir, int frames, int nan_row = -1) {
-  std::ostringstream imu;
-  imu << "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
-         "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n";
-  for (int k = 0; k <= 10 * frames; ++k) {
-    imu << (kT0 + k * 5'000'000LL) << (k == nan_row ? ",nan,0,0,0,0,9.81\n" : ",0,0,0,0,0,9.81\n");
-  }
-  fs::create_directories(dir.Path("seq/mav0/imu0"));
-  dir.Write("seq/mav0/imu0/data.csv", imu.str());
-}
-
-int CountPoses(const std::string& path) {
-  std::ifstream in(path);
-  int n = 0;
-  for (std::string line; std::getline(in, line);) n += !line.empty() && line[0] != '#';
-  return n;
-}
+using testing::CountPoses;
+using testing::DvioProgram;
+using testing::kT0;
+using testing::Pose;
+using testing::ReadAll;
+using testing::RunProgram;
+using testing::WriteRoomSequence;
+using testing::WriteStaticImu;
 
 TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
   const std::string dvio = DvioProgram();

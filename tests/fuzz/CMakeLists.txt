@@ -1,0 +1,23 @@
+# libFuzzer targets, one per text reader (DVIO_BUILD_FUZZERS; scripts/fuzz.sh configures a
+# clang build with -fsanitize=fuzzer-no-link,address,undefined and runs them).
+function(dvio_add_fuzzer name)
+  add_executable(${name}_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/${name}_fuzz.cc)
+  target_include_directories(${name}_fuzz PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name}_fuzz PRIVATE ${ARGN})
+  target_link_options(${name}_fuzz PRIVATE -fsanitize=fuzzer)
+endfunction()
+
+dvio_add_fuzzer(number dvio_io)
+dvio_add_fuzzer(imu_csv dvio_io)
+dvio_add_fuzzer(trajectory dvio_io)
+dvio_add_fuzzer(image_list dvio_io)
+dvio_add_fuzzer(g2o dvio_io)
+dvio_add_fuzzer(calibration dvio_io)
+dvio_add_fuzzer(urdf dvio_io)
+dvio_add_fuzzer(dso_camera dvio_frontend dvio_io)
+dvio_add_fuzzer(nist dvio_solvers)
+dvio_add_fuzzer(optimizer_options dvio_solvers)
+dvio_add_fuzzer(vo_options dvio_frontend)
+dvio_add_fuzzer(backend_options dvio_backend)
+dvio_add_fuzzer(system_options dvio_vio)
+dvio_add_fuzzer(synth_options dvio_synth)

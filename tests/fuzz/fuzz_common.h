@@ -1,0 +1,51 @@
+// Shared helpers for the libFuzzer targets (scripts/fuzz.sh). Every reader has a
+// std::istream overload, so each input is parsed from memory (no temporary file: the old
+// file-based targets ran at ~150 executions/s). Expected rejections (ParseError and other
+// std::exception) are fine; sanitizer reports, crashes, leaks and broken output
+// properties (Require) are findings.
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+#include <string>
+
+#include "dvio/graph/se3.h"
+
+namespace dvio::fuzz {
+
+inline std::string Text(const uint8_t* data, size_t size) {
+  return std::string(reinterpret_cast<const char*>(data), size);
+}
+
+// A property an accepted input must have; aborts (a libFuzzer finding) when it does not.
+inline void Require(bool ok, const char* what) {
+  if (!ok) {
+    std::fprintf(stderr, "fuzz property violated: %s\n", what);
+    std::abort();
+  }
+}
+
+template <typename Derived>
+bool Finite(const Eigen::MatrixBase<Derived>& m) {
+  return m.allFinite();
+}
+
+inline bool FinitePose(const SE3& T) {
+  return T.translation().allFinite() && T.rotation().quaternion().coeffs().allFinite() &&
+         std::abs(T.rotation().quaternion().norm() - 1.0) < 1e-6;
+}
+
+// Runs f and swallows the readers' documented rejections.
+template <typename F>
+void Try(F&& f) {
+  try {
+    f();
+  } catch (const std::exception&) {
+  }
+}
+
+}  // namespace dvio::fuzz
