@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "dvio/frontend/coarse_tracker.h"
+#include "dvio/frontend/tracking_health.h"
 #include "dvio/graph/se3.h"
 #include "dvio/graph/variables.h"
 
@@ -31,11 +32,18 @@ struct FrameRecord {
   std::string origin;   // input item, e.g. ".../cam0/data.csv:12"
   bool has_pose = false;
   SE3 T_w_b;            // body (IMU) pose in the world (valid if has_pose)
+  // Trajectory segment of the pose (valid if has_pose), 0, 1, ... in time order: poses of
+  // one segment share one world frame and scale. vo: +1 per re-initialization after a
+  // tracking loss (a new monocular scale); vio: +1 per backend restart after a loss longer
+  // than the IMU bridge (a new visual-inertial alignment). RunFolderSink writes the
+  // boundaries to segments.csv.
+  int segment = 0;
   bool is_keyframe = false;
   std::string state;    // frontend state: initializing, initialized, tracked, lost
   std::string detail;   // frontend detail (initializer message, keyframe reason, loss cause)
   TrackingResult tracking;  // valid when state is tracked or lost
   int num_active = 0, num_immature = 0, num_reference = 0;  // frontend point counts
+  FrameHealth health;  // self-checks (frontend/tracking_health.h; vio adds imu_scale)
   // vio: the backend's velocity and biases at this frame (valid if has_imu_state).
   bool has_imu_state = false;
   Eigen::Vector3d v_w = Eigen::Vector3d::Zero();  // [m/s], world
