@@ -69,4 +69,18 @@ inline void WriteStaticImu(TempDir& dir, int frames, int nan_row = -1) {
   dir.Write("seq/mav0/imu0/data.csv", imu.str());
 }
 
+// The rendered poses of WriteRoomSequence's frames as a TUM file `dir`/gt.txt (body = camera).
+inline std::string WriteRoomGroundTruth(TempDir& dir, int frames) {
+  std::ostringstream gt;
+  gt.precision(17);
+  for (int k = 0; k < frames; ++k) {
+    const SE3 T = Pose(k);
+    const Eigen::Quaterniond q = T.rotation().quaternion();
+    gt << 1e-9 * static_cast<double>(kT0 + k * 50'000'000LL) << " " << T.translation().x() << " "
+       << T.translation().y() << " " << T.translation().z() << " " << q.x() << " " << q.y() << " " << q.z() << " "
+       << q.w() << "\n";
+  }
+  return dir.Write("gt.txt", gt.str());
+}
+
 }  // namespace dvio::testing
