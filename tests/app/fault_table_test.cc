@@ -32,11 +32,13 @@ struct Outcome {
   std::string log;
   double completion = 0.0;
   double ate_m = -1.0;  // Sim(3) ATE RMSE; -1 when no pose associates
+  std::string out_dir;
 };
 
 Outcome RunAndEvaluate(const std::string& dvio, const std::string& dataset, const std::string& config,
                        const std::string& out_dir, const Trajectory& gt) {
   Outcome o;
+  o.out_dir = out_dir;
   std::string out;
   const int status = RunProgram(dvio + " run --dataset '" + dataset + "' --mode vo --width 376 --height 240 --config '" +
                                     config + "' --no-progress --out '" + out_dir + "'",
@@ -93,9 +95,9 @@ TEST(FaultTable, EveryFaultOfDvioCorruptThroughDvioRun) {
     bool skips_items;       // the per-item skip policy drops something: completion >= 95% of clean
     bool tracking_unaffected;  // ATE within 10% of clean
   };
-  // TODO(lead): blackout and noise_frames lose tracking and re-initialize; once runs write
-  // trajectory segments (segments.csv) and eval scores them, assert "ATE on the unaffected
-  // segments within 10% of the clean run" for these two as well.
+  // blackout and noise_frames lose tracking and re-initialize: the run's segments.csv splits
+  // the trajectory, and the segment before the fault (unaffected) is held to 10% of the
+  // clean run over the same span, each aligned on its own (per-segment evaluation).
   const std::vector<Case> cases = {
       // 10% of the frames gone at random, and a x1.6 saturating exposure jump: tracking
       // copes (measured: ATE x1.05 and x1.00 of clean), so both are held to the 10% too.
@@ -140,6 +142,23 @@ TEST(FaultTable, EveryFaultOfDvioCorruptThroughDvioRun) {
     }
     if (c.tracking_unaffected) {
       EXPECT_LE(o.ate_m, 1.10 * clean.ate_m) << "clean " << clean.ate_m;
+    } else {
+      EvaluationOptions options;
+      options.align = AlignMode::kSim3;
+      const SegmentedEvaluation faulty = EvaluatePerSegment(gt, ReadTrajectory(o.out_dir + "/trajectory.txt"),
+                                                            ReadSegments(o.out_dir + "/segments.csv"), options);
+      ASSERT_FALSE(faulty.segments.empty());
+      const SegmentEvaluation& before = faulty.segments.front();
+      ASSERT_TRUE(before.evaluated) << before.not_evaluated;
+      EXPECT_LT(before.last_t_ns, testing::kT0 + 1'000'000'000LL) << "segment 0 ends at the fault (1.0 s)";
+      Trajectory clean_span = ReadTrajectory(clean.out_dir + "/trajectory.txt");
+      std::erase_if(clean_span.states, [&](const TrajectoryState& x) { return x.t_ns > before.last_t_ns; });
+      const EvaluationResult clean_before = EvaluateTrajectory(gt, clean_span, options);
+      std::printf("%-22s segments %zu, before the fault: ATE %.5f m vs clean %.5f m over the same span\n", "",
+                  faulty.segments.size(), before.result.ate_m.rmse, clean_before.ate_m.rmse);
+      EXPECT_LE(before.result.ate_m.rmse, 1.10 * clean_before.ate_m.rmse);
+      // (On this 3 s sequence the run does not re-initialize after the fault: the remaining
+      // frames lack the parallax; the 30 s EuRoC-replay fault table has the later segments.)
     }
   }
 }
