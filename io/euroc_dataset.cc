@@ -48,6 +48,14 @@ std::vector<ImageEntry> ReadImageList(std::istream& in, const std::string& name,
                    warn, report);
       continue;
     }
+    // An absolute filename would silently read an image from outside the camera folder
+    // (path / "/x" is "/x"); found by tests/fuzz/image_list_fuzz ("7,/////////").
+    if (fs::path(std::string(f[1])).is_absolute()) {
+      HandleBadRow(reader, options.image_rows,
+                   "filename '" + std::string(f[1]) + "' is an absolute path (expected a file in " + image_dir + ")",
+                   warn, report);
+      continue;
+    }
     image.path = (fs::path(image_dir) / std::string(f[1])).string();
     std::error_code ec;
     if (check_files && !fs::is_regular_file(image.path, ec)) {

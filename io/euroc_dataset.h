@@ -47,7 +47,8 @@ struct EurocOptions {
 };
 
 // Reads a camera's image list (cam*/data.csv rows "timestamp [ns],filename") from `in`;
-// `name` stands for the file in messages. Entries get path `image_dir`/filename; with
+// `name` stands for the file in messages. Entries get path `image_dir`/filename (an
+// absolute filename is a malformed row, options.image_rows); with
 // `check_files` a listed file that does not exist is handled under options.missing_image.
 // Skipped rows are counted (and their warnings kept) in `report` when given.
 std::vector<ImageEntry> ReadImageList(std::istream& in, const std::string& name, const std::string& image_dir,

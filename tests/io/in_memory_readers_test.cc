@@ -76,6 +76,21 @@ TEST(InMemoryReaders, ImageListStreamChecksOrderAndOptionallyFiles) {
             0u);
 }
 
+// Found by tests/fuzz/image_list_fuzz: "7,/////////" made the entry's path "/////////"
+// (std::filesystem: dir / "/x" is "/x"), an image outside the camera folder, without a word.
+TEST(InMemoryReaders, AbsoluteImageFilenameIsAMalformedRow) {
+  std::istringstream in("10,a.png\n20,/etc/passwd\n");
+  EXPECT_EQ(ErrorOf([&] { ReadImageList(in, "cam0/data.csv", "/seq/cam0/data", EurocOptions{}, nullptr, false); }),
+            "cam0/data.csv:2: filename '/etc/passwd' is an absolute path (expected a file in /seq/cam0/data)");
+  EurocOptions skip;
+  skip.image_rows = RowPolicy::kSkip;
+  skip.warn = [](const std::string&) {};
+  std::istringstream again("10,a.png\n20,/etc/passwd\n30,c.png\n");
+  const auto list = ReadImageList(again, "cam0/data.csv", "/seq/cam0/data", skip, nullptr, false);
+  ASSERT_EQ(list.size(), 2u);
+  EXPECT_EQ(list[1].path, "/seq/cam0/data/c.png");
+}
+
 TEST(InMemoryReaders, G2oStreamNamesTheLine) {
   std::istringstream in("VERTEX_SE2 0 0 0 0\nVERTEX_SE2 1 1 0 0\nEDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\n");
   const G2oGraph g = ReadG2o(in, "mem.g2o");
