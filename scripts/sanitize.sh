@@ -8,6 +8,9 @@
 # DVIO_INSTALL=OFF): an ASan extension only loads into an unsanitized python3 with
 # LD_PRELOAD=libasan, and the package tests check the build system, not memory.
 # LeakSanitizer is on (ASan's default on Linux x86_64). No suppressions.
+# Warnings are not errors here (DVIO_WERROR=OFF): GCC 12 with -fsanitize=address at -O1 emits
+# -Wmaybe-uninitialized inside Eigen's LDLT and libstdc++'s <regex>/<functional> headers
+# (false positives GCC documents for sanitized builds); the normal build keeps -Werror.
 # Usage: scripts/sanitize.sh [extra ctest args, e.g. -R io]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,7 +20,7 @@ launcher=()
 if command -v ccache > /dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
 start=$(date +%s)
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g -DNDEBUG" \
-  -DDVIO_SANITIZE=ON -DDVIO_WERROR=ON -DDVIO_BUILD_PYTHON=OFF -DDVIO_INSTALL=OFF "${launcher[@]}"
+  -DDVIO_SANITIZE=ON -DDVIO_WERROR=OFF -DDVIO_BUILD_PYTHON=OFF -DDVIO_INSTALL=OFF "${launcher[@]}"
 cmake --build "$BUILD_DIR" -j"$JOBS"
 built=$(date +%s)
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=0}
