@@ -54,7 +54,8 @@ DenseLdltSolver::~DenseLdltSolver() = default;
 LinearSolverStatus DenseLdltSolver::Analyze(const SparsityPattern& pattern) {
   impl_->pattern = pattern;
   impl_->h.setZero(pattern.n, pattern.n);
-  impl_->ldlt = Eigen::LDLT<Eigen::MatrixXd, Eigen::Upper>(pattern.n);
+  // No preallocated LDLT here: Eigen's LDLT(Index) leaves m_info uninitialized and the move
+  // assignment then reads it (UBSan: invalid ComputationInfo); Factorize's compute() sizes it.
   return LinearSolverStatus::kOk;
 }
 
