@@ -45,6 +45,35 @@ using testing::WriteRoomGroundTruth;
 using testing::WriteRoomSequence;
 using testing::WriteStaticImu;
 
+// Starts `dvio run --mode vo` on `seq` into `out_dir` as a child process (stdout and stderr
+// to `log`) and returns once trajectory.txt holds `min_poses` poses (or after 120 s).
+pid_t StartRunUntilPoses(const std::string& dvio, const std::string& seq, const std::string& config,
+                         const std::string& out_dir, const std::string& log, int min_poses) {
+  const pid_t child = fork();
+  if (child == 0) {
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    execl(dvio.c_str(), dvio.c_str(), "run", "--dataset", seq.c_str(), "--mode", "vo", "--out", out_dir.c_str(),
+          "--width", "376", "--height", "240", "--config", config.c_str(), "--no-progress", static_cast<char*>(nullptr));
+    std::_Exit(127);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (child > 0 && CountPoses(out_dir + "/trajectory.txt") < min_poses &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return child;
+}
+
+// Fields of one csv row (empty fields kept).
+std::vector<std::string> SplitCsv(const std::string& row) {
+  std::vector<std::string> f;
+  std::stringstream ss(row);
+  for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+  return f;
+}
+
 TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
   const std::string dvio = DvioProgram();
   if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
@@ -97,20 +126,14 @@ TEST(RunCommandTest, BlackFrameLossInSummaryAndLogTrajectoryKept) {
   EXPECT_NE(summary.find("segments: 2"), std::string::npos) << summary;
   {
     std::ifstream fc(dir.Path("out/frames.csv"));
-    auto fields = [](const std::string& row) {
-      std::vector<std::string> f;
-      std::stringstream ss(row);
-      for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-      return f;
-    };
     std::getline(fc, line);
-    const std::vector<std::string> header = fields(line);
+    const std::vector<std::string> header = SplitCsv(line);
     const size_t col = std::find(header.begin(), header.end(), "segment") - header.begin();
     ASSERT_LT(col, header.size()) << line;
     EXPECT_EQ(header.back(), "health");
     int in0 = 0, in1 = 0, none = 0;
     while (std::getline(fc, line)) {
-      const std::vector<std::string> row = fields(line);
+      const std::vector<std::string> row = SplitCsv(line);
       ASSERT_GT(row.size(), col) << line;
       const std::string s = row[col];
       in0 += s == "0";
@@ -229,22 +252,10 @@ TEST(RunCommandTest, SigintWritesEveryOutputAndExits130) {
   testing::TempDir dir;
   constexpr int kFrames = 80;
   const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
-  const std::string seq = dir.Path("seq/mav0"), out_dir = dir.Path("out"), log = dir.Path("run.log");
-  const pid_t child = fork();
-  ASSERT_GE(child, 0);
-  if (child == 0) {
-    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    execl(dvio.c_str(), dvio.c_str(), "run", "--dataset", seq.c_str(), "--mode", "vo", "--out", out_dir.c_str(),
-          "--width", "376", "--height", "240", "--config", config.c_str(), "--no-progress", static_cast<char*>(nullptr));
-    std::_Exit(127);
-  }
-  // Wait until the run has settled some poses after initialization, then interrupt it.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (CountPoses(out_dir + "/trajectory.txt") < 15 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  const std::string out_dir = dir.Path("out"), log = dir.Path("run.log");
+  // Interrupt once the run has settled some poses after initialization.
+  const pid_t child = StartRunUntilPoses(dvio, dir.Path("seq/mav0"), config, out_dir, log, 15);
+  ASSERT_GT(child, 0) << "fork failed";
   ASSERT_EQ(kill(child, SIGINT), 0);
   int status = 0;
   ASSERT_EQ(waitpid(child, &status, 0), child);
@@ -269,21 +280,9 @@ TEST(RunCommandTest, SigkillKeepsEveryFinishedFrame) {
   testing::TempDir dir;
   constexpr int kFrames = 80;
   const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
-  const std::string seq = dir.Path("seq/mav0"), out_dir = dir.Path("out"), log = dir.Path("run.log");
-  const pid_t child = fork();
-  ASSERT_GE(child, 0);
-  if (child == 0) {
-    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    execl(dvio.c_str(), dvio.c_str(), "run", "--dataset", seq.c_str(), "--mode", "vo", "--out", out_dir.c_str(),
-          "--width", "376", "--height", "240", "--config", config.c_str(), "--no-progress", static_cast<char*>(nullptr));
-    std::_Exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (CountPoses(out_dir + "/trajectory.txt") < 25 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  const std::string out_dir = dir.Path("out"), log = dir.Path("run.log");
+  const pid_t child = StartRunUntilPoses(dvio, dir.Path("seq/mav0"), config, out_dir, log, 25);
+  ASSERT_GT(child, 0) << "fork failed";
   ASSERT_EQ(kill(child, SIGKILL), 0);
   int status = 0;
   ASSERT_EQ(waitpid(child, &status, 0), child);
@@ -305,12 +304,13 @@ TEST(RunCommandTest, SigkillKeepsEveryFinishedFrame) {
   std::ifstream fc(out_dir + "/frames.csv");
   std::string header;
   std::getline(fc, header);
+  const std::vector<std::string> columns = SplitCsv(header);
+  const size_t segment_col = std::find(columns.begin(), columns.end(), "segment") - columns.begin();
+  ASSERT_LT(segment_col, columns.size()) << header;
   int posed_rows = 0, missing = 0;
   for (std::string line; std::getline(fc, line);) {
-    std::vector<std::string> f;
-    std::stringstream ss(line);
-    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-    if (f.size() < 11 || f[10] == "-1") continue;
+    const std::vector<std::string> f = SplitCsv(line);
+    if (f.size() <= segment_col || f[segment_col] == "-1") continue;
     ++posed_rows;
     std::ostringstream t;
     t.precision(9);
