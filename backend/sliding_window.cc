@@ -18,6 +18,7 @@
 #include "dvio/factors/imu_factor.h"
 #include "dvio/factors/prior_factor.h"
 #include "dvio/graph/conventions.h"
+#include "dvio/graph/first_estimate_factor.h"
 #include "dvio/solvers/marginalizer.h"
 #include "dvio/solvers/optimizer.h"
 #include "dvio/solvers/trust_region.h"
@@ -109,42 +110,35 @@ SlidingWindowBackend::SlidingWindowBackend(BackendOptions options, WarningSink w
   if (!warn_) warn_ = [](const std::string& m) { std::cerr << "backend: " << m << "\n"; };
 }
 
-void SlidingWindowBackend::AddFactor(std::shared_ptr<Factor> factor) {
+void SlidingWindowBackend::AddFactor(std::shared_ptr<const Factor> factor) {
   if (options_.batch) batch_factors_.push_back(factor);
-  handles_[factor.get()] = factor;
-  graph_.Add(std::move(factor));
+  WindowFactor entry;
+  entry.linearized = Linearized(factor);
+  entry.factor = std::move(factor);
+  factors_.push_back(std::move(entry));
 }
 
-void SlidingWindowBackend::ApplyFirstEstimates() {
-  if (!options_.first_estimate_jacobians || fej_.empty()) return;
-  std::optional<Values> lin;  // built on first use: values_ with the first estimates
-  for (const auto& factor : graph_) {
-    const auto it = handles_.find(factor.get());
-    if (it == handles_.end()) continue;  // a marginal prior: fixed at its x0 already
-    bool any = false, all = true;
-    for (Key k : factor->keys()) {
-      if (fej_.contains(k)) {
-        any = true;
-      } else {
-        all = false;
-      }
-    }
-    if (!any) {
-      if (factor->has_fixed_linearization_point()) it->second->ReleaseLinearizationPoint();
-      continue;
-    }
-    // A factor on first-estimate variables only keeps its point until fej_ changes.
-    uint64_t& fixed_at = fixed_version_[factor.get()];
-    if (all && fixed_at == fej_version_) continue;
-    if (!lin) {
-      lin = values_;
-      for (const auto& [key, value] : fej_) {
-        if (lin->contains(key)) lin->Update(key, value);
-      }
-    }
-    it->second->FixLinearizationPoint(*lin);
-    fixed_at = all ? fej_version_ : 0;
+void SlidingWindowBackend::AddImuFactor(std::shared_ptr<const ImuFactor> factor) {
+  AddFactor(factor);
+  factors_.back().imu = std::move(factor);
+}
+
+std::shared_ptr<const Factor> SlidingWindowBackend::Linearized(
+    const std::shared_ptr<const Factor>& factor) const {
+  if (!options_.first_estimate_jacobians || fej_.empty()) return factor;
+  return WithFirstEstimates(factor, fej_);
+}
+
+void SlidingWindowBackend::RelinearizeAtFirstEstimates() {
+  for (WindowFactor& entry : factors_) {
+    if (!entry.prior) entry.linearized = Linearized(entry.factor);
   }
+}
+
+FactorGraph SlidingWindowBackend::graph() const {
+  FactorGraph graph;
+  for (const WindowFactor& entry : factors_) graph.Add(entry.linearized);
+  return graph;
 }
 
 void SlidingWindowBackend::Warn(const std::string& message, UpdateReport* report) {
@@ -221,7 +215,7 @@ bool SlidingWindowBackend::AddImuFactors(const BackendState& from, int64_t t_ns,
     }
     predicted->T_w_b = SE3(nav_j.R_w_b, nav_j.p_w_b);
     predicted->v_w = nav_j.v_w_b;
-    AddFactor(
+    AddImuFactor(
         std::make_shared<ImuFactor>(X(i), V(i), X(j), V(j), B(i), std::move(pim), imu_kernel_));
     return true;
   } catch (const std::exception& e) {
@@ -360,10 +354,10 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
   }
   std::vector<std::shared_ptr<const Factor>> factors;
   std::vector<size_t> factor_index;
-  for (size_t i = 0; i < graph_.size(); ++i) {
-    const auto& keys = graph_[i]->keys();
+  for (size_t i = 0; i < factors_.size(); ++i) {
+    const auto& keys = factors_[i].factor->keys();
     if (std::any_of(keys.begin(), keys.end(), [&](Key k) { return active.count(k) > 0; })) {
-      factors.push_back(graph_[i]);
+      factors.push_back(factors_[i].linearized);
       factor_index.push_back(i);
     }
   }
@@ -383,7 +377,6 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
     }
     int NumParameters() const override { return dim_; }
     double Linearize() override {
-      w_.ApplyFirstEstimates();
       sys_ = LinearizeDense(factors_, w_.values_, ordering_);
       w_.last_H_ = sys_.H;  // the full system: the covariance is the prior-anchored one
       w_.last_ordering_ = ordering_;
@@ -427,30 +420,18 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
     // Re-integrate IMU factors whose bias moved past the thresholds.
     void ReintegrateImu() {
       if (!w_.options_.use_imu) return;
-      bool changed = false;
-      FactorGraph rebuilt;
-      for (size_t i = 0; i < w_.graph_.size(); ++i) {
-        const auto* imu = dynamic_cast<const ImuFactor*>(w_.graph_[i].get());
-        std::shared_ptr<const Factor> replacement;
-        if (imu && active_.count(imu->keys()[4])) {
-          std::unique_ptr<ImuFactor> re =
-              imu->Reintegrated(w_.values_.at<ImuBias>(imu->keys()[4]));
-          if (re) {
-            std::shared_ptr<Factor> handle = std::move(re);
-            w_.handles_[handle.get()] = handle;
-            replacement = std::move(handle);
-          }
-        }
-        if (replacement) {
-          changed = true;
-          rebuilt.Add(replacement);
-          const auto pos = std::find(factor_index_.begin(), factor_index_.end(), i);
-          if (pos != factor_index_.end()) factors_[pos - factor_index_.begin()] = replacement;
-        } else {
-          rebuilt.Add(w_.graph_[i]);
-        }
+      for (size_t i = 0; i < w_.factors_.size(); ++i) {
+        WindowFactor& entry = w_.factors_[i];
+        if (!entry.imu || !active_.count(entry.imu->bias_key())) continue;
+        std::shared_ptr<const ImuFactor> re =
+            entry.imu->Reintegrated(w_.values_.at<ImuBias>(entry.imu->bias_key()));
+        if (!re) continue;
+        entry.factor = re;
+        entry.imu = std::move(re);
+        entry.linearized = w_.Linearized(entry.factor);
+        const auto pos = std::find(factor_index_.begin(), factor_index_.end(), i);
+        if (pos != factor_index_.end()) factors_[pos - factor_index_.begin()] = entry.linearized;
       }
-      if (changed) w_.graph_ = std::move(rebuilt);
     }
 
     SlidingWindowBackend& w_;
@@ -524,42 +505,50 @@ void SlidingWindowBackend::MarginalizeState(size_t remove, bool front, UpdateRep
   const uint64_t id = states_[remove].frame_id;
   {
     const std::vector<Key> keys = StateKeys(id);
-    // FEJ: factors on first-estimate variables linearized at them, and the new prior kept
-    // at the first estimates of the variables that have one (the others: current values).
-    ApplyFirstEstimates();
+    // FEJ: the factors on first-estimate variables are linearized at them (their
+    // FirstEstimateFactor wrappers), and the new prior is kept at the first estimates of the
+    // variables that have one (the others: current values).
     Values lin = values_;
     if (options_.first_estimate_jacobians) {
       for (const auto& [key, value] : fej_) {
         if (lin.contains(key)) lin.Update(key, value);
       }
     }
-    MarginalizationResult res = Marginalize(graph_, values_, keys, {}, &lin);
+    MarginalizationResult res = Marginalize(graph(), values_, keys, {}, &lin);
     if (res.eliminated_rank < res.eliminated_dim) {
       Warn("marginalizing frame " + std::to_string(id) + ": " +
                std::to_string(res.eliminated_dim - res.eliminated_rank) +
                " unconstrained direction(s) dropped",
            report);
     }
-    graph_ = std::move(res.remaining);
+    // The factors left (Marginalize keeps the untouched ones in order, then the prior).
+    std::vector<bool> gone(factors_.size(), false);
+    for (size_t index : res.marginalized_factors) gone.at(index) = true;
+    std::vector<WindowFactor> kept;
+    for (size_t i = 0; i < factors_.size(); ++i) {
+      if (!gone[i]) kept.push_back(std::move(factors_[i]));
+    }
+    if (res.prior) {
+      WindowFactor entry;
+      entry.factor = entry.linearized = res.prior;
+      entry.prior = res.prior;
+      kept.push_back(std::move(entry));
+    }
+    if (kept.size() != res.remaining.size()) {
+      throw std::logic_error("SlidingWindowBackend: marginalization kept " +
+                             std::to_string(res.remaining.size()) + " factors, the window " +
+                             std::to_string(kept.size()));
+    }
+    factors_ = std::move(kept);
     for (Key k : keys) values_.Erase(k);
-    // Handles of the factors still in the window; first estimates = the priors' x0.
-    std::unordered_map<const Factor*, std::shared_ptr<Factor>> handles;
+    // First estimates = the priors' x0.
     fej_ = Values();
-    for (const auto& factor : graph_) {
-      const auto h = handles_.find(factor.get());
-      if (h != handles_.end()) handles.insert(*h);
-      if (const auto* prior = dynamic_cast<const MarginalPriorFactor*>(factor.get())) {
-        for (const auto& [key, value] : prior->linearization_point())
-          fej_.InsertOrAssign(key, value);
-      }
+    for (const WindowFactor& entry : factors_) {
+      if (!entry.prior) continue;
+      for (const auto& [key, value] : entry.prior->linearization_point())
+        fej_.InsertOrAssign(key, value);
     }
-    handles_ = std::move(handles);
-    ++fej_version_;
-    std::unordered_map<const Factor*, uint64_t> fixed;
-    for (const auto& [ptr, version] : fixed_version_) {
-      if (handles_.count(ptr)) fixed[ptr] = version;
-    }
-    fixed_version_ = std::move(fixed);
+    RelinearizeAtFirstEstimates();
   }
   states_.erase(states_.begin() + static_cast<long>(remove));
   tracking_good_.erase(tracking_good_.begin() + static_cast<long>(remove));
@@ -605,14 +594,9 @@ std::vector<BackendState> SlidingWindowBackend::SolveBatch(std::string* report) 
       values_all.Insert(B(s.frame_id), s.bias);
     }
   }
-  // Plain Gauss-Newton Jacobians: the window's first-estimate points are released (the
-  // window re-fixes them before its next linearization).
+  // Plain Gauss-Newton Jacobians: the factors as added (the window's FEJ wrappers are its own).
   FactorGraph graph_all;
-  for (const auto& factor : batch_factors_) {
-    factor->ReleaseLinearizationPoint();
-    graph_all.Add(factor);
-  }
-  fixed_version_.clear();
+  for (const auto& factor : batch_factors_) graph_all.Add(factor);
   // The solvers' optimizer (Levenberg-Marquardt, CHOLMOD), from the per-frame estimates;
   // the first-state priors fix the gauge.
   OptimizerOptions oo;

@@ -36,9 +36,9 @@
 // prior, EVERY factor on it (IMU, bias random walk, relative pose, the first-state prior,
 // the marginal prior itself) takes its Jacobian with respect to that variable at the
 // prior's linearization point x0 (its first estimate), the residual at the current
-// estimate; variables not in a prior are linearized at the current estimate
-// (Factor::FixLinearizationPoint with a point mixing both, refreshed before every
-// linearization). All Jacobians of a variable then share one point, so the global
+// estimate; variables not in a prior are linearized at the current estimate (each such
+// factor enters the window as a FirstEstimateFactor around it, graph/first_estimate_factor.h,
+// re-wrapped when the first estimates change; the factor itself is never changed). All Jacobians of a variable then share one point, so the global
 // translation and yaw stay in the nullspace of the window's Hessian and only the
 // first-state prior informs them. A new marginal prior keeps the x0 of the variables that
 // had one (Marginalize's prior_linearization_point). BackendOptions::
@@ -68,10 +68,11 @@
 #include <memory>
 #include <optional>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
+#include "dvio/factors/imu_factor.h"
 #include "dvio/factors/imu_params.h"
+#include "dvio/factors/marginal_prior_factor.h"
 #include "dvio/factors/relative_pose_factor.h"
 #include "dvio/graph/factor_graph.h"
 #include "dvio/graph/values.h"
@@ -212,7 +213,8 @@ class SlidingWindowBackend {
   // Marginal covariance of the newest state from the last solve, 15x15 in the order
   // [dtheta, dp, dv, db_g, db_a] (pose tangent first), or 6x6 without IMU.
   Eigen::MatrixXd NewestCovariance() const;
-  const FactorGraph& graph() const { return graph_; }
+  // The window's factors as they are linearized (first-estimate wrappers included), oldest first.
+  FactorGraph graph() const;
   const Values& values() const { return values_; }
 
   // Every state ever added with its latest estimate (window mode: frozen when it left).
@@ -224,10 +226,22 @@ class SlidingWindowBackend {
 
  private:
   void Warn(const std::string& message, UpdateReport* report);
-  void AddFactor(std::shared_ptr<Factor> factor);
-  // Fixes the linearization point of every window factor on a first-estimate variable
-  // (fej_) at the mixed point (fej_ for those keys, the current estimate for the others).
-  void ApplyFirstEstimates();
+  // One factor of the window. Factors are immutable and shared (the batch list holds the
+  // same objects); first-estimate Jacobians are a FirstEstimateFactor around `factor`, and
+  // the factors the window acts on have typed handles (no casts, no key positions).
+  struct WindowFactor {
+    std::shared_ptr<const Factor> factor;             // as added
+    std::shared_ptr<const Factor> linearized;         // `factor` or its FEJ wrapper
+    std::shared_ptr<const ImuFactor> imu;             // an IMU factor: re-integrated
+    std::shared_ptr<const MarginalPriorFactor> prior; // a marginal prior: its x0 = fej_
+  };
+  void AddFactor(std::shared_ptr<const Factor> factor);
+  void AddImuFactor(std::shared_ptr<const ImuFactor> factor);
+  // `factor` as the window linearizes it: wrapped with the first estimates fej_ of its keys
+  // (the current estimate for the others) if it has any and FEJ is on, else itself.
+  std::shared_ptr<const Factor> Linearized(const std::shared_ptr<const Factor>& factor) const;
+  // Re-wraps every factor after fej_ changed.
+  void RelinearizeAtFirstEstimates();
   void AddStateVariables(const BackendState& s);
   std::vector<Key> StateKeys(uint64_t id) const;
   bool AddImuFactors(const BackendState& from, int64_t t_ns, const std::vector<ImuSample>& imu,
@@ -247,15 +261,9 @@ class SlidingWindowBackend {
   std::vector<BackendState> history_;                   // every state ever added, latest estimate
   std::map<uint64_t, size_t> history_index_;            // frame id -> index in history_
   std::vector<bool> tracking_good_;                     // per state in states_
-  FactorGraph graph_;                                   // factors of the window
-  std::vector<std::shared_ptr<Factor>> batch_factors_;  // batch mode: every factor ever added
-  // Mutable handles of the window's factors created here (FEJ), by object.
-  std::unordered_map<const Factor*, std::shared_ptr<Factor>> handles_;
-  Values fej_;                // first estimates of the marginal priors' variables
-  uint64_t fej_version_ = 1;  // incremented whenever fej_ changes
-  // Per factor: the fej_version_ its point was fixed at (0: it also has current-estimate
-  // keys, re-fixed before every linearization).
-  std::unordered_map<const Factor*, uint64_t> fixed_version_;
+  std::vector<WindowFactor> factors_;                         // the window's factors
+  std::vector<std::shared_ptr<const Factor>> batch_factors_;  // batch mode: every factor ever added
+  Values fej_;  // first estimates: the marginal priors' linearization points
   Values values_;
   uint64_t next_id_ = 0;
   int frames_since_keyframe_ = 0;

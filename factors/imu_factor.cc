@@ -17,10 +17,9 @@ Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
 ImuFactor::ImuFactor(Key pose_i, Key vel_i, Key pose_j, Key vel_j, Key bias_i, ImuPreintegration pim,
                      std::shared_ptr<const RobustKernel> kernel)
     : SizedFactor({pose_i, vel_i, pose_j, vel_j, bias_i}, NoiseModel::FromCovariance(pim.covariance()),
-                  kernel),
+                  std::move(kernel)),
       pim_(std::move(pim)),
-      d_R_d_bg_(pim_.d_R_d_bg()),
-      kernel_(std::move(kernel)) {}
+      d_R_d_bg_(pim_.d_R_d_bg()) {}
 
 ImuFactor::Residual ImuFactor::Evaluate(const SE3& T_w_i, const Eigen::Vector3d& v_i, const SE3& T_w_j,
                                         const Eigen::Vector3d& v_j, const ImuBias& bias_i,
@@ -100,8 +99,9 @@ std::unique_ptr<ImuFactor> ImuFactor::Reintegrated(const ImuBias& bias) const {
   if (!pim_.BiasPastThreshold(bias)) return nullptr;
   ImuPreintegration pim = pim_;
   pim.Reintegrate(bias);
-  return std::make_unique<ImuFactor>(keys()[0], keys()[1], keys()[2], keys()[3], keys()[4], std::move(pim),
-                                     kernel_);
+  return std::make_unique<ImuFactor>(pose_i_key(), velocity_i_key(), pose_j_key(),
+                                     velocity_j_key(), bias_key(), std::move(pim),
+                                     shared_robust_kernel());
 }
 
 NoiseModel BiasRandomWalkFactor::RandomWalkNoise(double dt_s, const ImuParams& params) {

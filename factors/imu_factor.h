@@ -44,6 +44,12 @@ class ImuFactor final : public SizedFactor<9, SE3, Eigen::Vector3d, SE3, Eigen::
                     Jacobian<ImuBias>* d_res_d_bias_i) const override;
 
   std::string Name() const override { return "ImuFactor"; }
+  // The keys by role (the constructor's order).
+  Key pose_i_key() const { return keys()[0]; }
+  Key velocity_i_key() const { return keys()[1]; }
+  Key pose_j_key() const { return keys()[2]; }
+  Key velocity_j_key() const { return keys()[3]; }
+  Key bias_key() const { return keys()[4]; }
   const ImuPreintegration& preintegration() const { return pim_; }
   const Eigen::Vector3d& gravity_w() const { return pim_.params().gravity_w; }
 
@@ -53,7 +59,6 @@ class ImuFactor final : public SizedFactor<9, SE3, Eigen::Vector3d, SE3, Eigen::
  private:
   ImuPreintegration pim_;
   Eigen::Matrix3d d_R_d_bg_;  // cached pim_.d_R_d_bg()
-  std::shared_ptr<const RobustKernel> kernel_;
 };
 
 class BiasRandomWalkFactor final : public SizedFactor<6, ImuBias, ImuBias> {

@@ -16,7 +16,8 @@
 //
 // The residual r(x) = S dx(x) + r0 (noise model: unit, already whitened). Evaluate returns
 // the exact Jacobian S_i * d Local(x0_i, x_i)/d delta_i (what the Jacobian checker checks);
-// the constructor fixes the linearization point at x0 (Factor::FixLinearizationPoint), so
+// the constructor fixes the linearization point at x0 (Factor::FixLinearizationPoint, a
+// protected base call), so
 // Gauss-Newton sees the constant first-estimate Jacobian S_i: the window's information about
 // the marginalized states keeps the linearization point it was computed at, and no
 // spurious information enters along unobservable directions (Huang et al., "Observability-

@@ -12,8 +12,9 @@
 //         const override;   // Jacobian<SE3> is 3x6, Jacobian<Vector3d> is 3x3
 //   };
 //
-// The base owns the keys, the noise model (whitening), the robust kernel (IRLS reweighting)
-// and optional first-estimate Jacobians; graph/jacobian_checker.h checks any factor against
+// The base owns the keys, the noise model (whitening) and the robust kernel (IRLS
+// reweighting); a factor is immutable once built (graphs share it), and first-estimate
+// Jacobians are a wrapper (graph/first_estimate_factor.h); graph/jacobian_checker.h checks any factor against
 // central differences through the optimizer's retraction and names the wrong block.
 #pragma once
 
@@ -43,6 +44,9 @@ class Factor {
   int residual_dim() const { return noise_.dim(); }
   const NoiseModel& noise_model() const { return noise_; }
   const RobustKernel* robust_kernel() const { return kernel_.get(); }
+  // The same kernel, shared: a factor derived from this one (a re-integrated copy, a
+  // FirstEstimateFactor) holds the one kernel instead of a copy of its own.
+  const std::shared_ptr<const RobustKernel>& shared_robust_kernel() const { return kernel_; }
   // Tangent dimension of the i-th variable.
   virtual int variable_dim(size_t i) const = 0;
   // A short name for messages, e.g. "BetweenFactor<SE3>".
@@ -65,11 +69,16 @@ class Factor {
   Eigen::VectorXd UnwhitenedResidual(const Values& values) const;
   Eigen::VectorXd WhitenedResidual(const Values& values) const;
 
-  // First-estimate Jacobians (DSO, Basalt): from now on Jacobians are evaluated at these
-  // values of this factor's keys, residuals at the current estimate.
-  void FixLinearizationPoint(const Values& values);
-  void ReleaseLinearizationPoint() { linearization_point_.reset(); }
+  // True for a factor that is linear about a point of its own (a MarginalPriorFactor): its
+  // Jacobians come from that point, its residual from the current estimate. First-estimate
+  // Jacobians for any other factor: wrap it (graph/first_estimate_factor.h); a factor is
+  // never changed after construction, so a graph can share it.
   bool has_fixed_linearization_point() const { return linearization_point_.has_value(); }
+
+ protected:
+  // For a derived factor's constructor only (see has_fixed_linearization_point): from then
+  // on Jacobians are evaluated at these values of this factor's keys.
+  void FixLinearizationPoint(const Values& values);
 
  private:
   std::vector<Key> keys_;

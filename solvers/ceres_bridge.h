@@ -15,7 +15,8 @@
 //    minimize the same cost sum 0.5 rho(|S r|^2). (Ceres applies its own second-order
 //    "Triggs" correction; the optimum is the same.)
 //  * constant keys -> SetParameterBlockConstant.
-// First-estimate Jacobians (Factor::FixLinearizationPoint) are not used by the bridge.
+// First-estimate Jacobians (FirstEstimateFactor, a MarginalPriorFactor's x0) are not used by
+// the bridge: it differentiates every factor at the current estimate.
 #pragma once
 
 #include <ceres/ceres.h>

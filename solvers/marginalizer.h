@@ -79,7 +79,7 @@ struct MarginalizationResult {
 // each neighbour key it holds (the others: `values`). The quadratic is the same, only
 // re-expressed about x0: b0 = b - H d with d = [Local(x0_k, x_k)], so that the prior's
 // gradient at `values` is still b. The caller's factors should then be linearized at the
-// same x0 (Factor::FixLinearizationPoint) for the nullspace to be preserved.
+// same x0 (FirstEstimateFactor) for the nullspace to be preserved.
 MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values,
                                   const std::vector<Key>& keys_to_remove,
                                   const MarginalizerOptions& options = {},

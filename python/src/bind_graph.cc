@@ -7,6 +7,7 @@
 #include "bindings.h"
 #include "dvio/graph/factor.h"
 #include "dvio/graph/factor_graph.h"
+#include "dvio/graph/first_estimate_factor.h"
 #include "dvio/graph/jacobian_checker.h"
 #include "dvio/graph/noise_model.h"
 #include "dvio/graph/robust_kernel.h"
@@ -217,13 +218,21 @@ void BindGraph(py::module_& m) {
       .def("whitened_residual", &Factor::WhitenedResidual, py::arg("values"))
       .def("evaluate", &EvaluateWithJacobians, py::arg("values"),
            "(unwhitened residual, [d r / d delta_i for each key])")
-      .def("fix_linearization_point", &Factor::FixLinearizationPoint, py::arg("values"))
-      .def("release_linearization_point", &Factor::ReleaseLinearizationPoint)
+      .def_property_readonly("has_fixed_linearization_point", &Factor::has_fixed_linearization_point)
       .def("__repr__", [](const Factor& f) {
         std::string s = f.Name() + "(";
         for (size_t i = 0; i < f.size(); ++i) s += (i ? ", " : "") + f.keys()[i].ToString();
         return s + ")";
       });
+  m.def("with_first_estimates",
+        [](const std::shared_ptr<Factor>& factor, const Values& first_estimates) {
+          return std::const_pointer_cast<Factor>(WithFirstEstimates(factor, first_estimates));
+        },
+        py::arg("factor"), py::arg("first_estimates"),
+        "First-estimate Jacobians: a new factor whose Jacobians are evaluated at the first\n"
+        "estimates of its keys (the current values for keys without one), its residual at the\n"
+        "current values; `factor` itself is unchanged. Returns `factor` if none of its keys has\n"
+        "a first estimate.");
   m.def("time_factor_evaluation", &TimeEvaluation, py::arg("factor"), py::arg("values"), py::arg("repeats"),
         "Seconds per evaluation (residual + all Jacobians), timed in C++ over `repeats` calls.");
 

@@ -105,3 +105,28 @@ def test_graph_error_is_sum_of_factor_costs(rng):
     assert g.error(v) == pytest.approx(manual, rel=1e-12)
     with pytest.raises(ValueError):
         g.check_values_cover(dvio.Values())
+
+
+def test_first_estimate_jacobians_leave_the_factor_unchanged(rng):
+    x0_first, x0_now, x1 = random_pose(rng), random_pose(rng), random_pose(rng)
+    f = dvio.BetweenFactor(dvio.X(0), dvio.X(1), random_pose(rng), dvio.NoiseModel.isotropic(6, 0.1))
+    first = dvio.Values()
+    first.insert(dvio.X(0), x0_first)
+    now = dvio.Values()
+    now.insert(dvio.X(0), x0_now)
+    now.insert(dvio.X(1), x1)
+    mixed = dvio.Values()
+    mixed.insert(dvio.X(0), x0_first)
+    mixed.insert(dvio.X(1), x1)
+    fej = dvio.with_first_estimates(f, first)
+    assert fej.name() == "FirstEstimate<" + f.name() + ">"
+    r_fej, jac_fej = fej.evaluate(now)
+    r_f, jac_now = f.evaluate(now)
+    _, jac_mixed = f.evaluate(mixed)
+    np.testing.assert_allclose(r_fej, r_f, atol=1e-14)
+    for a, b in zip(jac_fej, jac_mixed):
+        np.testing.assert_allclose(a, b, atol=1e-14)
+    assert np.abs(jac_now[0] - jac_mixed[0]).max() > 1e-3  # f itself still uses the current values
+    other = dvio.Values()
+    other.insert(dvio.X(5), x1)
+    assert dvio.with_first_estimates(f, other) is f

@@ -1,5 +1,5 @@
 // Keys, values, noise models, robust kernels and the Factor base (whitening, IRLS
-// reweighting, first-estimate Jacobians, type errors).
+// reweighting, type errors) and first-estimate Jacobians (FirstEstimateFactor).
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
@@ -7,6 +7,7 @@
 #include "dvio/factors/between_factor.h"
 #include "dvio/factors/prior_factor.h"
 #include "dvio/graph/factor_graph.h"
+#include "dvio/graph/first_estimate_factor.h"
 #include "dvio/graph/jacobian_checker.h"
 
 namespace dvio {
@@ -104,22 +105,84 @@ TEST(FactorTest, LinearizeGivesGradientOfRobustCost) {
   }
 }
 
-TEST(FactorTest, FirstEstimateJacobiansStayAtTheLinearizationPoint) {
+TEST(FirstEstimateFactorTest, JacobiansAtTheFirstEstimateResidualAtTheCurrentValue) {
   auto f = std::make_shared<PriorFactor<SE3>>(X(0), SE3(), NoiseModel::Unit(6));
   Values first;
   first.Insert(X(0), SE3(SO3::Exp(Eigen::Vector3d(0.4, 0, 0)), Eigen::Vector3d::Zero()));
   Values now;
   now.Insert(X(0), SE3(SO3::Exp(Eigen::Vector3d(0, 0.9, 0)), Eigen::Vector3d(1, 0, 0)));
-  Eigen::Matrix<double, 6, 1> r_fej, r_now;
-  Eigen::Matrix<double, 6, 6> J_fej, J_first;
+  const FirstEstimateFactor fej(f, first);
+  EXPECT_TRUE(fej.all_keys_fixed());
+  Eigen::Matrix<double, 6, 1> r_fej, r_first, r_now;
+  Eigen::Matrix<double, 6, 6> J_fej, J_first, J_now;
   double* jac_fej[1] = {J_fej.data()};
   double* jac_first[1] = {J_first.data()};
-  f->FixLinearizationPoint(first);
-  f->Linearize(now, r_fej.data(), jac_fej);
-  f->ReleaseLinearizationPoint();
-  f->Linearize(first, r_now.data(), jac_first);
+  double* jac_now[1] = {J_now.data()};
+  fej.Linearize(now, r_fej.data(), jac_fej);
+  f->Linearize(first, r_first.data(), jac_first);
+  f->Linearize(now, r_now.data(), jac_now);  // the wrapped factor itself is unchanged
   EXPECT_LT((J_fej - J_first).norm(), 1e-15);
+  EXPECT_GT((J_now - J_first).norm(), 0.1);  // the two points differ enough to tell
   EXPECT_LT((r_fej - f->WhitenedResidual(now)).norm(), 1e-15);
+  EXPECT_LT((r_now - r_fej).norm(), 1e-15);
+  EXPECT_EQ(fej.Error(now), f->Error(now));
+}
+
+TEST(FirstEstimateFactorTest, KeysWithoutAFirstEstimateUseTheCurrentValue) {
+  // A between factor with a first estimate for x0 only: d r / d x0 and d r / d x1 are the
+  // wrapped factor's at the mixed point (x0 first, x1 current), and the Huber weight comes
+  // from the residual at the current values (the kernel is the wrapped factor's, shared).
+  const auto huber = MakeRobustKernel("huber", 0.5);
+  auto f = std::make_shared<BetweenFactor<SE3>>(
+      X(0), X(1), SE3(SO3::Exp(Eigen::Vector3d(0.1, -0.2, 0.3)), Eigen::Vector3d(1, 2, 3)),
+      NoiseModel::Isotropic(6, 0.1), huber);
+  const SE3 x0_first(SO3::Exp(Eigen::Vector3d(0.3, 0.1, 0)), Eigen::Vector3d(0, 1, 0));
+  const SE3 x0_now(SO3::Exp(Eigen::Vector3d(-0.5, 0.2, 0.7)), Eigen::Vector3d(2, 0, 1));
+  const SE3 x1_now(SO3::Exp(Eigen::Vector3d(0.2, 0.4, -0.1)), Eigen::Vector3d(1, 3, 2));
+  Values first, now, mixed;
+  first.Insert(X(0), x0_first);
+  first.Insert(X(7), x1_now);  // a key of another factor: ignored
+  now.Insert(X(0), x0_now);
+  now.Insert(X(1), x1_now);
+  mixed.Insert(X(0), x0_first);
+  mixed.Insert(X(1), x1_now);
+  const FirstEstimateFactor fej(f, first);
+  EXPECT_FALSE(fej.all_keys_fixed());
+  EXPECT_EQ(fej.first_estimates().size(), 1u);
+  EXPECT_EQ(fej.shared_robust_kernel(), huber);
+  EXPECT_EQ(fej.Name(), "FirstEstimate<" + f->Name() + ">");
+  Eigen::Matrix<double, 6, 1> r_fej, r_mixed;
+  Eigen::Matrix<double, 6, 6> J0_fej, J1_fej, J0_mixed, J1_mixed;
+  double* jac_fej[2] = {J0_fej.data(), J1_fej.data()};
+  double* jac_mixed[2] = {J0_mixed.data(), J1_mixed.data()};
+  fej.EvaluateUnwhitened(now, r_fej.data(), jac_fej);
+  f->EvaluateUnwhitened(mixed, r_mixed.data(), jac_mixed);
+  EXPECT_LT((J0_fej - J0_mixed).norm(), 1e-15);
+  EXPECT_LT((J1_fej - J1_mixed).norm(), 1e-15);
+  EXPECT_LT((r_fej - f->UnwhitenedResidual(now)).norm(), 1e-15);
+  // Whitened and reweighted: the weight of the current residual (Huber active here).
+  const double s = f->WhitenedResidual(now).squaredNorm();
+  ASSERT_GT(s, 0.25);
+  const double w = std::sqrt(huber->Evaluate(s).drho);
+  Eigen::Matrix<double, 6, 1> e;
+  Eigen::Matrix<double, 6, 6> K0, K1;
+  double* jac_lin[2] = {K0.data(), K1.data()};
+  fej.Linearize(now, e.data(), jac_lin);
+  EXPECT_LT((e - w * f->WhitenedResidual(now)).norm(), 1e-12);
+  EXPECT_LT((K0 - w * 10.0 * J0_mixed).norm(), 1e-10);
+}
+
+TEST(FirstEstimateFactorTest, RefusesWhatCannotBeWrapped) {
+  auto f = std::make_shared<PriorFactor<SE3>>(X(0), SE3(), NoiseModel::Unit(6));
+  Values other;
+  other.Insert(X(3), SE3());
+  EXPECT_THROW(FirstEstimateFactor(f, other), std::invalid_argument);
+  EXPECT_THROW(FirstEstimateFactor(nullptr, other), std::invalid_argument);
+  // WithFirstEstimates: a factor without a first-estimate key is returned as it is.
+  EXPECT_EQ(WithFirstEstimates(f, other), f);
+  Values x0;
+  x0.Insert(X(0), SE3());
+  EXPECT_NE(WithFirstEstimates(f, x0), f);
 }
 
 TEST(FactorTest, WrongVariableTypeIsNamed) {

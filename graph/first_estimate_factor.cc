@@ -1,0 +1,66 @@
+#include "dvio/graph/first_estimate_factor.h"
+
+#include <stdexcept>
+#include <vector>
+
+namespace dvio {
+
+namespace {
+const Factor& NonNull(const std::shared_ptr<const Factor>& factor) {
+  if (!factor) throw std::invalid_argument("FirstEstimateFactor: null factor");
+  return *factor;
+}
+}  // namespace
+
+FirstEstimateFactor::FirstEstimateFactor(std::shared_ptr<const Factor> factor,
+                                         const Values& first_estimates)
+    : Factor(NonNull(factor).keys(), NonNull(factor).noise_model(),
+             NonNull(factor).shared_robust_kernel()),
+      factor_(std::move(factor)) {
+  if (factor_->has_fixed_linearization_point()) {
+    throw std::invalid_argument("FirstEstimateFactor: " + factor_->Name() +
+                                " has a fixed linearization point of its own");
+  }
+  all_keys_fixed_ = true;
+  for (Key key : keys()) {
+    if (first_estimates.contains(key)) {
+      first_estimates_.Insert(key, first_estimates.variable(key));
+    } else {
+      all_keys_fixed_ = false;
+    }
+  }
+  if (first_estimates_.empty()) {
+    throw std::invalid_argument("FirstEstimateFactor: no first estimate for any key of " +
+                                factor_->Name());
+  }
+}
+
+void FirstEstimateFactor::EvaluateUnwhitened(const Values& values, double* residual,
+                                             double* const* jacobians) const {
+  if (jacobians != nullptr) {
+    std::vector<double> scratch(static_cast<size_t>(residual_dim()));
+    if (all_keys_fixed_) {
+      factor_->EvaluateUnwhitened(first_estimates_, scratch.data(), jacobians);
+    } else {
+      Values point = first_estimates_;
+      for (Key key : keys()) {
+        if (!point.contains(key)) point.Insert(key, values.variable(key));
+      }
+      factor_->EvaluateUnwhitened(point, scratch.data(), jacobians);
+    }
+  }
+  factor_->EvaluateUnwhitened(values, residual, nullptr);
+}
+
+std::shared_ptr<const Factor> WithFirstEstimates(std::shared_ptr<const Factor> factor,
+                                                 const Values& first_estimates) {
+  if (!factor || factor->has_fixed_linearization_point()) return factor;
+  for (Key key : factor->keys()) {
+    if (first_estimates.contains(key)) {
+      return std::make_shared<FirstEstimateFactor>(std::move(factor), first_estimates);
+    }
+  }
+  return factor;
+}
+
+}  // namespace dvio
