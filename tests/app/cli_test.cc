@@ -3,14 +3,12 @@
 // Needs the dvio binary ($DVIO_BIN_DIR, set by ctest); skipped otherwise.
 #include <gtest/gtest.h>
 
-#include <array>
-#include <cstdio>
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
 #include <sstream>
-#include <sys/wait.h>
+#include <string>
+#include <vector>
 
+#include "tests/support/run_program.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {
@@ -23,22 +21,16 @@ struct Output {
 
 Output RunDvio(const std::string& args) {
   Output out;
-  const char* dir = std::getenv("DVIO_BIN_DIR");
-  const std::string cmd = std::string(dir) + "/dvio " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf;
   std::string text;
-  while (fgets(buf.data(), buf.size(), p)) text += buf.data();
-  out.code = WEXITSTATUS(pclose(p));
+  out.code = testing::RunShell(testing::DvioProgram() + " " + args, &text);
   std::stringstream ss(text);
   for (std::string l; std::getline(ss, l);) out.lines.push_back(l);
   return out;
 }
 
-#define DVIO_REQUIRE_CLI()                                                               \
-  if (!std::getenv("DVIO_BIN_DIR") ||                                                    \
-      !std::filesystem::exists(std::string(std::getenv("DVIO_BIN_DIR")) + "/dvio")) {   \
-    GTEST_SKIP() << "dvio binary not found (run through ctest)";                         \
+#define DVIO_REQUIRE_CLI()                                       \
+  if (testing::DvioProgram().empty()) {                          \
+    GTEST_SKIP() << "dvio binary not found (run through ctest)"; \
   }
 
 TEST(Cli, PosegraphPrintsChi2AndObjectiveLast) {
@@ -55,8 +47,8 @@ TEST(Cli, PosegraphPrintsChi2AndObjectiveLast) {
 
 TEST(Cli, BadInputIsOneErrorLineAndNonZeroExit) {
   DVIO_REQUIRE_CLI();
-  const std::string bad = std::filesystem::temp_directory_path() / "dvio_cli_bad.g2o";
-  std::ofstream(bad) << "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\nEDGE_SE3:QUAT 0 1 1 0\n";
+  const testing::TempDir dir;
+  const std::string bad = dir.Write("bad.g2o", "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\nEDGE_SE3:QUAT 0 1 1 0\n");
   for (const std::string& args :
        {"posegraph --input " + bad, std::string("posegraph --input /nonexistent.g2o"),
         "nist " + bad, std::string("nist /nonexistent.dat")}) {
@@ -65,7 +57,6 @@ TEST(Cli, BadInputIsOneErrorLineAndNonZeroExit) {
     ASSERT_EQ(o.lines.size(), 1u) << args;
     EXPECT_EQ(o.lines[0].rfind("error: ", 0), 0u) << o.lines[0];
   }
-  std::filesystem::remove(bad);
 }
 
 TEST(Cli, NistPrintsRssPerStart) {

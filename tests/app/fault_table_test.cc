@@ -17,7 +17,7 @@
 #include "dvio/benchmarks/harness/evaluation.h"
 #include "dvio/io/ground_truth.h"
 #include "tests/frontend/room_sequence.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/run_program.h"
 
 namespace dvio {

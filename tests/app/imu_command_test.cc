@@ -10,19 +10,13 @@
 #include <sstream>
 #include <string>
 
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
+#include "tests/support/run_program.h"
+
+using ::dvio::testing::RunShell;
 
 namespace dvio {
 namespace {
-
-int RunProgram(const std::string& command, std::string* output) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (!pipe) return -1;
-  char buffer[4096];
-  while (fgets(buffer, sizeof buffer, pipe)) *output += buffer;
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 std::string LastLine(const std::string& text) {
   std::istringstream in(text);
@@ -65,7 +59,7 @@ class ImuCommandTest : public ::testing::Test {
 
 TEST_F(ImuCommandTest, CoveredSpanHasNoWarning) {
   std::string out;
-  ASSERT_EQ(RunProgram(Command(2.0, 2.0), &out), 0) << out;
+  ASSERT_EQ(RunShell(Command(2.0, 2.0), &out), 0) << out;
   EXPECT_EQ(out.find("span_shortened"), std::string::npos) << out;
   EXPECT_NE(out.find("duration_s: 2.0"), std::string::npos) << out;
   EXPECT_EQ(LastLine(out).rfind("position_error_m: ", 0), 0u) << out;
@@ -73,7 +67,7 @@ TEST_F(ImuCommandTest, CoveredSpanHasNoWarning) {
 
 TEST_F(ImuCommandTest, SpanBeyondTheDataIsAnError) {
   std::string out;
-  EXPECT_EQ(RunProgram(Command(9.5, 2.0), &out), 1) << out;
+  EXPECT_EQ(RunShell(Command(9.5, 2.0), &out), 1) << out;
   EXPECT_NE(out.find("not the 2.0"), std::string::npos) << out;
   EXPECT_NE(out.find("--allow-short-span"), std::string::npos) << out;
   EXPECT_EQ(out.find("position_error_m"), std::string::npos) << out;
@@ -81,7 +75,7 @@ TEST_F(ImuCommandTest, SpanBeyondTheDataIsAnError) {
 
 TEST_F(ImuCommandTest, AllowShortSpanWarnsAndSaysSo) {
   std::string out;
-  ASSERT_EQ(RunProgram(Command(9.5, 2.0, "--allow-short-span"), &out), 0) << out;
+  ASSERT_EQ(RunShell(Command(9.5, 2.0, "--allow-short-span"), &out), 0) << out;
   EXPECT_NE(out.find("warning: imu: the data covers 0.5"), std::string::npos) << out;
   EXPECT_NE(out.find("span_shortened: "), std::string::npos) << out;
   EXPECT_EQ(LastLine(out).rfind("position_error_m: ", 0), 0u) << out;

@@ -27,7 +27,7 @@
 #include <vector>
 
 #include "tests/frontend/room_sequence.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/run_program.h"
 
 namespace dvio {

@@ -9,16 +9,24 @@
 #include <fstream>
 
 #include "dvio/io/text_parsing.h"
+#include "tests/support/temp_dir.h"
 
 namespace dvio {
 namespace {
 
-std::string WriteTemp(const std::string& name, const std::string& text) {
-  const std::string path =
-      (std::filesystem::temp_directory_path() / ("dvio_backend_" + name)).string();
-  std::ofstream(path) << text;
-  return path;
-}
+// Each test writes its files into a directory of its own (unique per test and process).
+class OptionsYamlTest : public ::testing::Test {
+ protected:
+  std::string WriteTemp(const std::string& name, const std::string& text) const {
+    return dir_.Write(name, text);
+  }
+  // Expects ParseError whose message contains the file, "line" info and each of `parts`.
+  void ExpectError(const std::string& name, const std::string& text, int line,
+                   const std::vector<std::string>& parts, bool replay = false) const;
+
+ private:
+  testing::TempDir dir_;
+};
 
 BackendOptions NonDefaultOptions() {
   BackendOptions o;
@@ -58,7 +66,7 @@ BackendOptions NonDefaultOptions() {
   return o;
 }
 
-TEST(OptionsYamlTest, BackendRoundTripIsExact) {
+TEST_F(OptionsYamlTest, BackendRoundTripIsExact) {
   const BackendOptions o = NonDefaultOptions();
   const std::string text = BackendOptionsToYaml(o);
   const BackendOptions back = LoadBackendOptions(WriteTemp("roundtrip.yaml", text));
@@ -82,7 +90,7 @@ TEST(OptionsYamlTest, BackendRoundTripIsExact) {
       BackendOptionsToYaml(d));
 }
 
-TEST(OptionsYamlTest, ReplayRoundTripAndBackendSection) {
+TEST_F(OptionsYamlTest, ReplayRoundTripAndBackendSection) {
   ReplayOptions r;
   r.sigma_t_m = 0.02;
   r.sigma_r_rad = 0.0123;
@@ -106,9 +114,8 @@ TEST(OptionsYamlTest, ReplayRoundTripAndBackendSection) {
   EXPECT_NEAR(deg.sigma_r_rad, 0.5 * M_PI / 180.0, 1e-15);
 }
 
-// Expects ParseError whose message contains the file, "line" info and each of `parts`.
-void ExpectError(const std::string& name, const std::string& text, int line,
-                 const std::vector<std::string>& parts, bool replay = false) {
+void OptionsYamlTest::ExpectError(const std::string& name, const std::string& text, int line,
+                                  const std::vector<std::string>& parts, bool replay) const {
   const std::string path = WriteTemp(name, text);
   try {
     if (replay) {
@@ -126,7 +133,7 @@ void ExpectError(const std::string& name, const std::string& text, int line,
   }
 }
 
-TEST(OptionsYamlTest, MalformedFilesNameFileLineAndKey) {
+TEST_F(OptionsYamlTest, MalformedFilesNameFileLineAndKey) {
   ExpectError("unknown.yaml", "num_recent_frames: 2\nwindow_size: 3\n", 2,
               {"unknown key 'window_size'"});
   ExpectError("type.yaml", "use_imu: true\nmax_iterations: many\n", 2,

@@ -4,7 +4,7 @@
 
 #include "dvio/factors/imu_params.h"
 #include "dvio/io/text_parsing.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {

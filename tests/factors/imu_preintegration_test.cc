@@ -11,7 +11,7 @@
 #include "dvio/factors/imu_preintegration.h"
 #include "dvio/io/imu_data.h"
 #include "tests/factors/imu_scenarios.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {

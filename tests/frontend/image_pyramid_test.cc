@@ -14,7 +14,7 @@
 #include "dvio/frontend/undistorter.h"
 #include "tests/frontend/test_scene.h"
 #include "tests/support/test_data.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 
 namespace dvio {
 namespace {

@@ -1,6 +1,6 @@
 // The rendered room sequence the `dvio run`/`dvio corrupt` tests run on (an ASL folder of
 // 376x240 frames at 20 Hz, camera = body, moving along Pose(k)), with a small VO config and
-// a static IMU. Shared by tests/frontend/run_command_test.cc and tests/app/fault_table_test.cc.
+// a static IMU. Shared by tests/app/run_command_test.cc and tests/app/fault_table_test.cc.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -14,7 +14,7 @@
 
 #include "dvio/frontend/camera_model.h"
 #include "tests/frontend/test_scene.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 
 namespace dvio::testing {
 

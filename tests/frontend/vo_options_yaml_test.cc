@@ -8,7 +8,7 @@
 #include <fstream>
 
 #include "dvio/frontend/camera_from_calibration.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {

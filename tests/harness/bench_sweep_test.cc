@@ -16,22 +16,15 @@
 #include <sstream>
 
 #include "dvio/io/text_parsing.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
+#include "tests/support/run_program.h"
+
+using ::dvio::testing::RunShell;
 
 namespace dvio {
 namespace {
 
 namespace fs = std::filesystem;
-
-int Shell(const std::string& command, std::string* output) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return -1;
-  char buffer[4096];
-  output->clear();
-  while (size_t n = fread(buffer, 1, sizeof(buffer), pipe)) output->append(buffer, n);
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 std::string Dvio() {
   const char* bin = std::getenv("DVIO_BIN_DIR");
@@ -41,7 +34,7 @@ std::string Dvio() {
 
 bool HaveTool(const std::string& tool) {
   std::string out;
-  return Shell("command -v " + tool, &out) == 0;
+  return RunShell("command -v " + tool, &out) == 0;
 }
 
 std::string ReadFile(const std::string& path) {
@@ -76,7 +69,7 @@ TEST(BenchSweep, ParallelAndSlurmJobsCollectToTheDirectTable) {
   testing::TempDir dir;
   std::string out;
   // 2.5 s of the built-in flight after takeoff, 376x240: VO initializes after ~19 frames.
-  ASSERT_EQ(Shell(dvio + " synth --camera-downscale 2 --start 3 --duration 2.5 --threads 2 --out '" +
+  ASSERT_EQ(RunShell(dvio + " synth --camera-downscale 2 --start 3 --duration 2.5 --threads 2 --out '" +
                     dir.Path("data/V1_01_tiny") + "'",
                 &out),
             0)
@@ -85,7 +78,7 @@ TEST(BenchSweep, ParallelAndSlurmJobsCollectToTheDirectTable) {
   // default with imu0, needs 3 s of tracking); the sweep plumbing is what is tested here.
   const std::string run_args =
       " --run-arg=--mode=vo --run-arg=--width=256 --run-arg=--height=160 --run-arg=--no-progress --no-plots";
-  ASSERT_EQ(Shell(dvio + " bench --dataset '" + dir.Path("data/V1_01_tiny") + "' --repeats 3 --emit-jobs '" +
+  ASSERT_EQ(RunShell(dvio + " bench --dataset '" + dir.Path("data/V1_01_tiny") + "' --repeats 3 --emit-jobs '" +
                     dir.Path("sweep") + "'" + run_args,
                 &out),
             0)
@@ -97,23 +90,23 @@ TEST(BenchSweep, ParallelAndSlurmJobsCollectToTheDirectTable) {
   }
   EXPECT_NE(ReadFile(dir.Path("sweep/slurm_array.sbatch")).find("#SBATCH --array=0-2"), std::string::npos);
   // GNU parallel runs jobs 0 and 1 on this machine.
-  ASSERT_EQ(Shell("cd '" + dir.Path("sweep") + "' && parallel --will-cite --jobs 2 bash {} ::: jobs/0000.sh jobs/0001.sh",
+  ASSERT_EQ(RunShell("cd '" + dir.Path("sweep") + "' && parallel --will-cite --jobs 2 bash {} ::: jobs/0000.sh jobs/0001.sh",
                 &out),
             0)
       << out;
   // Collect now finds job 2 missing: the table has 2 of 3 runs, the exit status says so.
-  EXPECT_EQ(Shell(dvio + " bench --collect '" + dir.Path("sweep") + "'", &out), 1) << out;
+  EXPECT_EQ(RunShell(dvio + " bench --collect '" + dir.Path("sweep") + "'", &out), 1) << out;
   EXPECT_NE(out.find("missing: job 2"), std::string::npos) << out;
   EXPECT_NE(out.find("2 finished, 1 missing, 0 failed of 3 jobs"), std::string::npos) << out;
   // The Slurm array task 2, run the way sbatch would (the script body with the task id set).
-  ASSERT_EQ(Shell("SLURM_ARRAY_TASK_ID=2 bash '" + dir.Path("sweep/slurm_array.sbatch") + "'", &out), 0) << out;
-  ASSERT_EQ(Shell(dvio + " bench --collect '" + dir.Path("sweep") + "'", &out), 0) << out;
+  ASSERT_EQ(RunShell("SLURM_ARRAY_TASK_ID=2 bash '" + dir.Path("sweep/slurm_array.sbatch") + "'", &out), 0) << out;
+  ASSERT_EQ(RunShell(dvio + " bench --collect '" + dir.Path("sweep") + "'", &out), 0) << out;
   EXPECT_NE(out.find("3 finished, 0 missing, 0 failed of 3 jobs"), std::string::npos) << out;
   // Without a task id the script refuses to guess.
-  EXPECT_NE(Shell("env -u SLURM_ARRAY_TASK_ID bash '" + dir.Path("sweep/slurm_array.sbatch") + "'", &out), 0);
+  EXPECT_NE(RunShell("env -u SLURM_ARRAY_TASK_ID bash '" + dir.Path("sweep/slurm_array.sbatch") + "'", &out), 0);
 
   // The direct bench over the same sequence and arguments.
-  ASSERT_EQ(Shell(dvio + " bench --dataset '" + dir.Path("data/V1_01_tiny") + "' --repeats 3 --no-progress --out '" +
+  ASSERT_EQ(RunShell(dvio + " bench --dataset '" + dir.Path("data/V1_01_tiny") + "' --repeats 3 --no-progress --out '" +
                     dir.Path("direct") + "'" + run_args,
                 &out),
             0)
@@ -142,35 +135,35 @@ TEST(DownloadEuroc, FileMirrorResumeChecksumsAndUnpack) {
   const std::string script = std::string(DVIO_SOURCE_DIR) + "/scripts/download_euroc.sh";
   testing::TempDir dir;
   std::string out;
-  ASSERT_EQ(Shell(dvio + " synth --camera-downscale 4 --duration 0.5 --threads 2 --out '" + dir.Path("src") + "'", &out),
+  ASSERT_EQ(RunShell(dvio + " synth --camera-downscale 4 --duration 0.5 --threads 2 --out '" + dir.Path("src") + "'", &out),
             0)
       << out;
   // The mirror: the EuRoC layout, the zip holding mav0/ at its top, and a SHA256SUMS.
   const std::string zip_dir = dir.Path("mirror/vicon_room1/V1_01_easy");
   fs::create_directories(zip_dir);
-  ASSERT_EQ(Shell("cd '" + dir.Path("src") + "' && zip -qr '" + zip_dir + "/V1_01_easy.zip' mav0", &out), 0) << out;
-  ASSERT_EQ(Shell("cd '" + dir.Path("mirror") + "' && sha256sum vicon_room1/V1_01_easy/V1_01_easy.zip > SHA256SUMS", &out),
+  ASSERT_EQ(RunShell("cd '" + dir.Path("src") + "' && zip -qr '" + zip_dir + "/V1_01_easy.zip' mav0", &out), 0) << out;
+  ASSERT_EQ(RunShell("cd '" + dir.Path("mirror") + "' && sha256sum vicon_room1/V1_01_easy/V1_01_easy.zip > SHA256SUMS", &out),
             0);
   const std::string mirror = " --mirror 'file://" + dir.Path("mirror") + "' ";
   // An interrupted download: the first 3000 bytes are already there.
   fs::create_directories(dir.Path("euroc/.downloads"));
-  ASSERT_EQ(Shell("head -c 3000 '" + zip_dir + "/V1_01_easy.zip' > '" + dir.Path("euroc/.downloads/V1_01_easy.zip.part") +
+  ASSERT_EQ(RunShell("head -c 3000 '" + zip_dir + "/V1_01_easy.zip' > '" + dir.Path("euroc/.downloads/V1_01_easy.zip.part") +
                     "'",
                 &out),
             0);
-  ASSERT_EQ(Shell("bash '" + script + "' --sequences V1_01_easy" + mirror + "'" + dir.Path("euroc") + "'", &out), 0) << out;
+  ASSERT_EQ(RunShell("bash '" + script + "' --sequences V1_01_easy" + mirror + "'" + dir.Path("euroc") + "'", &out), 0) << out;
   EXPECT_NE(out.find("Resuming transfer from byte position 3000"), std::string::npos) << out;
   EXPECT_NE(out.find("SHA-256 ok"), std::string::npos) << out;
   EXPECT_EQ(ReadFile(dir.Path("euroc/V1_01_easy/mav0/cam0/data.csv")), ReadFile(dir.Path("src/mav0/cam0/data.csv")));
-  EXPECT_EQ(Shell("diff -r '" + dir.Path("src/mav0") + "' '" + dir.Path("euroc/V1_01_easy/mav0") + "'", &out), 0) << out;
+  EXPECT_EQ(RunShell("diff -r '" + dir.Path("src/mav0") + "' '" + dir.Path("euroc/V1_01_easy/mav0") + "'", &out), 0) << out;
   EXPECT_FALSE(fs::exists(dir.Path("euroc/V1_01_easy.partial")));
   // Idempotent: a second run skips the unpacked sequence.
-  ASSERT_EQ(Shell("bash '" + script + "' --sequences V1_01_easy" + mirror + "'" + dir.Path("euroc") + "'", &out), 0) << out;
+  ASSERT_EQ(RunShell("bash '" + script + "' --sequences V1_01_easy" + mirror + "'" + dir.Path("euroc") + "'", &out), 0) << out;
   EXPECT_NE(out.find("already unpacked"), std::string::npos) << out;
   // A corrupted mirror file fails its checksum, is deleted, and nothing is unpacked.
-  ASSERT_EQ(Shell("printf 'x' >> '" + zip_dir + "/V1_01_easy.zip'", &out), 0);
+  ASSERT_EQ(RunShell("printf 'x' >> '" + zip_dir + "/V1_01_easy.zip'", &out), 0);
   fs::remove_all(dir.Path("euroc/V1_01_easy"));
-  EXPECT_EQ(Shell("bash '" + script + "' --sequences V1_01_easy --keep-zips" + mirror + "'" + dir.Path("euroc") + "'",
+  EXPECT_EQ(RunShell("bash '" + script + "' --sequences V1_01_easy --keep-zips" + mirror + "'" + dir.Path("euroc") + "'",
                 &out),
             1)
       << out;
@@ -178,7 +171,7 @@ TEST(DownloadEuroc, FileMirrorResumeChecksumsAndUnpack) {
   EXPECT_FALSE(fs::exists(dir.Path("euroc/V1_01_easy")));
   EXPECT_FALSE(fs::exists(dir.Path("euroc/.downloads/V1_01_easy.zip")));
   // Unknown sequences are refused by name.
-  EXPECT_EQ(Shell("bash '" + script + "' --sequences V9_09" + mirror + "'" + dir.Path("euroc") + "'", &out), 2);
+  EXPECT_EQ(RunShell("bash '" + script + "' --sequences V9_09" + mirror + "'" + dir.Path("euroc") + "'", &out), 2);
   EXPECT_NE(out.find("unknown sequence 'V9_09'"), std::string::npos) << out;
 }
 

@@ -16,8 +16,11 @@
 #include "dvio/benchmarks/harness/run_outputs.h"
 #include "dvio/io/ground_truth.h"
 #include "dvio/io/text_parsing.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
+#include "tests/support/run_program.h"
+
+using ::dvio::testing::RunShell;
 
 namespace dvio {
 namespace {
@@ -274,17 +277,6 @@ TEST(Bench, GroundTruthLookupByPrefix) {
   EXPECT_EQ(FindGroundTruth(dir.Path("seq"), dir.Path("gt")), dir.Path("seq/mav0/gt0/data.csv"));
 }
 
-// Runs a command, returns its exit status and stdout+stderr.
-int RunCommand(const std::string& command, std::string* output) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return -1;
-  char buffer[4096];
-  output->clear();
-  while (size_t n = fread(buffer, 1, sizeof(buffer), pipe)) output->append(buffer, n);
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
 std::string DvioBinary() {
   const char* bin = std::getenv("DVIO_BIN_DIR");
   const std::string path = std::string(bin ? bin : "") + "/dvio";
@@ -298,16 +290,16 @@ TEST(EvalCommand, LastLineIsAteRmseAndMatchesEvo) {
   DVIO_REQUIRE_DATA(est, "estimates/vins_mono/V1_01.tum");
   testing::TempDir dir;
   std::string out;
-  ASSERT_EQ(RunCommand(dvio + " eval --gt '" + gt + "' --est '" + est + "' --json '" + dir.Path("e.json") + "'", &out), 0)
+  ASSERT_EQ(RunShell(dvio + " eval --gt '" + gt + "' --est '" + est + "' --json '" + dir.Path("e.json") + "'", &out), 0)
       << out;
   const size_t last = out.find_last_of('\n', out.size() - 2);
   const std::string last_line = out.substr(last + 1);
   ASSERT_EQ(last_line.rfind("ate_rmse_m: ", 0), 0u) << last_line;
   EXPECT_NEAR(std::stod(last_line.substr(12)), 0.12527496313116535, 1e-5);
   EXPECT_TRUE(fs::exists(dir.Path("e.json")));
-  EXPECT_NE(RunCommand(dvio + " eval --gt '" + gt + "' --est '" + dir.Write("bad.txt", "1 2 3\n") + "'", &out), 0);
+  EXPECT_NE(RunShell(dvio + " eval --gt '" + gt + "' --est '" + dir.Write("bad.txt", "1 2 3\n") + "'", &out), 0);
   EXPECT_NE(out.find("bad.txt:1:"), std::string::npos) << out;
-  EXPECT_NE(RunCommand(dvio + " eval --gt '" + gt + "' --est '" + est + "' --align affine", &out), 0);
+  EXPECT_NE(RunShell(dvio + " eval --gt '" + gt + "' --est '" + est + "' --align affine", &out), 0);
 }
 
 }  // namespace

@@ -20,22 +20,15 @@
 #include "dvio/io/euroc_dataset.h"
 #include "dvio/io/ground_truth.h"
 #include "dvio/io/imu_data.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
+#include "tests/support/run_program.h"
+
+using ::dvio::testing::RunShell;
 
 namespace dvio {
 namespace {
 
 namespace fs = std::filesystem;
-
-int Shell(const std::string& command, std::string* output) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return -1;
-  char buffer[4096];
-  output->clear();
-  while (size_t n = fread(buffer, 1, sizeof(buffer), pipe)) output->append(buffer, n);
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -51,16 +44,16 @@ TEST(Rosbag, RoundTripAgainstTheAslFolderFrameByFrameAndDirectRun) {
   testing::TempDir dir;
   std::string out;
   const std::string seq = dir.Path("seq");
-  ASSERT_EQ(Shell(dvio + " synth --camera equidistant --camera-width 256 --camera-height 256 --start 3 --duration 2.5 "
+  ASSERT_EQ(RunShell(dvio + " synth --camera equidistant --camera-width 256 --camera-height 256 --start 3 --duration 2.5 "
                          "--threads 2 --out '" + seq + "'",
                   &out),
             0)
       << out;
   // The synthetic folder's ground truth is mocap0; the bag carries it on /ground_truth/pose.
   const std::string bag = dir.Path("seq.bag");
-  ASSERT_EQ(Shell(dvio + " convert --dataset '" + seq + "' --to-bag '" + bag + "'", &out), 0) << out;
+  ASSERT_EQ(RunShell(dvio + " convert --dataset '" + seq + "' --to-bag '" + bag + "'", &out), 0) << out;
   EXPECT_NE(out.find("images: 50"), std::string::npos) << out;
-  ASSERT_EQ(Shell(dvio + " convert --bag '" + bag + "' --out '" + dir.Path("back") + "'", &out), 0) << out;
+  ASSERT_EQ(RunShell(dvio + " convert --bag '" + bag + "' --out '" + dir.Path("back") + "'", &out), 0) << out;
 
   const EurocDataset a(seq), b(dir.Path("back"));
   const auto& ia = a.Images("cam0");
@@ -112,15 +105,15 @@ TEST(Rosbag, RoundTripAgainstTheAslFolderFrameByFrameAndDirectRun) {
   // (--no-auto-vignette: the folder's cam0/vignette.png is not in the bag.)
   const std::string calib =
       " --calib '" + seq + "/camchain-imucam.yaml' --width 320 --height 240 --no-progress --no-auto-vignette";
-  ASSERT_EQ(Shell(dvio + " run --dataset '" + seq + "' --out '" + dir.Path("run_asl") + "'" + calib, &out), 0) << out;
-  ASSERT_EQ(Shell(dvio + " run --dataset '" + bag + "' --out '" + dir.Path("run_bag") + "'" + calib, &out), 0) << out;
+  ASSERT_EQ(RunShell(dvio + " run --dataset '" + seq + "' --out '" + dir.Path("run_asl") + "'" + calib, &out), 0) << out;
+  ASSERT_EQ(RunShell(dvio + " run --dataset '" + bag + "' --out '" + dir.Path("run_bag") + "'" + calib, &out), 0) << out;
   const std::string ta = ReadFile(dir.Path("run_asl/trajectory.txt")), tb = ReadFile(dir.Path("run_bag/trajectory.txt"));
   EXPECT_GT(ta.size(), 1000u);
   EXPECT_TRUE(ta == tb) << "trajectories differ (" << ta.size() << " vs " << tb.size() << " bytes)";
   // dvio bench takes the bag too (ground truth from --gt-dir, matched by the bag's stem).
   fs::create_directories(dir.Path("gt"));
   fs::copy_file(seq + "/mav0/mocap0/data.csv", dir.Path("gt/seq.csv"));
-  ASSERT_EQ(Shell(dvio + " bench --dataset '" + bag + "' --gt-dir '" + dir.Path("gt") + "' --no-plots --no-progress "
+  ASSERT_EQ(RunShell(dvio + " bench --dataset '" + bag + "' --gt-dir '" + dir.Path("gt") + "' --no-plots --no-progress "
                          "--out '" + dir.Path("bench") + "' --run-arg=--calib --run-arg='" + seq +
                          "/camchain-imucam.yaml' --run-arg=--width=320 --run-arg=--height=240 "
                          "--run-arg=--no-progress --run-arg=--no-auto-vignette --run-arg=--mode=vo",
@@ -133,7 +126,7 @@ TEST(Rosbag, RoundTripAgainstTheAslFolderFrameByFrameAndDirectRun) {
   std::getline(csv, row);
   EXPECT_EQ(row.rfind("seq,default,1,ok,sim3,50,", 0), 0u) << row;
   // Without calibration a bag is refused, naming the flag.
-  EXPECT_NE(Shell(dvio + " run --dataset '" + bag + "' --out '" + dir.Path("run_nocalib") + "'", &out), 0);
+  EXPECT_NE(RunShell(dvio + " run --dataset '" + bag + "' --out '" + dir.Path("run_nocalib") + "'", &out), 0);
   EXPECT_NE(out.find("--calib"), std::string::npos) << out;
 }
 

@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "dvio/io/ground_truth.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 
 namespace dvio {
 namespace {

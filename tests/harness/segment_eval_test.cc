@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "dvio/benchmarks/harness/evaluation.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 
 namespace dvio {
 namespace {

@@ -13,22 +13,15 @@
 #include <fstream>
 #include <sstream>
 
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
+#include "tests/support/run_program.h"
+
+using ::dvio::testing::RunShell;
 
 namespace dvio {
 namespace {
 
 namespace fs = std::filesystem;
-
-int Shell(const std::string& command, std::string* output) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return -1;
-  char buffer[4096];
-  output->clear();
-  while (size_t n = fread(buffer, 1, sizeof(buffer), pipe)) output->append(buffer, n);
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 TEST(TumViStyle, KalibrCalibEquidistantCameraAndMocapGroundTruth) {
   const char* bin = std::getenv("DVIO_BIN_DIR");
@@ -37,7 +30,7 @@ TEST(TumViStyle, KalibrCalibEquidistantCameraAndMocapGroundTruth) {
   testing::TempDir dir;
   std::string out;
   const std::string seq = dir.Path("data/room_fisheye");
-  ASSERT_EQ(Shell(dvio + " synth --camera equidistant --camera-width 256 --camera-height 256 --start 3 --duration 2.5 "
+  ASSERT_EQ(RunShell(dvio + " synth --camera equidistant --camera-width 256 --camera-height 256 --start 3 --duration 2.5 "
                          "--threads 2 --out '" + seq + "'",
                   &out),
             0)
@@ -48,10 +41,10 @@ TEST(TumViStyle, KalibrCalibEquidistantCameraAndMocapGroundTruth) {
   EXPECT_FALSE(fs::exists(seq + "/mav0/cam0/sensor.yaml"));
   EXPECT_FALSE(fs::exists(seq + "/mav0/state_groundtruth_estimate0"));
   // Without --calib: a clear refusal that names the flag.
-  EXPECT_NE(Shell(dvio + " run --dataset '" + seq + "' --out '" + dir.Path("nocalib") + "' --no-progress", &out), 0);
+  EXPECT_NE(RunShell(dvio + " run --dataset '" + seq + "' --out '" + dir.Path("nocalib") + "' --no-progress", &out), 0);
   EXPECT_NE(out.find("--calib"), std::string::npos) << out;
   const std::string calib = " --calib '" + seq + "/camchain-imucam.yaml' --imu-calib '" + seq + "/imu.yaml'";
-  ASSERT_EQ(Shell(dvio + " run --dataset '" + seq + "' --out '" + dir.Path("run") + "' --no-progress --width 320 "
+  ASSERT_EQ(RunShell(dvio + " run --dataset '" + seq + "' --out '" + dir.Path("run") + "' --no-progress --width 320 "
                          "--height 240" + calib,
                   &out),
             0)
@@ -59,7 +52,7 @@ TEST(TumViStyle, KalibrCalibEquidistantCameraAndMocapGroundTruth) {
   EXPECT_NE(out.find("camera pinhole-equi"), std::string::npos) << out;
   EXPECT_NE(out.find("initializations: 1"), std::string::npos) << out;
   // dvio bench finds mocap0/data.csv and aligns the VO run in Sim(3).
-  ASSERT_EQ(Shell(dvio + " bench --dataset '" + seq + "' --no-progress --no-plots --out '" + dir.Path("bench") +
+  ASSERT_EQ(RunShell(dvio + " bench --dataset '" + seq + "' --no-progress --no-plots --out '" + dir.Path("bench") +
                       "' --run-arg=--width=320 --run-arg=--height=240 --run-arg=--no-progress --run-arg=--mode=vo" +
                       " --run-arg=--calib --run-arg='" + seq + "/camchain-imucam.yaml'",
                   &out),

@@ -18,22 +18,15 @@
 
 #include "dvio/benchmarks/harness/run_outputs.h"
 #include "dvio/io/ground_truth.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
+#include "tests/support/run_program.h"
+
+using ::dvio::testing::RunShell;
 
 namespace dvio {
 namespace {
 
 namespace fs = std::filesystem;
-
-int Shell(const std::string& command, std::string* output) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return -1;
-  char buffer[4096];
-  output->clear();
-  while (size_t n = fread(buffer, 1, sizeof(buffer), pipe)) output->append(buffer, n);
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 std::string Chromium(const std::string& profile) {
   // The flags this machine needs (no sandbox as root, no GPU, no network services).
@@ -48,7 +41,7 @@ TEST(ViewPage, LoadsOfflineWithoutErrorsAndShowsErrorColors) {
   const std::string dvio = std::string(bin ? bin : "") + "/dvio";
   if (!bin || !fs::exists(dvio)) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
   std::string out;
-  ASSERT_EQ(Shell("command -v chromium", &out), 0) << "chromium missing: bash scripts/install_deps.sh";
+  ASSERT_EQ(RunShell("command -v chromium", &out), 0) << "chromium missing: bash scripts/install_deps.sh";
   testing::TempDir dir;
   // Ground truth: a 2 m circle; estimate: the same with a z drift of 1 mm per pose.
   std::vector<TrajectoryState> gt, est;
@@ -76,7 +69,7 @@ TEST(ViewPage, LoadsOfflineWithoutErrorsAndShowsErrorColors) {
     run.Finish("ok");
   }
   const std::string page = dir.Path("page.html");
-  ASSERT_EQ(Shell(dvio + " view '" + dir.Path("run") + "' --gt '" + dir.Path("gt.txt") + "' --align none --out '" +
+  ASSERT_EQ(RunShell(dvio + " view '" + dir.Path("run") + "' --gt '" + dir.Path("gt.txt") + "' --align none --out '" +
                       page + "'",
                   &out),
             0)
@@ -92,7 +85,7 @@ TEST(ViewPage, LoadsOfflineWithoutErrorsAndShowsErrorColors) {
   EXPECT_EQ(html.str().find("<link"), std::string::npos);
 
   // 1) The DOM after load: title set by the page's last statement, the probe, no errors.
-  ASSERT_EQ(Shell(Chromium(dir.Path("profile1")) + "--dump-dom 'file://" + page + "'", &out), 0) << out;
+  ASSERT_EQ(RunShell(Chromium(dir.Path("profile1")) + "--dump-dom 'file://" + page + "'", &out), 0) << out;
   EXPECT_NE(out.find("<title>dvio view: ready</title>"), std::string::npos) << out.substr(0, 4000);
   for (const char* bad : {"Uncaught", "<title>dvio view: error", ":ERROR:CONSOLE", "CONSOLE(0)"}) {
     EXPECT_EQ(out.find(bad), std::string::npos) << bad << "\n" << out.substr(0, 4000);
@@ -111,7 +104,7 @@ TEST(ViewPage, LoadsOfflineWithoutErrorsAndShowsErrorColors) {
 
   // 2) The screenshot: at each probe position, within 4 px, a pixel of the probe's color.
   const std::string shot = dir.Path("shot.png");
-  ASSERT_EQ(Shell(Chromium(dir.Path("profile2")) + "--screenshot='" + shot + "' 'file://" + page + "'", &out), 0)
+  ASSERT_EQ(RunShell(Chromium(dir.Path("profile2")) + "--screenshot='" + shot + "' 'file://" + page + "'", &out), 0)
       << out;
   const cv::Mat img = cv::imread(shot, cv::IMREAD_COLOR);
   ASSERT_FALSE(img.empty()) << out;

@@ -5,7 +5,7 @@
 #include <unistd.h>
 
 #include "dvio/io/text_parsing.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {

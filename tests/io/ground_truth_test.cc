@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {

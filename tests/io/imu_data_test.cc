@@ -6,7 +6,7 @@
 
 #include <cmath>
 
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {

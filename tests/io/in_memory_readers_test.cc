@@ -10,7 +10,7 @@
 #include "dvio/io/ground_truth.h"
 #include "dvio/io/imu_data.h"
 #include "dvio/io/rig_calibration.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 
 namespace dvio {
 namespace {

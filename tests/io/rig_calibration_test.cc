@@ -9,7 +9,7 @@
 #include <filesystem>
 
 #include "dvio/io/text_parsing.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {

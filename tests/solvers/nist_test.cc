@@ -12,6 +12,7 @@
 #include "dvio/solvers/nist_problem.h"
 #include "tests/support/factor_checks.h"
 #include "tests/support/test_data.h"
+#include "tests/support/temp_dir.h"
 
 namespace dvio {
 namespace {
@@ -135,7 +136,8 @@ TEST(Nist, MalformedFilesNameFileAndLine) {
   std::stringstream ss;
   ss << in.rdbuf();
   const std::string good = ss.str();
-  const std::string path = std::filesystem::temp_directory_path() / "dvio_bad_nist.dat";
+  const testing::TempDir dir;
+  const std::string path = dir.Path("bad_nist.dat");
   auto expect_error = [&](const std::string& text, const std::string& needle) {
     std::ofstream(path) << text;
     try {
@@ -147,12 +149,11 @@ TEST(Nist, MalformedFilesNameFileAndLine) {
   };
   std::string bad = good;
   bad.replace(bad.find("10.07E0"), 7, "10.0x7E0");
-  expect_error(bad, "dvio_bad_nist.dat:61: data value");
+  expect_error(bad, "/bad_nist.dat:61: data value");
   bad = good;
   bad.replace(bad.find("Misra1a  "), 7, "Nosuch1");
   expect_error(bad, "unknown NIST StRD model 'Nosuch1'");
   expect_error("hello\n", "no 'Dataset Name:' line");
-  std::filesystem::remove(path);
 }
 
 }  // namespace

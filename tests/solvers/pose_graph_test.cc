@@ -15,6 +15,7 @@
 #include "dvio/solvers/pose_graph.h"
 #include "tests/support/factor_checks.h"
 #include "tests/support/test_data.h"
+#include "tests/support/temp_dir.h"
 
 namespace dvio {
 namespace {
@@ -154,7 +155,8 @@ TEST(Optimizer, OptionsRoundTripThroughYaml) {
   o.algorithm = OptimizerOptions::Algorithm::kGaussNewton;
   o.max_iterations = 17;
   o.function_tolerance = 3e-9;
-  const std::string path = std::filesystem::temp_directory_path() / "dvio_optimizer_options.yaml";
+  const testing::TempDir dir;
+  const std::string path = dir.Path("optimizer_options.yaml");
   SaveOptimizerOptions(o, path);
   const OptimizerOptions r = LoadOptimizerOptions(path);
   EXPECT_EQ(r.algorithm, o.algorithm);
@@ -165,9 +167,8 @@ TEST(Optimizer, OptionsRoundTripThroughYaml) {
     LoadOptimizerOptions(path);
     ADD_FAILURE() << "unknown option accepted";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("dvio_optimizer_options.yaml:2"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("optimizer_options.yaml:2"), std::string::npos) << e.what();
   }
-  std::filesystem::remove(path);
 }
 
 TEST(CeresBridge, ManifoldsMatchTheRetraction) {
@@ -267,22 +268,16 @@ TEST(PoseGraph, SE2WithoutVerticesUsesOdometry) {
 }
 
 // ------------------------------------------------------------------ g2o I/O
-std::string WriteTemp(const std::string& name, const std::string& text) {
-  const std::string path = std::filesystem::temp_directory_path() / name;
-  std::ofstream(path) << text;
-  return path;
-}
-
 void ExpectG2oError(const std::string& text, const std::string& needle) {
-  const std::string path = WriteTemp("dvio_bad.g2o", text);
+  const testing::TempDir dir;
+  const std::string path = dir.Write("bad.g2o", text);
   try {
     ReadG2o(path);
     ADD_FAILURE() << "accepted: " << text;
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("dvio_bad.g2o"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("bad.g2o"), std::string::npos) << e.what();
   }
-  std::filesystem::remove(path);
 }
 
 const char* kV0 = "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\n";
@@ -310,19 +305,18 @@ TEST(G2o, WriteReadRoundTrip) {
   const std::string text = std::string(kV0) + kV1 +
                            "EDGE_SE3:QUAT 0 1 1 0.5 0 0.1 0 0 0.99498743710662" +
                            " 2 0.1 0 0 0 0 3 0 0 0 0 4 0 0 0 5 0 0 6 0 7\n";
-  const std::string path = WriteTemp("dvio_rt.g2o", text);
+  const testing::TempDir dir;
+  const std::string path = dir.Write("rt.g2o", text);
   const G2oGraph g = ReadG2o(path);
   // [t, r] order in the file -> [r, t]: the file's I11 = 2 (x translation) lands at (3, 3).
   EXPECT_DOUBLE_EQ(g.edges3[0].information(3, 3), 2.0);
   EXPECT_DOUBLE_EQ(g.edges3[0].information(3, 4), 0.1);
   EXPECT_DOUBLE_EQ(g.edges3[0].information(0, 0), 5.0);
-  const std::string out = std::filesystem::temp_directory_path() / "dvio_rt_out.g2o";
+  const std::string out = dir.Path("rt_out.g2o");
   WriteG2o(g, out);
   const G2oGraph h = ReadG2o(out);
   EXPECT_LE((g.edges3[0].information - h.edges3[0].information).norm(), 1e-15);
   EXPECT_LE(Local(Variable(g.edges3[0].measured), Variable(h.edges3[0].measured)).norm(), 1e-15);
-  std::filesystem::remove(path);
-  std::filesystem::remove(out);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "dvio/solvers/trust_region.h"
+#include "tests/support/temp_dir.h"
 
 namespace dvio {
 namespace {
@@ -304,7 +305,8 @@ TEST(TrustRegion, RelativeStepBoundHolds) {
 }
 
 TEST(TrustRegion, OptionsFromYamlNameFileLineAndKey) {
-  const std::string path = std::filesystem::temp_directory_path() / "dvio_trust_region.yaml";
+  const testing::TempDir dir;
+  const std::string path = dir.Path("trust_region.yaml");
   TrustRegionOptions o;
   o.scaling = TrustRegionOptions::Scaling::kMore;
   o.max_relative_step = 0.5;
@@ -325,10 +327,9 @@ TEST(TrustRegion, OptionsFromYamlNameFileLineAndKey) {
       EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
     }
   };
-  expect_error("max_iterations: 3\nscaling: diagonal\n", "dvio_trust_region.yaml:2: scaling must be");
-  expect_error("max_iterations: 3\n\nmax_lambda: big\n", "dvio_trust_region.yaml:3: option 'max_lambda'");
-  expect_error("bogus: 1\n", "dvio_trust_region.yaml:1: unknown option 'bogus'");
-  std::filesystem::remove(path);
+  expect_error("max_iterations: 3\nscaling: diagonal\n", "/trust_region.yaml:2: scaling must be");
+  expect_error("max_iterations: 3\n\nmax_lambda: big\n", "/trust_region.yaml:3: option 'max_lambda'");
+  expect_error("bogus: 1\n", "/trust_region.yaml:1: unknown option 'bogus'");
   TrustRegionOptions bad;
   bad.min_diagonal = 0;
   EXPECT_THROW(TrustRegionMinimizer{bad}, std::invalid_argument);

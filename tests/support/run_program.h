@@ -1,7 +1,8 @@
-// Running the dvio program from a test (through ctest, DVIO_BIN_DIR) and reading what it
-// wrote: shared by the run/corrupt tests (tests/frontend/run_command_test.cc) and the
-// fault table (tests/app/fault_table_test.cc).
+// Running a program from a test (the dvio program through ctest, DVIO_BIN_DIR; scripts;
+// python) and reading what it wrote: the one popen runner of the test suite.
 #pragma once
+
+#include <sys/wait.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -26,6 +27,18 @@ inline int RunProgram(const std::string& command, std::string* output) {
   char buffer[4096];
   while (fgets(buffer, sizeof buffer, pipe)) *output += buffer;
   return pclose(pipe);
+}
+
+// Runs `command` through the shell; *output = its stdout and stderr. The exit code, or -1
+// if it did not exit normally (killed by a signal, or the shell could not be started).
+inline int RunShell(const std::string& command, std::string* output) {
+  output->clear();
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (!pipe) return -1;
+  char buffer[4096];
+  while (size_t n = fread(buffer, 1, sizeof buffer, pipe)) output->append(buffer, n);
+  const int status = pclose(pipe);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 // The dvio program (DVIO_BIN_DIR/dvio, set by ctest), or "" when it is not there.

@@ -1,4 +1,5 @@
-// Per-test temporary directory and file writer for the io/harness tests.
+// Per-test temporary directory (unique per test and process, so `ctest -j` never races) and
+// file writer; DVIO_EXPECT_THROW_WITH. Used by every test folder.
 #pragma once
 
 #include <gtest/gtest.h>

@@ -9,7 +9,7 @@
 #include <string>
 
 #include "tests/frontend/test_scene.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 
 namespace dvio::testing {
 

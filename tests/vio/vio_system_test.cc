@@ -16,7 +16,7 @@
 #include "dvio/vio/runner.h"
 #include "dvio/vio/sensor_source.h"
 #include "dvio/vio/system.h"
-#include "tests/io/temp_files.h"
+#include "tests/support/temp_dir.h"
 
 namespace dvio {
 namespace {
