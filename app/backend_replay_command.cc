@@ -23,6 +23,7 @@
 #include "dvio/backend/replay.h"
 #include "dvio/benchmarks/harness/evaluation.h"
 #include "dvio/io/calibration.h"
+#include "dvio/io/imu_params_io.h"
 
 namespace dvio::app {
 namespace {
@@ -118,7 +119,7 @@ void RunReplayCommand(const ReplayArgs& a, const GivenFlags& given) {
     options.backend.T_b_c = LoadEurocCameraYaml(path).T_b_c;
   };
   auto apply_imu = [&](const std::string& path) {
-    const ImuParams p = ImuParams::FromEurocSensorYaml(path);
+    const ImuParams p = LoadImuParamsFromEurocSensorYaml(path);
     options.backend.imu.gyro_noise_density = p.gyro_noise_density;
     options.backend.imu.accel_noise_density = p.accel_noise_density;
     options.backend.imu.gyro_random_walk = p.gyro_random_walk;

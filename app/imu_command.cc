@@ -13,11 +13,12 @@
 #include <string>
 
 #include "app/commands.h"
-#include "dvio/factors/imu_consistency.h"
+#include "dvio/benchmarks/harness/imu_consistency.h"
 #include "dvio/factors/imu_params.h"
 #include "dvio/factors/imu_preintegration.h"
 #include "dvio/io/ground_truth.h"
 #include "dvio/io/imu_data.h"
+#include "dvio/io/imu_params_io.h"
 
 namespace dvio::app {
 namespace {
@@ -41,13 +42,13 @@ struct ImuCommandOptions {
 
 void Run(const ImuCommandOptions& o) {
   ImuParams params;
-  if (!o.options_yaml.empty()) params = ImuParams::FromOptionsYaml(o.options_yaml);
+  if (!o.options_yaml.empty()) params = LoadImuParams(o.options_yaml);
   if (!o.sensor_yaml.empty() && !o.kalibr_yaml.empty()) {
     throw std::invalid_argument("imu: give --sensor-yaml or --kalibr-yaml, not both");
   }
   if (!o.sensor_yaml.empty() || !o.kalibr_yaml.empty()) {
-    const ImuParams noise = o.sensor_yaml.empty() ? ImuParams::FromKalibrYaml(o.kalibr_yaml)
-                                                  : ImuParams::FromEurocSensorYaml(o.sensor_yaml);
+    const ImuParams noise = o.sensor_yaml.empty() ? LoadImuParamsFromKalibrYaml(o.kalibr_yaml)
+                                                  : LoadImuParamsFromEurocSensorYaml(o.sensor_yaml);
     params.gyro_noise_density = noise.gyro_noise_density;
     params.accel_noise_density = noise.accel_noise_density;
     params.gyro_random_walk = noise.gyro_random_walk;
@@ -76,7 +77,7 @@ void Run(const ImuCommandOptions& o) {
   if (!o.params_out.empty()) {
     std::FILE* f = std::fopen(o.params_out.c_str(), "w");
     if (!f) throw std::runtime_error("imu: cannot write " + o.params_out);
-    const std::string yaml = params.ToYaml();
+    const std::string yaml = ImuParamsToYaml(params);
     std::fwrite(yaml.data(), 1, yaml.size(), f);
     std::fclose(f);
   }

@@ -27,6 +27,7 @@
 #include "dvio/vio/sensor_source.h"
 #include "dvio/vio/system.h"
 #include "dvio/vio/system_options_yaml.h"
+#include "dvio/io/imu_params_io.h"
 
 namespace dvio::app {
 namespace {
@@ -100,7 +101,7 @@ void Run(RunArgs a, std::string command_line) {
   if (mode_at == std::string::npos) command_line.insert(command_line.find(" --out "), " --mode " + a.mode);
   if (options.mode == "vio") {
     if (const std::optional<ImuCalibration> imu = source.imu_calibration()) {
-      if (imu->noise.gyro_noise_density > 0) options.backend.imu = ImuParams::FromNoise(imu->noise);
+      if (imu->noise.gyro_noise_density > 0) options.backend.imu = ImuParamsFromNoise(imu->noise);
     }
   }
   if (!a.config.empty()) ApplySystemOptionsFile(a.config, &options);

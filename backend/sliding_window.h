@@ -76,7 +76,7 @@
 #include "dvio/factors/relative_pose_factor.h"
 #include "dvio/graph/factor_graph.h"
 #include "dvio/graph/values.h"
-#include "dvio/io/imu_data.h"
+#include "dvio/factors/imu_sample.h"
 #include "dvio/solvers/trust_region.h"
 
 namespace dvio {

@@ -1,5 +1,5 @@
 # Harness library (evaluation, run outputs, benchmark tables) and one executable per *_bench.cc.
-dvio_add_library(dvio_harness benchmarks/harness DEPS dvio_io dvio_graph)
+dvio_add_library(dvio_harness benchmarks/harness DEPS dvio_io dvio_factors dvio_graph)
 
 if(DVIO_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

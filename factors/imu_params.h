@@ -1,6 +1,6 @@
 // ImuParams: every tunable of IMU preintegration (noise model, gravity, integration
-// scheme, covariance inflation, re-integration threshold, input validation), with
-// loaders for EuRoC imu0/sensor.yaml, Kalibr imu.yaml and dvio's own options YAML.
+// scheme, covariance inflation, re-integration threshold, input validation). Its loaders
+// (EuRoC imu0/sensor.yaml, Kalibr imu.yaml, dvio's own options YAML) are in io/imu_params_io.h.
 //
 // Noise model: Forster et al., "On-Manifold Preintegration for Real-Time Visual-Inertial
 // Odometry" (T-RO 2017), sec. IV-A and eq. 62-63: continuous-time white-noise densities
@@ -14,9 +14,6 @@
 #include <string>
 
 namespace dvio {
-
-struct ImuCalibration;
-struct ImuNoise;
 
 enum class ImuIntegrationScheme {
   // Sample k held constant over [t_k, t_k+1) (Forster eq. 37-38; GTSAM's convention).
@@ -49,7 +46,7 @@ struct ImuParams {
   // values the mean NEES of 1 s windows against ground truth is ~870-1100 (expected 9);
   // gyro and accel inflation 10 brings it to 8.7 (V1_01, vicon2gt) and 11 (V1_02), but
   // then short windows are over-conservative (NEES 0.5-5 at 0.05 s): the real error is
-  // not white noise (`dvio imu --tables`, factors/imu_consistency.h). VINS-Mono and OKVIS
+  // not white noise (`dvio imu --tables`, benchmarks/harness/imu_consistency.h). VINS-Mono and OKVIS
   // also ship densities ~5-20x the datasheet.
   double gyro_noise_inflation = 1.0;    // [-]
   double accel_noise_inflation = 1.0;   // [-]
@@ -74,22 +71,13 @@ struct ImuParams {
   // Checks every field (positive densities, finite gravity ...); throws
   // std::invalid_argument naming the field.
   void Validate() const;
-
-  // Loaders. Each throws ParseError (file:line) for missing/ill-typed keys.
-  // EuRoC mav0/imu0/sensor.yaml (via io/calibration.h's loader); other fields default.
-  static ImuParams FromEurocSensorYaml(const std::string& path);
-  // Kalibr imu.yaml: imu0: {accelerometer_noise_density, accelerometer_random_walk,
-  // gyroscope_noise_density, gyroscope_random_walk, update_rate}. `imu_name` "imu0".
-  static ImuParams FromKalibrYaml(const std::string& path, const std::string& imu_name = "imu0");
-  static ImuParams FromNoise(const ImuNoise& noise);
-  // dvio's own options file: every field above by name (any subset; missing = default).
-  static ImuParams FromOptionsYaml(const std::string& path);
-  // The options as YAML (the format FromOptionsYaml reads), written next to results.
-  std::string ToYaml() const;
+  // Loading and saving (EuRoC sensor.yaml, Kalibr imu.yaml, dvio's options YAML) are in
+  // io/imu_params_io.h, with the other readers.
 };
 
 // Calls f(key, field&, unit comment) for every scalar ImuParams field, in file order; the
-// one field list behind ImuParams::FromOptionsYaml/ToYaml and the backend's options YAML.
+// one field list behind LoadImuParams/ImuParamsToYaml (io/imu_params_io.h) and the backend's
+// options YAML.
 // gravity_w and scheme are not scalars and are handled by each caller.
 template <typename Params, typename F>
 void VisitImuParamScalars(Params& p, F&& f) {

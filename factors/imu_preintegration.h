@@ -36,7 +36,7 @@
 #include "dvio/factors/imu_params.h"
 #include "dvio/graph/so3.h"
 #include "dvio/graph/variables.h"
-#include "dvio/io/imu_data.h"
+#include "dvio/factors/imu_sample.h"
 
 namespace dvio {
 

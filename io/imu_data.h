@@ -16,15 +16,10 @@
 #include <string>
 #include <vector>
 
+#include "dvio/factors/imu_sample.h"
 #include "dvio/io/text_parsing.h"
 
 namespace dvio {
-
-struct ImuSample {
-  int64_t t_ns = 0;                                    // sensor timestamp [ns]
-  Eigen::Vector3d gyro_rad_s = Eigen::Vector3d::Zero();  // angular rate w_RS_S [rad/s]
-  Eigen::Vector3d accel_m_s2 = Eigen::Vector3d::Zero();  // specific force a_RS_S [m/s^2]
-};
 
 struct ImuReadOptions {
   RowPolicy malformed = RowPolicy::kError;      // unparsable row / wrong column count

@@ -12,15 +12,30 @@ target_link_libraries(dvio_test_support PUBLIC dvio_graph GTest::gtest PRIVATE d
 target_compile_definitions(dvio_test_support PUBLIC DVIO_DEFAULT_DATA_DIR="${DVIO_DATA_DIR_DEFAULT}"
                            DVIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# dvio_add_test_executable(NAME SOURCES... LIBS libs...): one GoogleTest executable.
+function(dvio_add_test_executable name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} dvio_test_support GTest::gtest_main dvio_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "DVIO_BIN_DIR=${PROJECT_BINARY_DIR}/bin")
+endfunction()
+
+# dvio_add_test_folder(folder libs...): tests/<folder>/*_test.cc -> <folder>_tests linking
+# `libs`, the library under test and what it depends on. A test of that folder that also
+# reads files through io/ is named *_io_test.cc and goes into <folder>_io_tests, which links
+# dvio_io as well: the plain executable builds from exactly the layers the folder needs
+# (factors_tests: graph + factors, no io/OpenCV/rosbag).
 function(dvio_add_test_folder folder)
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cc)
-  if(NOT srcs)
-    return()
+  file(GLOB io_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_io_test.cc)
+  if(io_srcs)
+    list(REMOVE_ITEM srcs ${io_srcs})
+    dvio_add_test_executable(${folder}_io_tests SOURCES ${io_srcs} LIBS dvio_io ${ARGN})
   endif()
-  add_executable(${folder}_tests ${srcs})
-  target_link_libraries(${folder}_tests PRIVATE ${ARGN} dvio_test_support GTest::gtest_main dvio_warnings)
-  gtest_discover_tests(${folder}_tests DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "DVIO_BIN_DIR=${PROJECT_BINARY_DIR}/bin")
+  if(srcs)
+    dvio_add_test_executable(${folder}_tests SOURCES ${srcs} LIBS ${ARGN})
+  endif()
 endfunction()
 
 dvio_add_test_folder(graph dvio_factors dvio_graph)

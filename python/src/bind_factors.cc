@@ -10,6 +10,7 @@
 #include "dvio/factors/imu_preintegration.h"
 #include "dvio/factors/prior_factor.h"
 #include "dvio/factors/relative_pose_factor.h"
+#include "dvio/io/imu_params_io.h"
 
 namespace dvio::python {
 namespace {
@@ -82,10 +83,10 @@ void BindFactors(py::module_& m) {
       .def("validate", &ImuParams::Validate)
       .def("gyro_sigma", &ImuParams::GyroSigma, py::arg("dt"))
       .def("accel_sigma", &ImuParams::AccelSigma, py::arg("dt"))
-      .def_static("from_euroc_sensor_yaml", &ImuParams::FromEurocSensorYaml, py::arg("path"))
-      .def_static("from_kalibr_yaml", &ImuParams::FromKalibrYaml, py::arg("path"), py::arg("imu_name") = "imu0")
-      .def_static("from_options_yaml", &ImuParams::FromOptionsYaml, py::arg("path"))
-      .def("to_yaml", &ImuParams::ToYaml);
+      .def_static("from_euroc_sensor_yaml", &LoadImuParamsFromEurocSensorYaml, py::arg("path"))
+      .def_static("from_kalibr_yaml", &LoadImuParamsFromKalibrYaml, py::arg("path"), py::arg("imu_name") = "imu0")
+      .def_static("from_options_yaml", &LoadImuParams, py::arg("path"))
+      .def("to_yaml", &ImuParamsToYaml);
   // Every scalar field, by the same list the YAML loader uses (VisitImuParamScalars).
   ImuParams probe;
   VisitImuParamScalars(probe, [&](const char* key, auto& field, const char* unit) {

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "dvio/factors/imu_preintegration.h"
-#include "dvio/io/imu_data.h"
+#include "dvio/factors/imu_sample.h"
 
 namespace dvio::testing {
 

@@ -16,6 +16,7 @@
 #include "dvio/vio/runner.h"
 #include "dvio/vio/sensor_source.h"
 #include "dvio/vio/system.h"
+#include "dvio/io/imu_params_io.h"
 #include "tests/support/temp_dir.h"
 
 namespace dvio {
@@ -90,7 +91,7 @@ std::unique_ptr<VioRun> RunVio(const SystemOptions& options, double imu_gap_begi
   auto run = std::make_unique<VioRun>();
   FaultSource source(FlightMav0(), imu_gap_begin, imu_gap_end, black_begin, black_end);
   SystemOptions o = options;
-  if (const auto imu = source.imu_calibration()) o.backend.imu = ImuParams::FromNoise(imu->noise);
+  if (const auto imu = source.imu_calibration()) o.backend.imu = ImuParamsFromNoise(imu->noise);
   System system(o, source.camera(), {}, &run->sink);
   run->summary = RunSource(source, system);
   return run;

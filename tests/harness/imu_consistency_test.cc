@@ -3,7 +3,7 @@
 // `dvio imu --tables` (see factors/imu_consistency.h) and go in the report.
 #include <gtest/gtest.h>
 
-#include "dvio/factors/imu_consistency.h"
+#include "dvio/benchmarks/harness/imu_consistency.h"
 #include "tests/support/test_data.h"
 
 namespace dvio {

@@ -1,5 +1,5 @@
 // Real-data consistency and dead-reckoning evaluation (see imu_consistency.h).
-#include "dvio/factors/imu_consistency.h"
+#include "dvio/benchmarks/harness/imu_consistency.h"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
