@@ -87,7 +87,7 @@ int Main(int argc, char** argv) {
                                 : (mav0.find("MH_") != std::string::npos ? synth::SceneKind::kHall
                                                                           : synth::SceneKind::kRoom);
   const Trajectory gt = ReadTrajectory(mav0 + "/state_groundtruth_estimate0/data.csv");
-  const SE3 T_b_c = synth::EuRoCCam0ToBody();
+  const SE3 T_b_c = EuRoCCam0ToBody();
   std::vector<Eigen::Vector3d> path;
   for (size_t k = 0; k < gt.states.size(); k += 4) path.push_back((gt.states[k].T_w_b * T_b_c).translation());
   const synth::Scene scene = synth::MakeScene(scene_options, path);

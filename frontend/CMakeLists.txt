@@ -1,1 +1,1 @@
-dvio_add_library(dvio_frontend frontend DEPS dvio_graph dvio_factors dvio_solvers dvio_io opencv_core opencv_imgproc opencv_imgcodecs)
+dvio_add_library(dvio_frontend frontend DEPS dvio_camera dvio_graph dvio_factors dvio_solvers dvio_io opencv_core opencv_imgproc opencv_imgcodecs)

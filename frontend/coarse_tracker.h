@@ -16,7 +16,7 @@
 
 #include <vector>
 
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/frontend/photometric_residual.h"
 #include "dvio/graph/se3.h"

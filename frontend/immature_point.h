@@ -18,7 +18,7 @@
 #include <array>
 #include <limits>
 
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/frontend/photometric_residual.h"
 #include "dvio/graph/se3.h"

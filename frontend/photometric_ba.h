@@ -53,7 +53,7 @@
 #include <vector>
 
 #include "dvio/factors/marginal_prior_factor.h"
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/frontend/photometric_residual.h"
 #include "dvio/graph/se3.h"

@@ -21,7 +21,7 @@
 #include <array>
 #include <cmath>
 
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/graph/se3.h"
 

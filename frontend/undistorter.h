@@ -8,7 +8,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 
 namespace dvio {
 

@@ -16,7 +16,7 @@
 // rows are split across threads, so results do not depend on the thread count.
 //
 // Minimal use (e.g. a frontend test):
-//   auto camera = synth::MakeEuRoCCam0();                         // 752 x 480 radtan
+//   auto camera = MakeEuRoCCam0();                               // 752 x 480 radtan
 //   auto scene = std::make_shared<synth::Scene>(synth::MakeScene({}));
 //   synth::Renderer renderer(*camera, scene);
 //   synth::RenderedFrame frame = renderer.Render(T_w_c);        // frame.image, frame.depth
@@ -28,7 +28,8 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
+#include "dvio/camera/reference_cameras.h"
 #include "dvio/graph/se3.h"
 #include "dvio/synth/scene.h"
 
@@ -98,16 +99,5 @@ class Renderer {
   double max_ray_angle_rad_ = 0.0;         // widest bearing from the optical axis
   cv::Mat vignette_;                       // CV_32F, V(x)
 };
-
-// EuRoC cam0 (sensor.yaml intrinsics, radtan distortion), optionally downscaled by an
-// integer factor (for fast tests); and EuRoC's cam0 T_BS (T_b_c, body = IMU).
-std::unique_ptr<CameraModel> MakeEuRoCCam0(int downscale = 1);
-SE3 EuRoCCam0ToBody();
-// A TUM-VI-like equidistant (Kannala-Brandt) fisheye: TUM-VI cam0's 512x512 calibration
-// (fx ~ 191 px, k1..k4 of its Kalibr camchain; ~190 deg across the image diagonal),
-// optionally resized to width x height (focal length and centre scaled with the width),
-// and the camera-in-body transform the sequence writer uses for it (EuRoC's cam0 T_BS, so
-// the rig geometry matches the EuRoC-replay sequences).
-std::unique_ptr<CameraModel> MakeTumViLikeCam0(int width = 512, int height = 512);
 
 }  // namespace dvio::synth

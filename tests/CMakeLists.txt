@@ -39,6 +39,7 @@ function(dvio_add_test_folder folder)
 endfunction()
 
 dvio_add_test_folder(graph dvio_factors dvio_graph)
+dvio_add_test_folder(camera dvio_camera dvio_graph)
 dvio_add_test_folder(factors dvio_factors dvio_graph)
 dvio_add_test_folder(solvers dvio_solvers dvio_factors dvio_graph)
 dvio_add_test_folder(io dvio_io dvio_graph)

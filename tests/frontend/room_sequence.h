@@ -12,7 +12,7 @@
 #include <sstream>
 #include <string>
 
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 #include "tests/frontend/test_scene.h"
 #include "tests/support/temp_dir.h"
 

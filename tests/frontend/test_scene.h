@@ -7,7 +7,7 @@
 #include <opencv2/core.hpp>
 #include <random>
 
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 #include "dvio/graph/se3.h"
 
 namespace dvio::testing {

@@ -1,5 +1,5 @@
 // YAML options round trip and bad-input errors (frontend/vo_options_yaml.h); camera from
-// io's CameraCalibration (frontend/camera_from_calibration.h).
+// io's CameraCalibration (camera/camera_from_calibration.h).
 #include "dvio/frontend/vo_options_yaml.h"
 
 #include <gtest/gtest.h>
@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "dvio/frontend/camera_from_calibration.h"
+#include "dvio/camera/camera_from_calibration.h"
 #include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
 

@@ -1,7 +1,7 @@
 // Camera models (see camera_model.h): pinhole, pinhole + radial-tangential distortion
 // (Brown-Conrady, as calibrated by Kalibr for EuRoC) and Kannala-Brandt equidistant fisheye
 // (Kannala and Brandt, TPAMI 2006, eq. 6).
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 
 #include <Eigen/LU>
 #include <algorithm>

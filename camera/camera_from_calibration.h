@@ -4,7 +4,7 @@
 
 #include <memory>
 
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 #include "dvio/io/calibration.h"
 
 namespace dvio {

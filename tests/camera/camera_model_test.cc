@@ -1,6 +1,6 @@
-// Tests of frontend/camera_model.h: projection and unprojection Jacobians against central
+// Tests of camera/camera_model.h: projection and unprojection Jacobians against central
 // differences at random points, round trips, invalid-domain handling, distortion Jacobians.
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // CameraCalibration -> CameraModel (see camera_from_calibration.h).
-#include "dvio/frontend/camera_from_calibration.h"
+#include "dvio/camera/camera_from_calibration.h"
 
 #include <stdexcept>
 
