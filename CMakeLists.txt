@@ -86,9 +86,17 @@ endif()
 # in the build tree, for add_subdirectory users) as dvio::<x>, its headers are installed
 # under include/dvio/<folder>/. Static by default, shared with BUILD_SHARED_LIBS=ON.
 function(dvio_add_library name folder)
-  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
+  # SOURCES: only these files of the folder (default: every .cc); EXCLUDE: not these.
+  cmake_parse_arguments(ARG "" "" "DEPS;SOURCES;EXCLUDE" ${ARGN})
   string(REGEX REPLACE "^dvio_" "" short ${name})
-  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.cc)
+  if(ARG_SOURCES)
+    list(TRANSFORM ARG_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/${folder}/ OUTPUT_VARIABLE srcs)
+  else()
+    file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.cc)
+  endif()
+  foreach(x ${ARG_EXCLUDE})
+    list(REMOVE_ITEM srcs ${PROJECT_SOURCE_DIR}/${folder}/${x})
+  endforeach()
   if(NOT srcs)  # a folder that has only headers so far
     add_library(${name} INTERFACE)
     set(scope INTERFACE)

@@ -3,6 +3,9 @@
 // against), DSO pixel selection, coarse-to-fine tracking of one frame (PAPER.md eq. 12-13)
 // one depth-filter trace of 1500 immature points (eq. 16-17), and one windowed photometric
 // BA of 6 keyframes with ~2000 active points (what every new keyframe costs).
+// legacy:1 runs the tracker / initializer / BA with their hand-written LM loops of before
+// issue 18 (the options' legacy_loop), legacy:0 on the one trust-region core: the
+// before/after of moving them onto it, in one run (the counters must agree too).
 //   build-*/bin/frontend_bench
 // Read the ratios Track / Pyramid etc. from the same run; absolute times depend on the
 // machine.
@@ -12,6 +15,7 @@
 
 #include "dvio/frontend/coarse_tracker.h"
 #include "dvio/frontend/immature_point.h"
+#include "dvio/frontend/monocular_initializer.h"
 #include "dvio/frontend/photometric_ba.h"
 #include "dvio/frontend/pixel_selector.h"
 #include "dvio/synth/renderer.h"
@@ -70,7 +74,9 @@ BENCHMARK(BM_PixelSelection)->Unit(benchmark::kMillisecond);
 
 void BM_TrackFrame(benchmark::State& state) {
   const Fixture& f = F();
-  CoarseTracker tracker;
+  CoarseTrackerOptions options;
+  options.legacy_loop = state.range(0) != 0;
+  CoarseTracker tracker(options);
   tracker.SetReference(f.ref, f.camera, f.points);
   TrackingResult r;
   for (auto _ : state) {
@@ -82,7 +88,29 @@ void BM_TrackFrame(benchmark::State& state) {
   state.counters["err_mm"] = 1e3 * d.translation().norm();
   state.counters["iterations"] = r.iterations;
 }
-BENCHMARK(BM_TrackFrame)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrackFrame)->ArgName("legacy")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// The monocular initializer's alignment of its second frame (the tracking pair: 2 cm,
+// 0.6 deg; rotation-only so far, no snap): coarse-to-fine LM over 8 + ~1500 unknowns.
+void BM_InitializerAddFrame(benchmark::State& state) {
+  const Fixture& f = F();
+  MonocularInitializerOptions options;
+  options.legacy_loop = state.range(0) != 0;
+  MonocularInitializer base(options);
+  base.SetFirstFrame(f.ref, f.camera);
+  MonocularInitializer init = base;
+  for (auto _ : state) {
+    state.PauseTiming();
+    init = base;
+    state.ResumeTiming();
+    init.AddFrame(f.cur);
+    benchmark::DoNotOptimize(init);
+  }
+  state.counters["snapped"] = init.snapped();
+  state.counters["rmse"] = init.last_rmse();
+  state.counters["t_x1e3"] = 1e3 * init.T_cur_first().translation().x();
+}
+BENCHMARK(BM_InitializerAddFrame)->ArgName("legacy")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_TraceImmature1500(benchmark::State& state) {
   const Fixture& f = F();
@@ -149,13 +177,15 @@ struct BaFixture {
 
 void BM_WindowBA(benchmark::State& state) {
   static const BaFixture f;
+  PhotometricBAOptions opt;
+  opt.legacy_loop = state.range(0) != 0;
   PhotometricBASummary s;
   for (auto _ : state) {
     state.PauseTiming();
     std::vector<PhotometricBAKeyframe> k = f.keyframes;
     std::vector<PhotometricBAPoint> p = f.points;
     state.ResumeTiming();
-    s = RunPhotometricBA(f.camera, {}, &k, &p);
+    s = RunPhotometricBA(f.camera, opt, &k, &p);
     benchmark::DoNotOptimize(p);
   }
   state.counters["points"] = static_cast<double>(f.points.size());
@@ -163,13 +193,14 @@ void BM_WindowBA(benchmark::State& state) {
   state.counters["iterations"] = s.iterations;
   state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_WindowBA)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WindowBA)->ArgName("legacy")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // The same BA with the old gauge (oldest keyframe fixed, no gauge projection).
 void BM_WindowBAFixedGauge(benchmark::State& state) {
   static const BaFixture f;
   PhotometricBAOptions opt;
   opt.marginalize = false;
+  opt.legacy_loop = state.range(0) != 0;
   PhotometricBASummary s;
   for (auto _ : state) {
     state.PauseTiming();
@@ -182,7 +213,7 @@ void BM_WindowBAFixedGauge(benchmark::State& state) {
   state.counters["iterations"] = s.iterations;
   state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_WindowBAFixedGauge)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WindowBAFixedGauge)->ArgName("legacy")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // What a keyframe costs with marginalization: the oldest keyframe (400 points) leaves
 // (MarginalizePhotometricKeyframe), then the BA of the remaining five with the new prior
@@ -190,6 +221,7 @@ BENCHMARK(BM_WindowBAFixedGauge)->Unit(benchmark::kMillisecond);
 void BM_MarginalizeAndWindowBA(benchmark::State& state) {
   static const BaFixture f;
   PhotometricBAOptions opt;
+  opt.legacy_loop = state.range(0) != 0;
   PhotometricBASummary s;
   double rank = 0;
   for (auto _ : state) {
@@ -212,8 +244,9 @@ void BM_MarginalizeAndWindowBA(benchmark::State& state) {
   }
   state.counters["prior_rank"] = rank;
   state.counters["iterations"] = s.iterations;
+  state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_MarginalizeAndWindowBA)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MarginalizeAndWindowBA)->ArgName("legacy")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace dvio

@@ -4,9 +4,105 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <functional>
 #include <map>
 
+#include "dvio/solvers/trust_region.h"
+
 namespace dvio {
+
+TrustRegionOptions TrackerTrustRegionOptions(const CoarseTrackerOptions& options, int max_iterations) {
+  TrustRegionOptions o;
+  o.algorithm = TrustRegionOptions::Algorithm::kLevenbergMarquardt;
+  o.max_iterations = max_iterations;
+  o.scaling = TrustRegionOptions::Scaling::kDiagonal;
+  o.damping_update = TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
+  o.acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
+  o.initial_lambda = options.lambda_initial;
+  o.lambda_decrease = options.lambda_decrease;
+  o.lambda_increase = options.lambda_increase;
+  o.min_lambda = options.lambda_min;
+  o.max_lambda = options.lambda_max;
+  o.step_norm_tolerance = options.convergence_step;
+  o.stop_on_solver_failure = true;
+  // The loop's only stops are the ones above and max_iterations.
+  o.function_tolerance = -1;
+  o.gradient_tolerance = -1;
+  o.parameter_tolerance = -1;
+  o.stationarity_tolerance = 0;
+  o.step_extension = false;
+  return o;
+}
+
+namespace {
+
+using Matrix8d = Eigen::Matrix<double, 8, 8>;
+using Vector8d = Eigen::Matrix<double, 8, 1>;
+
+// One pyramid level of the tracker as a trust-region problem over [dtheta, dp, a, b]
+// (frontend left increment T <- (Exp(dtheta), dp) T). Its cost is the mean energy per
+// valid residual, which is what the accept test compares (the set of valid residuals
+// changes with the pose); a candidate's Linearize (H, g) is computed with its energy and
+// kept, so an accepted step costs no extra accumulation.
+class TrackerLevelProblem final : public TrustRegionProblem {
+ public:
+  using Prior = std::function<void(const AffineBrightness&, double*, Matrix8d*, Vector8d*)>;
+  struct State {
+    SE3 T;
+    AffineBrightness ab;
+    Matrix8d H;
+    Vector8d g;
+    double E = 0;
+    int n = 0, n_out = 0;
+  };
+  TrackerLevelProblem(const CoarseTracker& tracker, const ImagePyramid& current, int level, double cutoff,
+                      const Prior& prior, State start)
+      : tracker_(tracker), current_(current), level_(level), cutoff_(cutoff), prior_(prior), state_(std::move(start)) {}
+  const State& state() const { return state_; }
+
+  int NumParameters() const override { return 8; }
+  double Linearize() override {
+    b_ = -state_.g;
+    return MeanEnergy(state_);
+  }
+  const Eigen::VectorXd& Rhs() const override { return b_; }
+  void HessianDiagonal(Eigen::VectorXd* d) const override { *d = state_.H.diagonal(); }
+  bool SolveDamped(const Eigen::VectorXd* damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* dx, double* residual_dot,
+                   IterationSummary*) override {
+    Matrix8d Hl = state_.H;
+    if (damping) Hl.diagonal() += *damping;
+    const Vector8d inc = Hl.ldlt().solve(Vector8d(rhs));
+    *dx = inc;
+    *residual_dot = 0;
+    return inc.allFinite();
+  }
+  double EvaluateCandidate(const Eigen::VectorXd& step, int slot) override {
+    const CoarseTrackerOptions& o = tracker_.options();
+    State& c = candidate_[slot];
+    c.T = ApplyLeftIncrement(state_.T, step.head<6>());
+    c.ab = {state_.ab.a + (o.estimate_a ? step[6] : 0.0), state_.ab.b + (o.estimate_b ? step[7] : 0.0)};
+    c.E = tracker_.Linearize(current_, level_, c.T, c.ab, cutoff_, &c.H, &c.g, &c.n, &c.n_out);
+    prior_(c.ab, &c.E, &c.H, &c.g);
+    return c.n >= 6 ? MeanEnergy(c) : std::numeric_limits<double>::infinity();
+  }
+  void AcceptCandidate(int slot) override { std::swap(state_, candidate_[slot]); }
+  double StateNorm() const override { return 0.0; }
+  double StepNorm(const Eigen::VectorXd& dx) const override { return Vector8d(dx).norm(); }
+
+ private:
+  static double MeanEnergy(const State& s) { return s.E / std::max(1, s.n); }
+  const CoarseTracker& tracker_;
+  const ImagePyramid& current_;
+  const int level_;
+  const double cutoff_;
+  const Prior& prior_;
+  State state_;
+  State candidate_[2];
+  Eigen::VectorXd b_;
+};
+
+}  // namespace
 
 const char* ToString(TrackingStatus status) {
   switch (status) {
@@ -152,8 +248,8 @@ TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cu
   SE3 T = T_cur_ref_init;
   AffineBrightness ab = brightness_init;
   const double wp = options_.brightness_prior;
-  auto add_prior = [&](const AffineBrightness& x, double* E, Eigen::Matrix<double, 8, 8>* H,
-                       Eigen::Matrix<double, 8, 1>* g) {
+  const TrackerLevelProblem::Prior add_prior = [&](const AffineBrightness& x, double* E,
+                                                   Eigen::Matrix<double, 8, 8>* H, Eigen::Matrix<double, 8, 1>* g) {
     if (wp <= 0.0) return;
     const double da = x.a - brightness_init.a, db = x.b - brightness_init.b;
     *E += wp * (da * da + db * db);
@@ -174,37 +270,22 @@ TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cu
       E = Linearize(current, level, T, ab, cutoff, &H, &g, &n, &n_out);
     }
     add_prior(ab, &E, &H, &g);
-    double lambda = options_.lambda_initial;
     const int max_it = level < static_cast<int>(options_.max_iterations.size())
                            ? options_.max_iterations[level] : options_.max_iterations.back();
-    for (int it = 0; it < max_it && n >= 6; ++it) {
-      ++result.iterations;
-      Eigen::Matrix<double, 8, 8> Hl = H;
-      for (int i = 0; i < 8; ++i) Hl(i, i) *= (1.0 + lambda);
-      const Eigen::Matrix<double, 8, 1> inc = -Hl.ldlt().solve(g);
-      if (!inc.allFinite()) break;
-      const SE3 T_new = SE3(SO3::Exp(inc.head<3>()), inc.segment<3>(3)) * T;
-      AffineBrightness ab_new{ab.a + (options_.estimate_a ? inc[6] : 0.0),
-                              ab.b + (options_.estimate_b ? inc[7] : 0.0)};
-      Eigen::Matrix<double, 8, 8> H_new;
-      Eigen::Matrix<double, 8, 1> g_new;
-      int n_new = 0, out_new = 0;
-      double E_new = Linearize(current, level, T_new, ab_new, cutoff, &H_new, &g_new, &n_new, &out_new);
-      add_prior(ab_new, &E_new, &H_new, &g_new);
-      if (n_new >= 6 && E_new / n_new < E / std::max(1, n)) {
-        T = T_new;
-        ab = ab_new;
-        H = H_new;
-        g = g_new;
-        E = E_new;
-        n = n_new;
-        n_out = out_new;
-        lambda = std::max(1e-6, lambda * 0.5);
-      } else {
-        lambda *= 4.0;
-        if (lambda > 1e6) break;
-      }
-      if (inc.norm() < options_.convergence_step) break;
+    if (options_.legacy_loop) {
+      result.iterations += LegacyLevelLoop(current, level, cutoff, max_it, add_prior, &T, &ab, &H, &g, &E, &n, &n_out);
+    } else if (n >= 6) {
+      TrackerLevelProblem problem(*this, current, level, cutoff, add_prior, {T, ab, H, g, E, n, n_out});
+      const TrustRegionSummary s = TrustRegionMinimizer(TrackerTrustRegionOptions(options_, max_it)).Minimize(&problem);
+      result.iterations += static_cast<int>(s.iterations.size());
+      const TrackerLevelProblem::State& st = problem.state();
+      T = st.T;
+      ab = st.ab;
+      H = st.H;
+      g = st.g;
+      E = st.E;
+      n = st.n;
+      n_out = st.n_out;
     }
     result.level_rmse[level] = n > 0 ? std::sqrt(E / n) : 0.0;
   }
@@ -254,6 +335,51 @@ TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cu
     result.status = TrackingStatus::kOk;
   }
   return result;
+}
+
+int CoarseTracker::LegacyLevelLoop(const ImagePyramid& current, int level, double cutoff, int max_it,
+                                   const BrightnessPrior& add_prior,
+                                   SE3* T_io, AffineBrightness* ab_io, Eigen::Matrix<double, 8, 8>* H_io,
+                                   Eigen::Matrix<double, 8, 1>* g_io, double* E_io, int* n_io, int* n_out_io) const {
+  SE3& T = *T_io;
+  AffineBrightness& ab = *ab_io;
+  Eigen::Matrix<double, 8, 8>& H = *H_io;
+  Eigen::Matrix<double, 8, 1>& g = *g_io;
+  double& E = *E_io;
+  int& n = *n_io;
+  int& n_out = *n_out_io;
+  int iterations = 0;
+  double lambda = options_.lambda_initial;
+  for (int it = 0; it < max_it && n >= 6; ++it) {
+    ++iterations;
+    Eigen::Matrix<double, 8, 8> Hl = H;
+    for (int i = 0; i < 8; ++i) Hl(i, i) *= (1.0 + lambda);
+    const Eigen::Matrix<double, 8, 1> inc = -Hl.ldlt().solve(g);
+    if (!inc.allFinite()) break;
+    const SE3 T_new = SE3(SO3::Exp(inc.head<3>()), inc.segment<3>(3)) * T;
+    AffineBrightness ab_new{ab.a + (options_.estimate_a ? inc[6] : 0.0),
+                            ab.b + (options_.estimate_b ? inc[7] : 0.0)};
+    Eigen::Matrix<double, 8, 8> H_new;
+    Eigen::Matrix<double, 8, 1> g_new;
+    int n_new = 0, out_new = 0;
+    double E_new = Linearize(current, level, T_new, ab_new, cutoff, &H_new, &g_new, &n_new, &out_new);
+    add_prior(ab_new, &E_new, &H_new, &g_new);
+    if (n_new >= 6 && E_new / n_new < E / std::max(1, n)) {
+      T = T_new;
+      ab = ab_new;
+      H = H_new;
+      g = g_new;
+      E = E_new;
+      n = n_new;
+      n_out = out_new;
+      lambda = std::max(1e-6, lambda * 0.5);
+    } else {
+      lambda *= 4.0;
+      if (lambda > 1e6) break;
+    }
+    if (inc.norm() < options_.convergence_step) break;
+  }
+  return iterations;
 }
 
 }  // namespace dvio

@@ -14,12 +14,14 @@
 // guess; the IMU-predicted T_cur_ref goes in the same argument.
 #pragma once
 
+#include <functional>
 #include <vector>
 
 #include "dvio/frontend/camera_model.h"
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/frontend/photometric_residual.h"
 #include "dvio/graph/se3.h"
+#include "dvio/solvers/trust_region.h"
 
 namespace dvio {
 
@@ -29,7 +31,14 @@ struct CoarseTrackerOptions {
   double huber_threshold = 9.0;      // intensity units (DSO setting_huberTH)
   double outlier_cutoff = 20.0;      // |r| above it: outlier (intensity units)
   double max_outlier_fraction = 0.6; // above it the cutoff is doubled (up to 3 times)
-  double lambda_initial = 0.01;      // LM damping (dimensionless, multiplies diag(H))
+  // Levenberg-Marquardt on the one trust-region core (solvers/trust_region.h, options from
+  // TrackerTrustRegionOptions): step (H + lambda diag(H)) inc = -g, i.e. H_ii (1 + lambda);
+  // a step is accepted when it lowers the mean energy per valid residual (and leaves >= 6).
+  double lambda_initial = 0.01;      // LM damping at the start of each level (dimensionless, x diag(H))
+  double lambda_decrease = 2.0;      // accepted step: lambda /= it (dimensionless, > 1)
+  double lambda_increase = 4.0;      // rejected step: lambda *= it (dimensionless, > 1)
+  double lambda_min = 1e-6;          // floor of lambda (dimensionless, > 0)
+  double lambda_max = 1e6;           // a rejection raising lambda above it ends the level
   double convergence_step = 1e-6;    // stop when |increment| falls below it (rad / m / 1)
   bool estimate_a = true;            // optimize exp(a); else keep the initial a
   bool estimate_b = true;            // optimize b; else keep the initial b
@@ -39,7 +48,14 @@ struct CoarseTrackerOptions {
   double max_rmse = 30.0;            // final RMSE above it: kDiverged (intensity units)
   double min_inlier_fraction = 0.3;  // final inlier fraction below it: kDiverged
   double max_abs_log_gain = 1.0;     // |a| above it (gain outside [1/e, e]): kDiverged
+  // The hand-written LM loop of before issue 18 instead of the trust-region core (same
+  // iterates; kept only for frontend_bench's before/after and the equality test; not in YAML).
+  bool legacy_loop = false;
 };
+
+// The trust-region core's options for one pyramid level of the tracker (max_iterations:
+// that level's).
+TrustRegionOptions TrackerTrustRegionOptions(const CoarseTrackerOptions& options, int max_iterations);
 
 struct ReferencePoint {
   Eigen::Vector2d pixel;  // level-0 pixel in the reference image
@@ -107,6 +123,14 @@ class CoarseTracker {
     PinholeCamera camera{1, 1, 1, 1, 0, 0};
     std::vector<LevelPoint> points;
   };
+
+  // E, H, g += the brightness prior's terms at (a, b).
+  using BrightnessPrior = std::function<void(const AffineBrightness&, double*, Eigen::Matrix<double, 8, 8>*,
+                                             Eigen::Matrix<double, 8, 1>*)>;
+  // options.legacy_loop: the pre-issue-18 LM loop of one level; returns its iterations.
+  int LegacyLevelLoop(const ImagePyramid& current, int level, double cutoff, int max_it,
+                      const BrightnessPrior& add_prior, SE3* T, AffineBrightness* ab, Eigen::Matrix<double, 8, 8>* H,
+                      Eigen::Matrix<double, 8, 1>* g, double* E, int* n, int* n_out) const;
 
   CoarseTrackerOptions options_;
   std::vector<Level> levels_;

@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace dvio {
 
@@ -144,70 +145,215 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
   return energy + *prior_energy;
 }
 
+TrustRegionOptions InitializerTrustRegionOptions(const MonocularInitializerOptions& options) {
+  TrustRegionOptions o;
+  o.algorithm = TrustRegionOptions::Algorithm::kLevenbergMarquardt;
+  o.max_iterations = options.iterations_per_level;
+  o.scaling = TrustRegionOptions::Scaling::kDiagonal;
+  o.damping_update = TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
+  o.acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
+  o.initial_lambda = options.lambda_initial;
+  o.lambda_decrease = options.lambda_decrease;
+  o.lambda_increase = options.lambda_increase;
+  o.min_lambda = options.lambda_min;
+  o.max_lambda = options.lambda_max;
+  o.step_norm_tolerance = options.convergence_step;
+  o.stop_on_solver_failure = true;
+  o.function_tolerance = -1;
+  o.gradient_tolerance = -1;
+  o.parameter_tolerance = -1;
+  o.stationarity_tolerance = 0;
+  o.step_extension = false;
+  return o;
+}
+
+// One pyramid level of the initializer as a trust-region problem over [dtheta, dp, a, b,
+// idepth_1..n] (frontend left increment of T_cur_first; inverse depths clamped to
+// [min_idepth, max_idepth] after the step). The linear solve eliminates the inverse depths
+// by a Schur complement (their block of H is diagonal); a candidate's system is computed
+// with its energy and kept, so an accepted step costs no extra Evaluate.
+class MonocularInitializerProblem final : public TrustRegionProblem {
+ public:
+  using Matrix8d = Eigen::Matrix<double, 8, 8>;
+  using Vector8d = Eigen::Matrix<double, 8, 1>;
+  struct State {
+    SE3 T;
+    AffineBrightness ab;
+    std::vector<double> idepths;
+    Matrix8d H;
+    Vector8d g;
+    std::vector<Vector8d> H_xr;
+    std::vector<double> H_rr, g_r;
+    double E = 0.0, prior = 0.0;
+    int n = 0, n_out = 0;
+    bool alpha_on = true;
+  };
+  MonocularInitializerProblem(MonocularInitializer* init, const ImagePyramid& frame, int level, State* state)
+      : init_(*init), frame_(frame), level_(level), state_(*state), np_(init->points_.size()) {}
+
+  int NumParameters() const override { return 8 + static_cast<int>(np_); }
+  double Linearize() override {
+    State& s = state_;
+    if (!linearized_) {  // the level's start; later states come with their system
+      s.E = Evaluate(&s);
+      linearized_ = true;
+    }
+    b_.resize(NumParameters());
+    b_.head<8>() = -s.g;
+    for (size_t i = 0; i < np_; ++i) b_(8 + static_cast<Eigen::Index>(i)) = -s.g_r[i];
+    return s.E;
+  }
+  const Eigen::VectorXd& Rhs() const override { return b_; }
+  void HessianDiagonal(Eigen::VectorXd* d) const override {
+    d->resize(NumParameters());
+    d->head<8>() = state_.H.diagonal();
+    for (size_t i = 0; i < np_; ++i) (*d)(8 + static_cast<Eigen::Index>(i)) = state_.H_rr[i];
+  }
+  // Schur complement of the (damped) inverse depths, then back-substitution.
+  bool SolveDamped(const Eigen::VectorXd* damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* dx, double* residual_dot,
+                   IterationSummary*) override {
+    const State& s = state_;
+    Matrix8d S = s.H;
+    Vector8d bs = rhs.head<8>();
+    if (damping) S.diagonal() += damping->head<8>();
+    hrr_.resize(np_);
+    for (size_t i = 0; i < np_; ++i) {
+      const Eigen::Index k = 8 + static_cast<Eigen::Index>(i);
+      hrr_[i] = damping ? s.H_rr[i] + (*damping)(k) : s.H_rr[i];
+      S -= s.H_xr[i] * s.H_xr[i].transpose() / hrr_[i];
+      bs -= s.H_xr[i] * (rhs(k) / hrr_[i]);
+    }
+    const Vector8d x = S.ldlt().solve(bs);
+    *residual_dot = 0;
+    if (!x.allFinite()) return false;
+    dx->resize(NumParameters());
+    dx->head<8>() = x;
+    for (size_t i = 0; i < np_; ++i) {
+      const Eigen::Index k = 8 + static_cast<Eigen::Index>(i);
+      (*dx)(k) = (rhs(k) - s.H_xr[i].dot(x)) / hrr_[i];
+    }
+    return true;
+  }
+  double EvaluateCandidate(const Eigen::VectorXd& step, int slot) override {
+    const MonocularInitializerOptions& o = init_.options_;
+    State& c = candidate_[slot];
+    c.idepths.resize(np_);
+    for (size_t i = 0; i < np_; ++i) {
+      c.idepths[i] = std::clamp(state_.idepths[i] + step(8 + static_cast<Eigen::Index>(i)), o.min_idepth, o.max_idepth);
+    }
+    c.T = ApplyLeftIncrement(state_.T, step.head<6>());
+    c.ab = {state_.ab.a + step[6], state_.ab.b + step[7]};
+    c.E = Evaluate(&c);
+    return c.E;
+  }
+  void AcceptCandidate(int slot) override { std::swap(state_, candidate_[slot]); }
+  double StateNorm() const override { return 0.0; }
+  double StepNorm(const Eigen::VectorXd& dx) const override { return Vector8d(dx.head<8>()).norm(); }
+
+ private:
+  double Evaluate(State* s) {
+    return init_.Evaluate(frame_, level_, s->T, s->ab, s->idepths, &s->H, &s->g, &s->H_xr, &s->H_rr, &s->g_r, &s->n,
+                          &s->n_out, &s->prior, &s->alpha_on);
+  }
+  MonocularInitializer& init_;
+  const ImagePyramid& frame_;
+  const int level_;
+  State& state_;
+  const size_t np_;
+  bool linearized_ = false;
+  State candidate_[2];
+  Eigen::VectorXd b_;
+  std::vector<double> hrr_;
+};
+
 double MonocularInitializer::Optimize(const ImagePyramid& frame, SE3* T, AffineBrightness* ab,
                                       std::vector<double>* idepths, bool* alpha_on) {
   const int levels = std::min(options_.num_levels, std::min(first_.num_levels(), frame.num_levels()));
-  Eigen::Matrix<double, 8, 8> H;
-  Eigen::Matrix<double, 8, 1> g;
-  std::vector<Eigen::Matrix<double, 8, 1>> H_xr;
-  std::vector<double> H_rr, g_r;
-  int n = 0, n_out = 0;
-  double E = 0.0, prior = 0.0;
-  for (int level = levels - 1; level >= 0; --level) {
-    E = Evaluate(frame, level, *T, *ab, *idepths, &H, &g, &H_xr, &H_rr, &g_r, &n, &n_out, &prior, alpha_on);
-    double lambda = 0.1;
-    for (int it = 0; it < options_.iterations_per_level; ++it) {
-      // Schur complement of the inverse depths (damped).
-      Eigen::Matrix<double, 8, 8> S = H;
-      Eigen::Matrix<double, 8, 1> gs = g;
-      for (int d = 0; d < 8; ++d) S(d, d) *= (1.0 + lambda);
-      for (size_t i = 0; i < points_.size(); ++i) {
-        const double hrr = H_rr[i] * (1.0 + lambda);
-        S -= H_xr[i] * H_xr[i].transpose() / hrr;
-        gs -= H_xr[i] * (g_r[i] / hrr);
-      }
-      const Eigen::Matrix<double, 8, 1> dx = -S.ldlt().solve(gs);
-      if (!dx.allFinite()) break;
-      std::vector<double> idepths_new(points_.size());
-      for (size_t i = 0; i < points_.size(); ++i) {
-        const double hrr = H_rr[i] * (1.0 + lambda);
-        const double dr = -(g_r[i] + H_xr[i].dot(dx)) / hrr;
-        idepths_new[i] = std::clamp((*idepths)[i] + dr, 1e-3, 50.0);
-      }
-      const SE3 T_new = SE3(SO3::Exp(dx.head<3>()), dx.segment<3>(3)) * *T;
-      const AffineBrightness ab_new{ab->a + dx[6], ab->b + dx[7]};
-      Eigen::Matrix<double, 8, 8> H_new;
-      Eigen::Matrix<double, 8, 1> g_new;
-      std::vector<Eigen::Matrix<double, 8, 1>> H_xr_new;
-      std::vector<double> H_rr_new, g_r_new;
-      int n_new = 0, out_new = 0;
-      double prior_new = 0.0;
-      bool alpha_on_new = true;
-      const double E_new = Evaluate(frame, level, T_new, ab_new, idepths_new, &H_new, &g_new, &H_xr_new,
-                                    &H_rr_new, &g_r_new, &n_new, &out_new, &prior_new, &alpha_on_new);
-      if (E_new < E) {
-        *T = T_new;
-        *ab = ab_new;
-        idepths->swap(idepths_new);
-        H = H_new;
-        g = g_new;
-        H_xr.swap(H_xr_new);
-        H_rr.swap(H_rr_new);
-        g_r.swap(g_r_new);
-        E = E_new;
-        n = n_new;
-        n_out = out_new;
-        prior = prior_new;
-        *alpha_on = alpha_on_new;
-        lambda = std::max(1e-5, 0.5 * lambda);
-      } else {
-        lambda *= 4.0;
-        if (lambda > 1e5) break;
-      }
-      if (dx.norm() < 1e-7) break;
+  if (options_.legacy_loop) {
+    Eigen::Matrix<double, 8, 8> H;
+    Eigen::Matrix<double, 8, 1> g;
+    std::vector<Eigen::Matrix<double, 8, 1>> H_xr;
+    std::vector<double> H_rr, g_r;
+    int n = 0, n_out = 0;
+    double E = 0.0, prior = 0.0;
+    for (int level = levels - 1; level >= 0; --level) {
+      E = Evaluate(frame, level, *T, *ab, *idepths, &H, &g, &H_xr, &H_rr, &g_r, &n, &n_out, &prior, alpha_on);
+      LegacyLevelLoop(frame, level, T, ab, idepths, alpha_on, H, g, H_xr, H_rr, g_r, E, n, n_out, prior);
     }
+    return E;
   }
-  return E;
+  MonocularInitializerProblem::State state;
+  state.T = *T;
+  state.ab = *ab;
+  state.idepths = std::move(*idepths);
+  const TrustRegionMinimizer minimizer(InitializerTrustRegionOptions(options_));
+  for (int level = levels - 1; level >= 0; --level) {
+    MonocularInitializerProblem problem(this, frame, level, &state);
+    minimizer.Minimize(&problem);
+  }
+  *T = state.T;
+  *ab = state.ab;
+  *idepths = std::move(state.idepths);
+  *alpha_on = state.alpha_on;
+  return state.E;
+}
+
+void MonocularInitializer::LegacyLevelLoop(const ImagePyramid& frame, int level, SE3* T, AffineBrightness* ab,
+                                           std::vector<double>* idepths, bool* alpha_on, Eigen::Matrix<double, 8, 8>& H,
+                                           Eigen::Matrix<double, 8, 1>& g,
+                                           std::vector<Eigen::Matrix<double, 8, 1>>& H_xr, std::vector<double>& H_rr,
+                                           std::vector<double>& g_r, double& E, int& n, int& n_out, double& prior) {
+  double lambda = 0.1;
+  for (int it = 0; it < options_.iterations_per_level; ++it) {
+    // Schur complement of the inverse depths (damped).
+    Eigen::Matrix<double, 8, 8> S = H;
+    Eigen::Matrix<double, 8, 1> gs = g;
+    for (int d = 0; d < 8; ++d) S(d, d) *= (1.0 + lambda);
+    for (size_t i = 0; i < points_.size(); ++i) {
+      const double hrr = H_rr[i] * (1.0 + lambda);
+      S -= H_xr[i] * H_xr[i].transpose() / hrr;
+      gs -= H_xr[i] * (g_r[i] / hrr);
+    }
+    const Eigen::Matrix<double, 8, 1> dx = -S.ldlt().solve(gs);
+    if (!dx.allFinite()) break;
+    std::vector<double> idepths_new(points_.size());
+    for (size_t i = 0; i < points_.size(); ++i) {
+      const double hrr = H_rr[i] * (1.0 + lambda);
+      const double dr = -(g_r[i] + H_xr[i].dot(dx)) / hrr;
+      idepths_new[i] = std::clamp((*idepths)[i] + dr, 1e-3, 50.0);
+    }
+    const SE3 T_new = SE3(SO3::Exp(dx.head<3>()), dx.segment<3>(3)) * *T;
+    const AffineBrightness ab_new{ab->a + dx[6], ab->b + dx[7]};
+    Eigen::Matrix<double, 8, 8> H_new;
+    Eigen::Matrix<double, 8, 1> g_new;
+    std::vector<Eigen::Matrix<double, 8, 1>> H_xr_new;
+    std::vector<double> H_rr_new, g_r_new;
+    int n_new = 0, out_new = 0;
+    double prior_new = 0.0;
+    bool alpha_on_new = true;
+    const double E_new = Evaluate(frame, level, T_new, ab_new, idepths_new, &H_new, &g_new, &H_xr_new,
+                                  &H_rr_new, &g_r_new, &n_new, &out_new, &prior_new, &alpha_on_new);
+    if (E_new < E) {
+      *T = T_new;
+      *ab = ab_new;
+      idepths->swap(idepths_new);
+      H = H_new;
+      g = g_new;
+      H_xr.swap(H_xr_new);
+      H_rr.swap(H_rr_new);
+      g_r.swap(g_r_new);
+      E = E_new;
+      n = n_new;
+      n_out = out_new;
+      prior = prior_new;
+      *alpha_on = alpha_on_new;
+      lambda = std::max(1e-5, 0.5 * lambda);
+    } else {
+      lambda *= 4.0;
+      if (lambda > 1e5) break;
+    }
+    if (dx.norm() < 1e-7) break;
+  }
 }
 
 MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& frame) {

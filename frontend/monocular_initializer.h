@@ -19,6 +19,7 @@
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/frontend/pixel_selector.h"
 #include "dvio/graph/se3.h"
+#include "dvio/solvers/trust_region.h"
 
 namespace dvio {
 
@@ -26,6 +27,17 @@ struct MonocularInitializerOptions {
   int num_points = 1500;            // candidate points in frame 0 (count)
   int num_levels = 4;               // pyramid levels used coarse to fine
   int iterations_per_level = 8;     // LM iterations per level and frame
+  // Levenberg-Marquardt on the one trust-region core (solvers/trust_region.h, options from
+  // InitializerTrustRegionOptions): the damped system is H_ii (1 + lambda) on the 8 frame
+  // unknowns and on every inverse depth; a step is accepted when it lowers the energy.
+  double lambda_initial = 0.1;      // LM damping at the start of each level (dimensionless, x diag(H))
+  double lambda_decrease = 2.0;     // accepted step: lambda /= it (dimensionless, > 1)
+  double lambda_increase = 4.0;     // rejected step: lambda *= it (dimensionless, > 1)
+  double lambda_min = 1e-5;         // floor of lambda (dimensionless, > 0)
+  double lambda_max = 1e5;          // a rejection raising lambda above it ends the level
+  double convergence_step = 1e-7;   // stop when |frame increment| (8 unknowns) falls below it (rad / unit / 1)
+  double min_idepth = 1e-3;         // inverse depths clamped to [min_idepth, max_idepth] after
+  double max_idepth = 50.0;         //   every step (1 / unit, initializer scale: median about 1)
   double huber_threshold = 9.0;     // intensity units
   double outlier_cutoff = 40.0;     // |r| above it: outlier (intensity units)
   // Weight of (idepth - 1)^2 (intensity^2 units). It stays on after the motion is found, so
@@ -49,7 +61,15 @@ struct MonocularInitializerOptions {
   int max_frames = 80;              // give up (restart on a new frame 0) after this many
   double max_rmse = 12.0;           // success needs the inlier RMSE below it (intensity units)
   double min_inlier_fraction = 0.8; // and at least this inlier fraction (of in-view residuals)
+  // The hand-written LM loop of before issue 18 instead of the trust-region core (same
+  // iterates; kept only for frontend_bench's before/after and the equality test; not in YAML).
+  bool legacy_loop = false;
 };
+
+// The trust-region core's options for one pyramid level of the initializer.
+TrustRegionOptions InitializerTrustRegionOptions(const MonocularInitializerOptions& options);
+
+class MonocularInitializerProblem;
 
 class MonocularInitializer {
  public:
@@ -98,6 +118,13 @@ class MonocularInitializer {
   // Coarse-to-fine LM from (T, ab, idepths) on `frame`; returns the level-0 energy.
   double Optimize(const ImagePyramid& frame, SE3* T, AffineBrightness* ab, std::vector<double>* idepths,
                   bool* alpha_on);
+  // options.legacy_loop: the pre-issue-18 LM loop of one level.
+  void LegacyLevelLoop(const ImagePyramid& frame, int level, SE3* T, AffineBrightness* ab,
+                       std::vector<double>* idepths, bool* alpha_on, Eigen::Matrix<double, 8, 8>& H,
+                       Eigen::Matrix<double, 8, 1>& g, std::vector<Eigen::Matrix<double, 8, 1>>& H_xr,
+                       std::vector<double>& H_rr, std::vector<double>& g_r, double& E, int& n, int& n_out,
+                       double& prior);
+  friend class MonocularInitializerProblem;
 
   MonocularInitializerOptions options_;
   PixelSelector selector_;

@@ -6,6 +6,7 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <stdexcept>
 
@@ -254,8 +255,217 @@ Eigen::Matrix<double, 6, 1> PoseDelta(const SE3& initial, const SE3& current) {
   return x;
 }
 
+// The window BA as a trust-region problem over [the free keyframes' dtheta, dp, a, b (right
+// increment T <- T (Exp(dtheta), dp)); the point inverse depths (clamped to [min_idepth,
+// max_idepth] after the step)]. Its linear solve is the Schur-reduced system: the inverse
+// depths (diagonal block, + idepth_hessian_offset) eliminated, the keyframe system solved by
+// LDLT, the gauge projected out of the keyframe step, the inverse depths back-substituted.
+class PhotometricWindowProblem final : public TrustRegionProblem {
+ public:
+  struct Context {
+    const PhotometricBAOptions& options;
+    std::vector<PhotometricBAKeyframe>& kfs;
+    std::vector<PhotometricBAPoint>& pts;
+    const PhotometricWindowSystem& sys;  // the last linearization (filled by `linearize`)
+    const Eigen::MatrixXd& H;             // its free-keyframe block (with the priors)
+    const Eigen::VectorXd& g;
+    const Eigen::MatrixXd& Hcr;
+    const Eigen::MatrixXd& N;             // gauge directions (project_gauge)
+    const Eigen::MatrixXd& A;
+    const Eigen::MatrixXd& Arows;
+    int fixed, dim, off;
+    bool project_gauge;
+    std::function<double()> linearize;
+    std::function<double(const std::vector<PhotometricBAKeyframe>&, const std::vector<double>&)> energy_of;
+  };
+  explicit PhotometricWindowProblem(Context ctx) : c_(std::move(ctx)), np_(c_.pts.size()) {}
+  double last_accepted_energy() const { return accepted_energy_; }
+
+  int NumParameters() const override { return c_.dim + static_cast<int>(np_); }
+  double Linearize() override {
+    const double E = c_.linearize();
+    b_.resize(NumParameters());
+    b_.head(c_.dim) = -c_.g;
+    for (size_t i = 0; i < np_; ++i) b_(c_.dim + static_cast<Eigen::Index>(i)) = -c_.sys.gr[i];
+    return E;
+  }
+  const Eigen::VectorXd& Rhs() const override { return b_; }
+  void HessianDiagonal(Eigen::VectorXd* d) const override {
+    d->resize(NumParameters());
+    d->head(c_.dim) = c_.H.diagonal();
+    for (size_t i = 0; i < np_; ++i) (*d)(c_.dim + static_cast<Eigen::Index>(i)) = c_.sys.Hrr[i];
+  }
+  bool SolveDamped(const Eigen::VectorXd* damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* dx, double* residual_dot,
+                   IterationSummary*) override {
+    const int dim = c_.dim;
+    const PhotometricWindowSystem& sys = c_.sys;
+    *residual_dot = 0;
+    S_ = c_.H;
+    Eigen::VectorXd bs = rhs.head(dim);
+    if (damping) S_.diagonal() += damping->head(dim);
+    hrr_d_.resize(np_);
+    for (size_t i = 0; i < np_; ++i) {
+      const Eigen::Index k = dim + static_cast<Eigen::Index>(i);
+      hrr_d_[i] = (damping ? sys.Hrr[i] + (*damping)(k) : sys.Hrr[i]) + c_.options.idepth_hessian_offset;
+      if (sys.Hrr[i] <= 0.0) continue;
+      const auto col = c_.Hcr.col(static_cast<Eigen::Index>(i));
+      S_.selfadjointView<Eigen::Lower>().rankUpdate(col, -1.0 / hrr_d_[i]);
+      bs -= col * (rhs(k) / hrr_d_[i]);
+    }
+    S_ = S_.selfadjointView<Eigen::Lower>();
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(dim);
+    if (dim > 0) x = S_.ldlt().solve(bs);
+    if (!x.allFinite()) return false;
+    if (c_.project_gauge) {
+      if (c_.options.anchor_oldest_pose) {
+        x -= c_.N * c_.A.fullPivLu().solve(c_.Arows * x);
+      } else {
+        x -= c_.N * (c_.N.transpose() * x);  // DSO: orthogonalize x after solving
+      }
+    }
+    dx->resize(NumParameters());
+    dx->head(dim) = x;
+    for (size_t i = 0; i < np_; ++i) {
+      const Eigen::Index k = dim + static_cast<Eigen::Index>(i);
+      (*dx)(k) = sys.Hrr[i] > 0.0 ? (rhs(k) - c_.Hcr.col(static_cast<Eigen::Index>(i)).dot(x)) / hrr_d_[i] : 0.0;
+    }
+    return true;
+  }
+  double EvaluateCandidate(const Eigen::VectorXd& step, int slot) override {
+    std::vector<PhotometricBAKeyframe>& trial = trial_[slot];
+    std::vector<double>& rho = rho_[slot];
+    trial = c_.kfs;
+    for (int f = c_.fixed; f < static_cast<int>(trial.size()); ++f) {
+      const auto x = step.segment<kKf>(kKf * f - c_.off);
+      trial[f].T_w_c = c_.kfs[f].T_w_c * SE3(SO3::Exp(x.head<3>()), x.segment<3>(3));
+      trial[f].brightness.a += x[6];
+      trial[f].brightness.b += x[7];
+    }
+    rho.resize(np_);
+    for (size_t i = 0; i < np_; ++i) {
+      rho[i] = std::clamp(c_.pts[i].idepth + step(c_.dim + static_cast<Eigen::Index>(i)), c_.options.min_idepth,
+                          c_.options.max_idepth);
+    }
+    return energy_[slot] = c_.energy_of(trial, rho);
+  }
+  void AcceptCandidate(int slot) override {
+    c_.kfs.swap(trial_[slot]);
+    for (size_t i = 0; i < np_; ++i) c_.pts[i].idepth = rho_[slot][i];
+    accepted_energy_ = energy_[slot];
+  }
+  double StateNorm() const override { return 0.0; }
+
+ private:
+  Context c_;
+  const size_t np_;
+  Eigen::VectorXd b_;
+  Eigen::MatrixXd S_;
+  std::vector<double> hrr_d_;
+  std::vector<PhotometricBAKeyframe> trial_[2];
+  std::vector<double> rho_[2];
+  double energy_[2] = {0.0, 0.0};
+  double accepted_energy_ = 0.0;
+};
+
+// options.legacy_loop: the pre-issue-18 LM loop (returns the final energy; the window is
+// linearized at its result).
+template <typename Linearize, typename EnergyOf>
+double LegacyLoop(const PhotometricBAOptions& options, int dim, int fixed, int nk, int off, bool project_gauge,
+                  Linearize& linearize, EnergyOf& energy_of, const PhotometricWindowSystem& sys, const Eigen::MatrixXd& H,
+                  const Eigen::VectorXd& g, const Eigen::MatrixXd& Hcr, const Eigen::MatrixXd& N, const Eigen::MatrixXd& A,
+                  const Eigen::MatrixXd& Arows, std::vector<PhotometricBAKeyframe>* kfs_io,
+                  std::vector<PhotometricBAPoint>* pts_io, PhotometricBASummary* summary_io) {
+  std::vector<PhotometricBAKeyframe>& kfs = *kfs_io;
+  std::vector<PhotometricBAPoint>& pts = *pts_io;
+  PhotometricBASummary& summary = *summary_io;
+  const size_t np = pts.size();
+  double E = linearize();
+  summary.initial_energy = E;
+  double lambda = options.lambda_initial;
+  bool relinearize = false;
+  for (int it = 0; it < options.max_iterations; ++it) {
+    if (relinearize) E = linearize();
+    relinearize = false;
+    ++summary.iterations;
+    // Schur complement of the (damped) inverse depths.
+    Eigen::MatrixXd S = H;
+    Eigen::VectorXd gs = g;
+    for (int d = 0; d < dim; ++d) S(d, d) *= 1.0 + lambda;
+    std::vector<double> hrr_d(np);
+    for (size_t i = 0; i < np; ++i) {
+      hrr_d[i] = sys.Hrr[i] * (1.0 + lambda) + 1e-9;
+      if (sys.Hrr[i] <= 0.0) continue;
+      const auto c = Hcr.col(static_cast<Eigen::Index>(i));
+      S.selfadjointView<Eigen::Lower>().rankUpdate(c, -1.0 / hrr_d[i]);
+      gs -= c * (sys.gr[i] / hrr_d[i]);
+    }
+    S = S.selfadjointView<Eigen::Lower>();
+    Eigen::VectorXd dx = Eigen::VectorXd::Zero(dim);
+    if (dim > 0) dx = -S.ldlt().solve(gs);
+    if (!dx.allFinite()) break;
+    if (project_gauge) {
+      if (options.anchor_oldest_pose) {
+        dx -= N * A.fullPivLu().solve(Arows * dx);
+      } else {
+        dx -= N * (N.transpose() * dx);  // DSO: orthogonalize x after solving
+      }
+    }
+    // Trial state.
+    std::vector<PhotometricBAKeyframe> trial = kfs;
+    for (int f = fixed; f < nk; ++f) {
+      const auto x = dx.segment<kKf>(kKf * f - off);
+      trial[f].T_w_c = kfs[f].T_w_c * SE3(SO3::Exp(x.head<3>()), x.segment<3>(3));
+      trial[f].brightness.a += x[6];
+      trial[f].brightness.b += x[7];
+    }
+    std::vector<double> rho(np);
+    for (size_t i = 0; i < np; ++i) {
+      const double dr =
+          sys.Hrr[i] > 0.0 ? -(sys.gr[i] + Hcr.col(static_cast<Eigen::Index>(i)).dot(dx)) / hrr_d[i] : 0.0;
+      rho[i] = std::clamp(pts[i].idepth + dr, 1e-4, 1e4);
+    }
+    const double E_new = energy_of(trial, rho);
+    if (E_new < E) {
+      const double gain = (E - E_new) / std::max(E, 1e-12);
+      kfs.swap(trial);
+      for (size_t i = 0; i < np; ++i) pts[i].idepth = rho[i];
+      E = E_new;
+      ++summary.accepted;
+      lambda = std::max(1e-7, 0.5 * lambda);
+      relinearize = true;
+      if (gain < options.min_relative_decrease) break;
+    } else {
+      lambda *= 4.0;
+      if (lambda > 1e4) break;
+    }
+  }
+  if (relinearize) linearize();
+  return E;
+}
+
 }  // namespace
 
+TrustRegionOptions PhotometricBATrustRegionOptions(const PhotometricBAOptions& options) {
+  TrustRegionOptions o;
+  o.algorithm = TrustRegionOptions::Algorithm::kLevenbergMarquardt;
+  o.max_iterations = options.max_iterations;
+  o.scaling = TrustRegionOptions::Scaling::kDiagonal;
+  o.damping_update = TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
+  o.acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
+  o.initial_lambda = options.lambda_initial;
+  o.lambda_decrease = options.lambda_decrease;
+  o.lambda_increase = options.lambda_increase;
+  o.min_lambda = options.lambda_min;
+  o.max_lambda = options.lambda_max;
+  // An accepted step that gains less than min_relative_decrease of the energy ends the run.
+  o.function_tolerance = options.min_relative_decrease;
+  o.stop_on_solver_failure = true;
+  o.gradient_tolerance = -1;
+  o.parameter_tolerance = -1;
+  o.stationarity_tolerance = 0;
+  o.step_extension = false;
+  return o;
+}
 
 PhotometricWindowSystem LinearizePhotometricWindow(const PinholeCamera& camera, const PhotometricBAOptions& options,
                                                    const std::vector<PhotometricBAKeyframe>& keyframes,
@@ -403,69 +613,24 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
     return sys.energy + prior_energy(kfs);
   };
 
-  double E = linearize();
-  summary.initial_energy = E;
-  double lambda = options.lambda_initial;
-  bool relinearize = false;
+  double E = 0.0;
   const size_t np = pts.size();
-  for (int it = 0; it < options.max_iterations; ++it) {
-    if (relinearize) E = linearize();
-    relinearize = false;
-    ++summary.iterations;
-    // Schur complement of the (damped) inverse depths.
-    Eigen::MatrixXd S = H;
-    Eigen::VectorXd gs = g;
-    for (int d = 0; d < dim; ++d) S(d, d) *= 1.0 + lambda;
-    std::vector<double> hrr_d(np);
-    for (size_t i = 0; i < np; ++i) {
-      hrr_d[i] = sys.Hrr[i] * (1.0 + lambda) + 1e-9;
-      if (sys.Hrr[i] <= 0.0) continue;
-      const auto c = Hcr.col(static_cast<Eigen::Index>(i));
-      S.selfadjointView<Eigen::Lower>().rankUpdate(c, -1.0 / hrr_d[i]);
-      gs -= c * (sys.gr[i] / hrr_d[i]);
-    }
-    S = S.selfadjointView<Eigen::Lower>();
-    Eigen::VectorXd dx = Eigen::VectorXd::Zero(dim);
-    if (dim > 0) dx = -S.ldlt().solve(gs);
-    if (!dx.allFinite()) break;
-    if (project_gauge) {
-      if (options.anchor_oldest_pose) {
-        dx -= N * A.fullPivLu().solve(Arows * dx);
-      } else {
-        dx -= N * (N.transpose() * dx);  // DSO: orthogonalize x after solving
-      }
-    }
-    // Trial state.
-    std::vector<PhotometricBAKeyframe> trial = kfs;
-    for (int f = fixed; f < nk; ++f) {
-      const auto x = dx.segment<kKf>(kKf * f - off);
-      trial[f].T_w_c = kfs[f].T_w_c * SE3(SO3::Exp(x.head<3>()), x.segment<3>(3));
-      trial[f].brightness.a += x[6];
-      trial[f].brightness.b += x[7];
-    }
-    std::vector<double> rho(np);
-    for (size_t i = 0; i < np; ++i) {
-      const double dr =
-          sys.Hrr[i] > 0.0 ? -(sys.gr[i] + Hcr.col(static_cast<Eigen::Index>(i)).dot(dx)) / hrr_d[i] : 0.0;
-      rho[i] = std::clamp(pts[i].idepth + dr, 1e-4, 1e4);
-    }
-    const double E_new = energy_of(trial, rho);
-    if (E_new < E) {
-      const double gain = (E - E_new) / std::max(E, 1e-12);
-      kfs.swap(trial);
-      for (size_t i = 0; i < np; ++i) pts[i].idepth = rho[i];
-      E = E_new;
-      ++summary.accepted;
-      lambda = std::max(1e-7, 0.5 * lambda);
-      relinearize = true;
-      if (gain < options.min_relative_decrease) break;
-    } else {
-      lambda *= 4.0;
-      if (lambda > 1e4) break;
-    }
+  if (options.legacy_loop) {
+    E = LegacyLoop(options, dim, fixed, nk, off, project_gauge, linearize, energy_of, sys, H, g, Hcr, N, A, Arows,
+                   &kfs, &pts, &summary);
+  } else {
+    PhotometricWindowProblem::Context ctx{options, kfs, pts, sys, H, g, Hcr, N, A, Arows,
+                                          fixed, dim, off, project_gauge, linearize, energy_of};
+    PhotometricWindowProblem problem(ctx);
+    const TrustRegionSummary s = TrustRegionMinimizer(PhotometricBATrustRegionOptions(options)).Minimize(&problem);
+    summary.initial_energy = s.initial_cost;
+    summary.iterations = static_cast<int>(s.iterations.size());
+    for (const IterationSummary& it : s.iterations) summary.accepted += it.step_accepted;
+    // The energy of the last accepted step over its pairs (what the loop compared), not its
+    // re-linearization's.
+    E = !s.iterations.empty() && s.iterations.back().step_accepted ? problem.last_accepted_energy() : s.final_cost;
   }
-  // Per-point outputs at the solution.
-  if (relinearize) linearize();
+  // Per-point outputs at the solution (the loops linearized after their last accepted step).
   for (size_t i = 0; i < np; ++i) {
     PhotometricBAPoint& p = pts[i];
     p.hessian = sys.Hrr[i];

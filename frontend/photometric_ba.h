@@ -57,6 +57,7 @@
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/frontend/photometric_residual.h"
 #include "dvio/graph/se3.h"
+#include "dvio/solvers/trust_region.h"
 
 namespace dvio {
 
@@ -67,7 +68,19 @@ struct PhotometricBAOptions {
   int fixed_keyframes = 1;        // oldest keyframes held fixed (count, >= 1)
   double huber_threshold = 9.0;   // intensity units
   double outlier_energy = 8.0 * 12.0 * 12.0;  // pattern energy of a pair: excluded (intensity^2)
+  // Levenberg-Marquardt on the one trust-region core (solvers/trust_region.h, options from
+  // PhotometricBATrustRegionOptions): H_ii (1 + lambda) on every keyframe unknown and inverse
+  // depth; a step is accepted when it lowers the energy.
   double lambda_initial = 1e-3;   // LM damping, relative to the Hessian diagonal
+  double lambda_decrease = 2.0;   // accepted step: lambda /= it (dimensionless, > 1)
+  double lambda_increase = 4.0;   // rejected step: lambda *= it (dimensionless, > 1)
+  double lambda_min = 1e-7;       // floor of lambda (dimensionless, > 0)
+  double lambda_max = 1e4;        // a rejection raising lambda above it ends the run
+  // Added to each inverse depth's damped Hessian before the Schur elimination (keeps the
+  // division finite for a point whose data curvature is rounding) (intensity^2 per idepth^2).
+  double idepth_hessian_offset = 1e-9;
+  double min_idepth = 1e-4;       // inverse depths clamped to [min_idepth, max_idepth] after
+  double max_idepth = 1e4;        //   every step (1 / m in the run's scale)
   // Prior pulling free keyframe poses to their values before this call (intensity^2 per
   // rad^2 / per unit^2). Tiny against the data; it bounds steps along the monocular scale
   // direction, which the data leave free when only one keyframe is fixed.
@@ -87,7 +100,13 @@ struct PhotometricBAOptions {
   int min_pairs_to_marginalize = 2;      // used (in view, inlier) pairs a point needs (count)
   bool marginalize_out_of_view = true;   // points the incoming keyframe does not see leave too
   double prior_rank_tolerance = 1e-12;   // eigenvalues of the prior dropped below this x max
+  // The hand-written LM loop of before issue 18 instead of the trust-region core (same
+  // iterates; kept only for frontend_bench's before/after and the equality test; not in YAML).
+  bool legacy_loop = false;
 };
+
+// The trust-region core's options for RunPhotometricBA.
+TrustRegionOptions PhotometricBATrustRegionOptions(const PhotometricBAOptions& options);
 
 struct PhotometricBAKeyframe {
   SE3 T_w_c;

@@ -110,6 +110,13 @@ bool EvaluatePhotometricResidual(const Sampler& cur, const PinholeCamera& cam,
 // Jacobian; an information matrix converts as H_right = M^T H_left M.
 Matrix6d LeftFromRight(const SE3& T);
 
+// The frontend's step application on a pose (the tracker's and the initializer's
+// retraction): T <- (Exp(dtheta), dp) T for xi = [dtheta, dp] (the frontend tangent above).
+template <typename Derived>
+SE3 ApplyLeftIncrement(const SE3& T, const Eigen::MatrixBase<Derived>& xi) {
+  return SE3(SO3::Exp(xi.template head<3>()), xi.template segment<3>(3)) * T;
+}
+
 // Information of T_cur_ref in the frontend tangent -> information of T_cur_ref and of
 // T_ref_cur = T_cur_ref^-1 in the graph convention (right perturbation).
 Matrix6d InformationRightOfCurRef(const SE3& T_cur_ref, const Matrix6d& information_left);

@@ -38,13 +38,18 @@ void ValidateTrustRegionOptions(const TrustRegionOptions& o) {
     throw std::invalid_argument("TrustRegionOptions: " + what);
   };
   if (o.max_iterations < 0) fail("max_iterations must be >= 0");
-  if (!(o.function_tolerance >= 0)) fail("function_tolerance must be >= 0");
+  if (std::isnan(o.function_tolerance)) fail("function_tolerance must be a number");
   if (std::isnan(o.gradient_tolerance)) fail("gradient_tolerance must be a number");
   if (std::isnan(o.parameter_tolerance)) fail("parameter_tolerance must be a number");
   if (std::isnan(o.stationarity_tolerance)) fail("stationarity_tolerance must be a number");
   if (!(o.zero_cost_fraction >= 0)) fail("zero_cost_fraction must be >= 0");
   const bool multiplicative =
       o.damping_update == TrustRegionOptions::DampingUpdate::kMultiplicative;
+  if (o.damping_update == TrustRegionOptions::DampingUpdate::kMultiplicativeClamped &&
+      !(o.min_lambda > 0)) {
+    fail("damping_update multiplicative_clamped needs min_lambda > 0");
+  }
+  if (!(o.step_norm_tolerance >= 0)) fail("step_norm_tolerance must be >= 0");
   if (!(o.initial_lambda > 0) && !(multiplicative && o.initial_lambda == 0)) {
     fail("initial_lambda must be > 0 (or 0 with damping_update multiplicative)");
   }
@@ -82,7 +87,8 @@ bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustReg
     if (s == "marquardt") o->scaling = TrustRegionOptions::Scaling::kMarquardt;
     else if (s == "more") o->scaling = TrustRegionOptions::Scaling::kMore;
     else if (s == "shifted") o->scaling = TrustRegionOptions::Scaling::kShiftedDiagonal;
-    else throw std::runtime_error("scaling must be marquardt, more or shifted, not '" + s + "'");
+    else if (s == "diagonal") o->scaling = TrustRegionOptions::Scaling::kDiagonal;
+    else throw std::runtime_error("scaling must be marquardt, more, shifted or diagonal, not '" + s + "'");
   } else if (key == "max_iterations") { o->max_iterations = v.as<int>();
   } else if (key == "function_tolerance") { o->function_tolerance = v.as<double>();
   } else if (key == "gradient_tolerance") { o->gradient_tolerance = v.as<double>();
@@ -101,12 +107,18 @@ bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustReg
     const std::string d = v.as<std::string>();
     if (d == "nielsen") o->damping_update = TrustRegionOptions::DampingUpdate::kNielsen;
     else if (d == "multiplicative") o->damping_update = TrustRegionOptions::DampingUpdate::kMultiplicative;
-    else throw std::runtime_error("damping_update must be nielsen or multiplicative, not '" + d + "'");
+    else if (d == "multiplicative_clamped") {
+      o->damping_update = TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
+    } else {
+      throw std::runtime_error("damping_update must be nielsen, multiplicative or multiplicative_clamped, not '" +
+                               d + "'");
+    }
   } else if (key == "acceptance") {
     const std::string a = v.as<std::string>();
     if (a == "gain_ratio") o->acceptance = TrustRegionOptions::Acceptance::kGainRatio;
     else if (a == "cost_non_increase") o->acceptance = TrustRegionOptions::Acceptance::kCostNonIncrease;
-    else throw std::runtime_error("acceptance must be gain_ratio or cost_non_increase, not '" + a + "'");
+    else if (a == "cost_decrease") o->acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
+    else throw std::runtime_error("acceptance must be gain_ratio, cost_non_increase or cost_decrease, not '" + a + "'");
   } else if (key == "lambda_increase") { o->lambda_increase = v.as<double>();
   } else if (key == "lambda_decrease") { o->lambda_decrease = v.as<double>();
   } else if (key == "lambda_restart") { o->lambda_restart = v.as<double>();
@@ -115,6 +127,8 @@ bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustReg
   } else if (key == "step_max_norm_tolerance") { o->step_max_norm_tolerance = v.as<double>();
   } else if (key == "max_consecutive_rejections") { o->max_consecutive_rejections = v.as<int>();
   } else if (key == "rejected_step_tolerance") { o->rejected_step_tolerance = v.as<double>();
+  } else if (key == "step_norm_tolerance") { o->step_norm_tolerance = v.as<double>();
+  } else if (key == "stop_on_solver_failure") { o->stop_on_solver_failure = v.as<bool>();
   } else if (key == "max_step_growth") { o->max_step_growth = v.as<double>();
   } else if (key == "max_relative_step") { o->max_relative_step = v.as<double>();
   } else if (key == "relative_step_floor") { o->relative_step_floor = v.as<double>();
@@ -145,19 +159,23 @@ std::string TrustRegionOptionsYaml(const TrustRegionOptions& o) {
       << "max_lambda: " << o.max_lambda << "\n"
       << "min_gain_ratio: " << o.min_gain_ratio << "\n"
       << "scaling: "
-      << (o.scaling == TrustRegionOptions::Scaling::kMore
-              ? "more"
-              : o.scaling == TrustRegionOptions::Scaling::kShiftedDiagonal ? "shifted" : "marquardt")
+      << (o.scaling == TrustRegionOptions::Scaling::kMore               ? "more"
+          : o.scaling == TrustRegionOptions::Scaling::kShiftedDiagonal ? "shifted"
+          : o.scaling == TrustRegionOptions::Scaling::kDiagonal        ? "diagonal"
+                                                                       : "marquardt")
       << "\n"
       << "damping_update: "
       << (o.damping_update == TrustRegionOptions::DampingUpdate::kMultiplicative ? "multiplicative"
-                                                                                : "nielsen")
+          : o.damping_update == TrustRegionOptions::DampingUpdate::kMultiplicativeClamped
+              ? "multiplicative_clamped"
+              : "nielsen")
       << "\n"
       << "lambda_increase: " << o.lambda_increase << "\n"
       << "lambda_decrease: " << o.lambda_decrease << "\n"
       << "lambda_restart: " << o.lambda_restart << "\n"
       << "acceptance: "
       << (o.acceptance == TrustRegionOptions::Acceptance::kCostNonIncrease ? "cost_non_increase"
+          : o.acceptance == TrustRegionOptions::Acceptance::kCostDecrease  ? "cost_decrease"
                                                                           : "gain_ratio")
       << "\n"
       << "acceptance_slack: " << o.acceptance_slack << "\n"
@@ -165,6 +183,8 @@ std::string TrustRegionOptionsYaml(const TrustRegionOptions& o) {
       << "step_max_norm_tolerance: " << o.step_max_norm_tolerance << "\n"
       << "max_consecutive_rejections: " << o.max_consecutive_rejections << "\n"
       << "rejected_step_tolerance: " << o.rejected_step_tolerance << "\n"
+      << "step_norm_tolerance: " << o.step_norm_tolerance << "\n"
+      << "stop_on_solver_failure: " << (o.stop_on_solver_failure ? "true" : "false") << "\n"
       << "min_diagonal: " << o.min_diagonal << "\n"
       << "max_diagonal: " << o.max_diagonal << "\n"
       << "verbose: " << (o.verbose ? "true" : "false") << "\n"
@@ -256,13 +276,19 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
   double lambda = o.initial_lambda;
   double nu = 2.0;
   const bool multiplicative = o.damping_update == TrustRegionOptions::DampingUpdate::kMultiplicative;
-  const bool cost_acceptance = o.acceptance == TrustRegionOptions::Acceptance::kCostNonIncrease;
+  const bool clamped = o.damping_update == TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
+  const bool strict_decrease = o.acceptance == TrustRegionOptions::Acceptance::kCostDecrease;
+  const bool cost_acceptance =
+      strict_decrease || o.acceptance == TrustRegionOptions::Acceptance::kCostNonIncrease;
   const bool shifted = o.scaling == TrustRegionOptions::Scaling::kShiftedDiagonal;
+  const bool unclamped = o.scaling == TrustRegionOptions::Scaling::kDiagonal;
   const bool count_accepted = o.max_consecutive_rejections > 0;
   int accepted_steps = 0, rejections_in_a_row = 0;
   auto raise_lambda = [&] {
     if (multiplicative) {
       lambda = lambda > 0 ? lambda * o.lambda_increase : o.lambda_restart;
+    } else if (clamped) {
+      lambda *= o.lambda_increase;
     } else {
       lambda *= nu;
       nu *= 2;
@@ -304,7 +330,7 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
       for (int k = 0; k < n; ++k) {
         double d = h_diag(k);
         if (more) d = running_max(k) = std::max(running_max(k), d);
-        d = shifted ? 1.0 + d : std::clamp(d, o.min_diagonal, o.max_diagonal);
+        d = shifted ? 1.0 + d : unclamped ? d : std::clamp(d, o.min_diagonal, o.max_diagonal);
         diag(k) = d;
         damping(k) = lambda * d;
       }
@@ -357,7 +383,7 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
     }
     it.linear_solver_time_s = Seconds(t_solve, Clock::now());
     if (!ok) {
-      if (!lm) {
+      if (!lm || o.stop_on_solver_failure) {
         summary.termination = "linear solver: " + problem->LinearSolverMessage();
         finish(true);
         break;
@@ -411,7 +437,9 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
     if (o.model_decrease_tolerance > 0) problem->UndampedModelDecrease(dx, &undamped_model);
     it.gain_ratio = model > 0 ? it.cost_change / model : 0.0;
     bool accept;
-    if (cost_acceptance) {
+    if (strict_decrease) {
+      accept = std::isfinite(new_cost) && new_cost < cost;
+    } else if (cost_acceptance) {
       accept = std::isfinite(new_cost) && new_cost <= cost * (1.0 + o.acceptance_slack) +
                                                          o.acceptance_slack;
     } else {
@@ -420,7 +448,8 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
     // With cost acceptance the cost test applies to accepted steps only (a rejected step
     // raised the cost; the next, more damped, one may still descend).
     const bool function_converged =
-        std::isfinite(new_cost) && std::abs(it.cost_change) <= o.function_tolerance * cost &&
+        o.function_tolerance >= 0 && std::isfinite(new_cost) &&
+        std::abs(it.cost_change) <= o.function_tolerance * cost &&
         (accept || !cost_acceptance);
     // Model stop: after an accepted step, or on a rejected undamped one (nothing left).
     const bool model_converged =
@@ -460,6 +489,8 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
       if (lm && multiplicative) {
         if (lambda > 0) lambda /= o.lambda_decrease;
         if (lambda < o.lambda_restart) lambda = 0.0;
+      } else if (lm && clamped) {
+        lambda = std::max(o.min_lambda, lambda / o.lambda_decrease);
       } else if (lm) {
         const double r = 2 * it.gain_ratio - 1;
         lambda *= std::max(1.0 / 3.0, 1.0 - r * r * r);
@@ -491,6 +522,15 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
       summary.converged = tiny && stationary;
       summary.termination = tiny ? "rejected step below rejected_step_tolerance (at the minimum)"
                                  : "no descent step found";
+      finish(true);
+      break;
+    }
+    // The frontend's `|inc| < eps: break` after the damping update; the old loops checked
+    // the lambda cap first on a rejected step.
+    if (o.step_norm_tolerance > 0 && problem->StepNorm(dx) < o.step_norm_tolerance &&
+        !(lm && lambda > o.max_lambda)) {
+      summary.converged = stationary;
+      summary.termination = "step norm tolerance reached";
       finish(true);
       break;
     }

@@ -63,19 +63,25 @@ namespace dvio {
 struct TrustRegionOptions {
   enum class Algorithm { kLevenbergMarquardt, kGaussNewton };
   // kShiftedDiagonal: D = 1 + diag(H), unclamped (the backend window's damping).
-  enum class Scaling { kMarquardt, kMore, kShiftedDiagonal };
+  // kDiagonal: D = diag(H), unclamped (H_ii (1 + lambda): the frontend's coarse tracker,
+  // monocular initializer and photometric BA; a zero diagonal entry stays undamped).
+  enum class Scaling { kMarquardt, kMore, kShiftedDiagonal, kDiagonal };
   // kNielsen: the update above. kMultiplicative: a rejected step sets lambda = lambda *
   // lambda_increase (lambda_restart from 0), an accepted one lambda /= lambda_decrease, and a
   // lambda below lambda_restart becomes 0 (undamped Gauss-Newton again); initial_lambda may
-  // be 0 (start undamped).
-  enum class DampingUpdate { kNielsen, kMultiplicative };
+  // be 0 (start undamped). kMultiplicativeClamped: a rejected step sets lambda *=
+  // lambda_increase, an accepted one lambda = max(min_lambda, lambda / lambda_decrease)
+  // (the frontend's x4 / x0.5 with a floor; lambda never reaches 0).
+  enum class DampingUpdate { kNielsen, kMultiplicative, kMultiplicativeClamped };
   // kGainRatio: rho > min_gain_ratio. kCostNonIncrease: cost_new <= cost (1 + s) + s with
   // s = acceptance_slack (any step that does not raise the cost beyond rounding); the cost
-  // test then applies to accepted steps only.
-  enum class Acceptance { kGainRatio, kCostNonIncrease };
+  // test then applies to accepted steps only. kCostDecrease: cost_new < cost, strictly (a
+  // problem may define its cost as it compares, e.g. the tracker's mean energy per residual);
+  // the cost test then applies to accepted steps only, as for kCostNonIncrease.
+  enum class Acceptance { kGainRatio, kCostNonIncrease, kCostDecrease };
   Algorithm algorithm = Algorithm::kLevenbergMarquardt;
   int max_iterations = 100;                // [iterations]
-  double function_tolerance = 1e-6;        // relative cost decrease [-]
+  double function_tolerance = 1e-6;        // relative cost decrease [-] (< 0: off)
   double gradient_tolerance = 1e-10;       // max-norm of the gradient [cost units / tangent unit]
   double parameter_tolerance = 1e-8;       // relative step [-]
   // (gradient_tolerance / parameter_tolerance < 0: that test is off.)
@@ -137,6 +143,14 @@ struct TrustRegionOptions {
   // (rounding stops the descent at the minimum), else "no descent step found".
   int max_consecutive_rejections = 0;
   double rejected_step_tolerance = 1e-5;   // [tangent units]
+  // > 0: after every evaluated step, accepted or rejected, the run ends (converged) when
+  // TrustRegionProblem::StepNorm(dx) (default |dx|_2) is below it; checked after the damping
+  // update and before the max_lambda stop (the frontend loops' `|inc| < eps: break`)
+  // [tangent units]. 0: off.
+  double step_norm_tolerance = 0.0;
+  // true: a failed linear solve (or a non-finite step) ends the run (not converged); false:
+  // LM raises lambda and tries again (Gauss-Newton always ends).
+  bool stop_on_solver_failure = false;
   bool verbose = false;                    // print each iteration's summary to std::cout
 };
 
@@ -227,6 +241,8 @@ class TrustRegionProblem {
   virtual bool UndampedModelDecrease(const Eigen::VectorXd& /*dx*/, double* /*decrease*/) const {
     return false;
   }
+  // The norm step_norm_tolerance compares (e.g. of the pose block only).
+  virtual double StepNorm(const Eigen::VectorXd& dx) const { return dx.norm(); }
   // After an accepted step: its relative cost decrease (e.g. an inexact solver's forcing).
   virtual void StepAccepted(double /*relative_cost_decrease*/) {}
   // Geodesic acceleration: *rhs = -J^T r_vv for the second directional derivative r_vv of

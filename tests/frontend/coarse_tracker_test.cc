@@ -122,3 +122,76 @@ TEST(ConstantVelocityTest, ExtrapolatesUniformMotion) {
 
 }  // namespace
 }  // namespace dvio
+
+namespace dvio {
+namespace {
+
+double PoseDiff(const SE3& a, const SE3& b) {
+  return (a.translation() - b.translation()).norm() + (a.rotation().inverse() * b.rotation()).Log().norm();
+}
+
+// Issue 18: the tracker on the trust-region core reproduces the hand-written LM loop it
+// replaced (CoarseTrackerOptions::legacy_loop): the same iterations per frame and the same
+// result to rounding, from near and far starts, with a brightness change and a prior.
+TEST_F(CoarseTrackerTest, TrustRegionCoreReproducesTheLegacyLoop) {
+  struct Start {
+    SE3 T_w_cur, init;
+    double gain, offset, prior;
+  };
+  const SE3 motion(SO3::Exp(Eigen::Vector3d(0.01, -0.02, 0.005)), Eigen::Vector3d(0.03, 0.01, -0.02));
+  const std::vector<Start> starts = {
+      {T_w_ref_ * motion, SE3(), 1.0, 0.0, 0.0},
+      {T_w_ref_ * motion, SE3(SO3::Exp(Eigen::Vector3d(0.03, 0.04, -0.02)), Eigen::Vector3d(0.05, -0.03, 0.02)),
+       1.0, 0.0, 0.0},
+      {T_w_ref_ * motion, SE3(), 1.3, 12.0, 0.0},
+      {T_w_ref_ * motion, SE3(), 1.3, 12.0, 50.0},
+      {T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.2, 0.1, 0.0)), Eigen::Vector3d(0.4, 0.2, 0.1)), SE3(), 1.0, 0.0, 0.0}};
+  int total_iterations = 0;
+  for (size_t i = 0; i < starts.size(); ++i) {
+    CoarseTrackerOptions core, legacy;
+    core.brightness_prior = legacy.brightness_prior = starts[i].prior;
+    legacy.legacy_loop = true;
+    const TrackingResult a = TrackTo(starts[i].T_w_cur, starts[i].init, starts[i].gain, starts[i].offset, core);
+    const TrackingResult b = TrackTo(starts[i].T_w_cur, starts[i].init, starts[i].gain, starts[i].offset, legacy);
+    SCOPED_TRACE("start " + std::to_string(i));
+    EXPECT_EQ(a.iterations, b.iterations);
+    EXPECT_EQ(a.status, b.status);
+    EXPECT_EQ(a.num_residuals, b.num_residuals);
+    EXPECT_EQ(a.num_outliers, b.num_outliers);
+    EXPECT_LT(PoseDiff(a.T_cur_ref, b.T_cur_ref), 1e-9);
+    EXPECT_NEAR(a.brightness.a, b.brightness.a, 1e-9);
+    EXPECT_NEAR(a.brightness.b, b.brightness.b, 1e-7);
+    EXPECT_NEAR(a.rmse, b.rmse, 1e-9 * (1 + b.rmse));
+    total_iterations += a.iterations;
+    std::printf("start %zu: %d iterations, pose diff %.3g, status %s\n", i, a.iterations,
+                PoseDiff(a.T_cur_ref, b.T_cur_ref), ToString(a.status));
+  }
+  EXPECT_GT(total_iterations, 20);  // the loops did run
+}
+
+TEST(CoarseTrackerOptionsTest, TrustRegionOptionsCarryTheTrackerConstants) {
+  CoarseTrackerOptions o;
+  o.lambda_initial = 0.02;
+  o.lambda_min = 1e-5;
+  o.lambda_max = 1e5;
+  o.lambda_increase = 3;
+  o.lambda_decrease = 1.5;
+  o.convergence_step = 1e-4;
+  const TrustRegionOptions t = TrackerTrustRegionOptions(o, 17);
+  EXPECT_EQ(t.max_iterations, 17);
+  EXPECT_EQ(t.initial_lambda, 0.02);
+  EXPECT_EQ(t.min_lambda, 1e-5);
+  EXPECT_EQ(t.max_lambda, 1e5);
+  EXPECT_EQ(t.lambda_increase, 3);
+  EXPECT_EQ(t.lambda_decrease, 1.5);
+  EXPECT_EQ(t.step_norm_tolerance, 1e-4);
+  EXPECT_EQ(t.scaling, TrustRegionOptions::Scaling::kDiagonal);
+  EXPECT_EQ(t.damping_update, TrustRegionOptions::DampingUpdate::kMultiplicativeClamped);
+  EXPECT_EQ(t.acceptance, TrustRegionOptions::Acceptance::kCostDecrease);
+  EXPECT_NO_THROW(ValidateTrustRegionOptions(t));
+  o.lambda_min = 0;  // the clamped update needs a positive floor
+  EXPECT_THROW(TrustRegionMinimizer(TrackerTrustRegionOptions(o, 1)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace dvio

@@ -520,3 +520,70 @@ TEST(PhotometricBATest, PointsOfTheLeavingHostAreMarginalizedOrDroppedNeverKept)
 
 }  // namespace
 }  // namespace dvio
+
+namespace dvio {
+namespace {
+
+// Issue 18: the window BA on the trust-region core reproduces the hand-written LM loop it
+// replaced (PhotometricBAOptions::legacy_loop): iterations, accepted steps, energies, poses
+// and inverse depths, with the fixed gauge and with the marginalization gauge (projected).
+TEST(PhotometricBATest, TrustRegionCoreReproducesTheLegacyLoop) {
+  const Window w(300);
+  std::vector<SE3> T = w.T_true;
+  T[1] = T[1] * SE3(SO3::Exp(Eigen::Vector3d(-0.002, 0.003, 0.001)), Eigen::Vector3d(0.004, 0.002, -0.003));
+  T[2] = T[2] * SE3(SO3::Exp(Eigen::Vector3d(0.003, -0.004, 0.002)), Eigen::Vector3d(0.005, -0.003, 0.004));
+  T[3] = T[3] * SE3(SO3::Exp(Eigen::Vector3d(-0.004, 0.002, 0.001)), Eigen::Vector3d(-0.004, 0.006, -0.003));
+  std::vector<PhotometricBAPoint> pts0 = w.points_true;
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (PhotometricBAPoint& p : pts0) p.idepth *= 1.0 + 0.05 * u(rng);
+  for (int variant = 0; variant < 3; ++variant) {
+    PhotometricBAOptions opt;
+    opt.max_iterations = 12;
+    if (variant == 0) {  // two keyframes fixed, no relative-decrease stop
+      opt.marginalize = false;
+      opt.fixed_keyframes = 2;
+      opt.min_relative_decrease = 0.0;
+    }
+    if (variant == 1) opt.max_iterations = 60;  // ends on min_relative_decrease
+    PhotometricBAOptions legacy_opt = opt;
+    legacy_opt.legacy_loop = true;
+    std::vector<PhotometricBAKeyframe> ka = w.Keyframes(T), kb;
+    std::vector<PhotometricBAPoint> pa = pts0, pb;
+    std::shared_ptr<const MarginalPriorFactor> prior;
+    if (variant == 2) {  // keyframe 0 marginalized: a free gauge, projected out of each step
+      const PhotometricMarginalization m = MarginalizePhotometricKeyframe(w.cam, opt, 0, &ka, pa, {}, nullptr);
+      ASSERT_TRUE(m.prior);
+      prior = m.prior;
+      ApplyMarginalization(m, 0, &ka, &pa);
+    }
+    kb = ka;
+    pb = pa;
+    const PhotometricBASummary a = RunPhotometricBA(w.cam, opt, &ka, &pa, prior.get());
+    const PhotometricBASummary b = RunPhotometricBA(w.cam, legacy_opt, &kb, &pb, prior.get());
+    SCOPED_TRACE("variant " + std::to_string(variant));
+    std::printf("variant %d: %d iterations, %d accepted, energy %.10g -> %.10g\n", variant, a.iterations, a.accepted,
+                a.initial_energy, a.final_energy);
+    EXPECT_EQ(a.iterations, b.iterations);
+    EXPECT_EQ(a.accepted, b.accepted);
+    EXPECT_GT(a.accepted, 1);
+    if (variant == 1) {
+      EXPECT_LT(a.iterations, opt.max_iterations);
+    }
+    EXPECT_EQ(a.num_pairs, b.num_pairs);
+    EXPECT_EQ(a.num_outlier_pairs, b.num_outlier_pairs);
+    EXPECT_EQ(a.initial_energy, b.initial_energy);
+    EXPECT_NEAR(a.final_energy, b.final_energy, 1e-9 * b.final_energy);
+    for (size_t f = 0; f < ka.size(); ++f) {
+      EXPECT_LT((ka[f].T_w_c.translation() - kb[f].T_w_c.translation()).norm(), 1e-9) << "keyframe " << f;
+      EXPECT_LT(RotDeg(ka[f].T_w_c, kb[f].T_w_c), 1e-7) << "keyframe " << f;
+      EXPECT_NEAR(ka[f].brightness.b, kb[f].brightness.b, 1e-7);
+    }
+    double worst = 0;
+    for (size_t i = 0; i < pa.size(); ++i) worst = std::max(worst, std::abs(pa[i].idepth / pb[i].idepth - 1.0));
+    EXPECT_LT(worst, 1e-9);
+  }
+}
+
+}  // namespace
+}  // namespace dvio
