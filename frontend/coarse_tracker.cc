@@ -69,9 +69,12 @@ class TrackerLevelProblem final : public TrustRegionProblem {
   const Eigen::VectorXd& Rhs() const override { return b_; }
   void HessianDiagonal(Eigen::VectorXd* d) const override { *d = state_.H.diagonal(); }
   bool SolveDamped(const Eigen::VectorXd* damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* dx, double* residual_dot,
-                   IterationSummary*) override {
+                   IterationSummary* it) override {
+    // D = diag(H) (Scaling::kDiagonal): H_ii + lambda H_ii as the product H_ii (1 + lambda).
     Matrix8d Hl = state_.H;
-    if (damping) Hl.diagonal() += *damping;
+    if (damping) {
+      for (int i = 0; i < 8; ++i) Hl(i, i) *= 1.0 + it->lambda;
+    }
     const Vector8d inc = Hl.ldlt().solve(Vector8d(rhs));
     *dx = inc;
     *residual_dot = 0;

@@ -211,15 +211,17 @@ class MonocularInitializerProblem final : public TrustRegionProblem {
   }
   // Schur complement of the (damped) inverse depths, then back-substitution.
   bool SolveDamped(const Eigen::VectorXd* damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* dx, double* residual_dot,
-                   IterationSummary*) override {
+                   IterationSummary* it) override {
+    // D = diag(H) (Scaling::kDiagonal): H_ii + lambda H_ii as the product H_ii (1 + lambda).
+    const double f = damping ? 1.0 + it->lambda : 1.0;
     const State& s = state_;
     Matrix8d S = s.H;
     Vector8d bs = rhs.head<8>();
-    if (damping) S.diagonal() += damping->head<8>();
+    for (int d = 0; d < 8; ++d) S(d, d) *= f;
     hrr_.resize(np_);
     for (size_t i = 0; i < np_; ++i) {
       const Eigen::Index k = 8 + static_cast<Eigen::Index>(i);
-      hrr_[i] = damping ? s.H_rr[i] + (*damping)(k) : s.H_rr[i];
+      hrr_[i] = s.H_rr[i] * f;
       S -= s.H_xr[i] * s.H_xr[i].transpose() / hrr_[i];
       bs -= s.H_xr[i] * (rhs(k) / hrr_[i]);
     }

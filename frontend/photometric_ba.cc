@@ -296,17 +296,19 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
     for (size_t i = 0; i < np_; ++i) (*d)(c_.dim + static_cast<Eigen::Index>(i)) = c_.sys.Hrr[i];
   }
   bool SolveDamped(const Eigen::VectorXd* damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* dx, double* residual_dot,
-                   IterationSummary*) override {
+                   IterationSummary* it) override {
+    // D = diag(H) (Scaling::kDiagonal): H_ii + lambda H_ii as the product H_ii (1 + lambda).
+    const double f = damping ? 1.0 + it->lambda : 1.0;
     const int dim = c_.dim;
     const PhotometricWindowSystem& sys = c_.sys;
     *residual_dot = 0;
     S_ = c_.H;
     Eigen::VectorXd bs = rhs.head(dim);
-    if (damping) S_.diagonal() += damping->head(dim);
+    for (int d = 0; d < dim; ++d) S_(d, d) *= f;
     hrr_d_.resize(np_);
     for (size_t i = 0; i < np_; ++i) {
       const Eigen::Index k = dim + static_cast<Eigen::Index>(i);
-      hrr_d_[i] = (damping ? sys.Hrr[i] + (*damping)(k) : sys.Hrr[i]) + c_.options.idepth_hessian_offset;
+      hrr_d_[i] = sys.Hrr[i] * f + c_.options.idepth_hessian_offset;
       if (sys.Hrr[i] <= 0.0) continue;
       const auto col = c_.Hcr.col(static_cast<Eigen::Index>(i));
       S_.selfadjointView<Eigen::Lower>().rankUpdate(col, -1.0 / hrr_d_[i]);

@@ -360,6 +360,7 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
         damping = lambda * diag;
         it.lambda = lambda;
         IterationSummary solve_info;
+        solve_info.lambda = lambda;
         ok = problem->SolveDamped(&damping, b, &dx, &residual_dot, &solve_info) &&
              dx.allFinite();
         if (solve_info.factorized) ++summary.num_factorizations;
@@ -370,6 +371,7 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
     if (ok && lm && o.geodesic_acceleration && problem->SecondDirectionalRhs(dx, &accel_rhs)) {
       double unused = 0;
       IterationSummary solve_info;
+      solve_info.lambda = lambda;
       if (!accel_rhs.allFinite()) {
         accel_rejected = true;  // the residual is not even finite a fraction along the step
       } else if (problem->SolveDamped(&damping, accel_rhs, &accel, &unused, &solve_info) &&

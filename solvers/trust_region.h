@@ -222,7 +222,10 @@ class TrustRegionProblem {
   // Solves (H + diag(damping)) dx = rhs (damping == nullptr: undamped). Returns false if the
   // linear solver failed (message: LinearSolverMessage). *residual_dot = dx^T (rhs - A dx)
   // for an inexact (iterative) solve, 0 for a direct one. May fill the solver fields of
-  // `it` (factorize_time_s, pcg_iterations, pcg_wasted_iterations, factorized).
+  // `it` (factorize_time_s, pcg_iterations, pcg_wasted_iterations, factorized). it->lambda
+  // is the lambda of `damping` (damping = lambda D): with Scaling::kDiagonal a problem may
+  // form H_ii + damping_i as the one product H_ii (1 + lambda) (the frontend loops'
+  // arithmetic, bit for bit; equal to the sum to rounding).
   virtual bool SolveDamped(const Eigen::VectorXd* damping, const Eigen::VectorXd& rhs,
                            Eigen::VectorXd* dx, double* residual_dot, IterationSummary* it) = 0;
   virtual std::string LinearSolverMessage() const { return ""; }
