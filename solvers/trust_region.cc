@@ -87,8 +87,8 @@ bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustReg
     if (s == "marquardt") o->scaling = TrustRegionOptions::Scaling::kMarquardt;
     else if (s == "more") o->scaling = TrustRegionOptions::Scaling::kMore;
     else if (s == "shifted") o->scaling = TrustRegionOptions::Scaling::kShiftedDiagonal;
-    else if (s == "diagonal") o->scaling = TrustRegionOptions::Scaling::kDiagonal;
-    else throw std::runtime_error("scaling must be marquardt, more, shifted or diagonal, not '" + s + "'");
+    else if (s == "unclamped") o->scaling = TrustRegionOptions::Scaling::kDiagonal;
+    else throw std::runtime_error("scaling must be marquardt, more, shifted or unclamped, not '" + s + "'");
   } else if (key == "max_iterations") { o->max_iterations = v.as<int>();
   } else if (key == "function_tolerance") { o->function_tolerance = v.as<double>();
   } else if (key == "gradient_tolerance") { o->gradient_tolerance = v.as<double>();
@@ -161,7 +161,7 @@ std::string TrustRegionOptionsYaml(const TrustRegionOptions& o) {
       << "scaling: "
       << (o.scaling == TrustRegionOptions::Scaling::kMore               ? "more"
           : o.scaling == TrustRegionOptions::Scaling::kShiftedDiagonal ? "shifted"
-          : o.scaling == TrustRegionOptions::Scaling::kDiagonal        ? "diagonal"
+          : o.scaling == TrustRegionOptions::Scaling::kDiagonal        ? "unclamped"
                                                                        : "marquardt")
       << "\n"
       << "damping_update: "

@@ -65,6 +65,7 @@ struct TrustRegionOptions {
   // kShiftedDiagonal: D = 1 + diag(H), unclamped (the backend window's damping).
   // kDiagonal: D = diag(H), unclamped (H_ii (1 + lambda): the frontend's coarse tracker,
   // monocular initializer and photometric BA; a zero diagonal entry stays undamped).
+  // YAML scaling: marquardt, more, shifted, unclamped.
   enum class Scaling { kMarquardt, kMore, kShiftedDiagonal, kDiagonal };
   // kNielsen: the update above. kMultiplicative: a rejected step sets lambda = lambda *
   // lambda_increase (lambda_restart from 0), an accepted one lambda /= lambda_decrease, and a

@@ -2,6 +2,7 @@
 // written here: known solutions, Gauss-Newton vs Levenberg-Marquardt, each stopping rule,
 // the stationarity veto, geodesic acceleration and the YAML options.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <Eigen/Cholesky>
 #include <filesystem>
@@ -332,6 +333,74 @@ TEST(TrustRegion, OptionsFromYamlNameFileLineAndKey) {
   TrustRegionOptions bad;
   bad.min_diagonal = 0;
   EXPECT_THROW(TrustRegionMinimizer{bad}, std::invalid_argument);
+}
+
+// The frontend loops' options (issue 18): YAML round trip and validation.
+TEST(TrustRegion, FrontendPolicyOptionsRoundTrip) {
+  const std::string path = std::filesystem::temp_directory_path() /
+                           ("dvio_trust_region_frontend_" + std::to_string(::getpid()) + ".yaml");
+  TrustRegionOptions o;
+  o.scaling = TrustRegionOptions::Scaling::kDiagonal;
+  o.damping_update = TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
+  o.acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
+  o.step_norm_tolerance = 1e-7;
+  o.stop_on_solver_failure = true;
+  o.function_tolerance = -1;
+  { std::ofstream(path) << TrustRegionOptionsYaml(o); }
+  const TrustRegionOptions r = LoadTrustRegionOptions(path);
+  std::filesystem::remove(path);
+  EXPECT_EQ(r.scaling, TrustRegionOptions::Scaling::kDiagonal);
+  EXPECT_EQ(r.damping_update, TrustRegionOptions::DampingUpdate::kMultiplicativeClamped);
+  EXPECT_EQ(r.acceptance, TrustRegionOptions::Acceptance::kCostDecrease);
+  EXPECT_EQ(r.step_norm_tolerance, 1e-7);
+  EXPECT_TRUE(r.stop_on_solver_failure);
+  EXPECT_EQ(r.function_tolerance, -1);
+  EXPECT_NO_THROW(TrustRegionMinimizer{r});
+  TrustRegionOptions bad = o;
+  bad.min_lambda = 0;  // the clamped update needs a positive floor
+  EXPECT_THROW(TrustRegionMinimizer{bad}, std::invalid_argument);
+  bad = o;
+  bad.step_norm_tolerance = -1;
+  EXPECT_THROW(TrustRegionMinimizer{bad}, std::invalid_argument);
+}
+
+// The frontend loops' policy (coarse tracker, initializer, photometric BA): D = diag(H)
+// unclamped, lambda x 4 on a rejected step and / 2 with a floor on an accepted one,
+// acceptance by a strict cost decrease, stop after any step below step_norm_tolerance.
+TEST(TrustRegion, ClampedMultiplicativeDampingAndStepNormStop) {
+  TrustRegionOptions o;
+  o.scaling = TrustRegionOptions::Scaling::kDiagonal;
+  o.damping_update = TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
+  o.acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
+  o.initial_lambda = 0.01;
+  o.lambda_increase = 4;
+  o.lambda_decrease = 2;
+  o.min_lambda = 1e-6;
+  o.max_lambda = 1e6;
+  o.step_norm_tolerance = 1e-9;
+  o.stop_on_solver_failure = true;
+  o.function_tolerance = o.gradient_tolerance = o.parameter_tolerance = -1;
+  o.stationarity_tolerance = 0;
+  o.step_extension = false;
+  o.max_iterations = 500;
+  DenseProblem p = Rosenbrock(-1.2, 1.0);
+  const TrustRegionSummary s = TrustRegionMinimizer(o).Minimize(&p);
+  ASSERT_GT(s.iterations.size(), 5u);
+  EXPECT_EQ(s.iterations[0].lambda, 0.01);
+  int rejected = 0;
+  for (size_t k = 0; k < s.iterations.size(); ++k) {
+    const IterationSummary& it = s.iterations[k];
+    EXPECT_EQ(it.step_accepted, it.cost_change > 0) << k;  // strict decrease, nothing else
+    rejected += !it.step_accepted;
+    if (k == 0) continue;
+    const IterationSummary& prev = s.iterations[k - 1];
+    const double expected = prev.step_accepted ? std::max(1e-6, prev.lambda / 2) : prev.lambda * 4;
+    EXPECT_EQ(it.lambda, expected) << k;
+  }
+  EXPECT_GT(rejected, 0);  // both updates were exercised
+  EXPECT_EQ(s.termination, "step norm tolerance reached") << s.Report();
+  EXPECT_LT(s.iterations.back().step_norm, 1e-9);
+  EXPECT_NEAR(p.x()(0), 1.0, 1e-6);
 }
 
 // The backend window's policy: Gauss-Newton first, lambda from lambda_restart x
