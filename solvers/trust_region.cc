@@ -481,7 +481,10 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
     if (accept) {
       ++accepted_steps;
       rejections_in_a_row = 0;
-      last_scaled_step = it.step_scale * diag.cwiseSqrt().cwiseProduct(*step).norm();
+      // Only the step-growth bound reads it (an O(n) pass with square roots otherwise).
+      if (o.max_step_growth > 0) {
+        last_scaled_step = it.step_scale * diag.cwiseSqrt().cwiseProduct(*step).norm();
+      }
       problem->StepAccepted(it.cost_change / cost);
       problem->AcceptCandidate(slot);
       const auto t_lin = Clock::now();
