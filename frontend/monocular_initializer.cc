@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <utility>
 
 namespace dvio {
@@ -448,6 +449,27 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
                std::to_string(options_.min_parallax) + (snapped() ? ", snapped" : ", rotation only so far") + ")";
   }
   return state_;
+}
+
+std::vector<Eigen::Vector2d> MonocularInitializer::candidate_pixels() const {
+  std::vector<Eigen::Vector2d> out;
+  for (const Point& p : points_) out.push_back(p.pixel);
+  return out;
+}
+
+double MonocularInitializer::LinearizeAt(const ImagePyramid& frame, int level, const SE3& T, const AffineBrightness& ab,
+                                         const std::vector<double>& idepths, Eigen::Matrix<double, 8, 8>* H,
+                                         Eigen::Matrix<double, 8, 1>* g, std::vector<Eigen::Matrix<double, 8, 1>>* H_xr,
+                                         std::vector<double>* H_rr, std::vector<double>* g_r) const {
+  if (idepths.size() != points_.size()) {
+    throw std::invalid_argument("MonocularInitializer::LinearizeAt: " + std::to_string(idepths.size()) +
+                                " inverse depths for " + std::to_string(points_.size()) + " points");
+  }
+  MonocularInitializer copy = *this;  // Evaluate updates per-point statistics
+  int n = 0, n_out = 0;
+  double prior = 0.0;
+  bool alpha_on = false;
+  return copy.Evaluate(frame, level, T, ab, idepths, H, g, H_xr, H_rr, g_r, &n, &n_out, &prior, &alpha_on);
 }
 
 std::vector<ReferencePoint> MonocularInitializer::points() const {

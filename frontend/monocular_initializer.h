@@ -96,6 +96,16 @@ class MonocularInitializer {
   const std::vector<AffineBrightness>& brightnesses() const { return brightnesses_; }
   // Well-constrained points of frame 0 with their inverse depths (after success).
   std::vector<ReferencePoint> points() const;
+  // Frame 0's candidate pixels (level 0), in the order of the inverse depths below.
+  std::vector<Eigen::Vector2d> candidate_pixels() const;
+  // The optimizer's normal equations at one level at (T, ab, idepths): 8x8 over [dtheta, dp,
+  // a, b] (frontend left tangent), per point its coupling H_xr, curvature H_rr and gradient
+  // g_r of the inverse depth, priors included; returns the energy. For tests (leaves the
+  // initializer unchanged).
+  double LinearizeAt(const ImagePyramid& frame, int level, const SE3& T, const AffineBrightness& ab,
+                     const std::vector<double>& idepths, Eigen::Matrix<double, 8, 8>* H, Eigen::Matrix<double, 8, 1>* g,
+                     std::vector<Eigen::Matrix<double, 8, 1>>* H_xr, std::vector<double>* H_rr,
+                     std::vector<double>* g_r) const;
   double last_rmse() const { return last_rmse_; }
   double last_parallax() const { return last_parallax_; }
   // True once the translation needed to explain the images outweighed the alpha prior.
