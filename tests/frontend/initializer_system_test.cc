@@ -87,15 +87,26 @@ TEST(MonocularInitializerSystemTest, EqualsPerPixelAssemblyOfTheResidualJacobian
                               std::abs(gr - g_r[i]) / (1.0 + std::abs(gr))});
     }
     EXPECT_GT(n, 1000);
-    EXPECT_LT((H - H2).norm(), 1e-4 * H.norm());
-    EXPECT_LT((g - g2).norm(), 1e-4 * g.norm());
+    // Entry by entry, each on its own scale (the brightness entries are 1e-4 of the pose
+    // ones: a norm over the whole system would not see them).
+    auto worst_entry = [&](const Vector8d& g_test) {
+      double worst = 0.0;
+      for (int k = 0; k < 8; ++k) {
+        worst = std::max(worst, std::abs(g_test[k] - g2[k]) / (std::abs(g2[k]) + 1e-6 * g2.norm()));
+        for (int l = 0; l < 8; ++l) {
+          worst = std::max(worst, std::abs(H(k, l) - H2(k, l)) / std::sqrt(H2(k, k) * H2(l, l)));
+        }
+      }
+      return worst;
+    };
+    EXPECT_LT(worst_entry(g), 1e-4);
     EXPECT_LT(worst_point, 1e-4);
-    // The check can fail: a flipped brightness column is outside the tolerance above.
-    Vector8d g_flipped = g2;
+    // The check can fail: a flipped brightness column is outside the tolerance.
+    Vector8d g_flipped = g;
     g_flipped[7] = -g_flipped[7];
-    EXPECT_GT((g - g_flipped).norm(), 1e-4 * g.norm());
-    std::printf("level %d: %d residuals, |H - H2| / |H| = %.2g, |g - g2| / |g| = %.2g, worst point block %.2g\n", level, n,
-                (H - H2).norm() / H.norm(), (g - g2).norm() / g.norm(), worst_point);
+    EXPECT_GT(worst_entry(g_flipped), 1.0);
+    std::printf("level %d: %d residuals, worst entry of (H, g) %.2g, worst point block %.2g\n", level, n,
+                worst_entry(g), worst_point);
   }
 }
 
