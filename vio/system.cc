@@ -7,7 +7,7 @@
 #include <stdexcept>
 
 #include "dvio/factors/imu_preintegration.h"
-#include "dvio/frontend/camera_from_calibration.h"
+#include "dvio/camera/camera_from_calibration.h"
 
 namespace dvio {
 
