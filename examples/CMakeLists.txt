@@ -6,3 +6,4 @@ foreach(src ${example_srcs})
   set_target_properties(example_${name} PROPERTIES OUTPUT_NAME ${name})
   target_link_libraries(example_${name} PRIVATE dvio_solvers dvio_factors dvio_graph Ceres::ceres dvio_warnings)
 endforeach()
+

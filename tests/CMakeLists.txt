@@ -50,6 +50,13 @@ dvio_add_test_folder(synth dvio_synth dvio_frontend dvio_io dvio_graph)
 dvio_add_test_folder(app dvio_harness dvio_frontend dvio_io dvio_graph)
 dvio_add_test_folder(vio dvio_vio dvio_frontend dvio_backend dvio_harness dvio_synth dvio_solvers dvio_factors dvio_io dvio_graph)
 
+# The examples that check themselves (exit code 0 iff their checks pass) run as tests too.
+foreach(name custom_factor gps_factor)
+  if(TARGET example_${name})
+    add_test(NAME example.${name} COMMAND example_${name})
+  endif()
+endforeach()
+
 # dvio as an outside project uses it (install + find_package, pkg-config, add_subdirectory)
 # and the documentation check (README/docs point at nothing outside the repository).
 if(DVIO_INSTALL)
