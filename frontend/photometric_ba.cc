@@ -339,7 +339,7 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
     trial = c_.kfs;
     for (int f = c_.fixed; f < static_cast<int>(trial.size()); ++f) {
       const auto x = step.segment<kKf>(kKf * f - c_.off);
-      trial[f].T_w_c = c_.kfs[f].T_w_c * SE3(SO3::Exp(x.head<3>()), x.segment<3>(3));
+      trial[f].T_w_c = c_.kfs[f].T_w_c.Retract(x.head<6>());  // the graph retraction
       trial[f].brightness.a += x[6];
       trial[f].brightness.b += x[7];
     }
