@@ -302,10 +302,11 @@ TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cu
   const Eigen::Matrix<double, 6, 6> Hpp = H.topLeftCorner<6, 6>();
   const Eigen::Matrix<double, 6, 2> Hpb = H.topRightCorner<6, 2>();
   const Eigen::Matrix2d Hbb = H.bottomRightCorner<2, 2>();
-  result.information_left = (Hpp - Hpb * Hbb.ldlt().solve(Hpb.transpose())) /
-                            (options_.photometric_sigma * options_.photometric_sigma);
-  result.information_right = InformationRightOfCurRef(T, result.information_left);
-  result.information_ref_cur = InformationRightOfRefCur(T, result.information_left);
+  // In the tracker's internal left tangent; the result holds only the graph convention.
+  const Matrix6d information_left = (Hpp - Hpb * Hbb.ldlt().solve(Hpb.transpose())) /
+                                    (options_.photometric_sigma * options_.photometric_sigma);
+  result.information_right = InformationRightOfCurRef(T, information_left);
+  result.information_ref_cur = InformationRightOfRefCur(T, information_left);
   // Flow statistics on level 0.
   const Level& l0 = levels_[0];
   double sf = 0, st = 0, sr = 0;

@@ -70,8 +70,9 @@ struct TrackingResult {
   TrackingStatus status = TrackingStatus::kNoReference;
   SE3 T_cur_ref;
   AffineBrightness brightness;  // I_cur ~ exp(a) I_ref + b
-  // 6x6 pose information (brightness marginalized by a Schur complement), at level 0:
-  Matrix6d information_left;       // frontend left tangent of T_cur_ref
+  // 6x6 pose information (brightness marginalized by a Schur complement), at level 0, in
+  // the graph convention only (the tracker's internal left increments are converted by
+  // InformationRightOfCurRef / InformationRightOfRefCur, photometric_residual.h):
   Matrix6d information_right;      // graph convention, right perturbation of T_cur_ref
   Matrix6d information_ref_cur;    // graph convention, right perturbation of T_ref_cur
   double rmse = 0.0;               // sqrt(mean huber energy) at level 0 (intensity units)
