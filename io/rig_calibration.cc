@@ -319,6 +319,32 @@ RigCalibration LoadRigFromDso(const std::string& camera_txt, const std::string& 
   return rig;
 }
 
+namespace {
+
+// The URDF text must be UTF-8 without NUL bytes: TinyXML 2.6.2 (urdfdom's parser) skips a
+// UTF-8 lead byte's continuation bytes without looking for the end of the text, so a
+// sequence cut short at the end made it read past the buffer (found by tests/fuzz/urdf_fuzz).
+void CheckUtf8(const std::string& text, const std::string& path) {
+  int line = 1;
+  for (size_t i = 0; i < text.size();) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c == '\n') ++line;
+    if (c == 0) throw ParseError(path, line, "NUL byte in the URDF text");
+    const int more = c < 0x80 ? 0 : (c >= 0xC2 && c <= 0xDF) ? 1 : (c >= 0xE0 && c <= 0xEF) ? 2
+                                                              : (c >= 0xF0 && c <= 0xF4) ? 3 : -1;
+    bool ok = more >= 0 && i + more < text.size();
+    for (int k = 1; ok && k <= more; ++k) ok = (static_cast<unsigned char>(text[i + k]) & 0xC0) == 0x80;
+    if (!ok) {
+      char byte[8];
+      std::snprintf(byte, sizeof(byte), "0x%02X", c);
+      throw ParseError(path, line, std::string("invalid UTF-8 at byte ") + byte + " (the URDF must be UTF-8 text)");
+    }
+    i += static_cast<size_t>(more) + 1;
+  }
+}
+
+}  // namespace
+
 std::map<std::string, SE3> LoadUrdfTransforms(const std::string& urdf_path, const std::string& root_link) {
   std::istringstream xml(ReadTextFile(urdf_path));
   return LoadUrdfTransforms(xml, urdf_path, root_link);
@@ -327,6 +353,7 @@ std::map<std::string, SE3> LoadUrdfTransforms(const std::string& urdf_path, cons
 std::map<std::string, SE3> LoadUrdfTransforms(std::istream& in, const std::string& urdf_path,
                                               const std::string& root_link) {
   const std::string xml = ReadTextStream(in);
+  CheckUtf8(xml, urdf_path);
   const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(xml);
   if (!model) throw ParseError(urdf_path, 0, "urdfdom could not parse the URDF (its message is printed above)");
   if (!model->getLink(root_link)) throw ParseError(urdf_path, 0, "no link '" + root_link + "'");

@@ -9,7 +9,9 @@
 #include <fstream>
 #include <iostream>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "dvio/graph/block_sparse_system.h"
 
@@ -255,9 +257,15 @@ OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path) {
 }
 
 OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path, OptimizerOptions o) {
+  std::ifstream in(yaml_path);
+  if (!in) throw std::runtime_error(yaml_path + ": cannot open");
+  return LoadOptimizerOptions(in, yaml_path, std::move(o));
+}
+
+OptimizerOptions LoadOptimizerOptions(std::istream& in, const std::string& yaml_path, OptimizerOptions o) {
   YAML::Node root;
   try {
-    root = YAML::LoadFile(yaml_path);
+    root = YAML::Load(in);
   } catch (const YAML::Exception& e) {
     throw std::runtime_error(yaml_path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }
@@ -268,7 +276,13 @@ OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path, OptimizerOpt
     const YAML::Node& v = kv.second;
     try {
       if (ReadTrustRegionOption(key, v, &o)) {
-      } else if (key == "linear_solver") { o.linear_solver = v.as<std::string>();
+      } else if (key == "linear_solver") {
+        o.linear_solver = v.as<std::string>();
+        try {
+          MakeLinearSolver(o.linear_solver);  // an unknown name is an error here, not at the first solve
+        } catch (const std::invalid_argument& e) {
+          throw std::runtime_error(e.what());
+        }
       } else if (key == "reuse_factorization") { o.reuse_factorization = v.as<bool>();
       } else if (key == "pcg_max_iterations") { o.pcg_max_iterations = v.as<int>();
       } else if (key == "pcg_forcing_max") { o.pcg_forcing_max = v.as<double>();
@@ -288,9 +302,8 @@ OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path, OptimizerOpt
   return o;
 }
 
-void SaveOptimizerOptions(const OptimizerOptions& o, const std::string& yaml_path) {
-  std::ofstream out(yaml_path);
-  if (!out) throw std::runtime_error(yaml_path + ": cannot open for writing");
+std::string OptimizerOptionsYaml(const OptimizerOptions& o) {
+  std::ostringstream out;
   out.precision(17);
   out << TrustRegionOptionsYaml(o) << "linear_solver: " << o.linear_solver << "\n"
       << "reuse_factorization: " << (o.reuse_factorization ? "true" : "false") << "\n"
@@ -298,6 +311,13 @@ void SaveOptimizerOptions(const OptimizerOptions& o, const std::string& yaml_pat
       << "pcg_cost_fraction: " << o.pcg_cost_fraction << "\n"
       << "pcg_forcing_max: " << o.pcg_forcing_max << "\n"
       << "pcg_relative_tolerance: " << o.pcg_relative_tolerance << "\n";
+  return out.str();
+}
+
+void SaveOptimizerOptions(const OptimizerOptions& o, const std::string& yaml_path) {
+  std::ofstream out(yaml_path);
+  if (!out) throw std::runtime_error(yaml_path + ": cannot open for writing");
+  out << OptimizerOptionsYaml(o);
 }
 
 Optimizer::Optimizer(const FactorGraph& graph, OptimizerOptions options,

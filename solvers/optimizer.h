@@ -8,6 +8,7 @@
 // positive definite (fix a gauge with constant_keys).
 #pragma once
 
+#include <iosfwd>
 #include <memory>
 #include <set>
 #include <string>
@@ -52,6 +53,11 @@ struct OptimizerOptions : TrustRegionOptions {
 OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path);
 // The same over `base` (keys absent from the file keep base's values).
 OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path, OptimizerOptions base);
+// The same from a stream (in memory, e.g. the fuzz target); `name` is the file name its
+// "<name>:<line>: ..." errors show.
+OptimizerOptions LoadOptimizerOptions(std::istream& in, const std::string& name, OptimizerOptions base);
+// The YAML SaveOptimizerOptions writes (LoadOptimizerOptions reads it back to the same options).
+std::string OptimizerOptionsYaml(const OptimizerOptions& options);
 void SaveOptimizerOptions(const OptimizerOptions& options, const std::string& yaml_path);
 
 using OptimizerSummary = TrustRegionSummary;

@@ -1,23 +1,29 @@
-// libFuzzer target: the optimizer options YAML (solvers/optimizer.h LoadOptimizerOptions).
-// That loader only takes a path (solvers/optimizer.* is another work area's; no stream
-// overload was added), so each input goes through a file in /dev/shm (tmpfs) when there
-// is one, else /tmp.
-#include <unistd.h>
-
-#include <cstdio>
-#include <filesystem>
+// libFuzzer target: the optimizer options YAML (solvers/optimizer.h LoadOptimizerOptions,
+// its std::istream overload: parsed from memory). An accepted file's options, written
+// (OptimizerOptionsYaml, SaveOptimizerOptions's text) and loaded again, load without error
+// and are the same options.
+#include <sstream>
 
 #include "dvio/solvers/optimizer.h"
 #include "tests/fuzz/fuzz_common.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  static const std::string path =
-      std::string(std::filesystem::is_directory("/dev/shm") ? "/dev/shm" : "/tmp") + "/dvio_fuzz_optimizer_" +
-      std::to_string(getpid()) + ".yaml";
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (f == nullptr) return 0;
-  std::fwrite(data, 1, size, f);
-  std::fclose(f);
-  dvio::fuzz::Try([&] { dvio::LoadOptimizerOptions(path); });
+  std::istringstream in(dvio::fuzz::Text(data, size));
+  dvio::OptimizerOptions o;
+  try {
+    o = dvio::LoadOptimizerOptions(in, "optimizer.yaml", dvio::OptimizerOptions());
+  } catch (const std::exception&) {
+    return 0;  // a documented rejection
+  }
+  const std::string written = dvio::OptimizerOptionsYaml(o);
+  std::istringstream again(written);
+  dvio::OptimizerOptions r;
+  try {
+    r = dvio::LoadOptimizerOptions(again, "written.yaml", dvio::OptimizerOptions());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    dvio::fuzz::Require(false, "the written options load again");
+  }
+  dvio::fuzz::Require(dvio::OptimizerOptionsYaml(r) == written, "optimizer options round trip");
   return 0;
 }

@@ -7,6 +7,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <sstream>
 
 #include "dvio/io/text_parsing.h"
 #include "tests/io/temp_files.h"
@@ -168,6 +169,17 @@ TEST(RigBadInput, KalibrDsoUrdfErrorsAreLocated) {
       "velocity=\"1\"/></joint></robot>";
   DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(dir.Write("w.urdf", revolute)), "w.urdf", "not fixed");
   DVIO_EXPECT_THROW_WITH(LoadRigFromEuroc(dir.Path("nothing")), "nothing", "no such folder");
+}
+
+// tests/fuzz/urdf_fuzz found TinyXML reading past the text on a UTF-8 sequence cut short at
+// its end (corpus/urdf/crash-utf8-cut-short): such text is refused before urdfdom sees it.
+TEST(Urdf, InvalidUtf8IsAnErrorNamingTheLine) {
+  std::istringstream cut("<?xml version=\"1.0\"?>\n<robot name=\"r\">\n<link name=\"body\"/>\xea\xea");
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(cut, "rig.urdf", "body"), "rig.urdf:3", "invalid UTF-8 at byte 0xEA");
+  std::istringstream nul(std::string("<robot name=\"r\">\0</robot>", 24));
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(nul, "rig.urdf", "body"), "rig.urdf:1", "NUL byte");
+  std::istringstream ok("<?xml version=\"1.0\"?>\n<robot name=\"r\xc3\xa9\">\n<link name=\"body\"/>\n</robot>\n");
+  EXPECT_EQ(LoadUrdfTransforms(ok, "rig.urdf", "body").size(), 1u);
 }
 
 }  // namespace

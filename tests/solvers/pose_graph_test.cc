@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "dvio/factors/between_factor.h"
 #include "dvio/factors/prior_factor.h"
@@ -168,6 +169,28 @@ TEST(Optimizer, OptionsRoundTripThroughYaml) {
     EXPECT_NE(std::string(e.what()).find("dvio_optimizer_options.yaml:2"), std::string::npos) << e.what();
   }
   std::filesystem::remove(path);
+  // From memory (the fuzz target's path): same keys, errors name the given file and line.
+  std::istringstream in("max_iterations: 5\nalgorithm: [\n");
+  try {
+    LoadOptimizerOptions(in, "mem.yaml", OptimizerOptions());
+    ADD_FAILURE() << "malformed YAML accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("mem.yaml:", 0), 0u) << e.what();
+  }
+  // tests/fuzz/optimizer_options_fuzz: any linear_solver string was accepted (and written
+  // back as it came, control bytes included); an unknown name is an error at load.
+  std::istringstream bad_solver("algorithm: lm\nlinear_solver: de0e-1\n");
+  try {
+    LoadOptimizerOptions(bad_solver, "mem.yaml", OptimizerOptions());
+    ADD_FAILURE() << "unknown linear solver accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("mem.yaml:2: unknown linear solver 'de0e-1'"), std::string::npos) << e.what();
+  }
+  std::istringstream variant("linear_solver: cholmod_supernodal_amd\n");
+  EXPECT_EQ(LoadOptimizerOptions(variant, "mem.yaml", OptimizerOptions()).linear_solver, "cholmod_supernodal_amd");
+  std::istringstream ok("max_iterations: 5\n");
+  EXPECT_EQ(LoadOptimizerOptions(ok, "mem.yaml", OptimizerOptions()).max_iterations, 5);
+  EXPECT_THROW(LoadOptimizerOptions(std::string("/nonexistent/dvio.yaml")), std::runtime_error);
 }
 
 TEST(CeresBridge, ManifoldsMatchTheRetraction) {
