@@ -21,7 +21,7 @@
 #include <array>
 #include <cmath>
 
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/graph/se3.h"
 
@@ -109,6 +109,13 @@ bool EvaluatePhotometricResidual(const Sampler& cur, const PinholeCamera& cam,
 // A Jacobian w.r.t. the frontend tangent times this matrix is the graph-convention
 // Jacobian; an information matrix converts as H_right = M^T H_left M.
 Matrix6d LeftFromRight(const SE3& T);
+
+// The frontend's step application on a pose (the tracker's and the initializer's
+// retraction): T <- (Exp(dtheta), dp) T for xi = [dtheta, dp] (the frontend tangent above).
+template <typename Derived>
+SE3 ApplyLeftIncrement(const SE3& T, const Eigen::MatrixBase<Derived>& xi) {
+  return SE3(SO3::Exp(xi.template head<3>()), xi.template segment<3>(3)) * T;
+}
 
 // Information of T_cur_ref in the frontend tangent -> information of T_cur_ref and of
 // T_ref_cur = T_cur_ref^-1 in the graph convention (right perturbation).

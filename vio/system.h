@@ -46,7 +46,7 @@
 #include <string>
 #include <vector>
 
-#include "dvio/frontend/camera_model.h"
+#include "dvio/camera/camera_model.h"
 #include "dvio/frontend/image_preprocessor.h"
 #include "dvio/frontend/photometric_calibration.h"
 #include "dvio/frontend/visual_odometry.h"
