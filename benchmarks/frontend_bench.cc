@@ -3,9 +3,6 @@
 // against), DSO pixel selection, coarse-to-fine tracking of one frame (PAPER.md eq. 12-13)
 // one depth-filter trace of 1500 immature points (eq. 16-17), and one windowed photometric
 // BA of 6 keyframes with ~2000 active points (what every new keyframe costs).
-// legacy:1 runs the tracker / initializer / BA with their hand-written LM loops of before
-// issue 18 (the options' legacy_loop), legacy:0 on the one trust-region core: the
-// before/after of moving them onto it, in one run (the counters must agree too).
 //   build-*/bin/frontend_bench
 // Read the ratios Track / Pyramid etc. from the same run; absolute times depend on the
 // machine.
@@ -75,7 +72,6 @@ BENCHMARK(BM_PixelSelection)->Unit(benchmark::kMillisecond);
 void BM_TrackFrame(benchmark::State& state) {
   const Fixture& f = F();
   CoarseTrackerOptions options;
-  options.legacy_loop = state.range(0) != 0;
   CoarseTracker tracker(options);
   tracker.SetReference(f.ref, f.camera, f.points);
   TrackingResult r;
@@ -88,14 +84,13 @@ void BM_TrackFrame(benchmark::State& state) {
   state.counters["err_mm"] = 1e3 * d.translation().norm();
   state.counters["iterations"] = r.iterations;
 }
-BENCHMARK(BM_TrackFrame)->ArgName("legacy")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrackFrame)->Unit(benchmark::kMillisecond);
 
 // The monocular initializer's alignment of its second frame (the tracking pair: 2 cm,
 // 0.6 deg; rotation-only so far, no snap): coarse-to-fine LM over 8 + ~1500 unknowns.
 void BM_InitializerAddFrame(benchmark::State& state) {
   const Fixture& f = F();
   MonocularInitializerOptions options;
-  options.legacy_loop = state.range(0) != 0;
   MonocularInitializer base(options);
   base.SetFirstFrame(f.ref, f.camera);
   MonocularInitializer init = base;
@@ -110,7 +105,7 @@ void BM_InitializerAddFrame(benchmark::State& state) {
   state.counters["rmse"] = init.last_rmse();
   state.counters["t_x1e3"] = 1e3 * init.T_cur_first().translation().x();
 }
-BENCHMARK(BM_InitializerAddFrame)->ArgName("legacy")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_InitializerAddFrame)->Unit(benchmark::kMillisecond);
 
 void BM_TraceImmature1500(benchmark::State& state) {
   const Fixture& f = F();
@@ -178,7 +173,6 @@ struct BaFixture {
 void BM_WindowBA(benchmark::State& state) {
   static const BaFixture f;
   PhotometricBAOptions opt;
-  opt.legacy_loop = state.range(0) != 0;
   PhotometricBASummary s;
   for (auto _ : state) {
     state.PauseTiming();
@@ -193,14 +187,13 @@ void BM_WindowBA(benchmark::State& state) {
   state.counters["iterations"] = s.iterations;
   state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_WindowBA)->ArgName("legacy")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WindowBA)->Unit(benchmark::kMillisecond);
 
 // The same BA with the old gauge (oldest keyframe fixed, no gauge projection).
 void BM_WindowBAFixedGauge(benchmark::State& state) {
   static const BaFixture f;
   PhotometricBAOptions opt;
   opt.marginalize = false;
-  opt.legacy_loop = state.range(0) != 0;
   PhotometricBASummary s;
   for (auto _ : state) {
     state.PauseTiming();
@@ -213,7 +206,7 @@ void BM_WindowBAFixedGauge(benchmark::State& state) {
   state.counters["iterations"] = s.iterations;
   state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_WindowBAFixedGauge)->ArgName("legacy")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WindowBAFixedGauge)->Unit(benchmark::kMillisecond);
 
 // What a keyframe costs with marginalization: the oldest keyframe (400 points) leaves
 // (MarginalizePhotometricKeyframe), then the BA of the remaining five with the new prior
@@ -221,7 +214,6 @@ BENCHMARK(BM_WindowBAFixedGauge)->ArgName("legacy")->Arg(0)->Arg(1)->Unit(benchm
 void BM_MarginalizeAndWindowBA(benchmark::State& state) {
   static const BaFixture f;
   PhotometricBAOptions opt;
-  opt.legacy_loop = state.range(0) != 0;
   PhotometricBASummary s;
   double rank = 0;
   for (auto _ : state) {
@@ -246,7 +238,7 @@ void BM_MarginalizeAndWindowBA(benchmark::State& state) {
   state.counters["iterations"] = s.iterations;
   state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_MarginalizeAndWindowBA)->ArgName("legacy")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MarginalizeAndWindowBA)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace dvio

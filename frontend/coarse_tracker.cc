@@ -275,9 +275,7 @@ TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cu
     add_prior(ab, &E, &H, &g);
     const int max_it = level < static_cast<int>(options_.max_iterations.size())
                            ? options_.max_iterations[level] : options_.max_iterations.back();
-    if (options_.legacy_loop) {
-      result.iterations += LegacyLevelLoop(current, level, cutoff, max_it, add_prior, &T, &ab, &H, &g, &E, &n, &n_out);
-    } else if (n >= 6) {
+    if (n >= 6) {
       TrackerLevelProblem problem(*this, current, level, cutoff, add_prior, {T, ab, H, g, E, n, n_out});
       const TrustRegionSummary s = TrustRegionMinimizer(TrackerTrustRegionOptions(options_, max_it)).Minimize(&problem);
       result.iterations += static_cast<int>(s.iterations.size());
@@ -339,51 +337,6 @@ TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cu
     result.status = TrackingStatus::kOk;
   }
   return result;
-}
-
-int CoarseTracker::LegacyLevelLoop(const ImagePyramid& current, int level, double cutoff, int max_it,
-                                   const BrightnessPrior& add_prior,
-                                   SE3* T_io, AffineBrightness* ab_io, Eigen::Matrix<double, 8, 8>* H_io,
-                                   Eigen::Matrix<double, 8, 1>* g_io, double* E_io, int* n_io, int* n_out_io) const {
-  SE3& T = *T_io;
-  AffineBrightness& ab = *ab_io;
-  Eigen::Matrix<double, 8, 8>& H = *H_io;
-  Eigen::Matrix<double, 8, 1>& g = *g_io;
-  double& E = *E_io;
-  int& n = *n_io;
-  int& n_out = *n_out_io;
-  int iterations = 0;
-  double lambda = options_.lambda_initial;
-  for (int it = 0; it < max_it && n >= 6; ++it) {
-    ++iterations;
-    Eigen::Matrix<double, 8, 8> Hl = H;
-    for (int i = 0; i < 8; ++i) Hl(i, i) *= (1.0 + lambda);
-    const Eigen::Matrix<double, 8, 1> inc = -Hl.ldlt().solve(g);
-    if (!inc.allFinite()) break;
-    const SE3 T_new = SE3(SO3::Exp(inc.head<3>()), inc.segment<3>(3)) * T;
-    AffineBrightness ab_new{ab.a + (options_.estimate_a ? inc[6] : 0.0),
-                            ab.b + (options_.estimate_b ? inc[7] : 0.0)};
-    Eigen::Matrix<double, 8, 8> H_new;
-    Eigen::Matrix<double, 8, 1> g_new;
-    int n_new = 0, out_new = 0;
-    double E_new = Linearize(current, level, T_new, ab_new, cutoff, &H_new, &g_new, &n_new, &out_new);
-    add_prior(ab_new, &E_new, &H_new, &g_new);
-    if (n_new >= 6 && E_new / n_new < E / std::max(1, n)) {
-      T = T_new;
-      ab = ab_new;
-      H = H_new;
-      g = g_new;
-      E = E_new;
-      n = n_new;
-      n_out = out_new;
-      lambda = std::max(1e-6, lambda * 0.5);
-    } else {
-      lambda *= 4.0;
-      if (lambda > 1e6) break;
-    }
-    if (inc.norm() < options_.convergence_step) break;
-  }
-  return iterations;
 }
 
 }  // namespace dvio

@@ -48,9 +48,6 @@ struct CoarseTrackerOptions {
   double max_rmse = 30.0;            // final RMSE above it: kDiverged (intensity units)
   double min_inlier_fraction = 0.3;  // final inlier fraction below it: kDiverged
   double max_abs_log_gain = 1.0;     // |a| above it (gain outside [1/e, e]): kDiverged
-  // The hand-written LM loop of before issue 18 instead of the trust-region core (same
-  // iterates; kept only for frontend_bench's before/after and the equality test; not in YAML).
-  bool legacy_loop = false;
 };
 
 // The trust-region core's options for one pyramid level of the tracker (max_iterations:
@@ -128,10 +125,6 @@ class CoarseTracker {
   // E, H, g += the brightness prior's terms at (a, b).
   using BrightnessPrior = std::function<void(const AffineBrightness&, double*, Eigen::Matrix<double, 8, 8>*,
                                              Eigen::Matrix<double, 8, 1>*)>;
-  // options.legacy_loop: the pre-issue-18 LM loop of one level; returns its iterations.
-  int LegacyLevelLoop(const ImagePyramid& current, int level, double cutoff, int max_it,
-                      const BrightnessPrior& add_prior, SE3* T, AffineBrightness* ab, Eigen::Matrix<double, 8, 8>* H,
-                      Eigen::Matrix<double, 8, 1>* g, double* E, int* n, int* n_out) const;
 
   CoarseTrackerOptions options_;
   std::vector<Level> levels_;

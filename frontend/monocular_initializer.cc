@@ -272,19 +272,6 @@ class MonocularInitializerProblem final : public TrustRegionProblem {
 double MonocularInitializer::Optimize(const ImagePyramid& frame, SE3* T, AffineBrightness* ab,
                                       std::vector<double>* idepths, bool* alpha_on) {
   const int levels = std::min(options_.num_levels, std::min(first_.num_levels(), frame.num_levels()));
-  if (options_.legacy_loop) {
-    Eigen::Matrix<double, 8, 8> H;
-    Eigen::Matrix<double, 8, 1> g;
-    std::vector<Eigen::Matrix<double, 8, 1>> H_xr;
-    std::vector<double> H_rr, g_r;
-    int n = 0, n_out = 0;
-    double E = 0.0, prior = 0.0;
-    for (int level = levels - 1; level >= 0; --level) {
-      E = Evaluate(frame, level, *T, *ab, *idepths, &H, &g, &H_xr, &H_rr, &g_r, &n, &n_out, &prior, alpha_on);
-      LegacyLevelLoop(frame, level, T, ab, idepths, alpha_on, H, g, H_xr, H_rr, g_r, E, n, n_out, prior);
-    }
-    return E;
-  }
   MonocularInitializerProblem::State state;
   state.T = *T;
   state.ab = *ab;
@@ -299,64 +286,6 @@ double MonocularInitializer::Optimize(const ImagePyramid& frame, SE3* T, AffineB
   *idepths = std::move(state.idepths);
   *alpha_on = state.alpha_on;
   return state.E;
-}
-
-void MonocularInitializer::LegacyLevelLoop(const ImagePyramid& frame, int level, SE3* T, AffineBrightness* ab,
-                                           std::vector<double>* idepths, bool* alpha_on, Eigen::Matrix<double, 8, 8>& H,
-                                           Eigen::Matrix<double, 8, 1>& g,
-                                           std::vector<Eigen::Matrix<double, 8, 1>>& H_xr, std::vector<double>& H_rr,
-                                           std::vector<double>& g_r, double& E, int& n, int& n_out, double& prior) {
-  double lambda = 0.1;
-  for (int it = 0; it < options_.iterations_per_level; ++it) {
-    // Schur complement of the inverse depths (damped).
-    Eigen::Matrix<double, 8, 8> S = H;
-    Eigen::Matrix<double, 8, 1> gs = g;
-    for (int d = 0; d < 8; ++d) S(d, d) *= (1.0 + lambda);
-    for (size_t i = 0; i < points_.size(); ++i) {
-      const double hrr = H_rr[i] * (1.0 + lambda);
-      S -= H_xr[i] * H_xr[i].transpose() / hrr;
-      gs -= H_xr[i] * (g_r[i] / hrr);
-    }
-    const Eigen::Matrix<double, 8, 1> dx = -S.ldlt().solve(gs);
-    if (!dx.allFinite()) break;
-    std::vector<double> idepths_new(points_.size());
-    for (size_t i = 0; i < points_.size(); ++i) {
-      const double hrr = H_rr[i] * (1.0 + lambda);
-      const double dr = -(g_r[i] + H_xr[i].dot(dx)) / hrr;
-      idepths_new[i] = std::clamp((*idepths)[i] + dr, 1e-3, 50.0);
-    }
-    const SE3 T_new = SE3(SO3::Exp(dx.head<3>()), dx.segment<3>(3)) * *T;
-    const AffineBrightness ab_new{ab->a + dx[6], ab->b + dx[7]};
-    Eigen::Matrix<double, 8, 8> H_new;
-    Eigen::Matrix<double, 8, 1> g_new;
-    std::vector<Eigen::Matrix<double, 8, 1>> H_xr_new;
-    std::vector<double> H_rr_new, g_r_new;
-    int n_new = 0, out_new = 0;
-    double prior_new = 0.0;
-    bool alpha_on_new = true;
-    const double E_new = Evaluate(frame, level, T_new, ab_new, idepths_new, &H_new, &g_new, &H_xr_new,
-                                  &H_rr_new, &g_r_new, &n_new, &out_new, &prior_new, &alpha_on_new);
-    if (E_new < E) {
-      *T = T_new;
-      *ab = ab_new;
-      idepths->swap(idepths_new);
-      H = H_new;
-      g = g_new;
-      H_xr.swap(H_xr_new);
-      H_rr.swap(H_rr_new);
-      g_r.swap(g_r_new);
-      E = E_new;
-      n = n_new;
-      n_out = out_new;
-      prior = prior_new;
-      *alpha_on = alpha_on_new;
-      lambda = std::max(1e-5, 0.5 * lambda);
-    } else {
-      lambda *= 4.0;
-      if (lambda > 1e5) break;
-    }
-    if (dx.norm() < 1e-7) break;
-  }
 }
 
 MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& frame) {

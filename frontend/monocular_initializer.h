@@ -61,9 +61,6 @@ struct MonocularInitializerOptions {
   int max_frames = 80;              // give up (restart on a new frame 0) after this many
   double max_rmse = 12.0;           // success needs the inlier RMSE below it (intensity units)
   double min_inlier_fraction = 0.8; // and at least this inlier fraction (of in-view residuals)
-  // The hand-written LM loop of before issue 18 instead of the trust-region core (same
-  // iterates; kept only for frontend_bench's before/after and the equality test; not in YAML).
-  bool legacy_loop = false;
 };
 
 // The trust-region core's options for one pyramid level of the initializer.
@@ -128,12 +125,6 @@ class MonocularInitializer {
   // Coarse-to-fine LM from (T, ab, idepths) on `frame`; returns the level-0 energy.
   double Optimize(const ImagePyramid& frame, SE3* T, AffineBrightness* ab, std::vector<double>* idepths,
                   bool* alpha_on);
-  // options.legacy_loop: the pre-issue-18 LM loop of one level.
-  void LegacyLevelLoop(const ImagePyramid& frame, int level, SE3* T, AffineBrightness* ab,
-                       std::vector<double>* idepths, bool* alpha_on, Eigen::Matrix<double, 8, 8>& H,
-                       Eigen::Matrix<double, 8, 1>& g, std::vector<Eigen::Matrix<double, 8, 1>>& H_xr,
-                       std::vector<double>& H_rr, std::vector<double>& g_r, double& E, int& n, int& n_out,
-                       double& prior);
   friend class MonocularInitializerProblem;
 
   MonocularInitializerOptions options_;

@@ -369,82 +369,6 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
   double accepted_energy_ = 0.0;
 };
 
-// options.legacy_loop: the pre-issue-18 LM loop (returns the final energy; the window is
-// linearized at its result).
-template <typename Linearize, typename EnergyOf>
-double LegacyLoop(const PhotometricBAOptions& options, int dim, int fixed, int nk, int off, bool project_gauge,
-                  Linearize& linearize, EnergyOf& energy_of, const PhotometricWindowSystem& sys, const Eigen::MatrixXd& H,
-                  const Eigen::VectorXd& g, const Eigen::MatrixXd& Hcr, const Eigen::MatrixXd& N, const Eigen::MatrixXd& A,
-                  const Eigen::MatrixXd& Arows, std::vector<PhotometricBAKeyframe>* kfs_io,
-                  std::vector<PhotometricBAPoint>* pts_io, PhotometricBASummary* summary_io) {
-  std::vector<PhotometricBAKeyframe>& kfs = *kfs_io;
-  std::vector<PhotometricBAPoint>& pts = *pts_io;
-  PhotometricBASummary& summary = *summary_io;
-  const size_t np = pts.size();
-  double E = linearize();
-  summary.initial_energy = E;
-  double lambda = options.lambda_initial;
-  bool relinearize = false;
-  for (int it = 0; it < options.max_iterations; ++it) {
-    if (relinearize) E = linearize();
-    relinearize = false;
-    ++summary.iterations;
-    // Schur complement of the (damped) inverse depths.
-    Eigen::MatrixXd S = H;
-    Eigen::VectorXd gs = g;
-    for (int d = 0; d < dim; ++d) S(d, d) *= 1.0 + lambda;
-    std::vector<double> hrr_d(np);
-    for (size_t i = 0; i < np; ++i) {
-      hrr_d[i] = sys.Hrr[i] * (1.0 + lambda) + 1e-9;
-      if (sys.Hrr[i] <= 0.0) continue;
-      const auto c = Hcr.col(static_cast<Eigen::Index>(i));
-      S.selfadjointView<Eigen::Lower>().rankUpdate(c, -1.0 / hrr_d[i]);
-      gs -= c * (sys.gr[i] / hrr_d[i]);
-    }
-    S = S.selfadjointView<Eigen::Lower>();
-    Eigen::VectorXd dx = Eigen::VectorXd::Zero(dim);
-    if (dim > 0) dx = -S.ldlt().solve(gs);
-    if (!dx.allFinite()) break;
-    if (project_gauge) {
-      if (options.anchor_oldest_pose) {
-        dx -= N * A.fullPivLu().solve(Arows * dx);
-      } else {
-        dx -= N * (N.transpose() * dx);  // DSO: orthogonalize x after solving
-      }
-    }
-    // Trial state.
-    std::vector<PhotometricBAKeyframe> trial = kfs;
-    for (int f = fixed; f < nk; ++f) {
-      const auto x = dx.segment<kKf>(kKf * f - off);
-      trial[f].T_w_c = kfs[f].T_w_c * SE3(SO3::Exp(x.head<3>()), x.segment<3>(3));
-      trial[f].brightness.a += x[6];
-      trial[f].brightness.b += x[7];
-    }
-    std::vector<double> rho(np);
-    for (size_t i = 0; i < np; ++i) {
-      const double dr =
-          sys.Hrr[i] > 0.0 ? -(sys.gr[i] + Hcr.col(static_cast<Eigen::Index>(i)).dot(dx)) / hrr_d[i] : 0.0;
-      rho[i] = std::clamp(pts[i].idepth + dr, 1e-4, 1e4);
-    }
-    const double E_new = energy_of(trial, rho);
-    if (E_new < E) {
-      const double gain = (E - E_new) / std::max(E, 1e-12);
-      kfs.swap(trial);
-      for (size_t i = 0; i < np; ++i) pts[i].idepth = rho[i];
-      E = E_new;
-      ++summary.accepted;
-      lambda = std::max(1e-7, 0.5 * lambda);
-      relinearize = true;
-      if (gain < options.min_relative_decrease) break;
-    } else {
-      lambda *= 4.0;
-      if (lambda > 1e4) break;
-    }
-  }
-  if (relinearize) linearize();
-  return E;
-}
-
 }  // namespace
 
 TrustRegionOptions PhotometricBATrustRegionOptions(const PhotometricBAOptions& options) {
@@ -617,21 +541,16 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
 
   double E = 0.0;
   const size_t np = pts.size();
-  if (options.legacy_loop) {
-    E = LegacyLoop(options, dim, fixed, nk, off, project_gauge, linearize, energy_of, sys, H, g, Hcr, N, A, Arows,
-                   &kfs, &pts, &summary);
-  } else {
-    PhotometricWindowProblem::Context ctx{options, kfs, pts, sys, H, g, Hcr, N, A, Arows,
-                                          fixed, dim, off, project_gauge, linearize, energy_of};
-    PhotometricWindowProblem problem(ctx);
-    const TrustRegionSummary s = TrustRegionMinimizer(PhotometricBATrustRegionOptions(options)).Minimize(&problem);
-    summary.initial_energy = s.initial_cost;
-    summary.iterations = static_cast<int>(s.iterations.size());
-    for (const IterationSummary& it : s.iterations) summary.accepted += it.step_accepted;
-    // The energy of the last accepted step over its pairs (what the loop compared), not its
-    // re-linearization's.
-    E = !s.iterations.empty() && s.iterations.back().step_accepted ? problem.last_accepted_energy() : s.final_cost;
-  }
+  PhotometricWindowProblem::Context ctx{options, kfs, pts, sys, H, g, Hcr, N, A, Arows,
+                                        fixed, dim, off, project_gauge, linearize, energy_of};
+  PhotometricWindowProblem problem(ctx);
+  const TrustRegionSummary s = TrustRegionMinimizer(PhotometricBATrustRegionOptions(options)).Minimize(&problem);
+  summary.initial_energy = s.initial_cost;
+  summary.iterations = static_cast<int>(s.iterations.size());
+  for (const IterationSummary& it : s.iterations) summary.accepted += it.step_accepted;
+  // The energy of the last accepted step over its pairs (what the loop compared), not its
+  // re-linearization's.
+  E = !s.iterations.empty() && s.iterations.back().step_accepted ? problem.last_accepted_energy() : s.final_cost;
   // Per-point outputs at the solution (the loops linearized after their last accepted step).
   for (size_t i = 0; i < np; ++i) {
     PhotometricBAPoint& p = pts[i];

@@ -100,9 +100,6 @@ struct PhotometricBAOptions {
   int min_pairs_to_marginalize = 2;      // used (in view, inlier) pairs a point needs (count)
   bool marginalize_out_of_view = true;   // points the incoming keyframe does not see leave too
   double prior_rank_tolerance = 1e-12;   // eigenvalues of the prior dropped below this x max
-  // The hand-written LM loop of before issue 18 instead of the trust-region core (same
-  // iterates; kept only for frontend_bench's before/after and the equality test; not in YAML).
-  bool legacy_loop = false;
 };
 
 // The trust-region core's options for RunPhotometricBA.

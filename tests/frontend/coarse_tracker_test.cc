@@ -126,49 +126,6 @@ TEST(ConstantVelocityTest, ExtrapolatesUniformMotion) {
 namespace dvio {
 namespace {
 
-double PoseDiff(const SE3& a, const SE3& b) {
-  return (a.translation() - b.translation()).norm() + (a.rotation().inverse() * b.rotation()).Log().norm();
-}
-
-// Issue 18: the tracker on the trust-region core reproduces the hand-written LM loop it
-// replaced (CoarseTrackerOptions::legacy_loop): the same iterations per frame and the same
-// result to rounding, from near and far starts, with a brightness change and a prior.
-TEST_F(CoarseTrackerTest, TrustRegionCoreReproducesTheLegacyLoop) {
-  struct Start {
-    SE3 T_w_cur, init;
-    double gain, offset, prior;
-  };
-  const SE3 motion(SO3::Exp(Eigen::Vector3d(0.01, -0.02, 0.005)), Eigen::Vector3d(0.03, 0.01, -0.02));
-  const std::vector<Start> starts = {
-      {T_w_ref_ * motion, SE3(), 1.0, 0.0, 0.0},
-      {T_w_ref_ * motion, SE3(SO3::Exp(Eigen::Vector3d(0.03, 0.04, -0.02)), Eigen::Vector3d(0.05, -0.03, 0.02)),
-       1.0, 0.0, 0.0},
-      {T_w_ref_ * motion, SE3(), 1.3, 12.0, 0.0},
-      {T_w_ref_ * motion, SE3(), 1.3, 12.0, 50.0},
-      {T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.2, 0.1, 0.0)), Eigen::Vector3d(0.4, 0.2, 0.1)), SE3(), 1.0, 0.0, 0.0}};
-  int total_iterations = 0;
-  for (size_t i = 0; i < starts.size(); ++i) {
-    CoarseTrackerOptions core, legacy;
-    core.brightness_prior = legacy.brightness_prior = starts[i].prior;
-    legacy.legacy_loop = true;
-    const TrackingResult a = TrackTo(starts[i].T_w_cur, starts[i].init, starts[i].gain, starts[i].offset, core);
-    const TrackingResult b = TrackTo(starts[i].T_w_cur, starts[i].init, starts[i].gain, starts[i].offset, legacy);
-    SCOPED_TRACE("start " + std::to_string(i));
-    EXPECT_EQ(a.iterations, b.iterations);
-    EXPECT_EQ(a.status, b.status);
-    EXPECT_EQ(a.num_residuals, b.num_residuals);
-    EXPECT_EQ(a.num_outliers, b.num_outliers);
-    EXPECT_LT(PoseDiff(a.T_cur_ref, b.T_cur_ref), 1e-9);
-    EXPECT_NEAR(a.brightness.a, b.brightness.a, 1e-9);
-    EXPECT_NEAR(a.brightness.b, b.brightness.b, 1e-7);
-    EXPECT_NEAR(a.rmse, b.rmse, 1e-9 * (1 + b.rmse));
-    total_iterations += a.iterations;
-    std::printf("start %zu: %d iterations, pose diff %.3g, status %s\n", i, a.iterations,
-                PoseDiff(a.T_cur_ref, b.T_cur_ref), ToString(a.status));
-  }
-  EXPECT_GT(total_iterations, 20);  // the loops did run
-}
-
 TEST(CoarseTrackerOptionsTest, TrustRegionOptionsCarryTheTrackerConstants) {
   CoarseTrackerOptions o;
   o.lambda_initial = 0.02;

@@ -125,42 +125,5 @@ TEST(MonocularInitializerTest, NoMotionNeverSucceedsAndSaysWhy) {
 namespace dvio {
 namespace {
 
-// Issue 18: the initializer on the trust-region core reproduces the hand-written LM loop it
-// replaced (MonocularInitializerOptions::legacy_loop) frame by frame: state, pose,
-// brightness, RMSE and message, through the snap and its 26 restarts to success.
-TEST(MonocularInitializerTest, TrustRegionCoreReproducesTheLegacyLoop) {
-  const testing::TestRoom room;
-  const PinholeCamera cam = testing::TestPinhole();
-  const SE3 T_w_0(SO3::Exp(Eigen::Vector3d(0.0, 0.1, 0.0)), Eigen::Vector3d(0.0, 0.0, 0.5));
-  MonocularInitializerOptions legacy_options;
-  legacy_options.legacy_loop = true;
-  MonocularInitializer core, legacy(legacy_options);
-  const ImagePyramid first(room.Render(cam, T_w_0), 5);
-  ASSERT_TRUE(core.SetFirstFrame(first, cam));
-  ASSERT_TRUE(legacy.SetFirstFrame(first, cam));
-  int k = 0;
-  while (core.state() == MonocularInitializer::State::kNeedMore && k < 40) {
-    ++k;
-    const SE3 T_w_k =
-        T_w_0 * SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.002 * k, 0.001 * k)), Eigen::Vector3d(0.02 * k, 0.004 * k, 0.005 * k));
-    const ImagePyramid frame(room.Render(cam, T_w_k), 5);
-    core.AddFrame(frame);
-    legacy.AddFrame(frame);
-    SCOPED_TRACE("frame " + std::to_string(k));
-    ASSERT_EQ(core.state(), legacy.state());
-    EXPECT_EQ(core.snapped(), legacy.snapped());
-    const SE3 d = core.T_cur_first().inverse() * legacy.T_cur_first();
-    EXPECT_LT(d.translation().norm() + d.rotation().Log().norm(), 1e-9);
-    EXPECT_NEAR(core.brightness().a, legacy.brightness().a, 1e-9);
-    EXPECT_NEAR(core.brightness().b, legacy.brightness().b, 1e-7);
-    EXPECT_NEAR(core.last_rmse(), legacy.last_rmse(), 1e-9 * (1 + legacy.last_rmse()));
-    EXPECT_EQ(core.message(), legacy.message());
-  }
-  EXPECT_EQ(core.state(), MonocularInitializer::State::kSuccess) << core.message();
-  const std::vector<ReferencePoint> a = core.points(), b = legacy.points();
-  ASSERT_EQ(a.size(), b.size());
-  for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i].idepth, b[i].idepth, 1e-9 * (1 + b[i].idepth));
-}
-
 }  // namespace
 }  // namespace dvio
