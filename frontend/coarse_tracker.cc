@@ -13,25 +13,13 @@
 namespace dvio {
 
 TrustRegionOptions TrackerTrustRegionOptions(const CoarseTrackerOptions& options, int max_iterations) {
-  TrustRegionOptions o;
-  o.algorithm = TrustRegionOptions::Algorithm::kLevenbergMarquardt;
-  o.max_iterations = max_iterations;
-  o.scaling = TrustRegionOptions::Scaling::kDiagonal;
-  o.damping_update = TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
-  o.acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
-  o.initial_lambda = options.lambda_initial;
-  o.lambda_decrease = options.lambda_decrease;
-  o.lambda_increase = options.lambda_increase;
-  o.min_lambda = options.lambda_min;
-  o.max_lambda = options.lambda_max;
+  TrustRegionOptions o = MultiplicativeLmOptions({.max_iterations = max_iterations,
+                                                  .initial_lambda = options.lambda_initial,
+                                                  .lambda_decrease = options.lambda_decrease,
+                                                  .lambda_increase = options.lambda_increase,
+                                                  .min_lambda = options.lambda_min,
+                                                  .max_lambda = options.lambda_max});
   o.step_norm_tolerance = options.convergence_step;
-  o.stop_on_solver_failure = true;
-  // The loop's only stops are the ones above and max_iterations.
-  o.function_tolerance = -1;
-  o.gradient_tolerance = -1;
-  o.parameter_tolerance = -1;
-  o.stationarity_tolerance = 0;
-  o.step_extension = false;
   return o;
 }
 

@@ -147,24 +147,13 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
 }
 
 TrustRegionOptions InitializerTrustRegionOptions(const MonocularInitializerOptions& options) {
-  TrustRegionOptions o;
-  o.algorithm = TrustRegionOptions::Algorithm::kLevenbergMarquardt;
-  o.max_iterations = options.iterations_per_level;
-  o.scaling = TrustRegionOptions::Scaling::kDiagonal;
-  o.damping_update = TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
-  o.acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
-  o.initial_lambda = options.lambda_initial;
-  o.lambda_decrease = options.lambda_decrease;
-  o.lambda_increase = options.lambda_increase;
-  o.min_lambda = options.lambda_min;
-  o.max_lambda = options.lambda_max;
+  TrustRegionOptions o = MultiplicativeLmOptions({.max_iterations = options.iterations_per_level,
+                                                  .initial_lambda = options.lambda_initial,
+                                                  .lambda_decrease = options.lambda_decrease,
+                                                  .lambda_increase = options.lambda_increase,
+                                                  .min_lambda = options.lambda_min,
+                                                  .max_lambda = options.lambda_max});
   o.step_norm_tolerance = options.convergence_step;
-  o.stop_on_solver_failure = true;
-  o.function_tolerance = -1;
-  o.gradient_tolerance = -1;
-  o.parameter_tolerance = -1;
-  o.stationarity_tolerance = 0;
-  o.step_extension = false;
   return o;
 }
 

@@ -372,24 +372,14 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
 }  // namespace
 
 TrustRegionOptions PhotometricBATrustRegionOptions(const PhotometricBAOptions& options) {
-  TrustRegionOptions o;
-  o.algorithm = TrustRegionOptions::Algorithm::kLevenbergMarquardt;
-  o.max_iterations = options.max_iterations;
-  o.scaling = TrustRegionOptions::Scaling::kDiagonal;
-  o.damping_update = TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
-  o.acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
-  o.initial_lambda = options.lambda_initial;
-  o.lambda_decrease = options.lambda_decrease;
-  o.lambda_increase = options.lambda_increase;
-  o.min_lambda = options.lambda_min;
-  o.max_lambda = options.lambda_max;
+  TrustRegionOptions o = MultiplicativeLmOptions({.max_iterations = options.max_iterations,
+                                                  .initial_lambda = options.lambda_initial,
+                                                  .lambda_decrease = options.lambda_decrease,
+                                                  .lambda_increase = options.lambda_increase,
+                                                  .min_lambda = options.lambda_min,
+                                                  .max_lambda = options.lambda_max});
   // An accepted step that gains less than min_relative_decrease of the energy ends the run.
   o.function_tolerance = options.min_relative_decrease;
-  o.stop_on_solver_failure = true;
-  o.gradient_tolerance = -1;
-  o.parameter_tolerance = -1;
-  o.stationarity_tolerance = 0;
-  o.step_extension = false;
   return o;
 }
 

@@ -76,6 +76,27 @@ void ValidateTrustRegionOptions(const TrustRegionOptions& o) {
   if (!(o.acceleration_difference_step > 0)) fail("acceleration_difference_step must be > 0");
 }
 
+TrustRegionOptions MultiplicativeLmOptions(const MultiplicativeLmPolicy& p) {
+  TrustRegionOptions o;
+  o.algorithm = TrustRegionOptions::Algorithm::kLevenbergMarquardt;
+  o.max_iterations = p.max_iterations;
+  o.scaling = TrustRegionOptions::Scaling::kDiagonal;
+  o.damping_update = TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
+  o.acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
+  o.initial_lambda = p.initial_lambda;
+  o.lambda_decrease = p.lambda_decrease;
+  o.lambda_increase = p.lambda_increase;
+  o.min_lambda = p.min_lambda;
+  o.max_lambda = p.max_lambda;
+  o.stop_on_solver_failure = true;
+  o.function_tolerance = -1;
+  o.gradient_tolerance = -1;
+  o.parameter_tolerance = -1;
+  o.stationarity_tolerance = 0;
+  o.step_extension = false;
+  return o;
+}
+
 bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustRegionOptions* o) {
   if (key == "algorithm") {
     const std::string a = v.as<std::string>();

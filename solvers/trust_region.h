@@ -158,6 +158,22 @@ struct TrustRegionOptions {
 // Throws std::invalid_argument naming the option if `options` is not usable.
 void ValidateTrustRegionOptions(const TrustRegionOptions& options);
 
+// The policy of DSO-style photometric LM loops (the frontend's tracker, initializer and
+// window BA): D = diag(H) unclamped, lambda *= lambda_increase on a rejected step and
+// lambda = max(min_lambda, lambda / lambda_decrease) on an accepted one, a step is accepted
+// only if the cost decreases, lambda > max_lambda or a failed solve ends the run; no
+// gradient, parameter, stationarity or cost stop and no step extension: each caller adds
+// its own stop (step_norm_tolerance, function_tolerance).
+struct MultiplicativeLmPolicy {
+  int max_iterations = 100;     // [iterations]
+  double initial_lambda = 0.0;  // [-]
+  double lambda_decrease = 2.0; // divisor on an accepted step [-]
+  double lambda_increase = 4.0; // factor on a rejected step [-]
+  double min_lambda = 0.0;      // floor [-]
+  double max_lambda = 1e6;      // beyond this the run ends [-]
+};
+TrustRegionOptions MultiplicativeLmOptions(const MultiplicativeLmPolicy& policy);
+
 // Reads one option of a YAML map into `options`: true if `key` is a trust-region option,
 // false if not (the caller reads its own keys or reports it unknown). Throws
 // YAML::Exception (bad value type) or std::runtime_error (bad enum value); the callers turn
