@@ -324,12 +324,19 @@ namespace {
 // The URDF text must be UTF-8 without NUL bytes: TinyXML 2.6.2 (urdfdom's parser) skips a
 // UTF-8 lead byte's continuation bytes without looking for the end of the text, so a
 // sequence cut short at the end made it read past the buffer (found by tests/fuzz/urdf_fuzz).
+// No '%' either: urdfdom logs parts of the file (a malformed attribute value) through
+// console_bridge as a printf format string, so "%n" in a value wrote through a null pointer
+// (SEGV, found by the same fuzzer); no URDF dvio reads needs the character.
 void CheckUtf8(const std::string& text, const std::string& path) {
   int line = 1;
   for (size_t i = 0; i < text.size();) {
     const auto c = static_cast<unsigned char>(text[i]);
     if (c == '\n') ++line;
     if (c == 0) throw ParseError(path, line, "NUL byte in the URDF text");
+    if (c == '%') {
+      throw ParseError(path, line,
+                       "'%' in the URDF text (urdfdom would pass it to printf as a format)");
+    }
     const int more = c < 0x80 ? 0 : (c >= 0xC2 && c <= 0xDF) ? 1 : (c >= 0xE0 && c <= 0xEF) ? 2
                                                               : (c >= 0xF0 && c <= 0xF4) ? 3 : -1;
     bool ok = more >= 0 && i + more < text.size();

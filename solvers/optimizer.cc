@@ -285,9 +285,9 @@ OptimizerOptions LoadOptimizerOptions(std::istream& in, const std::string& yaml_
         }
       } else if (key == "reuse_factorization") { o.reuse_factorization = v.as<bool>();
       } else if (key == "pcg_max_iterations") { o.pcg_max_iterations = v.as<int>();
-      } else if (key == "pcg_forcing_max") { o.pcg_forcing_max = v.as<double>();
-      } else if (key == "pcg_cost_fraction") { o.pcg_cost_fraction = v.as<double>();
-      } else if (key == "pcg_relative_tolerance") { o.pcg_relative_tolerance = v.as<double>();
+      } else if (key == "pcg_forcing_max") { o.pcg_forcing_max = FiniteYamlDouble(v);
+      } else if (key == "pcg_cost_fraction") { o.pcg_cost_fraction = FiniteYamlDouble(v);
+      } else if (key == "pcg_relative_tolerance") { o.pcg_relative_tolerance = FiniteYamlDouble(v);
       } else {
         throw std::runtime_error("unknown option '" + key + "'");
       }

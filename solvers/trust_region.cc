@@ -97,6 +97,14 @@ TrustRegionOptions MultiplicativeLmOptions(const MultiplicativeLmPolicy& p) {
   return o;
 }
 
+double FiniteYamlDouble(const YAML::Node& v) {
+  const double x = v.as<double>();
+  // YAML's .inf / .nan parse, but no option means anything there, and the writer's "inf"
+  // would not read back (found by tests/fuzz/optimizer_options_fuzz: function_tolerance: +.INF).
+  if (!std::isfinite(x)) throw std::runtime_error("must be a finite number, not '" + v.Scalar() + "'");
+  return x;
+}
+
 bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustRegionOptions* o) {
   if (key == "algorithm") {
     const std::string a = v.as<std::string>();
@@ -111,19 +119,19 @@ bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustReg
     else if (s == "unclamped") o->scaling = TrustRegionOptions::Scaling::kDiagonal;
     else throw std::runtime_error("scaling must be marquardt, more, shifted or unclamped, not '" + s + "'");
   } else if (key == "max_iterations") { o->max_iterations = v.as<int>();
-  } else if (key == "function_tolerance") { o->function_tolerance = v.as<double>();
-  } else if (key == "gradient_tolerance") { o->gradient_tolerance = v.as<double>();
-  } else if (key == "parameter_tolerance") { o->parameter_tolerance = v.as<double>();
-  } else if (key == "stationarity_tolerance") { o->stationarity_tolerance = v.as<double>();
-  } else if (key == "zero_cost_fraction") { o->zero_cost_fraction = v.as<double>();
-  } else if (key == "initial_lambda") { o->initial_lambda = v.as<double>();
-  } else if (key == "min_lambda") { o->min_lambda = v.as<double>();
-  } else if (key == "max_lambda") { o->max_lambda = v.as<double>();
-  } else if (key == "min_gain_ratio") { o->min_gain_ratio = v.as<double>();
-  } else if (key == "min_diagonal") { o->min_diagonal = v.as<double>();
-  } else if (key == "max_diagonal") { o->max_diagonal = v.as<double>();
+  } else if (key == "function_tolerance") { o->function_tolerance = FiniteYamlDouble(v);
+  } else if (key == "gradient_tolerance") { o->gradient_tolerance = FiniteYamlDouble(v);
+  } else if (key == "parameter_tolerance") { o->parameter_tolerance = FiniteYamlDouble(v);
+  } else if (key == "stationarity_tolerance") { o->stationarity_tolerance = FiniteYamlDouble(v);
+  } else if (key == "zero_cost_fraction") { o->zero_cost_fraction = FiniteYamlDouble(v);
+  } else if (key == "initial_lambda") { o->initial_lambda = FiniteYamlDouble(v);
+  } else if (key == "min_lambda") { o->min_lambda = FiniteYamlDouble(v);
+  } else if (key == "max_lambda") { o->max_lambda = FiniteYamlDouble(v);
+  } else if (key == "min_gain_ratio") { o->min_gain_ratio = FiniteYamlDouble(v);
+  } else if (key == "min_diagonal") { o->min_diagonal = FiniteYamlDouble(v);
+  } else if (key == "max_diagonal") { o->max_diagonal = FiniteYamlDouble(v);
   } else if (key == "step_extension") { o->step_extension = v.as<bool>();
-  } else if (key == "max_step_extension") { o->max_step_extension = v.as<double>();
+  } else if (key == "max_step_extension") { o->max_step_extension = FiniteYamlDouble(v);
   } else if (key == "damping_update") {
     const std::string d = v.as<std::string>();
     if (d == "nielsen") o->damping_update = TrustRegionOptions::DampingUpdate::kNielsen;
@@ -140,23 +148,23 @@ bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustReg
     else if (a == "cost_non_increase") o->acceptance = TrustRegionOptions::Acceptance::kCostNonIncrease;
     else if (a == "cost_decrease") o->acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
     else throw std::runtime_error("acceptance must be gain_ratio, cost_non_increase or cost_decrease, not '" + a + "'");
-  } else if (key == "lambda_increase") { o->lambda_increase = v.as<double>();
-  } else if (key == "lambda_decrease") { o->lambda_decrease = v.as<double>();
-  } else if (key == "lambda_restart") { o->lambda_restart = v.as<double>();
-  } else if (key == "acceptance_slack") { o->acceptance_slack = v.as<double>();
-  } else if (key == "model_decrease_tolerance") { o->model_decrease_tolerance = v.as<double>();
-  } else if (key == "step_max_norm_tolerance") { o->step_max_norm_tolerance = v.as<double>();
+  } else if (key == "lambda_increase") { o->lambda_increase = FiniteYamlDouble(v);
+  } else if (key == "lambda_decrease") { o->lambda_decrease = FiniteYamlDouble(v);
+  } else if (key == "lambda_restart") { o->lambda_restart = FiniteYamlDouble(v);
+  } else if (key == "acceptance_slack") { o->acceptance_slack = FiniteYamlDouble(v);
+  } else if (key == "model_decrease_tolerance") { o->model_decrease_tolerance = FiniteYamlDouble(v);
+  } else if (key == "step_max_norm_tolerance") { o->step_max_norm_tolerance = FiniteYamlDouble(v);
   } else if (key == "max_consecutive_rejections") { o->max_consecutive_rejections = v.as<int>();
-  } else if (key == "rejected_step_tolerance") { o->rejected_step_tolerance = v.as<double>();
-  } else if (key == "step_norm_tolerance") { o->step_norm_tolerance = v.as<double>();
+  } else if (key == "rejected_step_tolerance") { o->rejected_step_tolerance = FiniteYamlDouble(v);
+  } else if (key == "step_norm_tolerance") { o->step_norm_tolerance = FiniteYamlDouble(v);
   } else if (key == "stop_on_solver_failure") { o->stop_on_solver_failure = v.as<bool>();
-  } else if (key == "max_step_growth") { o->max_step_growth = v.as<double>();
-  } else if (key == "max_relative_step") { o->max_relative_step = v.as<double>();
-  } else if (key == "relative_step_floor") { o->relative_step_floor = v.as<double>();
+  } else if (key == "max_step_growth") { o->max_step_growth = FiniteYamlDouble(v);
+  } else if (key == "max_relative_step") { o->max_relative_step = FiniteYamlDouble(v);
+  } else if (key == "relative_step_floor") { o->relative_step_floor = FiniteYamlDouble(v);
   } else if (key == "geodesic_acceleration") { o->geodesic_acceleration = v.as<bool>();
-  } else if (key == "max_acceleration_ratio") { o->max_acceleration_ratio = v.as<double>();
+  } else if (key == "max_acceleration_ratio") { o->max_acceleration_ratio = FiniteYamlDouble(v);
   } else if (key == "acceleration_difference_step") {
-    o->acceleration_difference_step = v.as<double>();
+    o->acceleration_difference_step = FiniteYamlDouble(v);
   } else if (key == "verbose") { o->verbose = v.as<bool>();
   } else {
     return false;

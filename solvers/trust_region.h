@@ -174,6 +174,10 @@ struct MultiplicativeLmPolicy {
 };
 TrustRegionOptions MultiplicativeLmOptions(const MultiplicativeLmPolicy& policy);
 
+// value.as<double>(), refusing .inf and .nan with std::runtime_error (every option reader
+// of the solvers uses it).
+double FiniteYamlDouble(const YAML::Node& value);
+
 // Reads one option of a YAML map into `options`: true if `key` is a trust-region option,
 // false if not (the caller reads its own keys or reports it unknown). Throws
 // YAML::Exception (bad value type) or std::runtime_error (bad enum value); the callers turn

@@ -173,11 +173,15 @@ TEST(RigBadInput, KalibrDsoUrdfErrorsAreLocated) {
 
 // tests/fuzz/urdf_fuzz found TinyXML reading past the text on a UTF-8 sequence cut short at
 // its end (corpus/urdf/crash-utf8-cut-short): such text is refused before urdfdom sees it.
-TEST(Urdf, InvalidUtf8IsAnErrorNamingTheLine) {
+TEST(Urdf, InvalidUtf8NulAndPercentAreErrorsNamingTheLine) {
   std::istringstream cut("<?xml version=\"1.0\"?>\n<robot name=\"r\">\n<link name=\"body\"/>\xea\xea");
   DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(cut, "rig.urdf", "body"), "rig.urdf:3", "invalid UTF-8 at byte 0xEA");
   std::istringstream nul(std::string("<robot name=\"r\">\0</robot>", 24));
   DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(nul, "rig.urdf", "body"), "rig.urdf:1", "NUL byte");
+  // urdfdom logs a malformed value as a printf format: '%' is refused before it sees it
+  // (the fuzzer's input had xyz="-0.0216 -0.0640%0.4n...").
+  std::istringstream percent("<robot name=\"r\">\n<link name=\"body\"/>\n<origin xyz=\"0 0%0.4n\"/>\n</robot>\n");
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(percent, "rig.urdf", "body"), "rig.urdf:3", "'%'");
   std::istringstream ok("<?xml version=\"1.0\"?>\n<robot name=\"r\xc3\xa9\">\n<link name=\"body\"/>\n</robot>\n");
   EXPECT_EQ(LoadUrdfTransforms(ok, "rig.urdf", "body").size(), 1u);
 }

@@ -187,6 +187,18 @@ TEST(Optimizer, OptionsRoundTripThroughYaml) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("mem.yaml:2: unknown linear solver 'de0e-1'"), std::string::npos) << e.what();
   }
+  // The same fuzzer: function_tolerance: +.INF loaded and was written as "inf", which does
+  // not load again; a non-finite value is an error at load, naming file, line and key.
+  for (const char* text : {"algorithm: lm\n\nfunction_tolerance: +.INF\n", "algorithm: lm\n\npcg_forcing_max: .nan\n"}) {
+    std::istringstream inf(text);
+    try {
+      LoadOptimizerOptions(inf, "mem.yaml", OptimizerOptions());
+      ADD_FAILURE() << "non-finite option accepted: " << text;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("mem.yaml:3:"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("finite"), std::string::npos) << e.what();
+    }
+  }
   std::istringstream variant("linear_solver: cholmod_supernodal_amd\n");
   EXPECT_EQ(LoadOptimizerOptions(variant, "mem.yaml", OptimizerOptions()).linear_solver, "cholmod_supernodal_amd");
   std::istringstream ok("max_iterations: 5\n");
