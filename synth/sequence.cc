@@ -262,6 +262,13 @@ void ApplySequenceOptionsYaml(const YAML::Node& root, const std::string& path, S
       CheckKeys(node, inner, path + ": " + name);
     };
     nested("camera", [&](auto&& v) { VisitCamera(options->camera, v); });
+    // An unknown model is an error here, not at the render (and is never written back into
+    // options.yaml: tests/fuzz/synth_options_fuzz found a model string that did not round-trip).
+    if (options->camera.model != "euroc" && options->camera.model != "equidistant") {
+      const int line = root["camera"] && root["camera"]["model"] ? root["camera"]["model"].Mark().line + 1 : 0;
+      throw std::runtime_error(path + ":" + std::to_string(line) + ": camera.model '" +
+                               options->camera.model + "': use euroc or equidistant");
+    }
     nested("imu", [&](auto&& v) { VisitImu(options->imu, v); });
     nested("render", [&](auto&& v) { VisitRender(options->render, v); });
     nested("scene", [&](auto&& v) { VisitScene(options->scene, v); });

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <sstream>
 #include <opencv2/imgcodecs.hpp>
 
 #include "dvio/io/calibration.h"
@@ -151,6 +152,22 @@ std::string ErrorOf(const SequenceOptions& options, const fs::path& dir) {
     return e.what();
   }
   return "no error";
+}
+
+TEST(Sequence, UnknownCameraModelIsAnErrorAtLoad) {
+  // tests/fuzz/synth_options_fuzz: a model string with '"' and '#' loaded, was written into
+  // options.yaml and did not read back; an unknown model is an error at load, with the line.
+  SequenceOptions options;
+  std::istringstream bad("seed: 2\ncamera:\n  model: \"e\\x7f \\\"#\"\n");
+  try {
+    LoadSequenceOptions(bad, "synth.yaml", &options);
+    ADD_FAILURE() << "unknown camera model accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("synth.yaml:3: camera.model"), std::string::npos) << e.what();
+  }
+  std::istringstream ok("camera:\n  model: equidistant\n");
+  LoadSequenceOptions(ok, "synth.yaml", &options);
+  EXPECT_EQ(options.camera.model, "equidistant");
 }
 
 TEST(Sequence, BadInputIsAClearErrorAndLeavesNoFolder) {
