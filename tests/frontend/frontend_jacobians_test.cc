@@ -19,19 +19,7 @@
 namespace dvio {
 namespace {
 
-// A smooth analytic image with its exact gradient (the sampler interface of
-// EvaluatePhotometricResidual).
-struct AnalyticSampler {
-  bool Inside(const Eigen::Vector2d& u, double border) const {
-    return u.x() >= border && u.y() >= border && u.x() < 752 - 1 - border && u.y() < 480 - 1 - border;
-  }
-  Eigen::Vector3d operator()(const Eigen::Vector2d& u) const {
-    const double x = u.x(), y = u.y();
-    return {100 + 30 * std::sin(0.3 * x + 0.1 * y) + 20 * std::cos(0.05 * x - 0.25 * y),
-            30 * 0.3 * std::cos(0.3 * x + 0.1 * y) - 20 * 0.05 * std::sin(0.05 * x - 0.25 * y),
-            30 * 0.1 * std::cos(0.3 * x + 0.1 * y) + 20 * 0.25 * std::sin(0.05 * x - 0.25 * y)};
-  }
-};
+using testing::AnalyticSampler;
 
 struct PixelCase {
   SE3 T;                    // the current state T_cur_ref (the step is applied to it)

@@ -79,4 +79,19 @@ class TestRoom {
 // EuRoC-like undistorted pinhole (752x480).
 inline PinholeCamera TestPinhole() { return PinholeCamera(752, 480, 458.0, 458.0, 375.5, 239.5); }
 
+// A smooth analytic 752x480 image with its exact gradient: (intensity, d/dx, d/dy), the
+// sampler interface of EvaluatePhotometricResidual (photometric_residual.h), for the
+// Jacobian checks of the photometric residual and the tracker / initializer residuals.
+struct AnalyticSampler {
+  bool Inside(const Eigen::Vector2d& u, double border) const {
+    return u.x() >= border && u.y() >= border && u.x() < 752 - 1 - border && u.y() < 480 - 1 - border;
+  }
+  Eigen::Vector3d operator()(const Eigen::Vector2d& u) const {
+    const double x = u.x(), y = u.y();
+    return {100 + 30 * std::sin(0.3 * x + 0.1 * y) + 20 * std::cos(0.05 * x - 0.25 * y),
+            30 * 0.3 * std::cos(0.3 * x + 0.1 * y) - 20 * 0.05 * std::sin(0.05 * x - 0.25 * y),
+            30 * 0.1 * std::cos(0.3 * x + 0.1 * y) + 20 * 0.25 * std::sin(0.05 * x - 0.25 * y)};
+  }
+};
+
 }  // namespace dvio::testing
