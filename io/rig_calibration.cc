@@ -1,6 +1,7 @@
 // Rig calibration from EuRoC, Kalibr, DSO and URDF; formats in rig_calibration.h.
 #include "dvio/io/rig_calibration.h"
 
+#include <tinyxml.h>
 #include <urdf_parser/urdf_parser.h>
 
 #include <algorithm>
@@ -8,9 +9,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <functional>
+#include <map>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 #include "dvio/io/text_parsing.h"
 
@@ -350,6 +352,65 @@ void CheckUtf8(const std::string& text, const std::string& path) {
   }
 }
 
+// The joints must form a tree: no joint whose parent is its child, no link that is the
+// child of two joints, no cycle. urdfdom 3.0 keeps a link's children as shared_ptrs, so a
+// cycle among the joints made the links own each other: the model leaked (on urdfdom's
+// error path too, where it never reaches us; found by tests/fuzz/urdf_fuzz), and a cycle
+// reachable from the root would have made the walk below endless. Checked on the same
+// TinyXML DOM urdfdom builds (urdfdom links TinyXML 2.6.2 and parses with
+// TiXmlDocument::Parse; a joint's links are the `link` attributes of its first <parent> and
+// <child>, as urdfdom reads them), before urdfdom sees the text. A text TinyXML does not
+// parse is left to urdfdom's message.
+void CheckJointTree(const std::string& text, const std::string& path) {
+  TiXmlDocument doc;
+  doc.Parse(text.c_str());
+  if (doc.Error()) return;
+  const TiXmlElement* robot = doc.FirstChildElement("robot");
+  if (robot == nullptr) return;
+  struct ParentJoint {
+    std::string joint, parent;
+    int line = 0;
+  };
+  std::map<std::string, ParentJoint> parent_of;  // child link -> the joint naming it
+  for (const TiXmlElement* j = robot->FirstChildElement("joint"); j != nullptr; j = j->NextSiblingElement("joint")) {
+    const TiXmlElement* parent = j->FirstChildElement("parent");
+    const TiXmlElement* child = j->FirstChildElement("child");
+    const char* parent_link = parent != nullptr ? parent->Attribute("link") : nullptr;
+    const char* child_link = child != nullptr ? child->Attribute("link") : nullptr;
+    if (parent_link == nullptr || child_link == nullptr) continue;  // urdfdom's error
+    const char* name = j->Attribute("name");
+    const std::string joint = name != nullptr ? name : "";
+    if (std::string(parent_link) == child_link) {
+      throw ParseError(path, j->Row(), "joint '" + joint + "' has link '" + child_link + "' as parent and child");
+    }
+    const auto [it, inserted] = parent_of.emplace(child_link, ParentJoint{joint, parent_link, j->Row()});
+    if (!inserted) {
+      throw ParseError(path, j->Row(), "link '" + std::string(child_link) + "' is the child of joint '" + joint +
+                                           "' and of joint '" + it->second.joint + "' (line " +
+                                           std::to_string(it->second.line) + "); the joints must form a tree");
+    }
+  }
+  // Every link has at most one parent now: a cycle is a parent chain that comes back.
+  std::map<std::string, int> state;  // 1: on the chain being followed, 2: leads to a root
+  for (const auto& start : parent_of) {
+    std::vector<std::string> chain;
+    std::string link = start.first;
+    while (state[link] == 0) {
+      state[link] = 1;
+      chain.push_back(link);
+      const auto it = parent_of.find(link);
+      if (it == parent_of.end()) break;
+      link = it->second.parent;
+    }
+    if (state[link] == 1 && link != chain.back()) {  // back on the chain (a root ends it at itself)
+      const ParentJoint& j = parent_of.at(link);
+      throw ParseError(path, j.line, "joint '" + j.joint + "' closes a cycle of joints through link '" + link +
+                                         "'; the joints must form a tree");
+    }
+    for (const std::string& l : chain) state[l] = 2;
+  }
+}
+
 }  // namespace
 
 std::map<std::string, SE3> LoadUrdfTransforms(const std::string& urdf_path, const std::string& root_link) {
@@ -361,12 +422,17 @@ std::map<std::string, SE3> LoadUrdfTransforms(std::istream& in, const std::strin
                                               const std::string& root_link) {
   const std::string xml = ReadTextStream(in);
   CheckUtf8(xml, urdf_path);
+  CheckJointTree(xml, urdf_path);
   const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(xml);
   if (!model) throw ParseError(urdf_path, 0, "urdfdom could not parse the URDF (its message is printed above)");
   if (!model->getLink(root_link)) throw ParseError(urdf_path, 0, "no link '" + root_link + "'");
   std::map<std::string, SE3> transforms;
   transforms[root_link] = SE3();
-  std::function<void(const std::string&)> visit = [&](const std::string& link_name) {
+  // Depth first without recursion (a long chain of joints must not overflow the stack).
+  std::vector<std::string> open = {root_link};
+  while (!open.empty()) {
+    const std::string link_name = open.back();
+    open.pop_back();
     const urdf::LinkConstSharedPtr link = model->getLink(link_name);
     for (const urdf::JointSharedPtr& joint : link->child_joints) {
       if (joint->type != urdf::Joint::FIXED) {
@@ -375,11 +441,12 @@ std::map<std::string, SE3> LoadUrdfTransforms(std::istream& in, const std::strin
       const urdf::Pose& pose = joint->parent_to_joint_origin_transform;
       const Eigen::Quaterniond q(pose.rotation.w, pose.rotation.x, pose.rotation.y, pose.rotation.z);
       const SE3 T_parent_child(q, Eigen::Vector3d(pose.position.x, pose.position.y, pose.position.z));
-      transforms[joint->child_link_name] = transforms.at(link_name) * T_parent_child;
-      visit(joint->child_link_name);
+      const bool first = transforms.emplace(joint->child_link_name, transforms.at(link_name) * T_parent_child).second;
+      // CheckJointTree makes the joints a tree: no link is reached twice.
+      if (!first) throw ParseError(urdf_path, 0, "link '" + joint->child_link_name + "' is reached twice");
+      open.push_back(joint->child_link_name);
     }
-  };
-  visit(root_link);
+  }
   return transforms;
 }
 

@@ -186,5 +186,38 @@ TEST(Urdf, InvalidUtf8NulAndPercentAreErrorsNamingTheLine) {
   EXPECT_EQ(LoadUrdfTransforms(ok, "rig.urdf", "body").size(), 1u);
 }
 
+// tests/fuzz/urdf_fuzz found urdfdom leaking the model of a URDF whose joints are not a
+// tree (corpus/urdf/leak-joint-is-its-own-parent: a joint with <child link="body"/> under
+// <parent link="body"/>): such joint graphs are refused, naming the joint's line.
+std::string UrdfWithJoints(const std::string& joints) {
+  return "<?xml version=\"1.0\"?>\n<robot name=\"r\">\n<link name=\"body\"/>\n<link name=\"a\"/>\n"
+         "<link name=\"b\"/>\n" + joints + "</robot>\n";  // the joints start on line 6
+}
+std::string Joint(const std::string& name, const std::string& parent, const std::string& child,
+                  const std::string& xyz = "0 0 0") {
+  return "<joint name=\"" + name + "\" type=\"fixed\"><parent link=\"" + parent + "\"/><child link=\"" + child +
+         "\"/><origin xyz=\"" + xyz + "\" rpy=\"0 0 0\"/></joint>\n";
+}
+
+TEST(Urdf, JointsThatAreNotATreeAreErrorsNamingTheLine) {
+  std::istringstream self(UrdfWithJoints(Joint("j", "body", "a") + Joint("loop", "b", "b")));
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(self, "rig.urdf", "body"), "rig.urdf:7", "'loop' has link 'b' as parent and child");
+  std::istringstream two_parents(UrdfWithJoints(Joint("j1", "body", "b") + Joint("j2", "a", "b") + Joint("j3", "body", "a")));
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(two_parents, "rig.urdf", "body"), "rig.urdf:7",
+                         "link 'b' is the child of joint 'j2' and of joint 'j1' (line 6)");
+  // A cycle apart from the root (urdfdom accepts the file: 'body' is its one root).
+  std::istringstream apart(UrdfWithJoints(Joint("ab", "a", "b") + Joint("ba", "b", "a")));
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(apart, "rig.urdf", "body"), "rig.urdf:", "closes a cycle of joints");
+  // A cycle below the root: walking down from 'body' would never end.
+  std::istringstream below(UrdfWithJoints(Joint("j", "body", "a") + Joint("ab", "a", "b") + Joint("ba", "b", "a")));
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(below, "rig.urdf", "body"), "rig.urdf:", "closes a cycle of joints");
+  // A chain is a tree: body -> a -> b composes the two joints.
+  std::istringstream chain(UrdfWithJoints(Joint("j", "body", "a", "1 0 0") + Joint("ab", "a", "b", "0 2 0")));
+  const std::map<std::string, SE3> T = LoadUrdfTransforms(chain, "rig.urdf", "body");
+  ASSERT_EQ(T.size(), 3u);
+  EXPECT_LT((T.at("b").translation() - Eigen::Vector3d(1, 2, 0)).norm(), 1e-15);
+  EXPECT_LT((T.at("a").translation() - Eigen::Vector3d(1, 0, 0)).norm(), 1e-15);
+}
+
 }  // namespace
 }  // namespace dvio
