@@ -113,9 +113,6 @@ RigCalibration LoadRigFromEuroc(const std::string& dir) {
   return rig;
 }
 
-namespace {
-
-// Kalibr camchain (+ imu.yaml when imu_root is given); the names are for messages.
 RigCalibration KalibrFromYaml(const YAML::Node& camchain_root, const std::string& camchain_yaml,
                               const YAML::Node* imu_root, const std::string& imu_yaml) {
   RigCalibration rig;
@@ -134,6 +131,12 @@ RigCalibration KalibrFromYaml(const YAML::Node& camchain_root, const std::string
     imu.noise.accel_random_walk = YamlDouble(node, "accelerometer_random_walk", imu_yaml);
     imu.noise.rate_hz = YamlDouble(node, "update_rate", imu_yaml);
     if (imu.noise.rate_hz <= 0) throw ParseError(imu_yaml, LineOf(node["update_rate"]), "update_rate must be positive");
+    for (const char* key : {"gyroscope_noise_density", "gyroscope_random_walk", "accelerometer_noise_density",
+                            "accelerometer_random_walk"}) {
+      if (YamlDouble(node, key, imu_yaml) < 0) {
+        throw ParseError(imu_yaml, LineOf(node[key]), std::string(key) + " must be >= 0");
+      }
+    }
     if (node["T_i_b"]) T_b_i = YamlTransform(node, "T_i_b", imu_yaml).inverse();
     imu.T_b_i = T_b_i;
     rig.imu = imu;
@@ -178,8 +181,6 @@ RigCalibration KalibrFromYaml(const YAML::Node& camchain_root, const std::string
   if (rig.cameras.empty()) throw ParseError(camchain_yaml, 0, "no 'cam0' entry (not a Kalibr camchain file?)");
   return rig;
 }
-
-}  // namespace
 
 RigCalibration LoadRigFromKalibr(const std::string& camchain_yaml, const std::string& imu_yaml) {
   YAML::Node imu_root;
@@ -357,10 +358,11 @@ void CheckUtf8(const std::string& text, const std::string& path) {
 // cycle among the joints made the links own each other: the model leaked (on urdfdom's
 // error path too, where it never reaches us; found by tests/fuzz/urdf_fuzz), and a cycle
 // reachable from the root would have made the walk below endless. Checked on the same
-// TinyXML DOM urdfdom builds (urdfdom links TinyXML 2.6.2 and parses with
-// TiXmlDocument::Parse; a joint's links are the `link` attributes of its first <parent> and
-// <child>, as urdfdom reads them), before urdfdom sees the text. A text TinyXML does not
-// parse is left to urdfdom's message.
+// TinyXML DOM urdfdom builds (urdfdom links TinyXML 2.6.2, which is on
+// urdfdom::urdfdom_model's link interface and in dvio.pc, and parses with
+// TiXmlDocument::Parse; a joint's links are the `link` attributes of its first <parent>
+// and <child>, as urdfdom reads them), before urdfdom sees the text. A text TinyXML does
+// not parse is left to urdfdom's message.
 void CheckJointTree(const std::string& text, const std::string& path) {
   TiXmlDocument doc;
   doc.Parse(text.c_str());

@@ -48,6 +48,9 @@ RigCalibration LoadRigFromKalibr(const std::string& camchain_yaml, const std::st
 // files in messages.
 RigCalibration LoadRigFromKalibr(std::istream& camchain, const std::string& camchain_name, std::istream* imu,
                                  const std::string& imu_name);
+// ... and from parsed YAML roots (LoadYamlText; `imu_root` may be null).
+RigCalibration KalibrFromYaml(const YAML::Node& camchain_root, const std::string& camchain_name,
+                              const YAML::Node* imu_root, const std::string& imu_name);
 
 // DSO camera.txt: the input camera; rectification settings kept for the frontend.
 struct DsoCameraFile {

@@ -1,27 +1,36 @@
 // libFuzzer target: the backend and backend-replay options YAML (backend/options_yaml.h),
 // including the `imu:` ImuParams section. An accepted file's options, written and loaded
-// again, are the same options.
+// again, load without error and are the same options.
 #include "dvio/backend/options_yaml.h"
 #include "tests/fuzz/options_fuzz_common.h"
+
+namespace {
+
+// Applies `root` to fresh options with `apply`; if accepted, writes them with `write`,
+// loads that text again (which must not fail) and requires the same text back.
+template <typename Options, typename Apply, typename Write>
+void CheckRoundTrip(const YAML::Node& root, Apply apply, Write write, const char* what) {
+  Options o;
+  bool accepted = false;
+  dvio::fuzz::Try([&] {
+    apply(root, "options.yaml", &o);
+    accepted = true;
+  });
+  if (!accepted) return;
+  const std::string written = write(o);
+  Options again;
+  dvio::fuzz::MustLoad([&] { apply(YAML::Load(written), "written.yaml", &again); });
+  dvio::fuzz::Require(write(again) == written, what);
+}
+
+}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto root = dvio::fuzz::ParseYaml(dvio::fuzz::Text(data, size));
   if (!root) return 0;
-  dvio::fuzz::Try([&] {
-    dvio::BackendOptions o;
-    dvio::ApplyBackendOptions(*root, "backend.yaml", &o);
-    const std::string written = dvio::BackendOptionsToYaml(o);
-    dvio::BackendOptions again;
-    dvio::ApplyBackendOptions(YAML::Load(written), "written.yaml", &again);
-    dvio::fuzz::Require(dvio::BackendOptionsToYaml(again) == written, "backend options round trip");
-  });
-  dvio::fuzz::Try([&] {
-    dvio::ReplayOptions o;
-    dvio::ApplyReplayOptions(*root, "replay.yaml", &o);
-    const std::string written = dvio::ReplayOptionsToYaml(o);
-    dvio::ReplayOptions again;
-    dvio::ApplyReplayOptions(YAML::Load(written), "written.yaml", &again);
-    dvio::fuzz::Require(dvio::ReplayOptionsToYaml(again) == written, "replay options round trip");
-  });
+  CheckRoundTrip<dvio::BackendOptions>(*root, dvio::ApplyBackendOptions, dvio::BackendOptionsToYaml,
+                                       "backend options round trip");
+  CheckRoundTrip<dvio::ReplayOptions>(*root, dvio::ApplyReplayOptions, dvio::ReplayOptionsToYaml,
+                                      "replay options round trip");
   return 0;
 }

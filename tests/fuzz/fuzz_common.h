@@ -48,4 +48,16 @@ void Try(F&& f) {
   }
 }
 
+// Runs f, which loads text an accepted input's options were written as: the loaders
+// document that their own output loads again, so any rejection is a finding.
+template <typename F>
+void MustLoad(F&& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "written options rejected: %s\n", e.what());
+    Require(false, "the written options load again");
+  }
+}
+
 }  // namespace dvio::fuzz

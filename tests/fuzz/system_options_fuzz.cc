@@ -1,5 +1,6 @@
 // libFuzzer target: the system options YAML of `dvio run --config` (vio/system_options_yaml.h)
-// in both modes. An accepted file's options, written and loaded again, are the same options.
+// in both modes. An accepted file's options, written and loaded again, load without error
+// and are the same options.
 #include <sstream>
 
 #include "dvio/vio/system_options_yaml.h"
@@ -8,18 +9,23 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text = dvio::fuzz::Text(data, size);
   for (const char* mode : {"vo", "vio"}) {
+    dvio::SystemOptions o;
+    o.mode = mode;
+    bool accepted = false;
     dvio::fuzz::Try([&] {
-      dvio::SystemOptions o;
-      o.mode = mode;
       std::istringstream in(text);
       dvio::ApplySystemOptions(in, "system.yaml", &o);
-      const std::string written = dvio::SystemOptionsToYaml(o);
-      dvio::SystemOptions again;
-      again.mode = mode;
+      accepted = true;
+    });
+    if (!accepted) continue;
+    const std::string written = dvio::SystemOptionsToYaml(o);
+    dvio::SystemOptions again;
+    again.mode = mode;
+    dvio::fuzz::MustLoad([&] {
       std::istringstream written_in(written);
       dvio::ApplySystemOptions(written_in, "written.yaml", &again);
-      dvio::fuzz::Require(dvio::SystemOptionsToYaml(again) == written, "system options round trip");
     });
+    dvio::fuzz::Require(dvio::SystemOptionsToYaml(again) == written, "system options round trip");
   }
   return 0;
 }

@@ -1,19 +1,21 @@
 // libFuzzer target: the frontend options YAML (frontend/vo_options_yaml.h). An accepted
-// file's options, written and loaded again, are the same options.
+// file's options, written and loaded again, load without error and are the same options.
 #include "dvio/frontend/vo_options_yaml.h"
 #include "tests/fuzz/options_fuzz_common.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto root = dvio::fuzz::ParseYaml(dvio::fuzz::Text(data, size));
   if (!root) return 0;
+  dvio::VisualOdometryOptions o;
+  bool accepted = false;
   dvio::fuzz::Try([&] {
-    dvio::VisualOdometryOptions o;
     dvio::ApplyVisualOdometryOptions(*root, "vo.yaml", &o);
-    const std::string written = dvio::fuzz::Emit(dvio::VisualOdometryOptionsToYaml(o));
-    dvio::VisualOdometryOptions again;
-    dvio::ApplyVisualOdometryOptions(YAML::Load(written), "written.yaml", &again);
-    dvio::fuzz::Require(dvio::fuzz::Emit(dvio::VisualOdometryOptionsToYaml(again)) == written,
-                        "VO options round trip");
+    accepted = true;
   });
+  if (!accepted) return 0;
+  const std::string written = dvio::fuzz::Emit(dvio::VisualOdometryOptionsToYaml(o));
+  dvio::VisualOdometryOptions again;
+  dvio::fuzz::MustLoad([&] { dvio::ApplyVisualOdometryOptions(YAML::Load(written), "written.yaml", &again); });
+  dvio::fuzz::Require(dvio::fuzz::Emit(dvio::VisualOdometryOptionsToYaml(again)) == written, "VO options round trip");
   return 0;
 }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -186,6 +187,32 @@ TEST(Urdf, InvalidUtf8NulAndPercentAreErrorsNamingTheLine) {
   EXPECT_EQ(LoadUrdfTransforms(ok, "rig.urdf", "body").size(), 1u);
 }
 
+// A Kalibr imu.yaml with a negative noise density was accepted (the EuRoC reader refuses it);
+// the calibration fuzz target's IMU check, added with its parse-once rewrite, flags it
+// (corpus/calibration/kalibr-negative-noise-density).
+TEST(RigBadInput, KalibrNegativeImuNoiseIsAnErrorNamingTheLine) {
+  const std::string camchain =
+      "cam0:\n  T_cam_imu: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]\n  camera_model: pinhole\n"
+      "  distortion_coeffs: [0, 0, 0, 0]\n  distortion_model: radtan\n  intrinsics: [458, 457, 367, 248]\n"
+      "  resolution: [752, 480]\n";
+  const std::string imu_ok =
+      "accelerometer_noise_density: 2.0e-3\naccelerometer_random_walk: 3.0e-3\n"
+      "gyroscope_noise_density: 1.7e-04\ngyroscope_random_walk: 1.9e-05\nupdate_rate: 200.0\n";
+  std::istringstream cams(camchain), imu(imu_ok);
+  const RigCalibration rig = LoadRigFromKalibr(cams, "camchain.yaml", &imu, "imu.yaml");
+  ASSERT_TRUE(rig.imu.has_value());
+  EXPECT_EQ(rig.imu->noise.accel_random_walk, 3.0e-3);
+  for (const std::string key : {"accelerometer_noise_density", "accelerometer_random_walk", "gyroscope_noise_density",
+                                 "gyroscope_random_walk"}) {
+    std::string text = imu_ok;
+    text.insert(text.find(key + ": ") + key.size() + 2, "-");
+    const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + text.find(key), '\n'));
+    std::istringstream cams2(camchain), bad(text);
+    DVIO_EXPECT_THROW_WITH(LoadRigFromKalibr(cams2, "camchain.yaml", &bad, "imu.yaml"),
+                           "imu.yaml:" + std::to_string(line), key + " must be >= 0");
+  }
+}
+
 // tests/fuzz/urdf_fuzz found urdfdom leaking the model of a URDF whose joints are not a
 // tree (corpus/urdf/leak-joint-is-its-own-parent: a joint with <child link="body"/> under
 // <parent link="body"/>): such joint graphs are refused, naming the joint's line.
@@ -210,7 +237,9 @@ TEST(Urdf, JointsThatAreNotATreeAreErrorsNamingTheLine) {
   DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(apart, "rig.urdf", "body"), "rig.urdf:", "closes a cycle of joints");
   // A cycle below the root: walking down from 'body' would never end.
   std::istringstream below(UrdfWithJoints(Joint("j", "body", "a") + Joint("ab", "a", "b") + Joint("ba", "b", "a")));
-  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(below, "rig.urdf", "body"), "rig.urdf:", "closes a cycle of joints");
+  // It enters the cycle at a link that then has two parent joints.
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(below, "rig.urdf", "body"), "rig.urdf:8",
+                         "link 'a' is the child of joint 'ba' and of joint 'j' (line 6)");
   // A chain is a tree: body -> a -> b composes the two joints.
   std::istringstream chain(UrdfWithJoints(Joint("j", "body", "a", "1 0 0") + Joint("ab", "a", "b", "0 2 0")));
   const std::map<std::string, SE3> T = LoadUrdfTransforms(chain, "rig.urdf", "body");
