@@ -12,6 +12,8 @@
 #include <map>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "dvio/io/text_parsing.h"
@@ -253,13 +255,17 @@ DsoCameraFile LoadDsoCameraFile(std::istream& text, const std::string& path) {
   if (p.size() != expected) {
     throw ParseError(path, 1, "model needs " + std::to_string(expected) + " numbers, got " + std::to_string(p.size()));
   }
-  const std::vector<double> size = numbers(1, 0);
-  if (size.size() != 2 || size[0] < 1 || size[1] < 1 || size[0] != std::floor(size[0]) ||
-      size[1] != std::floor(size[1]) || size[0] > 1e5 || size[1] > 1e5) {
-    throw ParseError(path, 2, "expected the input image size 'width height'");
-  }
-  cam.width = static_cast<int>(size[0]);
-  cam.height = static_cast<int>(size[1]);
+  // An image size: two integers in [1, 1e5] (the output size too: a huge one was cast to
+  // int, undefined behaviour found by tests/fuzz/dso_camera_fuzz).
+  auto image_size = [&](int line_index, const char* what) {
+    const std::vector<double> size = numbers(line_index, 0);
+    if (size.size() != 2 || size[0] < 1 || size[1] < 1 || size[0] != std::floor(size[0]) ||
+        size[1] != std::floor(size[1]) || size[0] > 1e5 || size[1] > 1e5) {
+      throw ParseError(path, line_index + 1, std::string("expected the ") + what + " size 'width height' (integers in [1, 1e5])");
+    }
+    return std::pair<int, int>(static_cast<int>(size[0]), static_cast<int>(size[1]));
+  };
+  std::tie(cam.width, cam.height) = image_size(1, "input image");
   cam.intrinsics = Eigen::Vector4d(p[0], p[1], p[2], p[3]);
   if (p[2] < 1 && p[3] < 1) {
     // DSO's relative format (Undistort::readFromFile): scale by the size; the -0.5 moves
@@ -276,11 +282,9 @@ DsoCameraFile LoadDsoCameraFile(std::istream& text, const std::string& path) {
     if (out.size() != 5) throw ParseError(path, 3, "expected crop, full, none or 'fx fy cx cy 0'");
     file.output_mode = "custom";
     file.output_intrinsics = Eigen::Vector4d(out[0], out[1], out[2], out[3]);
+    if (out[0] <= 0 || out[1] <= 0) throw ParseError(path, 3, "output focal lengths must be positive");
   }
-  const std::vector<double> out_size = numbers(3, 0);
-  if (out_size.size() != 2 || out_size[0] < 1 || out_size[1] < 1) throw ParseError(path, 4, "expected the output size 'width height'");
-  file.output_width = static_cast<int>(out_size[0]);
-  file.output_height = static_cast<int>(out_size[1]);
+  std::tie(file.output_width, file.output_height) = image_size(3, "output");
   return file;
 }
 

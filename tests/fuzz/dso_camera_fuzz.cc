@@ -1,6 +1,6 @@
 // libFuzzer target: DSO camera.txt and pcalib readers (io/rig_calibration.h) and the
 // frontend's pcalib loader (frontend/photometric_calibration.h). Accepted output: finite
-// positive intrinsics, positive sizes, a finite non-decreasing response in [0, 255].
+// positive intrinsics (input, and custom output), positive sizes, a finite non-decreasing response in [0, 255].
 #include <sstream>
 
 #include "dvio/frontend/photometric_calibration.h"
@@ -16,6 +16,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     dvio::fuzz::Require(k.allFinite() && k[0] > 0 && k[1] > 0, "intrinsics");
     dvio::fuzz::Require(f.camera.width >= 1 && f.camera.height >= 1, "input size");
     dvio::fuzz::Require(f.output_width >= 1 && f.output_height >= 1, "output size");
+    const auto& o = f.output_intrinsics;
+    dvio::fuzz::Require(f.output_mode != "custom" || (o.allFinite() && o[0] > 0 && o[1] > 0), "output intrinsics");
   });
   dvio::fuzz::Try([&] {
     std::istringstream in(text);

@@ -187,6 +187,27 @@ TEST(Urdf, InvalidUtf8NulAndPercentAreErrorsNamingTheLine) {
   EXPECT_EQ(LoadUrdfTransforms(ok, "rig.urdf", "body").size(), 1u);
 }
 
+// tests/fuzz/dso_camera_fuzz found an output size of 5.6e27 cast to int (undefined
+// behaviour; corpus/dso_camera/crash-output-size-overflows-int): both sizes are integers in
+// [1, 1e5], and custom output focal lengths are positive, as the input's.
+TEST(RigBadInput, DsoImageSizesAreIntegersInRangeAndOutputFocalLengthsPositive) {
+  auto load = [](const std::string& text) {
+    std::istringstream in(text);
+    return LoadDsoCameraFile(in, "camera.txt");
+  };
+  const DsoCameraFile ok = load("232 233 234 99 0\n751 4\n200 200 100 100 0\n640 480\n");
+  EXPECT_EQ(ok.output_mode, "custom");
+  EXPECT_EQ(ok.output_width, 640);
+  EXPECT_EQ(ok.output_height, 480);
+  DVIO_EXPECT_THROW_WITH(load(" 232 233 234 99 2010\n751 4\ncrop\n5555555555555555555555555556 24\n"), "camera.txt:4",
+                         "output size");
+  DVIO_EXPECT_THROW_WITH(load("232 233 234 99 0\n751 4\ncrop\n640.5 480\n"), "camera.txt:4", "integers in [1, 1e5]");
+  DVIO_EXPECT_THROW_WITH(load("232 233 234 99 0\n751 4\ncrop\n640 0\n"), "camera.txt:4", "output size");
+  DVIO_EXPECT_THROW_WITH(load("232 233 234 99 0\n1e6 4\ncrop\n640 480\n"), "camera.txt:2", "input image size");
+  DVIO_EXPECT_THROW_WITH(load("232 233 234 99 0\n751 4\n-200 200 100 100 0\n640 480\n"), "camera.txt:3",
+                         "output focal lengths must be positive");
+}
+
 // A Kalibr imu.yaml with a negative noise density was accepted (the EuRoC reader refuses it);
 // the calibration fuzz target's IMU check, added with its parse-once rewrite, flags it
 // (corpus/calibration/kalibr-negative-noise-density).
