@@ -7,7 +7,12 @@
 # committed seeds are never changed). Inputs are parsed from memory. Not run in CI.
 # Prints one line per target: executions, exec/s, findings (crash/leak/timeout/oom files
 # are kept as build-fuzz/<target>-*). Exit 1 if any target found something.
-# Usage: scripts/fuzz.sh [RUNS]; DVIO_FUZZ_TARGETS="imu_csv g2o" selects targets.
+# Usage: scripts/fuzz.sh [RUNS]; DVIO_FUZZ_TARGETS="imu_csv g2o" selects targets;
+# DVIO_FUZZ_SECONDS=S also stops each target after S seconds (fewer than RUNS then).
+# -rss_limit_mb 4096: libFuzzer purges the allocator every second once RSS passes half the
+# limit; with 2048 the ASan targets sat at 1036 MB after a few 10^5 runs and slowed down
+# (system_options: 2,100/s at first, 40/s after 290,000 runs, with allocator purging and
+# page faults over a third of its profile). The machine has 24 GB.
 set -euo pipefail
 runs="${1:-1000000}"
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -33,8 +38,8 @@ for t in $targets; do
   log="$out/$t.log"
   rm -f "$out/$t"-crash-* "$out/$t"-leak-* "$out/$t"-timeout-* "$out/$t"-oom-*
   # -max_len 4096: every seed is at most a few KB; -timeout 10 s per input.
-  if ! (cd "$out" && nice "./bin/${t}_fuzz" -runs="$runs" -max_len=4096 -timeout=10 -rss_limit_mb=2048 \
-          -print_final_stats=1 -artifact_prefix="$out/$t-" "$corpus" "$root/tests/fuzz/corpus/$t" > "$log" 2>&1); then
+  if ! (cd "$out" && nice "./bin/${t}_fuzz" -runs="$runs" ${DVIO_FUZZ_SECONDS:+-max_total_time=$DVIO_FUZZ_SECONDS} \
+          -max_len=4096 -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 -artifact_prefix="$out/$t-" "$corpus" "$root/tests/fuzz/corpus/$t" > "$log" 2>&1); then
     status=1
   fi
   execs=$(grep -Eo 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -Eo '[0-9]+$' || echo "?")
