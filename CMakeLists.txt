@@ -128,6 +128,7 @@ function(dvio_add_library name folder)
   set_property(GLOBAL PROPERTY DVIO_LIBRARY_DEPS_${name} "${dvio_deps}")
 endfunction()
 
+add_subdirectory(config)
 add_subdirectory(graph)
 add_subdirectory(factors)
 add_subdirectory(solvers)

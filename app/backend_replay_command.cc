@@ -283,6 +283,7 @@ void RegisterBackendReplayCommand(CLI::App& app) {
   cmd->add_option("--config", args->config,
                   "replay/backend options YAML (e.g. a previous run's options.yaml); flags given "
                   "on the command line override it");
+  AddPrintConfigFlag(cmd, [] { return ReplayOptionsToYaml(ReplayOptions()); });
   cmd->add_option("--cam-yaml", args->cam_yaml,
                   "EuRoC cam0 sensor.yaml for T_b_c (default: next to the IMU folder)");
   cmd->add_option("--imu-yaml", args->imu_yaml,

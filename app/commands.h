@@ -5,6 +5,8 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cstdio>
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -26,6 +28,20 @@ void RegisterSynthCommand(CLI::App& app);
 void RegisterBackendReplayCommand(CLI::App& app);
 void RegisterRunCommand(CLI::App& app);
 void RegisterViewCommand(CLI::App& app);
+
+// `--print-config`: prints `text()` (the documented YAML of every option the command's
+// --config / --options file takes, with the defaults; config/options_yaml.h) and exits 0,
+// before the required options are checked.
+inline void AddPrintConfigFlag(CLI::App* cmd, std::function<std::string()> text) {
+  cmd->add_flag_callback(
+         "--print-config",
+         [text] {
+           std::fputs(text().c_str(), stdout);
+           throw CLI::Success();
+         },
+         "print every option of the options file (key, default, unit, rule) and exit")
+      ->trigger_on_parse();
+}
 
 // The build's version string and git revision, for summary.yaml and --version.
 const char* Version();

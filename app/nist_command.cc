@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "app/commands.h"
+#include "dvio/config/options_yaml.h"
 #include "dvio/solvers/nist_problem.h"
 
 namespace dvio::app {
@@ -17,6 +18,9 @@ void RegisterNistCommand(CLI::App& app) {
   cmd->add_option("file", *paths, "NIST StRD .dat file(s)")->required();
   cmd->add_option("--options", *options_yaml,
                   "YAML optimizer options over the NIST defaults (solvers/nist_problem.h)");
+  AddPrintConfigFlag(cmd, [] {
+    return OptionsToYaml(NistOptimizerOptions(), "dvio nist --options: the NIST defaults (solvers/nist_problem.h)");
+  });
   cmd->callback([paths, options_yaml] {
     OptimizerOptions options = NistOptimizerOptions();
     if (!options_yaml->empty()) options = LoadOptimizerOptions(*options_yaml, options);

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "app/commands.h"
+#include "dvio/config/options_yaml.h"
 #include "dvio/io/g2o.h"
 #include "dvio/solvers/ceres_bridge.h"
 #include "dvio/solvers/optimizer.h"
@@ -83,6 +84,7 @@ void RegisterPosegraphCommand(CLI::App& app) {
   cmd->add_option("--cost", args->cost,
                   "sesync (default: SE-Sync's chordal objective) or g2o (full information)");
   cmd->add_option("--options", args->options_yaml, "optimizer options YAML (solvers/optimizer.h)");
+  AddPrintConfigFlag(cmd, [] { return OptionsHelp<OptimizerOptions>("dvio posegraph --options (solvers/optimizer.h)"); });
   cmd->add_option("--max-iterations", args->max_iterations, "override max_iterations");
   cmd->add_flag("--allow-indefinite-information", args->allow_indefinite,
                 "accept non-positive-definite information matrices (cubicle.g2o has some; "

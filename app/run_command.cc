@@ -127,7 +127,7 @@ void Run(RunArgs a, std::string command_line) {
   info.options["run"]["vignette"] = vignette;
   info.options["run"]["strict"] = a.strict;
   info.options["run"]["allow_float_notation"] = a.allow_float_notation;
-  info.options["frontend"] = VisualOdometryOptionsToYaml(options.frontend);
+  info.options["frontend"] = YAML::Load(VisualOdometryOptionsToYaml(options.frontend));
   std::ostringstream options_yaml;
   options_yaml << SystemOptionsToYaml(options);
   // The bar redraws one line with \r: only on a terminal (into a log it would be one
@@ -197,6 +197,13 @@ void RegisterRunCommand(CLI::App& app) {
                                             "immature, initializer, keyframes, ba; vio: backend, vio); "
                                             "options.yaml in --out lists all")
       ->check(CLI::ExistingFile);
+  AddPrintConfigFlag(cmd, [] {
+    SystemOptions o;
+    o.mode = "vio";
+    return "# dvio run --config: every key is optional; the values shown are the defaults (mode vio;\n"
+           "# mode vo reads the frontend sections only and ignores backend and vio)\n" +
+           SystemOptionsToYaml(o);
+  });
   cmd->add_option("--start", args->start_s, "skip this many seconds from the first image [s]");
   cmd->add_option("--duration", args->duration_s, "process this many seconds (0: to the end) [s]");
   cmd->add_option("--width", args->width, "undistorted pinhole width [px]");

@@ -164,6 +164,7 @@ void RegisterSynthCommand(CLI::App& app) {
   cmd->add_option("--noise", args->noise, "on (EuRoC IMU + sensor noise, default) or off (exact)");
   cmd->add_option("--out", args->out, "output folder; DIR/mav0 is written")->required();
   cmd->add_option("--config", args->config, "options YAML (see DIR/mav0/synth_options.yaml)");
+  AddPrintConfigFlag(cmd, [] { return synth::SequenceOptionsYaml(synth::SequenceOptions()); });
   cmd->add_flag("--depth", args->depth, "also write depth0/data/*.png (16-bit, mm)");
   cmd->add_option("--threads", args->threads, "render threads (default: all cores)");
   cmd->add_option("--motion-blur", args->motion_blur, "sub-poses over the 5 ms exposure (default 1: off)");

@@ -34,6 +34,17 @@ struct ReplayOptions {
   // (needed for a consistent Monte-Carlo run); false: start at the ground truth.
   bool perturb_initial_state = false;
   BackendOptions backend;
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("sigma_t_m", sigma_t_m, "m", "simulated tracker translation noise", opt::Above(0));
+    v("sigma_r_rad", sigma_r_rad, "rad", "simulated tracker rotation noise (or sigma_r_deg [deg])", opt::Above(0));
+    v("camera_rate_hz", camera_rate_hz, "Hz", "frames taken from the ground truth", opt::Above(0));
+    v("seed", seed, "", "measurement noise seed");
+    v("init_bias_from_gt", init_bias_from_gt, "", "start biases at the ground truth's");
+    v("perturb_initial_state", perturb_initial_state, "", "draw the first state from its prior");
+    v.Section("backend", backend, "the backend window (backend/sliding_window.h)");
+  }
 };
 
 struct ReplayFrame {

@@ -85,7 +85,7 @@ void ValidateBackendOptions(const BackendOptions& o) {
     throw std::invalid_argument("BackendOptions: relative_pose_huber and imu_huber must be >= 0");
   }
   if (!(o.relative_pose.information_scale > 0)) {
-    throw std::invalid_argument("BackendOptions: relative_pose_information_scale must be > 0");
+    throw std::invalid_argument("BackendOptions: relative_pose.information_scale must be > 0");
   }
   const double sigmas[] = {o.prior_rotation_sigma_rad,  o.prior_position_sigma_m,
                            o.prior_velocity_sigma_m_s,  o.prior_gyro_bias_sigma,

@@ -75,6 +75,7 @@
 #include "dvio/factors/marginal_prior_factor.h"
 #include "dvio/factors/relative_pose_factor.h"
 #include "dvio/graph/factor_graph.h"
+#include "dvio/graph/se3_option.h"
 #include "dvio/graph/values.h"
 #include "dvio/factors/imu_sample.h"
 #include "dvio/solvers/trust_region.h"
@@ -145,11 +146,51 @@ struct BackendOptions {
   double fallback_velocity_sigma_m_s = 1.0;
   ImuParams imu;
   SE3 T_b_c;  // camera in body (EuRoC cam0 T_BS)
+
+  // The field list (config/options.h); YAML layout and loaders: backend/options_yaml.h.
+  template <typename V>
+  void VisitFields(V& v) {
+    v("num_recent_frames", num_recent_frames, "states", "regular frames besides the keyframe", opt::Min(1));
+    v("use_imu", use_imu, "", "false: pose-only window (--no-imu)");
+    v("batch", batch, "", "also keep every factor and solve the full history (--batch)");
+    v("front_translation_scale_m", front_translation_scale_m, "m", "front-marginalization closeness", opt::Above(0));
+    v("front_rotation_scale_rad", front_rotation_scale_rad, "rad", "front-marginalization closeness", opt::Above(0));
+    v("max_frames_per_keyframe", max_frames_per_keyframe, "frames", "force a keyframe this old, 0: no limit",
+      opt::Min(0));
+    v("external_keyframes", external_keyframes, "", "the caller decides keyframes (the vio System)");
+    v("max_iterations", max_iterations, "iterations", "Gauss-Newton iterations per update", opt::Min(1));
+    v("step_tolerance", step_tolerance, "tangent units", "stop when the step's max-norm is below", opt::Min(0));
+    v("relative_cost_tolerance", relative_cost_tolerance, "-", "stop when the cost decreases less", opt::Min(0));
+    v("max_damping_attempts", max_damping_attempts, "attempts", "damped retries of a non-descent step", opt::Min(1));
+    v("initial_damping", initial_damping, "-", "first lambda of a retry", opt::Above(0));
+    v("damping_factor", damping_factor, "-", "lambda x this per retry, / this per accepted step", opt::Above(1));
+    v("acceptance_slack", acceptance_slack, "-", "cost may rise by this (relative + absolute)", opt::Min(0));
+    v("min_step_max_norm", min_step_max_norm, "tangent units", "a rejected step below this is the minimum",
+      opt::Min(0));
+    v("first_estimate_jacobians", first_estimate_jacobians, "",
+      "every factor on a marginal-prior variable linearized at its first estimate");
+    v("relative_pose_huber", relative_pose_huber, "sigma", "Huber threshold of the tracking factor, 0: none",
+      opt::Min(0));
+    v("imu_huber", imu_huber, "sigma", "Huber threshold of the IMU factor, 0: none", opt::Min(0));
+    v.Section("relative_pose", relative_pose, "the dense-tracking factor's information");
+    v("prior_rotation_sigma_rad", prior_rotation_sigma_rad, "rad", "first-state prior", opt::Above(0));
+    v("prior_position_sigma_m", prior_position_sigma_m, "m", "first-state prior", opt::Above(0));
+    v("prior_velocity_sigma_m_s", prior_velocity_sigma_m_s, "m/s", "first-state prior", opt::Above(0));
+    v("prior_gyro_bias_sigma", prior_gyro_bias_sigma, "rad/s", "first-state prior", opt::Above(0));
+    v("prior_accel_bias_sigma", prior_accel_bias_sigma, "m/s^2", "first-state prior", opt::Above(0));
+    v("fallback_rotation_sigma_rad", fallback_rotation_sigma_rad, "rad/sqrt(s)",
+      "constant-velocity prior where an IMU interval or measurement is missing", opt::Above(0));
+    v("fallback_position_sigma_m", fallback_position_sigma_m, "m/sqrt(s)", "", opt::Above(0));
+    v("fallback_velocity_sigma_m_s", fallback_velocity_sigma_m_s, "m/s/sqrt(s)", "", opt::Above(0));
+    v.Section("imu", imu, "IMU preintegration (factors/imu_params.h)");
+    v("T_b_c", T_b_c, "m, unit quaternion", "camera in body [tx, ty, tz, qx, qy, qz, qw]");
+  }
 };
 
 // Throws std::invalid_argument naming the option if `options` is not usable.
 // (YAML load/save: backend/options_yaml.h.)
 void ValidateBackendOptions(const BackendOptions& options);
+inline void ValidateOptions(const BackendOptions& options) { ValidateBackendOptions(options); }
 
 // The trust-region core's options that make it the window's Gauss-Newton (above).
 TrustRegionOptions WindowTrustRegionOptions(const BackendOptions& options);

@@ -13,6 +13,8 @@
 #include <cstdint>
 #include <string>
 
+#include "dvio/config/options.h"
+
 namespace dvio {
 
 enum class ImuIntegrationScheme {
@@ -73,26 +75,34 @@ struct ImuParams {
   void Validate() const;
   // Loading and saving (EuRoC sensor.yaml, Kalibr imu.yaml, dvio's options YAML) are in
   // io/imu_params_io.h, with the other readers.
-};
 
-// Calls f(key, field&, unit comment) for every scalar ImuParams field, in file order; the
-// one field list behind LoadImuParams/ImuParamsToYaml (io/imu_params_io.h) and the backend's
-// options YAML.
-// gravity_w and scheme are not scalars and are handled by each caller.
-template <typename Params, typename F>
-void VisitImuParamScalars(Params& p, F&& f) {
-  f("gyro_noise_density", p.gyro_noise_density, "[rad/s/sqrt(Hz)]");
-  f("accel_noise_density", p.accel_noise_density, "[m/s^2/sqrt(Hz)]");
-  f("gyro_random_walk", p.gyro_random_walk, "[rad/s^2/sqrt(Hz)]");
-  f("accel_random_walk", p.accel_random_walk, "[m/s^3/sqrt(Hz)]");
-  f("rate_hz", p.rate_hz, "[Hz]");
-  f("gyro_noise_inflation", p.gyro_noise_inflation, "[-]");
-  f("accel_noise_inflation", p.accel_noise_inflation, "[-]");
-  f("random_walk_inflation", p.random_walk_inflation, "[-]");
-  f("integration_noise_density", p.integration_noise_density, "[m/s/sqrt(Hz)]");
-  f("reintegrate_gyro_bias_threshold", p.reintegrate_gyro_bias_threshold, "[rad/s]");
-  f("reintegrate_accel_bias_threshold", p.reintegrate_accel_bias_threshold, "[m/s^2]");
-  f("max_sample_gap_ns", p.max_sample_gap_ns, "[ns]");
-}
+  // The field list (config/options.h) behind LoadImuParams / ImuParamsToYaml, the backend's
+  // `imu:` section and the Python properties.
+  template <typename V>
+  void VisitFields(V& v) {
+    v("gyro_noise_density", gyro_noise_density, "rad/s/sqrt(Hz)", "gyro white noise", opt::Above(0));
+    v("accel_noise_density", accel_noise_density, "m/s^2/sqrt(Hz)", "accelerometer white noise", opt::Above(0));
+    v("gyro_random_walk", gyro_random_walk, "rad/s^2/sqrt(Hz)", "gyro bias random walk", opt::Above(0));
+    v("accel_random_walk", accel_random_walk, "m/s^3/sqrt(Hz)", "accelerometer bias random walk", opt::Above(0));
+    v("rate_hz", rate_hz, "Hz", "nominal sample rate (informational)", opt::Min(0));
+    v("gravity_w", gravity_w, "m/s^2", "gravity in the world frame");
+    v("scheme", scheme, "", "integration scheme",
+      opt::Names<ImuIntegrationScheme>{{{"euler", ImuIntegrationScheme::kEuler},
+                                        {"midpoint", ImuIntegrationScheme::kMidpoint}}});
+    v("gyro_noise_inflation", gyro_noise_inflation, "-", "gyro white-noise factor", opt::Above(0));
+    v("accel_noise_inflation", accel_noise_inflation, "-", "accelerometer white-noise factor", opt::Above(0));
+    v("random_walk_inflation", random_walk_inflation, "-", "random-walk factor", opt::Above(0));
+    v("integration_noise_density", integration_noise_density, "m/s/sqrt(Hz)", "extra position noise, 0: none",
+      opt::Min(0));
+    v("reintegrate_gyro_bias_threshold", reintegrate_gyro_bias_threshold, "rad/s",
+      "re-integrate when the gyro bias moves more", opt::Min(0));
+    v("reintegrate_accel_bias_threshold", reintegrate_accel_bias_threshold, "m/s^2",
+      "re-integrate when the accelerometer bias moves more", opt::Min(0));
+    v("max_sample_gap_ns", max_sample_gap_ns, "ns", "longer gaps between samples are an error, 0: no limit",
+      opt::Min(0));
+  }
+};
+// Cross-field checks (config/options.h): Validate().
+inline void ValidateOptions(const ImuParams& p) { p.Validate(); }
 
 }  // namespace dvio

@@ -30,6 +30,7 @@
 #include <memory>
 #include <string>
 
+#include "dvio/config/options.h"
 #include "dvio/factors/pose_residuals.h"
 #include "dvio/graph/factor.h"
 
@@ -43,6 +44,12 @@ struct RelativePoseOptions {
   // RegularizeInformation: eigenvalues below this floor are raised to it
   // [same units as the information: 1/rad^2 and 1/m^2].
   double min_eigenvalue = 1e-9;
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("information_scale", information_scale, "-", "multiplies the tracker's Hessian", opt::Above(0));
+    v("min_eigenvalue", min_eigenvalue, "information units", "eigenvalue floor of the information", opt::Min(0));
+  }
 };
 
 // Camera-tangent increment produced by a body-tangent increment at the same instant:

@@ -17,6 +17,7 @@
 #include <functional>
 #include <vector>
 
+#include "dvio/config/options.h"
 #include "dvio/camera/camera_model.h"
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/frontend/photometric_residual.h"
@@ -48,6 +49,31 @@ struct CoarseTrackerOptions {
   double max_rmse = 30.0;            // final RMSE above it: kDiverged (intensity units)
   double min_inlier_fraction = 0.3;  // final inlier fraction below it: kDiverged
   double max_abs_log_gain = 1.0;     // |a| above it (gain outside [1/e, e]): kDiverged
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("num_levels", num_levels, "levels", "pyramid levels used (<= the pyramid's)", opt::Min(1));
+    v("max_iterations", max_iterations, "iterations", "LM iterations per level (index = level)");
+    v("huber_threshold", huber_threshold, "intensity", "", opt::Above(0));
+    v("outlier_cutoff", outlier_cutoff, "intensity", "|r| above it: outlier", opt::Above(0));
+    v("max_outlier_fraction", max_outlier_fraction, "-", "above it the cutoff is doubled (up to 3 times)",
+      opt::Min(0), opt::Max(1));
+    v("lambda_initial", lambda_initial, "-", "LM damping at the start of each level (x diag H)", opt::Min(0));
+    v("lambda_decrease", lambda_decrease, "-", "accepted step: lambda /= it", opt::Above(1));
+    v("lambda_increase", lambda_increase, "-", "rejected step: lambda *= it", opt::Above(1));
+    v("lambda_min", lambda_min, "-", "floor of lambda", opt::Above(0));
+    v("lambda_max", lambda_max, "-", "a rejection raising lambda above it ends the level", opt::Above(0));
+    v("convergence_step", convergence_step, "rad, m, -", "stop when |increment| falls below it", opt::Min(0));
+    v("estimate_a", estimate_a, "", "optimize exp(a); else keep the initial a");
+    v("estimate_b", estimate_b, "", "optimize b; else keep the initial b");
+    v("brightness_prior", brightness_prior, "intensity^2", "weight on (a - a0)^2 + (b - b0)^2, 0: none", opt::Min(0));
+    v("photometric_sigma", photometric_sigma, "intensity", "information = H / sigma^2", opt::Above(0));
+    v("min_residuals", min_residuals, "residuals", "fewer valid pattern pixels: too few points", opt::Min(6));
+    v("max_rmse", max_rmse, "intensity", "final RMSE above it: diverged", opt::Above(0));
+    v("min_inlier_fraction", min_inlier_fraction, "-", "final inlier fraction below it: diverged", opt::Min(0),
+      opt::Max(1));
+    v("max_abs_log_gain", max_abs_log_gain, "-", "|a| above it: diverged", opt::Above(0));
+  }
 };
 
 // The trust-region core's options for one pyramid level of the tracker (max_iterations:

@@ -18,6 +18,7 @@
 #include <array>
 #include <limits>
 
+#include "dvio/config/options.h"
 #include "dvio/camera/camera_model.h"
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/frontend/photometric_residual.h"
@@ -38,6 +39,22 @@ struct ImmaturePointOptions {
   double min_quality = 3.0;          // second best / best energy
   double max_pixel_interval = 8.0;   // 2 e (pixels)
   double max_relative_interval = 0.4;  // (idepth_max - idepth_min) / idepth
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("max_search_px", max_search_px, "px", "search length when idepth_max = inf", opt::Above(0));
+    v("step_px", step_px, "px", "discrete search step", opt::Above(0));
+    v("slack_px", slack_px, "px", "a segment shorter than this is skipped", opt::Min(0));
+    v("min_improvement", min_improvement, "-", "skip unless e * this < segment length", opt::Min(0));
+    v("huber_threshold", huber_threshold, "intensity", "", opt::Above(0));
+    v("outlier_energy", outlier_energy, "intensity^2", "best energy above it: outlier", opt::Above(0));
+    v("gn_iterations", gn_iterations, "iterations", "sub-pixel refinement", opt::Min(0));
+    v("border", border, "px", "projections nearer the border are out of bounds", opt::Min(0));
+    v("min_quality", min_quality, "-", "activation: second best / best energy", opt::Min(0));
+    v("max_pixel_interval", max_pixel_interval, "px", "activation: 2 e", opt::Above(0));
+    v("max_relative_interval", max_relative_interval, "-", "activation: (idepth_max - idepth_min) / idepth",
+      opt::Above(0));
+  }
 };
 
 enum class ImmatureStatus { kUninitialized, kGood, kOutOfBounds, kOutlier, kSkipped, kBadCondition };

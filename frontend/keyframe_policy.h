@@ -9,6 +9,7 @@
 
 #include <string>
 
+#include "dvio/config/options.h"
 #include "dvio/frontend/coarse_tracker.h"
 
 namespace dvio {
@@ -20,6 +21,16 @@ struct KeyframePolicyOptions {
   double rmse_factor = 2.0;           // RMSE / first RMSE after the keyframe
   double max_interval_s = 1.0;        // seconds since the last keyframe
   double min_interval_s = 0.0;        // never sooner (seconds)
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("flow_translation_px", flow_translation_px, "px", "RMS translation-only flow (level 0)", opt::Above(0));
+    v("flow_full_px", flow_full_px, "px", "RMS full flow (level 0)", opt::Above(0));
+    v("max_log_gain", max_log_gain, "-", "|a| against the reference (log brightness ratio)", opt::Above(0));
+    v("rmse_factor", rmse_factor, "-", "RMSE / first RMSE after the keyframe", opt::Above(0));
+    v("max_interval_s", max_interval_s, "s", "since the last keyframe", opt::Above(0));
+    v("min_interval_s", min_interval_s, "s", "never sooner", opt::Min(0));
+  }
 };
 
 // Returns true with `reason` ("flow", "brightness", "rmse", "time") when a keyframe is due.

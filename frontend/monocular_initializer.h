@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/config/options.h"
 #include "dvio/frontend/coarse_tracker.h"
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/frontend/pixel_selector.h"
@@ -61,6 +62,34 @@ struct MonocularInitializerOptions {
   int max_frames = 80;              // give up (restart on a new frame 0) after this many
   double max_rmse = 12.0;           // success needs the inlier RMSE below it (intensity units)
   double min_inlier_fraction = 0.8; // and at least this inlier fraction (of in-view residuals)
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("num_points", num_points, "points", "candidate points in frame 0", opt::Min(1));
+    v("num_levels", num_levels, "levels", "pyramid levels used coarse to fine", opt::Min(1));
+    v("iterations_per_level", iterations_per_level, "iterations", "LM iterations per level and frame", opt::Min(1));
+    v("lambda_initial", lambda_initial, "-", "LM damping at the start of each level (x diag H)", opt::Min(0));
+    v("lambda_decrease", lambda_decrease, "-", "accepted step: lambda /= it", opt::Above(1));
+    v("lambda_increase", lambda_increase, "-", "rejected step: lambda *= it", opt::Above(1));
+    v("lambda_min", lambda_min, "-", "floor of lambda", opt::Above(0));
+    v("lambda_max", lambda_max, "-", "a rejection raising lambda above it ends the level", opt::Above(0));
+    v("convergence_step", convergence_step, "rad, unit, -", "stop when |frame increment| falls below it", opt::Min(0));
+    v("min_idepth", min_idepth, "1/unit", "inverse depths clamped to [min_idepth, max_idepth]", opt::Above(0));
+    v("max_idepth", max_idepth, "1/unit", "", opt::Above(0));
+    v("huber_threshold", huber_threshold, "intensity", "", opt::Above(0));
+    v("outlier_cutoff", outlier_cutoff, "intensity", "|r| above it: outlier", opt::Above(0));
+    v("idepth_prior_weight", idepth_prior_weight, "intensity^2", "weight of (idepth - 1)^2", opt::Min(0));
+    v("alpha_weight", alpha_weight, "intensity^2/point/unit^2", "DSO alphaW, <= 0: off");
+    v("alpha_cap", alpha_cap, "intensity^2/point", "DSO alphaK", opt::Min(0));
+    v("frames_after_snap", frames_after_snap, "frames", "success no sooner after the snap", opt::Min(0));
+    v("snap_hypotheses", snap_hypotheses, "", "at the snap, also try 26 translation directions");
+    v("min_parallax", min_parallax, "-", "|t| x median idepth needed to succeed", opt::Min(0));
+    v("min_frames", min_frames, "frames", "frames after frame 0 before success is allowed", opt::Min(1));
+    v("max_frames", max_frames, "frames", "give up (new frame 0) after this many", opt::Min(1));
+    v("max_rmse", max_rmse, "intensity", "success needs the inlier RMSE below it", opt::Above(0));
+    v("min_inlier_fraction", min_inlier_fraction, "-", "... and at least this inlier fraction", opt::Min(0),
+      opt::Max(1));
+  }
 };
 
 // The trust-region core's options for one pyramid level of the initializer.

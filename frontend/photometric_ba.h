@@ -52,6 +52,7 @@
 #include <memory>
 #include <vector>
 
+#include "dvio/config/options.h"
 #include "dvio/factors/marginal_prior_factor.h"
 #include "dvio/camera/camera_model.h"
 #include "dvio/frontend/image_pyramid.h"
@@ -100,6 +101,39 @@ struct PhotometricBAOptions {
   int min_pairs_to_marginalize = 2;      // used (in view, inlier) pairs a point needs (count)
   bool marginalize_out_of_view = true;   // points the incoming keyframe does not see leave too
   double prior_rank_tolerance = 1e-12;   // eigenvalues of the prior dropped below this x max
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("enabled", enabled, "", "false: per-keyframe 1-D depth refinement only, poses as tracked");
+    v("max_iterations", max_iterations, "iterations", "LM iterations per new keyframe", opt::Min(0));
+    v("fixed_keyframes", fixed_keyframes, "keyframes", "oldest keyframes held fixed (without marginalize)",
+      opt::Min(1));
+    v("huber_threshold", huber_threshold, "intensity", "", opt::Above(0));
+    v("outlier_energy", outlier_energy, "intensity^2", "pattern energy of a pair: excluded", opt::Above(0));
+    v("lambda_initial", lambda_initial, "-", "LM damping (x diag H)", opt::Min(0));
+    v("lambda_decrease", lambda_decrease, "-", "accepted step: lambda /= it", opt::Above(1));
+    v("lambda_increase", lambda_increase, "-", "rejected step: lambda *= it", opt::Above(1));
+    v("lambda_min", lambda_min, "-", "floor of lambda", opt::Above(0));
+    v("lambda_max", lambda_max, "-", "a rejection raising lambda above it ends the run", opt::Above(0));
+    v("idepth_hessian_offset", idepth_hessian_offset, "intensity^2/idepth^2",
+      "added to each inverse depth's damped Hessian", opt::Min(0));
+    v("min_idepth", min_idepth, "1/m (run scale)", "inverse depths clamped to [min_idepth, max_idepth]",
+      opt::Above(0));
+    v("max_idepth", max_idepth, "1/m (run scale)", "", opt::Above(0));
+    v("pose_prior_weight", pose_prior_weight, "intensity^2/rad^2", "pulls free poses to their values before the call",
+      opt::Min(0));
+    v("brightness_prior_weight", brightness_prior_weight, "intensity^2", "same, for (a, b)", opt::Min(0));
+    v("min_relative_decrease", min_relative_decrease, "-", "stop when an accepted step gains less", opt::Min(0));
+    v("marginalize", marginalize, "", "DSO's marginalization prior; false: fixed_keyframes fixed");
+    v("first_estimate_jacobians", first_estimate_jacobians, "", "with marginalize: FEJ for keyframes in the prior");
+    v("project_gauge", project_gauge, "", "with marginalize: 7 gauge directions out of each step");
+    v("anchor_oldest_pose", anchor_oldest_pose, "", "gauge steps keep the oldest pose (false: minimum norm)");
+    v("min_pairs_to_marginalize", min_pairs_to_marginalize, "pairs", "used pairs a point needs to be marginalized",
+      opt::Min(1));
+    v("marginalize_out_of_view", marginalize_out_of_view, "", "points the incoming keyframe does not see leave too");
+    v("prior_rank_tolerance", prior_rank_tolerance, "-", "prior eigenvalues below this x max are dropped",
+      opt::Min(0));
+  }
 };
 
 // The trust-region core's options for RunPhotometricBA.

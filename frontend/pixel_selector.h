@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "dvio/config/options.h"
 #include "dvio/frontend/image_pyramid.h"
 
 namespace dvio {
@@ -28,6 +29,19 @@ struct PixelSelectorOptions {
   int max_recursions = 2;          // density-control iterations
   int border = 4;                  // pixels kept free at the image border
   uint32_t seed = 1;               // random directions and thinning (deterministic)
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("target_points", target_points, "points", "wanted number of points", opt::Min(1));
+    v("histogram_block", histogram_block, "px", "block side of the adaptive threshold", opt::Min(1));
+    v("gradient_quantile", gradient_quantile, "-", "quantile of |grad| per block", opt::Min(0), opt::Max(1));
+    v("gradient_offset", gradient_offset, "intensity/px", "added to the quantile");
+    v("coarse_factor", coarse_factor, "-", "threshold factor per coarser level (DSO 0.75)", opt::Above(0));
+    v("initial_potential", initial_potential, "px", "initial cell side", opt::Min(1));
+    v("max_recursions", max_recursions, "iterations", "density-control iterations", opt::Min(0));
+    v("border", border, "px", "kept free at the image border", opt::Min(0));
+    v("seed", seed, "", "random directions and thinning (deterministic)");
+  }
 };
 
 struct SelectedPixel {

@@ -32,6 +32,8 @@
 #include <string>
 #include <vector>
 
+#include "dvio/config/options.h"
+
 namespace dvio {
 
 struct TrackingHealthOptions {
@@ -43,6 +45,24 @@ struct TrackingHealthOptions {
   int scale_window_keyframes = 10;     // keyframes summed in window_scale [keyframes]
   double max_window_scale = 0.25;      // |window_scale| above this: flag "window_scale" [log units]
   double max_depth_ratio = 4.0;        // depth_ratio above this or below its inverse: flag "depth" [-]
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("baseline_frames", baseline_frames, "frames", "tracked frames whose median rmse is the noise level",
+      opt::Min(1));
+    v("max_energy_ratio", max_energy_ratio, "-", "energy_ratio above this: flag energy", opt::Above(0));
+    v("energy_persistence", energy_persistence, "frames", "... for this many consecutive frames", opt::Min(1));
+    v("min_inlier_fraction", min_inlier_fraction, "-", "inlier_fraction below this: flag inliers", opt::Min(0),
+      opt::Max(1));
+    v("min_active_fraction", min_active_fraction, "-", "active_fraction below this: flag starved", opt::Min(0),
+      opt::Max(1));
+    v("scale_window_keyframes", scale_window_keyframes, "keyframes", "keyframes summed in window_scale",
+      opt::Min(1));
+    v("max_window_scale", max_window_scale, "log units", "|window_scale| above this: flag window_scale",
+      opt::Above(0));
+    v("max_depth_ratio", max_depth_ratio, "-", "depth_ratio above this or below its inverse: flag depth",
+      opt::Above(1));
+  }
 };
 
 struct FrameHealth {

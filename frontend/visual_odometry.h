@@ -37,6 +37,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/config/options.h"
 #include "dvio/frontend/coarse_tracker.h"
 #include "dvio/frontend/immature_point.h"
 #include "dvio/frontend/keyframe_policy.h"
@@ -72,6 +73,39 @@ struct VisualOdometryOptions {
   KeyframePolicyOptions keyframes;
   PhotometricBAOptions ba;  // windowed photometric BA at every new keyframe
   TrackingHealthOptions health;  // self-checks per frame (frontend/tracking_health.h)
+
+  // The field list (config/options.h): this struct's own fields under `vo:`, each member
+  // struct as its own section. YAML: frontend/vo_options_yaml.h.
+  template <typename V>
+  void VisitFields(V& v) {
+    v.Group("vo", "the odometry's own options", [&](auto& g) {
+      g("pyramid_levels", pyramid_levels, "levels", "levels built per frame", opt::Min(1));
+      g("window_keyframes", window_keyframes, "keyframes", "keyframes whose points stay active", opt::Min(2));
+      g("candidates_per_keyframe", candidates_per_keyframe, "points", "immature points selected per keyframe",
+        opt::Min(0));
+      g("max_active_points", max_active_points, "points", "active points over the window", opt::Min(1));
+      g("refine_photometric_sigma", refine_photometric_sigma, "intensity", "noise in the depth refinement",
+        opt::Above(0));
+      g("refine_outlier_energy", refine_outlier_energy, "intensity^2", "per-pixel energy: drop the point",
+        opt::Above(0));
+      g("min_reference_points", min_reference_points, "points", "fewer projected points: tracking lost",
+        opt::Min(0));
+      g("starved_interval_factor", starved_interval_factor, "-",
+        "with < max_active_points / 2 active, max_relative_interval x this", opt::Above(0));
+      g("activation_reference_median", activation_reference_median, "",
+        "activation interval relative to the window's median inverse depth (false: the candidate's)");
+      g("dso_keyframe_dropping", dso_keyframe_dropping, "", "DSO's rule for the keyframe that leaves (false: oldest)");
+      g("min_visible_fraction", min_visible_fraction, "-", "of a keyframe's active points in view", opt::Min(0),
+        opt::Max(1));
+    });
+    v.Section("selector", selector, "pixel selection (frontend/pixel_selector.h)");
+    v.Section("tracker", tracker, "coarse-to-fine direct alignment (frontend/coarse_tracker.h)");
+    v.Section("immature", immature, "inverse-depth point filter (frontend/immature_point.h)");
+    v.Section("initializer", initializer, "monocular initializer (frontend/monocular_initializer.h)");
+    v.Section("keyframes", keyframes, "keyframe policy (frontend/keyframe_policy.h)");
+    v.Section("ba", ba, "windowed photometric BA (frontend/photometric_ba.h)");
+    v.Section("health", health, "tracking self-checks (frontend/tracking_health.h)");
+  }
 };
 
 // What the frontend did with a frame (frames.csv and log.txt spell them ToString's way).

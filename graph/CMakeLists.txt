@@ -1,1 +1,1 @@
-dvio_add_library(dvio_graph graph DEPS Eigen3::Eigen)
+dvio_add_library(dvio_graph graph DEPS dvio_config Eigen3::Eigen)

@@ -8,6 +8,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "dvio/config/options_yaml.h"
 #include "dvio/io/text_parsing.h"
 
 namespace dvio {
@@ -50,53 +51,10 @@ ImuParams LoadImuParamsFromKalibrYaml(const std::string& path, const std::string
   }
 }
 
-ImuParams LoadImuParams(const std::string& path) {
-  const YAML::Node root = LoadYamlFile(path);
-  ImuParams p;
-  VisitImuParamScalars(p, [&](const char* key, auto& field, const char*) {
-    if (!root[key]) return;
-    if constexpr (std::is_same_v<std::decay_t<decltype(field)>, int64_t>) {
-      const double value = YamlDouble(root, key, path);
-      if (value != std::floor(value) || value < 0) {
-        throw ParseError(path, root[key].Mark().line + 1,
-                         std::string("'") + key + "' must be a non-negative integer");
-      }
-      field = static_cast<int64_t>(value);
-    } else {
-      field = YamlDouble(root, key, path);
-    }
-  });
-  if (root["gravity_w"]) {
-    const std::vector<double> g = YamlDoubles(root, "gravity_w", path, 3);
-    p.gravity_w = Eigen::Vector3d(g[0], g[1], g[2]);
-  }
-  if (root["scheme"]) {
-    const YAML::Node s = root["scheme"];
-    try {
-      p.scheme = ParseImuIntegrationScheme(s.as<std::string>());
-    } catch (const std::exception& e) {
-      throw ParseError(path, s.Mark().line + 1, std::string("'scheme': ") + e.what());
-    }
-  }
-  try {
-    p.Validate();
-  } catch (const std::invalid_argument& e) {
-    throw ParseError(path, 0, e.what());
-  }
-  return p;
-}
+ImuParams LoadImuParams(const std::string& path) { return LoadOptionsFile<ImuParams>(path); }
 
 std::string ImuParamsToYaml(const ImuParams& p) {
-  std::ostringstream out;
-  out << std::setprecision(17);
-  out << "# dvio ImuParams (factors/imu_params.h; io/imu_params_io.h)\n";
-  VisitImuParamScalars(p, [&](const char* key, const auto& field, const char* unit) {
-    out << key << ": " << field << "  # " << unit << "\n";
-  });
-  out << "gravity_w: [" << p.gravity_w.x() << ", " << p.gravity_w.y() << ", " << p.gravity_w.z()
-      << "]  # [m/s^2]\n"
-      << "scheme: " << ImuIntegrationSchemeName(p.scheme) << "\n";
-  return out.str();
+  return OptionsToYaml(p, "dvio ImuParams (factors/imu_params.h; io/imu_params_io.h)");
 }
 
 }  // namespace dvio

@@ -14,19 +14,9 @@
 namespace dvio {
 namespace {
 
-std::string FormatLocation(const std::string& file, int line) {
-  return line > 0 ? file + ":" + std::to_string(line) : file;
-}
-
 bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
 
 }  // namespace
-
-ParseError::ParseError(const std::string& file, int line, const std::string& message)
-    : std::runtime_error(FormatLocation(file, line) + ": " + message),
-      file_(file),
-      line_(line),
-      message_(message) {}
 
 void EmitWarning(const WarningSink& sink, const std::string& message) {
   if (sink) {

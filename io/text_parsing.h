@@ -20,22 +20,9 @@
 #include <string_view>
 #include <vector>
 
+#include "dvio/config/parse_error.h"
+
 namespace dvio {
-
-// An input error located in a file: what() is "<file>:<line>: <message>" (line 0: the
-// file as a whole, printed as "<file>: <message>").
-class ParseError : public std::runtime_error {
- public:
-  ParseError(const std::string& file, int line, const std::string& message);
-  const std::string& file() const { return file_; }
-  int line() const { return line_; }
-  const std::string& message() const { return message_; }
-
- private:
-  std::string file_;
-  int line_;
-  std::string message_;
-};
 
 // What a reader does with a row it cannot use (malformed, non-finite, out of order).
 enum class RowPolicy {

@@ -20,6 +20,15 @@ const char* ToString(LinearSolverStatus status) {
   return "?";
 }
 
+std::string LinearSolverNameProblem(const std::string& name) {
+  try {
+    MakeLinearSolver(name);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
 std::unique_ptr<LinearSolver> MakeLinearSolver(const std::string& name) {
   if (name == "dense") return std::make_unique<DenseLdltSolver>();
   if (name.rfind("cholmod", 0) == 0) {

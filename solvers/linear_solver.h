@@ -50,6 +50,9 @@ class LinearSolver {
 // "cholmod_simplicial", "cholmod_supernodal", "cholmod_amd", "cholmod_supernodal_metis", ...
 // Throws std::invalid_argument otherwise.
 std::unique_ptr<LinearSolver> MakeLinearSolver(const std::string& name);
+// "" if MakeLinearSolver knows `name`, else why not (the options' check: an unknown name is
+// an error at load, not at the first solve).
+std::string LinearSolverNameProblem(const std::string& name);
 
 class DenseLdltSolver final : public LinearSolver {
  public:

@@ -1,8 +1,6 @@
 // Gauss-Newton / Levenberg-Marquardt (optimizer.h).
 #include "dvio/solvers/optimizer.h"
 
-#include <yaml-cpp/yaml.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -13,6 +11,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "dvio/config/options_yaml.h"
 #include "dvio/graph/block_sparse_system.h"
 
 namespace dvio {
@@ -252,67 +251,21 @@ class GraphProblem final : public TrustRegionProblem {
 
 }  // namespace
 
+void ValidateOptions(const OptimizerOptions& o) { ValidateTrustRegionOptions(o); }
+
 OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path) {
-  return LoadOptimizerOptions(yaml_path, OptimizerOptions());
+  return LoadOptionsFile<OptimizerOptions>(yaml_path);
 }
 
-OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path, OptimizerOptions o) {
-  std::ifstream in(yaml_path);
-  if (!in) throw std::runtime_error(yaml_path + ": cannot open");
-  return LoadOptimizerOptions(in, yaml_path, std::move(o));
+OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path, OptimizerOptions base) {
+  return LoadOptionsFile(yaml_path, std::move(base));
 }
 
-OptimizerOptions LoadOptimizerOptions(std::istream& in, const std::string& yaml_path, OptimizerOptions o) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(in);
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(yaml_path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
-  if (!root || root.IsNull()) return o;
-  if (!root.IsMap()) throw std::runtime_error(yaml_path + ": expected a YAML map of options");
-  for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
-    const YAML::Node& v = kv.second;
-    try {
-      if (ReadTrustRegionOption(key, v, &o)) {
-      } else if (key == "linear_solver") {
-        o.linear_solver = v.as<std::string>();
-        try {
-          MakeLinearSolver(o.linear_solver);  // an unknown name is an error here, not at the first solve
-        } catch (const std::invalid_argument& e) {
-          throw std::runtime_error(e.what());
-        }
-      } else if (key == "reuse_factorization") { o.reuse_factorization = v.as<bool>();
-      } else if (key == "pcg_max_iterations") { o.pcg_max_iterations = v.as<int>();
-      } else if (key == "pcg_forcing_max") { o.pcg_forcing_max = FiniteYamlDouble(v);
-      } else if (key == "pcg_cost_fraction") { o.pcg_cost_fraction = FiniteYamlDouble(v);
-      } else if (key == "pcg_relative_tolerance") { o.pcg_relative_tolerance = FiniteYamlDouble(v);
-      } else {
-        throw std::runtime_error("unknown option '" + key + "'");
-      }
-    } catch (const YAML::Exception& e) {
-      throw std::runtime_error(yaml_path + ":" + std::to_string(v.Mark().line + 1) + ": option '" +
-                               key + "': " + e.msg);
-    } catch (const std::runtime_error& e) {
-      throw std::runtime_error(yaml_path + ":" + std::to_string(kv.first.Mark().line + 1) + ": " +
-                               e.what());
-    }
-  }
-  return o;
+OptimizerOptions LoadOptimizerOptions(std::istream& in, const std::string& name, OptimizerOptions base) {
+  return LoadOptions(in, name, std::move(base));
 }
 
-std::string OptimizerOptionsYaml(const OptimizerOptions& o) {
-  std::ostringstream out;
-  out.precision(17);
-  out << TrustRegionOptionsYaml(o) << "linear_solver: " << o.linear_solver << "\n"
-      << "reuse_factorization: " << (o.reuse_factorization ? "true" : "false") << "\n"
-      << "pcg_max_iterations: " << o.pcg_max_iterations << "\n"
-      << "pcg_cost_fraction: " << o.pcg_cost_fraction << "\n"
-      << "pcg_forcing_max: " << o.pcg_forcing_max << "\n"
-      << "pcg_relative_tolerance: " << o.pcg_relative_tolerance << "\n";
-  return out.str();
-}
+std::string OptimizerOptionsYaml(const OptimizerOptions& o) { return OptionsToYaml(o); }
 
 void SaveOptimizerOptions(const OptimizerOptions& o, const std::string& yaml_path) {
   std::ofstream out(yaml_path);

@@ -45,11 +45,28 @@ struct OptimizerOptions : TrustRegionOptions {
   // fast, as tight as the direct solve near convergence. pcg_forcing_max <=
   // pcg_relative_tolerance: always pcg_relative_tolerance.
   double pcg_forcing_max = 1e-2;           // [-]
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v.Inline(static_cast<TrustRegionOptions&>(*this));
+    v("linear_solver", linear_solver, "",
+      "dense, or cholmod[_simplicial|_supernodal][_amd|_metis|_nesdis] (solvers/linear_solver.h)",
+      opt::Check<std::string>{&LinearSolverNameProblem, "", "cholmod_supernodal_amd"});
+    v("reuse_factorization", reuse_factorization, "", "lagged factorization: PCG with the previous factor first");
+    v("pcg_max_iterations", pcg_max_iterations, "iterations", "", opt::Min(0));
+    v("pcg_cost_fraction", pcg_cost_fraction, "-", "PCG budget as a fraction of one factorization's solves",
+      opt::Min(0));
+    v("pcg_relative_tolerance", pcg_relative_tolerance, "-", "|b - A x| / |b| of the PCG solve", opt::Above(0));
+    v("pcg_forcing_max", pcg_forcing_max, "-", "loosest inexact-Newton forcing term", opt::Min(0));
+  }
 };
 
+// Cross-field checks: the trust-region options'.
+void ValidateOptions(const OptimizerOptions& options);
+
 // Reads the keys present in a YAML map (algorithm: lm|gn, linear_solver, max_iterations,
-// function_tolerance, ...); unknown keys are an error naming the file. Throws
-// std::runtime_error naming the file and line on malformed YAML.
+// function_tolerance, ...; `dvio posegraph --print-config` lists them all); an unknown key,
+// a bad value or malformed YAML throws ParseError naming the file, line and key.
 OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path);
 // The same over `base` (keys absent from the file keep base's values).
 OptimizerOptions LoadOptimizerOptions(const std::string& yaml_path, OptimizerOptions base);

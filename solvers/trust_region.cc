@@ -1,8 +1,6 @@
 // The trust-region / Gauss-Newton core (trust_region.h).
 #include "dvio/solvers/trust_region.h"
 
-#include <yaml-cpp/yaml.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -11,6 +9,8 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+
+#include "dvio/config/options_yaml.h"
 
 namespace dvio {
 namespace {
@@ -97,162 +97,12 @@ TrustRegionOptions MultiplicativeLmOptions(const MultiplicativeLmPolicy& p) {
   return o;
 }
 
-double FiniteYamlDouble(const YAML::Node& v) {
-  const double x = v.as<double>();
-  // YAML's .inf / .nan parse, but no option means anything there, and the writer's "inf"
-  // would not read back (found by tests/fuzz/optimizer_options_fuzz: function_tolerance: +.INF).
-  if (!std::isfinite(x)) throw std::runtime_error("must be a finite number, not '" + v.Scalar() + "'");
-  return x;
-}
+void ValidateOptions(const TrustRegionOptions& options) { ValidateTrustRegionOptions(options); }
 
-bool ReadTrustRegionOption(const std::string& key, const YAML::Node& v, TrustRegionOptions* o) {
-  if (key == "algorithm") {
-    const std::string a = v.as<std::string>();
-    if (a == "lm") o->algorithm = TrustRegionOptions::Algorithm::kLevenbergMarquardt;
-    else if (a == "gn") o->algorithm = TrustRegionOptions::Algorithm::kGaussNewton;
-    else throw std::runtime_error("algorithm must be lm or gn, not '" + a + "'");
-  } else if (key == "scaling") {
-    const std::string s = v.as<std::string>();
-    if (s == "marquardt") o->scaling = TrustRegionOptions::Scaling::kMarquardt;
-    else if (s == "more") o->scaling = TrustRegionOptions::Scaling::kMore;
-    else if (s == "shifted") o->scaling = TrustRegionOptions::Scaling::kShiftedDiagonal;
-    else if (s == "unclamped") o->scaling = TrustRegionOptions::Scaling::kDiagonal;
-    else throw std::runtime_error("scaling must be marquardt, more, shifted or unclamped, not '" + s + "'");
-  } else if (key == "max_iterations") { o->max_iterations = v.as<int>();
-  } else if (key == "function_tolerance") { o->function_tolerance = FiniteYamlDouble(v);
-  } else if (key == "gradient_tolerance") { o->gradient_tolerance = FiniteYamlDouble(v);
-  } else if (key == "parameter_tolerance") { o->parameter_tolerance = FiniteYamlDouble(v);
-  } else if (key == "stationarity_tolerance") { o->stationarity_tolerance = FiniteYamlDouble(v);
-  } else if (key == "zero_cost_fraction") { o->zero_cost_fraction = FiniteYamlDouble(v);
-  } else if (key == "initial_lambda") { o->initial_lambda = FiniteYamlDouble(v);
-  } else if (key == "min_lambda") { o->min_lambda = FiniteYamlDouble(v);
-  } else if (key == "max_lambda") { o->max_lambda = FiniteYamlDouble(v);
-  } else if (key == "min_gain_ratio") { o->min_gain_ratio = FiniteYamlDouble(v);
-  } else if (key == "min_diagonal") { o->min_diagonal = FiniteYamlDouble(v);
-  } else if (key == "max_diagonal") { o->max_diagonal = FiniteYamlDouble(v);
-  } else if (key == "step_extension") { o->step_extension = v.as<bool>();
-  } else if (key == "max_step_extension") { o->max_step_extension = FiniteYamlDouble(v);
-  } else if (key == "damping_update") {
-    const std::string d = v.as<std::string>();
-    if (d == "nielsen") o->damping_update = TrustRegionOptions::DampingUpdate::kNielsen;
-    else if (d == "multiplicative") o->damping_update = TrustRegionOptions::DampingUpdate::kMultiplicative;
-    else if (d == "multiplicative_clamped") {
-      o->damping_update = TrustRegionOptions::DampingUpdate::kMultiplicativeClamped;
-    } else {
-      throw std::runtime_error("damping_update must be nielsen, multiplicative or multiplicative_clamped, not '" +
-                               d + "'");
-    }
-  } else if (key == "acceptance") {
-    const std::string a = v.as<std::string>();
-    if (a == "gain_ratio") o->acceptance = TrustRegionOptions::Acceptance::kGainRatio;
-    else if (a == "cost_non_increase") o->acceptance = TrustRegionOptions::Acceptance::kCostNonIncrease;
-    else if (a == "cost_decrease") o->acceptance = TrustRegionOptions::Acceptance::kCostDecrease;
-    else throw std::runtime_error("acceptance must be gain_ratio, cost_non_increase or cost_decrease, not '" + a + "'");
-  } else if (key == "lambda_increase") { o->lambda_increase = FiniteYamlDouble(v);
-  } else if (key == "lambda_decrease") { o->lambda_decrease = FiniteYamlDouble(v);
-  } else if (key == "lambda_restart") { o->lambda_restart = FiniteYamlDouble(v);
-  } else if (key == "acceptance_slack") { o->acceptance_slack = FiniteYamlDouble(v);
-  } else if (key == "model_decrease_tolerance") { o->model_decrease_tolerance = FiniteYamlDouble(v);
-  } else if (key == "step_max_norm_tolerance") { o->step_max_norm_tolerance = FiniteYamlDouble(v);
-  } else if (key == "max_consecutive_rejections") { o->max_consecutive_rejections = v.as<int>();
-  } else if (key == "rejected_step_tolerance") { o->rejected_step_tolerance = FiniteYamlDouble(v);
-  } else if (key == "step_norm_tolerance") { o->step_norm_tolerance = FiniteYamlDouble(v);
-  } else if (key == "stop_on_solver_failure") { o->stop_on_solver_failure = v.as<bool>();
-  } else if (key == "max_step_growth") { o->max_step_growth = FiniteYamlDouble(v);
-  } else if (key == "max_relative_step") { o->max_relative_step = FiniteYamlDouble(v);
-  } else if (key == "relative_step_floor") { o->relative_step_floor = FiniteYamlDouble(v);
-  } else if (key == "geodesic_acceleration") { o->geodesic_acceleration = v.as<bool>();
-  } else if (key == "max_acceleration_ratio") { o->max_acceleration_ratio = FiniteYamlDouble(v);
-  } else if (key == "acceleration_difference_step") {
-    o->acceleration_difference_step = FiniteYamlDouble(v);
-  } else if (key == "verbose") { o->verbose = v.as<bool>();
-  } else {
-    return false;
-  }
-  return true;
-}
-
-std::string TrustRegionOptionsYaml(const TrustRegionOptions& o) {
-  std::ostringstream out;
-  out.precision(17);
-  out << "algorithm: "
-      << (o.algorithm == TrustRegionOptions::Algorithm::kGaussNewton ? "gn" : "lm") << "\n"
-      << "max_iterations: " << o.max_iterations << "\n"
-      << "function_tolerance: " << o.function_tolerance << "\n"
-      << "gradient_tolerance: " << o.gradient_tolerance << "\n"
-      << "parameter_tolerance: " << o.parameter_tolerance << "\n"
-      << "stationarity_tolerance: " << o.stationarity_tolerance << "\n"
-      << "zero_cost_fraction: " << o.zero_cost_fraction << "\n"
-      << "initial_lambda: " << o.initial_lambda << "\n"
-      << "min_lambda: " << o.min_lambda << "\n"
-      << "max_lambda: " << o.max_lambda << "\n"
-      << "min_gain_ratio: " << o.min_gain_ratio << "\n"
-      << "scaling: "
-      << (o.scaling == TrustRegionOptions::Scaling::kMore               ? "more"
-          : o.scaling == TrustRegionOptions::Scaling::kShiftedDiagonal ? "shifted"
-          : o.scaling == TrustRegionOptions::Scaling::kDiagonal        ? "unclamped"
-                                                                       : "marquardt")
-      << "\n"
-      << "damping_update: "
-      << (o.damping_update == TrustRegionOptions::DampingUpdate::kMultiplicative ? "multiplicative"
-          : o.damping_update == TrustRegionOptions::DampingUpdate::kMultiplicativeClamped
-              ? "multiplicative_clamped"
-              : "nielsen")
-      << "\n"
-      << "lambda_increase: " << o.lambda_increase << "\n"
-      << "lambda_decrease: " << o.lambda_decrease << "\n"
-      << "lambda_restart: " << o.lambda_restart << "\n"
-      << "acceptance: "
-      << (o.acceptance == TrustRegionOptions::Acceptance::kCostNonIncrease ? "cost_non_increase"
-          : o.acceptance == TrustRegionOptions::Acceptance::kCostDecrease  ? "cost_decrease"
-                                                                          : "gain_ratio")
-      << "\n"
-      << "acceptance_slack: " << o.acceptance_slack << "\n"
-      << "model_decrease_tolerance: " << o.model_decrease_tolerance << "\n"
-      << "step_max_norm_tolerance: " << o.step_max_norm_tolerance << "\n"
-      << "max_consecutive_rejections: " << o.max_consecutive_rejections << "\n"
-      << "rejected_step_tolerance: " << o.rejected_step_tolerance << "\n"
-      << "step_norm_tolerance: " << o.step_norm_tolerance << "\n"
-      << "stop_on_solver_failure: " << (o.stop_on_solver_failure ? "true" : "false") << "\n"
-      << "min_diagonal: " << o.min_diagonal << "\n"
-      << "max_diagonal: " << o.max_diagonal << "\n"
-      << "verbose: " << (o.verbose ? "true" : "false") << "\n"
-      << "step_extension: " << (o.step_extension ? "true" : "false") << "\n"
-      << "max_step_extension: " << o.max_step_extension << "\n"
-      << "max_step_growth: " << o.max_step_growth << "\n"
-      << "max_relative_step: " << o.max_relative_step << "\n"
-      << "relative_step_floor: " << o.relative_step_floor << "\n"
-      << "geodesic_acceleration: " << (o.geodesic_acceleration ? "true" : "false") << "\n"
-      << "max_acceleration_ratio: " << o.max_acceleration_ratio << "\n"
-      << "acceleration_difference_step: " << o.acceleration_difference_step << "\n";
-  return out.str();
-}
+std::string TrustRegionOptionsYaml(const TrustRegionOptions& options) { return OptionsToYaml(options); }
 
 TrustRegionOptions LoadTrustRegionOptions(const std::string& yaml_path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(yaml_path);
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(yaml_path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
-  TrustRegionOptions o;
-  if (!root || root.IsNull()) return o;
-  if (!root.IsMap()) throw std::runtime_error(yaml_path + ": expected a YAML map of options");
-  for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
-    try {
-      if (!ReadTrustRegionOption(key, kv.second, &o)) {
-        throw std::runtime_error("unknown option '" + key + "'");
-      }
-    } catch (const YAML::Exception& e) {
-      throw std::runtime_error(yaml_path + ":" + std::to_string(kv.second.Mark().line + 1) +
-                               ": option '" + key + "': " + e.msg);
-    } catch (const std::runtime_error& e) {
-      throw std::runtime_error(yaml_path + ":" + std::to_string(kv.first.Mark().line + 1) + ": " +
-                               e.what());
-    }
-  }
-  return o;
+  return LoadOptionsFile<TrustRegionOptions>(yaml_path);
 }
 
 std::string TrustRegionSummary::Header() {

@@ -54,9 +54,7 @@
 #include <string>
 #include <vector>
 
-namespace YAML {
-class Node;
-}
+#include "dvio/config/options.h"
 
 namespace dvio {
 
@@ -153,7 +151,71 @@ struct TrustRegionOptions {
   // LM raises lambda and tries again (Gauss-Newton always ends).
   bool stop_on_solver_failure = false;
   bool verbose = false;                    // print each iteration's summary to std::cout
+
+  // The field list (config/options.h): YAML keys, units, documentation, rules.
+  template <typename V>
+  void VisitFields(V& v) {
+    v("algorithm", algorithm, "", "lm (Levenberg-Marquardt) or gn (Gauss-Newton)",
+      opt::Names<Algorithm>{{{"lm", Algorithm::kLevenbergMarquardt}, {"gn", Algorithm::kGaussNewton}}});
+    v("max_iterations", max_iterations, "iterations", "", opt::Min(0));
+    v("function_tolerance", function_tolerance, "-", "relative cost decrease stop, < 0: off");
+    v("gradient_tolerance", gradient_tolerance, "cost/tangent unit", "max-norm of the gradient stop, < 0: off");
+    v("parameter_tolerance", parameter_tolerance, "-", "relative step stop, < 0: off");
+    v("stationarity_tolerance", stationarity_tolerance, "-",
+      "largest cosine(residual, column of J) of a converged stop, <= 0: no check");
+    v("zero_cost_fraction", zero_cost_fraction, "-", "a cost below this fraction of the initial is a zero-residual fit",
+      opt::Min(0));
+    v("initial_lambda", initial_lambda, "-", "first LM damping", opt::Min(0));
+    v("min_lambda", min_lambda, "-", "", opt::Min(0));
+    v("max_lambda", max_lambda, "-", "beyond this LM gives up", opt::Above(0));
+    v("min_gain_ratio", min_gain_ratio, "-", "accept a step above this gain ratio (gain_ratio acceptance)");
+    v("scaling", scaling, "", "D of the damping",
+      opt::Names<Scaling>{{{"marquardt", Scaling::kMarquardt},
+                           {"more", Scaling::kMore},
+                           {"shifted", Scaling::kShiftedDiagonal},
+                           {"unclamped", Scaling::kDiagonal}}});
+    v("min_diagonal", min_diagonal, "-", "clamp of D", opt::Above(0));
+    v("max_diagonal", max_diagonal, "-", "clamp of D", opt::Above(0));
+    v("step_extension", step_extension, "", "extend an accepted step along its direction");
+    v("max_step_extension", max_step_extension, "-", "", opt::Min(1));
+    v("max_step_growth", max_step_growth, "-", "step bound: this times the last accepted step (D-norm), 0: unbounded",
+      opt::Min(0));
+    v("max_relative_step", max_relative_step, "-", "per-coordinate step bound relative to |x_i|, 0: unbounded",
+      opt::Min(0));
+    v("relative_step_floor", relative_step_floor, "parameter units", "floor of |x_i| in that bound", opt::Above(0));
+    v("geodesic_acceleration", geodesic_acceleration, "", "second-order correction (problems with r_vv)");
+    v("max_acceleration_ratio", max_acceleration_ratio, "-", "2|a|_D / |dx|_D bound", opt::Above(0));
+    v("acceleration_difference_step", acceleration_difference_step, "-",
+      "finite-difference step of r_vv, fraction of the step", opt::Above(0));
+    v("damping_update", damping_update, "", "how lambda changes after a step",
+      opt::Names<DampingUpdate>{{{"nielsen", DampingUpdate::kNielsen},
+                                 {"multiplicative", DampingUpdate::kMultiplicative},
+                                 {"multiplicative_clamped", DampingUpdate::kMultiplicativeClamped}}});
+    v("lambda_increase", lambda_increase, "-", "factor on a rejected step (multiplicative)", opt::Above(1));
+    v("lambda_decrease", lambda_decrease, "-", "divisor on an accepted step (multiplicative)", opt::Above(1));
+    v("lambda_restart", lambda_restart, "-", "below this lambda becomes 0 (multiplicative)", opt::Above(0));
+    v("acceptance", acceptance, "", "which steps are accepted",
+      opt::Names<Acceptance>{{{"gain_ratio", Acceptance::kGainRatio},
+                              {"cost_non_increase", Acceptance::kCostNonIncrease},
+                              {"cost_decrease", Acceptance::kCostDecrease}}});
+    v("acceptance_slack", acceptance_slack, "-", "relative + absolute cost rise allowed (cost_non_increase)",
+      opt::Min(0));
+    v("model_decrease_tolerance", model_decrease_tolerance, "-",
+      "converged when the undamped model decrease is below this fraction of the cost, 0: off", opt::Min(0));
+    v("step_max_norm_tolerance", step_max_norm_tolerance, "tangent units",
+      "converged after an accepted step with max|dx_i| below this, 0: off", opt::Min(0));
+    v("max_consecutive_rejections", max_consecutive_rejections, "steps",
+      "> 0: end after this many rejected steps in a row", opt::Min(0));
+    v("rejected_step_tolerance", rejected_step_tolerance, "tangent units",
+      "... converged if the last step was below this", opt::Min(0));
+    v("step_norm_tolerance", step_norm_tolerance, "tangent units", "converged when StepNorm(dx) is below this, 0: off",
+      opt::Min(0));
+    v("stop_on_solver_failure", stop_on_solver_failure, "", "a failed linear solve ends the run");
+    v("verbose", verbose, "", "print each iteration's summary");
+  }
 };
+// Cross-field checks (config/options.h): ValidateTrustRegionOptions.
+void ValidateOptions(const TrustRegionOptions& options);
 
 // Throws std::invalid_argument naming the option if `options` is not usable.
 void ValidateTrustRegionOptions(const TrustRegionOptions& options);
@@ -174,19 +236,9 @@ struct MultiplicativeLmPolicy {
 };
 TrustRegionOptions MultiplicativeLmOptions(const MultiplicativeLmPolicy& policy);
 
-// value.as<double>(), refusing .inf and .nan with std::runtime_error (every option reader
-// of the solvers uses it).
-double FiniteYamlDouble(const YAML::Node& value);
-
-// Reads one option of a YAML map into `options`: true if `key` is a trust-region option,
-// false if not (the caller reads its own keys or reports it unknown). Throws
-// YAML::Exception (bad value type) or std::runtime_error (bad enum value); the callers turn
-// both into "<file>:<line>: option '<key>': ..." (LoadOptimizerOptions's style).
-bool ReadTrustRegionOption(const std::string& key, const YAML::Node& value,
-                           TrustRegionOptions* options);
-// "key: value" lines of every trust-region option (YAML), for option dumps.
+// The documented YAML of the trust-region options (config/options_yaml.h).
 std::string TrustRegionOptionsYaml(const TrustRegionOptions& options);
-// Reads a YAML file holding trust-region options only ("<file>:<line>: ..." errors).
+// Reads a YAML file holding trust-region options only (ParseError naming file, line, key).
 TrustRegionOptions LoadTrustRegionOptions(const std::string& yaml_path);
 
 struct IterationSummary {

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "dvio/config/options.h"
 #include "dvio/synth/trajectory.h"
 
 namespace dvio::synth {
@@ -30,6 +31,20 @@ struct ImuSimOptions {
   Eigen::Vector3d initial_gyro_bias = Eigen::Vector3d(-0.002, 0.021, 0.077);
   Eigen::Vector3d initial_accel_bias = Eigen::Vector3d(-0.013, 0.103, 0.093);
   uint64_t seed = 1;
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("rate_hz", rate_hz, "Hz", "sample rate", opt::Above(0));
+    v("gravity_m_s2", gravity_m_s2, "m/s^2", "|g|, along -z of the world", opt::Above(0));
+    v.Skip(noise);  // the sequence's noise
+    v("gyro_noise_density", gyro_noise_density, "rad/s/sqrt(Hz)", "", opt::Min(0));
+    v("gyro_random_walk", gyro_random_walk, "rad/s^2/sqrt(Hz)", "", opt::Min(0));
+    v("accel_noise_density", accel_noise_density, "m/s^2/sqrt(Hz)", "", opt::Min(0));
+    v("accel_random_walk", accel_random_walk, "m/s^3/sqrt(Hz)", "", opt::Min(0));
+    v("initial_gyro_bias", initial_gyro_bias, "rad/s", "gyro bias at the first sample (noise on)");
+    v("initial_accel_bias", initial_accel_bias, "m/s^2", "accelerometer bias at the first sample (noise on)");
+    v.Skip(seed);  // the sequence's seed
+  }
 };
 
 struct SimulatedImuSample {

@@ -28,6 +28,7 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "dvio/config/options.h"
 #include "dvio/camera/camera_model.h"
 #include "dvio/camera/reference_cameras.h"
 #include "dvio/graph/se3.h"
@@ -46,6 +47,18 @@ struct RenderOptions {
   double read_noise = 1.0;        // std of the additive sensor noise [gray levels]
   double shot_noise_gain = 0.015; // shot noise variance per gray level [gray levels]
   int num_threads = 0;            // 0: std::thread::hardware_concurrency()
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("edge_supersampling", edge_supersampling, "samples", "n x n samples per pixel on edges, 1: off", opt::Min(1));
+    v("max_anisotropy", max_anisotropy, "taps", "anisotropic texture taps", opt::Min(1));
+    v("optical_blur_sigma_px", optical_blur_sigma_px, "px", "Gaussian point-spread function, 0: none", opt::Min(0));
+    v("vignetting", vignetting, "-", "relative brightness loss at the corner, 0: none", opt::Min(0), opt::Max(1));
+    v("brightness", brightness, "gray levels", "gray value of radiance 1 at gain 1", opt::Above(0));
+    v("read_noise", read_noise, "gray levels", "std of the additive sensor noise", opt::Min(0));
+    v("shot_noise_gain", shot_noise_gain, "gray levels", "shot noise variance per gray level", opt::Min(0));
+    v.Skip(num_threads);  // the sequence's num_threads
+  }
 };
 
 // What varies from frame to frame.

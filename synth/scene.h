@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/config/options.h"
 #include "dvio/graph/se3.h"
 #include "dvio/synth/texture.h"
 
@@ -108,6 +109,16 @@ struct SceneOptions {
   bool procedural_textures_only = false;
   uint64_t layout_seed = 7;          // placement of the clutter boxes
   double path_clearance_m = 0.35;    // clutter within this distance of the path is dropped
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v.Skip(kind);  // the sequence's scene_kind (synth/sequence.h)
+    v("texture_dir", texture_dir, "", "folder of the photographs used as textures");
+    v("procedural_textures_only", procedural_textures_only, "", "");
+    v("layout_seed", layout_seed, "", "placement of the clutter boxes");
+    v("path_clearance_m", path_clearance_m, "m", "clutter within this distance of the path is dropped",
+      opt::Min(0));
+  }
 };
 
 // The Vicon-room-like scene (about 9.5 x 9.7 x 4 m, floor at z = 0, containing the V1 and

@@ -17,6 +17,7 @@
 #include <thread>
 #include <type_traits>
 
+#include "dvio/config/options_yaml.h"
 #include "dvio/io/ground_truth.h"
 #include "dvio/io/imu_data.h"
 #include "dvio/synth/random.h"
@@ -27,99 +28,6 @@ namespace {
 
 // EuRoC's V1_01 first cam0 timestamp: the built-in flight starts there so names look real.
 constexpr int64_t kFlightT0Ns = 1'403'715'273'262'142'976;
-
-// ---- options <-> YAML --------------------------------------------------------------------
-// One table of (key, getter/setter) per struct keeps load and save in sync.
-template <typename T>
-void Get(const YAML::Node& node, const char* key, T* value, std::vector<std::string>* seen) {
-  seen->push_back(key);
-  if (node[key]) *value = node[key].as<T>();
-}
-
-void CheckKeys(const YAML::Node& node, const std::vector<std::string>& seen,
-               const std::string& where) {
-  for (const auto& entry : node) {
-    const std::string key = entry.first.as<std::string>();
-    if (std::find(seen.begin(), seen.end(), key) == seen.end()) {
-      throw std::runtime_error(where + ": unknown option '" + key + "' (line " +
-                               std::to_string(entry.first.Mark().line + 1) + ")");
-    }
-  }
-}
-
-template <typename Visitor>
-void VisitImu(ImuSimOptions& o, Visitor&& v) {
-  v("rate_hz", o.rate_hz);
-  v("gravity_m_s2", o.gravity_m_s2);
-  v("gyro_noise_density", o.gyro_noise_density);
-  v("gyro_random_walk", o.gyro_random_walk);
-  v("accel_noise_density", o.accel_noise_density);
-  v("accel_random_walk", o.accel_random_walk);
-}
-template <typename Visitor>
-void VisitCamera(SynthCameraOptions& o, Visitor&& v) {
-  v("model", o.model);
-  v("downscale", o.downscale);
-  v("width", o.width);
-  v("height", o.height);
-}
-template <typename Visitor>
-void VisitRender(RenderOptions& o, Visitor&& v) {
-  v("edge_supersampling", o.edge_supersampling);
-  v("max_anisotropy", o.max_anisotropy);
-  v("optical_blur_sigma_px", o.optical_blur_sigma_px);
-  v("vignetting", o.vignetting);
-  v("brightness", o.brightness);
-  v("read_noise", o.read_noise);
-  v("shot_noise_gain", o.shot_noise_gain);
-}
-template <typename Visitor>
-void VisitScene(SceneOptions& o, Visitor&& v) {
-  v("texture_dir", o.texture_dir);
-  v("procedural_textures_only", o.procedural_textures_only);
-  v("layout_seed", o.layout_seed);
-  v("path_clearance_m", o.path_clearance_m);
-}
-template <typename Visitor>
-void VisitFit(SplineFitOptions& o, Visitor&& v) {
-  v("knot_spacing_s", o.knot_spacing_s);
-  v("max_gap_s", o.max_gap_s);
-  v("min_poses", o.min_poses);
-  v("jerk_weight", o.jerk_weight);
-}
-template <typename Visitor>
-void VisitFlight(ProceduralFlightOptions& o, Visitor&& v) {
-  v("takeoff_s", o.takeoff_s);
-  v("hover_s", o.hover_s);
-  v("loop_period_s", o.loop_period_s);
-  v("loop_radius_x_m", o.loop_radius_x_m);
-  v("loop_radius_y_m", o.loop_radius_y_m);
-  v("cruise_height_m", o.cruise_height_m);
-  v("yaw_rate_rad_s", o.yaw_rate_rad_s);
-  v("yaw_wobble_rad", o.yaw_wobble_rad);
-  v("camera_tilt_rad", o.camera_tilt_rad);
-}
-template <typename Visitor>
-void VisitTop(SequenceOptions& o, Visitor&& v) {
-  v("trajectory_path", o.trajectory_path);
-  v("start_s", o.start_s);
-  v("duration_s", o.duration_s);
-  v("seed", o.seed);
-  v("noise", o.noise);
-  v("camera_rate_hz", o.camera_rate_hz);
-  v("exposure_variation", o.exposure_variation);
-  v("exposure_period_s", o.exposure_period_s);
-  v("exposure_time_s", o.exposure_time_s);
-  v("motion_blur_samples", o.motion_blur_samples);
-  v("write_depth", o.write_depth);
-  v("num_threads", o.num_threads);
-}
-
-std::string Vec3(const Eigen::Vector3d& v) {
-  std::ostringstream out;
-  out << std::setprecision(17) << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
-  return out.str();
-}
 
 // ---- writers -------------------------------------------------------------------------------
 void WriteText(const fs::path& path, const std::string& text) {
@@ -229,93 +137,36 @@ class PartialFolder {
 }  // namespace
 
 void LoadSequenceOptions(const std::string& path, SequenceOptions* options) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ": " + e.what());
-  }
-  ApplySequenceOptionsYaml(root, path, options);
+  ApplySequenceOptionsYaml(ParseYamlFile(path), path, options);
 }
 
 void LoadSequenceOptions(std::istream& in, const std::string& name, SequenceOptions* options) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(in);
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(name + ": " + e.what());
-  }
-  ApplySequenceOptionsYaml(root, name, options);
+  ApplySequenceOptionsYaml(ParseYamlText(ReadStreamText(in), name), name, options);
 }
 
 void ApplySequenceOptionsYaml(const YAML::Node& root, const std::string& path, SequenceOptions* options) {
-  try {
-    std::vector<std::string> seen;
-    auto top = [&](const char* key, auto& value) { Get(root, key, &value, &seen); };
-    VisitTop(*options, top);
-    auto nested = [&](const char* name, auto&& visit) {
-      seen.push_back(name);
-      if (!root[name]) return;
-      const YAML::Node node = root[name];
-      std::vector<std::string> inner;
-      visit([&](const char* key, auto& value) { Get(node, key, &value, &inner); });
-      CheckKeys(node, inner, path + ": " + name);
-    };
-    nested("camera", [&](auto&& v) { VisitCamera(options->camera, v); });
-    // An unknown model is an error here, not at the render (and is never written back into
-    // options.yaml: tests/fuzz/synth_options_fuzz found a model string that did not round-trip).
-    if (options->camera.model != "euroc" && options->camera.model != "equidistant") {
-      const int line = root["camera"] && root["camera"]["model"] ? root["camera"]["model"].Mark().line + 1 : 0;
-      throw std::runtime_error(path + ":" + std::to_string(line) + ": camera.model '" +
-                               options->camera.model + "': use euroc or equidistant");
+  SequenceOptions read = *options;
+  // scene_kind: the one key outside the field list (it also records that the scene was
+  // chosen, which turns off the per-trajectory default).
+  const YAML::Node kind = root && root.IsMap() ? root["scene_kind"] : YAML::Node();
+  ApplyOptionsYaml(root, path, &read, {"scene_kind"});
+  if (kind) {
+    const int line = kind.Mark().line + 1;
+    if (!kind.IsScalar()) throw ParseError(path, line, "scene_kind", "expected a single value");
+    try {
+      read.scene.kind = ParseSceneKind(kind.Scalar());
+    } catch (const std::invalid_argument& e) {
+      throw ParseError(path, line, "scene_kind", e.what());
     }
-    nested("imu", [&](auto&& v) { VisitImu(options->imu, v); });
-    nested("render", [&](auto&& v) { VisitRender(options->render, v); });
-    nested("scene", [&](auto&& v) { VisitScene(options->scene, v); });
-    nested("fit", [&](auto&& v) { VisitFit(options->fit, v); });
-    nested("flight", [&](auto&& v) { VisitFlight(options->flight, v); });
-    seen.push_back("scene_kind");
-    if (root["scene_kind"]) {
-      options->scene.kind = ParseSceneKind(root["scene_kind"].as<std::string>());
-      options->scene_given = true;
-    }
-    CheckKeys(root, seen, path);
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    read.scene_given = true;
   }
+  *options = read;
 }
 
 std::string SequenceOptionsYaml(const SequenceOptions& options) {
-  SequenceOptions o = options;
-  std::ostringstream out;
-  out << std::setprecision(17) << std::boolalpha;
-  auto line = [&](const std::string& indent) {
-    return [&out, indent](const char* key, const auto& value) {
-      if constexpr (std::is_same_v<std::decay_t<decltype(value)>, std::string>) {
-        out << indent << key << ": \"" << value << "\"\n";
-      } else {
-        out << indent << key << ": " << value << "\n";
-      }
-    };
-  };
-  out << "# dvio synth options (load with --config)\n";
-  VisitTop(o, line(""));
-  out << "scene_kind: " << SceneKindName(o.scene.kind) << "\n";
-  out << "camera:\n";
-  VisitCamera(o.camera, line("  "));
-  out << "imu:\n";
-  VisitImu(o.imu, line("  "));
-  out << "  # initial biases (noise on): gyro " << Vec3(o.imu.initial_gyro_bias) << " rad/s, accel "
-      << Vec3(o.imu.initial_accel_bias) << " m/s^2\n";
-  out << "render:\n";
-  VisitRender(o.render, line("  "));
-  out << "scene:\n";
-  VisitScene(o.scene, line("  "));
-  out << "fit:\n";
-  VisitFit(o.fit, line("  "));
-  out << "flight:\n";
-  VisitFlight(o.flight, line("  "));
-  return out.str();
+  return "# dvio synth options (load with --config; every key optional)\nscene_kind: " +
+         SceneKindName(options.scene.kind) + "  # room | hall; absent: hall for MH_* trajectories, room otherwise\n" +
+         OptionsToYaml(options);
 }
 
 SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::string& out_dir,

@@ -21,6 +21,7 @@
 #include <istream>
 #include <string>
 
+#include "dvio/config/options.h"
 #include "dvio/synth/imu_simulator.h"
 #include "dvio/synth/renderer.h"
 #include "dvio/synth/scene.h"
@@ -42,6 +43,14 @@ struct SynthCameraOptions {
   int downscale = 1;            // euroc only: image and intrinsics divided by this
   int width = 512;              // equidistant only [px]
   int height = 512;             // equidistant only [px]
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("model", model, "", "the rendered camera", opt::OneOf{{"euroc", "equidistant"}});
+    v("downscale", downscale, "-", "euroc only: image and intrinsics divided by this", opt::Min(1));
+    v("width", width, "px", "equidistant only", opt::Min(1));
+    v("height", height, "px", "equidistant only", opt::Min(1));
+  }
 };
 
 struct SequenceOptions {
@@ -64,6 +73,31 @@ struct SequenceOptions {
   SceneOptions scene;
   SplineFitOptions fit;
   ProceduralFlightOptions flight;
+
+  // The field list (config/options.h). scene_kind (root key, room | hall; sets scene.kind
+  // and scene_given) is read and written by the sequence's own loader (synth/sequence.cc).
+  template <typename V>
+  void VisitFields(V& v) {
+    v("trajectory_path", trajectory_path, "", "ground truth (TUM or ASL); empty: built-in flight");
+    v("start_s", start_s, "s", "segment start after the first ground-truth pose", opt::Min(0));
+    v("duration_s", duration_s, "s", "segment length; 0: to the end (10 s for the flight)", opt::Min(0));
+    v.Skip(scene_given);
+    v("seed", seed, "", "IMU noise, sensor noise, exposure phase");
+    v("noise", noise, "", "false: exact IMU (zero biases) and noise-free images");
+    v("camera_rate_hz", camera_rate_hz, "Hz", "must divide the IMU rate", opt::Above(0));
+    v("exposure_variation", exposure_variation, "-", "relative amplitude of the auto-exposure drift", opt::Min(0));
+    v("exposure_period_s", exposure_period_s, "s", "period of the exposure drift", opt::Above(0));
+    v("exposure_time_s", exposure_time_s, "s", "exposure window for motion blur", opt::Min(0));
+    v("motion_blur_samples", motion_blur_samples, "samples", "sub-poses over the exposure, 1: no blur", opt::Min(1));
+    v("write_depth", write_depth, "", "write depth0/");
+    v("num_threads", num_threads, "threads", "frame-parallel rendering, 0: all cores", opt::Min(0));
+    v.Section("camera", camera, "");
+    v.Section("imu", imu, "");
+    v.Section("render", render, "");
+    v.Section("scene", scene, "");
+    v.Section("fit", fit, "spline fit of the ground truth");
+    v.Section("flight", flight, "the built-in flight");
+  }
 };
 
 // Loads options from a YAML file (keys as the field names; nested maps imu, render,

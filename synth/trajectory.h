@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/config/options.h"
 #include "dvio/graph/se3.h"
 #include "dvio/graph/so3.h"
 
@@ -50,6 +51,14 @@ struct SplineFitOptions {
   // Weight of the third-difference (jerk) regulariser of the position fit, relative to one
   // data sample [dimensionless]; keeps knots with few samples well posed.
   double jerk_weight = 1e-3;
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("knot_spacing_s", knot_spacing_s, "s", "spacing of the spline knots", opt::Above(0));
+    v("max_gap_s", max_gap_s, "s", "a longer gap between input poses is an error", opt::Above(0));
+    v("min_poses", min_poses, "poses", "fewer input poses in the segment is an error", opt::Min(4));
+    v("jerk_weight", jerk_weight, "-", "jerk regulariser relative to one data sample", opt::Min(0));
+  }
 };
 
 // Fit quality against the input poses inside the segment.
@@ -110,6 +119,19 @@ struct ProceduralFlightOptions {
   double yaw_rate_rad_s = 0.35;   // mean yaw drift [rad/s]
   double yaw_wobble_rad = 0.6;    // amplitude of the yaw oscillation [rad]
   double camera_tilt_rad = 0.35;  // downward pitch of the camera axis [rad]
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("takeoff_s", takeoff_s, "s", "duration of the climb", opt::Above(0));
+    v("hover_s", hover_s, "s", "standstill before the climb", opt::Min(0));
+    v("loop_period_s", loop_period_s, "s", "one figure-eight", opt::Above(0));
+    v("loop_radius_x_m", loop_radius_x_m, "m", "half-extent of the figure-eight along x", opt::Min(0));
+    v("loop_radius_y_m", loop_radius_y_m, "m", "half-extent along y", opt::Min(0));
+    v("cruise_height_m", cruise_height_m, "m", "");
+    v("yaw_rate_rad_s", yaw_rate_rad_s, "rad/s", "mean yaw drift");
+    v("yaw_wobble_rad", yaw_wobble_rad, "rad", "amplitude of the yaw oscillation");
+    v("camera_tilt_rad", camera_tilt_rad, "rad", "downward pitch of the camera axis");
+  }
 };
 
 // Samples the closed-form flight at 200 Hz over [0, duration_s] and fits it like a ground

@@ -38,6 +38,7 @@ function(dvio_add_test_folder folder)
   endif()
 endfunction()
 
+dvio_add_test_folder(config dvio_config)
 dvio_add_test_folder(graph dvio_factors dvio_graph)
 dvio_add_test_folder(camera dvio_camera dvio_graph)
 dvio_add_test_folder(factors dvio_factors dvio_graph)

@@ -100,10 +100,37 @@ struct SystemOptions {
   // backend.relative_pose.information_scale.
 
   static BackendOptions DefaultVioBackendOptions();
+
+  // The field list (config/options.h): the frontend's sections at the root, `backend:`, and
+  // `vio:` (these fields and init's). mode and the pinhole size come from the command line.
+  template <typename V>
+  void VisitFields(V& v) {
+    v.Skip(mode);
+    v.Skip(pinhole_width);
+    v.Skip(pinhole_height);
+    v.Inline(frontend);
+    v.Section("backend", backend, "the backend window (backend/options_yaml.h), vio only");
+    v.Group("vio", "the system layer (vio/system.h), vio only", [&](auto& g) {
+      g("imu_prediction", imu_prediction, "", "IMU-predicted pose as the tracker's start");
+      g("tracking_factor", tracking_factor, "", "dense-tracking factor into the backend");
+      g("pose_feedback", pose_feedback, "", "backend pose into the frontend",
+        opt::OneOf{{"relative", "absolute", "none"}});
+      g("max_imu_only_s", max_imu_only_s, "s", "IMU-only bridge of a tracking loss", opt::Min(0));
+      g("reinit_min_baseline_m", reinit_min_baseline_m, "m", "re-initialization scale from the IMU above this",
+        opt::Min(0));
+      g("imu_scale_keyframes", imu_scale_keyframes, "keyframes", "summed in the visual-vs-IMU scale check",
+        opt::Min(1));
+      g("imu_scale_min_path_m", imu_scale_min_path_m, "m", "the scale check needs this much visual path",
+        opt::Above(0));
+      g("max_imu_scale_error", max_imu_scale_error, "-", "flag imu_scale beyond a factor 1 + this", opt::Above(0));
+      g.Inline(init);
+    });
+  }
 };
 
 // Throws std::invalid_argument naming the option if `options` is not usable.
 void ValidateSystemOptions(const SystemOptions& options);
+inline void ValidateOptions(const SystemOptions& options) { ValidateSystemOptions(options); }
 
 class System {
  public:

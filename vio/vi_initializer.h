@@ -31,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/config/options.h"
 #include "dvio/factors/imu_params.h"
 #include "dvio/graph/se3.h"
 #include "dvio/graph/variables.h"
@@ -71,10 +72,33 @@ struct ViInitOptions {
   // flight); with it < 1%, but the system is worse conditioned, hence max_condition_number.
   bool estimate_accel_bias = true;
   double max_condition_number = 2000.0;  // [-] of the column-normalized final system
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("static_window_s", static_window_s, "s", "static start test window", opt::Above(0));
+    v("static_accel_std", static_accel_std, "m/s^2", "spread of a static window below this", opt::Above(0));
+    v("static_gyro_std", static_gyro_std, "rad/s", "", opt::Above(0));
+    v("static_gravity_tolerance", static_gravity_tolerance, "m/s^2", "| |mean accel| - |g| | below this",
+      opt::Above(0));
+    v("static_mean_accel_change", static_mean_accel_change, "m/s^2", "window mean within this of the prefix's",
+      opt::Above(0));
+    v("static_mean_gyro_change", static_mean_gyro_change, "rad/s", "", opt::Above(0));
+    v("static_min_duration_s", static_min_duration_s, "s", "a static start needs this long", opt::Min(0));
+    v("min_window_s", min_window_s, "s", "alignment: first attempt after this much tracking", opt::Above(0));
+    v("retry_interval_s", retry_interval_s, "s", "", opt::Above(0));
+    v("max_window_s", max_window_s, "s", "frames older than this slide out", opt::Above(0));
+    v("pair_interval_s", pair_interval_s, "s", "frame pairs of the alignment at least this far apart",
+      opt::Above(0));
+    v("max_gravity_norm_error", max_gravity_norm_error, "-", "relative", opt::Above(0));
+    v("max_scale_rel_sigma", max_scale_rel_sigma, "-", "", opt::Above(0));
+    v("estimate_accel_bias", estimate_accel_bias, "", "accel bias in the alignment");
+    v("max_condition_number", max_condition_number, "-", "of the column-normalized final system", opt::Above(0));
+  }
 };
 
 // Throws std::invalid_argument naming the option.
 void ValidateViInitOptions(const ViInitOptions& options);
+inline void ValidateOptions(const ViInitOptions& options) { ValidateViInitOptions(options); }
 
 struct StaticStart {
   bool detected = false;

@@ -56,6 +56,42 @@ std::vector<ImuSample> SamplesFromArrays(const Eigen::Matrix<int64_t, Eigen::Dyn
 
 }  // namespace
 
+namespace {
+
+// The field of type Field named `name` (ImuParams::VisitFields).
+template <typename Field>
+struct ImuParamsFieldFinder {
+  const std::string& name;
+  Field* found = nullptr;
+  template <typename T, typename... Rules>
+  void operator()(const char* key, T& field, const char*, const char*, const Rules&...) {
+    if constexpr (std::is_same_v<T, Field>) {
+      if (name == key) found = &field;
+    }
+  }
+};
+
+// One Python property per scalar field of the list, documented with its unit.
+struct ImuParamsPropertyBinder {
+  py::class_<ImuParams>* cls;
+  template <typename Field, typename... Rules>
+  void operator()(const char* key, Field&, const char* unit, const char*, const Rules&...) {
+    if constexpr (std::is_arithmetic_v<Field>) {
+      const std::string name = key;
+      auto access = [name](ImuParams& p) -> Field& {
+        ImuParamsFieldFinder<Field> finder{name};
+        p.VisitFields(finder);
+        return *finder.found;
+      };
+      cls->def_property(
+          key, [access](const ImuParams& p) { return access(const_cast<ImuParams&>(p)); },
+          [access](ImuParams& p, Field v) { access(p) = v; }, unit);
+    }
+  }
+};
+
+}  // namespace
+
 void BindFactors(py::module_& m) {
   BindPriorBetween<SE3>(m, "SE3");
   BindPriorBetween<SE2>(m, "SE2");
@@ -87,24 +123,11 @@ void BindFactors(py::module_& m) {
       .def_static("from_kalibr_yaml", &LoadImuParamsFromKalibrYaml, py::arg("path"), py::arg("imu_name") = "imu0")
       .def_static("from_options_yaml", &LoadImuParams, py::arg("path"))
       .def("to_yaml", &ImuParamsToYaml);
-  // Every scalar field, by the same list the YAML loader uses (VisitImuParamScalars).
+  // Every scalar field, by the same list the YAML loader uses (ImuParams::VisitFields;
+  // gravity_w and scheme are bound above).
   ImuParams probe;
-  VisitImuParamScalars(probe, [&](const char* key, auto& field, const char* unit) {
-    using Field = std::remove_reference_t<decltype(field)>;
-    const std::string name = key;
-    auto access = [name](ImuParams& p) -> Field& {
-      Field* found = nullptr;
-      VisitImuParamScalars(p, [&](const char* k, auto& f, const char*) {
-        if constexpr (std::is_same_v<std::remove_reference_t<decltype(f)>, Field>) {
-          if (name == k) found = &f;
-        }
-      });
-      return *found;
-    };
-    params.def_property(
-        key, [access](const ImuParams& p) { return access(const_cast<ImuParams&>(p)); },
-        [access](ImuParams& p, Field v) { access(p) = v; }, unit);
-  });
+  ImuParamsPropertyBinder binder{&params};
+  probe.VisitFields(binder);
 
   py::class_<NavState>(m, "NavState", "Body state in the world: rotation, position, velocity.")
       .def(py::init<>())

@@ -155,7 +155,7 @@ std::shared_ptr<MemorySink> Run(const std::string& dataset, const std::string& m
     info.options["run"]["pinhole_size"] = std::vector<int>{width, height};
     info.options["run"]["pcalib"] = pcalib;
     info.options["run"]["vignette"] = vignette;
-    info.options["frontend"] = VisualOdometryOptionsToYaml(options.frontend);
+    info.options["frontend"] = YAML::Load(VisualOdometryOptionsToYaml(options.frontend));
     std::ostringstream yaml;
     yaml << VisualOdometryOptionsToYaml(options.frontend);
     folder = std::make_unique<RunFolderSink>(out, info, yaml.str());

@@ -135,24 +135,23 @@ void OptionsYamlTest::ExpectError(const std::string& name, const std::string& te
 
 TEST_F(OptionsYamlTest, MalformedFilesNameFileLineAndKey) {
   ExpectError("unknown.yaml", "num_recent_frames: 2\nwindow_size: 3\n", 2,
-              {"unknown key 'window_size'"});
+              {"key 'window_size': unknown key"});
   ExpectError("type.yaml", "use_imu: true\nmax_iterations: many\n", 2,
-              {"max_iterations", "wrong value type"});
+              {"key 'max_iterations'", "expected an integer"});
   ExpectError("int.yaml", "num_recent_frames: 2.5\n", 1, {"num_recent_frames"});
-  ExpectError("shape.yaml", "T_b_c_translation: [1, 2]\n", 1, {"T_b_c_translation"});
-  ExpectError("quat.yaml", "T_b_c_quaternion_xyzw: [0, 0, 0, 3]\n", 1,
-              {"T_b_c_quaternion_xyzw", "unit"});
+  ExpectError("shape.yaml", "T_b_c: [1, 2]\n", 1, {"key 'T_b_c'", "list of 7 numbers"});
+  ExpectError("quat.yaml", "T_b_c: [0, 0, 0, 0, 0, 0, 3]\n", 1, {"key 'T_b_c'", "unit quaternion"});
   ExpectError("imu.yaml", "imu:\n  gyro_noise_density: 1e-4\n  gyro_noize: 2\n", 3,
-              {"imu.gyro_noize"});
-  ExpectError("scheme.yaml", "imu:\n  scheme: rk4\n", 2, {"imu.scheme"});
+              {"key 'imu.gyro_noize': unknown key"});
+  ExpectError("scheme.yaml", "imu:\n  scheme: rk4\n", 2, {"key 'imu.scheme'", "one of euler, midpoint"});
   ExpectError("map.yaml", "imu: 3\n", 1, {"'imu'", "map"});
   ExpectError("syntax.yaml", "num_recent_frames: 2\nuse_imu: [true\n", 3, {"YAML syntax error"});
-  ExpectError("invalid.yaml", "num_recent_frames: 0\n", 0, {"num_recent_frames must be >= 1"});
-  ExpectError("nan.yaml", "step_tolerance: .nan\n", 1, {"step_tolerance", "not finite"});
+  ExpectError("invalid.yaml", "num_recent_frames: 0\n", 1, {"key 'num_recent_frames'", "must be >= 1"});
+  ExpectError("nan.yaml", "step_tolerance: .nan\n", 1, {"key 'step_tolerance'", "finite"});
   ExpectError("replay.yaml", "sigma_t_m: 0.01\nsigmat: 1\nbackend: {}\n", 2,
-              {"unknown key 'sigmat'"}, true);
+              {"key 'sigmat': unknown key"}, true);
   ExpectError("replay_backend.yaml", "seed: 3\nbackend:\n  batchh: true\n", 3,
-              {"unknown key 'batchh'"}, true);
+              {"key 'backend.batchh': unknown key"}, true);
   EXPECT_THROW(LoadBackendOptions("/nonexistent/dvio/backend.yaml"), ParseError);
 }
 

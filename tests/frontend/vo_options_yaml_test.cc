@@ -27,9 +27,9 @@ TEST(VoOptionsYamlTest, RoundTripAndOverrides) {
   o.tracker.max_iterations = {1, 2, 3};
   o.health.max_energy_ratio = 7.5;
   o.health.scale_window_keyframes = 4;
-  const YAML::Node y = VisualOdometryOptionsToYaml(o);
+  const std::string y = VisualOdometryOptionsToYaml(o);
   VisualOdometryOptions back;
-  ApplyVisualOdometryOptions(YAML::Load(YAML::Dump(y)), "mem", &back);
+  ApplyVisualOdometryOptions(YAML::Load(y), "mem", &back);
   EXPECT_EQ(back.selector.target_points, 1234);
   EXPECT_DOUBLE_EQ(back.tracker.huber_threshold, 5.5);
   EXPECT_EQ(back.tracker.max_iterations, std::vector<int>({1, 2, 3}));

@@ -9,10 +9,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   dvio::fuzz::Try([&] {
     dvio::VisualOdometryOptions o;
     dvio::ApplyVisualOdometryOptions(*root, "vo.yaml", &o);
-    const std::string written = dvio::fuzz::Emit(dvio::VisualOdometryOptionsToYaml(o));
+    const std::string written = dvio::VisualOdometryOptionsToYaml(o);
     dvio::VisualOdometryOptions again;
     dvio::ApplyVisualOdometryOptions(YAML::Load(written), "written.yaml", &again);
-    dvio::fuzz::Require(dvio::fuzz::Emit(dvio::VisualOdometryOptionsToYaml(again)) == written,
+    dvio::fuzz::Require(dvio::VisualOdometryOptionsToYaml(again) == written,
                         "VO options round trip");
   });
   return 0;

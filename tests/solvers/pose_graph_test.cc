@@ -185,7 +185,7 @@ TEST(Optimizer, OptionsRoundTripThroughYaml) {
     LoadOptimizerOptions(bad_solver, "mem.yaml", OptimizerOptions());
     ADD_FAILURE() << "unknown linear solver accepted";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("mem.yaml:2: unknown linear solver 'de0e-1'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("mem.yaml:2: key 'linear_solver': unknown linear solver 'de0e-1'"), std::string::npos) << e.what();
   }
   // The same fuzzer: function_tolerance: +.INF loaded and was written as "inf", which does
   // not load again; a non-finite value is an error at load, naming file, line and key.

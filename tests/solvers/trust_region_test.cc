@@ -328,9 +328,12 @@ TEST(TrustRegion, OptionsFromYamlNameFileLineAndKey) {
       EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
     }
   };
-  expect_error("max_iterations: 3\nscaling: diagonal\n", "/trust_region.yaml:2: scaling must be");
-  expect_error("max_iterations: 3\n\nmax_lambda: big\n", "/trust_region.yaml:3: option 'max_lambda'");
-  expect_error("bogus: 1\n", "/trust_region.yaml:1: unknown option 'bogus'");
+  expect_error("max_iterations: 3\nscaling: diagonal\n", "/trust_region.yaml:2: key 'scaling': must be one of");
+  expect_error("max_iterations: 3\n\nmax_lambda: big\n", "/trust_region.yaml:3: key 'max_lambda'");
+  expect_error("bogus: 1\n", "/trust_region.yaml:1: key 'bogus': unknown key");
+  // A check across fields (ValidateTrustRegionOptions) runs once the file is read: no line.
+  expect_error("damping_update: multiplicative_clamped\nmin_lambda: 0\n",
+               "/trust_region.yaml: TrustRegionOptions: damping_update multiplicative_clamped needs min_lambda > 0");
   TrustRegionOptions bad;
   bad.min_diagonal = 0;
   EXPECT_THROW(TrustRegionMinimizer{bad}, std::invalid_argument);

@@ -163,7 +163,7 @@ TEST(Sequence, UnknownCameraModelIsAnErrorAtLoad) {
     LoadSequenceOptions(bad, "synth.yaml", &options);
     ADD_FAILURE() << "unknown camera model accepted";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("synth.yaml:3: camera.model"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("synth.yaml:3: key 'camera.model'"), std::string::npos) << e.what();
   }
   std::istringstream ok("camera:\n  model: equidistant\n");
   LoadSequenceOptions(ok, "synth.yaml", &options);
