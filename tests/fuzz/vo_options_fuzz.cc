@@ -13,9 +13,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     accepted = true;
   });
   if (!accepted) return 0;
-  const std::string written = dvio::fuzz::Emit(dvio::VisualOdometryOptionsToYaml(o));
+  const std::string written = dvio::VisualOdometryOptionsToYaml(o);
   dvio::VisualOdometryOptions again;
   dvio::fuzz::MustLoad([&] { dvio::ApplyVisualOdometryOptions(YAML::Load(written), "written.yaml", &again); });
-  dvio::fuzz::Require(dvio::fuzz::Emit(dvio::VisualOdometryOptionsToYaml(again)) == written, "VO options round trip");
+  dvio::fuzz::Require(dvio::VisualOdometryOptionsToYaml(again) == written, "VO options round trip");
   return 0;
 }
