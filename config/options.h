@@ -53,16 +53,22 @@
 namespace dvio {
 namespace opt {
 
+// The constructors let `opt::Min(0)` compile with clang 14 too (no C++20 parenthesized
+// aggregate initialization before clang 16; scripts/fuzz.sh builds with clang 14).
 struct Min {
+  constexpr explicit Min(double v) : value(v) {}
   double value;
 };
 struct Max {
+  constexpr explicit Max(double v) : value(v) {}
   double value;
 };
 struct Above {
+  constexpr explicit Above(double v) : value(v) {}
   double value;
 };
 struct Below {
+  constexpr explicit Below(double v) : value(v) {}
   double value;
 };
 // Names of an enum's values, in the order the documentation lists them.
