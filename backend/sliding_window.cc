@@ -514,7 +514,7 @@ void SlidingWindowBackend::MarginalizeState(size_t remove, bool front, UpdateRep
         if (lin.contains(key)) lin.Update(key, value);
       }
     }
-    MarginalizationResult res = Marginalize(graph(), values_, keys, {}, &lin);
+    MarginalizationResult res = Marginalize(graph(), values_, keys, options_.marginalizer, &lin);
     if (res.eliminated_rank < res.eliminated_dim) {
       Warn("marginalizing frame " + std::to_string(id) + ": " +
                std::to_string(res.eliminated_dim - res.eliminated_rank) +

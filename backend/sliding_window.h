@@ -77,6 +77,7 @@
 #include "dvio/graph/factor_graph.h"
 #include "dvio/graph/se3_option.h"
 #include "dvio/graph/values.h"
+#include "dvio/solvers/marginalizer.h"
 #include "dvio/factors/imu_sample.h"
 #include "dvio/solvers/trust_region.h"
 
@@ -146,6 +147,8 @@ struct BackendOptions {
   double fallback_velocity_sigma_m_s = 1.0;
   ImuParams imu;
   SE3 T_b_c;  // camera in body (EuRoC cam0 T_BS)
+  // The Schur-complement marginalization's rank tolerances (solvers/marginalizer.h).
+  MarginalizerOptions marginalizer;
 
   // The field list (config/options.h); YAML layout and loaders: backend/options_yaml.h.
   template <typename V>
@@ -184,6 +187,7 @@ struct BackendOptions {
     v("fallback_velocity_sigma_m_s", fallback_velocity_sigma_m_s, "m/s/sqrt(s)", "", opt::Above(0));
     v.Section("imu", imu, "IMU preintegration (factors/imu_params.h)");
     v("T_b_c", T_b_c, "m, unit quaternion", "camera in body [tx, ty, tz, qx, qy, qz, qw]");
+    v.Section("marginalizer", marginalizer, "Schur-complement marginalization (solvers/marginalizer.h)");
   }
 };
 

@@ -21,6 +21,7 @@
 #include <memory>
 #include <vector>
 
+#include "dvio/config/options.h"
 #include "dvio/factors/marginal_prior_factor.h"
 #include "dvio/graph/factor_graph.h"
 #include "dvio/solvers/schur_complement.h"
@@ -60,6 +61,14 @@ struct MarginalizerOptions {
   // 0.169 m, 27 m drift with 10x IMU noise). Observed rounding on V1_01: negative
   // eigenvalues down to -6e-16 max|H|.
   double absolute_tolerance = 1e-14;
+
+  template <typename V>
+  void VisitFields(V& v) {
+    v("rank_tolerance", rank_tolerance, "-", "relative eigenvalue tolerance of the pseudo-inverse and the prior's rank",
+      opt::Min(0));
+    v("absolute_tolerance", absolute_tolerance, "-", "reduced-Hessian eigenvalues below this x max|H| are rounding",
+      opt::Min(0));
+  }
 };
 
 struct MarginalizationResult {

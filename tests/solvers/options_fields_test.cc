@@ -2,6 +2,7 @@
 // through a save/load round trip (tests/support/options_checks.h).
 #include <gtest/gtest.h>
 
+#include "dvio/solvers/marginalizer.h"
 #include "dvio/solvers/nist_problem.h"
 #include "dvio/solvers/optimizer.h"
 #include "dvio/solvers/trust_region.h"
@@ -13,6 +14,8 @@ namespace {
 TEST(OptionsFields, TrustRegionAndOptimizer) {
   testing::ExpectEveryMemberListed<TrustRegionOptions>("TrustRegionOptions");
   testing::ExpectEveryMemberListed<OptimizerOptions>("OptimizerOptions");
+  testing::ExpectEveryMemberListed<MarginalizerOptions>("MarginalizerOptions");
+  testing::ExpectEveryFieldRoundTrips<MarginalizerOptions>();
   testing::ExpectEveryFieldRoundTrips<TrustRegionOptions>();
   testing::ExpectEveryFieldRoundTrips<OptimizerOptions>(
       OptimizerOptions(), [](const std::string& text) {
