@@ -27,7 +27,6 @@
 #include "dvio/vio/sensor_source.h"
 #include "dvio/vio/system.h"
 #include "dvio/vio/system_options_yaml.h"
-#include "dvio/io/imu_params_io.h"
 
 namespace dvio::app {
 namespace {
@@ -93,17 +92,10 @@ void Run(RunArgs a, std::string command_line) {
   SensorSource& source = *source_ptr;
   // Mode: --mode, else vio when the dataset has an IMU stream.
   if (a.mode.empty()) a.mode = source.has_imu() ? "vio" : "vo";
-  if (a.mode == "vio" && !source.has_imu()) {
-    throw std::invalid_argument(source.Description() + ": --mode vio needs an IMU stream (imu0), none found");
-  }
   options.mode = a.mode;
   const size_t mode_at = command_line.find(" --mode ");
   if (mode_at == std::string::npos) command_line.insert(command_line.find(" --out "), " --mode " + a.mode);
-  if (options.mode == "vio") {
-    if (const std::optional<ImuCalibration> imu = source.imu_calibration()) {
-      if (imu->noise.gyro_noise_density > 0) options.backend.imu = ImuParamsFromNoise(imu->noise);
-    }
-  }
+  ApplySourceCalibration(source, &options);
   if (!a.config.empty()) ApplySystemOptionsFile(a.config, &options);
   // Vignette: --vignette, else the sequence's own cam0/vignette.png when present (TUM-mono
   // convention; EuRoC-replay writes one, real EuRoC has none), unless --no-auto-vignette.

@@ -1,9 +1,22 @@
 #include "dvio/vio/runner.h"
 
+#include "dvio/io/imu_params_io.h"
+
+#include <optional>
 #include <stdexcept>
 #include <string>
 
 namespace dvio {
+
+void ApplySourceCalibration(const SensorSource& source, SystemOptions* options) {
+  if (options->mode != "vio") return;
+  if (!source.has_imu()) {
+    throw std::invalid_argument(source.Description() + ": mode vio needs an IMU stream (imu0), none found");
+  }
+  if (const std::optional<ImuCalibration> imu = source.imu_calibration()) {
+    if (imu->noise.gyro_noise_density > 0) options->backend.imu = ImuParamsFromNoise(imu->noise);
+  }
+}
 
 RunSummary RunSource(SensorSource& source, System& system, const RunLoopOptions& options) {
   SourceEvent event;

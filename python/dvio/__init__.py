@@ -15,7 +15,7 @@ The compiled core (dvio._core, pybind11) exposes dvio's C++ library with numpy i
 * g2o pose graphs (``read_g2o``, ``build_pose_graph``, ``initial_estimate``).
 * Trajectory files (``read_trajectory``, ``write_tum_trajectory``), IMU csv, and
   evo-compatible evaluation (``evaluate_trajectory``: ATE/RPE after SE3/Sim3/posyaw alignment).
-* The system on an EuRoC ASL folder: ``run(dataset, mode="vo", out=None)`` returns the frames,
+* The system on an EuRoC ASL folder: ``run(dataset, mode="vo" | "vio", out=None)`` returns the frames,
   trajectory, map and summary (and writes the run folder as ``dvio run`` with ``out``);
   ``EurocSource`` and ``System`` feed it event by event (``HAS_SYSTEM`` says the build has it).
 

@@ -15,6 +15,7 @@
 #include "dvio/io/ground_truth.h"
 #include "dvio/vio/run_folder_sink.h"
 #include "dvio/vio/runner.h"
+#include "dvio/vio/system_options_yaml.h"
 #include "dvio/vio/sensor_source.h"
 #include "dvio/vio/system.h"
 #endif
@@ -88,12 +89,11 @@ PhotometricCalibration Photometric(const std::string& pcalib, const std::string&
   return PhotometricCalibration::Load(pcalib, vignette);
 }
 
-SystemOptions MakeOptions(const std::string& mode, const std::string& config, int width, int height) {
+SystemOptions MakeOptions(const std::string& mode, int width, int height) {
   SystemOptions o;
   o.mode = mode;
   o.pinhole_width = width;
   o.pinhole_height = height;
-  if (!config.empty()) o.frontend = LoadVisualOdometryOptions(config);
   ValidateSystemOptions(o);
   return o;
 }
@@ -124,11 +124,14 @@ class PySystem {
 std::shared_ptr<MemorySink> Run(const std::string& dataset, const std::string& mode, const std::string& out,
                                 const std::string& config, double start_s, double duration_s, int width, int height,
                                 const std::string& pcalib, py::object vignette_arg) {
-  const SystemOptions options = MakeOptions(mode, config, width, height);
+  SystemOptions options = MakeOptions(mode, width, height);
   EurocSourceOptions so;
   so.start_s = start_s;
   so.duration_s = duration_s;
   EurocSource source(dataset, so);
+  // As `dvio run`: the dataset's IMU noise (mode vio), then the config file over it.
+  ApplySourceCalibration(source, &options);
+  if (!config.empty()) ApplySystemOptionsFile(config, &options);
   // As `dvio run`: the sequence's own cam0/vignette.png unless vignette=False / a path.
   std::string vignette;
   if (vignette_arg.is_none()) {
@@ -156,9 +159,7 @@ std::shared_ptr<MemorySink> Run(const std::string& dataset, const std::string& m
     info.options["run"]["pcalib"] = pcalib;
     info.options["run"]["vignette"] = vignette;
     info.options["frontend"] = YAML::Load(VisualOdometryOptionsToYaml(options.frontend));
-    std::ostringstream yaml;
-    yaml << VisualOdometryOptionsToYaml(options.frontend);
-    folder = std::make_unique<RunFolderSink>(out, info, yaml.str());
+    folder = std::make_unique<RunFolderSink>(out, info, SystemOptionsToYaml(options));
   }
   TeeSink tee(memory.get(), folder.get());
   System system(options, source.camera(), photometric, &tee);
@@ -231,9 +232,10 @@ void BindSystem(py::module_& m) {
   m.def("run", &Run, py::arg("dataset"), py::arg("mode") = "vo", py::arg("out") = "", py::arg("config") = "",
         py::arg("start_s") = 0.0, py::arg("duration_s") = 0.0, py::arg("width") = 640, py::arg("height") = 480,
         py::arg("pcalib") = "", py::arg("vignette") = py::none(),
-        "Runs the system (mode 'vo': monocular direct VO) on an EuRoC ASL folder (or its mav0) and returns a\n"
-        "RunResult; with out=DIR it also writes the run-outputs folder as `dvio run` does. config: a frontend\n"
-        "options YAML (a run's options.yaml). vignette: None = the sequence's cam0/vignette.png if any,\n"
+        "Runs the system (mode 'vo': monocular direct VO; 'vio': camera + IMU, metric, with the dataset's\n"
+        "imu0 noise) on an EuRoC ASL folder (or its mav0) and returns a RunResult; with out=DIR it also\n"
+        "writes the run-outputs folder as `dvio run` does. config: an options YAML as `dvio run --config`\n"
+        "takes (a run's options.yaml). vignette: None = the sequence's cam0/vignette.png if any,\n"
         "a path, or False.");
 
   py::class_<EurocSource>(m, "EurocSource", "An EuRoC ASL folder as time-ordered IMU and image events.")
@@ -259,17 +261,18 @@ void BindSystem(py::module_& m) {
 
   py::class_<SystemOptions>(m, "SystemOptions")
       .def(py::init([](const std::string& mode, const std::string& config, int w, int h) {
-             return MakeOptions(mode, config, w, h);
+             SystemOptions o = MakeOptions(mode, w, h);
+             if (!config.empty()) ApplySystemOptionsFile(config, &o);  // as dvio run --config
+             return o;
            }),
            py::arg("mode") = "vo", py::arg("config") = "", py::arg("width") = 640, py::arg("height") = 480)
       .def_readwrite("mode", &SystemOptions::mode)
       .def_readwrite("pinhole_width", &SystemOptions::pinhole_width)
       .def_readwrite("pinhole_height", &SystemOptions::pinhole_height)
-      .def("frontend_yaml", [](const SystemOptions& o) {
-        std::ostringstream s;
-        s << VisualOdometryOptionsToYaml(o.frontend);
-        return s.str();
-      }, "The frontend options as YAML (loadable with config=...).");
+      .def("frontend_yaml", [](const SystemOptions& o) { return VisualOdometryOptionsToYaml(o.frontend); },
+           "The frontend options as YAML (loadable with config=...).")
+      .def("yaml", [](const SystemOptions& o) { return SystemOptionsToYaml(o); },
+           "All options as YAML, as a run's options.yaml (loadable with config=...).");
 
   py::class_<PySystem>(m, "System",
                        "The system fed frame by frame: System(options, camera, pcalib='', vignette='');\n"

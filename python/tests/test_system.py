@@ -73,3 +73,29 @@ def test_bad_dataset_is_a_clear_error(tmp_path):
         dvio.run(str(tmp_path / "nothing"))
     with pytest.raises(Exception, match="mode"):
         dvio.SystemOptions("nonsense")
+
+
+def test_run_vio_is_metric(sequence, tmp_path):
+    """mode="vio" as `dvio run --mode vio`: the dataset's IMU noise, the visual-inertial
+    alignment, a metric trajectory (SE(3), no scale) and the vio options written."""
+    out = tmp_path / "vio"
+    result = dvio.run(str(sequence), mode="vio", out=str(out))
+    assert "vi_init_scale" in result.summary.results, result.summary.results
+    traj = result.trajectory()
+    gt = dvio.read_trajectory(str(sequence / "state_groundtruth_estimate0" / "data.csv"))
+    ev = dvio.evaluate(gt, traj, align="se3")
+    assert ev.ate_m.rmse < 0.01 * ev.gt_path_length_m, (ev.ate_m.rmse, ev.gt_path_length_m)
+    options = (out / "options.yaml").read_text()
+    assert "backend:" in options and "vio:" in options
+    # the dataset's imu0 noise reached the backend (EuRoC-replay writes the ADIS16448 values)
+    assert "gyro_noise_density: 0.00016968" in options
+    with pytest.raises(Exception, match="needs an IMU stream"):
+        _run_without_imu(sequence, tmp_path)
+
+
+def _run_without_imu(sequence, tmp_path):
+    """The same folder without imu0: mode vio is a clear error."""
+    import shutil
+    copy = tmp_path / "no_imu" / "mav0"
+    shutil.copytree(sequence, copy, ignore=shutil.ignore_patterns("imu0"))
+    dvio.run(str(copy), mode="vio", duration_s=1.0)
