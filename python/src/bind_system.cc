@@ -68,6 +68,20 @@ Trajectory ToTrajectory(const std::vector<FrameRecord>& frames, bool keyframes_o
   return t;
 }
 
+// The keyframe poses of a run: the final ones (KeyframeRecord, after the last BA, what
+// keyframes.txt holds) once the run finished, else the online poses of the keyframe frames.
+Trajectory KeyframeTrajectory(const MemorySink& sink) {
+  if (sink.keyframes.empty()) return ToTrajectory(sink.frames, true);
+  Trajectory t;
+  for (const KeyframeRecord& k : sink.keyframes) {
+    TrajectoryState s;
+    s.t_ns = k.t_ns;
+    s.T_w_b = k.T_w_b;
+    t.states.push_back(s);
+  }
+  return t;
+}
+
 cv::Mat ImageFromNumpy(const py::array& array) {
   const py::array_t<uint8_t, py::array::c_style | py::array::forcecast> a(array);
   if (a.ndim() != 2) throw std::invalid_argument("image: a 2-D uint8 array (rows, cols) is expected");
@@ -227,7 +241,8 @@ void BindSystem(py::module_& m) {
       }, "(N, 3) semi-dense map in the world frame [m]")
       .def("trajectory", [](const MemorySink& s) { return ToTrajectory(s.frames, false); },
            "Frames with a pose, as a Trajectory (evaluate it with dvio.evaluate).")
-      .def("keyframes", [](const MemorySink& s) { return ToTrajectory(s.frames, true); });
+      .def("keyframes", &KeyframeTrajectory,
+           "Keyframe poses: the final ones (as keyframes.txt) after the run, else the online ones.");
 
   m.def("run", &Run, py::arg("dataset"), py::arg("mode") = "vo", py::arg("out") = "", py::arg("config") = "",
         py::arg("start_s") = 0.0, py::arg("duration_s") = 0.0, py::arg("width") = 640, py::arg("height") = 480,

@@ -41,6 +41,14 @@ def test_run_vo_on_a_folder_and_evaluate(sequence, tmp_path):
     assert np.allclose(written.positions, traj.positions, atol=1e-9)
     for name in ["keyframes.txt", "map.ply", "timing.csv", "summary.yaml", "options.yaml"]:
         assert (out / name).exists(), name
+    # keyframes(): the final keyframe poses, as keyframes.txt holds them (not the online ones)
+    kf = result.keyframes()
+    written_kf = dvio.read_trajectory(str(out / "keyframes.txt"))
+    assert len(kf) > 3 and np.array_equal(written_kf.t_ns, kf.t_ns)
+    assert np.allclose(written_kf.positions, kf.positions, atol=1e-6)
+    online = {t: p for t, p in zip(traj.t_ns, traj.positions)}
+    moved = max(np.linalg.norm(p - online[t]) for t, p in zip(kf.t_ns, kf.positions))
+    assert moved > 0, "final keyframe poses equal the online ones: the BA moved nothing?"
     # monocular VO: Sim(3) alignment against the sequence's ground truth
     gt = dvio.read_trajectory(str(sequence / "state_groundtruth_estimate0" / "data.csv"))
     ev = dvio.evaluate(gt, traj, align="sim3")
