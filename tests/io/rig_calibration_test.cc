@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -184,6 +185,88 @@ TEST(Urdf, InvalidUtf8NulAndPercentAreErrorsNamingTheLine) {
   DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(percent, "rig.urdf", "body"), "rig.urdf:3", "'%'");
   std::istringstream ok("<?xml version=\"1.0\"?>\n<robot name=\"r\xc3\xa9\">\n<link name=\"body\"/>\n</robot>\n");
   EXPECT_EQ(LoadUrdfTransforms(ok, "rig.urdf", "body").size(), 1u);
+}
+
+// tests/fuzz/dso_camera_fuzz found an output size of 5.6e27 cast to int (undefined
+// behaviour; corpus/dso_camera/crash-output-size-overflows-int): both sizes are integers in
+// [1, 1e5], and custom output focal lengths are positive, as the input's.
+TEST(RigBadInput, DsoImageSizesAreIntegersInRangeAndOutputFocalLengthsPositive) {
+  auto load = [](const std::string& text) {
+    std::istringstream in(text);
+    return LoadDsoCameraFile(in, "camera.txt");
+  };
+  const DsoCameraFile ok = load("232 233 234 99 0\n751 4\n200 200 100 100 0\n640 480\n");
+  EXPECT_EQ(ok.output_mode, "custom");
+  EXPECT_EQ(ok.output_width, 640);
+  EXPECT_EQ(ok.output_height, 480);
+  DVIO_EXPECT_THROW_WITH(load(" 232 233 234 99 2010\n751 4\ncrop\n5555555555555555555555555556 24\n"), "camera.txt:4",
+                         "output size");
+  DVIO_EXPECT_THROW_WITH(load("232 233 234 99 0\n751 4\ncrop\n640.5 480\n"), "camera.txt:4", "integers in [1, 1e5]");
+  DVIO_EXPECT_THROW_WITH(load("232 233 234 99 0\n751 4\ncrop\n640 0\n"), "camera.txt:4", "output size");
+  DVIO_EXPECT_THROW_WITH(load("232 233 234 99 0\n1e6 4\ncrop\n640 480\n"), "camera.txt:2", "input image size");
+  DVIO_EXPECT_THROW_WITH(load("232 233 234 99 0\n751 4\n-200 200 100 100 0\n640 480\n"), "camera.txt:3",
+                         "output focal lengths must be positive");
+}
+
+// A Kalibr imu.yaml with a negative noise density was accepted (the EuRoC reader refuses it);
+// the calibration fuzz target's IMU check, added with its parse-once rewrite, flags it
+// (corpus/calibration/kalibr-negative-noise-density).
+TEST(RigBadInput, KalibrNegativeImuNoiseIsAnErrorNamingTheLine) {
+  const std::string camchain =
+      "cam0:\n  T_cam_imu: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]\n  camera_model: pinhole\n"
+      "  distortion_coeffs: [0, 0, 0, 0]\n  distortion_model: radtan\n  intrinsics: [458, 457, 367, 248]\n"
+      "  resolution: [752, 480]\n";
+  const std::string imu_ok =
+      "accelerometer_noise_density: 2.0e-3\naccelerometer_random_walk: 3.0e-3\n"
+      "gyroscope_noise_density: 1.7e-04\ngyroscope_random_walk: 1.9e-05\nupdate_rate: 200.0\n";
+  std::istringstream cams(camchain), imu(imu_ok);
+  const RigCalibration rig = LoadRigFromKalibr(cams, "camchain.yaml", &imu, "imu.yaml");
+  ASSERT_TRUE(rig.imu.has_value());
+  EXPECT_EQ(rig.imu->noise.accel_random_walk, 3.0e-3);
+  for (const std::string key : {"accelerometer_noise_density", "accelerometer_random_walk", "gyroscope_noise_density",
+                                 "gyroscope_random_walk"}) {
+    std::string text = imu_ok;
+    text.insert(text.find(key + ": ") + key.size() + 2, "-");
+    const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + text.find(key), '\n'));
+    std::istringstream cams2(camchain), bad(text);
+    DVIO_EXPECT_THROW_WITH(LoadRigFromKalibr(cams2, "camchain.yaml", &bad, "imu.yaml"),
+                           "imu.yaml:" + std::to_string(line), key + " must be >= 0");
+  }
+}
+
+// tests/fuzz/urdf_fuzz found urdfdom leaking the model of a URDF whose joints are not a
+// tree (corpus/urdf/leak-joint-is-its-own-parent: a joint with <child link="body"/> under
+// <parent link="body"/>): such joint graphs are refused, naming the joint's line.
+std::string UrdfWithJoints(const std::string& joints) {
+  return "<?xml version=\"1.0\"?>\n<robot name=\"r\">\n<link name=\"body\"/>\n<link name=\"a\"/>\n"
+         "<link name=\"b\"/>\n" + joints + "</robot>\n";  // the joints start on line 6
+}
+std::string Joint(const std::string& name, const std::string& parent, const std::string& child,
+                  const std::string& xyz = "0 0 0") {
+  return "<joint name=\"" + name + "\" type=\"fixed\"><parent link=\"" + parent + "\"/><child link=\"" + child +
+         "\"/><origin xyz=\"" + xyz + "\" rpy=\"0 0 0\"/></joint>\n";
+}
+
+TEST(Urdf, JointsThatAreNotATreeAreErrorsNamingTheLine) {
+  std::istringstream self(UrdfWithJoints(Joint("j", "body", "a") + Joint("loop", "b", "b")));
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(self, "rig.urdf", "body"), "rig.urdf:7", "'loop' has link 'b' as parent and child");
+  std::istringstream two_parents(UrdfWithJoints(Joint("j1", "body", "b") + Joint("j2", "a", "b") + Joint("j3", "body", "a")));
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(two_parents, "rig.urdf", "body"), "rig.urdf:7",
+                         "link 'b' is the child of joint 'j2' and of joint 'j1' (line 6)");
+  // A cycle apart from the root (urdfdom accepts the file: 'body' is its one root).
+  std::istringstream apart(UrdfWithJoints(Joint("ab", "a", "b") + Joint("ba", "b", "a")));
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(apart, "rig.urdf", "body"), "rig.urdf:", "closes a cycle of joints");
+  // A cycle below the root: walking down from 'body' would never end.
+  std::istringstream below(UrdfWithJoints(Joint("j", "body", "a") + Joint("ab", "a", "b") + Joint("ba", "b", "a")));
+  // It enters the cycle at a link that then has two parent joints.
+  DVIO_EXPECT_THROW_WITH(LoadUrdfTransforms(below, "rig.urdf", "body"), "rig.urdf:8",
+                         "link 'a' is the child of joint 'ba' and of joint 'j' (line 6)");
+  // A chain is a tree: body -> a -> b composes the two joints.
+  std::istringstream chain(UrdfWithJoints(Joint("j", "body", "a", "1 0 0") + Joint("ab", "a", "b", "0 2 0")));
+  const std::map<std::string, SE3> T = LoadUrdfTransforms(chain, "rig.urdf", "body");
+  ASSERT_EQ(T.size(), 3u);
+  EXPECT_LT((T.at("b").translation() - Eigen::Vector3d(1, 2, 0)).norm(), 1e-15);
+  EXPECT_LT((T.at("a").translation() - Eigen::Vector3d(1, 0, 0)).norm(), 1e-15);
 }
 
 }  // namespace
