@@ -31,6 +31,18 @@ bool MonocularInitializer::SetFirstFrame(const ImagePyramid& first, const Pinhol
     message_ = "too few gradient pixels in the first frame (" + std::to_string(points_.size()) + ")";
     return false;
   }
+  // Nearest candidates in the image (brute force: once per first frame, ~1500 points).
+  const size_t k_nn = static_cast<size_t>(std::clamp(options_.num_neighbours, 0, static_cast<int>(points_.size()) - 1));
+  std::vector<std::pair<double, int>> d(points_.size());
+  for (size_t i = 0; i < points_.size(); ++i) {
+    for (size_t j = 0; j < points_.size(); ++j) {
+      d[j] = {j == i ? 1e300 : (points_[j].pixel - points_[i].pixel).squaredNorm(), static_cast<int>(j)};
+    }
+    std::partial_sort(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(k_nn), d.end());
+    points_[i].neighbours.clear();
+    for (size_t k = 0; k < k_nn; ++k) points_[i].neighbours.push_back(d[k].second);
+  }
+  reg_ = {false, std::vector<double>(points_.size(), 1.0)};
   state_ = State::kNeedMore;
   message_ = "waiting for parallax";
   return true;
@@ -41,12 +53,13 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
                                       Eigen::Matrix<double, 8, 8>* H_xx, Eigen::Matrix<double, 8, 1>* g_x,
                                       std::vector<Eigen::Matrix<double, 8, 1>>* H_xr,
                                       std::vector<double>* H_rr, std::vector<double>* g_r, int* n,
-                                      int* n_out, double* prior_energy, bool* alpha_on) {
+                                      int* n_out, double* prior_energy, bool* alpha_on,
+                                      const DepthRegularizer& reg) {
   const PinholeCamera cam = camera_.AtLevel(level);
   const PyramidLevel& cur = frame.level(level);
   const PyramidLevel& ref = first_.level(level);
   const double s = std::ldexp(1.0, -level), ea = std::exp(ab.a), k = options_.huber_threshold;
-  const double cutoff = options_.outlier_cutoff, wp = options_.idepth_prior_weight;
+  const double cutoff = options_.outlier_cutoff;
   if (H_xx) {
     H_xx->setZero();
     g_x->setZero();
@@ -60,7 +73,8 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
   double energy = 0.0;
   // Alpha regularizer (DSO CoarseInitializer): alpha_weight * n |t|^2, on while below its
   // cap; while on, it also pulls every inverse depth to 1 (gradient and curvature only, as
-  // DSO does: the energy and the switch depend on the translation alone).
+  // DSO does: the energy and the switch depend on the translation alone). The inverse-depth
+  // priors: AddDepthPrior.
   const double npts = static_cast<double>(points_.size());
   const double wa = options_.alpha_weight, t2 = T.translation().squaredNorm();
   *alpha_on = wa > 0.0 && wa * t2 <= options_.alpha_cap;  // alpha_weight <= 0: disabled
@@ -71,14 +85,14 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
       (*g_x)(d) += wa * npts * T.translation()[d - 3];
     }
   }
-  const double wr = wp + (*alpha_on ? wa : 0.0);
   for (size_t i = 0; i < points_.size(); ++i) {
     Point& p = points_[i];
     const double rho = idepths[i];
-    *prior_energy += wp * (rho - 1.0) * (rho - 1.0);
+    double g_prior = 0.0, h_prior = 0.0;
+    AddDepthPrior(reg, i, *alpha_on, rho, prior_energy, &g_prior, &h_prior);
     if (H_xx) {
-      (*H_rr)[i] += wr;
-      (*g_r)[i] += wr * (rho - 1.0);
+      (*H_rr)[i] += h_prior;
+      (*g_r)[i] += g_prior;
     }
     const Eigen::Vector2d u_ref((p.pixel.x() + 0.5) * s - 0.5, (p.pixel.y() + 0.5) * s - 0.5);
     const Eigen::Vector3d ray((u_ref.x() - cam.cx()) / cam.fx(), (u_ref.y() - cam.cy()) / cam.fy(), 1.0);
@@ -146,6 +160,34 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
   return energy + *prior_energy;
 }
 
+void MonocularInitializer::AddDepthPrior(const DepthRegularizer& reg, size_t i, bool alpha_on, double rho,
+                                         double* e, double* g, double* h) const {
+  // Energy: the weak prior only (the alpha part's depth pull is gradient and curvature only).
+  const bool coupled = reg.coupled && !alpha_on;
+  const double w = coupled ? options_.coupling_weight : options_.idepth_prior_weight;
+  const double target = coupled ? reg.target[i] : 1.0;
+  const double w_h = w + (alpha_on ? options_.alpha_weight : 0.0);
+  *e += w * (rho - target) * (rho - target);
+  *g += w_h * (rho - target);
+  *h += w_h;
+}
+
+void MonocularInitializer::UpdateRegularizer(const std::vector<double>& idepths, DepthRegularizer* reg) const {
+  const double rw = options_.neighbour_weight;
+  const std::vector<double> old = reg->target;
+  std::vector<double> nn;
+  for (size_t i = 0; i < points_.size(); ++i) {
+    nn.clear();
+    for (int j : points_[i].neighbours) nn.push_back(old[static_cast<size_t>(j)]);
+    if (nn.size() < 3) {
+      reg->target[i] = idepths[i];
+      continue;
+    }
+    std::nth_element(nn.begin(), nn.begin() + static_cast<std::ptrdiff_t>(nn.size() / 2), nn.end());
+    reg->target[i] = (1.0 - rw) * idepths[i] + rw * nn[nn.size() / 2];
+  }
+}
+
 TrustRegionOptions InitializerTrustRegionOptions(const MonocularInitializerOptions& options) {
   TrustRegionOptions o = MultiplicativeLmOptions({.max_iterations = options.iterations_per_level,
                                                   .initial_lambda = options.lambda_initial,
@@ -178,8 +220,9 @@ class MonocularInitializerProblem final : public TrustRegionProblem {
     int n = 0, n_out = 0;
     bool alpha_on = true;
   };
-  MonocularInitializerProblem(MonocularInitializer* init, const ImagePyramid& frame, int level, State* state)
-      : init_(*init), frame_(frame), level_(level), state_(*state), np_(init->points_.size()) {}
+  MonocularInitializerProblem(MonocularInitializer* init, const ImagePyramid& frame, int level, State* state,
+                              MonocularInitializer::DepthRegularizer* reg)
+      : init_(*init), frame_(frame), level_(level), state_(*state), reg_(*reg), np_(init->points_.size()) {}
 
   int NumParameters() const override { return 8 + static_cast<int>(np_); }
   double Linearize() override {
@@ -238,19 +281,46 @@ class MonocularInitializerProblem final : public TrustRegionProblem {
     c.E = Evaluate(&c);
     return c.E;
   }
-  void AcceptCandidate(int slot) override { std::swap(state_, candidate_[slot]); }
+  void AcceptCandidate(int slot) override {
+    std::swap(state_, candidate_[slot]);
+    // DSO: the first accepted state without the alpha prior snaps; from then on every
+    // accepted step updates the depths' targets iR (optReg). The state's energy, gradient and
+    // curvature are moved from the old prior to the new one (the next Linearize reports it).
+    const bool couple = init_.options_.coupling_weight > 0.0 && !state_.alpha_on;
+    if (!couple || (!reg_.coupled && state_.alpha_on)) return;
+    State& s = state_;
+    for (size_t i = 0; i < np_; ++i) {
+      double e = 0.0, g = 0.0, h = 0.0;
+      init_.AddDepthPrior(reg_, i, s.alpha_on, s.idepths[i], &e, &g, &h);
+      s.E -= e;
+      s.prior -= e;
+      s.g_r[i] -= g;
+      s.H_rr[i] -= h;
+    }
+    reg_.coupled = true;
+    init_.UpdateRegularizer(s.idepths, &reg_);
+    for (size_t i = 0; i < np_; ++i) {
+      double e = 0.0, g = 0.0, h = 0.0;
+      init_.AddDepthPrior(reg_, i, s.alpha_on, s.idepths[i], &e, &g, &h);
+      s.E += e;
+      s.prior += e;
+      s.g_r[i] += g;
+      s.H_rr[i] += h;
+    }
+  }
   double StateNorm() const override { return 0.0; }
   double StepNorm(const Eigen::VectorXd& dx) const override { return Vector8d(dx.head<8>()).norm(); }
 
  private:
   double Evaluate(State* s) {
     return init_.Evaluate(frame_, level_, s->T, s->ab, s->idepths, &s->H, &s->g, &s->H_xr, &s->H_rr, &s->g_r, &s->n,
-                          &s->n_out, &s->prior, &s->alpha_on);
+                          &s->n_out, &s->prior, &s->alpha_on, reg_);
   }
   MonocularInitializer& init_;
   const ImagePyramid& frame_;
   const int level_;
   State& state_;
+  MonocularInitializer::DepthRegularizer& reg_;
   const size_t np_;
   bool linearized_ = false;
   State candidate_[2];
@@ -259,7 +329,7 @@ class MonocularInitializerProblem final : public TrustRegionProblem {
 };
 
 double MonocularInitializer::Optimize(const ImagePyramid& frame, SE3* T, AffineBrightness* ab,
-                                      std::vector<double>* idepths, bool* alpha_on) {
+                                      std::vector<double>* idepths, bool* alpha_on, DepthRegularizer* reg) {
   const int levels = std::min(options_.num_levels, std::min(first_.num_levels(), frame.num_levels()));
   MonocularInitializerProblem::State state;
   state.T = *T;
@@ -267,7 +337,7 @@ double MonocularInitializer::Optimize(const ImagePyramid& frame, SE3* T, AffineB
   state.idepths = std::move(*idepths);
   const TrustRegionMinimizer minimizer(InitializerTrustRegionOptions(options_));
   for (int level = levels - 1; level >= 0; --level) {
-    MonocularInitializerProblem problem(this, frame, level, &state);
+    MonocularInitializerProblem problem(this, frame, level, &state, reg);
     minimizer.Minimize(&problem);
   }
   *T = state.T;
@@ -280,20 +350,29 @@ double MonocularInitializer::Optimize(const ImagePyramid& frame, SE3* T, AffineB
 MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& frame) {
   if (state_ == State::kNoFirstFrame) return state_;
   if (state_ == State::kSuccess || state_ == State::kFailed) return state_;
-  // Constant-velocity start from the last two poses.
+  // Constant-velocity start from the last two poses (frame 0's is the identity): on a fast
+  // rotating start (2.7 deg per frame, V1_02-replay from 40 s) frame 2 started at frame 1's
+  // pose converged to a translation that mimics the rotation and every later frame followed
+  // it (InitializerReplayTest).
   SE3 T = T_cur_first_;
-  if (poses_.size() >= 2) T = ConstantVelocityStart(poses_.back(), poses_[poses_.size() - 2]);
+  if (poses_.size() >= 2) {
+    T = ConstantVelocityStart(poses_.back(), poses_[poses_.size() - 2]);
+  } else if (poses_.size() == 1 && options_.constant_velocity_from_first) {
+    T = ConstantVelocityStart(poses_.back(), SE3());
+  }
   AffineBrightness ab = brightness_;
   if (snapped_at_ < 0) {
     // Not snapped yet: rotation only so far; every frame starts from zero translation and
     // unit inverse depths (DSO).
     T = SE3(T.rotation(), Eigen::Vector3d::Zero());
     for (Point& p : points_) p.idepth = 1.0;
+    reg_ = {false, std::vector<double>(points_.size(), 1.0)};
   }
   std::vector<double> idepths(points_.size());
   for (size_t i = 0; i < points_.size(); ++i) idepths[i] = points_[i].idepth;
   bool alpha_on = true;
-  Optimize(frame, &T, &ab, &idepths, &alpha_on);
+  const DepthRegularizer reg_start = reg_;
+  Optimize(frame, &T, &ab, &idepths, &alpha_on, &reg_);
   if (!alpha_on && snapped_at_ < 0 && options_.snap_hypotheses) {
     // The snap decides the translation direction: the fit with free inverse depths has
     // mirrored local minima (reversed translation with inverted depth order, the
@@ -307,7 +386,8 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
     int n = 0, n_out = 0;
     double prior = 0.0;
     bool on = false;
-    double best = Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on);
+    const DepthRegularizer plain{false, std::vector<double>(points_.size(), 1.0)};
+    double best = Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on, plain);
     const double len = std::max(T.translation().norm(), 2.0 * std::sqrt(options_.alpha_cap / std::max(options_.alpha_weight, 1e-12)));
     for (int d = 0; d < 27; ++d) {
       const Eigen::Vector3d grid(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1);
@@ -316,13 +396,17 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
       AffineBrightness ab_h = ab;
       std::vector<double> idepths_h(points_.size(), 1.0);
       bool on_h = false;
-      Optimize(frame, &T_h, &ab_h, &idepths_h, &on_h);
-      const double E_h = Evaluate(frame, 0, T_h, ab_h, idepths_h, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on_h);
+      DepthRegularizer reg_h = reg_start;
+      Optimize(frame, &T_h, &ab_h, &idepths_h, &on_h, &reg_h);
+      // Compared on one energy: the data and the pull towards 1 (each hypothesis has its own
+      // iR, which must not decide between them).
+      const double E_h = Evaluate(frame, 0, T_h, ab_h, idepths_h, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on_h, plain);
       if (!on_h && E_h < best) {
         best = E_h;
         T = T_h;
         ab = ab_h;
         idepths.swap(idepths_h);
+        reg_ = std::move(reg_h);
       }
     }
   }
@@ -335,7 +419,7 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
   brightnesses_.push_back(ab);
   // Quality of the final solution: RMSE over the inlier residuals (out-of-view points and
   // outliers, e.g. occlusions, are counted by the inlier fraction instead).
-  Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &alpha_on);
+  Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &alpha_on, reg_);
   last_rmse_ = eval_.inliers > 0 ? std::sqrt(eval_.inlier_energy / eval_.inliers) : 1e9;
   last_in_view_ = n > 0 ? static_cast<double>(eval_.in_view) / n : 0.0;
   if (!alpha_on && snapped_at_ < 0) snapped_at_ = static_cast<int>(poses_.size());
@@ -348,7 +432,11 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
   const bool settled = snapped_at_ >= 0 && static_cast<int>(poses_.size()) - snapped_at_ >= options_.frames_after_snap;
   if (static_cast<int>(poses_.size()) >= options_.min_frames && settled && last_parallax_ > options_.min_parallax &&
       last_rmse_ < options_.max_rmse && inliers > options_.min_inlier_fraction) {
-    // Normalize: median inverse depth 1 -> idepth / m, translation * m.
+    // The first keyframe's inverse depths: iR once coupled (DSO), then normalized: median
+    // inverse depth 1 -> idepth / m, translation * m.
+    if (reg_.coupled) {
+      for (size_t i = 0; i < points_.size(); ++i) points_[i].idepth = reg_.target[i];
+    }
     for (Point& p : points_) p.idepth /= median;
     for (SE3& P : poses_) P = SE3(P.rotation(), P.translation() * median);
     T_cur_first_ = poses_.back();
@@ -375,6 +463,12 @@ std::vector<Eigen::Vector2d> MonocularInitializer::candidate_pixels() const {
   return out;
 }
 
+std::vector<double> MonocularInitializer::candidate_idepths() const {
+  std::vector<double> out;
+  for (const Point& p : points_) out.push_back(p.idepth);
+  return out;
+}
+
 double MonocularInitializer::LinearizeAt(const ImagePyramid& frame, int level, const SE3& T, const AffineBrightness& ab,
                                          const std::vector<double>& idepths, Eigen::Matrix<double, 8, 8>* H,
                                          Eigen::Matrix<double, 8, 1>* g, std::vector<Eigen::Matrix<double, 8, 1>>* H_xr,
@@ -387,7 +481,7 @@ double MonocularInitializer::LinearizeAt(const ImagePyramid& frame, int level, c
   int n = 0, n_out = 0;
   double prior = 0.0;
   bool alpha_on = false;
-  return copy.Evaluate(frame, level, T, ab, idepths, H, g, H_xr, H_rr, g_r, &n, &n_out, &prior, &alpha_on);
+  return copy.Evaluate(frame, level, T, ab, idepths, H, g, H_xr, H_rr, g_r, &n, &n_out, &prior, &alpha_on, reg_);
 }
 
 std::vector<ReferencePoint> MonocularInitializer::points() const {

@@ -45,7 +45,21 @@ struct MonocularInitializerOptions {
   // and the first map's scale disagrees with the motion: 1e3 gave depth ratios 1.14..0.83
   // (nearest..farthest quarter) on MH_01-replay and ATE 5.7% of path; 30 gives 1.3%, and the
   // default sequence 0.14% instead of 5.4%, at +0.05% on V1_01-replay (0.56 -> 0.61%).
+  // With coupling_weight > 0 only until the snap (then DSO's neighbour coupling replaces it).
   double idepth_prior_weight = 30.0;
+  // After the snap (DSO CoarseInitializer couplingWeight, regWeight, optReg), when > 0: every
+  // inverse depth is pulled with weight coupling_weight towards its regularized value iR
+  // instead of towards 1, iR = (1 - neighbour_weight) idepth + neighbour_weight * median(iR
+  // of the num_neighbours nearest candidates in the image), updated after every accepted
+  // step, and the first keyframe's points get iR (DSO). Off by default: with 1 (DSO's value)
+  // the V1_02-replay start's parallax came out 1.003x the truth instead of 1.09x
+  // (InitializerReplayTest), but the textured-room start's depths got worse (relative error
+  // median / p90 0.0030 / 0.0139 instead of 0.0018 / 0.0051, direction 1.15 instead of 0.45
+  // deg; RecoversStructureUpToScale), and the two tuning segments tied (docs/DESIGN.md).
+  // <= 0: the pull towards 1 with idepth_prior_weight stays on after the snap.
+  double coupling_weight = 0.0;     // intensity^2 units (DSO couplingWeight: 1)
+  double neighbour_weight = 0.8;    // share of the neighbours' median in iR (0..1, DSO regWeight)
+  int num_neighbours = 10;          // nearest candidates (level-0 pixel distance) per point
   // DSO's "alpha" regularizer against the rotation-translation ambiguity of small motions:
   // energy alpha_weight * n |t|^2 (n: points) while alpha_weight |t|^2 <= alpha_cap, then a
   // constant alpha_cap * n; while on it also pulls the inverse depths to 1 with weight
@@ -54,6 +68,8 @@ struct MonocularInitializerOptions {
   // whose solution switches it off "snaps" (DSO CoarseInitializer alphaW, alphaK, snapped).
   double alpha_weight = 150.0 * 150.0;  // intensity^2 per point per unit^2 (DSO alphaW); <= 0: off
   double alpha_cap = 2.5 * 2.5;         // intensity^2 per point (DSO alphaK)
+  // Frame 2 starts from the constant velocity of frames 0 -> 1 (true) or at frame 1's pose.
+  bool constant_velocity_from_first = true;
   int frames_after_snap = 5;            // success no sooner than this many frames after the snap
   bool snap_hypotheses = true;          // at the snap, also try 26 translation directions
   double min_parallax = 0.05;       // |t| * median idepth needed to succeed (dimensionless)
@@ -95,6 +111,8 @@ class MonocularInitializer {
   std::vector<ReferencePoint> points() const;
   // Frame 0's candidate pixels (level 0), in the order of the inverse depths below.
   std::vector<Eigen::Vector2d> candidate_pixels() const;
+  // Their current inverse depths (the optimizer's scale; normalized after success).
+  std::vector<double> candidate_idepths() const;
   // The optimizer's normal equations at one level at (T, ab, idepths): 8x8 over [dtheta, dp,
   // a, b] (frontend left tangent), per point its coupling H_xr, curvature H_rr and gradient
   // g_r of the inverse depth, priors included; returns the energy. For tests (leaves the
@@ -112,19 +130,33 @@ class MonocularInitializer {
   struct Point {
     Eigen::Vector2d pixel;  // level 0
     double idepth = 1.0;
+    std::vector<int> neighbours;  // nearest other candidates (num_neighbours)
     double hessian = 0.0;   // data part of d2E/d idepth^2 at the last linearization
     double energy = 0.0;    // last per-point energy
     int residuals = 0;
   };
+  // Where the inverse depths are pulled while the alpha prior is off: towards 1 with
+  // idepth_prior_weight until the snap, then (coupling on) towards iR with coupling_weight.
+  struct DepthRegularizer {
+    bool coupled = false;           // after the snap, coupling_weight > 0
+    std::vector<double> target;     // iR (1 until coupled)
+  };
+  // Weight and target of point i's inverse-depth prior in a state whose alpha prior is
+  // on / off; energy, gradient and curvature of it at rho are added.
+  void AddDepthPrior(const DepthRegularizer& reg, size_t i, bool alpha_on, double rho, double* e, double* g,
+                     double* h) const;
+  // DSO optReg: iR from the current inverse depths and the neighbours' iR.
+  void UpdateRegularizer(const std::vector<double>& idepths, DepthRegularizer* reg) const;
   double Evaluate(const ImagePyramid& frame, int level, const SE3& T, const AffineBrightness& ab,
                   const std::vector<double>& idepths, Eigen::Matrix<double, 8, 8>* H_xx,
                   Eigen::Matrix<double, 8, 1>* g_x, std::vector<Eigen::Matrix<double, 8, 1>>* H_xr,
                   std::vector<double>* H_rr, std::vector<double>* g_r, int* n, int* n_out,
-                  double* prior_energy, bool* alpha_on);
+                  double* prior_energy, bool* alpha_on, const DepthRegularizer& reg);
 
-  // Coarse-to-fine LM from (T, ab, idepths) on `frame`; returns the level-0 energy.
+  // Coarse-to-fine LM from (T, ab, idepths) on `frame`; returns the level-0 energy. `reg`
+  // becomes coupled at the first accepted state with the alpha prior off (coupling on).
   double Optimize(const ImagePyramid& frame, SE3* T, AffineBrightness* ab, std::vector<double>* idepths,
-                  bool* alpha_on);
+                  bool* alpha_on, DepthRegularizer* reg);
   friend class MonocularInitializerProblem;
 
   MonocularInitializerOptions options_;
@@ -134,6 +166,7 @@ class MonocularInitializer {
   ImagePyramid first_;
   PinholeCamera camera_{1, 1, 1, 1, 0, 0};
   std::vector<Point> points_;
+  DepthRegularizer reg_;
   SE3 T_cur_first_;
   AffineBrightness brightness_;
   std::vector<SE3> poses_;

@@ -80,6 +80,10 @@ void VisitVoOptions(Options& o, F&& f) {
   f("initializer", "huber_threshold", n.huber_threshold);
   f("initializer", "outlier_cutoff", n.outlier_cutoff);
   f("initializer", "idepth_prior_weight", n.idepth_prior_weight);
+  f("initializer", "coupling_weight", n.coupling_weight);
+  f("initializer", "neighbour_weight", n.neighbour_weight);
+  f("initializer", "num_neighbours", n.num_neighbours);
+  f("initializer", "constant_velocity_from_first", n.constant_velocity_from_first);
   f("initializer", "alpha_weight", n.alpha_weight);
   f("initializer", "alpha_cap", n.alpha_cap);
   f("initializer", "frames_after_snap", n.frames_after_snap);

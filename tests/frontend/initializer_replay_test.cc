@@ -1,0 +1,164 @@
+// The monocular initializer on a rendered EuRoC-replay start (issue 13): the synth room
+// (synth/scene.h, as `dvio synth` builds it) seen through an undistorted EuRoC-like pinhole
+// along the V1_02 ground truth from 40 s (2.7 deg and 4 cm per frame), the start where the
+// VO used to initialize at a parallax about 3x the truth, so that its first map and motion
+// disagreed in scale and the window re-scaled itself within 1 s (10x DSO's ATE on that
+// segment). The cause: frame 2 started at frame 1's pose (no velocity yet), converged to a
+// translation that mimics the missing rotation, and every later frame followed it (rotation
+// error growing with the true rotation; before the fix here: parallax 2.95x the truth,
+// translation direction 34 deg off). Rendered depth and poses are exact, so the test checks
+// the parallax |t| x median inverse depth against the true one, the translation scale
+// against the depths' scale, and the direction. DVIO_INIT_TRACE=1 prints every frame's
+// errors and the energies at the estimate and at the truth.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <vector>
+
+#include "dvio/camera/reference_cameras.h"
+#include "dvio/frontend/monocular_initializer.h"
+#include "dvio/io/ground_truth.h"
+#include "dvio/synth/renderer.h"
+#include "dvio/synth/scene.h"
+#include "tests/frontend/test_scene.h"
+#include "tests/support/test_data.h"
+
+namespace dvio {
+namespace {
+
+const TrajectoryState& Nearest(const Trajectory& t, int64_t t_ns) {
+  auto it = std::lower_bound(t.states.begin(), t.states.end(), t_ns,
+                             [](const TrajectoryState& s, int64_t x) { return s.t_ns < x; });
+  if (it == t.states.end()) return t.states.back();
+  if (it != t.states.begin() && std::llabs(std::prev(it)->t_ns - t_ns) < std::llabs(it->t_ns - t_ns)) --it;
+  return *it;
+}
+
+struct ReplayStart {
+  double parallax_ratio = 0.0;   // estimated / true parallax at success
+  double scale_ratio = 0.0;      // |t_est| / s over |t_true| (s from the depths' medians)
+  double dir_err_deg = 0.0;
+  int frames = 0;
+  bool success = false;
+};
+
+ReplayStart RunReplayStart(const std::string& gt_path, double start_s, const MonocularInitializerOptions& options) {
+  const Trajectory gt = ReadTrajectory(gt_path);
+  const SE3 T_b_c = EuRoCCam0ToBody();
+  const int64_t t0 = gt.states.front().t_ns + static_cast<int64_t>(start_s * 1e9);
+  std::vector<Eigen::Vector3d> path;
+  for (const TrajectoryState& s : gt.states) {
+    if (s.t_ns >= t0 - 1'000'000'000 && s.t_ns <= t0 + 5'000'000'000) path.push_back((s.T_w_b * T_b_c).translation());
+  }
+  synth::SceneOptions so;
+  so.kind = synth::SceneKind::kRoom;
+  auto scene = std::make_shared<synth::Scene>(synth::MakeScene(so, path));
+  const PinholeCamera cam = testing::TestPinhole();
+  synth::RenderOptions ro;
+  ro.vignetting = 0.0;
+  synth::Renderer renderer(cam, scene, ro);
+  auto render = [&](int k, cv::Mat* depth) {
+    const SE3 T_w_c = Nearest(gt, t0 + k * 50'000'000).T_w_b * T_b_c;
+    synth::RenderedFrame f = renderer.Render(T_w_c);
+    cv::Mat img;
+    f.image.convertTo(img, CV_32F);
+    if (depth) *depth = f.depth;
+    return ImagePyramid(img, 5);
+  };
+  cv::Mat depth0;
+  MonocularInitializer init(options);
+  ReplayStart out;
+  if (!init.SetFirstFrame(render(0, &depth0), cam)) return out;
+  int k = 0;
+  auto truth_at = [&](int j) {
+    return (Nearest(gt, t0 + j * 50'000'000).T_w_b * T_b_c).inverse() * (Nearest(gt, t0).T_w_b * T_b_c);
+  };
+  const std::vector<Eigen::Vector2d> pix = init.candidate_pixels();
+  while (init.state() == MonocularInitializer::State::kNeedMore && k < 40) {
+    const ImagePyramid pyr = render(++k, nullptr);
+    init.AddFrame(pyr);
+    if (std::getenv("DVIO_INIT_TRACE")) {
+      // Energy at the truth (scaled like the estimate: median inverse depth as estimated).
+      std::vector<double> est_id = init.candidate_idepths(), tru_id;
+      for (const Eigen::Vector2d& q : pix) {
+        const float z = depth0.at<float>(static_cast<int>(q.y() + 0.5), static_cast<int>(q.x() + 0.5));
+        tru_id.push_back(z > 0 ? 1.0 / z : 1.0);
+      }
+      std::vector<double> a = est_id, b = tru_id;
+      std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+      std::nth_element(b.begin(), b.begin() + b.size() / 2, b.end());
+      const double f = a[a.size() / 2] / b[b.size() / 2];
+      for (double& x : tru_id) x *= f;
+      const SE3 tr = truth_at(k);
+      const SE3 T_true(tr.rotation(), tr.translation() / f);
+      Eigen::Matrix<double, 8, 8> H;
+      Eigen::Matrix<double, 8, 1> g;
+      std::vector<Eigen::Matrix<double, 8, 1>> hxr;
+      std::vector<double> hrr, gr;
+      const double e_est = init.LinearizeAt(pyr, 0, init.T_cur_first(), init.brightness(), est_id, &H, &g, &hxr, &hrr, &gr);
+      const double e_tru = init.LinearizeAt(pyr, 0, T_true, init.brightness(), tru_id, &H, &g, &hxr, &hrr, &gr);
+      std::printf("  energy est %.4g truth %.4g\n", e_est, e_tru);
+    }
+    if (std::getenv("DVIO_INIT_TRACE")) {
+      const SE3 tr = truth_at(k);
+      const double de = std::acos(std::clamp(init.T_cur_first().translation().normalized().dot(tr.translation().normalized()), -1.0, 1.0)) * 180 / M_PI;
+      const double re = (init.T_cur_first().rotation().inverse() * tr.rotation()).Log().norm() * 180 / M_PI;
+      std::printf("  frame %d: %s; dir err %.1f deg, rot err %.2f deg, |t| %.4f\n", k, init.message().c_str(), de, re,
+                  init.T_cur_first().translation().norm());
+    }
+  }
+  out.frames = k;
+  out.success = init.state() == MonocularInitializer::State::kSuccess;
+  std::printf("replay start %.1f s: %s\n", start_s, init.message().c_str());
+  if (!out.success) return out;
+  const SE3 truth = (Nearest(gt, t0 + k * 50'000'000).T_w_b * T_b_c).inverse() * (Nearest(gt, t0).T_w_b * T_b_c);
+  std::vector<double> est, tru, ratio;
+  for (const ReferencePoint& p : init.points()) {
+    const float z = depth0.at<float>(static_cast<int>(p.pixel.y() + 0.5), static_cast<int>(p.pixel.x() + 0.5));
+    if (z <= 0.0f) continue;
+    est.push_back(p.idepth);
+    tru.push_back(1.0 / z);
+    ratio.push_back(1.0 / z / p.idepth);
+  }
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const double s = median(ratio);  // true idepth / estimated idepth
+  const double par_est = init.T_cur_first().translation().norm() * median(est);
+  const double par_true = truth.translation().norm() * median(tru);
+  out.parallax_ratio = par_est / par_true;
+  out.scale_ratio = init.T_cur_first().translation().norm() / s / truth.translation().norm();
+  out.dir_err_deg = std::acos(std::clamp(init.T_cur_first().translation().normalized().dot(truth.translation().normalized()),
+                                         -1.0, 1.0)) * 180.0 / M_PI;
+  std::printf("  %zu points, parallax est %.3f true %.3f (ratio %.3f), translation / depth scale %.3f, dir err %.2f deg\n",
+              est.size(), par_est, par_true, out.parallax_ratio, out.scale_ratio, out.dir_err_deg);
+  return out;
+}
+
+TEST(InitializerReplayTest, FastRotatingV1_02StartHasTheTrueParallax) {
+  DVIO_REQUIRE_DATA(gt, "euroc/groundtruth/V1_02_medium.txt");
+  const ReplayStart r = RunReplayStart(gt, 40.0, {});
+  ASSERT_TRUE(r.success);
+  EXPECT_NEAR(r.parallax_ratio, 1.0, 0.2);
+  EXPECT_NEAR(r.scale_ratio, 1.0, 0.2);
+  EXPECT_LT(r.dir_err_deg, 5.0);
+}
+
+// The same with DSO's neighbour coupling after the snap (coupling_weight 1, DSO's value).
+TEST(InitializerReplayTest, WithNeighbourCouplingTheParallaxIsTrueToo) {
+  DVIO_REQUIRE_DATA(gt, "euroc/groundtruth/V1_02_medium.txt");
+  MonocularInitializerOptions o;
+  o.coupling_weight = 1.0;
+  const ReplayStart r = RunReplayStart(gt, 40.0, o);
+  ASSERT_TRUE(r.success);
+  EXPECT_NEAR(r.parallax_ratio, 1.0, 0.2);
+  EXPECT_NEAR(r.scale_ratio, 1.0, 0.2);
+  EXPECT_LT(r.dir_err_deg, 5.0);
+}
+
+}  // namespace
+}  // namespace dvio
