@@ -159,7 +159,7 @@ void RegisterSynthCommand(CLI::App& app) {
   cmd->add_option("--start", args->start_s, "segment start after the first pose [s] (default 0)");
   cmd->add_option("--duration", args->duration_s,
                   "segment length [s] (default: to the end; 10 s for the built-in flight)");
-  cmd->add_option("--scene", args->scene, "room or hall (default: hall for MH_*, else room)");
+  cmd->add_option("--scene", args->scene, "room, hall or field (default: hall for MH_*, else room)");
   cmd->add_option("--seed", args->seed, "noise seed (default 1)");
   cmd->add_option("--noise", args->noise, "on (EuRoC IMU + sensor noise, default) or off (exact)");
   cmd->add_option("--out", args->out, "output folder; DIR/mav0 is written")->required();

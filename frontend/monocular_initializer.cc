@@ -109,6 +109,7 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
       energy += kPatternSize * cutoff * cutoff;
       *n += kPatternSize;
       *n_out += kPatternSize;
+      if (level == 0) p.hessian = p.energy = p.residuals = 0;  // no stale statistics (points())
       continue;
     }
     for (int kk = 0; kk < kPatternSize; ++kk) {
@@ -347,6 +348,51 @@ double MonocularInitializer::Optimize(const ImagePyramid& frame, SE3* T, AffineB
   return state.E;
 }
 
+bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthRegularizer& reg_start, SE3* T_io,
+                                         AffineBrightness* ab_io, std::vector<double>* idepths_io) {
+  // The snap decides the translation direction: the fit with free inverse depths has
+  // mirrored local minima (reversed translation with inverted depth order, the
+  // bas-relief ambiguity of small baselines), and the basin of the true direction from
+  // unit inverse depths is narrow. Restart from 26 directions (the axes, the face and
+  // the space diagonals of a cube: at most 27 deg from any direction) at the current
+  // translation length and keep the lowest energy. Six axis directions were not enough:
+  // on a floor-dominated MH_02-replay start (sideways-backward motion, 33 deg from the
+  // nearest axis) every axis restart stayed 2-4x above the true solution's energy and the
+  // kept solution was 100 deg off, which the map never recovered from.
+  SE3& T = *T_io;
+  AffineBrightness& ab = *ab_io;
+  std::vector<double>& idepths = *idepths_io;
+  int n = 0, n_out = 0;
+  double prior = 0.0;
+  bool on = false;
+  bool replaced = false;
+  const DepthRegularizer plain{false, std::vector<double>(points_.size(), 1.0)};
+  double best = Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on, plain);
+  const double len = std::max(T.translation().norm(), 2.0 * std::sqrt(options_.alpha_cap / std::max(options_.alpha_weight, 1e-12)));
+  for (int d = 0; d < 27; ++d) {
+    const Eigen::Vector3d grid(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1);
+    if (grid.isZero()) continue;
+    SE3 T_h(T.rotation(), len * grid.normalized());
+    AffineBrightness ab_h = ab;
+    std::vector<double> idepths_h(points_.size(), 1.0);
+    bool on_h = false;
+    DepthRegularizer reg_h = reg_start;
+    Optimize(frame, &T_h, &ab_h, &idepths_h, &on_h, &reg_h);
+    // Compared on one energy: the data and the pull towards 1 (each hypothesis has its own
+    // iR, which must not decide between them).
+    const double E_h = Evaluate(frame, 0, T_h, ab_h, idepths_h, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on_h, plain);
+    if (!on_h && E_h < best) {
+      best = E_h;
+      T = T_h;
+      ab = ab_h;
+      idepths.swap(idepths_h);
+      reg_ = std::move(reg_h);
+      replaced = true;
+    }
+  }
+  return replaced;
+}
+
 MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& frame) {
   if (state_ == State::kNoFirstFrame) return state_;
   if (state_ == State::kSuccess || state_ == State::kFailed) return state_;
@@ -373,43 +419,7 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
   bool alpha_on = true;
   const DepthRegularizer reg_start = reg_;
   Optimize(frame, &T, &ab, &idepths, &alpha_on, &reg_);
-  if (!alpha_on && snapped_at_ < 0 && options_.snap_hypotheses) {
-    // The snap decides the translation direction: the fit with free inverse depths has
-    // mirrored local minima (reversed translation with inverted depth order, the
-    // bas-relief ambiguity of small baselines), and the basin of the true direction from
-    // unit inverse depths is narrow. Restart from 26 directions (the axes, the face and
-    // the space diagonals of a cube: at most 27 deg from any direction) at the snapped
-    // translation length and keep the lowest energy. Six axis directions were not enough:
-    // on a floor-dominated MH_02-replay start (sideways-backward motion, 33 deg from the
-    // nearest axis) every axis restart stayed 2-4x above the true solution's energy and the
-    // kept solution was 100 deg off, which the map never recovered from.
-    int n = 0, n_out = 0;
-    double prior = 0.0;
-    bool on = false;
-    const DepthRegularizer plain{false, std::vector<double>(points_.size(), 1.0)};
-    double best = Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on, plain);
-    const double len = std::max(T.translation().norm(), 2.0 * std::sqrt(options_.alpha_cap / std::max(options_.alpha_weight, 1e-12)));
-    for (int d = 0; d < 27; ++d) {
-      const Eigen::Vector3d grid(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1);
-      if (grid.isZero()) continue;
-      SE3 T_h(T.rotation(), len * grid.normalized());
-      AffineBrightness ab_h = ab;
-      std::vector<double> idepths_h(points_.size(), 1.0);
-      bool on_h = false;
-      DepthRegularizer reg_h = reg_start;
-      Optimize(frame, &T_h, &ab_h, &idepths_h, &on_h, &reg_h);
-      // Compared on one energy: the data and the pull towards 1 (each hypothesis has its own
-      // iR, which must not decide between them).
-      const double E_h = Evaluate(frame, 0, T_h, ab_h, idepths_h, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on_h, plain);
-      if (!on_h && E_h < best) {
-        best = E_h;
-        T = T_h;
-        ab = ab_h;
-        idepths.swap(idepths_h);
-        reg_ = std::move(reg_h);
-      }
-    }
-  }
+  if (!alpha_on && snapped_at_ < 0 && options_.snap_hypotheses) TryDirections(frame, reg_start, &T, &ab, &idepths);
   int n = 0, n_out = 0;
   double prior = 0.0;
   for (size_t i = 0; i < points_.size(); ++i) points_[i].idepth = idepths[i];
@@ -430,8 +440,42 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
   // Inlier fraction among the residuals of points still in view.
   const double inliers = eval_.in_view > 0 ? static_cast<double>(eval_.inliers) / eval_.in_view : 0.0;
   const bool settled = snapped_at_ >= 0 && static_cast<int>(poses_.size()) - snapped_at_ >= options_.frames_after_snap;
-  if (static_cast<int>(poses_.size()) >= options_.min_frames && settled && last_parallax_ > options_.min_parallax &&
-      last_rmse_ < options_.max_rmse && inliers > options_.min_inlier_fraction) {
+  const bool ready = static_cast<int>(poses_.size()) >= options_.min_frames && settled &&
+                     last_parallax_ > options_.min_parallax && last_rmse_ < options_.max_rmse &&
+                     inliers > options_.min_inlier_fraction;
+  if (ready && options_.recheck_directions && options_.snap_hypotheses) {
+    // The direction chosen at the snap (small parallax) again against the 26 restarts, now
+    // at the parallax that would end the initialization: a better one more than
+    // recheck_min_angle_deg away replaces the solution and the settling starts over.
+    SE3 T_r = T;
+    AffineBrightness ab_r = ab;
+    std::vector<double> idepths_r = idepths;
+    DepthRegularizer reg_keep = reg_;
+    const DepthRegularizer reg_fresh{false, std::vector<double>(points_.size(), 1.0)};
+    if (TryDirections(frame, reg_fresh, &T_r, &ab_r, &idepths_r)) {
+      const double cosang = T_r.translation().normalized().dot(T.translation().normalized());
+      const double angle_deg = std::acos(std::clamp(cosang, -1.0, 1.0)) * 180.0 / M_PI;
+      if (angle_deg > options_.recheck_min_angle_deg) {
+        for (size_t i = 0; i < points_.size(); ++i) points_[i].idepth = idepths_r[i];
+        // The earlier frames' translations followed the old direction: they keep their
+        // rotation and their share of the path length, along the new translation.
+        const double last = T.translation().norm();
+        for (SE3& P : poses_) {
+          const double f = last > 0.0 ? P.translation().norm() / last : 0.0;
+          P = SE3(P.rotation(), f * T_r.translation());
+        }
+        T_cur_first_ = poses_.back() = T_r;
+        brightness_ = brightnesses_.back() = ab_r;
+        snapped_at_ = static_cast<int>(poses_.size());
+        message_ = "waiting for parallax (direction re-checked: moved " + std::to_string(angle_deg) + " deg)";
+        return state_;
+      }
+    }
+    reg_ = std::move(reg_keep);  // the kept solution's regularizer
+    // The restarts' evaluations overwrote the per-point statistics (points() selects by them).
+    Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &alpha_on, reg_);
+  }
+  if (ready) {
     // The first keyframe's inverse depths: iR once coupled (DSO), then normalized: median
     // inverse depth 1 -> idepth / m, translation * m.
     if (reg_.coupled) {

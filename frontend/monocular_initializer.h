@@ -72,6 +72,12 @@ struct MonocularInitializerOptions {
   bool constant_velocity_from_first = true;
   int frames_after_snap = 5;            // success no sooner than this many frames after the snap
   bool snap_hypotheses = true;          // at the snap, also try 26 translation directions
+  // Before success, try the 26 directions again; a lower-energy solution more than
+  // recheck_min_angle_deg from the kept one replaces it and restarts the settling. On
+  // MH_03-replay from 20 s the snap (parallax 0.011) chose a direction 68 deg off that later
+  // frames did not leave (final-keyframe ATE 1.01% of path instead of 0.016%).
+  bool recheck_directions = true;
+  double recheck_min_angle_deg = 10.0;  // [deg]
   double min_parallax = 0.05;       // |t| * median idepth needed to succeed (dimensionless)
   int min_frames = 3;               // frames after frame 0 before success is allowed
   int max_frames = 80;              // give up (restart on a new frame 0) after this many
@@ -145,6 +151,10 @@ class MonocularInitializer {
   // on / off; energy, gradient and curvature of it at rho are added.
   void AddDepthPrior(const DepthRegularizer& reg, size_t i, bool alpha_on, double rho, double* e, double* g,
                      double* h) const;
+  // The snap's 26 direction restarts from (T, ab, idepths) on `frame` (regularizers start
+  // from reg_start); replaces them and reg_ with the lowest energy one, true if replaced.
+  bool TryDirections(const ImagePyramid& frame, const DepthRegularizer& reg_start, SE3* T, AffineBrightness* ab,
+                     std::vector<double>* idepths);
   // DSO optReg: iR from the current inverse depths and the neighbours' iR.
   void UpdateRegularizer(const std::vector<double>& idepths, DepthRegularizer* reg) const;
   double Evaluate(const ImagePyramid& frame, int level, const SE3& T, const AffineBrightness& ab,

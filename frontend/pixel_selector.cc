@@ -77,8 +77,11 @@ std::vector<SelectedPixel> PixelSelector::SelectWithPotential(const ImagePyramid
     float best_score = 0.f;
     bool found = false;
     const int step = 1 << level;
-    for (int y = y0; y < y0 + side; y += step) {
-      for (int x = x0; x < x0 + side; x += step) {
+    // Bounded by the image: a large potential (few points wanted of a rich image) makes
+    // cells far larger than the image, and scanning their outside hung a run for minutes.
+    const int y_end = std::min(y0 + side, h - border), x_end = std::min(x0 + side, w - border);
+    for (int y = y0; y < y_end; y += step) {
+      for (int x = x0; x < x_end; x += step) {
         if (x < border || y < border || x >= w - border || y >= h - border) continue;
         const int lx = x >> level, ly = y >> level;
         if (lx >= lv.width - 1 || ly >= lv.height - 1) continue;
@@ -149,12 +152,17 @@ std::vector<SelectedPixel> PixelSelector::Select(const ImagePyramid& pyramid, in
     if (have > 0.8 * target && have < 1.25 * target) break;
     // count ~ area / d^2  ->  d' = d sqrt(have / target).
     double next = have > 0 ? d * std::sqrt(have / target) : d * 0.5;
-    next = std::max(1.0, next);
+    const double d_max = static_cast<double>(std::max(pyramid.level(0).width, pyramid.level(0).height));
+    next = std::clamp(next, 1.0, d_max);
     if (static_cast<int>(std::lround(next)) == static_cast<int>(std::lround(d))) {
       if (have < target && d > 1.0) next = d - 1.0;
       else if (have > target) next = d + 1.0;
       else break;
     }
+    // The nudge may leave [1, d_max]: d = 1.43 - 1 gave a cell side of 0, and the cell loops
+    // never advanced (a `dvio run` on a field-scene replay hung; PixelSelectorTest).
+    next = std::clamp(next, 1.0, d_max);
+    if (static_cast<int>(std::lround(next)) == static_cast<int>(std::lround(d))) break;
     d = next;
     pts = SelectWithPotential(pyramid, static_cast<int>(std::lround(d)));
   }

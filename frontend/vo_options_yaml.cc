@@ -84,6 +84,8 @@ void VisitVoOptions(Options& o, F&& f) {
   f("initializer", "neighbour_weight", n.neighbour_weight);
   f("initializer", "num_neighbours", n.num_neighbours);
   f("initializer", "constant_velocity_from_first", n.constant_velocity_from_first);
+  f("initializer", "recheck_directions", n.recheck_directions);
+  f("initializer", "recheck_min_angle_deg", n.recheck_min_angle_deg);
   f("initializer", "alpha_weight", n.alpha_weight);
   f("initializer", "alpha_cap", n.alpha_cap);
   f("initializer", "frames_after_snap", n.frames_after_snap);

@@ -175,10 +175,18 @@ std::vector<std::string> Scene::TextureNames() const {
 SceneKind ParseSceneKind(const std::string& name) {
   if (name == "room") return SceneKind::kRoom;
   if (name == "hall") return SceneKind::kHall;
-  throw std::invalid_argument("unknown scene '" + name + "' (expected room or hall)");
+  if (name == "field") return SceneKind::kField;
+  throw std::invalid_argument("unknown scene '" + name + "' (expected room, hall or field)");
 }
 
-std::string SceneKindName(SceneKind kind) { return kind == SceneKind::kRoom ? "room" : "hall"; }
+std::string SceneKindName(SceneKind kind) {
+  switch (kind) {
+    case SceneKind::kRoom: return "room";
+    case SceneKind::kHall: return "hall";
+    case SceneKind::kField: return "field";
+  }
+  return "unknown";
+}
 
 namespace {
 
@@ -199,9 +207,84 @@ SE3 BoxPose(const Eigen::Vector3d& centre, double yaw, double tilt = 0.0) {
   return SE3(SO3::FromMatrix(R), centre);
 }
 
+bool ClearOf(const SceneBox& box, const std::vector<Eigen::Vector3d>& keep_clear, double clearance_m) {
+  for (const Eigen::Vector3d& p : keep_clear) {
+    const Eigen::Vector3d q = box.T_w_box.rotation().inverse() * (p - box.T_w_box.translation());
+    if ((q.cwiseAbs() - box.half_extent_m).cwiseMax(0.0).norm() < clearance_m) return false;
+  }
+  return true;
+}
+
+// A procedural texture with its contrast about its mean scaled by `contrast` (0..1).
+std::shared_ptr<const MipmapTexture> ProceduralWithContrast(int size, uint64_t seed, double contrast) {
+  cv::Mat img = ProceduralTexture(size, seed);
+  cv::Mat f;
+  img.convertTo(f, CV_32F);
+  const double mean = cv::mean(f)[0];
+  f = (f - mean) * contrast + mean;
+  f.convertTo(img, CV_8U);
+  return std::make_shared<MipmapTexture>(img, "procedural:" + std::to_string(seed) + "@contrast" +
+                                                  std::to_string(contrast));
+}
+
+Scene MakeFieldScene(const SceneOptions& options, const std::vector<Eigen::Vector3d>& keep_clear) {
+  Eigen::Vector3d lo(-5.0, -5.0, 0.0), hi(5.0, 5.0, 4.0);
+  if (!keep_clear.empty()) {
+    lo = hi = keep_clear.front();
+    for (const Eigen::Vector3d& p : keep_clear) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const double m = options.field_margin_m;
+    lo -= Eigen::Vector3d(m, m, 1.0);
+    hi += Eigen::Vector3d(m, m, 1.5);
+  }
+  const uint64_t seed = options.layout_seed;
+  std::vector<std::shared_ptr<const MipmapTexture>> textures;
+  for (int k = 0; k < 6; ++k) textures.push_back(ProceduralWithContrast(512, 3000 + seed * 17 + k, 0.3));
+  for (int k = 0; k < 8; ++k) textures.push_back(ProceduralWithContrast(512, 4000 + seed * 17 + k, 1.0));
+  std::vector<SceneBox> boxes;
+  SceneBox enclosure;
+  enclosure.T_w_box = SE3(SO3(), 0.5 * (lo + hi));
+  enclosure.half_extent_m = 0.5 * (hi - lo);
+  enclosure.inside = true;
+  enclosure.texture = {0, 1, 2, 3, 4, 5};
+  enclosure.texel_size_m = 0.03;  // coarse: smooth blobs at the camera's scale
+  enclosure.albedo = 0.8;
+  boxes.push_back(enclosure);
+  for (int k = 0; k < options.field_boxes; ++k) {
+    SceneBox box;
+    const Eigen::Vector3d r(Uniform(seed, 101, k), Uniform(seed, 102, k), Uniform(seed, 103, k));
+    const Eigen::Vector3d centre = lo + r.cwiseProduct(hi - lo);
+    const Eigen::Vector3d axis = Eigen::Vector3d(Uniform(seed, 104, k), Uniform(seed, 105, k), Uniform(seed, 106, k)).array() - 0.5;
+    const double angle = M_PI * Uniform(seed, 107, k);
+    box.T_w_box = SE3(axis.norm() > 1e-6 ? SO3::Exp(angle * axis.normalized()) : SO3(), centre);
+    box.half_extent_m = 0.5 * Eigen::Vector3d(0.15 + 0.75 * Uniform(seed, 108, k), 0.15 + 0.75 * Uniform(seed, 109, k),
+                                              0.15 + 0.75 * Uniform(seed, 110, k));
+    for (int f = 0; f < 6; ++f) {
+      box.texture[f] = 6 + static_cast<int>((k * 5 + f * 3) % 8);
+      box.texture_offset_m[f] = Eigen::Vector2d(2.0 * Uniform(seed, 120 + f, k), 2.0 * Uniform(seed, 130 + f, k));
+    }
+    box.texel_size_m = 0.002 + 0.004 * Uniform(seed, 111, k);
+    box.albedo = 0.5 + 0.5 * Uniform(seed, 112, k);
+    if (ClearOf(box, keep_clear, options.path_clearance_m)) boxes.push_back(box);
+  }
+  std::vector<SceneLight> lights;
+  for (int k = 0; k < 3; ++k) {
+    SceneLight light;
+    const Eigen::Vector3d r(Uniform(seed, 140, k), Uniform(seed, 141, k), 0.8 + 0.15 * Uniform(seed, 142, k));
+    light.p_w = lo + r.cwiseProduct(hi - lo);
+    light.intensity = 1.1;
+    light.radius_m = 2.0;
+    lights.push_back(light);
+  }
+  return Scene(std::move(boxes), std::move(lights), 0.2, std::move(textures));
+}
+
 }  // namespace
 
 Scene MakeScene(const SceneOptions& options, const std::vector<Eigen::Vector3d>& keep_clear) {
+  if (options.kind == SceneKind::kField) return MakeFieldScene(options, keep_clear);
   std::vector<std::shared_ptr<const MipmapTexture>> textures;
   const std::string dir = options.procedural_textures_only ? std::string() : options.texture_dir;
   uint64_t fallback = 1000;

@@ -98,7 +98,7 @@ class Scene {
   std::vector<std::shared_ptr<const MipmapTexture>> textures_;
 };
 
-enum class SceneKind { kRoom, kHall };
+enum class SceneKind { kRoom, kHall, kField };
 
 struct SceneOptions {
   SceneKind kind = SceneKind::kRoom;
@@ -108,6 +108,8 @@ struct SceneOptions {
   bool procedural_textures_only = false;
   uint64_t layout_seed = 7;          // placement of the clutter boxes
   double path_clearance_m = 0.35;    // clutter within this distance of the path is dropped
+  int field_boxes = 400;             // kField: box candidates before the path clearance (count)
+  double field_margin_m = 3.0;       // kField: enclosure margin around the path [m]
 };
 
 // The Vicon-room-like scene (about 9.5 x 9.7 x 4 m, floor at z = 0, containing the V1 and
@@ -116,7 +118,15 @@ struct SceneOptions {
 // clutter that would come closer than options.path_clearance_m.
 Scene MakeScene(const SceneOptions& options, const std::vector<Eigen::Vector3d>& keep_clear = {});
 
-// "room" / "hall" <-> SceneKind; throws std::invalid_argument on anything else.
+// kField, a scene with other geometry and texture statistics than room and hall (issue 13,
+// robustness across renderers): an enclosure fitted around `keep_clear` (its bounding box
+// plus field_margin_m, floor 1 m below it; [-5, 5] x [-5, 5] x [0, 4] m without a path)
+// with low-contrast procedural walls (no photographs: large smooth blobs, few edges), filled
+// with field_boxes small boxes of random size (0.15-0.9 m) and 3-D orientation at every
+// height, textured with procedural patterns of full contrast, lit by a few close, strong
+// lights (steep shading gradients) over a dim ambient.
+//
+// "room" / "hall" / "field" <-> SceneKind; throws std::invalid_argument on anything else.
 SceneKind ParseSceneKind(const std::string& name);
 std::string SceneKindName(SceneKind kind);
 

@@ -79,6 +79,8 @@ void VisitScene(SceneOptions& o, Visitor&& v) {
   v("procedural_textures_only", o.procedural_textures_only);
   v("layout_seed", o.layout_seed);
   v("path_clearance_m", o.path_clearance_m);
+  v("field_boxes", o.field_boxes);
+  v("field_margin_m", o.field_margin_m);
 }
 template <typename Visitor>
 void VisitFit(SplineFitOptions& o, Visitor&& v) {
@@ -109,10 +111,26 @@ void VisitTop(SequenceOptions& o, Visitor&& v) {
   v("camera_rate_hz", o.camera_rate_hz);
   v("exposure_variation", o.exposure_variation);
   v("exposure_period_s", o.exposure_period_s);
+  v("exposure_step_interval_s", o.exposure_step_interval_s);
+  v("exposure_step_max_ratio", o.exposure_step_max_ratio);
+  v("exposure_step_ramp_s", o.exposure_step_ramp_s);
   v("exposure_time_s", o.exposure_time_s);
   v("motion_blur_samples", o.motion_blur_samples);
   v("write_depth", o.write_depth);
   v("num_threads", o.num_threads);
+}
+
+// The step part of the exposure gain at t seconds into the segment (1 without steps).
+double ExposureStepGain(const SequenceOptions& o, double t) {
+  if (o.exposure_step_interval_s <= 0.0) return 1.0;
+  const double log_max = std::log(std::max(1.0, o.exposure_step_max_ratio));
+  auto level = [&](int64_t k) {  // level after step k (k = 0: the start, gain 1)
+    return k <= 0 ? 0.0 : log_max * (2.0 * Uniform(o.seed, 0x5100, static_cast<uint64_t>(k)) - 1.0);
+  };
+  const int64_t k = static_cast<int64_t>(std::floor(t / o.exposure_step_interval_s));
+  const double since = t - static_cast<double>(k) * o.exposure_step_interval_s;
+  const double f = o.exposure_step_ramp_s > 0.0 ? std::clamp(since / o.exposure_step_ramp_s, 0.0, 1.0) : 1.0;
+  return std::exp(level(k - 1) + f * (level(k) - level(k - 1)));
 }
 
 std::string Vec3(const Eigen::Vector3d& v) {
@@ -332,6 +350,11 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
     throw std::runtime_error("--start and --duration must be >= 0");
   }
   if (options.motion_blur_samples < 1) throw std::runtime_error("motion_blur_samples must be >= 1");
+  if (!(options.exposure_step_interval_s >= 0.0) || !(options.exposure_step_max_ratio >= 1.0) ||
+      !(options.exposure_step_ramp_s >= 0.0)) {
+    throw std::runtime_error("exposure_step_interval_s and exposure_step_ramp_s must be >= 0, "
+                             "exposure_step_max_ratio >= 1");
+  }
   auto camera = MakeSynthCamera(options.camera);  // fails early on bad camera options
   const bool tumvi_layout = options.camera.model == "equidistant";
 
@@ -466,8 +489,8 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
   std::vector<double> gains(frame_times.size());
   for (size_t j = 0; j < frame_times.size(); ++j) {
     const double t = (frame_times[j] - frame_times.front()) * 1e-9;
-    gains[j] = 1.0 + options.exposure_variation *
-                         std::sin(2.0 * M_PI * t / options.exposure_period_s + phase);
+    gains[j] = (1.0 + options.exposure_variation * std::sin(2.0 * M_PI * t / options.exposure_period_s + phase)) *
+               ExposureStepGain(options, t);
   }
 
   RenderOptions render = options.render;

@@ -4,7 +4,7 @@
 //
 //   DIR/mav0/cam0/data/<t_ns>.png      752 x 480, 8-bit, 20 Hz, EuRoC cam0 optics
 //   DIR/mav0/cam0/data.csv, sensor.yaml (EuRoC intrinsics, radtan, T_BS)
-//   DIR/mav0/cam0/exposure.csv          per-frame exposure gain (synthetic extra)
+//   DIR/mav0/cam0/exposure.csv          per-frame exposure gain (synthetic extra; drift x steps)
 //   DIR/mav0/cam0/vignette.png          16-bit vignetting map, 65535 = 1 (TUM-mono style)
 //   DIR/mav0/imu0/data.csv, sensor.yaml 200 Hz
 //   DIR/mav0/state_groundtruth_estimate0/data.csv  200 Hz pose, velocity, biases
@@ -54,6 +54,12 @@ struct SequenceOptions {
   double camera_rate_hz = 20.0;  // [Hz]; must divide the IMU rate
   double exposure_variation = 0.12;  // relative amplitude of the auto-exposure drift
   double exposure_period_s = 7.0;    // period of the exposure drift [s]
+  // Auto-exposure-like steps on top of the drift: every exposure_step_interval_s (0 = none)
+  // the gain moves to a new level exp(u * ln(exposure_step_max_ratio)), u uniform in [-1, 1]
+  // from the seed, linearly over exposure_step_ramp_s (0 = an instant step between frames).
+  double exposure_step_interval_s = 0.0;  // [s]
+  double exposure_step_max_ratio = 1.6;   // largest level / 1 and 1 / level (>= 1)
+  double exposure_step_ramp_s = 0.0;      // [s]
   double exposure_time_s = 0.005;    // exposure window for motion blur [s]
   int motion_blur_samples = 1;       // sub-poses over the exposure (1 = no blur)
   bool write_depth = false;          // write depth0/

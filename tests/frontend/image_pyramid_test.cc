@@ -67,6 +67,23 @@ TEST(PixelSelectorTest, ReachesTargetSpreadAndDeterministic) {
   EXPECT_TRUE(selector.Select(ImagePyramid(cv::Mat(480, 752, CV_32F, cv::Scalar(100)), 5)).empty());
 }
 
+// A target the image cannot give at cell side 3 and barely at side 1 (a sparse image: few
+// gradient pixels) once drove the density control's "one step smaller" from side 1.43 to
+// 0.43, a cell side of 0 whose loops never advanced (a field-scene replay run hung in
+// MakeKeyframe). Every target must return, with at most what side 1 gives.
+TEST(PixelSelectorTest, SparseImageTerminatesForEveryTarget) {
+  cv::Mat img(120, 160, CV_32F, cv::Scalar(100));
+  for (int k = 0; k < 60; ++k) {  // small bright squares at fixed pseudo-random places
+    const int x = 8 + (k * 37) % 144, y = 8 + (k * 53) % 104;
+    img(cv::Rect(x, y, 2, 2)).setTo(180);
+  }
+  const ImagePyramid pyr(img, 3);
+  PixelSelector selector;
+  size_t most = 0;
+  for (int target = 20; target <= 3000; target += 20) most = std::max(most, selector.Select(pyr, target).size());
+  EXPECT_GT(most, 0u);
+}
+
 TEST(PhotometricCalibrationTest, IdentityFileAndErrors) {
   const PhotometricCalibration identity;
   cv::Mat img(4, 5, CV_8U, cv::Scalar(77));

@@ -45,7 +45,8 @@ struct ReplayStart {
   bool success = false;
 };
 
-ReplayStart RunReplayStart(const std::string& gt_path, double start_s, const MonocularInitializerOptions& options) {
+ReplayStart RunReplayStart(const std::string& gt_path, double start_s, const MonocularInitializerOptions& options,
+                           synth::SceneKind kind = synth::SceneKind::kRoom) {
   const Trajectory gt = ReadTrajectory(gt_path);
   const SE3 T_b_c = EuRoCCam0ToBody();
   const int64_t t0 = gt.states.front().t_ns + static_cast<int64_t>(start_s * 1e9);
@@ -54,7 +55,7 @@ ReplayStart RunReplayStart(const std::string& gt_path, double start_s, const Mon
     if (s.t_ns >= t0 - 1'000'000'000 && s.t_ns <= t0 + 5'000'000'000) path.push_back((s.T_w_b * T_b_c).translation());
   }
   synth::SceneOptions so;
-  so.kind = synth::SceneKind::kRoom;
+  so.kind = kind;
   auto scene = std::make_shared<synth::Scene>(synth::MakeScene(so, path));
   const PinholeCamera cam = testing::TestPinhole();
   synth::RenderOptions ro;
@@ -158,6 +159,19 @@ TEST(InitializerReplayTest, WithNeighbourCouplingTheParallaxIsTrueToo) {
   EXPECT_NEAR(r.parallax_ratio, 1.0, 0.2);
   EXPECT_NEAR(r.scale_ratio, 1.0, 0.2);
   EXPECT_LT(r.dir_err_deg, 5.0);
+}
+
+// Diagnosis of any replay start: DVIO_INIT_GT=<ground truth> DVIO_INIT_START=<s>
+// [DVIO_INIT_SCENE=hall] [DVIO_INIT_NO_CV=1] [DVIO_INIT_COUPLING=w] [DVIO_INIT_TRACE=1].
+TEST(InitializerReplayTest, DISABLED_AnyStart) {
+  const char* gt = std::getenv("DVIO_INIT_GT");
+  if (!gt) GTEST_SKIP() << "set DVIO_INIT_GT and DVIO_INIT_START";
+  MonocularInitializerOptions o;
+  if (std::getenv("DVIO_INIT_COUPLING")) o.coupling_weight = std::atof(std::getenv("DVIO_INIT_COUPLING"));
+  if (std::getenv("DVIO_INIT_NO_CV")) o.constant_velocity_from_first = false;
+  const char* scene = std::getenv("DVIO_INIT_SCENE");
+  RunReplayStart(gt, std::atof(std::getenv("DVIO_INIT_START")), o,
+                 scene ? synth::ParseSceneKind(scene) : synth::SceneKind::kRoom);
 }
 
 }  // namespace
