@@ -12,7 +12,9 @@ estimate and truth are moved to the camera (T_w_b * T_b_c) before the Sim(3) (Um
 
 Prints one line per file: ATE RMSE [m], % of the ground-truth camera path over the aligned
 span, and the local scale (Sim(3) scale of the poses in a sliding window of --window seconds,
-default 3, divided by the global scale): min, max and max/min - 1 ("drift"). A segment whose
+default 3, divided by the global scale): min, max and max/min - 1 ("drift"). A run with
+several segments (segments.csv: re-initializations) gets one line over all ([all], one
+Sim(3), misleading) and one per segment, each aligned on its own. A segment whose
 local scale leaves [0.9, 1.1] drifts by more than 10 %. --plot writes the local scale over time.
 Exit 1 with a message naming the file on unreadable input. Needs Debian's python3-numpy.
 """
@@ -116,9 +118,31 @@ def associate(t_est, t_gt, max_dt=0.02):
     return np.nonzero(ok)[0], pick[ok]
 
 
-def evaluate(est_path, gt, T_bc, window):
+def load_segment_starts(path):
+    """First t [s] of every segment from a run's segments.csv (empty if absent)."""
+    if not os.path.exists(path):
+        return []
+    starts = []
+    with open(path) as f:
+        for lineno, line in enumerate(f, 1):
+            v = line.strip().split(",")
+            if lineno == 1 or len(v) < 3:
+                continue
+            try:
+                starts.append(int(v[2]) * 1e-9)
+            except ValueError:
+                fail("%s:%d: first_t_ns is not an integer" % (path, lineno))
+    return starts
+
+
+def evaluate(est_path, gt, T_bc, window, span=None):
     t_gt, R_gt, p_gt = gt
     t, R, p = load_tum(est_path)
+    if span is not None:
+        keep = (t >= span[0] - 1e-6) & (t < span[1] - 1e-6)
+        if keep.sum() < 3:
+            return None
+        t, R, p = t[keep], R[keep], p[keep]
     ie, ig = associate(t, t_gt)
     if len(ie) < 3:
         fail("%s: only %d poses match the ground truth in time" % (est_path, len(ie)))
@@ -169,19 +193,30 @@ def main(argv):
     gt = load_asl_gt(os.path.join(mav0, "state_groundtruth_estimate0", "data.csv"))
     T_bc = load_T_bs(os.path.join(mav0, "cam0", "sensor.yaml"))
     curves = []
-    for name in ("trajectory.txt", "keyframes.txt"):
+    starts = load_segment_starts(os.path.join(run, "segments.csv"))
+    spans = [None]
+    if len(starts) > 1:  # each segment has its own scale and gauge: aligned on its own
+        spans += [(a, b) for a, b in zip(starts, starts[1:] + [float("inf")])]
+    for name, span in [(n, sp) for n in ("trajectory.txt", "keyframes.txt") for sp in spans]:
         path = os.path.join(run, name)
         if not os.path.exists(path):
             print("%-14s missing" % name)
             continue
-        rmse, length, ts, sc = evaluate(path, gt, T_bc, window)
+        res = evaluate(path, gt, T_bc, window, span)
+        if res is None:
+            continue
+        rmse, length, ts, sc = res
+        if span is not None:
+            name = "%s[seg %d]" % (name, spans.index(span) - 1)
+        elif len(spans) > 1:
+            name = "%s[all]" % name
         pct = 100.0 * rmse / length if length > 0 else float("nan")
         if len(sc):
             drift = sc.max() / sc.min() - 1.0
-            print("%-14s ate_m %.4f path_m %.2f ate_pct %.4f scale_min %.3f scale_max %.3f drift %.3f" %
+            print("%-22s ate_m %.4f path_m %.2f ate_pct %.4f scale_min %.3f scale_max %.3f drift %.3f" %
                   (name, rmse, length, pct, sc.min(), sc.max(), drift))
         else:
-            print("%-14s ate_m %.4f path_m %.2f ate_pct %.4f (no scale windows)" % (name, rmse, length, pct))
+            print("%-22s ate_m %.4f path_m %.2f ate_pct %.4f (no scale windows)" % (name, rmse, length, pct))
         curves.append((name, ts, sc))
     if plot and curves:
         import matplotlib
