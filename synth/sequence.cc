@@ -29,6 +29,19 @@ namespace {
 // EuRoC's V1_01 first cam0 timestamp: the built-in flight starts there so names look real.
 constexpr int64_t kFlightT0Ns = 1'403'715'273'262'142'976;
 
+// The step part of the exposure gain at t seconds into the segment (1 without steps).
+double ExposureStepGain(const SequenceOptions& o, double t) {
+  if (o.exposure_step_interval_s <= 0.0) return 1.0;
+  const double log_max = std::log(std::max(1.0, o.exposure_step_max_ratio));
+  auto level = [&](int64_t k) {  // level after step k (k = 0: the start, gain 1)
+    return k <= 0 ? 0.0 : log_max * (2.0 * Uniform(o.seed, 0x5100, static_cast<uint64_t>(k)) - 1.0);
+  };
+  const int64_t k = static_cast<int64_t>(std::floor(t / o.exposure_step_interval_s));
+  const double since = t - static_cast<double>(k) * o.exposure_step_interval_s;
+  const double f = o.exposure_step_ramp_s > 0.0 ? std::clamp(since / o.exposure_step_ramp_s, 0.0, 1.0) : 1.0;
+  return std::exp(level(k - 1) + f * (level(k) - level(k - 1)));
+}
+
 // ---- writers -------------------------------------------------------------------------------
 void WriteText(const fs::path& path, const std::string& text) {
   std::ofstream out(path);
@@ -183,6 +196,11 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
     throw std::runtime_error("--start and --duration must be >= 0");
   }
   if (options.motion_blur_samples < 1) throw std::runtime_error("motion_blur_samples must be >= 1");
+  if (!(options.exposure_step_interval_s >= 0.0) || !(options.exposure_step_max_ratio >= 1.0) ||
+      !(options.exposure_step_ramp_s >= 0.0)) {
+    throw std::runtime_error("exposure_step_interval_s and exposure_step_ramp_s must be >= 0, "
+                             "exposure_step_max_ratio >= 1");
+  }
   auto camera = MakeSynthCamera(options.camera);  // fails early on bad camera options
   const bool tumvi_layout = options.camera.model == "equidistant";
 
@@ -317,8 +335,8 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
   std::vector<double> gains(frame_times.size());
   for (size_t j = 0; j < frame_times.size(); ++j) {
     const double t = (frame_times[j] - frame_times.front()) * 1e-9;
-    gains[j] = 1.0 + options.exposure_variation *
-                         std::sin(2.0 * M_PI * t / options.exposure_period_s + phase);
+    gains[j] = (1.0 + options.exposure_variation * std::sin(2.0 * M_PI * t / options.exposure_period_s + phase)) *
+               ExposureStepGain(options, t);
   }
 
   RenderOptions render = options.render;
