@@ -10,6 +10,7 @@ PACKAGES=(
   libceres-dev             # Ceres bridge, benchmarks baseline
   libsuitesparse-dev       # CHOLMOD sparse Cholesky
   liburdfdom-dev           # rig extrinsics from URDF
+  libtinyxml-dev           # the URDF joint-tree check reads TinyXML directly (dvio.pc requires it)
   libyaml-cpp-dev          # EuRoC sensor.yaml, Kalibr, Options files
   libcli11-dev             # dvio command line
   libgtest-dev libgmock-dev libbenchmark-dev
