@@ -10,6 +10,10 @@
 //                   begins a new one: its own scale/frame; `dvio eval --per-segment`)
 //   log.txt         initialization, loss and re-initialization events
 //   options.yaml    the frontend options, loadable with --config
+//   profile.md      per-stage time table (ms per frame, per keyframe, share); --profile
+//                   also prints it
+// --realtime: the mapping thread (vo.mapping_thread) and playback at the dataset's rate,
+// images arriving while the system is busy dropped (counted in summary.yaml).
 // The per-frame loop is vio/runner.h's RunSource; this file only parses flags.
 #include <unistd.h>
 
@@ -47,6 +51,8 @@ struct RunArgs {
   bool no_auto_vignette = false;
   bool allow_float_notation = false;
   bool strict = false;
+  bool realtime = false;
+  bool profile = false;
 };
 
 void Progress(size_t done, size_t total, bool enabled) {
@@ -97,6 +103,7 @@ void Run(RunArgs a, std::string command_line) {
   if (mode_at == std::string::npos) command_line.insert(command_line.find(" --out "), " --mode " + a.mode);
   ApplySourceCalibration(source, &options);
   if (!a.config.empty()) ApplySystemOptionsFile(a.config, &options);
+  if (a.realtime) options.frontend.mapping_thread = true;
   // Vignette: --vignette, else the sequence's own cam0/vignette.png when present (TUM-mono
   // convention; EuRoC-replay writes one, real EuRoC has none), unless --no-auto-vignette.
   std::string vignette = a.vignette;
@@ -119,6 +126,7 @@ void Run(RunArgs a, std::string command_line) {
   info.options["run"]["vignette"] = vignette;
   info.options["run"]["strict"] = a.strict;
   info.options["run"]["allow_float_notation"] = a.allow_float_notation;
+  info.options["run"]["realtime"] = a.realtime;
   info.options["frontend"] = YAML::Load(VisualOdometryOptionsToYaml(options.frontend));
   std::ostringstream options_yaml;
   options_yaml << SystemOptionsToYaml(options);
@@ -140,6 +148,7 @@ void Run(RunArgs a, std::string command_line) {
   RunLoopOptions loop;
   loop.progress = [progress](size_t done, size_t total) { Progress(done, total, progress); };
   loop.stop_requested = StopRequested;
+  loop.realtime = a.realtime;
   loop.on_skip = [&sink](const SkippedItem& item) {
     if (item.cause.empty()) {
       sink.OnEvent("warning: " + item.message, true);
@@ -169,6 +178,13 @@ void Run(RunArgs a, std::string command_line) {
                 result("vi_initialized").c_str(), result("vi_init_scale").c_str(), result("static_start").c_str(),
                 static_cast<long long>(count("imu_only_frames")));
   }
+  if (a.realtime) {
+    std::printf("frames_dropped_realtime: %lld\nrealtime_processed_fraction: %s\n",
+                static_cast<long long>(count("frames_dropped_realtime")),
+                summary.results.count("realtime_processed_fraction") ? summary.results.at("realtime_processed_fraction").c_str()
+                                                                     : "-");
+  }
+  if (a.profile) std::printf("\n%s\n", summary.profile.c_str());
   std::printf("ms_per_frame: %.2f\nwrote: %s\n", std::stod(summary.results.at("ms_per_frame_frontend")), a.out.c_str());
 }
 
@@ -217,6 +233,14 @@ void RegisterRunCommand(CLI::App& app) {
                 "accept integer-ns timestamps written in floating-point notation (a spreadsheet's "
                 "1.40363657975856E+018) in cam/imu/ground-truth csv files, converted as written with a warning "
                 "(default: refused, the digits are lost)");
+  cmd->add_flag("--realtime", args->realtime,
+                "real-time mode: keyframes, BA, marginalization and immature tracing on a mapping thread "
+                "(vo.mapping_thread), images played back at the dataset's rate and dropped (counted) when they "
+                "arrive while the system is busy; not deterministic (default: offline, every image, bit-for-bit "
+                "repeatable)");
+  cmd->add_flag("--profile", args->profile,
+                "print the per-stage time table at the end (ms per frame, per keyframe, share; always written to "
+                "profile.md)");
   cmd->add_flag("--no-auto-vignette", args->no_auto_vignette,
                 "do not use DIR/mav0/cam0/vignette.png when --vignette is not given");
   cmd->callback([args]() {
@@ -229,6 +253,7 @@ void RegisterRunCommand(CLI::App& app) {
     if (args->duration_s != 0.0) line += " --duration " + std::to_string(args->duration_s);
     if (args->allow_float_notation) line += " --allow-float-notation";
     if (args->strict) line += " --strict";
+    if (args->realtime) line += " --realtime";
     RunGuarded(args->out, line, [&] { Run(*args, line); });
   });
 }

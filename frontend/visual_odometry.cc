@@ -3,11 +3,15 @@
 #include "dvio/frontend/visual_odometry.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 
 namespace dvio {
 namespace {
+
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 double MedianDepth(const std::vector<double>& idepths) {
   if (idepths.empty()) return 0.0;
@@ -17,6 +21,38 @@ double MedianDepth(const std::vector<double>& idepths) {
 }
 
 }  // namespace
+
+void FrontendStageTimes::Add(const FrontendStageTimes& o) {
+  pyramid_ms += o.pyramid_ms;
+  initializer_ms += o.initializer_ms;
+  tracking_ms += o.tracking_ms;
+  trace_ms += o.trace_ms;
+  keyframe_decision_ms += o.keyframe_decision_ms;
+  activation_ms += o.activation_ms;
+  marginalization_ms += o.marginalization_ms;
+  selection_ms += o.selection_ms;
+  ba_ms += o.ba_ms;
+  reference_ms += o.reference_ms;
+}
+
+std::vector<std::pair<std::string, double>> FrontendStageTimes::Named() const {
+  return {{"pyramid_ms", pyramid_ms},
+          {"initializer_ms", initializer_ms},
+          {"tracking_ms", tracking_ms},
+          {"trace_ms", trace_ms},
+          {"keyframe_decision_ms", keyframe_decision_ms},
+          {"activation_ms", activation_ms},
+          {"marginalization_ms", marginalization_ms},
+          {"selection_ms", selection_ms},
+          {"ba_ms", ba_ms},
+          {"reference_ms", reference_ms}};
+}
+
+double FrontendStageTimes::Sum() const {
+  double sum = 0.0;
+  for (const auto& [name, ms] : Named()) sum += ms;
+  return sum;
+}
 
 const char* ToString(FrameState state) {
   switch (state) {
@@ -34,7 +70,137 @@ VisualOdometry::VisualOdometry(const PinholeCamera& camera, const VisualOdometry
       selector_(options.selector),
       tracker_(options.tracker),
       initializer_(options.initializer, options.selector),
-      health_(options.health) {}
+      health_(options.health) {
+  if (options_.mapping_thread) mapper_ = std::thread([this] { MappingLoop(); });
+}
+
+VisualOdometry::~VisualOdometry() {
+  if (!mapper_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  mapper_.join();
+}
+
+void VisualOdometry::Flush() {
+  if (options_.mapping_thread) WaitMappingIdle();
+}
+
+void VisualOdometry::WaitMappingIdle() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  idle_.wait(lock, [this] { return jobs_.empty() && !mapping_busy_; });
+}
+
+FrontendStageTimes VisualOdometry::StageTotals() const {
+  FrontendStageTimes t = caller_totals_;
+  std::lock_guard<std::mutex> lock(mutex_);
+  t.Add(mapping_totals_);
+  return t;
+}
+
+int VisualOdometry::num_skipped_traces() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return num_skipped_traces_;
+}
+
+void VisualOdometry::CountWindowPoints(int* active, int* immature) const {
+  *active = 0;
+  *immature = 0;
+  for (const Keyframe& kf : window_) {
+    *active += static_cast<int>(kf.active.size());
+    for (const ImmaturePoint& p : kf.immature) *immature += p.ShouldDelete() ? 0 : 1;
+  }
+}
+
+void VisualOdometry::Enqueue(MappingJob job) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    jobs_.push_back(std::move(job));
+    // Real time: the tracker must not wait for tracing; the oldest waiting non-keyframes go.
+    int waiting = 0;
+    for (const MappingJob& j : jobs_) waiting += j.keyframe ? 0 : 1;
+    for (auto it = jobs_.begin(); waiting > options_.mapping_queue_frames && it != jobs_.end();) {
+      if (it->keyframe) {
+        ++it;
+        continue;
+      }
+      it = jobs_.erase(it);
+      --waiting;
+      ++num_skipped_traces_;
+    }
+  }
+  wake_.notify_one();
+}
+
+void VisualOdometry::MappingLoop() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (true) {
+    wake_.wait(lock, [this] { return stop_ || !jobs_.empty(); });
+    if (jobs_.empty()) return;  // stop_ with nothing left
+    MappingJob job = std::move(jobs_.front());
+    jobs_.pop_front();
+    mapping_busy_ = true;
+    lock.unlock();
+    FrontendStageTimes t;
+    const Clock::time_point t0 = Clock::now();
+    TraceImmature(job.pyramid, job.T_w_c, job.ab);
+    t.trace_ms = MsSince(t0);
+    std::optional<PublishedReference> published;
+    if (job.keyframe) {
+      MakeKeyframe(job.pyramid, job.t_ns, job.T_w_c, job.ab, {}, job.frame, &t);
+      PublishedReference p{CoarseTracker(options_.tracker), NewestReference(), job.T_w_c, {}};
+      const Clock::time_point r0 = Clock::now();
+      SetTrackerReference(&p.tracker);
+      t.reference_ms += MsSince(r0);
+      p.health = KeyframeHealth(job.ref_id, job.baseline_before);
+      published = std::move(p);
+    }
+    int active = 0, immature = 0;
+    CountWindowPoints(&active, &immature);
+    lock.lock();
+    mapping_totals_.Add(t);
+    mapped_active_ = active;
+    mapped_immature_ = immature;
+    if (published) published_ = std::move(published);
+    mapping_busy_ = false;
+    if (jobs_.empty()) idle_.notify_all();
+  }
+}
+
+VisualOdometry::TrackingReference VisualOdometry::NewestReference() const {
+  const Keyframe& k = window_.back();
+  return {k.id, k.frame, k.t_ns, k.T_w_c, k.brightness};
+}
+
+void VisualOdometry::InstallNewestReference(FrontendStageTimes* times) {
+  const Clock::time_point t0 = Clock::now();
+  SetTrackerReference(&tracker_);
+  times->reference_ms += MsSince(t0);
+  ref_ = NewestReference();
+  first_rmse_on_reference_ = 0.0;
+  last_brightness_rel_ = {};
+}
+
+void VisualOdometry::AdoptPublishedReference() {
+  std::optional<PublishedReference> p;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    p.swap(published_);
+  }
+  if (!p) return;
+  // The BA moved the new keyframe: the motion model follows (as AdoptNewestKeyframePose).
+  const SE3 correction = p->ref.T_w_c * p->T_w_c_entered.inverse();
+  T_w_last_ = correction * T_w_last_;
+  T_w_prev_ = correction * T_w_prev_;
+  tracker_ = std::move(p->tracker);
+  ref_ = p->ref;
+  first_rmse_on_reference_ = 0.0;
+  last_brightness_rel_ = {};
+  pending_health_ = p->health;
+  if (keyframe_pending_ && pending_frame_ == ref_.frame) keyframe_pending_ = false;
+}
 
 FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
                                      const std::optional<SE3>& prediction) {
@@ -44,20 +210,26 @@ FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
                                 ", camera is " + std::to_string(camera_.width()) + "x" +
                                 std::to_string(camera_.height()));
   }
-  const ImagePyramid pyramid(image, options_.pyramid_levels);
+  FrontendStageTimes times;
+  const Clock::time_point t0 = Clock::now();
+  ImagePyramid pyramid(image, options_.pyramid_levels);
+  times.pyramid_ms = MsSince(t0);
   FrameOutput out;
   out.t_ns = t_ns;
   frames_.push_back(out);
   const size_t index = frames_.size() - 1;
   if (!tracking_) {
-    HandleInitialization(pyramid, index);
+    HandleInitialization(pyramid, index, &times);
   } else {
-    TrackFrame(pyramid, index, prediction);
+    TrackFrame(pyramid, index, prediction, &times);
   }
   FrameOutput& done = frames_[index];
-  for (const Keyframe& kf : window_) {
-    done.num_active += static_cast<int>(kf.active.size());
-    for (const ImmaturePoint& p : kf.immature) done.num_immature += p.ShouldDelete() ? 0 : 1;
+  if (options_.mapping_thread && tracking_) {  // the window's counts after the mapping thread's last frame
+    std::lock_guard<std::mutex> lock(mutex_);
+    done.num_active = mapped_active_;
+    done.num_immature = mapped_immature_;
+  } else {
+    CountWindowPoints(&done.num_active, &done.num_immature);
   }
   done.num_reference = tracker_.has_reference() ? tracker_.num_reference_points(0) : 0;
   if (done.state == FrameState::kTracked) {
@@ -69,10 +241,13 @@ FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
     }
   }
   pending_health_ = {};
+  done.timing = times;
+  caller_totals_.Add(times);
   return done;
 }
 
-void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t index) {
+void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t index, FrontendStageTimes* times) {
+  const Clock::time_point t0 = Clock::now();
   FrameOutput& out = frames_[index];
   out.state = FrameState::kInitializing;
   if (initializer_.state() == MonocularInitializer::State::kNoFirstFrame ||
@@ -86,12 +261,16 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
     } else {
       out.detail = initializer_.message();
     }
+    times->initializer_ms += MsSince(t0);
     return;
   }
   const MonocularInitializer::State state = initializer_.AddFrame(pyramid);
   init_frames_.push_back(index);
   out.detail = initializer_.message();
+  times->initializer_ms += MsSince(t0);
   if (state != MonocularInitializer::State::kSuccess) return;
+  // The mapping thread is idle here (tracking_ is false: at the start, or after a loss,
+  // which waited for it): the first two keyframes are made on this thread.
 
   // Scale: keep the previous segment's median depth on re-initialization.
   const double s = origin_median_depth_ > 0.0 ? origin_median_depth_ : 1.0;
@@ -123,11 +302,16 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
   out.state = FrameState::kInitialized;
   health_.Reset();
   frames_[init_frames_[0]].is_keyframe = true;
-  MakeKeyframe(initializer_.first_frame(), frames_[init_frames_[0]].t_ns, T_w_0, {}, points);
-  window_.back().frame = init_frames_[0];
+  MakeKeyframe(initializer_.first_frame(), frames_[init_frames_[0]].t_ns, T_w_0, {}, points, init_frames_[0], times);
+  InstallNewestReference(times);
   const AffineBrightness ab_cur = initializer_.brightness();
-  MakeKeyframe(pyramid, out.t_ns, T_w_k.back(), ab_cur, {});
-  window_.back().frame = index;
+  MakeKeyframe(pyramid, out.t_ns, T_w_k.back(), ab_cur, {}, index, times);
+  InstallNewestReference(times);
+  keyframe_pending_ = false;
+  if (options_.mapping_thread) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    CountWindowPoints(&mapped_active_, &mapped_immature_);
+  }
   out.is_keyframe = true;
   tracking_ = true;
   ++num_initializations_;
@@ -138,9 +322,13 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
   init_frames_.clear();
 }
 
-void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const std::optional<SE3>& prediction) {
+void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::optional<SE3>& prediction,
+                                FrontendStageTimes* times) {
+  const bool mapping = options_.mapping_thread;
+  if (mapping) AdoptPublishedReference();
   FrameOutput& out = frames_[index];
-  const Keyframe& ref = window_.back();
+  const TrackingReference ref = ref_;
+  const Clock::time_point t0 = Clock::now();
   const SE3 guess = prediction ? *prediction
                                : (have_prev_ ? T_w_last_ * (T_w_prev_.inverse() * T_w_last_) : T_w_last_);
   const int num_reference = tracker_.has_reference() ? tracker_.num_reference_points(0) : 0;
@@ -158,6 +346,7 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
   const bool frozen = !last_coarse_.empty() && coarse.size() == last_coarse_.size() &&
                       cv::norm(coarse, last_coarse_, cv::NORM_L1) < 1e-3 * coarse.total();
   last_coarse_ = coarse;
+  times->tracking_ms += MsSince(t0);
   if (res.status != TrackingStatus::kOk || frozen) {
     out.state = FrameState::kLost;
     out.detail = frozen ? std::string("frozen frame (identical to the previous one)")
@@ -174,6 +363,14 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
   out.has_pose = true;
   out.T_w_c = T_w_cur;
   out.segment = num_initializations_ - 1;
+  if (mapping && keyframe_pending_) {
+    // Tracked against the last finished keyframe while the newest one is being mapped: the
+    // motion relative to the pending keyframe (its tracked pose), T_cur_pending =
+    // T_cur_ref T_ref_pending. The information (right perturbation of T_ref_cur) carries
+    // over unchanged: T_pending_cur exp(xi) = T_pending_ref (T_ref_cur exp(xi)).
+    out.tracking.T_cur_ref = res.T_cur_ref * (ref.T_w_c.inverse() * pending_T_w_c_);
+    out.reference_frame = static_cast<int>(pending_frame_);
+  }
   if (tracked_pose_hook_) {
     if (const std::optional<SE3> external = tracked_pose_hook_(index, out)) {
       T_w_cur = *external;
@@ -184,43 +381,76 @@ void VisualOdometry::TrackFrame(const ImagePyramid& pyramid, size_t index, const
   T_w_prev_ = T_w_last_;
   T_w_last_ = T_w_cur;
   have_prev_ = true;
-  TraceImmature(pyramid, T_w_cur, ab_abs);
+  if (!mapping) {
+    const Clock::time_point t1 = Clock::now();
+    TraceImmature(pyramid, T_w_cur, ab_abs);
+    times->trace_ms += MsSince(t1);
+  }
   if (first_rmse_on_reference_ <= 0.0) first_rmse_on_reference_ = res.rmse;
   std::string reason;
-  if (NeedKeyframe(res, 1e-9 * static_cast<double>(out.t_ns - ref.t_ns), first_rmse_on_reference_,
-                   options_.keyframes, &reason)) {
+  const Clock::time_point t2 = Clock::now();
+  // Mapping thread: one keyframe at a time (the next decision is made against it).
+  const bool need = !(mapping && keyframe_pending_) &&
+                    NeedKeyframe(res, 1e-9 * static_cast<double>(out.t_ns - ref.t_ns), first_rmse_on_reference_,
+                                 options_.keyframes, &reason);
+  times->keyframe_decision_ms += MsSince(t2);
+  if (mapping) {
+    MappingJob job;
+    job.pyramid = std::move(pyramid);
+    job.frame = index;
+    job.t_ns = out.t_ns;
+    job.T_w_c = T_w_cur;
+    job.ab = ab_abs;
+    job.keyframe = need;
+    if (need) {
+      job.ref_id = ref.id;
+      job.baseline_before = (T_w_cur.translation() - ref.T_w_c.translation()).norm();
+      keyframe_pending_ = true;
+      pending_frame_ = index;
+      pending_T_w_c_ = T_w_cur;
+      out.is_keyframe = true;
+      out.detail = "keyframe: " + reason;
+    }
+    Enqueue(std::move(job));
+    return;
+  }
+  if (need) {
     // Health (tracker vs window scale): the new keyframe's baseline to its reference as
-    // tracked, and after the BA (`ref` may leave the window in MakeKeyframe: copy first).
-    const int ref_id = ref.id;
+    // tracked, and after the BA (the reference may leave the window in MakeKeyframe).
     const double baseline_before = (T_w_cur.translation() - ref.T_w_c.translation()).norm();
-    MakeKeyframe(pyramid, out.t_ns, T_w_cur, ab_abs, {});
-    pending_health_ = {};
-    for (const Keyframe& kf : window_) {
-      if (kf.id != ref_id) continue;
-      pending_health_.valid = true;
-      pending_health_.baseline_before = baseline_before;
-      pending_health_.baseline_after = (window_.back().T_w_c.translation() - kf.T_w_c.translation()).norm();
-    }
-    // Median depth of the window's active points in the new keyframe (what it will track).
-    const SE3 T_new_w = window_.back().T_w_c.inverse();
-    std::vector<double> idepths;
-    for (const Keyframe& h : window_) {
-      const SE3 T_n_h = T_new_w * h.T_w_c;
-      for (const ActivePoint& p : h.active) {
-        const double z = (T_n_h * PointInHost(p)).z();
-        if (z > 0.0) idepths.push_back(1.0 / z);
-      }
-    }
-    const double median = MedianDepth(idepths);
-    if (median > 0.0) {
-      pending_health_.valid = true;
-      pending_health_.median_depth = median;
-    }
-    window_.back().frame = index;
+    MakeKeyframe(pyramid, out.t_ns, T_w_cur, ab_abs, {}, index, times);
+    InstallNewestReference(times);
+    pending_health_ = KeyframeHealth(ref.id, baseline_before);
     out.is_keyframe = true;
     out.detail = "keyframe: " + reason;
     AdoptNewestKeyframePose(&out);
   }
+}
+
+VisualOdometry::PendingKeyframeHealth VisualOdometry::KeyframeHealth(int ref_id, double baseline_before) const {
+  PendingKeyframeHealth h;
+  for (const Keyframe& kf : window_) {
+    if (kf.id != ref_id) continue;
+    h.valid = true;
+    h.baseline_before = baseline_before;
+    h.baseline_after = (window_.back().T_w_c.translation() - kf.T_w_c.translation()).norm();
+  }
+  // Median depth of the window's active points in the new keyframe (what it will track).
+  const SE3 T_new_w = window_.back().T_w_c.inverse();
+  std::vector<double> idepths;
+  for (const Keyframe& h2 : window_) {
+    const SE3 T_n_h = T_new_w * h2.T_w_c;
+    for (const ActivePoint& p : h2.active) {
+      const double z = (T_n_h * PointInHost(p)).z();
+      if (z > 0.0) idepths.push_back(1.0 / z);
+    }
+  }
+  const double median = MedianDepth(idepths);
+  if (median > 0.0) {
+    h.valid = true;
+    h.median_depth = median;
+  }
+  return h;
 }
 
 Eigen::Vector3d VisualOdometry::PointInHost(const ActivePoint& p) const {
@@ -301,9 +531,12 @@ void VisualOdometry::TraceImmature(const ImagePyramid& pyramid, const SE3& T_w_c
 }
 
 void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, const SE3& T_w_c,
-                                  const AffineBrightness& ab, std::vector<ActivePoint> initial_points) {
+                                  const AffineBrightness& ab, std::vector<ActivePoint> initial_points, size_t frame,
+                                  FrontendStageTimes* times) {
+  Clock::time_point t0 = Clock::now();
   Keyframe kf;
   kf.id = next_keyframe_id_++;
+  kf.frame = frame;
   kf.t_ns = t_ns;
   kf.pyramid = pyramid;
   kf.T_w_c = T_w_c;
@@ -324,8 +557,12 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   }
   const bool marginalize = options_.ba.enabled && options_.ba.marginalize;
   if (leaving >= 0 && marginalize) {  // at the state of the last BA, before new points join
+    times->activation_ms += MsSince(t0);
+    t0 = Clock::now();
     RemoveKeyframe(static_cast<size_t>(leaving), T_w_c);
     leaving = -1;
+    times->marginalization_ms += MsSince(t0);
+    t0 = Clock::now();
   }
   // Starved window (few points, e.g. far scenes with little parallax): relaxed interval.
   ImmaturePointOptions criteria = options_.immature;
@@ -372,9 +609,13 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
     }
     host.immature = std::move(keep);
   }
+  times->activation_ms += MsSince(t0);
+  t0 = Clock::now();
   if (!options_.ba.enabled) {
     for (Keyframe& host : window_) RefineActivePoints(&host, kf);
   }
+  times->ba_ms += MsSince(t0);
+  t0 = Clock::now();
   const int border = kPatternRadius + 2;
   for (const SelectedPixel& p : selector_.Select(pyramid, options_.candidates_per_keyframe)) {
     if (p.x < border || p.y < border || p.x >= camera_.width() - border || p.y >= camera_.height() - border) continue;
@@ -386,6 +627,8 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   }
   window_.push_back(std::move(kf));
   ++num_keyframes_;
+  times->selection_ms += MsSince(t0);
+  t0 = Clock::now();
   while (static_cast<int>(window_.size()) > options_.window_keyframes) {  // window_keyframes lowered
     if (marginalize) {
       RemoveKeyframe(0, std::nullopt);
@@ -394,10 +637,10 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
       window_.pop_front();
     }
   }
+  times->marginalization_ms += MsSince(t0);
+  t0 = Clock::now();
   if (options_.ba.enabled) BundleAdjustWindow();
-  SetTrackerReference();
-  first_rmse_on_reference_ = 0.0;
-  last_brightness_rel_ = {};
+  times->ba_ms += MsSince(t0);
 }
 
 void VisualOdometry::RefineActivePoints(Keyframe* host, const Keyframe& target) {
@@ -551,7 +794,7 @@ void VisualOdometry::BundleAdjustWindow() {
   }
 }
 
-void VisualOdometry::SetTrackerReference() {
+void VisualOdometry::SetTrackerReference(CoarseTracker* tracker) const {
   const Keyframe& newest = window_.back();
   const SE3 T_n_w = newest.T_w_c.inverse();
   std::vector<ReferencePoint> pts;
@@ -564,10 +807,17 @@ void VisualOdometry::SetTrackerReference() {
       pts.push_back({u, 1.0 / X_n.z(), 1.0});
     }
   }
-  tracker_.SetReference(newest.pyramid, camera_, pts);
+  tracker->SetReference(newest.pyramid, camera_, pts);
 }
 
 void VisualOdometry::StartReinitialization() {
+  if (options_.mapping_thread) {
+    // The window belongs to the mapping thread until it has finished its queue.
+    WaitMappingIdle();
+    std::lock_guard<std::mutex> lock(mutex_);
+    published_.reset();
+  }
+  keyframe_pending_ = false;
   tracking_ = false;
   T_w_origin_ = T_w_last_;
   std::vector<double> idepths;

@@ -24,17 +24,38 @@
 //            first-estimate linearization points are cleared at a reset. Without it the
 //            oldest keyframe is held fixed and a leaving keyframe's information is lost.
 //
+// Mapping thread (options.mapping_thread, `dvio run --realtime`; DSO's real-time design):
+// the calling thread only builds the pyramid, tracks, decides keyframes and returns; a
+// mapping thread consumes the tracked frames from a queue: tracing of the window's immature
+// points on every frame, and for a keyframe: activation, marginalization, pixel selection,
+// the window BA and the next tracking reference. The tracker keeps tracking against the
+// last finished keyframe (its own copy of the reference) until the mapping thread publishes
+// the new one; frames tracked meanwhile report their motion relative to the pending
+// keyframe (the old reference's tracking composed with the pending keyframe's tracked pose,
+// same information: FrameOutput::reference_frame is the newest keyframe decided, so the
+// VIO backend's reference keyframe stays the frontend's). No second keyframe is decided
+// while one is pending; non-keyframe frames beyond mapping_queue_frames waiting are not
+// traced (counted). A keyframe's frame reports its tracked pose (the BA's comes later).
+// Not deterministic (thread timing); the default (false) is the single-threaded,
+// bit-for-bit repeatable order above. A tracking loss waits for the mapping thread to
+// finish before re-initializing. Accessors of the map (MapPoints, KeyframePoses, counts)
+// need Flush() first.
+//
 // Tracking loss (the tracker fails from both starts: black or frozen frame, jump) is
 // reported per frame; the system re-initializes from the next frames, anchoring the new
 // segment at the last good pose (monocular scale of the new segment is arbitrary; it is
 // set so that the new median depth equals the old keyframe's).
 #pragma once
 
+#include <condition_variable>
 #include <deque>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
+#include <utility>
 #include <vector>
 
 #include "dvio/config/options.h"
@@ -66,6 +87,12 @@ struct VisualOdometryOptions {
   // one with the largest DSO distance score) or the oldest (false).
   bool dso_keyframe_dropping = true;
   double min_visible_fraction = 0.05;  // fraction of a keyframe's active points (0..1)
+  // Keyframes, BA, marginalization and immature tracing on a mapping thread (real-time mode,
+  // see the header comment; not deterministic). false: one thread, bit-for-bit repeatable.
+  bool mapping_thread = false;
+  // Mapping thread: non-keyframe frames waiting for tracing beyond this are dropped from the
+  // queue (oldest first; keyframes are never dropped) [frames].
+  int mapping_queue_frames = 2;
   PixelSelectorOptions selector;
   CoarseTrackerOptions tracker;
   ImmaturePointOptions immature;
@@ -97,6 +124,10 @@ struct VisualOdometryOptions {
       g("dso_keyframe_dropping", dso_keyframe_dropping, "", "DSO's rule for the keyframe that leaves (false: oldest)");
       g("min_visible_fraction", min_visible_fraction, "-", "of a keyframe's active points in view", opt::Min(0),
         opt::Max(1));
+      g("mapping_thread", mapping_thread, "",
+        "keyframes, BA, marginalization, tracing on a mapping thread (real-time; not deterministic)");
+      g("mapping_queue_frames", mapping_queue_frames, "frames",
+        "mapping thread: waiting non-keyframe frames beyond this are not traced", opt::Min(0));
     });
     v.Section("selector", selector, "pixel selection (frontend/pixel_selector.h)");
     v.Section("tracker", tracker, "coarse-to-fine direct alignment (frontend/coarse_tracker.h)");
@@ -106,6 +137,27 @@ struct VisualOdometryOptions {
     v.Section("ba", ba, "windowed photometric BA (frontend/photometric_ba.h)");
     v.Section("health", health, "tracking self-checks (frontend/tracking_health.h)");
   }
+};
+
+// Wall time of the frontend's stages [ms] (timing.csv columns, the run's profile.md). Per
+// frame: what ran on the calling thread for that frame; with the mapping thread the
+// keyframe stages (and tracing) run there and are only in VisualOdometry::StageTotals().
+struct FrontendStageTimes {
+  double pyramid_ms = 0.0;            // image pyramid of the frame
+  double initializer_ms = 0.0;        // monocular initializer (first frame, parallax test, poses)
+  double tracking_ms = 0.0;           // coarse-to-fine tracking (both starts), frozen-frame check
+  double trace_ms = 0.0;              // immature points traced on the frame (depth filter)
+  double keyframe_decision_ms = 0.0;  // KeyframePolicy
+  double activation_ms = 0.0;         // new keyframe: visibility, leaving keyframe, activation
+  double marginalization_ms = 0.0;    // new keyframe: the leaving keyframe into the prior
+  double selection_ms = 0.0;          // new keyframe: pixel selection, new immature points
+  double ba_ms = 0.0;                 // new keyframe: windowed photometric BA (or depth refinement)
+  double reference_ms = 0.0;          // new keyframe: projecting the window into the tracker's reference
+
+  void Add(const FrontendStageTimes& o);
+  double Sum() const;
+  // ("pyramid_ms", pyramid_ms), ... in the order above (timing.csv column names).
+  std::vector<std::pair<std::string, double>> Named() const;
 };
 
 // What the frontend did with a frame (frames.csv and log.txt spell them ToString's way).
@@ -137,6 +189,7 @@ struct FrameOutput {
   // be aligned as one trajectory (`dvio eval --per-segment`).
   int segment = -1;
   FrameHealth health;  // tracked frames (and keyframes' scale checks); flags "" = healthy
+  FrontendStageTimes timing;  // this frame's stages on the calling thread
 };
 
 struct MapPoint {
@@ -166,10 +219,24 @@ class VisualOdometry {
   using TrackedPoseHook = std::function<std::optional<SE3>(size_t frame_index, const FrameOutput& tracked)>;
 
   VisualOdometry(const PinholeCamera& camera, const VisualOdometryOptions& options = {});
+  ~VisualOdometry();  // stops the mapping thread (its queue is processed first)
+  VisualOdometry(const VisualOdometry&) = delete;
+  VisualOdometry& operator=(const VisualOdometry&) = delete;
 
   void SetTrackedPoseHook(TrackedPoseHook hook) { tracked_pose_hook_ = std::move(hook); }
   // frames() index of the keyframe the next frame is tracked against (the newest), or -1.
-  int reference_frame() const { return tracking_ && !window_.empty() ? static_cast<int>(window_.back().frame) : -1; }
+  // With the mapping thread: the newest keyframe decided (it may still be pending).
+  int reference_frame() const {
+    if (!tracking_) return -1;
+    return static_cast<int>(keyframe_pending_ ? pending_frame_ : ref_.frame);
+  }
+  // Mapping thread: waits until it has processed every queued frame (no-op without it).
+  // Call before the map accessors below and at the end of the input.
+  void Flush();
+  // Sum of every frame's stages so far, both threads (call Flush() first for a final sum).
+  FrontendStageTimes StageTotals() const;
+  // Mapping thread: non-keyframe frames not traced because the queue was full (count).
+  int num_skipped_traces() const;
 
   // Processes one undistorted, photometrically corrected frame (CV_8UC1 or CV_32FC1, the
   // camera's size). T_w_c_prediction: an external (IMU) prediction of this frame's pose.
@@ -228,11 +295,55 @@ class VisualOdometry {
     std::vector<ActivePoint> active;
   };
 
-  void HandleInitialization(const ImagePyramid& pyramid, size_t frame_index);
-  void TrackFrame(const ImagePyramid& pyramid, size_t frame_index, const std::optional<SE3>& prediction);
+  // The tracker's reference keyframe as the calling thread sees it (a snapshot: with the
+  // mapping thread the window moves on meanwhile).
+  struct TrackingReference {
+    int id = -1;
+    size_t frame = 0;
+    int64_t t_ns = 0;
+    SE3 T_w_c;
+    AffineBrightness brightness;
+  };
+  struct PendingKeyframeHealth {
+    bool valid = false;
+    double baseline_before = 0.0, baseline_after = 0.0, median_depth = 0.0;
+  };
+  // A tracked frame for the mapping thread.
+  struct MappingJob {
+    ImagePyramid pyramid;
+    size_t frame = 0;
+    int64_t t_ns = 0;
+    SE3 T_w_c;
+    AffineBrightness ab;  // absolute brightness of the frame
+    bool keyframe = false;
+    int ref_id = -1;               // keyframe: id of the reference it was tracked against
+    double baseline_before = 0.0;  // keyframe: its distance to that reference as tracked
+  };
+  // A finished keyframe: the tracker's new reference.
+  struct PublishedReference {
+    CoarseTracker tracker;
+    TrackingReference ref;
+    SE3 T_w_c_entered;  // the keyframe's pose when it was decided (before the BA)
+    PendingKeyframeHealth health;
+  };
+
+  void HandleInitialization(const ImagePyramid& pyramid, size_t frame_index, FrontendStageTimes* times);
+  void TrackFrame(ImagePyramid& pyramid, size_t frame_index, const std::optional<SE3>& prediction,
+                  FrontendStageTimes* times);
   void TraceImmature(const ImagePyramid& pyramid, const SE3& T_w_c, const AffineBrightness& ab);
   void MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, const SE3& T_w_c, const AffineBrightness& ab,
-                    std::vector<ActivePoint> initial_points);
+                    std::vector<ActivePoint> initial_points, size_t frame, FrontendStageTimes* times);
+  // The health data of a new keyframe (window_.back()) tracked against keyframe ref_id.
+  PendingKeyframeHealth KeyframeHealth(int ref_id, double baseline_before) const;
+  TrackingReference NewestReference() const;
+  // Calling thread: the newest keyframe becomes the tracker's reference now.
+  void InstallNewestReference(FrontendStageTimes* times);
+  // Calling thread, mapping mode: adopts a reference the mapping thread published.
+  void AdoptPublishedReference();
+  void Enqueue(MappingJob job);
+  void MappingLoop();
+  void WaitMappingIdle();
+  void CountWindowPoints(int* active, int* immature) const;
   void RefineActivePoints(Keyframe* host, const Keyframe& target);
   void BundleAdjustWindow();
   void AdoptNewestKeyframePose(FrameOutput* out);
@@ -241,7 +352,7 @@ class VisualOdometry {
   // Index into window_ of the keyframe that leaves when one at T_w_new joins (-1: none).
   int LeavingKeyframe(const SE3& T_w_new, const std::vector<int>& visible) const;
   Eigen::Vector3d PointInHost(const ActivePoint& p) const;  // host camera frame
-  void SetTrackerReference();
+  void SetTrackerReference(CoarseTracker* tracker) const;
   std::vector<PhotometricBAKeyframe> WindowKeyframesForBA() const;
   std::vector<PhotometricBAPoint> WindowPointsForBA() const;
   // Marginalizes (ba.marginalize) and retires window_[index]; T_w_new: the incoming
@@ -279,11 +390,24 @@ class VisualOdometry {
   bool have_prev_ = false;
   cv::Mat last_coarse_;  // level-2 image of the last frame (frozen-frame detection)
   TrackingHealthMonitor health_;
-  struct PendingKeyframeHealth {
-    bool valid = false;
-    double baseline_before = 0.0, baseline_after = 0.0, median_depth = 0.0;
-  };
   PendingKeyframeHealth pending_health_;  // set by TrackFrame at a new keyframe
+  TrackingReference ref_;                 // the tracker_'s reference keyframe
+  FrontendStageTimes caller_totals_;      // stages on the calling thread
+  // Calling thread, mapping mode: a keyframe decided but not yet published.
+  bool keyframe_pending_ = false;
+  size_t pending_frame_ = 0;
+  SE3 pending_T_w_c_;
+  // Mapping thread state (guarded by mutex_); window_ and the map belong to the mapping
+  // thread while it is busy or jobs are queued.
+  mutable std::mutex mutex_;
+  std::condition_variable wake_, idle_;
+  std::deque<MappingJob> jobs_;
+  bool mapping_busy_ = false, stop_ = false;
+  std::optional<PublishedReference> published_;
+  FrontendStageTimes mapping_totals_;
+  int mapped_active_ = 0, mapped_immature_ = 0;  // window counts after the last job
+  int num_skipped_traces_ = 0;
+  std::thread mapper_;  // last: started after everything above is constructed
 };
 
 }  // namespace dvio

@@ -157,6 +157,12 @@ void RunFolderSink::OnFinish(const RunSummary& summary) {
     biases_csv_.flush();
     velocities_csv_.flush();
   }
+  if (!summary.profile.empty()) {
+    std::ofstream profile(outputs_.Path("profile.md"));
+    profile << summary.profile;
+    if (!profile) throw std::runtime_error(outputs_.Path("profile.md") + ": cannot write");
+    outputs_.RegisterFile("profile.md");
+  }
   outputs_.Finish(summary.exit_status, summary.message);
 }
 

@@ -77,6 +77,9 @@ struct RunSummary {
   std::map<std::string, std::string> results;  // initialized, losses, ...
   std::string exit_status = "ok";
   std::string message;                         // empty, or why the run is not usable
+  // Per-stage time table (markdown: mean ms per frame, per keyframe, share of the total;
+  // System::Finish). RunFolderSink writes it to profile.md; `dvio run --profile` prints it.
+  std::string profile;
 };
 
 class RunSink {

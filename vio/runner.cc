@@ -2,7 +2,9 @@
 
 #include "dvio/io/imu_params_io.h"
 
+#include <chrono>
 #include <optional>
+#include <thread>
 #include <stdexcept>
 #include <string>
 
@@ -26,6 +28,11 @@ RunSummary RunSource(SensorSource& source, System& system, const RunLoopOptions&
     for (const SkippedItem& item : source.TakeSkipped()) options.on_skip(item);
   }
   bool stopped = false;
+  // Real time: wall-clock time of the first image and its timestamp.
+  using Clock = std::chrono::steady_clock;
+  Clock::time_point wall0;
+  int64_t t0_ns = 0;
+  bool started = false;
   while (true) {
     if (options.stop_requested && options.stop_requested()) {
       stopped = true;
@@ -39,6 +46,21 @@ RunSummary RunSource(SensorSource& source, System& system, const RunLoopOptions&
     if (event.kind == SourceEvent::Kind::kImu) {
       system.AddImu(event.imu);
       continue;
+    }
+    if (options.realtime) {
+      if (!started) {
+        started = true;
+        wall0 = Clock::now();
+        t0_ns = event.t_ns;
+      }
+      const Clock::time_point arrival = wall0 + std::chrono::nanoseconds(event.t_ns - t0_ns);
+      if (Clock::now() > arrival) {  // it arrived while the previous image was processed
+        system.DropImage(event.t_ns, event.origin);
+        ++images;
+        if (options.progress) options.progress(images, source.num_images());
+        continue;
+      }
+      std::this_thread::sleep_until(arrival);
     }
     try {
       system.AddImage(event.t_ns, event.image, event.origin, event.read_ms);

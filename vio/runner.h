@@ -20,6 +20,12 @@ struct RunLoopOptions {
   // Called for every input item the source dropped (SensorSource::TakeSkipped), in order;
   // `dvio run` logs it (log.txt, stderr) and counts it in summary.yaml's skipped:.
   std::function<void(const SkippedItem&)> on_skip;
+  // Real-time playback (`dvio run --realtime`): images are offered at their timestamps'
+  // rate on the wall clock (the first image at once); an image whose time came while the
+  // system was still busy with an earlier one is not processed (System::DropImage: a real-
+  // time system cannot wait). IMU samples are always delivered. false: every image, as
+  // fast as possible (offline, deterministic).
+  bool realtime = false;
 };
 
 // What a run takes from its source before the System starts (dvio run and the Python

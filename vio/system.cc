@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <stdexcept>
 
@@ -113,6 +114,7 @@ void System::AddImage(int64_t t_ns, const cv::Mat& raw, const std::string& origi
   const FrameOutput& f = vo_->frames()[index];
   const double ms_pre = read_ms + std::chrono::duration<double, std::milli>(t1 - t0).count();
   sum_frontend_ms_ += ms_track;
+  sum_preprocess_ms_ += ms_pre;
   FrameRecord& r = records_[index];
   r.total_ms = ms_pre + ms_track + ms_backend + ms_init;
   r.stages_ms = {{"preprocess_ms", ms_pre}, {"frontend_ms", ms_track}};
@@ -120,6 +122,9 @@ void System::AddImage(int64_t t_ns, const cv::Mat& raw, const std::string& origi
     r.stages_ms.emplace_back("backend_ms", ms_backend);
     r.stages_ms.emplace_back("init_ms", ms_init);
   }
+  // The frontend's stages (parts of frontend_ms; with the mapping thread only the calling
+  // thread's), after the columns above (kept as they were: scripts read them).
+  for (const auto& [name, ms] : f.timing.Named()) r.stages_ms.emplace_back(name, ms);
 
   const bool restarted = f.detail.rfind("restarted", 0) == 0;
   if (f.state == FrameState::kLost || f.state == FrameState::kInitialized || restarted ||
@@ -130,6 +135,12 @@ void System::AddImage(int64_t t_ns, const cv::Mat& raw, const std::string& origi
   }
   last_state_ = f.state;
   EmitSettled(vio_ ? EmittableVio() : vo_->first_unsettled_frame());
+}
+
+void System::DropImage(int64_t t_ns, const std::string& origin) {
+  if (finished_) throw std::logic_error("System::DropImage after Finish");
+  ++dropped_images_;
+  sink_->OnEvent("t_ns " + std::to_string(t_ns) + " (" + origin + "): dropped (real time: arrived while busy)", false);
 }
 
 SE3 System::ToMetricCamera(const SE3& T_wf_c) const { return map_.ToWorld(T_wf_c); }
@@ -441,6 +452,7 @@ void System::EmitSettled(size_t upto) {
 RunSummary System::Finish(const std::string& ended_early) {
   if (finished_) throw std::logic_error("System::Finish called twice");
   finished_ = true;
+  vo_->Flush();  // mapping thread: the queued frames first
   if (vio_ && !static_checked_) {
     // No alignment attempt (e.g. the camera never moved enough): still say what the IMU saw.
     static_checked_ = true;
@@ -520,11 +532,60 @@ RunSummary System::Finish(const std::string& ended_early) {
   const double ms_per_frame = frames.empty() ? 0.0 : sum_frontend_ms_ / static_cast<double>(frames.size());
   s.results["ms_per_frame_frontend"] = std::to_string(ms_per_frame);
   if (!ended_early.empty()) s.results["ended_early"] = ended_early;
+  s.results["mapping_thread"] = options_.frontend.mapping_thread ? "true" : "false";
+  if (options_.frontend.mapping_thread) s.counts["mapping_traces_skipped"] = vo_->num_skipped_traces();
+  if (dropped_images_ > 0 || options_.frontend.mapping_thread) {
+    const int64_t offered = static_cast<int64_t>(frames.size()) + dropped_images_;
+    s.counts["frames_dropped_realtime"] = dropped_images_;
+    s.results["realtime_processed_fraction"] =
+        std::to_string(offered > 0 ? static_cast<double>(frames.size()) / static_cast<double>(offered) : 0.0);
+  }
   if (vio_) WriteVioSummary(&s);
+  s.profile = ProfileTable();
   s.exit_status = "ok";
   s.message = vo_->num_initializations() > 0 ? "" : "not initialized: " + not_initialized;
   sink_->OnFinish(s);
   return s;
+}
+
+std::string System::ProfileTable() const {
+  // Totals over the run per stage; the frontend's from its own sums (both threads).
+  const FrontendStageTimes fe = vo_->StageTotals();
+  const double frames = static_cast<double>(std::max<size_t>(1, records_.size()));
+  const double keyframes = static_cast<double>(std::max(1, vo_->num_keyframes()));
+  std::vector<std::pair<std::string, double>> rows = {{"preprocess (read, undistort, photometric)", sum_preprocess_ms_}};
+  const char* labels[] = {"pyramid",          "initializer",        "tracking",  "trace immature points",
+                          "keyframe decision", "activation",         "marginalization", "pixel selection",
+                          "window BA",        "tracker reference"};
+  const std::vector<std::pair<std::string, double>> named = fe.Named();
+  for (size_t i = 0; i < named.size(); ++i) rows.emplace_back(labels[i], named[i].second);
+  // frontend_ms is the calling thread's frontend time: what the stages above do not cover
+  // there (frame bookkeeping, health, the vio hook's frontend part).
+  const double caller_stages = options_.frontend.mapping_thread
+                                   ? fe.pyramid_ms + fe.initializer_ms + fe.tracking_ms + fe.keyframe_decision_ms
+                                   : fe.Sum();
+  rows.emplace_back("frontend other", std::max(0.0, sum_frontend_ms_ - caller_stages));
+  if (vio_) {
+    rows.emplace_back("backend (IMU prediction, window update)", sum_backend_ms_);
+    rows.emplace_back("visual-inertial alignment", sum_init_ms_);
+  }
+  double total = 0.0;
+  for (const auto& [name, ms] : rows) total += ms;
+  std::ostringstream o;
+  o << "# Stage profile: " << records_.size() << " frames, " << vo_->num_keyframes() << " keyframes, mode "
+    << options_.mode << (options_.frontend.mapping_thread ? ", mapping thread (its stages' wall time on that thread)" : "")
+    << "\n\n| stage | ms per frame | ms per keyframe | share |\n|---|---:|---:|---:|\n";
+  char line[256];
+  for (const auto& [name, ms] : rows) {
+    std::snprintf(line, sizeof(line), "| %s | %.3f | %.3f | %.1f %% |\n", name.c_str(), ms / frames, ms / keyframes,
+                  total > 0 ? 100.0 * ms / total : 0.0);
+    o << line;
+  }
+  std::snprintf(line, sizeof(line), "| **total** | %.3f | %.3f | 100 %% |\n", total / frames, total / keyframes);
+  o << line
+    << "\nms per frame = stage total / frames; ms per keyframe = stage total / keyframes (the keyframe stages run "
+       "only at keyframes); share = of the sum of all rows.\n";
+  return o.str();
 }
 
 namespace {

@@ -152,6 +152,10 @@ class System {
   // One raw image (the source camera's size and type), in time order. `origin` names the
   // input item in messages; `read_ms` is the time spent reading/decoding it (timing.csv).
   void AddImage(int64_t t_ns, const cv::Mat& raw, const std::string& origin, double read_ms = 0.0);
+  // Real-time playback (RunLoopOptions::realtime): an image that arrived while the system
+  // was still busy and was not processed. Counted (summary frames_dropped_realtime), logged;
+  // it gets no frame id and no pose.
+  void DropImage(int64_t t_ns, const std::string& origin);
   // End of input: emits the remaining frames and the map, then the summary (returned and
   // given to the sink). Call once. `ended_early`: why the input ended before the source's end
   // (empty: it did not), recorded as results.ended_early.
@@ -191,6 +195,7 @@ class System {
   std::vector<ImuSample> ImuCovering(int64_t t_from_ns, int64_t t_to_ns) const;
   size_t EmittableVio() const;
   void WriteVioSummary(RunSummary* s) const;
+  std::string ProfileTable() const;  // RunSummary::profile
 
   SystemOptions options_;
   CameraCalibration calibration_;
@@ -203,7 +208,8 @@ class System {
   size_t emitted_ = 0;
   int64_t frames_with_pose_ = 0;
   std::optional<FrameState> last_state_;  // of the previous frame (log on change)
-  double sum_frontend_ms_ = 0.0;
+  double sum_frontend_ms_ = 0.0, sum_preprocess_ms_ = 0.0;
+  int64_t dropped_images_ = 0;
   bool finished_ = false;
   // vio
   bool vio_ = false;
