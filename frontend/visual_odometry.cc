@@ -145,11 +145,20 @@ void VisualOdometry::MappingLoop() {
     lock.unlock();
     FrontendStageTimes t;
     const Clock::time_point t0 = Clock::now();
-    TraceImmature(job.pyramid, job.T_w_c, job.ab);
+    // The frame in the window's current state: a keyframe finished after the frame was
+    // tracked moved its reference (the BA); the tracked motion relative to it stays.
+    SE3 T_w_c = job.T_w_c;
+    AffineBrightness ab = job.ab;
+    for (const Keyframe& kf : window_) {
+      if (kf.id != job.ref_id) continue;
+      T_w_c = kf.T_w_c * job.T_ref_c;
+      ab = AffineBrightness::Compose(job.ab_rel, kf.brightness);
+    }
+    TraceImmature(job.pyramid, T_w_c, ab);
     t.trace_ms = MsSince(t0);
     std::optional<PublishedReference> published;
     if (job.keyframe) {
-      MakeKeyframe(job.pyramid, job.t_ns, job.T_w_c, job.ab, {}, job.frame, &t);
+      MakeKeyframe(job.pyramid, job.t_ns, T_w_c, ab, {}, job.frame, &t);
       PublishedReference p{CoarseTracker(options_.tracker), NewestReference(), job.T_w_c, {}};
       const Clock::time_point r0 = Clock::now();
       SetTrackerReference(&p.tracker);
@@ -318,6 +327,8 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
   T_w_last_ = T_w_k.back();
   T_w_prev_ = T_w_k.size() >= 2 ? T_w_k[T_w_k.size() - 2] : T_w_k.back();
   have_prev_ = T_w_k.size() >= 2;
+  t_last_ns_ = out.t_ns;
+  t_prev_ns_ = have_prev_ ? frames_[init_frames_[init_frames_.size() - 2]].t_ns : out.t_ns;
   AdoptNewestKeyframePose(&out);
   init_frames_.clear();
 }
@@ -329,8 +340,17 @@ void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::
   FrameOutput& out = frames_[index];
   const TrackingReference ref = ref_;
   const Clock::time_point t0 = Clock::now();
-  const SE3 guess = prediction ? *prediction
-                               : (have_prev_ ? T_w_last_ * (T_w_prev_.inverse() * T_w_last_) : T_w_last_);
+  SE3 guess = prediction ? *prediction
+                         : (have_prev_ ? T_w_last_ * (T_w_prev_.inverse() * T_w_last_) : T_w_last_);
+  if (!prediction && have_prev_ && t_last_ns_ > t_prev_ns_) {
+    // Constant velocity over unequal intervals (dropped or missing frames, real-time
+    // playback): the last motion scaled by the time ratio. Equal intervals (within 1 %)
+    // keep the plain composition above.
+    const double ratio = static_cast<double>(out.t_ns - t_last_ns_) / static_cast<double>(t_last_ns_ - t_prev_ns_);
+    if (std::abs(ratio - 1.0) > 0.01 && ratio > 0.0 && ratio < 10.0) {
+      guess = T_w_last_ * SE3::Exp(ratio * (T_w_prev_.inverse() * T_w_last_).Log());
+    }
+  }
   const int num_reference = tracker_.has_reference() ? tracker_.num_reference_points(0) : 0;
   TrackingResult res = tracker_.Track(pyramid, guess.inverse() * ref.T_w_c, last_brightness_rel_);
   if (num_reference < options_.min_reference_points) res.status = TrackingStatus::kTooFewPoints;
@@ -380,6 +400,8 @@ void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::
   last_brightness_rel_ = res.brightness;
   T_w_prev_ = T_w_last_;
   T_w_last_ = T_w_cur;
+  t_prev_ns_ = t_last_ns_;
+  t_last_ns_ = out.t_ns;
   have_prev_ = true;
   if (!mapping) {
     const Clock::time_point t1 = Clock::now();
@@ -401,9 +423,11 @@ void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::
     job.t_ns = out.t_ns;
     job.T_w_c = T_w_cur;
     job.ab = ab_abs;
+    job.ref_id = ref.id;
+    job.T_ref_c = ref.T_w_c.inverse() * T_w_cur;
+    job.ab_rel = res.brightness;
     job.keyframe = need;
     if (need) {
-      job.ref_id = ref.id;
       job.baseline_before = (T_w_cur.translation() - ref.T_w_c.translation()).norm();
       keyframe_pending_ = true;
       pending_frame_ = index;

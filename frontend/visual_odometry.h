@@ -313,10 +313,14 @@ class VisualOdometry {
     ImagePyramid pyramid;
     size_t frame = 0;
     int64_t t_ns = 0;
-    SE3 T_w_c;
-    AffineBrightness ab;  // absolute brightness of the frame
+    SE3 T_w_c;            // as tracked (the tracker's world: its reference's pose then)
+    AffineBrightness ab;  // absolute brightness of the frame, as tracked
+    // The same relative to the reference it was tracked against: the mapping thread applies
+    // them to that keyframe's current pose and brightness (a BA since may have moved it).
+    int ref_id = -1;
+    SE3 T_ref_c;
+    AffineBrightness ab_rel;
     bool keyframe = false;
-    int ref_id = -1;               // keyframe: id of the reference it was tracked against
     double baseline_before = 0.0;  // keyframe: its distance to that reference as tracked
   };
   // A finished keyframe: the tracker's new reference.
@@ -387,6 +391,7 @@ class VisualOdometry {
   int num_prior_resets_ = 0;
   int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0;
   SE3 T_w_last_, T_w_prev_;
+  int64_t t_last_ns_ = 0, t_prev_ns_ = 0;  // their frames' times (constant-velocity model)
   bool have_prev_ = false;
   cv::Mat last_coarse_;  // level-2 image of the last frame (frozen-frame detection)
   TrackingHealthMonitor health_;

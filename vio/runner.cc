@@ -33,6 +33,7 @@ RunSummary RunSource(SensorSource& source, System& system, const RunLoopOptions&
   Clock::time_point wall0;
   int64_t t0_ns = 0;
   bool started = false;
+  bool held = true;  // the previous image was processed before the frontend was initialized
   while (true) {
     if (options.stop_requested && options.stop_requested()) {
       stopped = true;
@@ -48,20 +49,22 @@ RunSummary RunSource(SensorSource& source, System& system, const RunLoopOptions&
       continue;
     }
     if (options.realtime) {
-      if (!started) {
-        started = true;
+      if (!started || (options.realtime_hold_initialization && held)) {
+        started = true;  // the clock (re)starts at this image
         wall0 = Clock::now();
         t0_ns = event.t_ns;
+      } else {
+        const Clock::time_point arrival = wall0 + std::chrono::nanoseconds(event.t_ns - t0_ns);
+        if (Clock::now() > arrival) {  // it arrived while the previous image was processed
+          system.DropImage(event.t_ns, event.origin);
+          ++images;
+          if (options.progress) options.progress(images, source.num_images());
+          continue;
+        }
+        std::this_thread::sleep_until(arrival);
       }
-      const Clock::time_point arrival = wall0 + std::chrono::nanoseconds(event.t_ns - t0_ns);
-      if (Clock::now() > arrival) {  // it arrived while the previous image was processed
-        system.DropImage(event.t_ns, event.origin);
-        ++images;
-        if (options.progress) options.progress(images, source.num_images());
-        continue;
-      }
-      std::this_thread::sleep_until(arrival);
     }
+    held = !system.frontend().initialized();
     try {
       system.AddImage(event.t_ns, event.image, event.origin, event.read_ms);
     } catch (const std::exception& e) {

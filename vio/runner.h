@@ -26,6 +26,10 @@ struct RunLoopOptions {
   // time system cannot wait). IMU samples are always delivered. false: every image, as
   // fast as possible (offline, deterministic).
   bool realtime = false;
+  // Real time: until the frontend is initialized (and for the image after the one that
+  // initialized it), the playback clock restarts at every image instead (none dropped: the monocular initializer needs consecutive frames; DSO's
+  // real-time playback does the same). false: drops from the first image.
+  bool realtime_hold_initialization = true;
 };
 
 // What a run takes from its source before the System starts (dvio run and the Python
