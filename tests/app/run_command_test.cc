@@ -422,33 +422,99 @@ TEST(RunCommandTest, BadItemsAreSkippedAndCountedStrictFails) {
   EXPECT_EQ(YAML::LoadFile(dir.Path("strict/summary.yaml"))["exit_status"].as<std::string>(), "failed");
 }
 
-// Issue 17: offline runs are bit-for-bit repeatable: the same trajectory.txt, keyframes.txt
-// and map.ply bytes run to run and pinned to one core (taskset -c 0, when present).
+// Issues 17 and 14: offline runs are bit-for-bit repeatable: the same trajectory.txt,
+// keyframes.txt and map.ply bytes run to run and pinned to one core (taskset -c 0, when
+// present), in mode vo and in mode vio (static IMU: the vio code paths, the alignment
+// refuses), and the same as with vo.mapping_thread false said explicitly (the default).
 TEST(RunCommandTest, RunsAreBitForBitRepeatable) {
   const std::string dvio = DvioProgram();
   if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
   testing::TempDir dir;
   const std::string config = WriteRoomSequence(dir, 50, /*still=*/false);
-  const std::string args = " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --width 376 --height 240 --config '" +
-                           config + "' --no-progress --out '";
-  const bool taskset = std::system("taskset -c 0 true > /dev/null 2>&1") == 0;
-  const std::vector<std::string> prefixes = {"", "", taskset ? "taskset -c 0 " : ""};
-  std::vector<std::string> trajectories, keyframes, maps;
-  for (size_t i = 0; i < prefixes.size(); ++i) {
-    const std::string out_dir = dir.Path("out" + std::to_string(i));
-    std::string out;
-    ASSERT_EQ(RunProgram(prefixes[i] + dvio + args + out_dir + "'", &out), 0) << out;
-    trajectories.push_back(ReadAll(out_dir + "/trajectory.txt"));
-    keyframes.push_back(ReadAll(out_dir + "/keyframes.txt"));
-    maps.push_back(ReadAll(out_dir + "/map.ply"));
+  WriteStaticImu(dir, 50);
+  const std::string offline_config = dir.Path("offline.yaml");
+  {
+    std::string text = ReadAll(config);
+    const std::string vo = "vo: {";
+    ASSERT_NE(text.find(vo), std::string::npos) << text;
+    text.insert(text.find(vo) + vo.size(), "mapping_thread: false, ");
+    std::ofstream f(offline_config);
+    f << text;
   }
-  ASSERT_GT(CountPoses(dir.Path("out0/trajectory.txt")), 40);
-  for (size_t i = 1; i < prefixes.size(); ++i) {
-    EXPECT_EQ(trajectories[i], trajectories[0]) << "run " << i << (prefixes[i].empty() ? "" : " under taskset");
-    EXPECT_EQ(keyframes[i], keyframes[0]) << "run " << i;
-    EXPECT_EQ(maps[i], maps[0]) << "run " << i;
+  const bool taskset = std::system("taskset -c 0 true > /dev/null 2>&1") == 0;
+  for (const std::string mode : {"vo", "vio"}) {
+    SCOPED_TRACE(mode);
+    const std::string args = " run --dataset '" + dir.Path("seq/mav0") + "' --mode " + mode +
+                             " --width 376 --height 240 --no-progress --config '";
+    const std::vector<std::string> prefixes = {"", "", taskset ? "taskset -c 0 " : ""};
+    std::vector<std::string> trajectories, keyframes, maps;
+    for (size_t i = 0; i <= prefixes.size(); ++i) {
+      const bool explicit_offline = i == prefixes.size();
+      const std::string out_dir = dir.Path(mode + "_out" + std::to_string(i));
+      std::string out;
+      ASSERT_EQ(RunProgram((explicit_offline ? "" : prefixes[i]) + dvio + args +
+                               (explicit_offline ? offline_config : config) + "' --out '" + out_dir + "'",
+                           &out),
+                0)
+          << out;
+      trajectories.push_back(ReadAll(out_dir + "/trajectory.txt"));
+      keyframes.push_back(ReadAll(out_dir + "/keyframes.txt"));
+      maps.push_back(ReadAll(out_dir + "/map.ply"));
+    }
+    ASSERT_GT(CountPoses(dir.Path(mode + "_out0/trajectory.txt")), 40);
+    for (size_t i = 1; i < trajectories.size(); ++i) {
+      const std::string what = i == prefixes.size() ? " (mapping_thread: false)"
+                                                    : (prefixes[i].empty() ? "" : " under taskset");
+      EXPECT_EQ(trajectories[i], trajectories[0]) << "run " << i << what;
+      EXPECT_EQ(keyframes[i], keyframes[0]) << "run " << i << what;
+      EXPECT_EQ(maps[i], maps[0]) << "run " << i << what;
+    }
   }
   if (!taskset) std::printf("note: taskset not found; the third run was not pinned\n");
+}
+
+// Issue 14: `--realtime` (mapping thread, 20 Hz playback) runs to the end with every image
+// accounted for (processed or dropped), and `--profile` prints the stage table that
+// profile.md holds; timing.csv keeps its columns and adds the frontend's stages.
+TEST(RunCommandTest, RealtimeRunWithProfile) {
+  const std::string dvio = DvioProgram();
+  if (dvio.empty()) GTEST_SKIP() << "DVIO_BIN_DIR/dvio not built (run through ctest)";
+  testing::TempDir dir;
+  constexpr int kFrames = 50;
+  const std::string config = WriteRoomSequence(dir, kFrames, /*still=*/false);
+  std::string out;
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(RunProgram(dvio + " run --dataset '" + dir.Path("seq/mav0") + "' --mode vo --width 376 --height 240 "
+                       "--config '" + config + "' --no-progress --realtime --profile --out '" + dir.Path("rt") + "'",
+                       &out),
+            0)
+      << out;
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Played back at 20 Hz: 49 intervals of 50 ms at least (the clock is held only while
+  // initializing, which can only make it longer).
+  EXPECT_GT(wall_s, 0.049 * (kFrames - 1) * 0.5) << "the playback clock did not pace the images";
+  const YAML::Node s = YAML::LoadFile(dir.Path("rt/summary.yaml"));
+  EXPECT_EQ(s["exit_status"].as<std::string>(), "ok");
+  EXPECT_EQ(s["results"]["mapping_thread"].as<std::string>(), "true");
+  const int processed = s["counts"]["frames"].as<int>(), dropped = s["counts"]["frames_dropped_realtime"].as<int>();
+  EXPECT_EQ(processed + dropped, kFrames);
+  EXPECT_GT(s["counts"]["frames_with_pose"].as<int>(), processed / 2);
+  EXPECT_EQ(CountPoses(dir.Path("rt/trajectory.txt")), s["counts"]["frames_with_pose"].as<int>());
+  EXPECT_NE(out.find("frames_dropped_realtime: " + std::to_string(dropped)), std::string::npos) << out;
+  const std::string profile = ReadAll(dir.Path("rt/profile.md"));
+  EXPECT_NE(profile.find(std::to_string(processed) + " frames"), std::string::npos) << profile;
+  EXPECT_NE(profile.find("| tracking |"), std::string::npos) << profile;
+  EXPECT_NE(profile.find("mapping thread"), std::string::npos) << profile;
+  EXPECT_NE(out.find("| window BA |"), std::string::npos) << out;  // --profile printed it
+  std::ifstream timing(dir.Path("rt/timing.csv"));
+  std::string header;
+  std::getline(timing, header);
+  EXPECT_EQ(header.rfind("t_ns,total_ms,preprocess_ms,frontend_ms,pyramid_ms,initializer_ms,tracking_ms,trace_ms,", 0),
+            0u)
+      << header;
+  int rows = 0;
+  for (std::string row; std::getline(timing, row);) rows += row.empty() ? 0 : 1;
+  EXPECT_EQ(rows, processed);
 }
 
 // `dvio corrupt` (issue 17's fault injection) and what `dvio run` does with each fault: the
