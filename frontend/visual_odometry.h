@@ -1,6 +1,6 @@
-// Monocular direct visual odometry, single-threaded and deterministic (DSO's front end
-// with its windowed photometric BA, without the marginalization prior; PAPER.md eq. 12-13
-// and 16-17):
+// Monocular direct visual odometry (DSO's front end with its windowed photometric BA,
+// without the marginalization prior; PAPER.md eq. 12-13 and 16-17), single-threaded and
+// deterministic by default ("Mapping thread" below: the real-time mode):
 //
 //   frame -> pyramid -> [initializing] MonocularInitializer until parallax
 //                       [tracking]     CoarseTracker against the newest keyframe (start:
