@@ -179,10 +179,10 @@ void Run(RunArgs a, std::string command_line) {
                 static_cast<long long>(count("imu_only_frames")));
   }
   if (a.realtime) {
+    const auto fraction = summary.results.find("realtime_processed_fraction");
     std::printf("frames_dropped_realtime: %lld\nrealtime_processed_fraction: %s\n",
                 static_cast<long long>(count("frames_dropped_realtime")),
-                summary.results.count("realtime_processed_fraction") ? summary.results.at("realtime_processed_fraction").c_str()
-                                                                     : "-");
+                fraction == summary.results.end() ? "-" : fraction->second.c_str());
   }
   if (a.profile) std::printf("\n%s\n", summary.profile.c_str());
   std::printf("ms_per_frame: %.2f\nwrote: %s\n", std::stod(summary.results.at("ms_per_frame_frontend")), a.out.c_str());

@@ -91,6 +91,7 @@ void VisualOdometry::Flush() {
 void VisualOdometry::WaitMappingIdle() {
   std::unique_lock<std::mutex> lock(mutex_);
   idle_.wait(lock, [this] { return jobs_.empty() && !mapping_busy_; });
+  if (mapping_error_) std::rethrow_exception(std::exchange(mapping_error_, nullptr));
 }
 
 FrontendStageTimes VisualOdometry::StageTotals() const {
@@ -144,31 +145,20 @@ void VisualOdometry::MappingLoop() {
     mapping_busy_ = true;
     lock.unlock();
     FrontendStageTimes t;
-    const Clock::time_point t0 = Clock::now();
-    // The frame in the window's current state: a keyframe finished after the frame was
-    // tracked moved its reference (the BA); the tracked motion relative to it stays.
-    SE3 T_w_c = job.T_w_c;
-    AffineBrightness ab = job.ab;
-    for (const Keyframe& kf : window_) {
-      if (kf.id != job.ref_id) continue;
-      T_w_c = kf.T_w_c * job.T_ref_c;
-      ab = AffineBrightness::Compose(job.ab_rel, kf.brightness);
-    }
-    TraceImmature(job.pyramid, T_w_c, ab);
-    t.trace_ms = MsSince(t0);
     std::optional<PublishedReference> published;
-    if (job.keyframe) {
-      MakeKeyframe(job.pyramid, job.t_ns, T_w_c, ab, {}, job.frame, &t);
-      PublishedReference p{CoarseTracker(options_.tracker), NewestReference(), job.T_w_c, {}};
-      const Clock::time_point r0 = Clock::now();
-      SetTrackerReference(&p.tracker);
-      t.reference_ms += MsSince(r0);
-      p.health = KeyframeHealth(job.ref_id, job.baseline_before);
-      published = std::move(p);
+    std::exception_ptr error;
+    try {
+      published = ProcessMappingJob(job, &t);
+    } catch (...) {
+      error = std::current_exception();
     }
     int active = 0, immature = 0;
     CountWindowPoints(&active, &immature);
     lock.lock();
+    if (error) {
+      mapping_error_ = error;
+      jobs_.clear();
+    }
     mapping_totals_.Add(t);
     mapped_active_ = active;
     mapped_immature_ = immature;
@@ -176,6 +166,30 @@ void VisualOdometry::MappingLoop() {
     mapping_busy_ = false;
     if (jobs_.empty()) idle_.notify_all();
   }
+}
+
+std::optional<VisualOdometry::PublishedReference> VisualOdometry::ProcessMappingJob(const MappingJob& job,
+                                                                                   FrontendStageTimes* t) {
+  const Clock::time_point t0 = Clock::now();
+  // The frame in the window's current state: a keyframe finished after the frame was
+  // tracked moved its reference (the BA); the tracked motion relative to it stays.
+  SE3 T_w_c = job.T_w_c;
+  AffineBrightness ab = job.ab;
+  for (const Keyframe& kf : window_) {
+    if (kf.id != job.ref_id) continue;
+    T_w_c = kf.T_w_c * job.T_ref_c;
+    ab = AffineBrightness::Compose(job.ab_rel, kf.brightness);
+  }
+  TraceImmature(job.pyramid, T_w_c, ab);
+  t->trace_ms = MsSince(t0);
+  if (!job.keyframe) return std::nullopt;
+  MakeKeyframe(job.pyramid, job.t_ns, T_w_c, ab, {}, job.frame, t);
+  PublishedReference p{CoarseTracker(options_.tracker), NewestReference(), job.T_w_c, {}};
+  const Clock::time_point r0 = Clock::now();
+  SetTrackerReference(&p.tracker);
+  t->reference_ms += MsSince(r0);
+  p.health = KeyframeHealth(job.ref_id, job.baseline_before);
+  return p;
 }
 
 VisualOdometry::TrackingReference VisualOdometry::NewestReference() const {
@@ -218,6 +232,10 @@ FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
                                 std::to_string(image.cols) + "x" + std::to_string(image.rows) +
                                 ", camera is " + std::to_string(camera_.width()) + "x" +
                                 std::to_string(camera_.height()));
+  }
+  if (options_.mapping_thread) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (mapping_error_) std::rethrow_exception(std::exchange(mapping_error_, nullptr));
   }
   FrontendStageTimes times;
   const Clock::time_point t0 = Clock::now();

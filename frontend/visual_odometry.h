@@ -49,6 +49,7 @@
 
 #include <condition_variable>
 #include <deque>
+#include <exception>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -346,6 +347,8 @@ class VisualOdometry {
   void AdoptPublishedReference();
   void Enqueue(MappingJob job);
   void MappingLoop();
+  // Mapping thread: one queued frame (trace; keyframe: MakeKeyframe and the new reference).
+  std::optional<PublishedReference> ProcessMappingJob(const MappingJob& job, FrontendStageTimes* times);
   void WaitMappingIdle();
   void CountWindowPoints(int* active, int* immature) const;
   void RefineActivePoints(Keyframe* host, const Keyframe& target);
@@ -412,6 +415,9 @@ class VisualOdometry {
   FrontendStageTimes mapping_totals_;
   int mapped_active_ = 0, mapped_immature_ = 0;  // window counts after the last job
   int num_skipped_traces_ = 0;
+  // An exception on the mapping thread: the queue is dropped and the next AddFrame or Flush
+  // rethrows it on the calling thread (as the offline mode would have thrown it).
+  std::exception_ptr mapping_error_;
   std::thread mapper_;  // last: started after everything above is constructed
 };
 
