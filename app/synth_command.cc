@@ -20,6 +20,7 @@ namespace {
 
 struct SynthArgs {
   std::string trajectory;
+  std::string real_imu;
   double start_s = 0.0;
   double duration_s = 0.0;
   std::string scene;
@@ -81,6 +82,7 @@ void RunSynth(const SynthArgs& a) {
   synth::SequenceOptions options;
   if (!a.config.empty()) synth::LoadSequenceOptions(a.config, &options);
   if (!a.trajectory.empty()) options.trajectory_path = a.trajectory;
+  if (!a.real_imu.empty()) options.real_imu_path = a.real_imu;
   if (a.start_s != 0.0) options.start_s = a.start_s;
   if (a.duration_s != 0.0) options.duration_s = a.duration_s;
   if (!a.scene.empty()) {
@@ -100,6 +102,7 @@ void RunSynth(const SynthArgs& a) {
   if (a.camera_width > 0) options.camera.width = a.camera_width;
   if (a.camera_height > 0) options.camera.height = a.camera_height;
 
+  if (!options.real_imu_path.empty()) std::printf("synth: real IMU %s\n", options.real_imu_path.c_str());
   std::printf("synth: trajectory %s, start %.3f s, duration %s, seed %llu, noise %s\n",
               options.trajectory_path.empty() ? "(built-in flight)" : options.trajectory_path.c_str(),
               options.start_s,
@@ -156,6 +159,9 @@ void RegisterSynthCommand(CLI::App& app) {
       "synth", "Render a synthetic EuRoC ASL sequence (EuRoC-replay) along a ground truth");
   cmd->add_option("--trajectory", args->trajectory,
                   "ground truth to replay (TUM txt or ASL csv); default: a built-in 10 s flight");
+  cmd->add_option("--real-imu", args->real_imu,
+                  "real ASL IMU csv on the trajectory's clock (EuRoC imu0/data.csv): its samples replace the "
+                  "simulated IMU and frames fall on every 10th of them (EuRoC's camera trigger)");
   cmd->add_option("--start", args->start_s, "segment start after the first pose [s] (default 0)");
   cmd->add_option("--duration", args->duration_s,
                   "segment length [s] (default: to the end; 10 s for the built-in flight)");

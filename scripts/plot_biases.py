@@ -1,7 +1,14 @@
 #!/usr/bin/python3
-"""Plots estimated against ground-truth IMU biases over time (dvio backend-replay).
+"""Plots estimated against ground-truth IMU biases over time.
 
 Usage: /usr/bin/python3 scripts/plot_biases.py OUT.png TITLE LABEL1 biases1.csv [LABEL2 biases2.csv ...]
+       /usr/bin/python3 scripts/plot_biases.py --run OUT.png TITLE RUN_DIR GT.csv
+
+--run: RUN_DIR is a `dvio run --mode vio` folder (biases.csv: t_ns, bg xyz, ba xyz) and GT.csv
+an ASL ground truth with biases (17 columns, e.g. EuRoC's state_groundtruth_estimate0 or
+../shared/data/euroc/groundtruth/V1_01_easy_vicon2gt.csv); the ground truth is drawn black and
+the script prints, per axis, the mean absolute error over the run's second half
+(`bias_error_second_half gyro [rad/s]: x y z` and `... accel [m/s^2]: x y z`).
 
 Each biases.csv is written by `dvio backend-replay` (app/backend_replay_command.cc):
 t_ns, est_bg xyz [rad/s], est_ba xyz [m/s^2], gt_bg xyz, gt_ba xyz. The ground truth of the
@@ -17,7 +24,53 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
+def fail(msg):
+    sys.stderr.write("plot_biases: %s\n" % msg)
+    sys.exit(1)
+
+
+def load(path, columns):
+    try:
+        d = np.loadtxt(path, delimiter=",", comments="#", ndmin=2)
+    except (OSError, ValueError) as e:
+        fail("%s: %s" % (path, e))
+    if d.shape[0] < 2 or d.shape[1] < columns:
+        fail("%s: need at least 2 rows of %d columns, got %s" % (path, columns, d.shape))
+    return d
+
+
+def plot_run(out, title, run_dir, gt_path):
+    est = load(run_dir + "/biases.csv", 7)
+    gt = load(gt_path, 17)
+    t0 = est[0, 0]
+    fig, axes = plt.subplots(2, 3, figsize=(15, 7), sharex=True)
+    names = ["gyro x [rad/s]", "gyro y [rad/s]", "gyro z [rad/s]",
+             "accel x [m/s^2]", "accel y [m/s^2]", "accel z [m/s^2]"]
+    span = (gt[:, 0] >= est[0, 0] - 1e9) & (gt[:, 0] <= est[-1, 0] + 1e9)
+    half = est[:, 0] >= est[0, 0] + 0.5 * (est[-1, 0] - est[0, 0])
+    errors = []
+    for k in range(6):
+        ax = axes[k // 3][k % 3]
+        ax.plot((gt[span, 0] - t0) * 1e-9, gt[span, 11 + k], "k-", lw=2, label="ground truth")
+        ax.plot((est[:, 0] - t0) * 1e-9, est[:, 1 + k], lw=1, label="dvio")
+        truth = np.interp(est[half, 0], gt[:, 0], gt[:, 11 + k])
+        errors.append(np.mean(np.abs(est[half, 1 + k] - truth)))
+        ax.set_title(names[k])
+        ax.grid(True, alpha=0.3)
+        if k >= 3:
+            ax.set_xlabel("time [s]")
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=90)
+    print("bias_error_second_half gyro [rad/s]: %.5f %.5f %.5f" % tuple(errors[:3]))
+    print("bias_error_second_half accel [m/s^2]: %.4f %.4f %.4f" % tuple(errors[3:]))
+    return 0
+
+
 def main(argv):
+    if len(argv) == 6 and argv[1] == "--run":
+        return plot_run(argv[2], argv[3], argv[4], argv[5])
     if len(argv) < 5 or (len(argv) - 3) % 2:
         sys.stderr.write(__doc__)
         return 2

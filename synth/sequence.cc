@@ -182,6 +182,58 @@ std::string SequenceOptionsYaml(const SequenceOptions& options) {
          OptionsToYaml(options);
 }
 
+namespace {
+
+// The samples of the real IMU csv `path` in [trajectory begin, end], checked to cover the
+// span at `rate_hz` without gaps; each carries the ground truth's bias at or before its
+// time when `gt` has biases (else zero, and the caller writes no biases).
+std::vector<SimulatedImuSample> RealImuInSpan(const std::string& path, const SplineTrajectory& trajectory,
+                                              const Trajectory& gt, double rate_hz) {
+  std::vector<ImuSample> all;
+  try {
+    all = ReadImuCsv(path);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("reading the real IMU: ") + e.what());
+  }
+  const auto period_ns = static_cast<int64_t>(std::llround(1e9 / rate_hz));
+  const int64_t begin = trajectory.begin_ns(), end = trajectory.end_ns();
+  auto seconds = [](int64_t t_ns) { return std::to_string(t_ns * 1e-9); };
+  if (all.empty() || all.front().t_ns > begin + period_ns / 2 || all.back().t_ns < end - period_ns / 2) {
+    throw std::runtime_error(
+        path + ": the real IMU (" + (all.empty() ? std::string("no samples") :
+                                     seconds(all.front().t_ns) + " s to " + seconds(all.back().t_ns) + " s") +
+        ") does not cover the rendered span " + seconds(begin) + " s to " + seconds(end) +
+        " s (ground-truth clock); choose --start/--duration inside it");
+  }
+  const bool with_biases = gt.HasVelocityAndBiases();
+  std::vector<SimulatedImuSample> out;
+  size_t g = 0;
+  for (const ImuSample& sample : all) {
+    if (sample.t_ns < begin || sample.t_ns > end) continue;
+    if (!out.empty()) {
+      const int64_t dt = sample.t_ns - out.back().t_ns;
+      if (std::abs(static_cast<double>(dt - period_ns)) > 0.25 * static_cast<double>(period_ns)) {
+        throw std::runtime_error(path + ": the real IMU's sample interval at t = " + std::to_string(sample.t_ns) +
+                                 " ns is " + std::to_string(dt * 1e-6) + " ms, not the " +
+                                 std::to_string(period_ns * 1e-6) + " ms of imu.rate_hz (a gap or another rate)");
+      }
+    }
+    SimulatedImuSample s;
+    s.t_ns = sample.t_ns;
+    s.gyro_rad_s = sample.gyro_rad_s;
+    s.accel_m_s2 = sample.accel_m_s2;
+    if (with_biases) {
+      while (g + 1 < gt.states.size() && gt.states[g + 1].t_ns <= sample.t_ns) ++g;
+      s.gyro_bias = *gt.states[g].gyro_bias_rad_s;
+      s.accel_bias = *gt.states[g].accel_bias_m_s2;
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+}  // namespace
+
 SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::string& out_dir,
                                 const std::function<void(int, int)>& progress) {
   SequenceOptions options = options_in;
@@ -229,13 +281,17 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
 
   // Trajectory.
   std::unique_ptr<SplineTrajectory> trajectory;
+  Trajectory gt;
+  if (!options.real_imu_path.empty() && options.trajectory_path.empty()) {
+    throw std::runtime_error("real_imu_path needs a ground-truth trajectory on the IMU's clock "
+                             "(--trajectory), not the built-in flight");
+  }
   if (options.trajectory_path.empty()) {
     const double duration = options.duration_s > 0.0 ? options.duration_s : 10.0;
     trajectory = std::make_unique<SplineTrajectory>(MakeProceduralFlight(
         options.flight, kFlightT0Ns + static_cast<int64_t>(std::llround(options.start_s * 1e9)),
         duration, options.fit));
   } else {
-    Trajectory gt;
     try {
       gt = ReadTrajectory(options.trajectory_path);
     } catch (const std::exception& e) {
@@ -264,7 +320,7 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
     }
     trajectory = std::make_unique<SplineTrajectory>(
         SplineTrajectory::Fit(poses, begin, end, options.fit, options.trajectory_path));
-    if (gt.HasVelocityAndBiases() && options.noise) {
+    if (gt.HasVelocityAndBiases() && options.noise && options.real_imu_path.empty()) {
       // Start from the ground truth's own bias estimate at the segment start.
       const auto it = std::lower_bound(gt.states.begin(), gt.states.end(), begin,
                                        [](const auto& s, int64_t t) { return s.t_ns < t; });
@@ -278,7 +334,10 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
   options.imu.seed = options.seed;
 
   // IMU and ground truth at the IMU rate.
-  const std::vector<SimulatedImuSample> imu = SimulateImu(*trajectory, options.imu);
+  const std::vector<SimulatedImuSample> imu =
+      options.real_imu_path.empty() ? SimulateImu(*trajectory, options.imu)
+                                    : RealImuInSpan(options.real_imu_path, *trajectory, gt, options.imu.rate_hz);
+  const bool biases_known = options.real_imu_path.empty() || gt.HasVelocityAndBiases();
   const int imu_per_frame = static_cast<int>(std::lround(ratio));
   const SE3 T_b_c = EuRoCCam0ToBody();
 
@@ -321,6 +380,9 @@ SequenceReport GenerateSequence(const SequenceOptions& options_in, const std::st
   WriteImuCsv((partial / "imu0/data.csv").string(), imu_rows);
   if (tumvi_layout) {
     WriteAslPoseCsv((partial / "mocap0/data.csv").string(), gt_rows);
+  } else if (!biases_known) {
+    // The real IMU's biases are unknown here: the pose only (readers detect the format).
+    WriteAslPoseCsv((partial / "state_groundtruth_estimate0/data.csv").string(), gt_rows);
   } else {
     WriteAslGroundTruth((partial / "state_groundtruth_estimate0/data.csv").string(), gt_rows);
   }

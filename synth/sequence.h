@@ -6,7 +6,7 @@
 //   DIR/mav0/cam0/data.csv, sensor.yaml (EuRoC intrinsics, radtan, T_BS)
 //   DIR/mav0/cam0/exposure.csv          per-frame exposure gain (synthetic extra; drift x steps)
 //   DIR/mav0/cam0/vignette.png          16-bit vignetting map, 65535 = 1 (TUM-mono style)
-//   DIR/mav0/imu0/data.csv, sensor.yaml 200 Hz
+//   DIR/mav0/imu0/data.csv, sensor.yaml 200 Hz (simulated, or the real IMU: real_imu_path)
 //   DIR/mav0/state_groundtruth_estimate0/data.csv  200 Hz pose, velocity, biases
 //   DIR/mav0/depth0/data/<t_ns>.png     optional 16-bit depth [mm] (camera z)
 //   DIR/mav0/body.yaml, DIR/mav0/synth_options.yaml (everything that produced the folder)
@@ -55,6 +55,12 @@ struct SynthCameraOptions {
 
 struct SequenceOptions {
   std::string trajectory_path;   // ground truth (TUM or ASL); empty: built-in flight
+  // A real ASL IMU csv on the ground truth's clock (EuRoC: imu0/data.csv): its samples in the
+  // rendered span replace the simulated IMU, frames are every (imu.rate_hz / camera_rate_hz)-th
+  // real sample (EuRoC's cameras are triggered so), and the ground-truth biases are the
+  // trajectory's own (an ASL ground truth with biases), or the ground truth is written as an
+  // ASL pose file (no velocity, no biases) when the trajectory has none. Empty: simulate.
+  std::string real_imu_path;
   double start_s = 0.0;          // segment start after the first ground-truth pose [s]
   double duration_s = 0.0;       // segment length [s]; 0: to the end (10 s for the flight)
   bool scene_given = false;      // false: hall for MH_* trajectories, room otherwise
@@ -85,6 +91,7 @@ struct SequenceOptions {
   template <typename V>
   void VisitFields(V& v) {
     v("trajectory_path", trajectory_path, "", "ground truth (TUM or ASL); empty: built-in flight");
+    v("real_imu_path", real_imu_path, "", "real ASL IMU csv for the span instead of the simulated IMU; empty: simulate");
     v("start_s", start_s, "s", "segment start after the first ground-truth pose", opt::Min(0));
     v("duration_s", duration_s, "s", "segment length; 0: to the end (10 s for the flight)", opt::Min(0));
     v.Skip(scene_given);

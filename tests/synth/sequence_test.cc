@@ -3,6 +3,7 @@
 // start outside the trajectory, an unwritable folder) leaving no folder behind.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -206,6 +207,90 @@ TEST(Sequence, BadInputIsAClearErrorAndLeavesNoFolder) {
   options.trajectory_path = (dir / "far.txt").string();
   EXPECT_NE(ErrorOf(options, dir / "out").find("leaves the room scene"), std::string::npos)
       << ErrorOf(options, dir / "out");
+  fs::remove_all(dir);
+}
+
+// --real-imu: the real samples of the span, bit for bit, frames on every 10th of them (as
+// EuRoC's trigger), the ground truth's own biases; a span the IMU does not cover and a gap
+// are clear errors. Real V1_02 IMU + EuRoC's ASL ground truth (with biases).
+TEST(Sequence, RealImuReplacesTheSimulatedOneInTheSpan) {
+  DVIO_REQUIRE_DATA(imu_path, "euroc/V1_02_medium_imu_excerpt/mav0/imu0/data.csv");
+  DVIO_REQUIRE_DATA(gt_path, "euroc/groundtruth/V1_02_medium.csv");
+  const fs::path dir = TempDir("real_imu");
+  SequenceOptions options;
+  options.trajectory_path = gt_path;
+  options.real_imu_path = imu_path;
+  options.start_s = 2.0;
+  options.duration_s = 0.6;
+  options.camera.downscale = 4;
+  options.num_threads = 1;
+  const SequenceReport report = GenerateSequence(options, dir.string());
+  const fs::path mav0 = dir / "mav0";
+  const std::vector<ImuSample> real = ReadImuCsv(imu_path);
+  const std::vector<ImuSample> written = ReadImuCsv((mav0 / "imu0/data.csv").string());
+  const Trajectory source = ReadTrajectory(gt_path);
+  const int64_t begin = source.states.front().t_ns + 2'000'000'000LL;
+  const int64_t end = begin + 600'000'000LL;
+  std::vector<ImuSample> expected;
+  for (const ImuSample& s : real) {
+    if (s.t_ns >= begin && s.t_ns <= end) expected.push_back(s);
+  }
+  ASSERT_GT(expected.size(), 100u);
+  ASSERT_EQ(written.size(), expected.size());
+  EXPECT_EQ(report.num_imu, static_cast<int>(expected.size()));
+  for (size_t k = 0; k < written.size(); ++k) {
+    EXPECT_EQ(written[k].t_ns, expected[k].t_ns);
+    EXPECT_EQ(written[k].gyro_rad_s, expected[k].gyro_rad_s) << k;
+    EXPECT_EQ(written[k].accel_m_s2, expected[k].accel_m_s2) << k;
+  }
+  // Frames: every 10th real sample from the first.
+  std::ifstream csv(mav0 / "cam0/data.csv");
+  std::string line;
+  std::getline(csv, line);
+  size_t frames = 0;
+  while (std::getline(csv, line)) {
+    ASSERT_LT(10 * frames, expected.size());
+    EXPECT_EQ(std::stoll(line.substr(0, line.find(','))), expected[10 * frames].t_ns);
+    ++frames;
+  }
+  EXPECT_EQ(frames, 12u);  // 0.6 s at 20 Hz
+  // Ground truth: the source's biases at each sample (its 200 Hz rows hold over 5 ms).
+  const Trajectory gt = ReadTrajectory((mav0 / "state_groundtruth_estimate0/data.csv").string());
+  ASSERT_TRUE(gt.HasVelocityAndBiases());
+  ASSERT_EQ(gt.states.size(), expected.size());
+  for (size_t k = 0; k < gt.states.size(); k += 17) {
+    auto at = std::upper_bound(source.states.begin(), source.states.end(), gt.states[k].t_ns,
+                               [](int64_t t, const TrajectoryState& s) { return t < s.t_ns; });
+    ASSERT_NE(at, source.states.begin());
+    --at;
+    EXPECT_LT((*gt.states[k].gyro_bias_rad_s - *at->gyro_bias_rad_s).norm(), 1e-12) << k;
+    EXPECT_LT((*gt.states[k].accel_bias_m_s2 - *at->accel_bias_m_s2).norm(), 1e-12) << k;
+  }
+  SequenceOptions reloaded;
+  LoadSequenceOptions((mav0 / "synth_options.yaml").string(), &reloaded);
+  EXPECT_EQ(reloaded.real_imu_path, imu_path);
+  fs::remove_all(dir);
+
+  // A span the 40 s excerpt does not cover; a gap; the built-in flight.
+  options.start_s = 60.0;
+  std::string error = ErrorOf(options, dir / "out");
+  EXPECT_NE(error.find("does not cover the rendered span"), std::string::npos) << error;
+  fs::create_directories(dir);
+  {
+    std::ofstream gap(dir / "gap.csv");
+    gap << "#timestamp [ns],w x,w y,w z,a x,a y,a z\n";
+    for (size_t k = 0; k < real.size(); ++k) {
+      if (k == 700) continue;  // 3.5 s after the excerpt's start: inside [2, 2.6] s of the gt
+      gap << real[k].t_ns << ",0,0,0,0,0,9.81\n";
+    }
+  }
+  options.start_s = 2.0;
+  options.real_imu_path = (dir / "gap.csv").string();
+  error = ErrorOf(options, dir / "out");
+  EXPECT_NE(error.find("sample interval at t = " + std::to_string(real[701].t_ns)), std::string::npos) << error;
+  options.trajectory_path.clear();
+  error = ErrorOf(options, dir / "out");
+  EXPECT_NE(error.find("needs a ground-truth trajectory"), std::string::npos) << error;
   fs::remove_all(dir);
 }
 
