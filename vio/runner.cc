@@ -14,7 +14,18 @@ void ApplySourceCalibration(const SensorSource& source, SystemOptions* options) 
     throw std::invalid_argument(source.Description() + ": mode vio needs an IMU stream (imu0), none found");
   }
   if (const std::optional<ImuCalibration> imu = source.imu_calibration()) {
-    if (imu->noise.gyro_noise_density > 0) options->backend.imu = ImuParamsFromNoise(imu->noise);
+    if (imu->noise.gyro_noise_density > 0) {
+      // The densities and rate only: the options' inflation factors, scheme, gravity and
+      // the rest stay (a --config's `backend.imu.gyro_noise_inflation` is not overridden).
+      const ImuParams from_source = ImuParamsFromNoise(imu->noise);
+      ImuParams& p = options->backend.imu;
+      p.gyro_noise_density = from_source.gyro_noise_density;
+      p.accel_noise_density = from_source.accel_noise_density;
+      p.gyro_random_walk = from_source.gyro_random_walk;
+      p.accel_random_walk = from_source.accel_random_walk;
+      p.rate_hz = from_source.rate_hz;
+      p.Validate();
+    }
   }
 }
 

@@ -24,8 +24,9 @@ struct RunLoopOptions {
 
 // What a run takes from its source before the System starts (dvio run and the Python
 // dvio.run share it): in mode "vio" the source must have an IMU stream (std::invalid_argument
-// naming the source otherwise) and its IMU calibration's noise densities become
-// options->backend.imu's (a calibration without densities keeps the options').
+// naming the source otherwise) and its IMU calibration's noise densities and rate become
+// options->backend.imu's (a calibration without densities keeps the options'); every other
+// ImuParams field (the inflation factors, the scheme, gravity) stays the options'.
 void ApplySourceCalibration(const SensorSource& source, SystemOptions* options);
 
 // Runs the whole source through the system and returns System::Finish()'s summary.

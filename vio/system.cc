@@ -34,6 +34,12 @@ void ValidateSystemOptions(const SystemOptions& options) {
     if (options.imu_scale_keyframes < 1) throw std::invalid_argument("imu_scale_keyframes must be >= 1");
     if (!(options.imu_scale_min_path_m > 0)) throw std::invalid_argument("imu_scale_min_path_m must be > 0");
     if (!(options.max_imu_scale_error > 0)) throw std::invalid_argument("max_imu_scale_error must be > 0");
+    if (!(options.scale_refresh_interval_s >= 0)) throw std::invalid_argument("scale_refresh_interval_s must be >= 0");
+    if (!(options.scale_refresh_window_s > 0) || !(options.scale_refresh_max_rel_sigma > 0) ||
+        !(options.scale_refresh_max_change > 0) || !(options.scale_refresh_gain > 0 && options.scale_refresh_gain <= 1)) {
+      throw std::invalid_argument("scale_refresh_window_s, scale_refresh_max_rel_sigma and scale_refresh_max_change "
+                                  "must be > 0, scale_refresh_gain in (0, 1]");
+    }
     if (options.pose_feedback != "relative" && options.pose_feedback != "absolute" && options.pose_feedback != "none") {
       throw std::invalid_argument("pose_feedback '" + options.pose_feedback + "': expected relative, absolute or none");
     }
@@ -83,9 +89,11 @@ void System::AddImu(const ImuSample& sample) {
     return;
   }
   imu_.push_back(sample);
-  // Keep what the backend and the prediction still need (a margin before its newest state).
+  // Keep what the backend, the prediction and the scale refresh still need (a margin before
+  // the backend's oldest state and the refresh window).
   if (backend_ && imu_.size() > 4000) {
-    const int64_t keep_from = backend_->window().front().t_ns - 1'000'000'000LL;
+    const double keep_s = 1.0 + (options_.scale_refresh_interval_s > 0.0 ? options_.scale_refresh_window_s : 0.0);
+    const int64_t keep_from = backend_->window().front().t_ns - static_cast<int64_t>(std::llround(keep_s * 1e9));
     const auto it = std::lower_bound(imu_.begin(), imu_.end(), keep_from,
                                      [](const ImuSample& a, int64_t t) { return a.t_ns < t; });
     if (it - imu_.begin() > 1000) imu_.erase(imu_.begin(), it - 1);
@@ -285,6 +293,7 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
       }
       backend_->MarkNewestKeyframe();
       UpdateImuScaleCheck(index);
+      if (f.state == FrameState::kTracked) RefreshScale(index);
     }
     ms_backend += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
   }
@@ -313,6 +322,51 @@ void System::UpdateImuScaleCheck(size_t index) {
     visual_path += v;
   }
   if (visual_path >= options_.imu_scale_min_path_m) vio_frames_[index].imu_scale = backend_path / visual_path;
+}
+
+void System::RefreshScale(size_t index) {
+  if (!(options_.scale_refresh_interval_s > 0.0)) return;
+  const std::vector<FrameOutput>& frames = vo_->frames();
+  const int64_t t_ns = frames[index].t_ns;
+  if (last_refresh_t_ns_ == 0) last_refresh_t_ns_ = aligned_t_ns_;
+  if (1e-9 * static_cast<double>(t_ns - last_refresh_t_ns_) < options_.scale_refresh_interval_s) return;
+  last_refresh_t_ns_ = t_ns;
+  // The frontend's frames of this segment (same frontend segment, posed, in the backend's
+  // metric world) back to scale_refresh_window_s.
+  const int segment = frames[index].segment;
+  size_t first = index;
+  while (first > 0 && frames[first - 1].has_pose && frames[first - 1].state != FrameState::kLost &&
+         frames[first - 1].segment == segment && vio_frames_[first - 1].segment == vio_frames_[index].segment &&
+         1e-9 * static_cast<double>(t_ns - frames[first - 1].t_ns) <= options_.scale_refresh_window_s) {
+    --first;
+  }
+  if (1e-9 * static_cast<double>(t_ns - frames[first].t_ns) < options_.init.min_window_s) return;
+  std::vector<AlignmentFrame> af;
+  for (size_t k = first; k <= index; ++k) af.push_back({k, frames[k].t_ns, frames[k].T_w_c});
+  const AlignmentResult res =
+      AlignVisualInertial(af, imu_, T_b_c_, options_.backend.imu, options_.init, backend_->Newest().bias.gyro);
+  const double change = res.success ? res.scale / map_.scale - 1.0 : 0.0;
+  std::string what = "t_ns " + std::to_string(t_ns) + ": scale refresh over " +
+                     std::to_string(1e-9 * static_cast<double>(t_ns - frames[first].t_ns)) + " s: ";
+  if (!res.success || !(res.scale_rel_sigma < options_.scale_refresh_max_rel_sigma)) {
+    sink_->OnEvent(what + "kept " + std::to_string(map_.scale) + " (" + res.message + ")", false);
+    return;
+  }
+  if (!(std::abs(change) <= options_.scale_refresh_max_change)) {
+    ++scale_refreshes_refused_;
+    sink_->OnEvent(what + "refused " + std::to_string(res.scale) + " (a change of " + std::to_string(100.0 * change) +
+                       " % from " + std::to_string(map_.scale) + ")",
+                   true);
+    return;
+  }
+  ++scale_refreshes_;
+  const double scale = map_.scale * std::pow(res.scale / map_.scale, options_.scale_refresh_gain);
+  sink_->OnEvent(what + std::to_string(map_.scale) + " -> " + std::to_string(scale) + " (estimate " +
+                     std::to_string(res.scale) + ", " + std::to_string(100.0 * change) + " %, rel. sigma " +
+                     std::to_string(res.scale_rel_sigma) + ")",
+                 false);
+  map_ = FrontendToWorld::Anchored(scale, frames[index].T_w_c, backend_->Newest().T_w_b * T_b_c_);
+  scale_check_.clear();
 }
 
 void System::TryAlignment(size_t index) {
@@ -539,6 +593,8 @@ std::string Vec(const Eigen::Vector3d& v) {
 void System::WriteVioSummary(RunSummary* s) const {
   s->counts["vi_alignment_attempts"] = alignment_attempts_;
   s->counts["imu_only_frames"] = imu_only_frames_;
+  s->counts["scale_refreshes"] = scale_refreshes_;
+  s->counts["scale_refreshes_refused"] = scale_refreshes_refused_;
   s->counts["backend_restarts"] = backend_restarts_;
   s->counts["reference_mismatches"] = reference_mismatches_;
   s->results["static_start"] = static_checked_ ? static_start_.message : "not checked (no alignment attempt)";

@@ -96,6 +96,23 @@ struct SystemOptions {
   int imu_scale_keyframes = 10;        // [keyframes]
   double imu_scale_min_path_m = 0.3;   // [m]
   double max_imu_scale_error = 0.15;   // [-]
+  // Scale refresh: the alignment's scale is the frontend-to-metric factor of every later
+  // dense-tracking measurement and is otherwise kept until a re-initialization, while the
+  // first alignment's few seconds leave it 1-4 % off (the ten replay segments) and monocular
+  // scale drifts. Every scale_refresh_interval_s [s] (at a keyframe; 0: off) the closed-form
+  // alignment (init's options) is solved again over the frontend's poses of the last
+  // scale_refresh_window_s [s] of its segment with the IMU between them, from the backend's
+  // gyro bias; a result with relative sigma below scale_refresh_max_rel_sigma [-] and a
+  // change below scale_refresh_max_change [-] (relative; larger is logged and refused)
+  // replaces the scale, re-anchored at the current frame (the metric trajectory stays
+  // continuous; only later measurements change).
+  double scale_refresh_interval_s = 2.0;
+  double scale_refresh_window_s = 10.0;
+  double scale_refresh_max_rel_sigma = 0.01;
+  double scale_refresh_max_change = 0.1;
+  // Fraction of the (log) change applied per refresh: 1 replaces the scale, smaller values
+  // smooth successive estimates (each re-anchoring bends the trajectory's shape a little).
+  double scale_refresh_gain = 1.0;
   // Tracker Hessian (photometric, correlated pixels) -> information: see
   // backend.relative_pose.information_scale.
 
@@ -123,6 +140,15 @@ struct SystemOptions {
       g("imu_scale_min_path_m", imu_scale_min_path_m, "m", "the scale check needs this much visual path",
         opt::Above(0));
       g("max_imu_scale_error", max_imu_scale_error, "-", "flag imu_scale beyond a factor 1 + this", opt::Above(0));
+      g("scale_refresh_interval_s", scale_refresh_interval_s, "s", "re-solve the alignment's scale this often, 0: off",
+        opt::Min(0));
+      g("scale_refresh_window_s", scale_refresh_window_s, "s", "over the frontend's poses of this long", opt::Above(0));
+      g("scale_refresh_max_rel_sigma", scale_refresh_max_rel_sigma, "-", "accept a refreshed scale below this",
+        opt::Above(0));
+      g("scale_refresh_max_change", scale_refresh_max_change, "-", "refuse a relative change above this",
+        opt::Above(0));
+      g("scale_refresh_gain", scale_refresh_gain, "-", "fraction of the log change applied per refresh",
+        opt::Above(0), opt::Max(1));
       g.Inline(init);
     });
   }
@@ -186,6 +212,7 @@ class System {
   void AddBackendFrame(size_t index, int64_t t_ns, const std::optional<RelativePoseMeasurement>& m);
   void TryAlignment(size_t index);
   void UpdateImuScaleCheck(size_t index);  // a new keyframe: FrameHealth::imu_scale
+  void RefreshScale(size_t index);         // a new tracked keyframe: SystemOptions::scale_refresh_*
   SE3 ToMetricCamera(const SE3& T_wf_c) const;
   SE3 ToFrontendCamera(const SE3& T_w_c) const;
   std::vector<ImuSample> ImuCovering(int64_t t_from_ns, int64_t t_to_ns) const;
@@ -226,6 +253,8 @@ class System {
   int imu_only_frames_ = 0, unposed_frames_ = 0, reference_mismatches_ = 0, backend_restarts_ = 0;
   double sum_backend_ms_ = 0.0, sum_init_ms_ = 0.0;
   bool vio_failed_emitted_vo_ = false;
+  int64_t last_refresh_t_ns_ = 0;
+  int scale_refreshes_ = 0, scale_refreshes_refused_ = 0;
   std::deque<std::pair<double, double>> scale_check_;  // per keyframe interval: backend, visual path [m]
 };
 

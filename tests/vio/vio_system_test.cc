@@ -18,6 +18,7 @@
 #include "dvio/vio/system.h"
 #include "dvio/io/imu_params_io.h"
 #include "tests/support/temp_dir.h"
+#include "tests/support/test_data.h"
 
 namespace dvio {
 namespace {
@@ -212,6 +213,73 @@ TEST(VioSystemTest, DISABLED_CameraBlackoutOf1sIsBridgedByTheImu) {
   const auto run = RunVio(SmallVioOptions(), -1, -1, 4.0, 5.0);
   ExpectSurvives(*run, "lost", 5.0);
   EXPECT_GT(run->summary.counts.at("imu_only_frames"), 15);
+}
+
+// Scale refresh (SystemOptions::scale_refresh_*) on 30 s of EuRoC-replay V1_01 (from 4 s; the
+// standard segment V1_01_s4, at a third of the resolution): the first alignment's few
+// seconds leave the metric scale off and without the refresh the error stays (the backend
+// keeps the tracking factor's scale); re-solving it over the last 10 s corrects it.
+TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
+  DVIO_REQUIRE_DATA(gt_path, "euroc/groundtruth/V1_01_easy.txt");
+  testing::TempDir dir;
+  synth::SequenceOptions so;
+  so.trajectory_path = gt_path;
+  so.start_s = 4.0;
+  so.duration_s = 30.0;
+  so.camera.downscale = 3;
+  so.num_threads = 2;
+  const std::string mav0 = synth::GenerateSequence(so, dir.Path("v101")).mav0_path;
+  const Trajectory gt = ReadTrajectory(mav0 + "/state_groundtruth_estimate0/data.csv");
+  auto run = [&](double interval_s, double* scale_error_pct, double* se3_m) {
+    SystemOptions o = SmallVioOptions();
+    o.init.min_window_s = 3.0;
+    o.scale_refresh_interval_s = interval_s;
+    EurocSource source(mav0);
+    o.backend.imu = ImuParamsFromNoise(source.imu_calibration()->noise);
+    MemorySink sink;
+    System system(o, source.camera(), {}, &sink);
+    const RunSummary summary = RunSource(source, system);
+    EXPECT_EQ(summary.results.at("vi_initialized"), "true");
+    EXPECT_EQ(summary.counts.at("tracking_losses"), 0);
+    Trajectory est;
+    for (const FrameRecord& f : sink.frames) {
+      if (!f.has_pose) continue;
+      TrajectoryState st;
+      st.t_ns = f.t_ns;
+      st.T_w_b = f.T_w_b;
+      est.states.push_back(st);
+    }
+    EvaluationOptions eo;
+    eo.align = AlignMode::kSim3;
+    *scale_error_pct = std::abs(EvaluateTrajectory(gt, est, eo).scale_error_pct);
+    eo.align = AlignMode::kSe3;
+    *se3_m = EvaluateTrajectory(gt, est, eo).ate_m.rmse;
+    return summary.counts.at("scale_refreshes");
+  };
+  double err_off = 0, err_on = 0, se3_off = 0, se3_on = 0;
+  EXPECT_EQ(run(0.0, &err_off, &se3_off), 0);
+  EXPECT_GT(run(2.0, &err_on, &se3_on), 5);
+  std::printf("V1_01 s4 (1/3 resolution): scale error %.2f %% -> %.2f %% with the refresh; SE(3) ATE %.4f -> %.4f m\n",
+              err_off, err_on, se3_off, se3_on);
+  EXPECT_LT(err_on, 1.0);
+  EXPECT_LT(err_on, 0.5 * err_off);
+  EXPECT_LT(se3_on, se3_off);
+}
+// The dataset's imu0 densities replace the options' densities only: a --config's inflation
+// factors (real EuRoC data needs them, factors/imu_params.h) survive.
+TEST(VioSystemTest, SourceCalibrationKeepsTheOptionsImuInflation) {
+  EurocSource source(FlightMav0());
+  SystemOptions o = SmallVioOptions();
+  o.backend.imu.gyro_noise_density = 1.0;
+  o.backend.imu.gyro_noise_inflation = 7.0;
+  o.backend.imu.accel_noise_inflation = 3.0;
+  o.backend.imu.random_walk_inflation = 2.0;
+  ApplySourceCalibration(source, &o);
+  EXPECT_EQ(o.backend.imu.gyro_noise_density, source.imu_calibration()->noise.gyro_noise_density);
+  EXPECT_EQ(o.backend.imu.accel_random_walk, source.imu_calibration()->noise.accel_random_walk);
+  EXPECT_EQ(o.backend.imu.gyro_noise_inflation, 7.0);
+  EXPECT_EQ(o.backend.imu.accel_noise_inflation, 3.0);
+  EXPECT_EQ(o.backend.imu.random_walk_inflation, 2.0);
 }
 
 }  // namespace
