@@ -31,7 +31,11 @@ def fail(msg):
 
 def load(path, columns):
     try:
-        d = np.loadtxt(path, delimiter=",", comments="#", ndmin=2)
+        with open(path) as f:
+            first = f.readline()
+        # A header row without '#' (dvio's biases.csv: t_ns,bg_x,...) is skipped.
+        skip = 1 if first[:1].isalpha() else 0
+        d = np.loadtxt(path, delimiter=",", comments="#", ndmin=2, skiprows=skip)
     except (OSError, ValueError) as e:
         fail("%s: %s" % (path, e))
     if d.shape[0] < 2 or d.shape[1] < columns:
