@@ -19,6 +19,13 @@ BackendOptions SystemOptions::DefaultVioBackendOptions() {
   // default rendered flight (scripts/run_default.sh's sequence, 3 s alignment window) 0.005
   // gave SE(3) ATE 8.6 mm / 0.5% scale error, 0.05 17 mm / 0.85% (reports/vio.md).
   b.relative_pose.information_scale = 0.005;
+  // Real IMUs are not the datasheet's white noise (factors/imu_params.h: mean NEES of 1 s
+  // real EuRoC windows ~900 with the densities as they are, ~9 with x10). With the real
+  // IMU in EuRoC-replay (`dvio synth --real-imu`) x10 gave SE(3) ATE 37.6 / 29.6 / 29.9 ->
+  // 5.2 / 25.8 / 26.7 mm (V1_01 s4, s35, V1_02 s0); on the ten simulated-IMU segments
+  // (datasheet noise, where x1 is exact) the mean stayed 0.212 -> 0.214 % of path.
+  b.imu.gyro_noise_inflation = 10.0;
+  b.imu.accel_noise_inflation = 10.0;
   return b;
 }
 

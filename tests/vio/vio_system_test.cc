@@ -92,7 +92,7 @@ std::unique_ptr<VioRun> RunVio(const SystemOptions& options, double imu_gap_begi
   auto run = std::make_unique<VioRun>();
   FaultSource source(FlightMav0(), imu_gap_begin, imu_gap_end, black_begin, black_end);
   SystemOptions o = options;
-  if (const auto imu = source.imu_calibration()) o.backend.imu = ImuParamsFromNoise(imu->noise);
+  ApplySourceCalibration(source, &o);  // as dvio run does
   System system(o, source.camera(), {}, &run->sink);
   run->summary = RunSource(source, system);
   return run;
@@ -235,7 +235,7 @@ TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
     o.init.min_window_s = 3.0;
     o.scale_refresh_interval_s = interval_s;
     EurocSource source(mav0);
-    o.backend.imu = ImuParamsFromNoise(source.imu_calibration()->noise);
+    ApplySourceCalibration(source, &o);
     MemorySink sink;
     System system(o, source.camera(), {}, &sink);
     const RunSummary summary = RunSource(source, system);
