@@ -52,6 +52,20 @@ const std::string& FlightMav0() {
   return mav0;
 }
 
+// The whole 10 s flight, for faults that need time after them.
+const std::string& LongFlightMav0() {
+  static testing::TempDir* dir = new testing::TempDir();
+  static const std::string mav0 = [] {
+    synth::SequenceOptions so;
+    so.duration_s = 10.0;
+    so.camera.downscale = 3;
+    so.num_threads = 2;
+    so.seed = 3;
+    return synth::GenerateSequence(so, dir->Path("long_flight")).mav0_path;
+  }();
+  return mav0;
+}
+
 // The flight's source with a fault: IMU samples in [imu_gap_begin, imu_gap_end) dropped,
 // images in [black_begin, black_end) replaced by black ones (seconds after the first image).
 class FaultSource final : public SensorSource {
@@ -88,9 +102,9 @@ struct VioRun {
 };
 
 std::unique_ptr<VioRun> RunVio(const SystemOptions& options, double imu_gap_begin = -1, double imu_gap_end = -1,
-                               double black_begin = -1, double black_end = -1) {
+                               double black_begin = -1, double black_end = -1, const std::string& mav0 = FlightMav0()) {
   auto run = std::make_unique<VioRun>();
-  FaultSource source(FlightMav0(), imu_gap_begin, imu_gap_end, black_begin, black_end);
+  FaultSource source(mav0, imu_gap_begin, imu_gap_end, black_begin, black_end);
   SystemOptions o = options;
   ApplySourceCalibration(source, &o);  // as dvio run does
   System system(o, source.camera(), {}, &run->sink);
@@ -98,8 +112,9 @@ std::unique_ptr<VioRun> RunVio(const SystemOptions& options, double imu_gap_begi
   return run;
 }
 
-EvaluationResult Evaluate(const std::vector<FrameRecord>& frames, AlignMode align) {
-  const Trajectory gt = ReadTrajectory(FlightMav0() + "/state_groundtruth_estimate0/data.csv");
+EvaluationResult Evaluate(const std::vector<FrameRecord>& frames, AlignMode align,
+                          const std::string& mav0 = FlightMav0()) {
+  const Trajectory gt = ReadTrajectory(mav0 + "/state_groundtruth_estimate0/data.csv");
   Trajectory est;
   for (const FrameRecord& f : frames) {
     if (!f.has_pose) continue;
@@ -159,7 +174,8 @@ TEST(VioSystemTest, RenderedFlightIsMetricWithinTwoPercent) {
 
 // A fault at t = 3.3 s (after the alignment at ~2.6 s): the run goes on to the end with poses,
 // the fault is in the log, no consecutive poses jump, the backend was not restarted.
-void ExpectSurvives(const VioRun& run, const std::string& log_word, double fault_end_s) {
+void ExpectSurvives(const VioRun& run, const std::string& log_word, double fault_end_s,
+                    const std::string& mav0 = FlightMav0()) {
   const RunSummary& s = run.summary;
   ASSERT_EQ(s.results.at("vi_initialized"), "true");
   EXPECT_EQ(s.counts.at("backend_restarts"), 0);
@@ -188,7 +204,7 @@ void ExpectSurvives(const VioRun& run, const std::string& log_word, double fault
   EXPECT_EQ(segment_errors_if_not_zero[1], 0) << "a bridged fault keeps one metric segment";
   // The flight moves < 2 m/s: 0.1 m per 50 ms frame is a jump.
   EXPECT_LT(max_step, 0.1);
-  const EvaluationResult se3 = Evaluate(f, AlignMode::kSe3);
+  const EvaluationResult se3 = Evaluate(f, AlignMode::kSe3, mav0);
   std::printf("fault '%s': SE(3) ATE %.4f m, max step %.3f m\n", log_word.c_str(), se3.ate_m.rmse, max_step);
   EXPECT_LT(se3.ate_m.rmse, 0.05 * se3.gt_path_length_m);
 }
@@ -203,15 +219,17 @@ TEST(VioSystemTest, ImuGapOf1sIsBridged) {
   ExpectSurvives(*run, "no IMU factor", 4.3);
 }
 
-// FAILS (disabled, reports/vio.md "not done"): on this 6 s flight the blackout comes 1.4 s
-// after the alignment, before the accelerometer bias and tilt have converged; the IMU-only
-// velocity drifts (per-frame step 0.054 -> 0.015 m where the truth goes 0.054 -> 0.040), the
-// re-initialized segment takes that (wrong) scale and the trajectory jumps 0.2 m at the next
-// keyframes (SE(3) ATE 0.11 m). Also seen: the initializer reports "initialized" on the
-// first image after the black ones and falls back to "initializing" on the next frame.
+// FAILS (disabled): a 1 s camera blackout 3.4 s after the alignment, on the 10 s flight. The
+// IMU-only bridge over the black frames is continuous and the frontend re-initializes after
+// them (scale from the IMU-propagated baseline), but at the re-initialization keyframe the
+// emitted trajectory jumps 0.31 m (SE(3) ATE 0.36 m): the backend moves the new segment's
+// first keyframe when its first tracking measurements arrive, by far more than the IMU-only
+// uncertainty of 1.3 s allows; not understood yet. (On the 6 s flight with the blackout at
+// 4-5 s: 0.2 m jumps, SE(3) ATE 0.11 m. On the 30 s V1_01_s4 replay, `scripts/fault_table.sh
+// --at 15 --modes vio`: one segment, completion 0.998, ATE 0.0215 m vs 0.0124 clean.)
 TEST(VioSystemTest, DISABLED_CameraBlackoutOf1sIsBridgedByTheImu) {
-  const auto run = RunVio(SmallVioOptions(), -1, -1, 4.0, 5.0);
-  ExpectSurvives(*run, "lost", 5.0);
+  const auto run = RunVio(SmallVioOptions(), -1, -1, 6.0, 7.0, LongFlightMav0());
+  ExpectSurvives(*run, "lost", 7.0, LongFlightMav0());
   EXPECT_GT(run->summary.counts.at("imu_only_frames"), 15);
 }
 
