@@ -8,7 +8,10 @@
 // machine.
 #include <benchmark/benchmark.h>
 
+#include <atomic>
+#include <cstdlib>
 #include <memory>
+#include <new>
 
 #include "dvio/frontend/coarse_tracker.h"
 #include "dvio/frontend/immature_point.h"
@@ -17,8 +20,38 @@
 #include "dvio/frontend/pixel_selector.h"
 #include "dvio/synth/renderer.h"
 
+// Heap allocations, counted by the replaced global operator new (the "allocs" counters:
+// allocations per benchmark iteration; the hot paths should make none per frame).
+namespace {
+std::atomic<long> g_num_allocations{0};
+}  // namespace
+
+// GCC warns that free() does not match the operator new it inlined; here both are ours.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t n) {
+  g_num_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
+
 namespace dvio {
 namespace {
+
+long Allocations() { return g_num_allocations.load(std::memory_order_relaxed); }
+// state.range(0) of the before/after pairs: 0 = simd off (the original code), 1 = auto.
+SimdMode ModeArg(const benchmark::State& state) { return state.range(0) == 0 ? SimdMode::kOff : SimdMode::kAuto; }
+// The tracker of the before/after pairs: 0 = the original (simd off, no relative-decrease
+// stop), 1 = the batched kernel only, 2 = the defaults (batched + the stop).
+CoarseTrackerOptions TrackerArg(const benchmark::State& state) {
+  CoarseTrackerOptions o;
+  o.simd = ModeArg(state);
+  if (state.range(0) < 2) o.min_relative_decrease = -1;
+  return o;
+}
 
 struct Fixture {
   PinholeCamera camera{752, 480, 458.654, 457.296, 367.215, 248.375};
@@ -69,22 +102,53 @@ void BM_PixelSelection(benchmark::State& state) {
 }
 BENCHMARK(BM_PixelSelection)->Unit(benchmark::kMillisecond);
 
-void BM_TrackFrame(benchmark::State& state) {
+// Arg: TrackerArg (0 the original, 1 batched kernel, 2 the defaults). From the identity (the default
+// start of the old benchmark) and from a start 1 mm / 0.06 deg off the truth (what a
+// constant-velocity or IMU prediction gives).
+void TrackFrame(benchmark::State& state, const SE3& start) {
   const Fixture& f = F();
-  CoarseTrackerOptions options;
-  CoarseTracker tracker(options);
+  CoarseTracker tracker(TrackerArg(state));
   tracker.SetReference(f.ref, f.camera, f.points);
   TrackingResult r;
+  long allocs = 0;
   for (auto _ : state) {
-    r = tracker.Track(f.cur, SE3());
+    const long a0 = Allocations();
+    r = tracker.Track(f.cur, start);
+    allocs = Allocations() - a0;
     benchmark::DoNotOptimize(r);
   }
   const SE3 d = r.T_cur_ref.inverse() * f.T_cur_ref;
   state.counters["points"] = static_cast<double>(f.points.size());
   state.counters["err_mm"] = 1e3 * d.translation().norm();
   state.counters["iterations"] = r.iterations;
+  state.counters["allocs"] = static_cast<double>(allocs);
 }
-BENCHMARK(BM_TrackFrame)->Unit(benchmark::kMillisecond);
+void BM_TrackFrame(benchmark::State& state) { TrackFrame(state, SE3()); }
+BENCHMARK(BM_TrackFrame)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+void BM_TrackFramePredicted(benchmark::State& state) {
+  TrackFrame(state, SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.001, 0.0)), Eigen::Vector3d(0.001, 0.0, 0.0)) * F().T_cur_ref);
+}
+BENCHMARK(BM_TrackFramePredicted)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
+// One Linearize of level 0 (the tracker's inner loop alone) at the true pose.
+void BM_TrackerLinearizeL0(benchmark::State& state) {
+  const Fixture& f = F();
+  CoarseTrackerOptions options;
+  options.simd = ModeArg(state);
+  CoarseTracker tracker(options);
+  tracker.SetReference(f.ref, f.camera, f.points);
+  Eigen::Matrix<double, 8, 8> H;
+  Eigen::Matrix<double, 8, 1> g;
+  int n = 0, n_out = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(tracker.Linearize(f.cur, 0, f.T_cur_ref, {}, options.outlier_cutoff, &H, &g, &n, &n_out));
+  }
+  state.counters["residuals"] = n;
+  state.counters["ns_per_point"] =
+      benchmark::Counter(static_cast<double>(n / kPatternSize), benchmark::Counter::kIsIterationInvariantRate |
+                                                                    benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_TrackerLinearizeL0)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // The monocular initializer's alignment of its second frame (the tracking pair: 2 cm,
 // 0.6 deg; rotation-only so far, no snap): coarse-to-fine LM over 8 + ~1500 unknowns.

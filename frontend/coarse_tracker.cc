@@ -20,6 +20,7 @@ TrustRegionOptions TrackerTrustRegionOptions(const CoarseTrackerOptions& options
                                                   .min_lambda = options.lambda_min,
                                                   .max_lambda = options.lambda_max});
   o.step_norm_tolerance = options.convergence_step;
+  o.function_tolerance = options.min_relative_decrease;  // < 0: off
   return o;
 }
 
@@ -153,12 +154,216 @@ void CoarseTracker::SetReference(const ImagePyramid& reference, const PinholeCam
             static_cast<float>(lp.pixel.y() + kResidualPattern[k][1]));
       }
       level.points.push_back(lp);
+      level.ray_x.push_back(lp.ray.x());
+      level.ray_y.push_back(lp.ray.y());
+      level.idepth.push_back(lp.idepth);
+      level.ref.push_back(lp.ref_intensity);
     }
     levels_.push_back(std::move(level));
   }
 }
 
+// The batched kernel (tracker.simd = auto). Per projected point the 8 pattern pixels are one
+// group of lanes: bilinear (I, dI/dx, dI/dy) with Eigen's 4-float packets (the same
+// operations as PyramidLevel::Interpolate, so the samples are bit-identical), then, per lane,
+// the residual's full Jacobian over [dtheta, dp, a, b] written out from (mx, my, q = rho / z)
+// (the rows of d u / d xi, photometric_residual.cc) and H += w J J^T (upper triangle), g +=
+// w r J accumulated lane by lane in double; the lanes are summed once at the end. Lane
+// arithmetic has no cross-lane reduction and no FMA contraction (neither the default x86-64
+// nor the "avx2" clone enables FMA), so the AVX2 clone, the SSE2 build and a scalar build
+// give the same bits.
+namespace {
+
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define DVIO_TRACKER_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define DVIO_TRACKER_CLONES
+#endif
+
+constexpr int kL = kPatternSize;  // lanes per point
+static_assert(kL == 8, "the batched kernels assume DSO's 8-pixel pattern");
+constexpr int kNumH = 36;         // upper triangle of the 8x8 normal equations
+
+struct TrackerKernelInput {
+  const double* ray_x;
+  const double* ray_y;
+  const double* idepth;
+  const std::array<float, kPatternSize>* ref;
+  size_t n;
+  double R[9], t[3];
+  double fx, fy, cx, cy;
+  const float* image;  // (I, dI/dx, dI/dy) per pixel
+  int width, height;
+  float border;
+  double ea, b, cutoff, huber;
+  bool est_a, est_b;
+};
+
+struct TrackerLanes {
+  double h[kNumH][kL];
+  double g[kL][kL];  // g[j][lane]
+  double e[kL];
+  double n_out[kL];
+  size_t n_points;
+};
+
+DVIO_TRACKER_CLONES
+void AccumulateTrackerLevel(const TrackerKernelInput& in, TrackerLanes* out) {
+  TrackerLanes lanes;  // local: no aliasing with the inputs
+  TrackerLanes* acc = &lanes;
+  std::fill(&acc->h[0][0], &acc->h[0][0] + kNumH * kL, 0.0);
+  std::fill(&acc->g[0][0], &acc->g[0][0] + kL * kL, 0.0);
+  std::fill(acc->e, acc->e + kL, 0.0);
+  std::fill(acc->n_out, acc->n_out + kL, 0.0);
+  acc->n_points = 0;
+  const int w = in.width;
+  const float x_hi = static_cast<float>(in.width - 1) - in.border, y_hi = static_cast<float>(in.height - 1) - in.border;
+  const double ja_scale = in.est_a ? -in.ea : 0.0, jb = in.est_b ? -1.0 : 0.0;
+  const double cutoff_sq = in.cutoff * in.cutoff, k = in.huber;
+  for (size_t i = 0; i < in.n; ++i) {
+    const double rx = in.ray_x[i], ry = in.ray_y[i], rho = in.idepth[i];
+    const double X0 = in.R[0] * rx + in.R[1] * ry + in.R[2] + rho * in.t[0];
+    const double X1 = in.R[3] * rx + in.R[4] * ry + in.R[5] + rho * in.t[1];
+    const double X2 = in.R[6] * rx + in.R[7] * ry + in.R[8] + rho * in.t[2];
+    if (!(X2 > 1e-9)) continue;
+    const double iz = 1.0 / X2, mx = X0 * iz, my = X1 * iz;
+    const double u = in.fx * mx + in.cx, v = in.fy * my + in.cy;
+    const float uf = static_cast<float>(u), vf = static_cast<float>(v);
+    if (!(uf >= in.border && vf >= in.border && uf < x_hi && vf < y_hi)) continue;
+    ++acc->n_points;
+    // Samples (bit-identical to PyramidLevel::Interpolate at float(u + o_k), float(v + o_k)),
+    // one 4-float packet per pattern pixel: (I, dI/dx, dI/dy, unused).
+    alignas(16) float S[kL][4];
+    for (int p = 0; p < kL; ++p) {
+      const float x = static_cast<float>(u + kResidualPattern[p][0]), y = static_cast<float>(v + kResidualPattern[p][1]);
+      const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+      const float dx = x - ix, dy = y - iy;
+      const float* q0 = in.image + 3 * (static_cast<ptrdiff_t>(iy) * w + ix);
+      const float* q1 = q0 + 3 * w;
+      // Four floats from a 3-float pixel: the fourth is the next pixel's I (unused); the
+      // border keeps every read inside the image.
+      Eigen::Map<Eigen::Vector4f, Eigen::Aligned16> sample(S[p]);
+      sample = (1 - dx) * (1 - dy) * Eigen::Map<const Eigen::Vector4f>(q0) +
+          dx * (1 - dy) * Eigen::Map<const Eigen::Vector4f>(q0 + 3) +
+          (1 - dx) * dy * Eigen::Map<const Eigen::Vector4f>(q1) + dx * dy * Eigen::Map<const Eigen::Vector4f>(q1 + 3);
+    }
+    const std::array<float, kPatternSize>& ref = in.ref[i];
+    const double q = rho * iz, mxmy = mx * my, mx2 = 1.0 + mx * mx, my2 = 1.0 + my * my;
+    // Lane loops without branches (selects only), so that they vectorize. Huber: with
+    // m = min(|r|, k), m (2 |r| - m) is r^2 (|r| <= k) or k (2 |r| - k), and k / max(|r|, k)
+    // the weight, both exactly as the original's branches.
+    double r[kL], wt[kL], dxs[kL], dys[kL];
+    for (int p = 0; p < kL; ++p) {
+      r[p] = static_cast<double>(S[p][0]) - (in.ea * ref[p] + in.b);
+      dxs[p] = in.fx * static_cast<double>(S[p][1]);
+      dys[p] = in.fy * static_cast<double>(S[p][2]);
+    }
+    for (int p = 0; p < kL; ++p) {
+      const double ar = std::abs(r[p]);
+      const double m = std::min(ar, k);
+      const bool inlier = ar <= in.cutoff;
+      acc->e[p] += inlier ? m * (2.0 * ar - m) : cutoff_sq;
+      acc->n_out[p] += inlier ? 0.0 : 1.0;
+      wt[p] = inlier ? k / std::max(ar, k) : 0.0;
+    }
+    double J[kL][kL], wJ[kL][kL], wr[kL];
+    for (int p = 0; p < kL; ++p) {
+      const double dx = dxs[p], dy = dys[p];
+      J[0][p] = -dx * mxmy - dy * my2;
+      J[1][p] = dx * mx2 + dy * mxmy;
+      J[2][p] = dy * mx - dx * my;
+      J[3][p] = q * dx;
+      J[4][p] = q * dy;
+      J[5][p] = -q * (dx * mx + dy * my);
+      J[6][p] = ja_scale * ref[p];
+      J[7][p] = jb;
+      wr[p] = wt[p] * r[p];
+    }
+    for (int j = 0; j < kL; ++j) {
+      for (int p = 0; p < kL; ++p) wJ[j][p] = wt[p] * J[j][p];
+    }
+    int idx = 0;
+    for (int a = 0; a < kL; ++a) {
+      for (int c = a; c < kL; ++c, ++idx) {
+        for (int p = 0; p < kL; ++p) acc->h[idx][p] += wJ[a][p] * J[c][p];
+      }
+    }
+    for (int j = 0; j < kL; ++j) {
+      for (int p = 0; p < kL; ++p) acc->g[j][p] += wr[p] * J[j][p];
+    }
+  }
+  *out = lanes;
+}
+
+}  // namespace
+
 double CoarseTracker::Linearize(const ImagePyramid& current, int level_index, const SE3& T_cur_ref,
+                                const AffineBrightness& ab, double cutoff, Eigen::Matrix<double, 8, 8>* H,
+                                Eigen::Matrix<double, 8, 1>* g, int* num_residuals, int* num_outliers) const {
+  return options_.simd == SimdMode::kOff
+             ? LinearizeOriginal(current, level_index, T_cur_ref, ab, cutoff, H, g, num_residuals, num_outliers)
+             : LinearizeBatched(current, level_index, T_cur_ref, ab, cutoff, H, g, num_residuals, num_outliers);
+}
+
+double CoarseTracker::LinearizeBatched(const ImagePyramid& current, int level_index, const SE3& T_cur_ref,
+                                       const AffineBrightness& ab, double cutoff, Eigen::Matrix<double, 8, 8>* H,
+                                       Eigen::Matrix<double, 8, 1>* g, int* num_residuals, int* num_outliers) const {
+  const Level& level = levels_.at(level_index);
+  const PyramidLevel& img = current.level(level_index);
+  TrackerKernelInput in;
+  in.ray_x = level.ray_x.data();
+  in.ray_y = level.ray_y.data();
+  in.idepth = level.idepth.data();
+  in.ref = level.ref.data();
+  in.n = level.ray_x.size();
+  const Eigen::Matrix3d R = T_cur_ref.rotation().matrix();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) in.R[3 * r + c] = R(r, c);
+    in.t[r] = T_cur_ref.translation()[r];
+  }
+  in.fx = level.camera.fx();
+  in.fy = level.camera.fy();
+  in.cx = level.camera.cx();
+  in.cy = level.camera.cy();
+  in.image = img.data.empty() ? nullptr : img.data[0].data();
+  in.width = img.width;
+  in.height = img.height;
+  in.border = kPatternRadius + 1.0f;
+  in.ea = std::exp(ab.a);
+  in.b = ab.b;
+  in.cutoff = cutoff;
+  in.huber = options_.huber_threshold;
+  in.est_a = options_.estimate_a;
+  in.est_b = options_.estimate_b;
+  TrackerLanes acc;
+  AccumulateTrackerLevel(in, &acc);
+  H->setZero();
+  g->setZero();
+  double energy = 0.0, n_out = 0.0;
+  int idx = 0;
+  for (int a = 0; a < kL; ++a) {
+    for (int c = a; c < kL; ++c, ++idx) {
+      double s = 0.0;
+      for (int p = 0; p < kL; ++p) s += acc.h[idx][p];
+      (*H)(a, c) = s;
+    }
+    double s = 0.0;
+    for (int p = 0; p < kL; ++p) s += acc.g[a][p];
+    (*g)(a) = s;
+  }
+  for (int p = 0; p < kL; ++p) {
+    energy += acc.e[p];
+    n_out += acc.n_out[p];
+  }
+  *num_residuals = static_cast<int>(acc.n_points) * kPatternSize;
+  *num_outliers = static_cast<int>(n_out);
+  *H = H->selfadjointView<Eigen::Upper>();
+  if (!options_.estimate_a) (*H)(6, 6) = 1.0;
+  if (!options_.estimate_b) (*H)(7, 7) = 1.0;
+  return energy;
+}
+
+double CoarseTracker::LinearizeOriginal(const ImagePyramid& current, int level_index, const SE3& T_cur_ref,
                                 const AffineBrightness& ab, double cutoff,
                                 Eigen::Matrix<double, 8, 8>* H, Eigen::Matrix<double, 8, 1>* g,
                                 int* num_residuals, int* num_outliers) const {

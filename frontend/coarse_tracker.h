@@ -41,6 +41,13 @@ struct CoarseTrackerOptions {
   double lambda_min = 1e-6;          // floor of lambda (dimensionless, > 0)
   double lambda_max = 1e6;           // a rejection raising lambda above it ends the level
   double convergence_step = 1e-6;    // stop when |increment| falls below it (rad / m / 1)
+  // Stop a level after an accepted step that lowers the mean energy by less than this
+  // fraction (dimensionless; < 0: off, the original loop). Near the minimum the old loop ran
+  // a tail of rejected steps (rounding-level cost changes, lambda x4 each) until |increment|
+  // fell below convergence_step: of 68 iterations from a start 1 mm / 0.06 deg off (what a
+  // constant-velocity or IMU prediction gives; frontend_bench), about 40 were that tail. A
+  // good prediction converges in 2-4 accepted steps per level and stops here.
+  double min_relative_decrease = 1e-4;
   bool estimate_a = true;            // optimize exp(a); else keep the initial a
   bool estimate_b = true;            // optimize b; else keep the initial b
   double brightness_prior = 0.0;     // weight on (a - a0)^2 + (b - b0)^2 (0: none)
@@ -49,6 +56,10 @@ struct CoarseTrackerOptions {
   double max_rmse = 30.0;            // final RMSE above it: kDiverged (intensity units)
   double min_inlier_fraction = 0.3;  // final inlier fraction below it: kDiverged
   double max_abs_log_gain = 1.0;     // |a| above it (gain outside [1/e, e]): kDiverged
+  // Linearize's kernel (photometric_residual.h SimdMode): auto = the batched kernel (one lane
+  // per pattern pixel, full 8-vector Jacobians accumulated per lane; equal to the original to
+  // rounding), off = the original per-point factored accumulation.
+  SimdMode simd = SimdMode::kAuto;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -64,6 +75,8 @@ struct CoarseTrackerOptions {
     v("lambda_min", lambda_min, "-", "floor of lambda", opt::Above(0));
     v("lambda_max", lambda_max, "-", "a rejection raising lambda above it ends the level", opt::Above(0));
     v("convergence_step", convergence_step, "rad, m, -", "stop when |increment| falls below it", opt::Min(0));
+    v("min_relative_decrease", min_relative_decrease, "-",
+      "stop a level after an accepted step gaining less than this fraction of the mean energy (< 0: off)");
     v("estimate_a", estimate_a, "", "optimize exp(a); else keep the initial a");
     v("estimate_b", estimate_b, "", "optimize b; else keep the initial b");
     v("brightness_prior", brightness_prior, "intensity^2", "weight on (a - a0)^2 + (b - b0)^2, 0: none", opt::Min(0));
@@ -73,6 +86,8 @@ struct CoarseTrackerOptions {
     v("min_inlier_fraction", min_inlier_fraction, "-", "final inlier fraction below it: diverged", opt::Min(0),
       opt::Max(1));
     v("max_abs_log_gain", max_abs_log_gain, "-", "|a| above it: diverged", opt::Above(0));
+    v("simd", simd, "", "Linearize kernel: auto = batched lanes (runtime AVX2 on x86-64), off = the original loop",
+      opt::Names<SimdMode>{{{"auto", SimdMode::kAuto}, {"off", SimdMode::kOff}}});
   }
 };
 
@@ -146,7 +161,16 @@ class CoarseTracker {
   struct Level {
     PinholeCamera camera{1, 1, 1, 1, 0, 0};
     std::vector<LevelPoint> points;
+    // The same points as arrays for the batched kernel (ray z = 1).
+    std::vector<double> ray_x, ray_y, idepth;
+    std::vector<std::array<float, kPatternSize>> ref;
   };
+  double LinearizeOriginal(const ImagePyramid& current, int level, const SE3& T_cur_ref, const AffineBrightness& ab,
+                           double cutoff, Eigen::Matrix<double, 8, 8>* H, Eigen::Matrix<double, 8, 1>* g,
+                           int* num_residuals, int* num_outliers) const;
+  double LinearizeBatched(const ImagePyramid& current, int level, const SE3& T_cur_ref, const AffineBrightness& ab,
+                          double cutoff, Eigen::Matrix<double, 8, 8>* H, Eigen::Matrix<double, 8, 1>* g,
+                          int* num_residuals, int* num_outliers) const;
 
   // E, H, g += the brightness prior's terms at (a, b).
   using BrightnessPrior = std::function<void(const AffineBrightness&, double*, Eigen::Matrix<double, 8, 8>*,

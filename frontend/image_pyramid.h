@@ -32,8 +32,15 @@ struct PyramidLevel {
     return (1 - dx) * (1 - dy) * p[0] + dx * (1 - dy) * p[1] + (1 - dx) * dy * p[width] +
            dx * dy * p[width + 1];
   }
-  // Bilinear intensity only.
-  float InterpolateIntensity(float x, float y) const { return Interpolate(x, y)[0]; }
+  // Bilinear intensity only (the same operations as Interpolate's first component, so the
+  // same bits, without the gradient channels).
+  float InterpolateIntensity(float x, float y) const {
+    const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+    const float dx = x - ix, dy = y - iy;
+    const Eigen::Vector3f* p = &data[iy * width + ix];
+    return (1 - dx) * (1 - dy) * p[0][0] + dx * (1 - dy) * p[1][0] + (1 - dx) * dy * p[width][0] +
+           dx * dy * p[width + 1][0];
+  }
   // True when bilinear interpolation at (x, y) with a margin of `border` pixels is valid.
   bool Inside(float x, float y, float border) const {
     return x >= border && y >= border && x < width - 1 - border && y < height - 1 - border;

@@ -3,6 +3,7 @@
 #include "dvio/frontend/immature_point.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace dvio {
@@ -118,7 +119,7 @@ ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const PinholeCa
     return e;
   };
   const int steps = std::min(100, static_cast<int>(1.9999 + dist / o.step_px));
-  std::vector<double> energies(steps);
+  std::array<double, 100> energies{};  // steps <= 100: no allocation per trace
   int best = 0;
   for (int i = 0; i < steps; ++i) {
     energies[i] = energy_at(u_min + std::min(i * o.step_px, dist) * dir);

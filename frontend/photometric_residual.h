@@ -22,6 +22,7 @@
 #include <cmath>
 
 #include "dvio/camera/camera_model.h"
+#include "dvio/config/options.h"
 #include "dvio/frontend/image_pyramid.h"
 #include "dvio/graph/se3.h"
 
@@ -33,6 +34,13 @@ inline constexpr std::array<std::array<int, 2>, kPatternSize> kResidualPattern =
     {{0, -2}, {-1, -1}, {1, -1}, {-2, 0}, {0, 0}, {2, 0}, {-1, 1}, {0, 2}}};
 // Pixels the pattern reaches from its centre.
 constexpr int kPatternRadius = 2;
+
+// Which kernel the hot loops run (tracker.simd, immature.simd, ba.simd):
+//  kAuto: the batched kernels (one lane per pattern pixel; on x86-64 GCC builds an AVX2 clone
+//         is picked at run time, else the portable build: SSE2 on x86-64, NEON on ARM, or
+//         scalar; the lanes do the same IEEE operations in the same order in every build);
+//  kOff:  the original per-residual code (kept for comparison, benchmarks and tests).
+enum class SimdMode { kAuto, kOff };
 
 // Brightness of one image relative to another: I_cur ~ exp(a) I_ref + b.
 struct AffineBrightness {

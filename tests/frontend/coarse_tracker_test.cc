@@ -113,6 +113,70 @@ TEST_F(CoarseTrackerTest, BlackFrameIsReportedAndNoReferenceToo) {
   EXPECT_NE(res.status, TrackingStatus::kOk) << "rmse " << res.rmse << " inliers " << res.inlier_fraction;
 }
 
+// tracker.simd = auto (the batched lanes) against off (the original per-point loop): the
+// normal equations, energy and counts on rendered frames, every level, off-truth poses, a
+// brightness change, a cutoff that makes outliers, and without brightness estimation.
+TEST_F(CoarseTrackerTest, BatchedKernelEqualsTheOriginalLoop) {
+  const SE3 T_w_cur = T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.015, 0.02)), Eigen::Vector3d(0.03, -0.02, 0.04));
+  const cv::Mat cur_img = room_.Render(cam_, T_w_cur) * 1.1 - 4.0;
+  const ImagePyramid cur(cur_img, 5);
+  const SE3 truth = T_w_cur.inverse() * T_w_ref_;
+  const SE3 off = SE3(SO3::Exp(Eigen::Vector3d(0.004, 0.002, -0.003)), Eigen::Vector3d(0.01, 0.0, -0.02)) * truth;
+  int cases = 0, with_outliers = 0;
+  for (const bool estimate_ab : {true, false}) {
+    CoarseTrackerOptions o_old, o_new;
+    o_old.simd = SimdMode::kOff;
+    o_old.estimate_a = o_old.estimate_b = o_new.estimate_a = o_new.estimate_b = estimate_ab;
+    CoarseTracker t_old(o_old), t_new(o_new);
+    t_old.SetReference(ref_, cam_, points_);
+    t_new.SetReference(ref_, cam_, points_);
+    for (int level = 0; level < 5; ++level) {
+      for (const SE3& T : {truth, off, SE3()}) {
+        for (const double cutoff : {20.0, 4.0}) {
+          const AffineBrightness ab{0.09, -3.5};
+          Eigen::Matrix<double, 8, 8> H0, H1;
+          Eigen::Matrix<double, 8, 1> g0, g1;
+          int n0 = 0, n1 = 0, o0 = 0, o1 = 0;
+          const double E0 = t_old.Linearize(cur, level, T, ab, cutoff, &H0, &g0, &n0, &o0);
+          const double E1 = t_new.Linearize(cur, level, T, ab, cutoff, &H1, &g1, &n1, &o1);
+          ASSERT_GT(n0, 0);
+          EXPECT_EQ(n1, n0) << "level " << level;
+          EXPECT_EQ(o1, o0) << "level " << level;
+          EXPECT_NEAR(E1, E0, 1e-10 * E0) << "level " << level;
+          EXPECT_LT((H1 - H0).cwiseAbs().maxCoeff(), 1e-10 * H0.cwiseAbs().maxCoeff()) << "level " << level;
+          EXPECT_LT((g1 - g0).cwiseAbs().maxCoeff(), 1e-10 * g0.cwiseAbs().maxCoeff()) << "level " << level;
+          ++cases;
+          with_outliers += o0 > 0;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(cases, 60);
+  EXPECT_GT(with_outliers, 20);  // the outlier branch is exercised
+  // Whole tracks: the same pose to rounding.
+  CoarseTrackerOptions o_old;
+  o_old.simd = SimdMode::kOff;
+  const TrackingResult a = TrackTo(T_w_cur, SE3(), 1.0, 0.0, o_old), b = TrackTo(T_w_cur, SE3());
+  EXPECT_EQ(a.status, TrackingStatus::kOk);
+  EXPECT_EQ(b.iterations, a.iterations);
+  EXPECT_LT(PoseError(b.T_cur_ref, a.T_cur_ref).trans_m, 1e-9);
+}
+
+// min_relative_decrease ends each level after its last useful step: far fewer iterations,
+// the same pose to well under the tracker's precision.
+TEST_F(CoarseTrackerTest, RelativeDecreaseStopCutsTheRejectedTail) {
+  const SE3 T_w_cur = T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.015, 0.02)), Eigen::Vector3d(0.03, -0.02, 0.04));
+  const SE3 truth = T_w_cur.inverse() * T_w_ref_;
+  const SE3 start = SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.001, 0.0)), Eigen::Vector3d(0.001, 0.0, 0.0)) * truth;
+  CoarseTrackerOptions full;
+  full.min_relative_decrease = -1;
+  const TrackingResult a = TrackTo(T_w_cur, start, 1.0, 0.0, full), b = TrackTo(T_w_cur, start);
+  EXPECT_EQ(b.status, TrackingStatus::kOk);
+  EXPECT_LT(b.iterations, 0.7 * a.iterations) << a.iterations;
+  EXPECT_LT(PoseError(b.T_cur_ref, truth).trans_m, 1e-3);
+  EXPECT_LT(PoseError(b.T_cur_ref, a.T_cur_ref).trans_m, 1e-4);
+}
+
 TEST(ConstantVelocityTest, ExtrapolatesUniformMotion) {
   const SE3 step(SO3::Exp(Eigen::Vector3d(0.01, 0.02, -0.01)), Eigen::Vector3d(0.1, 0, 0.02));
   const SE3 T0_ref = step, T1_ref = step * step;
@@ -134,6 +198,7 @@ TEST(CoarseTrackerOptionsTest, TrustRegionOptionsCarryTheTrackerConstants) {
   o.lambda_increase = 3;
   o.lambda_decrease = 1.5;
   o.convergence_step = 1e-4;
+  o.min_relative_decrease = 3e-5;
   const TrustRegionOptions t = TrackerTrustRegionOptions(o, 17);
   EXPECT_EQ(t.max_iterations, 17);
   EXPECT_EQ(t.initial_lambda, 0.02);
@@ -142,6 +207,7 @@ TEST(CoarseTrackerOptionsTest, TrustRegionOptionsCarryTheTrackerConstants) {
   EXPECT_EQ(t.lambda_increase, 3);
   EXPECT_EQ(t.lambda_decrease, 1.5);
   EXPECT_EQ(t.step_norm_tolerance, 1e-4);
+  EXPECT_EQ(t.function_tolerance, 3e-5);
   EXPECT_EQ(t.scaling, TrustRegionOptions::Scaling::kDiagonal);
   EXPECT_EQ(t.damping_update, TrustRegionOptions::DampingUpdate::kMultiplicativeClamped);
   EXPECT_EQ(t.acceptance, TrustRegionOptions::Acceptance::kCostDecrease);
