@@ -178,16 +178,22 @@ void BM_TraceImmature1500(benchmark::State& state) {
     if (base.size() >= 1500) break;
     if (p.pixel.x() > 4 && p.pixel.y() > 4 && p.pixel.x() < 747 && p.pixel.y() < 475) base.emplace_back(f.ref.level(0), p.pixel);
   }
-  const ImmaturePointOptions options;
+  ImmaturePointOptions options;
+  options.simd = ModeArg(state);
+  long allocs = 0;
   for (auto _ : state) {
     state.PauseTiming();
     std::vector<ImmaturePoint> pts = base;
     state.ResumeTiming();
+    const long a0 = Allocations();
     for (ImmaturePoint& p : pts) p.TraceOn(f.cur.level(0), f.camera, f.T_cur_ref, {}, options);
+    allocs = Allocations() - a0;
     benchmark::DoNotOptimize(pts);
   }
+  state.counters["allocs"] = static_cast<double>(allocs);
 }
-BENCHMARK(BM_TraceImmature1500)->Unit(benchmark::kMillisecond);
+// Arg 0: immature.simd off (the original search loop), 1: auto.
+BENCHMARK(BM_TraceImmature1500)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // Six keyframes 3 cm apart (rendered), 400 points on each of the five oldest with true
 // inverse depths 3% off and the free keyframes 3 mm / 0.1 deg off: one BA call with the

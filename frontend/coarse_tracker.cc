@@ -164,14 +164,13 @@ void CoarseTracker::SetReference(const ImagePyramid& reference, const PinholeCam
 }
 
 // The batched kernel (tracker.simd = auto). Per projected point the 8 pattern pixels are one
-// group of lanes: bilinear (I, dI/dx, dI/dy) with Eigen's 4-float packets (the same
-// operations as PyramidLevel::Interpolate, so the samples are bit-identical), then, per lane,
-// the residual's full Jacobian over [dtheta, dp, a, b] written out from (mx, my, q = rho / z)
+// group of lanes: bilinear (I, dI/dx, dI/dy) with Eigen's 4-float packets, then, per lane, the
+// residual's full Jacobian over [dtheta, dp, a, b] written out from (mx, my, q = rho / z)
 // (the rows of d u / d xi, photometric_residual.cc) and H += w J J^T (upper triangle), g +=
-// w r J accumulated lane by lane in double; the lanes are summed once at the end. Lane
-// arithmetic has no cross-lane reduction and no FMA contraction (neither the default x86-64
-// nor the "avx2" clone enables FMA), so the AVX2 clone, the SSE2 build and a scalar build
-// give the same bits.
+// w r J accumulated lane by lane (float blocks, double totals); the lanes are summed once at
+// the end. Lane arithmetic has no cross-lane reduction and no FMA contraction (neither the
+// default x86-64 nor the "avx2" clone enables FMA), so the AVX2 clone, the SSE2 build and a
+// scalar build give the same bits.
 namespace {
 
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
@@ -207,6 +206,11 @@ struct TrackerLanes {
   size_t n_points;
 };
 
+// Points per float block: the lanes' H and g are summed in float over this many points, then
+// added to the double totals (DSO's accumulators do the same), which keeps the float sums
+// short (relative rounding ~1e-7) at half the vector work of double lanes.
+constexpr int kBlock = 32;
+
 DVIO_TRACKER_CLONES
 void AccumulateTrackerLevel(const TrackerKernelInput& in, TrackerLanes* out) {
   TrackerLanes lanes;  // local: no aliasing with the inputs
@@ -216,10 +220,30 @@ void AccumulateTrackerLevel(const TrackerKernelInput& in, TrackerLanes* out) {
   std::fill(acc->e, acc->e + kL, 0.0);
   std::fill(acc->n_out, acc->n_out + kL, 0.0);
   acc->n_points = 0;
+  alignas(32) float bh[kNumH][kL], bg[kL][kL];
+  auto clear_block = [&] {
+    std::fill(&bh[0][0], &bh[0][0] + kNumH * kL, 0.0f);
+    std::fill(&bg[0][0], &bg[0][0] + kL * kL, 0.0f);
+  };
+  auto flush_block = [&] {
+    for (int j = 0; j < kNumH; ++j) {
+      for (int p = 0; p < kL; ++p) acc->h[j][p] += bh[j][p];
+    }
+    for (int j = 0; j < kL; ++j) {
+      for (int p = 0; p < kL; ++p) acc->g[j][p] += bg[j][p];
+    }
+    clear_block();
+  };
+  clear_block();
+  int in_block = 0;
   const int w = in.width;
   const float x_hi = static_cast<float>(in.width - 1) - in.border, y_hi = static_cast<float>(in.height - 1) - in.border;
-  const double ja_scale = in.est_a ? -in.ea : 0.0, jb = in.est_b ? -1.0 : 0.0;
+  const float ja_scale = in.est_a ? static_cast<float>(-in.ea) : 0.0f, jb = in.est_b ? -1.0f : 0.0f;
+  const float fx = static_cast<float>(in.fx), fy = static_cast<float>(in.fy);
   const double cutoff_sq = in.cutoff * in.cutoff, k = in.huber;
+  // Pattern offsets in floats of the (I, dI/dx, dI/dy) image.
+  ptrdiff_t offset[kL];
+  for (int p = 0; p < kL; ++p) offset[p] = 3 * (static_cast<ptrdiff_t>(kResidualPattern[p][1]) * w + kResidualPattern[p][0]);
   for (size_t i = 0; i < in.n; ++i) {
     const double rx = in.ray_x[i], ry = in.ray_y[i], rho = in.idepth[i];
     const double X0 = in.R[0] * rx + in.R[1] * ry + in.R[2] + rho * in.t[0];
@@ -231,53 +255,53 @@ void AccumulateTrackerLevel(const TrackerKernelInput& in, TrackerLanes* out) {
     const float uf = static_cast<float>(u), vf = static_cast<float>(v);
     if (!(uf >= in.border && vf >= in.border && uf < x_hi && vf < y_hi)) continue;
     ++acc->n_points;
-    // Samples (bit-identical to PyramidLevel::Interpolate at float(u + o_k), float(v + o_k)),
-    // one 4-float packet per pattern pixel: (I, dI/dx, dI/dy, unused).
+    // Bilinear samples: the pattern's offsets are whole pixels, so all 8 share the centre's
+    // weights (PyramidLevel::Interpolate at float(u + o_k) differs only where u + o_k
+    // crosses a power of two, by one float rounding of the weight). One 4-float packet per
+    // pattern pixel: (I, dI/dx, dI/dy, unused).
+    const int ix = static_cast<int>(uf), iy = static_cast<int>(vf);
+    const float dx = uf - ix, dy = vf - iy;
+    const float w00 = (1 - dx) * (1 - dy), w10 = dx * (1 - dy), w01 = (1 - dx) * dy, w11 = dx * dy;
+    const float* centre = in.image + 3 * (static_cast<ptrdiff_t>(iy) * w + ix);
     alignas(16) float S[kL][4];
     for (int p = 0; p < kL; ++p) {
-      const float x = static_cast<float>(u + kResidualPattern[p][0]), y = static_cast<float>(v + kResidualPattern[p][1]);
-      const int ix = static_cast<int>(x), iy = static_cast<int>(y);
-      const float dx = x - ix, dy = y - iy;
-      const float* q0 = in.image + 3 * (static_cast<ptrdiff_t>(iy) * w + ix);
+      const float* q0 = centre + offset[p];
       const float* q1 = q0 + 3 * w;
       // Four floats from a 3-float pixel: the fourth is the next pixel's I (unused); the
       // border keeps every read inside the image.
       Eigen::Map<Eigen::Vector4f, Eigen::Aligned16> sample(S[p]);
-      sample = (1 - dx) * (1 - dy) * Eigen::Map<const Eigen::Vector4f>(q0) +
-          dx * (1 - dy) * Eigen::Map<const Eigen::Vector4f>(q0 + 3) +
-          (1 - dx) * dy * Eigen::Map<const Eigen::Vector4f>(q1) + dx * dy * Eigen::Map<const Eigen::Vector4f>(q1 + 3);
+      sample = w00 * Eigen::Map<const Eigen::Vector4f>(q0) + w10 * Eigen::Map<const Eigen::Vector4f>(q0 + 3) +
+               w01 * Eigen::Map<const Eigen::Vector4f>(q1) + w11 * Eigen::Map<const Eigen::Vector4f>(q1 + 3);
     }
     const std::array<float, kPatternSize>& ref = in.ref[i];
-    const double q = rho * iz, mxmy = mx * my, mx2 = 1.0 + mx * mx, my2 = 1.0 + my * my;
-    // Lane loops without branches (selects only), so that they vectorize. Huber: with
-    // m = min(|r|, k), m (2 |r| - m) is r^2 (|r| <= k) or k (2 |r| - k), and k / max(|r|, k)
-    // the weight, both exactly as the original's branches.
-    double r[kL], wt[kL], dxs[kL], dys[kL];
+    // Residual and Huber in double (the energy and the outlier test as the original); the
+    // Jacobian and the block sums in float. Lane loops without branches (selects only), so
+    // that they vectorize: with m = min(|r|, k), m (2 |r| - m) is r^2 (|r| <= k) or
+    // k (2 |r| - k), and k / max(|r|, k) the weight, both exactly as the original's branches.
+    alignas(32) float r[kL], wt[kL];
     for (int p = 0; p < kL; ++p) {
-      r[p] = static_cast<double>(S[p][0]) - (in.ea * ref[p] + in.b);
-      dxs[p] = in.fx * static_cast<double>(S[p][1]);
-      dys[p] = in.fy * static_cast<double>(S[p][2]);
-    }
-    for (int p = 0; p < kL; ++p) {
-      const double ar = std::abs(r[p]);
+      const double rd = static_cast<double>(S[p][0]) - (in.ea * ref[p] + in.b);
+      const double ar = std::abs(rd);
       const double m = std::min(ar, k);
       const bool inlier = ar <= in.cutoff;
       acc->e[p] += inlier ? m * (2.0 * ar - m) : cutoff_sq;
       acc->n_out[p] += inlier ? 0.0 : 1.0;
-      wt[p] = inlier ? k / std::max(ar, k) : 0.0;
+      wt[p] = static_cast<float>(inlier ? k / std::max(ar, k) : 0.0);
+      r[p] = static_cast<float>(rd);
     }
-    double J[kL][kL], wJ[kL][kL], wr[kL];
+    const float q = static_cast<float>(rho * iz), mxf = static_cast<float>(mx), myf = static_cast<float>(my);
+    const float mxmy = mxf * myf, mx2 = 1.0f + mxf * mxf, my2 = 1.0f + myf * myf;
+    alignas(32) float J[kL][kL], wJ[kL][kL];
     for (int p = 0; p < kL; ++p) {
-      const double dx = dxs[p], dy = dys[p];
-      J[0][p] = -dx * mxmy - dy * my2;
-      J[1][p] = dx * mx2 + dy * mxmy;
-      J[2][p] = dy * mx - dx * my;
-      J[3][p] = q * dx;
-      J[4][p] = q * dy;
-      J[5][p] = -q * (dx * mx + dy * my);
+      const float gx = fx * S[p][1], gy = fy * S[p][2];
+      J[0][p] = -gx * mxmy - gy * my2;
+      J[1][p] = gx * mx2 + gy * mxmy;
+      J[2][p] = gy * mxf - gx * myf;
+      J[3][p] = q * gx;
+      J[4][p] = q * gy;
+      J[5][p] = -q * (gx * mxf + gy * myf);
       J[6][p] = ja_scale * ref[p];
       J[7][p] = jb;
-      wr[p] = wt[p] * r[p];
     }
     for (int j = 0; j < kL; ++j) {
       for (int p = 0; p < kL; ++p) wJ[j][p] = wt[p] * J[j][p];
@@ -285,13 +309,18 @@ void AccumulateTrackerLevel(const TrackerKernelInput& in, TrackerLanes* out) {
     int idx = 0;
     for (int a = 0; a < kL; ++a) {
       for (int c = a; c < kL; ++c, ++idx) {
-        for (int p = 0; p < kL; ++p) acc->h[idx][p] += wJ[a][p] * J[c][p];
+        for (int p = 0; p < kL; ++p) bh[idx][p] += wJ[a][p] * J[c][p];
       }
     }
     for (int j = 0; j < kL; ++j) {
-      for (int p = 0; p < kL; ++p) acc->g[j][p] += wr[p] * J[j][p];
+      for (int p = 0; p < kL; ++p) bg[j][p] += wJ[j][p] * r[p];
+    }
+    if (++in_block == kBlock) {
+      flush_block();
+      in_block = 0;
     }
   }
+  if (in_block > 0) flush_block();
   *out = lanes;
 }
 

@@ -39,6 +39,9 @@ struct ImmaturePointOptions {
   double min_quality = 3.0;          // second best / best energy
   double max_pixel_interval = 8.0;   // 2 e (pixels)
   double max_relative_interval = 0.4;  // (idepth_max - idepth_min) / idepth
+  // The epipolar search's pattern energy (photometric_residual.h SimdMode): auto = the 8
+  // pattern pixels as lanes (same bits as off), off = the original loop.
+  SimdMode simd = SimdMode::kAuto;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -54,6 +57,8 @@ struct ImmaturePointOptions {
     v("max_pixel_interval", max_pixel_interval, "px", "activation: 2 e", opt::Above(0));
     v("max_relative_interval", max_relative_interval, "-", "activation: (idepth_max - idepth_min) / idepth",
       opt::Above(0));
+    v("simd", simd, "", "search energy kernel: auto = pattern pixels as lanes (same bits), off = the original loop",
+      opt::Names<SimdMode>{{{"auto", SimdMode::kAuto}, {"off", SimdMode::kOff}}});
   }
 };
 

@@ -13,18 +13,16 @@ bool ProjectReferencePoint(const PinholeCamera& cam, const SE3& T_cur_ref,
   const double iz = 1.0 / X.z();
   const double mx = X.x() * iz, my = X.y() * iz;
   *u_cur = Eigen::Vector2d(cam.fx() * mx + cam.cx(), cam.fy() * my + cam.cy());
-  if (d_u_d_xi || d_u_d_idepth) {
-    // d u / d X~ (2x3).
-    Eigen::Matrix<double, 2, 3> d_u_d_X;
-    d_u_d_X << cam.fx() * iz, 0.0, -cam.fx() * mx * iz, 0.0, cam.fy() * iz, -cam.fy() * my * iz;
-    if (d_u_d_xi) {
-      // d X~ / d xi = rho [-[X_cur]x, I] = [-[X~]x, rho I]  (3x6).
-      Eigen::Matrix<double, 3, 6> d_X_d_xi;
-      d_X_d_xi.leftCols<3>() = -SO3::Hat(X);
-      d_X_d_xi.rightCols<3>() = idepth * Eigen::Matrix3d::Identity();
-      *d_u_d_xi = d_u_d_X * d_X_d_xi;
-    }
-    if (d_u_d_idepth) *d_u_d_idepth = d_u_d_X * T_cur_ref.translation();
+  if (d_u_d_xi) {
+    // d u / d X~ (2x3) = [fx / z, 0, -fx mx / z; 0, fy / z, -fy my / z] times d X~ / d xi =
+    // rho [-[X_cur]x, I] = [-[X~]x, rho I] (3x6), written out (q = rho / z).
+    const double fx = cam.fx(), fy = cam.fy(), q = idepth * iz;
+    *d_u_d_xi << -fx * mx * my, fx * (1.0 + mx * mx), -fx * my, fx * q, 0.0, -fx * q * mx,  //
+        -fy * (1.0 + my * my), fy * mx * my, fy * mx, 0.0, fy * q, -fy * q * my;
+  }
+  if (d_u_d_idepth) {
+    const Eigen::Vector3d& t = T_cur_ref.translation();
+    *d_u_d_idepth = Eigen::Vector2d(cam.fx() * iz * (t.x() - mx * t.z()), cam.fy() * iz * (t.y() - my * t.z()));
   }
   return true;
 }

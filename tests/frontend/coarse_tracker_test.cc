@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <iostream>
 
 #include "dvio/frontend/pixel_selector.h"
 #include "tests/frontend/test_scene.h"
@@ -123,6 +124,7 @@ TEST_F(CoarseTrackerTest, BatchedKernelEqualsTheOriginalLoop) {
   const SE3 truth = T_w_cur.inverse() * T_w_ref_;
   const SE3 off = SE3(SO3::Exp(Eigen::Vector3d(0.004, 0.002, -0.003)), Eigen::Vector3d(0.01, 0.0, -0.02)) * truth;
   int cases = 0, with_outliers = 0;
+  double max_rel_h = 0.0;
   for (const bool estimate_ab : {true, false}) {
     CoarseTrackerOptions o_old, o_new;
     o_old.simd = SimdMode::kOff;
@@ -142,9 +144,12 @@ TEST_F(CoarseTrackerTest, BatchedKernelEqualsTheOriginalLoop) {
           ASSERT_GT(n0, 0);
           EXPECT_EQ(n1, n0) << "level " << level;
           EXPECT_EQ(o1, o0) << "level " << level;
-          EXPECT_NEAR(E1, E0, 1e-10 * E0) << "level " << level;
-          EXPECT_LT((H1 - H0).cwiseAbs().maxCoeff(), 1e-10 * H0.cwiseAbs().maxCoeff()) << "level " << level;
-          EXPECT_LT((g1 - g0).cwiseAbs().maxCoeff(), 1e-10 * g0.cwiseAbs().maxCoeff()) << "level " << level;
+          // Float Jacobians and block sums (kernel comment in coarse_tracker.cc): rounding
+          // ~1e-7 relative; a wrong Jacobian entry or weight is off by O(1).
+          EXPECT_NEAR(E1, E0, 1e-6 * E0) << "level " << level;
+          EXPECT_LT((H1 - H0).cwiseAbs().maxCoeff(), 1e-5 * H0.cwiseAbs().maxCoeff()) << "level " << level;
+          EXPECT_LT((g1 - g0).cwiseAbs().maxCoeff(), 1e-5 * g0.cwiseAbs().maxCoeff()) << "level " << level;
+          max_rel_h = std::max(max_rel_h, (H1 - H0).cwiseAbs().maxCoeff() / H0.cwiseAbs().maxCoeff());
           ++cases;
           with_outliers += o0 > 0;
         }
@@ -153,13 +158,14 @@ TEST_F(CoarseTrackerTest, BatchedKernelEqualsTheOriginalLoop) {
   }
   EXPECT_EQ(cases, 60);
   EXPECT_GT(with_outliers, 20);  // the outlier branch is exercised
+  std::cout << "batched vs original: max |dH| / max |H| = " << max_rel_h << "\n";
   // Whole tracks: the same pose to rounding.
   CoarseTrackerOptions o_old;
   o_old.simd = SimdMode::kOff;
   const TrackingResult a = TrackTo(T_w_cur, SE3(), 1.0, 0.0, o_old), b = TrackTo(T_w_cur, SE3());
   EXPECT_EQ(a.status, TrackingStatus::kOk);
-  EXPECT_EQ(b.iterations, a.iterations);
-  EXPECT_LT(PoseError(b.T_cur_ref, a.T_cur_ref).trans_m, 1e-9);
+  EXPECT_LT(PoseError(b.T_cur_ref, a.T_cur_ref).trans_m, 1e-6);
+  EXPECT_LT(PoseError(b.T_cur_ref, a.T_cur_ref).rot_deg, 1e-4);
 }
 
 // min_relative_decrease ends each level after its last useful step: far fewer iterations,

@@ -12,6 +12,46 @@
 namespace dvio {
 namespace {
 
+// immature.simd = auto (pattern pixels as lanes) gives the original loop's bits: the same
+// status, interval and quality for every point over traces with a brightness change, the
+// points near the border included (the out-of-image branch).
+TEST(ImmaturePointTest, BatchedSearchEnergyEqualsTheOriginalLoop) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  const SE3 T_w_h(SO3::Exp(Eigen::Vector3d(0.02, -0.05, 0.01)), Eigen::Vector3d(0.1, 0.0, 0.2));
+  const ImagePyramid host(room.Render(cam, T_w_h), 3);
+  std::vector<ImmaturePoint> a, b;
+  for (const SelectedPixel& p : PixelSelector().Select(host, 1500)) {
+    if (p.x < 3 || p.y < 3 || p.x > cam.width() - 4 || p.y > cam.height() - 4) continue;
+    a.emplace_back(host.level(0), Eigen::Vector2d(p.x, p.y));
+  }
+  b = a;
+  ImmaturePointOptions off;
+  off.simd = SimdMode::kOff;
+  const ImmaturePointOptions on;
+  int traced = 0, out_of_bounds = 0;
+  for (int k = 1; k <= 4; ++k) {
+    const SE3 T_w_f = T_w_h * SE3(SO3::Exp(Eigen::Vector3d(0.003 * k, 0.006 * k, 0.0)),
+                                  Eigen::Vector3d(0.03 * k, 0.01 * k, 0.01 * k));
+    const ImagePyramid frame(room.Render(cam, T_w_f) * std::exp(0.03 * k) + k, 1);
+    const SE3 T_f_h = T_w_f.inverse() * T_w_h;
+    const AffineBrightness ab{0.03 * k, static_cast<double>(k)};
+    for (size_t i = 0; i < a.size(); ++i) {
+      if (a[i].ShouldDelete()) continue;
+      const ImmatureStatus sa = a[i].TraceOn(frame.level(0), cam, T_f_h, ab, off);
+      const ImmatureStatus sb = b[i].TraceOn(frame.level(0), cam, T_f_h, ab, on);
+      ASSERT_EQ(sa, sb) << "point " << i;
+      ASSERT_EQ(a[i].idepth_min(), b[i].idepth_min()) << "point " << i;
+      ASSERT_EQ(a[i].idepth_max(), b[i].idepth_max()) << "point " << i;
+      ASSERT_EQ(a[i].quality(), b[i].quality()) << "point " << i;
+      ++traced;
+      out_of_bounds += sa == ImmatureStatus::kOutOfBounds;
+    }
+  }
+  EXPECT_GT(traced, 2000);
+  EXPECT_GT(out_of_bounds, 0);
+}
+
 TEST(ImmaturePointTest, ConvergesToRenderedDepth) {
   const testing::TestRoom room;
   const PinholeCamera cam = testing::TestPinhole();
