@@ -9,16 +9,26 @@ namespace {
 void ComputeGradients(PyramidLevel* level) {
   const int w = level->width, h = level->height;
   level->grad_sq.assign(static_cast<size_t>(w) * h, 0.0f);
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      Eigen::Vector3f& v = level->data[y * w + x];
-      if (x == 0 || y == 0 || x == w - 1 || y == h - 1) {
-        v[1] = v[2] = 0.0f;
-        continue;
-      }
-      v[1] = 0.5f * (level->data[y * w + x + 1][0] - level->data[y * w + x - 1][0]);
-      v[2] = 0.5f * (level->data[(y + 1) * w + x][0] - level->data[(y - 1) * w + x][0]);
-      level->grad_sq[y * w + x] = v[1] * v[1] + v[2] * v[2];
+  Eigen::Vector3f* d = level->data.data();
+  float* g2 = level->grad_sq.data();
+  // Border rows and columns: zero gradient (grad_sq already zero).
+  for (int x = 0; x < w; ++x) {
+    d[x][1] = d[x][2] = 0.0f;
+    d[(h - 1) * w + x][1] = d[(h - 1) * w + x][2] = 0.0f;
+  }
+  for (int y = 1; y < h - 1; ++y) {
+    Eigen::Vector3f* row = d + y * w;
+    row[0][1] = row[0][2] = 0.0f;
+    row[w - 1][1] = row[w - 1][2] = 0.0f;
+    const Eigen::Vector3f* up = row - w;
+    const Eigen::Vector3f* down = row + w;
+    float* g2row = g2 + y * w;
+    for (int x = 1; x < w - 1; ++x) {
+      const float gx = 0.5f * (row[x + 1][0] - row[x - 1][0]);
+      const float gy = 0.5f * (down[x][0] - up[x][0]);
+      row[x][1] = gx;
+      row[x][2] = gy;
+      g2row[x] = gx * gx + gy * gy;
     }
   }
 }

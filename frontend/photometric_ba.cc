@@ -32,6 +32,27 @@ double HuberEnergy(double r, double k) {
   return a <= k ? r * r : k * (2.0 * a - k);
 }
 
+// The Huber energy of one point's pattern in one target (what EvaluatePhotometricBAPattern's
+// residuals give, with the same bits), sampling intensities only: the candidate energies of
+// the LM loop need no gradients.
+bool PatternEnergy(const PinholeCamera& cam, const PhotometricBAFramePair& fp, const PyramidLevel& target,
+                   const Eigen::Vector2d& pixel, double rho, const std::array<float, kPatternSize>& host_pattern,
+                   double huber, double* energy) {
+  const Eigen::Vector3d ray((pixel.x() - cam.cx()) / cam.fx(), (pixel.y() - cam.cy()) / cam.fy(), 1.0);
+  Eigen::Vector2d u;
+  if (!ProjectReferencePoint(cam, fp.T_t_h, ray, rho, &u)) return false;
+  if (!target.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), kPatternRadius + 1.0f)) return false;
+  double e = 0.0;
+  for (int k = 0; k < kPatternSize; ++k) {
+    const float I = target.InterpolateIntensity(static_cast<float>(u.x() + kResidualPattern[k][0]),
+                                                static_cast<float>(u.y() + kResidualPattern[k][1]));
+    const double ih = host_pattern[k] - fp.b_h;
+    e += HuberEnergy(I - (fp.ea * ih + fp.b_t), huber);
+  }
+  *energy = e;
+  return true;
+}
+
 // A keyframe's Jacobian linearization point: the first estimate when it has one (and FEJ is
 // on), else the current estimate.
 const SE3& LinPose(const PhotometricBAKeyframe& k, bool fej) { return fej && k.has_lin ? k.lin_T_w_c : k.T_w_c; }
@@ -476,9 +497,8 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
       for (int t = 0; t < nk; ++t) {
         if (sys.pair[i * nk + t] != 1) continue;
         double ep = 0.0;
-        const bool in = EvaluatePhotometricBAPattern(
-            camera, fps[pts[i].host * nk + t], *k[t].image, pts[i].pixel, rho[i], host_pattern[i], nullptr, nullptr,
-            [&](int, double r, const Eigen::Vector2d&, double) { ep += HuberEnergy(r, options.huber_threshold); });
+        const bool in = PatternEnergy(camera, fps[pts[i].host * nk + t], *k[t].image, pts[i].pixel, rho[i],
+                                      host_pattern[i], options.huber_threshold, &ep);
         e += in ? ep : options.outlier_energy;
       }
     }

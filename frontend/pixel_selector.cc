@@ -62,10 +62,12 @@ std::vector<SelectedPixel> PixelSelector::SelectWithPotential(const ImagePyramid
   const int w = l0.width, h = l0.height, bs = options_.histogram_block;
   std::mt19937 rng(options_.seed);
   std::uniform_real_distribution<float> angle(0.f, 2.f * static_cast<float>(M_PI));
-  auto threshold_at = [&](int x, int y) {
-    const int bx = std::min(blocks_x_ - 1, x / bs), by = std::min(blocks_y_ - 1, y / bs);
-    return thresholds_[by * blocks_x_ + bx];
-  };
+  // Block index of every column and row (no division per pixel).
+  block_of_x_.resize(w);
+  block_of_y_.resize(h);
+  for (int x = 0; x < w; ++x) block_of_x_[x] = std::min(blocks_x_ - 1, x / bs);
+  for (int y = 0; y < h; ++y) block_of_y_[y] = std::min(blocks_y_ - 1, y / bs);
+  auto threshold_at = [&](int x, int y) { return thresholds_[block_of_y_[y] * blocks_x_ + block_of_x_[x]]; };
   const float f1 = static_cast<float>(options_.coarse_factor),
               f2 = static_cast<float>(options_.coarse_factor * options_.coarse_factor);
   std::vector<SelectedPixel> out;
@@ -95,11 +97,11 @@ std::vector<SelectedPixel> PixelSelector::SelectWithPotential(const ImagePyramid
           best->x = x;
           best->y = y;
           best->level = level;
-          best->grad_norm = std::sqrt(l0.grad_sq[y * w + x]);
           found = true;
         }
       }
     }
+    if (found) best->grad_norm = std::sqrt(l0.grad_sq[best->y * w + best->x]);
     return found;
   };
   const int num_levels = pyramid.num_levels();

@@ -70,6 +70,7 @@ class PixelSelector {
   mutable std::vector<float> thresholds_;
   mutable int blocks_x_ = 0, blocks_y_ = 0;
   mutable int last_potential_ = 0;
+  mutable std::vector<int> block_of_x_, block_of_y_;  // threshold block per column / row (scratch)
 };
 
 }  // namespace dvio
