@@ -240,9 +240,11 @@ struct BaFixture {
   }
 };
 
+// Arg 0: ba.simd off (the original candidate energy), 1: auto.
 void BM_WindowBA(benchmark::State& state) {
   static const BaFixture f;
   PhotometricBAOptions opt;
+  opt.simd = ModeArg(state);
   PhotometricBASummary s;
   for (auto _ : state) {
     state.PauseTiming();
@@ -257,7 +259,7 @@ void BM_WindowBA(benchmark::State& state) {
   state.counters["iterations"] = s.iterations;
   state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_WindowBA)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WindowBA)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // The same BA with the old gauge (oldest keyframe fixed, no gauge projection).
 void BM_WindowBAFixedGauge(benchmark::State& state) {

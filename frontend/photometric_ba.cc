@@ -32,6 +32,39 @@ double HuberEnergy(double r, double k) {
   return a <= k ? r * r : k * (2.0 * a - k);
 }
 
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define DVIO_BA_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define DVIO_BA_CLONES
+#endif
+
+// The pattern's Huber energy around the projected centre (u, v): the 8 pattern pixels as
+// lanes, each doing the original's operations (bilinear intensity at float(u + o_k) as
+// PyramidLevel::InterpolateIntensity, r = I - (ea (I_h - b_h) + b_t), Huber with
+// m = min(|r|, k): m (2 |r| - m)), summed in pattern order: the same bits as the loop over
+// EvaluatePhotometricBAPattern's residuals.
+DVIO_BA_CLONES
+double PatternEnergyLanes(const float* image, int width, double u, double v, const float* host_pattern, double b_h,
+                          double ea, double b_t, double huber) {
+  double e[kPatternSize];
+  for (int k = 0; k < kPatternSize; ++k) {
+    const float x = static_cast<float>(u + kResidualPattern[k][0]), y = static_cast<float>(v + kResidualPattern[k][1]);
+    const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+    const float dx = x - ix, dy = y - iy;
+    const float* p = image + 3 * (static_cast<ptrdiff_t>(iy) * width + ix);
+    const float* q = p + 3 * width;
+    const float I = (1 - dx) * (1 - dy) * p[0] + dx * (1 - dy) * p[3] + (1 - dx) * dy * q[0] + dx * dy * q[3];
+    const double ih = host_pattern[k] - b_h;
+    const double r = I - (ea * ih + b_t);
+    const double ar = std::abs(r);
+    const double m = std::min(ar, huber);
+    e[k] = m * (2.0 * ar - m);
+  }
+  double sum = 0.0;
+  for (int k = 0; k < kPatternSize; ++k) sum += e[k];
+  return sum;
+}
+
 // The Huber energy of one point's pattern in one target (what EvaluatePhotometricBAPattern's
 // residuals give, with the same bits), sampling intensities only: the candidate energies of
 // the LM loop need no gradients.
@@ -42,14 +75,8 @@ bool PatternEnergy(const PinholeCamera& cam, const PhotometricBAFramePair& fp, c
   Eigen::Vector2d u;
   if (!ProjectReferencePoint(cam, fp.T_t_h, ray, rho, &u)) return false;
   if (!target.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), kPatternRadius + 1.0f)) return false;
-  double e = 0.0;
-  for (int k = 0; k < kPatternSize; ++k) {
-    const float I = target.InterpolateIntensity(static_cast<float>(u.x() + kResidualPattern[k][0]),
-                                                static_cast<float>(u.y() + kResidualPattern[k][1]));
-    const double ih = host_pattern[k] - fp.b_h;
-    e += HuberEnergy(I - (fp.ea * ih + fp.b_t), huber);
-  }
-  *energy = e;
+  *energy = PatternEnergyLanes(target.data[0].data(), target.width, u.x(), u.y(), host_pattern.data(), fp.b_h, fp.ea,
+                               fp.b_t, huber);
   return true;
 }
 
@@ -497,8 +524,14 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
       for (int t = 0; t < nk; ++t) {
         if (sys.pair[i * nk + t] != 1) continue;
         double ep = 0.0;
-        const bool in = PatternEnergy(camera, fps[pts[i].host * nk + t], *k[t].image, pts[i].pixel, rho[i],
-                                      host_pattern[i], options.huber_threshold, &ep);
+        const bool in =
+            options.simd == SimdMode::kOff
+                ? EvaluatePhotometricBAPattern(
+                      camera, fps[pts[i].host * nk + t], *k[t].image, pts[i].pixel, rho[i], host_pattern[i], nullptr,
+                      nullptr,
+                      [&](int, double r, const Eigen::Vector2d&, double) { ep += HuberEnergy(r, options.huber_threshold); })
+                : PatternEnergy(camera, fps[pts[i].host * nk + t], *k[t].image, pts[i].pixel, rho[i], host_pattern[i],
+                                options.huber_threshold, &ep);
         e += in ? ep : options.outlier_energy;
       }
     }

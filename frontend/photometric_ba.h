@@ -101,6 +101,9 @@ struct PhotometricBAOptions {
   int min_pairs_to_marginalize = 2;      // used (in view, inlier) pairs a point needs (count)
   bool marginalize_out_of_view = true;   // points the incoming keyframe does not see leave too
   double prior_rank_tolerance = 1e-12;   // eigenvalues of the prior dropped below this x max
+  // The LM candidates' energy (photometric_residual.h SimdMode): auto = intensity-only
+  // sampling with the pattern pixels as lanes (same bits as off), off = the original loop.
+  SimdMode simd = SimdMode::kAuto;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -133,6 +136,8 @@ struct PhotometricBAOptions {
     v("marginalize_out_of_view", marginalize_out_of_view, "", "points the incoming keyframe does not see leave too");
     v("prior_rank_tolerance", prior_rank_tolerance, "-", "prior eigenvalues below this x max are dropped",
       opt::Min(0));
+    v("simd", simd, "", "candidate energy kernel: auto = intensity-only lanes (same bits), off = the original loop",
+      opt::Names<SimdMode>{{{"auto", SimdMode::kAuto}, {"off", SimdMode::kOff}}});
   }
 };
 

@@ -263,6 +263,38 @@ TEST(PhotometricBATest, ConvergesToTruthOnRenderedFrames) {
   EXPECT_LT(rel[rel.size() * 9 / 10], 0.05);
 }
 
+// ba.simd = auto (intensity-only candidate energies, pattern pixels as lanes) against off
+// (the original loop over EvaluatePhotometricBAPattern): the same bits in every output, with
+// the marginalization gauge (free after a prior) and with fixed keyframes.
+TEST(PhotometricBATest, BatchedCandidateEnergyGivesTheOriginalBits) {
+  const Window w(600);
+  std::vector<SE3> T = w.T_true;
+  T[2] = T[2] * SE3(SO3::Exp(Eigen::Vector3d(0.003, -0.004, 0.002)), Eigen::Vector3d(0.005, -0.003, 0.004));
+  T[3] = T[3] * SE3(SO3::Exp(Eigen::Vector3d(-0.004, 0.002, 0.001)), Eigen::Vector3d(-0.004, 0.006, -0.003));
+  std::vector<PhotometricBAPoint> start = w.points_true;
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (PhotometricBAPoint& p : start) p.idepth *= 1.0 + 0.05 * u(rng);
+  for (const bool marginalize : {true, false}) {
+    PhotometricBAOptions on, off;
+    on.marginalize = off.marginalize = marginalize;
+    off.simd = SimdMode::kOff;
+    std::vector<PhotometricBAKeyframe> ka = w.Keyframes(T), kb = w.Keyframes(T);
+    std::vector<PhotometricBAPoint> pa = start, pb = start;
+    const PhotometricBASummary a = RunPhotometricBA(w.cam, off, &ka, &pa);
+    const PhotometricBASummary b = RunPhotometricBA(w.cam, on, &kb, &pb);
+    EXPECT_GT(a.accepted, 0);
+    EXPECT_EQ(a.iterations, b.iterations);
+    EXPECT_EQ(a.accepted, b.accepted);
+    EXPECT_EQ(a.final_energy, b.final_energy);
+    EXPECT_EQ(a.num_pairs, b.num_pairs);
+    for (size_t k = 0; k < ka.size(); ++k) {
+      EXPECT_EQ(ka[k].T_w_c.translation(), kb[k].T_w_c.translation()) << "keyframe " << k;
+      EXPECT_EQ(ka[k].brightness.b, kb[k].brightness.b) << "keyframe " << k;
+    }
+    for (size_t i = 0; i < pa.size(); ++i) ASSERT_EQ(pa[i].idepth, pb[i].idepth) << "point " << i;
+  }
+}
 
 // Host intensities of a point's pattern (as the BA samples them).
 std::array<float, kPatternSize> HostPatternOf(const PhotometricBAKeyframe& host, const PhotometricBAPoint& p) {
