@@ -20,6 +20,7 @@ TrustRegionOptions TrackerTrustRegionOptions(const CoarseTrackerOptions& options
                                                   .min_lambda = options.lambda_min,
                                                   .max_lambda = options.lambda_max});
   o.step_norm_tolerance = options.convergence_step;
+  o.function_tolerance = options.min_relative_decrease;  // < 0: off
   return o;
 }
 
@@ -153,12 +154,245 @@ void CoarseTracker::SetReference(const ImagePyramid& reference, const PinholeCam
             static_cast<float>(lp.pixel.y() + kResidualPattern[k][1]));
       }
       level.points.push_back(lp);
+      level.ray_x.push_back(lp.ray.x());
+      level.ray_y.push_back(lp.ray.y());
+      level.idepth.push_back(lp.idepth);
+      level.ref.push_back(lp.ref_intensity);
     }
     levels_.push_back(std::move(level));
   }
 }
 
+// The batched kernel (tracker.simd = auto). Per projected point the 8 pattern pixels are one
+// group of lanes: bilinear (I, dI/dx, dI/dy) with Eigen's 4-float packets, then, per lane, the
+// residual's full Jacobian over [dtheta, dp, a, b] written out from (mx, my, q = rho / z)
+// (the rows of d u / d xi, photometric_residual.cc) and H += w J J^T (upper triangle), g +=
+// w r J accumulated lane by lane (float blocks, double totals); the lanes are summed once at
+// the end. Lane arithmetic has no cross-lane reduction and no FMA contraction (neither the
+// default x86-64 nor the "avx2" clone enables FMA), so the AVX2 clone, the SSE2 build and a
+// scalar build give the same bits.
+namespace {
+
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define DVIO_TRACKER_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define DVIO_TRACKER_CLONES
+#endif
+
+constexpr int kL = kPatternSize;  // lanes per point
+static_assert(kL == 8, "the batched kernels assume DSO's 8-pixel pattern");
+constexpr int kNumH = 36;         // upper triangle of the 8x8 normal equations
+
+struct TrackerKernelInput {
+  const double* ray_x;
+  const double* ray_y;
+  const double* idepth;
+  const std::array<float, kPatternSize>* ref;
+  size_t n;
+  double R[9], t[3];
+  double fx, fy, cx, cy;
+  const float* image;  // (I, dI/dx, dI/dy) per pixel
+  int width, height;
+  float border;
+  double ea, b, cutoff, huber;
+  bool est_a, est_b;
+};
+
+struct TrackerLanes {
+  double h[kNumH][kL];
+  double g[kL][kL];  // g[j][lane]
+  double e[kL];
+  double n_out[kL];
+  size_t n_points;
+};
+
+// Points per float block: the lanes' H and g are summed in float over this many points, then
+// added to the double totals (DSO's accumulators do the same), which keeps the float sums
+// short (relative rounding ~1e-7) at half the vector work of double lanes.
+constexpr int kBlock = 32;
+
+DVIO_TRACKER_CLONES
+void AccumulateTrackerLevel(const TrackerKernelInput& in, TrackerLanes* out) {
+  TrackerLanes lanes;  // local: no aliasing with the inputs
+  TrackerLanes* acc = &lanes;
+  std::fill(&acc->h[0][0], &acc->h[0][0] + kNumH * kL, 0.0);
+  std::fill(&acc->g[0][0], &acc->g[0][0] + kL * kL, 0.0);
+  std::fill(acc->e, acc->e + kL, 0.0);
+  std::fill(acc->n_out, acc->n_out + kL, 0.0);
+  acc->n_points = 0;
+  alignas(32) float bh[kNumH][kL], bg[kL][kL];
+  auto clear_block = [&] {
+    std::fill(&bh[0][0], &bh[0][0] + kNumH * kL, 0.0f);
+    std::fill(&bg[0][0], &bg[0][0] + kL * kL, 0.0f);
+  };
+  auto flush_block = [&] {
+    for (int j = 0; j < kNumH; ++j) {
+      for (int p = 0; p < kL; ++p) acc->h[j][p] += bh[j][p];
+    }
+    for (int j = 0; j < kL; ++j) {
+      for (int p = 0; p < kL; ++p) acc->g[j][p] += bg[j][p];
+    }
+    clear_block();
+  };
+  clear_block();
+  int in_block = 0;
+  const int w = in.width;
+  const float x_hi = static_cast<float>(in.width - 1) - in.border, y_hi = static_cast<float>(in.height - 1) - in.border;
+  const float ja_scale = in.est_a ? static_cast<float>(-in.ea) : 0.0f, jb = in.est_b ? -1.0f : 0.0f;
+  const float fx = static_cast<float>(in.fx), fy = static_cast<float>(in.fy);
+  const double cutoff_sq = in.cutoff * in.cutoff, k = in.huber;
+  // Pattern offsets in floats of the (I, dI/dx, dI/dy) image.
+  ptrdiff_t offset[kL];
+  for (int p = 0; p < kL; ++p) offset[p] = 3 * (static_cast<ptrdiff_t>(kResidualPattern[p][1]) * w + kResidualPattern[p][0]);
+  for (size_t i = 0; i < in.n; ++i) {
+    const double rx = in.ray_x[i], ry = in.ray_y[i], rho = in.idepth[i];
+    const double X0 = in.R[0] * rx + in.R[1] * ry + in.R[2] + rho * in.t[0];
+    const double X1 = in.R[3] * rx + in.R[4] * ry + in.R[5] + rho * in.t[1];
+    const double X2 = in.R[6] * rx + in.R[7] * ry + in.R[8] + rho * in.t[2];
+    if (!(X2 > 1e-9)) continue;
+    const double iz = 1.0 / X2, mx = X0 * iz, my = X1 * iz;
+    const double u = in.fx * mx + in.cx, v = in.fy * my + in.cy;
+    const float uf = static_cast<float>(u), vf = static_cast<float>(v);
+    if (!(uf >= in.border && vf >= in.border && uf < x_hi && vf < y_hi)) continue;
+    ++acc->n_points;
+    // Bilinear samples: the pattern's offsets are whole pixels, so all 8 share the centre's
+    // weights (PyramidLevel::Interpolate at float(u + o_k) differs only where u + o_k
+    // crosses a power of two, by one float rounding of the weight). One 4-float packet per
+    // pattern pixel: (I, dI/dx, dI/dy, unused).
+    const int ix = static_cast<int>(uf), iy = static_cast<int>(vf);
+    const float dx = uf - ix, dy = vf - iy;
+    const float w00 = (1 - dx) * (1 - dy), w10 = dx * (1 - dy), w01 = (1 - dx) * dy, w11 = dx * dy;
+    const float* centre = in.image + 3 * (static_cast<ptrdiff_t>(iy) * w + ix);
+    alignas(16) float S[kL][4];
+    for (int p = 0; p < kL; ++p) {
+      const float* q0 = centre + offset[p];
+      const float* q1 = q0 + 3 * w;
+      // Four floats from a 3-float pixel: the fourth is the next pixel's I (unused); the
+      // border keeps every read inside the image.
+      Eigen::Map<Eigen::Vector4f, Eigen::Aligned16> sample(S[p]);
+      sample = w00 * Eigen::Map<const Eigen::Vector4f>(q0) + w10 * Eigen::Map<const Eigen::Vector4f>(q0 + 3) +
+               w01 * Eigen::Map<const Eigen::Vector4f>(q1) + w11 * Eigen::Map<const Eigen::Vector4f>(q1 + 3);
+    }
+    const std::array<float, kPatternSize>& ref = in.ref[i];
+    // Residual and Huber in double (the energy and the outlier test as the original); the
+    // Jacobian and the block sums in float. Lane loops without branches (selects only), so
+    // that they vectorize: with m = min(|r|, k), m (2 |r| - m) is r^2 (|r| <= k) or
+    // k (2 |r| - k), and k / max(|r|, k) the weight, both exactly as the original's branches.
+    alignas(32) float r[kL], wt[kL];
+    for (int p = 0; p < kL; ++p) {
+      const double rd = static_cast<double>(S[p][0]) - (in.ea * ref[p] + in.b);
+      const double ar = std::abs(rd);
+      const double m = std::min(ar, k);
+      const bool inlier = ar <= in.cutoff;
+      acc->e[p] += inlier ? m * (2.0 * ar - m) : cutoff_sq;
+      acc->n_out[p] += inlier ? 0.0 : 1.0;
+      wt[p] = static_cast<float>(inlier ? k / std::max(ar, k) : 0.0);
+      r[p] = static_cast<float>(rd);
+    }
+    const float q = static_cast<float>(rho * iz), mxf = static_cast<float>(mx), myf = static_cast<float>(my);
+    const float mxmy = mxf * myf, mx2 = 1.0f + mxf * mxf, my2 = 1.0f + myf * myf;
+    alignas(32) float J[kL][kL], wJ[kL][kL];
+    for (int p = 0; p < kL; ++p) {
+      const float gx = fx * S[p][1], gy = fy * S[p][2];
+      J[0][p] = -gx * mxmy - gy * my2;
+      J[1][p] = gx * mx2 + gy * mxmy;
+      J[2][p] = gy * mxf - gx * myf;
+      J[3][p] = q * gx;
+      J[4][p] = q * gy;
+      J[5][p] = -q * (gx * mxf + gy * myf);
+      J[6][p] = ja_scale * ref[p];
+      J[7][p] = jb;
+    }
+    for (int j = 0; j < kL; ++j) {
+      for (int p = 0; p < kL; ++p) wJ[j][p] = wt[p] * J[j][p];
+    }
+    int idx = 0;
+    for (int a = 0; a < kL; ++a) {
+      for (int c = a; c < kL; ++c, ++idx) {
+        for (int p = 0; p < kL; ++p) bh[idx][p] += wJ[a][p] * J[c][p];
+      }
+    }
+    for (int j = 0; j < kL; ++j) {
+      for (int p = 0; p < kL; ++p) bg[j][p] += wJ[j][p] * r[p];
+    }
+    if (++in_block == kBlock) {
+      flush_block();
+      in_block = 0;
+    }
+  }
+  if (in_block > 0) flush_block();
+  *out = lanes;
+}
+
+}  // namespace
+
 double CoarseTracker::Linearize(const ImagePyramid& current, int level_index, const SE3& T_cur_ref,
+                                const AffineBrightness& ab, double cutoff, Eigen::Matrix<double, 8, 8>* H,
+                                Eigen::Matrix<double, 8, 1>* g, int* num_residuals, int* num_outliers) const {
+  return options_.simd == SimdMode::kOff
+             ? LinearizeOriginal(current, level_index, T_cur_ref, ab, cutoff, H, g, num_residuals, num_outliers)
+             : LinearizeBatched(current, level_index, T_cur_ref, ab, cutoff, H, g, num_residuals, num_outliers);
+}
+
+double CoarseTracker::LinearizeBatched(const ImagePyramid& current, int level_index, const SE3& T_cur_ref,
+                                       const AffineBrightness& ab, double cutoff, Eigen::Matrix<double, 8, 8>* H,
+                                       Eigen::Matrix<double, 8, 1>* g, int* num_residuals, int* num_outliers) const {
+  const Level& level = levels_.at(level_index);
+  const PyramidLevel& img = current.level(level_index);
+  TrackerKernelInput in;
+  in.ray_x = level.ray_x.data();
+  in.ray_y = level.ray_y.data();
+  in.idepth = level.idepth.data();
+  in.ref = level.ref.data();
+  in.n = level.ray_x.size();
+  const Eigen::Matrix3d R = T_cur_ref.rotation().matrix();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) in.R[3 * r + c] = R(r, c);
+    in.t[r] = T_cur_ref.translation()[r];
+  }
+  in.fx = level.camera.fx();
+  in.fy = level.camera.fy();
+  in.cx = level.camera.cx();
+  in.cy = level.camera.cy();
+  in.image = img.data.empty() ? nullptr : img.data[0].data();
+  in.width = img.width;
+  in.height = img.height;
+  in.border = kPatternRadius + 1.0f;
+  in.ea = std::exp(ab.a);
+  in.b = ab.b;
+  in.cutoff = cutoff;
+  in.huber = options_.huber_threshold;
+  in.est_a = options_.estimate_a;
+  in.est_b = options_.estimate_b;
+  TrackerLanes acc;
+  AccumulateTrackerLevel(in, &acc);
+  H->setZero();
+  g->setZero();
+  double energy = 0.0, n_out = 0.0;
+  int idx = 0;
+  for (int a = 0; a < kL; ++a) {
+    for (int c = a; c < kL; ++c, ++idx) {
+      double s = 0.0;
+      for (int p = 0; p < kL; ++p) s += acc.h[idx][p];
+      (*H)(a, c) = s;
+    }
+    double s = 0.0;
+    for (int p = 0; p < kL; ++p) s += acc.g[a][p];
+    (*g)(a) = s;
+  }
+  for (int p = 0; p < kL; ++p) {
+    energy += acc.e[p];
+    n_out += acc.n_out[p];
+  }
+  *num_residuals = static_cast<int>(acc.n_points) * kPatternSize;
+  *num_outliers = static_cast<int>(n_out);
+  *H = H->selfadjointView<Eigen::Upper>();
+  if (!options_.estimate_a) (*H)(6, 6) = 1.0;
+  if (!options_.estimate_b) (*H)(7, 7) = 1.0;
+  return energy;
+}
+
+double CoarseTracker::LinearizeOriginal(const ImagePyramid& current, int level_index, const SE3& T_cur_ref,
                                 const AffineBrightness& ab, double cutoff,
                                 Eigen::Matrix<double, 8, 8>* H, Eigen::Matrix<double, 8, 1>* g,
                                 int* num_residuals, int* num_outliers) const {
