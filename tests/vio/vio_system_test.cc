@@ -18,6 +18,7 @@
 #include "dvio/vio/system.h"
 #include "dvio/io/imu_params_io.h"
 #include "tests/support/temp_dir.h"
+#include "tests/support/test_data.h"
 
 namespace dvio {
 namespace {
@@ -47,6 +48,20 @@ const std::string& FlightMav0() {
     so.num_threads = 2;
     so.seed = 3;
     return synth::GenerateSequence(so, dir->Path("flight")).mav0_path;
+  }();
+  return mav0;
+}
+
+// The whole 10 s flight, for faults that need time after them.
+const std::string& LongFlightMav0() {
+  static testing::TempDir* dir = new testing::TempDir();
+  static const std::string mav0 = [] {
+    synth::SequenceOptions so;
+    so.duration_s = 10.0;
+    so.camera.downscale = 3;
+    so.num_threads = 2;
+    so.seed = 3;
+    return synth::GenerateSequence(so, dir->Path("long_flight")).mav0_path;
   }();
   return mav0;
 }
@@ -87,18 +102,19 @@ struct VioRun {
 };
 
 std::unique_ptr<VioRun> RunVio(const SystemOptions& options, double imu_gap_begin = -1, double imu_gap_end = -1,
-                               double black_begin = -1, double black_end = -1) {
+                               double black_begin = -1, double black_end = -1, const std::string& mav0 = FlightMav0()) {
   auto run = std::make_unique<VioRun>();
-  FaultSource source(FlightMav0(), imu_gap_begin, imu_gap_end, black_begin, black_end);
+  FaultSource source(mav0, imu_gap_begin, imu_gap_end, black_begin, black_end);
   SystemOptions o = options;
-  if (const auto imu = source.imu_calibration()) o.backend.imu = ImuParamsFromNoise(imu->noise);
+  ApplySourceCalibration(source, &o);  // as dvio run does
   System system(o, source.camera(), {}, &run->sink);
   run->summary = RunSource(source, system);
   return run;
 }
 
-EvaluationResult Evaluate(const std::vector<FrameRecord>& frames, AlignMode align) {
-  const Trajectory gt = ReadTrajectory(FlightMav0() + "/state_groundtruth_estimate0/data.csv");
+EvaluationResult Evaluate(const std::vector<FrameRecord>& frames, AlignMode align,
+                          const std::string& mav0 = FlightMav0()) {
+  const Trajectory gt = ReadTrajectory(mav0 + "/state_groundtruth_estimate0/data.csv");
   Trajectory est;
   for (const FrameRecord& f : frames) {
     if (!f.has_pose) continue;
@@ -158,7 +174,8 @@ TEST(VioSystemTest, RenderedFlightIsMetricWithinTwoPercent) {
 
 // A fault at t = 3.3 s (after the alignment at ~2.6 s): the run goes on to the end with poses,
 // the fault is in the log, no consecutive poses jump, the backend was not restarted.
-void ExpectSurvives(const VioRun& run, const std::string& log_word, double fault_end_s) {
+void ExpectSurvives(const VioRun& run, const std::string& log_word, double fault_end_s,
+                    const std::string& mav0 = FlightMav0()) {
   const RunSummary& s = run.summary;
   ASSERT_EQ(s.results.at("vi_initialized"), "true");
   EXPECT_EQ(s.counts.at("backend_restarts"), 0);
@@ -187,7 +204,7 @@ void ExpectSurvives(const VioRun& run, const std::string& log_word, double fault
   EXPECT_EQ(segment_errors_if_not_zero[1], 0) << "a bridged fault keeps one metric segment";
   // The flight moves < 2 m/s: 0.1 m per 50 ms frame is a jump.
   EXPECT_LT(max_step, 0.1);
-  const EvaluationResult se3 = Evaluate(f, AlignMode::kSe3);
+  const EvaluationResult se3 = Evaluate(f, AlignMode::kSe3, mav0);
   std::printf("fault '%s': SE(3) ATE %.4f m, max step %.3f m\n", log_word.c_str(), se3.ate_m.rmse, max_step);
   EXPECT_LT(se3.ate_m.rmse, 0.05 * se3.gt_path_length_m);
 }
@@ -202,16 +219,85 @@ TEST(VioSystemTest, ImuGapOf1sIsBridged) {
   ExpectSurvives(*run, "no IMU factor", 4.3);
 }
 
-// FAILS (disabled, reports/vio.md "not done"): on this 6 s flight the blackout comes 1.4 s
-// after the alignment, before the accelerometer bias and tilt have converged; the IMU-only
-// velocity drifts (per-frame step 0.054 -> 0.015 m where the truth goes 0.054 -> 0.040), the
-// re-initialized segment takes that (wrong) scale and the trajectory jumps 0.2 m at the next
-// keyframes (SE(3) ATE 0.11 m). Also seen: the initializer reports "initialized" on the
-// first image after the black ones and falls back to "initializing" on the next frame.
+// FAILS (disabled): a 1 s camera blackout 3.4 s after the alignment, on the 10 s flight. The
+// IMU-only bridge over the black frames is continuous and the frontend re-initializes after
+// them (scale from the IMU-propagated baseline), but at the re-initialization keyframe the
+// emitted trajectory jumps 0.31 m (SE(3) ATE 0.36 m): the backend moves the new segment's
+// first keyframe when its first tracking measurements arrive, by far more than the IMU-only
+// uncertainty of 1.3 s allows; not understood yet. (On the 6 s flight with the blackout at
+// 4-5 s: 0.2 m jumps, SE(3) ATE 0.11 m. On the 30 s V1_01_s4 replay, `scripts/fault_table.sh
+// --at 15 --modes vio`: one segment, completion 0.998, ATE 0.0215 m vs 0.0124 clean.)
 TEST(VioSystemTest, DISABLED_CameraBlackoutOf1sIsBridgedByTheImu) {
-  const auto run = RunVio(SmallVioOptions(), -1, -1, 4.0, 5.0);
-  ExpectSurvives(*run, "lost", 5.0);
+  const auto run = RunVio(SmallVioOptions(), -1, -1, 6.0, 7.0, LongFlightMav0());
+  ExpectSurvives(*run, "lost", 7.0, LongFlightMav0());
   EXPECT_GT(run->summary.counts.at("imu_only_frames"), 15);
+}
+
+// Scale refresh (SystemOptions::scale_refresh_*) on 30 s of EuRoC-replay V1_01 (from 4 s; the
+// standard segment V1_01_s4, at a third of the resolution): the first alignment's few
+// seconds leave the metric scale off and without the refresh the error stays (the backend
+// keeps the tracking factor's scale); re-solving it over the last 10 s corrects it.
+TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
+  DVIO_REQUIRE_DATA(gt_path, "euroc/groundtruth/V1_01_easy.txt");
+  testing::TempDir dir;
+  synth::SequenceOptions so;
+  so.trajectory_path = gt_path;
+  so.start_s = 4.0;
+  so.duration_s = 30.0;
+  so.camera.downscale = 3;
+  so.num_threads = 2;
+  const std::string mav0 = synth::GenerateSequence(so, dir.Path("v101")).mav0_path;
+  const Trajectory gt = ReadTrajectory(mav0 + "/state_groundtruth_estimate0/data.csv");
+  auto run = [&](double interval_s, double* scale_error_pct, double* se3_m) {
+    SystemOptions o = SmallVioOptions();
+    o.init.min_window_s = 3.0;
+    o.scale_refresh_interval_s = interval_s;
+    EurocSource source(mav0);
+    ApplySourceCalibration(source, &o);
+    MemorySink sink;
+    System system(o, source.camera(), {}, &sink);
+    const RunSummary summary = RunSource(source, system);
+    EXPECT_EQ(summary.results.at("vi_initialized"), "true");
+    EXPECT_EQ(summary.counts.at("tracking_losses"), 0);
+    Trajectory est;
+    for (const FrameRecord& f : sink.frames) {
+      if (!f.has_pose) continue;
+      TrajectoryState st;
+      st.t_ns = f.t_ns;
+      st.T_w_b = f.T_w_b;
+      est.states.push_back(st);
+    }
+    EvaluationOptions eo;
+    eo.align = AlignMode::kSim3;
+    *scale_error_pct = std::abs(EvaluateTrajectory(gt, est, eo).scale_error_pct);
+    eo.align = AlignMode::kSe3;
+    *se3_m = EvaluateTrajectory(gt, est, eo).ate_m.rmse;
+    return summary.counts.at("scale_refreshes");
+  };
+  double err_off = 0, err_on = 0, se3_off = 0, se3_on = 0;
+  EXPECT_EQ(run(0.0, &err_off, &se3_off), 0);
+  EXPECT_GT(run(2.0, &err_on, &se3_on), 5);
+  std::printf("V1_01 s4 (1/3 resolution): scale error %.2f %% -> %.2f %% with the refresh; SE(3) ATE %.4f -> %.4f m\n",
+              err_off, err_on, se3_off, se3_on);
+  EXPECT_LT(err_on, 1.0);
+  EXPECT_LT(err_on, 0.5 * err_off);
+  EXPECT_LT(se3_on, se3_off);
+}
+// The dataset's imu0 densities replace the options' densities only: a --config's inflation
+// factors (real EuRoC data needs them, factors/imu_params.h) survive.
+TEST(VioSystemTest, SourceCalibrationKeepsTheOptionsImuInflation) {
+  EurocSource source(FlightMav0());
+  SystemOptions o = SmallVioOptions();
+  o.backend.imu.gyro_noise_density = 1.0;
+  o.backend.imu.gyro_noise_inflation = 7.0;
+  o.backend.imu.accel_noise_inflation = 3.0;
+  o.backend.imu.random_walk_inflation = 2.0;
+  ApplySourceCalibration(source, &o);
+  EXPECT_EQ(o.backend.imu.gyro_noise_density, source.imu_calibration()->noise.gyro_noise_density);
+  EXPECT_EQ(o.backend.imu.accel_random_walk, source.imu_calibration()->noise.accel_random_walk);
+  EXPECT_EQ(o.backend.imu.gyro_noise_inflation, 7.0);
+  EXPECT_EQ(o.backend.imu.accel_noise_inflation, 3.0);
+  EXPECT_EQ(o.backend.imu.random_walk_inflation, 2.0);
 }
 
 }  // namespace
