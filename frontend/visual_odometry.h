@@ -89,7 +89,9 @@ struct VisualOdometryOptions {
   bool dso_keyframe_dropping = true;
   double min_visible_fraction = 0.05;  // fraction of a keyframe's active points (0..1)
   // Keyframes, BA, marginalization and immature tracing on a mapping thread (real-time mode,
-  // see the header comment; not deterministic). false: one thread, bit-for-bit repeatable.
+  // see the header comment; not deterministic). Meant for input at its real rate (`dvio run
+  // --realtime`, a live camera): fed faster, the tracker outruns the mapping thread and the
+  // map starves. false: one thread, bit-for-bit repeatable.
   bool mapping_thread = false;
   // Mapping thread: non-keyframe frames waiting for tracing beyond this are dropped from the
   // queue (oldest first; keyframes are never dropped) [frames].
