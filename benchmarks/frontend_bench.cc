@@ -240,11 +240,13 @@ struct BaFixture {
   }
 };
 
-// Arg 0: ba.simd off (the original candidate energy), 1: auto.
+// Arg 0: ba.simd off and no prefetch (the original), 1: simd auto, no prefetch, 2: the
+// defaults (simd auto, prefetch).
 void BM_WindowBA(benchmark::State& state) {
   static const BaFixture f;
   PhotometricBAOptions opt;
-  opt.simd = ModeArg(state);
+  opt.simd = state.range(0) == 0 ? SimdMode::kOff : SimdMode::kAuto;
+  opt.prefetch = state.range(0) == 2;
   PhotometricBASummary s;
   for (auto _ : state) {
     state.PauseTiming();
@@ -259,7 +261,7 @@ void BM_WindowBA(benchmark::State& state) {
   state.counters["iterations"] = s.iterations;
   state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_WindowBA)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WindowBA)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 // The same BA with the old gauge (oldest keyframe fixed, no gauge projection).
 void BM_WindowBAFixedGauge(benchmark::State& state) {

@@ -80,6 +80,37 @@ bool PatternEnergy(const PinholeCamera& cam, const PhotometricBAFramePair& fp, c
   return true;
 }
 
+// Software prefetch of the target rows point p's pattern will read in every target t with
+// use(t) (the bilinear footprint, rows -r..r+1 and columns -r..r+1 around the projected
+// centre, first and last byte of each row). The window's six level-0 images (4.3 MB each)
+// do not stay in cache, so without it the first sample of every (point, target) waits on
+// memory (perf: ~40% of Linearize's samples sat on that load). Issued one point ahead; it
+// changes no value.
+template <typename Use>
+void PrefetchPattern(const PinholeCamera& cam, const std::vector<PhotometricBAFramePair>& fps,
+                     const std::vector<PhotometricBAKeyframe>& kfs, const PhotometricBAPoint& p, double rho, Use&& use) {
+#if defined(__GNUC__) || defined(__clang__)
+  const int nk = static_cast<int>(kfs.size());
+  const Eigen::Vector3d ray((p.pixel.x() - cam.cx()) / cam.fx(), (p.pixel.y() - cam.cy()) / cam.fy(), 1.0);
+  constexpr int r = static_cast<int>(kPatternRadius);
+  for (int t = 0; t < nk; ++t) {
+    if (t == p.host || !use(t)) continue;
+    Eigen::Vector2d u;
+    if (!ProjectReferencePoint(cam, fps[p.host * nk + t].T_t_h, ray, rho, &u)) continue;
+    const PyramidLevel& img = *kfs[t].image;
+    if (!img.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), kPatternRadius + 1.0f)) continue;
+    const int ix = static_cast<int>(u.x()), iy = static_cast<int>(u.y());
+    for (int dy = -r; dy <= r + 1; ++dy) {
+      const Eigen::Vector3f* row = img.data.data() + static_cast<ptrdiff_t>(iy + dy) * img.width + ix;
+      __builtin_prefetch(row - r);
+      __builtin_prefetch(reinterpret_cast<const char*>(row + r + 2) - 1);
+    }
+  }
+#else
+  (void)cam, (void)fps, (void)kfs, (void)p, (void)rho, (void)use;
+#endif
+}
+
 // A keyframe's Jacobian linearization point: the first estimate when it has one (and FEJ is
 // on), else the current estimate.
 const SE3& LinPose(const PhotometricBAKeyframe& k, bool fej) { return fej && k.has_lin ? k.lin_T_w_c : k.T_w_c; }
@@ -140,6 +171,9 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
   std::vector<Vector8d> v_pair(static_cast<size_t>(nk * nk), Vector8d::Zero());
   for (size_t i = 0; i < np; ++i) {
     if (!use.empty() && !use[i]) continue;
+    if (options.prefetch && i + 1 < np) {
+      PrefetchPattern(camera, fps, kfs, pts[i + 1], pts[i + 1].idepth, [](int) { return true; });
+    }
     const PhotometricBAPoint& p = pts[i];
     const Eigen::Vector3d ray((p.pixel.x() - camera.cx()) / camera.fx(), (p.pixel.y() - camera.cy()) / camera.fy(),
                               1.0);
@@ -521,6 +555,10 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
     const std::vector<PhotometricBAFramePair> fps = FramePairs(k);
     double e = 0.0;
     for (size_t i = 0; i < pts.size(); ++i) {
+      if (options.prefetch && i + 1 < pts.size()) {
+        const uint8_t* next = &sys.pair[(i + 1) * nk];
+        PrefetchPattern(camera, fps, k, pts[i + 1], rho[i + 1], [next](int t) { return next[t] == 1; });
+      }
       for (int t = 0; t < nk; ++t) {
         if (sys.pair[i * nk + t] != 1) continue;
         double ep = 0.0;

@@ -275,10 +275,14 @@ TEST(PhotometricBATest, BatchedCandidateEnergyGivesTheOriginalBits) {
   std::mt19937 rng(9);
   std::uniform_real_distribution<double> u(-1, 1);
   for (PhotometricBAPoint& p : start) p.idepth *= 1.0 + 0.05 * u(rng);
-  for (const bool marginalize : {true, false}) {
+  // The prefetch (ba.prefetch) changes no value either: each side with and without it.
+  for (int c = 0; c < 4; ++c) {
+    const bool marginalize = c < 2, prefetch = c % 2 == 0;
     PhotometricBAOptions on, off;
     on.marginalize = off.marginalize = marginalize;
     off.simd = SimdMode::kOff;
+    on.prefetch = prefetch;
+    off.prefetch = !prefetch;
     std::vector<PhotometricBAKeyframe> ka = w.Keyframes(T), kb = w.Keyframes(T);
     std::vector<PhotometricBAPoint> pa = start, pb = start;
     const PhotometricBASummary a = RunPhotometricBA(w.cam, off, &ka, &pa);
