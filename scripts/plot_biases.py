@@ -43,23 +43,17 @@ def load(path, columns):
     return d
 
 
-def plot_run(out, title, run_dir, gt_path):
-    est = load(run_dir + "/biases.csv", 7)
-    gt = load(gt_path, 17)
-    t0 = est[0, 0]
+NAMES = ["gyro x [rad/s]", "gyro y [rad/s]", "gyro z [rad/s]",
+         "accel x [m/s^2]", "accel y [m/s^2]", "accel z [m/s^2]"]
+
+
+def six_panels(out, title, draw):
+    """Draws the six bias panels, draw(ax, k) for axis k (gyro xyz, accel xyz), and saves."""
     fig, axes = plt.subplots(2, 3, figsize=(15, 7), sharex=True)
-    names = ["gyro x [rad/s]", "gyro y [rad/s]", "gyro z [rad/s]",
-             "accel x [m/s^2]", "accel y [m/s^2]", "accel z [m/s^2]"]
-    span = (gt[:, 0] >= est[0, 0] - 1e9) & (gt[:, 0] <= est[-1, 0] + 1e9)
-    half = est[:, 0] >= est[0, 0] + 0.5 * (est[-1, 0] - est[0, 0])
-    errors = []
     for k in range(6):
         ax = axes[k // 3][k % 3]
-        ax.plot((gt[span, 0] - t0) * 1e-9, gt[span, 11 + k], "k-", lw=2, label="ground truth")
-        ax.plot((est[:, 0] - t0) * 1e-9, est[:, 1 + k], lw=1, label="dvio")
-        truth = np.interp(est[half, 0], gt[:, 0], gt[:, 11 + k])
-        errors.append(np.mean(np.abs(est[half, 1 + k] - truth)))
-        ax.set_title(names[k])
+        draw(ax, k)
+        ax.set_title(NAMES[k])
         ax.grid(True, alpha=0.3)
         if k >= 3:
             ax.set_xlabel("time [s]")
@@ -67,6 +61,23 @@ def plot_run(out, title, run_dir, gt_path):
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(out, dpi=90)
+
+
+def plot_run(out, title, run_dir, gt_path):
+    est = load(run_dir + "/biases.csv", 7)
+    gt = load(gt_path, 17)
+    t0 = est[0, 0]
+    span = (gt[:, 0] >= est[0, 0] - 1e9) & (gt[:, 0] <= est[-1, 0] + 1e9)
+    half = est[:, 0] >= est[0, 0] + 0.5 * (est[-1, 0] - est[0, 0])
+    errors = []
+
+    def draw(ax, k):
+        ax.plot((gt[span, 0] - t0) * 1e-9, gt[span, 11 + k], "k-", lw=2, label="ground truth")
+        ax.plot((est[:, 0] - t0) * 1e-9, est[:, 1 + k], lw=1, label="dvio")
+        truth = np.interp(est[half, 0], gt[:, 0], gt[:, 11 + k])
+        errors.append(np.mean(np.abs(est[half, 1 + k] - truth)))
+
+    six_panels(out, title, draw)
     print("bias_error_second_half gyro [rad/s]: %.5f %.5f %.5f" % tuple(errors[:3]))
     print("bias_error_second_half accel [m/s^2]: %.4f %.4f %.4f" % tuple(errors[3:]))
     return 0
@@ -81,24 +92,15 @@ def main(argv):
     out, title = argv[1], argv[2]
     runs = [(argv[i], np.loadtxt(argv[i + 1], delimiter=",", comments="#", ndmin=2))
             for i in range(3, len(argv), 2)]
-    fig, axes = plt.subplots(2, 3, figsize=(15, 7), sharex=True)
-    names = ["gyro x [rad/s]", "gyro y [rad/s]", "gyro z [rad/s]",
-             "accel x [m/s^2]", "accel y [m/s^2]", "accel z [m/s^2]"]
     t0 = runs[0][1][0, 0]
-    for k in range(6):
-        ax = axes[k // 3][k % 3]
-        gt = runs[0][1]
+    gt = runs[0][1]
+
+    def draw(ax, k):
         ax.plot((gt[:, 0] - t0) * 1e-9, gt[:, 7 + k], "k-", lw=2, label="ground truth")
         for label, d in runs:
             ax.plot((d[:, 0] - t0) * 1e-9, d[:, 1 + k], lw=1, label=label)
-        ax.set_title(names[k])
-        ax.grid(True, alpha=0.3)
-        if k >= 3:
-            ax.set_xlabel("time [s]")
-    axes[0][0].legend(fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(out, dpi=90)
+
+    six_panels(out, title, draw)
     return 0
 
 

@@ -38,31 +38,24 @@ SystemOptions SmallVioOptions() {
   return o;
 }
 
-// One rendered flight for the binary (rendering is the slow part).
-const std::string& FlightMav0() {
+// The built-in flight (seed 3, a third of EuRoC's resolution) rendered once per binary and
+// duration (rendering is the slow part).
+std::string RenderedFlight(double duration_s, const std::string& name) {
   static testing::TempDir* dir = new testing::TempDir();
-  static const std::string mav0 = [] {
-    synth::SequenceOptions so;
-    so.duration_s = 6.0;
-    so.camera.downscale = 3;
-    so.num_threads = 2;
-    so.seed = 3;
-    return synth::GenerateSequence(so, dir->Path("flight")).mav0_path;
-  }();
+  synth::SequenceOptions so;
+  so.duration_s = duration_s;
+  so.camera.downscale = 3;
+  so.num_threads = 2;
+  so.seed = 3;
+  return synth::GenerateSequence(so, dir->Path(name)).mav0_path;
+}
+const std::string& FlightMav0() {
+  static const std::string mav0 = RenderedFlight(6.0, "flight");
   return mav0;
 }
-
 // The whole 10 s flight, for faults that need time after them.
 const std::string& LongFlightMav0() {
-  static testing::TempDir* dir = new testing::TempDir();
-  static const std::string mav0 = [] {
-    synth::SequenceOptions so;
-    so.duration_s = 10.0;
-    so.camera.downscale = 3;
-    so.num_threads = 2;
-    so.seed = 3;
-    return synth::GenerateSequence(so, dir->Path("long_flight")).mav0_path;
-  }();
+  static const std::string mav0 = RenderedFlight(10.0, "long_flight");
   return mav0;
 }
 
