@@ -20,13 +20,6 @@ BackendOptions SystemOptions::DefaultVioBackendOptions() {
   // default rendered flight (scripts/run_default.sh's sequence, 3 s alignment window) 0.005
   // gave SE(3) ATE 8.6 mm / 0.5% scale error, 0.05 17 mm / 0.85% (reports/vio.md).
   b.relative_pose.information_scale = 0.005;
-  // Real IMUs are not the datasheet's white noise (factors/imu_params.h: mean NEES of 1 s
-  // real EuRoC windows ~900 with the densities as they are, ~9 with x10). With the real
-  // IMU in EuRoC-replay (`dvio synth --real-imu`) x10 gave SE(3) ATE 37.6 / 29.6 / 29.9 ->
-  // 5.2 / 25.8 / 26.7 mm (V1_01 s4, s35, V1_02 s0); on the ten simulated-IMU segments
-  // (datasheet noise, where x1 is exact) the mean stayed 0.212 -> 0.214 % of path.
-  b.imu.gyro_noise_inflation = 10.0;
-  b.imu.accel_noise_inflation = 10.0;
   return b;
 }
 
@@ -304,6 +297,7 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
           }
         }
         map_ = FrontendToWorld::Anchored(scale, T_wf_c, T_w_c);
+        scale_provisional_ = true;  // no quality measure: the next refresh may replace it freely
         scale_check_.clear();
         sink_->OnEvent("t_ns " + std::to_string(t_ns) + ": frontend re-initialized; its segment joins the backend's "
                        "world at this frame (" + how + ")",
@@ -370,7 +364,7 @@ void System::RefreshScale(size_t index) {
     sink_->OnEvent(what + "kept " + std::to_string(map_.scale) + " (" + res.message + ")", false);
     return;
   }
-  if (!(std::abs(change) <= options_.scale_refresh_max_change)) {
+  if (!scale_provisional_ && !(std::abs(change) <= options_.scale_refresh_max_change)) {
     ++scale_refreshes_refused_;
     sink_->OnEvent(what + "refused " + std::to_string(res.scale) + " (a change of " + std::to_string(100.0 * change) +
                        " % from " + std::to_string(map_.scale) + ")",
@@ -378,7 +372,11 @@ void System::RefreshScale(size_t index) {
     return;
   }
   ++scale_refreshes_;
-  const double scale = map_.scale * std::pow(res.scale / map_.scale, options_.scale_refresh_gain);
+  // A provisional scale (a re-initialization's, from the IMU-propagated baseline) is replaced
+  // whole; an alignment's is moved by the gain.
+  const double scale =
+      scale_provisional_ ? res.scale : map_.scale * std::pow(res.scale / map_.scale, options_.scale_refresh_gain);
+  scale_provisional_ = false;
   sink_->OnEvent(what + std::to_string(map_.scale) + " -> " + std::to_string(scale) + " (estimate " +
                      std::to_string(res.scale) + ", " + std::to_string(100.0 * change) + " %, rel. sigma " +
                      std::to_string(res.scale_rel_sigma) + ")",

@@ -103,8 +103,9 @@ struct SystemOptions {
   // alignment (init's options) is solved again over the frontend's poses of the last
   // scale_refresh_window_s [s] of its segment with the IMU between them, from the backend's
   // gyro bias; a result with relative sigma below scale_refresh_max_rel_sigma [-] and a
-  // change below scale_refresh_max_change [-] (relative; larger is logged and refused)
-  // replaces the scale, re-anchored at the current frame (the metric trajectory stays
+  // change below scale_refresh_max_change [-] (relative; larger is logged and refused, except
+  // after a re-initialization, whose scale from the IMU-propagated baseline has no quality
+  // measure and is replaced by the first good refresh whatever the change) replaces the scale, re-anchored at the current frame (the metric trajectory stays
   // continuous; only later measurements change).
   double scale_refresh_interval_s = 2.0;
   double scale_refresh_window_s = 10.0;
@@ -261,6 +262,7 @@ class System {
   bool vio_failed_emitted_vo_ = false;
   int64_t last_refresh_t_ns_ = 0;
   int scale_refreshes_ = 0, scale_refreshes_refused_ = 0;
+  bool scale_provisional_ = false;  // map_.scale from a re-initialization's baseline, not an alignment
   std::deque<std::pair<double, double>> scale_check_;  // per keyframe interval: backend, visual path [m]
 };
 
