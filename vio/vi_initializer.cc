@@ -235,11 +235,13 @@ AlignmentResult AlignVisualInertial(const std::vector<AlignmentFrame>& frames, c
         A.block<3, 3>(r + 3, nv + ng + 1) = -Rbi * p.pim.d_v_d_ba();
       }
     }
-    // Column-normalized least squares (QR), its conditioning, the scale's sigma.
+    // Column-normalized least squares (SVD), its conditioning, the scale's sigma. BDCSVD (divide
+    // and conquer; Jacobi below 16 columns): with 3 velocity unknowns per frame the 10 s scale
+    // refresh has ~150 columns, where JacobiSVD took ~10 % of a whole vio run's CPU.
     Eigen::VectorXd col = A.colwise().norm();
     for (int c = 0; c < n; ++c) col(c) = col(c) > 0 ? col(c) : 1.0;
     const Eigen::MatrixXd An = A * col.cwiseInverse().asDiagonal();
-    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(An, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    const Eigen::BDCSVD<Eigen::MatrixXd> svd(An, Eigen::ComputeThinU | Eigen::ComputeThinV);
     const Eigen::VectorXd sv = svd.singularValues();
     if (sv(sv.size() - 1) <= 1e-12 * sv(0)) {
       out.message = "alignment system is singular (no motion?)";
