@@ -22,35 +22,46 @@ double MedianDepth(const std::vector<double>& idepths) {
 
 }  // namespace
 
+namespace {
+// The stages in their one order: timing.csv column, profile.md label, field.
+struct StageField {
+  const char* column;
+  const char* label;
+  double FrontendStageTimes::*ms;
+};
+constexpr StageField kStageFields[] = {
+    {"pyramid_ms", "pyramid", &FrontendStageTimes::pyramid_ms},
+    {"initializer_ms", "initializer", &FrontendStageTimes::initializer_ms},
+    {"tracking_ms", "tracking", &FrontendStageTimes::tracking_ms},
+    {"trace_ms", "trace immature points", &FrontendStageTimes::trace_ms},
+    {"keyframe_decision_ms", "keyframe decision", &FrontendStageTimes::keyframe_decision_ms},
+    {"activation_ms", "activation", &FrontendStageTimes::activation_ms},
+    {"marginalization_ms", "marginalization", &FrontendStageTimes::marginalization_ms},
+    {"selection_ms", "pixel selection", &FrontendStageTimes::selection_ms},
+    {"ba_ms", "window BA", &FrontendStageTimes::ba_ms},
+    {"reference_ms", "tracker reference", &FrontendStageTimes::reference_ms},
+};
+}  // namespace
+
 void FrontendStageTimes::Add(const FrontendStageTimes& o) {
-  pyramid_ms += o.pyramid_ms;
-  initializer_ms += o.initializer_ms;
-  tracking_ms += o.tracking_ms;
-  trace_ms += o.trace_ms;
-  keyframe_decision_ms += o.keyframe_decision_ms;
-  activation_ms += o.activation_ms;
-  marginalization_ms += o.marginalization_ms;
-  selection_ms += o.selection_ms;
-  ba_ms += o.ba_ms;
-  reference_ms += o.reference_ms;
+  for (const StageField& f : kStageFields) this->*f.ms += o.*f.ms;
 }
 
 std::vector<std::pair<std::string, double>> FrontendStageTimes::Named() const {
-  return {{"pyramid_ms", pyramid_ms},
-          {"initializer_ms", initializer_ms},
-          {"tracking_ms", tracking_ms},
-          {"trace_ms", trace_ms},
-          {"keyframe_decision_ms", keyframe_decision_ms},
-          {"activation_ms", activation_ms},
-          {"marginalization_ms", marginalization_ms},
-          {"selection_ms", selection_ms},
-          {"ba_ms", ba_ms},
-          {"reference_ms", reference_ms}};
+  std::vector<std::pair<std::string, double>> out;
+  for (const StageField& f : kStageFields) out.emplace_back(f.column, this->*f.ms);
+  return out;
+}
+
+std::vector<std::pair<std::string, double>> FrontendStageTimes::Labelled() const {
+  std::vector<std::pair<std::string, double>> out;
+  for (const StageField& f : kStageFields) out.emplace_back(f.label, this->*f.ms);
+  return out;
 }
 
 double FrontendStageTimes::Sum() const {
   double sum = 0.0;
-  for (const auto& [name, ms] : Named()) sum += ms;
+  for (const StageField& f : kStageFields) sum += this->*f.ms;
   return sum;
 }
 

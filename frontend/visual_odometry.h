@@ -161,6 +161,8 @@ struct FrontendStageTimes {
   double Sum() const;
   // ("pyramid_ms", pyramid_ms), ... in the order above (timing.csv column names).
   std::vector<std::pair<std::string, double>> Named() const;
+  // The same with profile.md's labels ("pyramid", ..., "window BA", "tracker reference").
+  std::vector<std::pair<std::string, double>> Labelled() const;
 };
 
 // What the frontend did with a frame (frames.csv and log.txt spell them ToString's way).

@@ -336,6 +336,21 @@ void System::UpdateImuScaleCheck(size_t index) {
   if (visual_path >= options_.imu_scale_min_path_m) vio_frames_[index].imu_scale = backend_path / visual_path;
 }
 
+size_t System::SegmentWindowStart(size_t index, double window_s) const {
+  // Back to the segment's initialization or a loss (the frontend's poses of one segment
+  // share one scale and frame), at most window_s; the alignment uses frontend poses and the
+  // IMU only, so the backend's world does not matter.
+  const std::vector<FrameOutput>& frames = vo_->frames();
+  const int64_t t_ns = frames[index].t_ns;
+  size_t first = index;
+  while (first > 0 && frames[first - 1].has_pose && frames[first - 1].state != FrameState::kLost &&
+         frames[first - 1].segment == frames[index].segment &&
+         1e-9 * static_cast<double>(t_ns - frames[first - 1].t_ns) <= window_s) {
+    --first;
+  }
+  return first;
+}
+
 void System::RefreshScale(size_t index) {
   if (!(options_.scale_refresh_interval_s > 0.0)) return;
   const std::vector<FrameOutput>& frames = vo_->frames();
@@ -343,15 +358,7 @@ void System::RefreshScale(size_t index) {
   if (last_refresh_t_ns_ == 0) last_refresh_t_ns_ = aligned_t_ns_;
   if (1e-9 * static_cast<double>(t_ns - last_refresh_t_ns_) < options_.scale_refresh_interval_s) return;
   last_refresh_t_ns_ = t_ns;
-  // The frontend's frames of this segment (same frontend segment, posed, in the backend's
-  // metric world) back to scale_refresh_window_s.
-  const int segment = frames[index].segment;
-  size_t first = index;
-  while (first > 0 && frames[first - 1].has_pose && frames[first - 1].state != FrameState::kLost &&
-         frames[first - 1].segment == segment && vio_frames_[first - 1].segment == vio_frames_[index].segment &&
-         1e-9 * static_cast<double>(t_ns - frames[first - 1].t_ns) <= options_.scale_refresh_window_s) {
-    --first;
-  }
+  const size_t first = SegmentWindowStart(index, options_.scale_refresh_window_s);
   if (1e-9 * static_cast<double>(t_ns - frames[first].t_ns) < options_.init.min_window_s) return;
   std::vector<AlignmentFrame> af;
   for (size_t k = first; k <= index; ++k) af.push_back({k, frames[k].t_ns, frames[k].T_w_c});
@@ -388,14 +395,7 @@ void System::RefreshScale(size_t index) {
 void System::TryAlignment(size_t index) {
   const std::vector<FrameOutput>& frames = vo_->frames();
   const int64_t t_ns = frames[index].t_ns;
-  // The frames of the current frontend segment (back to its initialization or a loss),
-  // at most max_window_s.
-  size_t first = index;
-  while (first > 0 && frames[first - 1].has_pose && frames[first - 1].state != FrameState::kLost &&
-         1e-9 * static_cast<double>(t_ns - frames[first - 1].t_ns) <= options_.init.max_window_s) {
-    --first;
-  }
-  if (frames[first].state == FrameState::kLost) ++first;
+  const size_t first = SegmentWindowStart(index, options_.init.max_window_s);
   const double span = 1e-9 * static_cast<double>(t_ns - frames[first].t_ns);
   if (span < options_.init.min_window_s) return;
   if (last_attempt_t_ns_ > 0 &&
@@ -613,11 +613,7 @@ std::string System::ProfileTable() const {
   const double frames = static_cast<double>(std::max<size_t>(1, records_.size()));
   const double keyframes = static_cast<double>(std::max(1, vo_->num_keyframes()));
   std::vector<std::pair<std::string, double>> rows = {{"preprocess (read, undistort, photometric)", sum_preprocess_ms_}};
-  const char* labels[] = {"pyramid",          "initializer",        "tracking",  "trace immature points",
-                          "keyframe decision", "activation",         "marginalization", "pixel selection",
-                          "window BA",        "tracker reference"};
-  const std::vector<std::pair<std::string, double>> named = fe.Named();
-  for (size_t i = 0; i < named.size(); ++i) rows.emplace_back(labels[i], named[i].second);
+  for (const auto& row : fe.Labelled()) rows.push_back(row);
   // frontend_ms is the calling thread's frontend time: what the stages above do not cover
   // there (frame bookkeeping, health, the vio hook's frontend part).
   const double caller_stages = options_.frontend.mapping_thread

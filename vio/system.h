@@ -105,8 +105,9 @@ struct SystemOptions {
   // gyro bias; a result with relative sigma below scale_refresh_max_rel_sigma [-] and a
   // change below scale_refresh_max_change [-] (relative; larger is logged and refused, except
   // after a re-initialization, whose scale from the IMU-propagated baseline has no quality
-  // measure and is replaced by the first good refresh whatever the change) replaces the scale, re-anchored at the current frame (the metric trajectory stays
-  // continuous; only later measurements change).
+  // measure and is replaced by the first good refresh whatever the change) replaces the
+  // scale, re-anchored at the current frame (the metric trajectory stays continuous; only
+  // later measurements change).
   double scale_refresh_interval_s = 2.0;
   double scale_refresh_window_s = 10.0;
   double scale_refresh_max_rel_sigma = 0.01;
@@ -218,6 +219,9 @@ class System {
   void TryAlignment(size_t index);
   void UpdateImuScaleCheck(size_t index);  // a new keyframe: FrameHealth::imu_scale
   void RefreshScale(size_t index);         // a new tracked keyframe: SystemOptions::scale_refresh_*
+  // First frame of the frontend segment of frame `index` within window_s before it (the
+  // alignment's and the refresh's frames).
+  size_t SegmentWindowStart(size_t index, double window_s) const;
   SE3 ToMetricCamera(const SE3& T_wf_c) const;
   SE3 ToFrontendCamera(const SE3& T_w_c) const;
   std::vector<ImuSample> ImuCovering(int64_t t_from_ns, int64_t t_to_ns) const;

@@ -16,33 +16,16 @@
 #include "dvio/vio/sensor_source.h"
 #include "dvio/vio/system.h"
 #include "tests/support/temp_dir.h"
+#include "tests/vio/vio_test_support.h"
 
 namespace dvio {
 namespace {
 
-SystemOptions SmallOptions(const std::string& mode) {
-  SystemOptions o;
-  o.mode = mode;
-  o.pinhole_width = 250;
-  o.pinhole_height = 160;
-  o.init.min_window_s = 2.0;
-  o.frontend.pyramid_levels = 4;
-  o.frontend.candidates_per_keyframe = 800;
-  o.frontend.tracker.num_levels = 4;
-  o.frontend.initializer.num_levels = 3;
-  o.frontend.initializer.num_points = 800;
-  o.frontend.selector.target_points = 800;
-  return o;
-}
+SystemOptions SmallOptions(const std::string& mode) { return testing::SmallSystemOptions(mode); }
 
-// The built-in flight (hover, take-off, figure-eight), 5 s, rendered with `threads`.
+// The built-in flight, 5 s, rendered with `threads`.
 std::string RenderFlight(testing::TempDir& dir, int threads) {
-  synth::SequenceOptions so;
-  so.duration_s = 5.0;
-  so.camera.downscale = 3;
-  so.num_threads = threads;
-  so.seed = 3;
-  return synth::GenerateSequence(so, dir.Path("flight" + std::to_string(threads))).mav0_path;
+  return testing::RenderTestFlight(dir, "flight" + std::to_string(threads), 5.0, threads);
 }
 
 struct Run {
@@ -76,18 +59,7 @@ std::string PoseText(const std::vector<FrameRecord>& frames) {
 }
 
 EvaluationResult Sim3Ate(const std::string& mav0, const std::vector<FrameRecord>& frames) {
-  const Trajectory gt = ReadTrajectory(mav0 + "/state_groundtruth_estimate0/data.csv");
-  Trajectory est;
-  for (const FrameRecord& f : frames) {
-    if (!f.has_pose) continue;
-    TrajectoryState s;
-    s.t_ns = f.t_ns;
-    s.T_w_b = f.T_w_b;
-    est.states.push_back(s);
-  }
-  EvaluationOptions eo;
-  eo.align = AlignMode::kSim3;
-  return EvaluateTrajectory(gt, est, eo);
+  return testing::EvaluateFrames(mav0, frames, AlignMode::kSim3);
 }
 
 // One rendering of each kind per binary (rendering is the slow part).

@@ -19,43 +19,25 @@
 #include "dvio/io/imu_params_io.h"
 #include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
+#include "tests/vio/vio_test_support.h"
 
 namespace dvio {
 namespace {
 
-SystemOptions SmallVioOptions() {
-  SystemOptions o;
-  o.mode = "vio";
-  o.pinhole_width = 250;
-  o.pinhole_height = 160;
-  o.init.min_window_s = 2.0;  // a 5 s flight
-  o.frontend.pyramid_levels = 4;
-  o.frontend.candidates_per_keyframe = 800;
-  o.frontend.tracker.num_levels = 4;
-  o.frontend.initializer.num_levels = 3;
-  o.frontend.initializer.num_points = 800;
-  o.frontend.selector.target_points = 800;
-  return o;
-}
+SystemOptions SmallVioOptions() { return testing::SmallSystemOptions("vio"); }
 
-// The built-in flight (seed 3, a third of EuRoC's resolution) rendered once per binary and
-// duration (rendering is the slow part).
-std::string RenderedFlight(double duration_s, const std::string& name) {
+// The flights rendered once per binary (rendering is the slow part).
+testing::TempDir& FlightDir() {
   static testing::TempDir* dir = new testing::TempDir();
-  synth::SequenceOptions so;
-  so.duration_s = duration_s;
-  so.camera.downscale = 3;
-  so.num_threads = 2;
-  so.seed = 3;
-  return synth::GenerateSequence(so, dir->Path(name)).mav0_path;
+  return *dir;
 }
 const std::string& FlightMav0() {
-  static const std::string mav0 = RenderedFlight(6.0, "flight");
+  static const std::string mav0 = testing::RenderTestFlight(FlightDir(), "flight", 6.0, 2);
   return mav0;
 }
 // The whole 10 s flight, for faults that need time after them.
 const std::string& LongFlightMav0() {
-  static const std::string mav0 = RenderedFlight(10.0, "long_flight");
+  static const std::string mav0 = testing::RenderTestFlight(FlightDir(), "long_flight", 10.0, 2);
   return mav0;
 }
 
@@ -107,18 +89,7 @@ std::unique_ptr<VioRun> RunVio(const SystemOptions& options, double imu_gap_begi
 
 EvaluationResult Evaluate(const std::vector<FrameRecord>& frames, AlignMode align,
                           const std::string& mav0 = FlightMav0()) {
-  const Trajectory gt = ReadTrajectory(mav0 + "/state_groundtruth_estimate0/data.csv");
-  Trajectory est;
-  for (const FrameRecord& f : frames) {
-    if (!f.has_pose) continue;
-    TrajectoryState s;
-    s.t_ns = f.t_ns;
-    s.T_w_b = f.T_w_b;
-    est.states.push_back(s);
-  }
-  EvaluationOptions eo;
-  eo.align = align;
-  return EvaluateTrajectory(gt, est, eo);
+  return testing::EvaluateFrames(mav0, frames, align);
 }
 
 TEST(VioSystemTest, RenderedFlightIsMetricWithinTwoPercent) {
@@ -240,7 +211,6 @@ TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
   so.camera.downscale = 3;
   so.num_threads = 2;
   const std::string mav0 = synth::GenerateSequence(so, dir.Path("v101")).mav0_path;
-  const Trajectory gt = ReadTrajectory(mav0 + "/state_groundtruth_estimate0/data.csv");
   auto run = [&](double interval_s, double* scale_error_pct, double* se3_m) {
     SystemOptions o = SmallVioOptions();
     o.init.min_window_s = 3.0;
@@ -252,19 +222,8 @@ TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
     const RunSummary summary = RunSource(source, system);
     EXPECT_EQ(summary.results.at("vi_initialized"), "true");
     EXPECT_EQ(summary.counts.at("tracking_losses"), 0);
-    Trajectory est;
-    for (const FrameRecord& f : sink.frames) {
-      if (!f.has_pose) continue;
-      TrajectoryState st;
-      st.t_ns = f.t_ns;
-      st.T_w_b = f.T_w_b;
-      est.states.push_back(st);
-    }
-    EvaluationOptions eo;
-    eo.align = AlignMode::kSim3;
-    *scale_error_pct = std::abs(EvaluateTrajectory(gt, est, eo).scale_error_pct);
-    eo.align = AlignMode::kSe3;
-    *se3_m = EvaluateTrajectory(gt, est, eo).ate_m.rmse;
+    *scale_error_pct = std::abs(testing::EvaluateFrames(mav0, sink.frames, AlignMode::kSim3).scale_error_pct);
+    *se3_m = testing::EvaluateFrames(mav0, sink.frames, AlignMode::kSe3).ate_m.rmse;
     return summary.counts.at("scale_refreshes");
   };
   double err_off = 0, err_on = 0, se3_off = 0, se3_on = 0;
