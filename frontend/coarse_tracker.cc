@@ -112,36 +112,52 @@ SE3 ConstantVelocityStart(const SE3& T_last_ref, const SE3& T_prev_ref) {
 
 void CoarseTracker::SetReference(const ImagePyramid& reference, const PinholeCamera& camera,
                                  const std::vector<ReferencePoint>& points) {
-  levels_.clear();
+  // Buffers are reused from the previous reference (a keyframe's SetReference allocated ~7000
+  // times through a std::map of cells; now nothing once the vectors have grown).
   const int n = std::min(options_.num_levels, reference.num_levels());
+  levels_.resize(n);
   const float border = kPatternRadius + 1.0f;
   for (int l = 0; l < n; ++l) {
-    Level level;
+    Level& level = levels_[l];
     level.camera = camera.AtLevel(l);
+    level.points.clear();
+    level.ray_x.clear();
+    level.ray_y.clear();
+    level.idepth.clear();
+    level.ref.clear();
     const PyramidLevel& img = reference.level(l);
-    // Cell averages (weighted) of pixel and inverse depth; level 0 keeps every point.
-    struct Acc { double w = 0, x = 0, y = 0, idepth = 0; };
-    std::map<std::pair<int, int>, Acc> cells;
-    std::vector<Acc> singles;
+    // Cell averages (weighted) of pixel and inverse depth; level 0 keeps every point. Cells
+    // are (row, column) of the rounded level-l pixel, summed in point order and emitted in
+    // (row, column) order: a stable sort of the points by cell, then one pass over the runs.
+    std::vector<CellAccumulator>& accs = cell_scratch_;
+    accs.clear();
     const double s = std::ldexp(1.0, -l);
     for (const ReferencePoint& p : points) {
       if (!(p.idepth > 0.0) || !std::isfinite(p.idepth) || !(p.weight > 0.0)) continue;
       const double x = (p.pixel.x() + 0.5) * s - 0.5, y = (p.pixel.y() + 0.5) * s - 0.5;
-      Acc a{p.weight, p.weight * x, p.weight * y, p.weight * p.idepth};
-      if (l == 0) {
-        singles.push_back(a);
-        continue;
-      }
-      Acc& c = cells[{static_cast<int>(std::lround(y)), static_cast<int>(std::lround(x))}];
-      c.w += a.w;
-      c.x += a.x;
-      c.y += a.y;
-      c.idepth += a.idepth;
+      accs.push_back({static_cast<int>(std::lround(y)), static_cast<int>(std::lround(x)), p.weight, p.weight * x,
+                      p.weight * y, p.weight * p.idepth});
     }
     if (l > 0) {
-      for (const auto& [key, acc] : cells) singles.push_back(acc);
+      std::stable_sort(accs.begin(), accs.end(), [](const CellAccumulator& a, const CellAccumulator& b) {
+        return a.row != b.row ? a.row < b.row : a.col < b.col;
+      });
+      size_t out = 0;
+      for (size_t i = 0; i < accs.size();) {
+        CellAccumulator c{accs[i].row, accs[i].col, 0.0, 0.0, 0.0, 0.0};
+        size_t j = i;
+        for (; j < accs.size() && accs[j].row == c.row && accs[j].col == c.col; ++j) {
+          c.w += accs[j].w;
+          c.x += accs[j].x;
+          c.y += accs[j].y;
+          c.idepth += accs[j].idepth;
+        }
+        accs[out++] = c;
+        i = j;
+      }
+      accs.resize(out);
     }
-    for (const Acc& a : singles) {
+    for (const CellAccumulator& a : accs) {
       LevelPoint lp;
       lp.pixel = Eigen::Vector2d(a.x / a.w, a.y / a.w);
       lp.idepth = a.idepth / a.w;
@@ -159,7 +175,6 @@ void CoarseTracker::SetReference(const ImagePyramid& reference, const PinholeCam
       level.idepth.push_back(lp.idepth);
       level.ref.push_back(lp.ref_intensity);
     }
-    levels_.push_back(std::move(level));
   }
 }
 

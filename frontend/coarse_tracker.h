@@ -176,8 +176,15 @@ class CoarseTracker {
   using BrightnessPrior = std::function<void(const AffineBrightness&, double*, Eigen::Matrix<double, 8, 8>*,
                                              Eigen::Matrix<double, 8, 1>*)>;
 
+  // One reference point (level 0) or one cell's running sums (coarser levels) in SetReference.
+  struct CellAccumulator {
+    int row, col;
+    double w, x, y, idepth;
+  };
+
   CoarseTrackerOptions options_;
   std::vector<Level> levels_;
+  std::vector<CellAccumulator> cell_scratch_;  // SetReference's buffer, kept between references
 };
 
 }  // namespace dvio
