@@ -1,5 +1,6 @@
 #include "dvio/graph/first_estimate_factor.h"
 
+#include <array>
 #include <stdexcept>
 #include <vector>
 
@@ -38,15 +39,22 @@ FirstEstimateFactor::FirstEstimateFactor(std::shared_ptr<const Factor> factor,
 void FirstEstimateFactor::EvaluateUnwhitened(const Values& values, double* residual,
                                              double* const* jacobians) const {
   if (jacobians != nullptr) {
-    std::vector<double> scratch(static_cast<size_t>(residual_dim()));
+    // The residual at the first estimates is not used; a stack buffer for the usual sizes.
+    std::array<double, 64> stack_scratch;
+    std::vector<double> heap_scratch;
+    double* scratch = stack_scratch.data();
+    if (residual_dim() > static_cast<int>(stack_scratch.size())) {
+      heap_scratch.resize(static_cast<size_t>(residual_dim()));
+      scratch = heap_scratch.data();
+    }
     if (all_keys_fixed_) {
-      factor_->EvaluateUnwhitened(first_estimates_, scratch.data(), jacobians);
+      factor_->EvaluateUnwhitened(first_estimates_, scratch, jacobians);
     } else {
       Values point = first_estimates_;
       for (Key key : keys()) {
         if (!point.contains(key)) point.Insert(key, values.variable(key));
       }
-      factor_->EvaluateUnwhitened(point, scratch.data(), jacobians);
+      factor_->EvaluateUnwhitened(point, scratch, jacobians);
     }
   }
   factor_->EvaluateUnwhitened(values, residual, nullptr);

@@ -81,21 +81,39 @@ NoiseModel NoiseModel::FromSqrtInformation(const Eigen::MatrixXd& sqrt_informati
   return m;
 }
 
+// The full case multiplies through a stack buffer (up to kStackDim rows): the backend whitens
+// every factor's residual and Jacobian on every linearization, and `(S * J).eval()` was a heap
+// temporary each time (~80 allocations per frame in vio mode).
+namespace {
+constexpr int kStackDim = 64;
+using StackVector = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kStackDim, 1>;
+}  // namespace
+
 void NoiseModel::WhitenInPlace(double* residual) const {
   Eigen::Map<Eigen::VectorXd> r(residual, dim_);
-  if (kind_ == Kind::kFull) {
-    r = (sqrt_info_ * r).eval();
-  } else {
+  if (kind_ != Kind::kFull) {
     r.array() *= scales_.array();
+  } else if (dim_ <= kStackDim) {
+    StackVector tmp(dim_);
+    tmp.noalias() = sqrt_info_ * r;
+    r = tmp;
+  } else {
+    r = (sqrt_info_ * r).eval();
   }
 }
 
 void NoiseModel::WhitenJacobianInPlace(double* jacobian, int cols) const {
   Eigen::Map<Eigen::MatrixXd> J(jacobian, dim_, cols);
-  if (kind_ == Kind::kFull) {
-    J = (sqrt_info_ * J).eval();
-  } else {
+  if (kind_ != Kind::kFull) {
     J = scales_.asDiagonal() * J;
+  } else if (dim_ <= kStackDim) {
+    StackVector tmp(dim_);
+    for (int c = 0; c < cols; ++c) {
+      tmp.noalias() = sqrt_info_ * J.col(c);
+      J.col(c) = tmp;
+    }
+  } else {
+    J = (sqrt_info_ * J).eval();
   }
 }
 

@@ -19,6 +19,8 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
                                  bool hold_others_constant) {
   DenseLinearSystem sys;
   sys.keys = ordering;
+  sys.offsets.reserve(ordering.size());
+  sys.dims.reserve(ordering.size());
   int n = 0;
   for (Key key : ordering) {
     sys.offsets.push_back(n);
@@ -27,9 +29,13 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
   }
   sys.H.setZero(n, n);
   sys.b.setZero(n);
-  std::vector<Eigen::MatrixXd> J;
+  // Scratch for every factor's residual and Jacobian blocks, grown to the largest factor and
+  // reused (one allocation per call instead of one per block per factor).
+  std::vector<double> r_storage, J_storage;
   std::vector<double*> ptr;
-  std::vector<int> col;
+  std::vector<int> col, jdim;
+  r_storage.reserve(64);
+  J_storage.reserve(64 * 16);
   for (const auto& factor : factors) {
     const int m = factor->residual_dim();
     const size_t k = factor->size();
@@ -44,7 +50,8 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
         all_in = all_in && col[i] >= 0;
       }
       if (all_in) {
-        Eigen::VectorXd r(m);
+        r_storage.resize(std::max<size_t>(r_storage.size(), m));
+        Eigen::Map<Eigen::VectorXd> r(r_storage.data(), m);
         sys.cost += factor->Linearize(values, r.data(), nullptr);
         if (!r.allFinite()) {
           throw std::runtime_error("LinearizeDense: MarginalPriorFactor on " +
@@ -68,23 +75,31 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
         continue;
       }
     }
-    J.resize(k);
     ptr.resize(k);
     col.resize(k);
+    jdim.resize(k);
+    size_t jac_size = 0;
     for (size_t i = 0; i < k; ++i) {
       col[i] = sys.OffsetOf(factor->keys()[i]);
-      if (col[i] < 0 && hold_others_constant) {
-        ptr[i] = nullptr;
-        continue;
-      }
-      if (col[i] < 0) {
+      jdim[i] = factor->variable_dim(i);
+      if (col[i] < 0 && !hold_others_constant) {
         throw std::invalid_argument("LinearizeDense: " + factor->Name() + " touches " +
                                     factor->keys()[i].ToString() + ", not in the ordering");
       }
-      J[i].resize(m, factor->variable_dim(i));
-      ptr[i] = J[i].data();
+      if (col[i] >= 0) jac_size += static_cast<size_t>(m) * jdim[i];
     }
-    Eigen::VectorXd r(m);
+    r_storage.resize(std::max<size_t>(r_storage.size(), m));
+    J_storage.resize(std::max(J_storage.size(), jac_size));
+    size_t offset = 0;
+    for (size_t i = 0; i < k; ++i) {
+      if (col[i] < 0) {
+        ptr[i] = nullptr;
+        continue;
+      }
+      ptr[i] = J_storage.data() + offset;
+      offset += static_cast<size_t>(m) * jdim[i];
+    }
+    Eigen::Map<Eigen::VectorXd> r(r_storage.data(), m);
     sys.cost += factor->Linearize(values, r.data(), ptr.data());
     if (!r.allFinite()) {
       throw std::runtime_error("LinearizeDense: " + factor->Name() + " on " +
@@ -92,22 +107,22 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
     }
     for (size_t i = 0; i < k; ++i) {
       if (col[i] < 0) continue;
-      if (!J[i].allFinite()) {
+      const Eigen::Map<const Eigen::MatrixXd> Ji(ptr[i], m, jdim[i]);
+      if (!Ji.allFinite()) {
         throw std::runtime_error("LinearizeDense: " + factor->Name() + " has a non-finite " +
                                  "Jacobian for " + factor->keys()[i].ToString());
       }
-      const int di = static_cast<int>(J[i].cols());
-      sys.b.segment(col[i], di).noalias() += J[i].transpose() * r;
+      const int di = jdim[i];
+      sys.b.segment(col[i], di).noalias() += Ji.transpose() * r;
       // Upper blocks only (mirrored below); coefficient-wise products: these blocks are
       // small (<= 15 x 9), where Eigen's blocked GEMM is mostly packing overhead.
       for (size_t j = i; j < k; ++j) {
         if (col[j] < 0) continue;
+        const Eigen::Map<const Eigen::MatrixXd> Jj(ptr[j], m, jdim[j]);
         if (col[i] <= col[j]) {
-          sys.H.block(col[i], col[j], di, J[j].cols()).noalias() +=
-              J[i].transpose().lazyProduct(J[j]);
+          sys.H.block(col[i], col[j], di, jdim[j]).noalias() += Ji.transpose().lazyProduct(Jj);
         } else {
-          sys.H.block(col[j], col[i], J[j].cols(), di).noalias() +=
-              J[j].transpose().lazyProduct(J[i]);
+          sys.H.block(col[j], col[i], jdim[j], di).noalias() += Jj.transpose().lazyProduct(Ji);
         }
       }
     }
