@@ -73,6 +73,8 @@ struct FrameHealth {
   double window_scale = kNaN;     // at keyframes (NaN otherwise); the running sum
   double depth_ratio = kNaN;      // at keyframes
   double imu_scale = kNaN;        // vio only (set by the system)
+  double imu_rotation_deg = kNaN; // vio only: tracked vs gyro rotation [deg] (vio/system.h's gate)
+  double imu_translation_m = kNaN; // vio only: tracked vs IMU-predicted translation [m]
   std::string flags;              // "" healthy; else e.g. "energy|window_scale"
   void AddFlag(const std::string& f) { flags += (flags.empty() ? "" : "|") + f; }
 };

@@ -863,6 +863,12 @@ void VisualOdometry::SetTrackerReference(CoarseTracker* tracker) const {
   tracker->SetReference(newest.pyramid, camera_, pts);
 }
 
+void VisualOdometry::Reinitialize() {
+  if (!tracking_ && init_frames_.empty()) return;
+  ++num_rejected_initializations_;
+  StartReinitialization();
+}
+
 void VisualOdometry::StartReinitialization() {
   if (options_.mapping_thread) {
     // The window belongs to the mapping thread until it has finished its queue.

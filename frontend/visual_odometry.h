@@ -250,6 +250,11 @@ class VisualOdometry {
   FrameOutput AddFrame(int64_t t_ns, const cv::Mat& image,
                        const std::optional<SE3>& T_w_c_prediction = std::nullopt);
 
+  // Drops the current segment (its keyframes and points retire into the map as at a loss)
+  // and re-initializes from the next frame. For a caller that found the segment wrong, e.g.
+  // the VIO system when an initialization disagrees with the gyro (vio/system.h).
+  void Reinitialize();
+
   const std::vector<FrameOutput>& frames() const { return frames_; }
   // Frames before this index are final (their pose will not change); frames held by the
   // initializer may still get a pose.
@@ -267,6 +272,7 @@ class VisualOdometry {
     return ids;
   }
   int num_losses() const { return num_losses_; }
+  int num_rejected_initializations() const { return num_rejected_initializations_; }  // Reinitialize()
   int num_marginalized_points() const { return num_marginalized_points_; }
   // Marginalizations whose information was not finite: the prior was dropped (the window
   // forgot) instead of carrying NaN (PhotometricMarginalization::non_finite).
@@ -396,7 +402,7 @@ class VisualOdometry {
   std::shared_ptr<MarginalPriorFactor> prior_;
   int num_marginalized_points_ = 0, num_dropped_points_ = 0;
   int num_prior_resets_ = 0;
-  int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0;
+  int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0, num_rejected_initializations_ = 0;
   SE3 T_w_last_, T_w_prev_;
   int64_t t_last_ns_ = 0, t_prev_ns_ = 0;  // their frames' times (constant-velocity model)
   bool have_prev_ = false;

@@ -33,7 +33,7 @@ RunFolderSink::RunFolderSink(const std::string& out_dir, RunInfo info, const std
   outputs_.RegisterFile("options.yaml");
   frames_csv_ << "t_ns,state,keyframe,rmse,residuals,inlier_fraction,flow_translation_px,active_points,"
                  "immature_points,reference_points,segment,pose_source,energy_ratio,active_fraction,window_scale,depth_ratio,"
-                 "imu_scale,health\n";
+                 "imu_scale,imu_rotation_deg,imu_translation_m,health\n";
   segments_csv_ << "segment,first_frame_id,first_t_ns,cause,loss_t_ns\n";
   segments_csv_.flush();
   outputs_.SetCount("segments", 0);
@@ -104,6 +104,7 @@ void RunFolderSink::OnFrame(const FrameRecord& f) {
               << "," << Num(f.health.energy_ratio) << ","
               << Num(f.health.active_fraction) << "," << Num(f.health.window_scale) << ","
               << Num(f.health.depth_ratio) << "," << Num(f.health.imu_scale) << ","
+              << Num(f.health.imu_rotation_deg) << "," << Num(f.health.imu_translation_m) << ","
               << (f.health.flags.empty() ? "ok" : f.health.flags) << "\n";
   if (!f.health.flags.empty()) {
     outputs_.AddCount("health_flagged_frames");

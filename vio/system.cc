@@ -217,9 +217,26 @@ std::optional<SE3> System::OnTracked(size_t index, const FrameOutput& tracked) {
                          std::to_string(backend_->reference_keyframe_id()) + "; measurement dropped",
                      false);
     } else {
-      const RelativePoseMeasurement meas =
-          MeasurementFromTracking(static_cast<uint64_t>(tracked.reference_frame), tracked.tracking, map_.scale);
-      m = meas;
+      const ImuConsistency c = TrackedVsImu(static_cast<size_t>(tracked.reference_frame), tracked);
+      vio_frames_[index].imu_rotation_deg = c.rotation_deg;
+      vio_frames_[index].imu_translation_m = c.translation_m;
+      const bool bad_rotation = options_.tracking_gate_max_rotation_deg > 0.0 && std::isfinite(c.rotation_deg) &&
+                                c.rotation_deg > options_.tracking_gate_max_rotation_deg;
+      const bool bad_translation =
+          options_.tracking_gate_max_translation_m > 0.0 && std::isfinite(c.translation_m) &&
+          c.translation_m > options_.tracking_gate_max_translation_m +
+                                options_.tracking_gate_max_translation_rel * c.imu_translation_m;
+      if (bad_rotation || bad_translation) {
+        vio_frames_[index].gated = true;
+        ++tracking_gated_;
+        sink_->OnEvent("t_ns " + std::to_string(tracked.t_ns) + ": tracking disagrees with the IMU (rotation " +
+                           std::to_string(c.rotation_deg) + " deg, translation " + std::to_string(c.translation_m) +
+                           " m of " + std::to_string(c.imu_translation_m) +
+                           " m); measurement dropped, IMU-only frame",
+                       false);
+      } else {
+        m = MeasurementFromTracking(static_cast<uint64_t>(tracked.reference_frame), tracked.tracking, map_.scale);
+      }
     }
   }
   AddBackendFrame(index, tracked.t_ns, m);
@@ -233,6 +250,36 @@ std::optional<SE3> System::OnTracked(size_t index, const FrameOutput& tracked) {
   if (ref.frame_id != static_cast<uint64_t>(tracked.reference_frame)) return std::nullopt;
   const SE3 T_ref_cur_m = (ref.T_w_b * T_b_c_).inverse() * (backend_->Newest().T_w_b * T_b_c_);
   return T_wf_ref * SE3(T_ref_cur_m.rotation(), T_ref_cur_m.translation() / map_.scale);
+}
+
+System::ImuConsistency System::TrackedVsImu(size_t reference_index, const FrameOutput& tracked) const {
+  ImuConsistency c;
+  const int64_t t_ref = records_.at(reference_index).t_ns;
+  if (!(tracked.t_ns > t_ref)) return c;
+  try {
+    const ImuPreintegration pim = ImuPreintegration::Integrate(options_.backend.imu, backend_->Newest().bias,
+                                                               ImuCovering(t_ref, tracked.t_ns), t_ref, tracked.t_ns);
+    // Body rotation ref -> cur from the gyro, in camera frames: R_cref_ccur = R_c_b dR R_b_c.
+    const SE3 T_ref_cur_trk = tracked.tracking.T_cur_ref.inverse();
+    const SO3 R_cref_ccur_imu = T_c_b_.rotation() * pim.delta_R() * T_b_c_.rotation();
+    c.rotation_deg = (R_cref_ccur_imu.inverse() * T_ref_cur_trk.rotation()).Log().norm() * 180.0 / M_PI;
+    // Translation: the IMU's prediction from the backend's state of the reference keyframe
+    // (when the window holds it) against the tracked one in metres (alignment scale).
+    const BackendState& ref = backend_->window().front();
+    if (ref.frame_id == static_cast<uint64_t>(reference_index) && ref.t_ns == t_ref) {
+      NavState nav;
+      nav.R_w_b = ref.T_w_b.rotation();
+      nav.p_w_b = ref.T_w_b.translation();
+      nav.v_w_b = ref.v_w;
+      const NavState p = pim.Predict(nav, backend_->Newest().bias);
+      const SE3 T_cref_ccur_imu = (ref.T_w_b * T_b_c_).inverse() * (SE3(p.R_w_b, p.p_w_b) * T_b_c_);
+      c.imu_translation_m = T_cref_ccur_imu.translation().norm();
+      c.translation_m = (map_.scale * T_ref_cur_trk.translation() - T_cref_ccur_imu.translation()).norm();
+    }
+  } catch (const std::exception&) {
+    // IMU not covering the span (a gap): no statistic.
+  }
+  return c;
 }
 
 void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double* frontend_ms, double* backend_ms,
@@ -274,38 +321,12 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
       }
     }
     if (backend_ && f.is_keyframe) {
-      if (f.state == FrameState::kInitialized) {
-        // The frontend re-initialized: its new segment is mapped onto the backend's pose of
-        // this frame (same world, the alignment's scale kept; the new segment's monocular
-        // scale follows the old median depth).
-        // Its monocular scale is re-measured against the backend's (IMU-propagated) motion
-        // over the initializer's frames when that baseline is long enough.
-        const std::vector<FrameOutput>& fr = vo_->frames();
-        size_t j0 = index;
-        while (j0 > 0 && fr[j0 - 1].has_pose && fr[j0 - 1].state == FrameState::kInitializing && vio_frames_[j0 - 1].in_backend) --j0;
-        const SE3 T_w_c = backend_->Newest().T_w_b * T_b_c_;
-        const SE3& T_wf_c = fr[index].T_w_c;
-        double scale = map_.scale;
-        std::string how = "scale kept";
-        if (j0 < index && vio_frames_[j0].in_backend) {
-          const SE3 T_w_c0 = backend_->history()[vio_frames_[j0].history_index].T_w_b * T_b_c_;
-          const double d_w = (T_w_c.translation() - T_w_c0.translation()).norm();
-          const double d_f = (T_wf_c.translation() - fr[j0].T_w_c.translation()).norm();
-          if (d_w > options_.reinit_min_baseline_m && d_f > 0) {
-            scale = d_w / d_f;
-            how = "scale " + std::to_string(scale) + " from the IMU-propagated baseline " + std::to_string(d_w) + " m";
-          }
-        }
-        map_ = FrontendToWorld::Anchored(scale, T_wf_c, T_w_c);
-        scale_provisional_ = true;  // no quality measure: the next refresh may replace it freely
-        scale_check_.clear();
-        sink_->OnEvent("t_ns " + std::to_string(t_ns) + ": frontend re-initialized; its segment joins the backend's "
-                       "world at this frame (" + how + ")",
-                       true);
+      const bool joined = f.state != FrameState::kInitialized || JoinReinitializedSegment(index, t_ns);
+      if (joined) {
+        backend_->MarkNewestKeyframe();
+        UpdateImuScaleCheck(index);
+        if (f.state == FrameState::kTracked) RefreshScale(index);
       }
-      backend_->MarkNewestKeyframe();
-      UpdateImuScaleCheck(index);
-      if (f.state == FrameState::kTracked) RefreshScale(index);
     }
     ms_backend += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - b0).count();
   }
@@ -315,6 +336,69 @@ void System::AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double*
   *init_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - i0).count();
   sum_backend_ms_ += *backend_ms;
   sum_init_ms_ += *init_ms;
+}
+
+bool System::JoinReinitializedSegment(size_t index, int64_t t_ns) {
+  // The frontend re-initialized: its new segment is mapped onto the backend's pose of
+  // this frame (same world, the alignment's scale kept; the new segment's monocular
+  // scale follows the old median depth).
+  // Its monocular scale is re-measured against the backend's (IMU-propagated) motion
+  // over the initializer's frames when that baseline is long enough.
+  const std::vector<FrameOutput>& fr = vo_->frames();
+  size_t j0 = index;
+  while (j0 > 0 && fr[j0 - 1].has_pose && fr[j0 - 1].state == FrameState::kInitializing &&
+         vio_frames_[j0 - 1].in_backend)
+    --j0;
+  const SE3 T_w_c = backend_->Newest().T_w_b * T_b_c_;
+  const SE3& T_wf_c = fr[index].T_w_c;
+  double scale = map_.scale;
+  std::string how = "scale kept";
+  if (j0 < index && vio_frames_[j0].in_backend) {
+    const SE3 T_w_c0 = backend_->history()[vio_frames_[j0].history_index].T_w_b * T_b_c_;
+    const double d_w = (T_w_c.translation() - T_w_c0.translation()).norm();
+    const double d_f = (T_wf_c.translation() - fr[j0].T_w_c.translation()).norm();
+    if (d_w > options_.reinit_min_baseline_m && d_f > 0) {
+      scale = d_w / d_f;
+      how = "scale " + std::to_string(scale) + " from the IMU-propagated baseline " +
+            std::to_string(d_w) + " m";
+    }
+  }
+  // The initializer's relative rotation (its first frame -> this one) against the gyro's.
+  double init_rotation_deg = std::numeric_limits<double>::quiet_NaN();
+  if (j0 < index) {
+    try {
+      const int64_t ta = records_[j0].t_ns, tb = records_[index].t_ns;
+      const ImuPreintegration pim = ImuPreintegration::Integrate(
+          options_.backend.imu, backend_->Newest().bias, ImuCovering(ta, tb), ta, tb);
+      const SO3 R_imu = T_c_b_.rotation() * pim.delta_R() * T_b_c_.rotation();
+      const SO3 R_vis = fr[j0].T_w_c.rotation().inverse() * T_wf_c.rotation();
+      init_rotation_deg = (R_imu.inverse() * R_vis).Log().norm() * 180.0 / M_PI;
+    } catch (const std::exception&) {
+    }
+  }
+  how += ", initializer rotation " + std::to_string(init_rotation_deg) +
+         " deg from the gyro's over " + std::to_string(index - j0) + " frames";
+  if (options_.reinit_max_rotation_deg > 0.0 && std::isfinite(init_rotation_deg) &&
+      init_rotation_deg > options_.reinit_max_rotation_deg) {
+    // A map initialized on garbage (noise frames, a blinded camera) tracks "well" against
+    // itself; its measurements would pull the backend. The IMU keeps bridging.
+    ++rejected_reinitializations_;
+    vo_->Reinitialize();
+    sink_->OnEvent("t_ns " + std::to_string(t_ns) + ": frontend re-initialization rejected (" +
+                       how + ", limit " + std::to_string(options_.reinit_max_rotation_deg) +
+                       "); the IMU bridges, the frontend initializes again",
+                   true);
+    return false;
+  }
+  map_ = FrontendToWorld::Anchored(scale, T_wf_c, T_w_c);
+  scale_provisional_ = true;  // no quality measure: the next refresh may replace it freely
+  scale_check_.clear();
+  sink_->OnEvent("t_ns " + std::to_string(t_ns) +
+                     ": frontend re-initialized; its segment joins the backend's "
+                     "world at this frame (" +
+                     how + ")",
+                 true);
+  return true;
 }
 
 void System::UpdateImuScaleCheck(size_t index) {
@@ -503,6 +587,9 @@ void System::EmitSettled(size_t upto) {
         r.health.imu_scale = v.imu_scale;
         if (std::abs(std::log(v.imu_scale)) > std::log1p(options_.max_imu_scale_error)) r.health.AddFlag("imu_scale");
       }
+      r.health.imu_rotation_deg = v.imu_rotation_deg;
+      r.health.imu_translation_m = v.imu_translation_m;
+      if (v.gated) r.health.AddFlag("imu_gate");
     }
     sink_->OnFrame(r);
   }
@@ -659,6 +746,8 @@ void System::WriteVioSummary(RunSummary* s) const {
   s->counts["scale_refreshes_refused"] = scale_refreshes_refused_;
   s->counts["backend_restarts"] = backend_restarts_;
   s->counts["reference_mismatches"] = reference_mismatches_;
+  s->counts["tracking_gated"] = tracking_gated_;
+  s->counts["rejected_reinitializations"] = rejected_reinitializations_;
   s->results["static_start"] = static_checked_ ? static_start_.message : "not checked (no alignment attempt)";
   if (static_start_.detected) {
     s->results["static_start_gravity_b"] = Vec(static_start_.gravity_b);

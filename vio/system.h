@@ -89,6 +89,11 @@ struct SystemOptions {
   // backend's (IMU-propagated) camera displacement over the initializer's frames divided
   // by the frontend's, if the former exceeds this [m]; else the previous scale is kept.
   double reinit_min_baseline_m = 0.05;
+  // ... and is rejected (the frontend initializes again, the IMU bridges) when its relative
+  // rotation over the initializer's frames differs from the gyro's by more than this [deg].
+  // Measured (V1_01_s4 replay, 5 noise frames / 1 s blackout, simulated and real IMU): a map
+  // initialized on a noise frame 61-80 deg, good re-initializations 0.16-0.24 deg. 0: off.
+  double reinit_max_rotation_deg = 3.0;
   // Health (issue 17): at each keyframe, the backend's camera path over the last
   // imu_scale_keyframes keyframe intervals divided by the tracker's (visual) path over the
   // same intervals (in metres through the alignment scale): FrameHealth::imu_scale, flagged
@@ -96,6 +101,20 @@ struct SystemOptions {
   int imu_scale_keyframes = 10;        // [keyframes]
   double imu_scale_min_path_m = 0.3;   // [m]
   double max_imu_scale_error = 0.15;   // [-]
+  // IMU-consistency gate of the dense-tracking measurements (a map initialized on garbage,
+  // e.g. noise frames, tracks "well" against itself and pulls the backend): a tracked
+  // T_ref_cur is not given to the backend (the frame is IMU-only; frames.csv
+  // imu_rotation_deg / imu_translation_m, flag "imu_gate", summary counts tracking_gated) when
+  // - its rotation differs from the gyro's (newest bias, reference keyframe's time to the
+  //   frame's, camera frames) by more than tracking_gate_max_rotation_deg, or
+  // - its translation (alignment scale, metres) differs from the IMU's prediction from the
+  //   backend's reference keyframe state by more than tracking_gate_max_translation_m +
+  //   tracking_gate_max_translation_rel x the predicted translation.
+  // 0 turns a test off (the statistics are still written). Measured (V1_01_s4 replay):
+  // clean max 0.02 deg with the simulated IMU, 0.25 deg with the real one.
+  double tracking_gate_max_rotation_deg = 2.0;      // [deg]
+  double tracking_gate_max_translation_m = 0.0;     // [m] (off: see below)
+  double tracking_gate_max_translation_rel = 0.3;   // [-]
   // Scale refresh: the alignment's scale is the frontend-to-metric factor of every later
   // dense-tracking measurement and is otherwise kept until a re-initialization, while the
   // first alignment's few seconds leave it 1-4 % off (the ten replay segments) and monocular
@@ -137,11 +156,20 @@ struct SystemOptions {
       g("max_imu_only_s", max_imu_only_s, "s", "IMU-only bridge of a tracking loss", opt::Min(0));
       g("reinit_min_baseline_m", reinit_min_baseline_m, "m", "re-initialization scale from the IMU above this",
         opt::Min(0));
+      g("reinit_max_rotation_deg", reinit_max_rotation_deg, "deg",
+        "reject a re-initialization whose rotation is this far from the gyro's, 0: off", opt::Min(0));
       g("imu_scale_keyframes", imu_scale_keyframes, "keyframes", "summed in the visual-vs-IMU scale check",
         opt::Min(1));
       g("imu_scale_min_path_m", imu_scale_min_path_m, "m", "the scale check needs this much visual path",
         opt::Above(0));
       g("max_imu_scale_error", max_imu_scale_error, "-", "flag imu_scale beyond a factor 1 + this", opt::Above(0));
+      g("tracking_gate_max_rotation_deg", tracking_gate_max_rotation_deg, "deg",
+        "drop a tracking measurement whose rotation is this far from the gyro's, 0: off", opt::Min(0));
+      g("tracking_gate_max_translation_m", tracking_gate_max_translation_m, "m",
+        "... or whose translation is this far from the IMU's prediction (+ the relative part), 0: off",
+        opt::Min(0));
+      g("tracking_gate_max_translation_rel", tracking_gate_max_translation_rel, "-",
+        "relative part of the translation gate (x the predicted translation)", opt::Min(0));
       g("scale_refresh_interval_s", scale_refresh_interval_s, "s", "re-solve the alignment's scale this often, 0: off",
         opt::Min(0));
       g("scale_refresh_window_s", scale_refresh_window_s, "s", "over the frontend's poses of this long", opt::Above(0));
@@ -204,6 +232,9 @@ class System {
     bool imu_only = false;
     int segment = 0;  // metric world it lives in: the number of backend restarts before it
     double imu_scale = std::numeric_limits<double>::quiet_NaN();  // health at keyframes
+    double imu_rotation_deg = std::numeric_limits<double>::quiet_NaN();  // tracked vs gyro rotation
+    double imu_translation_m = std::numeric_limits<double>::quiet_NaN();  // tracked vs IMU translation
+    bool gated = false;  // its tracking measurement failed the IMU-consistency gate
     bool from_alignment = false;  // VO pose through the alignment's Sim(3) (before the backend)
     bool from_vo = false;         // the alignment never succeeded: the VO's pose as is
   };
@@ -217,7 +248,19 @@ class System {
   std::optional<SE3> OnTracked(size_t index, const FrameOutput& tracked);
   void AddBackendFrame(size_t index, int64_t t_ns, const std::optional<RelativePoseMeasurement>& m);
   void TryAlignment(size_t index);
-  void UpdateImuScaleCheck(size_t index);  // a new keyframe: FrameHealth::imu_scale
+  void UpdateImuScaleCheck(size_t index);
+  // The frontend re-initialized (frame index is its new keyframe): maps its segment onto the
+  // backend's pose of the frame, or rejects it (false: vo_->Reinitialize()) when its rotation
+  // disagrees with the gyro's (reinit_max_rotation_deg).
+  bool JoinReinitializedSegment(size_t index, int64_t t_ns);
+  // The IMU-consistency gate's statistics for a tracked frame (NaN where not computable: the
+  // IMU does not cover the span, or the window no longer holds the reference keyframe).
+  struct ImuConsistency {
+    double rotation_deg = std::numeric_limits<double>::quiet_NaN();       // tracked vs gyro
+    double translation_m = std::numeric_limits<double>::quiet_NaN();      // |tracked - predicted|
+    double imu_translation_m = std::numeric_limits<double>::quiet_NaN();  // |predicted|
+  };
+  ImuConsistency TrackedVsImu(size_t reference_index, const FrameOutput& tracked) const;  // a new keyframe: FrameHealth::imu_scale
   void RefreshScale(size_t index);         // a new tracked keyframe: SystemOptions::scale_refresh_*
   // First frame of the frontend segment of frame `index` within window_s before it (the
   // alignment's and the refresh's frames).
@@ -262,6 +305,7 @@ class System {
   int64_t aligned_t_ns_ = 0;
   uint64_t aligned_frame_ = 0;
   int imu_only_frames_ = 0, unposed_frames_ = 0, reference_mismatches_ = 0, backend_restarts_ = 0;
+  int tracking_gated_ = 0, rejected_reinitializations_ = 0;
   double sum_backend_ms_ = 0.0, sum_init_ms_ = 0.0;
   bool vio_failed_emitted_vo_ = false;
   int64_t last_refresh_t_ns_ = 0;

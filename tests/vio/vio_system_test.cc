@@ -3,7 +3,7 @@
 // detects the static start, aligns visual and inertial data and outputs a metric,
 // gravity-aligned trajectory whose Sim(3) scale against the ground truth is within 2%.
 // Faults after the initialization (an IMU gap of 50 ms and of 1 s, a 1 s camera
-// blackout) are logged, the run continues, and the trajectory stays continuous.
+// blackout, noise frames) are logged, the run continues, and the trajectory stays continuous.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -42,11 +42,13 @@ const std::string& LongFlightMav0() {
 }
 
 // The flight's source with a fault: IMU samples in [imu_gap_begin, imu_gap_end) dropped,
-// images in [black_begin, black_end) replaced by black ones (seconds after the first image).
+// images in [black_begin, black_end) replaced by black ones, or by uniform noise (seeded by
+// the image's index) when `noise` (seconds after the first image).
 class FaultSource final : public SensorSource {
  public:
-  FaultSource(const std::string& mav0, double imu_gap_begin, double imu_gap_end, double black_begin, double black_end)
-      : inner_(mav0), gap_{imu_gap_begin, imu_gap_end}, black_{black_begin, black_end} {}
+  FaultSource(const std::string& mav0, double imu_gap_begin, double imu_gap_end, double black_begin, double black_end,
+              bool noise = false)
+      : inner_(mav0), gap_{imu_gap_begin, imu_gap_end}, black_{black_begin, black_end}, noise_(noise) {}
   std::string Description() const override { return inner_.Description(); }
   const CameraCalibration& camera() const override { return inner_.camera(); }
   std::optional<ImuCalibration> imu_calibration() const override { return inner_.imu_calibration(); }
@@ -58,8 +60,13 @@ class FaultSource final : public SensorSource {
     while (inner_.Next(e)) {
       const double t = 1e-9 * static_cast<double>(e->t_ns - inner_.first_image_t_ns());
       if (e->kind == SourceEvent::Kind::kImu && t >= gap_[0] && t < gap_[1]) continue;
+      if (e->kind == SourceEvent::Kind::kImage) ++images_;
       if (e->kind == SourceEvent::Kind::kImage && t >= black_[0] && t < black_[1]) {
         e->image = cv::Mat::zeros(e->image.size(), e->image.type());
+        if (noise_) {
+          cv::RNG rng(static_cast<uint64_t>(images_));
+          rng.fill(e->image, cv::RNG::UNIFORM, 0, 256);
+        }
       }
       return true;
     }
@@ -69,6 +76,8 @@ class FaultSource final : public SensorSource {
  private:
   EurocSource inner_;
   double gap_[2], black_[2];
+  bool noise_ = false;
+  int images_ = 0;
 };
 
 struct VioRun {
@@ -77,9 +86,10 @@ struct VioRun {
 };
 
 std::unique_ptr<VioRun> RunVio(const SystemOptions& options, double imu_gap_begin = -1, double imu_gap_end = -1,
-                               double black_begin = -1, double black_end = -1, const std::string& mav0 = FlightMav0()) {
+                               double black_begin = -1, double black_end = -1, const std::string& mav0 = FlightMav0(),
+                               bool noise = false) {
   auto run = std::make_unique<VioRun>();
-  FaultSource source(mav0, imu_gap_begin, imu_gap_end, black_begin, black_end);
+  FaultSource source(mav0, imu_gap_begin, imu_gap_end, black_begin, black_end, noise);
   SystemOptions o = options;
   ApplySourceCalibration(source, &o);  // as dvio run does
   System system(o, source.camera(), {}, &run->sink);
@@ -183,18 +193,53 @@ TEST(VioSystemTest, ImuGapOf1sIsBridged) {
   ExpectSurvives(*run, "no IMU factor", 4.3);
 }
 
-// FAILS (disabled): a 1 s camera blackout 3.4 s after the alignment, on the 10 s flight. The
-// IMU-only bridge over the black frames is continuous and the frontend re-initializes after
-// them (scale from the IMU-propagated baseline), but at the re-initialization keyframe the
-// emitted trajectory jumps 0.31 m (SE(3) ATE 0.36 m): the backend moves the new segment's
-// first keyframe when its first tracking measurements arrive, by far more than the IMU-only
-// uncertainty of 1.3 s allows; not understood yet. (On the 6 s flight with the blackout at
-// 4-5 s: 0.2 m jumps, SE(3) ATE 0.11 m. On the 30 s V1_01_s4 replay, `scripts/fault_table.sh
-// --at 15 --modes vio`: one segment, completion 0.998, ATE 0.0215 m vs 0.0124 clean.)
-TEST(VioSystemTest, DISABLED_CameraBlackoutOf1sIsBridgedByTheImu) {
+// A 1 s camera blackout 3.4 s after the alignment, on the 10 s flight: the IMU bridges the
+// black frames, the frontend re-initializes after them (scale from the IMU-propagated
+// baseline) and the trajectory stays continuous. This test was disabled until the
+// re-initialization check below (the emitted trajectory jumped 0.31 m at the re-initialization
+// keyframe, SE(3) ATE 0.36 m, on an earlier main); measured now: one re-initialization
+// rejected (the initializer had started on a black frame), SE(3) ATE 0.023 m, with the check
+// off 0.053 m.
+TEST(VioSystemTest, CameraBlackoutOf1sIsBridgedByTheImu) {
   const auto run = RunVio(SmallVioOptions(), -1, -1, 6.0, 7.0, LongFlightMav0());
   ExpectSurvives(*run, "lost", 7.0, LongFlightMav0());
   EXPECT_GT(run->summary.counts.at("imu_only_frames"), 15);
+  SystemOptions off = SmallVioOptions();
+  off.reinit_max_rotation_deg = 0.0;
+  const auto unchecked = RunVio(off, -1, -1, 6.0, 7.0, LongFlightMav0());
+  std::printf("blackout: rejected re-initializations %ld, SE(3) ATE %.4f m (check off: %.4f m)\n",
+              run->summary.counts.at("rejected_reinitializations"),
+              Evaluate(run->sink.frames, AlignMode::kSe3, LongFlightMav0()).ate_m.rmse,
+              Evaluate(unchecked->sink.frames, AlignMode::kSe3, LongFlightMav0()).ate_m.rmse);
+}
+
+// Five frames of uniform noise (0.25 s) 3.4 s after the alignment: the frontend loses
+// tracking and its initializer can start on a noise frame; that map "tracks" the next real
+// frames, but its rotation over the initializer's frames disagrees with the gyro's by tens
+// of degrees (V1_01_s4 replay: 61-80 deg; good re-initializations 0.16-0.24 deg), so the
+// re-initialization is rejected (SystemOptions::reinit_max_rotation_deg) and the IMU
+// bridges until a good one. Without the check the garbage segment's measurements pull the
+// backend.
+TEST(VioSystemTest, NoiseFramesAreBridgedAndAGarbageReinitializationIsRejected) {
+  const auto run = RunVio(SmallVioOptions(), -1, -1, 6.0, 6.25, LongFlightMav0(), /*noise=*/true);
+  ExpectSurvives(*run, "lost", 6.25, LongFlightMav0());
+  const EvaluationResult se3 = Evaluate(run->sink.frames, AlignMode::kSe3, LongFlightMav0());
+  SystemOptions off = SmallVioOptions();
+  off.reinit_max_rotation_deg = 0.0;
+  const auto unchecked = RunVio(off, -1, -1, 6.0, 6.25, LongFlightMav0(), /*noise=*/true);
+  const EvaluationResult se3_off = Evaluate(unchecked->sink.frames, AlignMode::kSe3, LongFlightMav0());
+  std::printf("noise frames: rejected re-initializations %ld, SE(3) ATE %.4f m (check off: %.4f m, %ld rejected, "
+              "%ld tracking measurements gated)\n",
+              run->summary.counts.at("rejected_reinitializations"), se3.ate_m.rmse, se3_off.ate_m.rmse,
+              unchecked->summary.counts.at("rejected_reinitializations"),
+              unchecked->summary.counts.at("tracking_gated"));
+  EXPECT_EQ(unchecked->summary.counts.at("rejected_reinitializations"), 0);
+  // Measured: 2 rejected, 0.019 m; check off 0.134 m.
+  EXPECT_GE(run->summary.counts.at("rejected_reinitializations"), 1);
+  // The second line of defence, the per-frame gate (tracking_gate_max_rotation_deg), drops
+  // some of the garbage segment's measurements when the re-initialization is let through.
+  EXPECT_GT(unchecked->summary.counts.at("tracking_gated"), 0);
+  EXPECT_LT(se3.ate_m.rmse, 0.5 * se3_off.ate_m.rmse);
 }
 
 // Scale refresh (SystemOptions::scale_refresh_*) on 30 s of EuRoC-replay V1_01 (from 4 s; the
