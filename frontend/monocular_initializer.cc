@@ -364,10 +364,20 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
   std::vector<double>& idepths = *idepths_io;
   int n = 0, n_out = 0;
   double prior = 0.0;
-  bool on = false;
   bool replaced = false;
   const DepthRegularizer plain{false, std::vector<double>(points_.size(), 1.0)};
-  double best = Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on, plain);
+  // Level-0 energy of every point (data only; -1 when it projects out of view).
+  auto point_energies = [&](const SE3& T_e, const AffineBrightness& ab_e, const std::vector<double>& id_e,
+                            std::vector<double>* e) {
+    bool on_e = false;
+    const double E = Evaluate(frame, 0, T_e, ab_e, id_e, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out,
+                              &prior, &on_e, plain);
+    e->resize(points_.size());
+    for (size_t i = 0; i < points_.size(); ++i) (*e)[i] = points_[i].residuals > 0 ? points_[i].energy : -1.0;
+    return E;
+  };
+  std::vector<double> e_best, e_h;
+  double best = point_energies(T, ab, idepths, &e_best);
   const double len = std::max(T.translation().norm(), 2.0 * std::sqrt(options_.alpha_cap / std::max(options_.alpha_weight, 1e-12)));
   for (int d = 0; d < 27; ++d) {
     const Eigen::Vector3d grid(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1);
@@ -378,11 +388,26 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
     bool on_h = false;
     DepthRegularizer reg_h = reg_start;
     Optimize(frame, &T_h, &ab_h, &idepths_h, &on_h, &reg_h);
+    if (on_h) continue;
     // Compared on one energy: the data and the pull towards 1 (each hypothesis has its own
-    // iR, which must not decide between them).
-    const double E_h = Evaluate(frame, 0, T_h, ab_h, idepths_h, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on_h, plain);
-    if (!on_h && E_h < best) {
+    // iR, which must not decide between them). With compare_common_points, only over the
+    // points in view in both solutions (data only): the constant out-of-view penalty is
+    // several times what a mismatched in-view point costs on low-contrast images, so the
+    // whole-frame energy prefers any solution that keeps more points in the image.
+    const double E_h = point_energies(T_h, ab_h, idepths_h, &e_h);
+    bool better = E_h < best;
+    if (options_.compare_common_points) {
+      double s_h = 0.0, s_best = 0.0;
+      for (size_t i = 0; i < points_.size(); ++i) {
+        if (e_h[i] < 0.0 || e_best[i] < 0.0) continue;
+        s_h += e_h[i];
+        s_best += e_best[i];
+      }
+      better = s_h < s_best;
+    }
+    if (better) {
       best = E_h;
+      e_best.swap(e_h);
       T = T_h;
       ab = ab_h;
       idepths.swap(idepths_h);
@@ -437,6 +462,16 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
   std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
   const double median = sorted[sorted.size() / 2];
   last_parallax_ = T.translation().norm() * median;
+  // A diverged solution: translation beyond max_parallax median depths. Seen on fast-rotating
+  // field-scene starts (V2_02-replay from 32 s) as a backward translation of hundreds of
+  // median depths that squeezes every point into a few pixels of uniform texture (all in
+  // view, inlier RMSE 0.2): give up and restart on a new frame 0.
+  if (options_.max_parallax > 0.0 && last_parallax_ > options_.max_parallax) {
+    state_ = State::kFailed;
+    message_ = "diverged: parallax " + std::to_string(last_parallax_) + " above " +
+               std::to_string(options_.max_parallax) + " after " + std::to_string(poses_.size()) + " frames";
+    return state_;
+  }
   // Inlier fraction among the residuals of points still in view.
   const double inliers = eval_.in_view > 0 ? static_cast<double>(eval_.inliers) / eval_.in_view : 0.0;
   const bool settled = snapped_at_ >= 0 && static_cast<int>(poses_.size()) - snapped_at_ >= options_.frames_after_snap;

@@ -79,7 +79,14 @@ struct MonocularInitializerOptions {
   // frames did not leave (final-keyframe ATE 1.01% of path instead of 0.016%).
   bool recheck_directions = true;
   double recheck_min_angle_deg = 10.0;  // [deg]
+  // The 26 restarts (snap and re-check) are compared with the kept solution on the data
+  // energy of the points in view in both (true) or on the whole-frame energy with its
+  // out-of-view penalty (false).
+  bool compare_common_points = true;
   double min_parallax = 0.05;       // |t| * median idepth needed to succeed (dimensionless)
+  // A larger parallax before success is a diverged solution: restart on a new frame 0 (<= 0:
+  // off). Correct starts end at 0.05-0.16 (field-scene V2_02-replay, 14 starts).
+  double max_parallax = 1.0;        // (dimensionless)
   int min_frames = 3;               // frames after frame 0 before success is allowed
   int max_frames = 80;              // give up (restart on a new frame 0) after this many
   double max_rmse = 12.0;           // success needs the inlier RMSE below it (intensity units)
@@ -112,7 +119,10 @@ struct MonocularInitializerOptions {
     v("recheck_directions", recheck_directions, "", "before success, try the 26 directions again");
     v("recheck_min_angle_deg", recheck_min_angle_deg, "deg", "a re-checked direction replaces the kept one beyond it",
       opt::Min(0));
+    v("compare_common_points", compare_common_points, "",
+      "restarts compared on the points in view in both (false: whole-frame energy)");
     v("min_parallax", min_parallax, "-", "|t| x median idepth needed to succeed", opt::Min(0));
+    v("max_parallax", max_parallax, "-", "a larger parallax before success: diverged, restart (<= 0: off)");
     v("min_frames", min_frames, "frames", "frames after frame 0 before success is allowed", opt::Min(1));
     v("max_frames", max_frames, "frames", "give up (new frame 0) after this many", opt::Min(1));
     v("max_rmse", max_rmse, "intensity", "success needs the inlier RMSE below it", opt::Above(0));
@@ -165,6 +175,8 @@ class MonocularInitializer {
                      std::vector<double>* g_r) const;
   double last_rmse() const { return last_rmse_; }
   double last_parallax() const { return last_parallax_; }
+  // Share of the last solution's residuals whose points project into the frame (0..1).
+  double last_in_view_fraction() const { return last_in_view_; }
   // True once the translation needed to explain the images outweighed the alpha prior.
   bool snapped() const { return snapped_at_ >= 0; }
 

@@ -12,13 +12,20 @@
 // errors and the energies at the estimate and at the truth.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <memory>
 #include <vector>
 
+#include "dvio/camera/camera_from_calibration.h"
 #include "dvio/camera/reference_cameras.h"
+#include "dvio/frontend/image_preprocessor.h"
+#include "dvio/io/calibration.h"
 #include "dvio/frontend/monocular_initializer.h"
 #include "dvio/io/ground_truth.h"
 #include "dvio/synth/renderer.h"
@@ -161,6 +168,22 @@ TEST(InitializerReplayTest, WithNeighbourCouplingTheParallaxIsTrueToo) {
   EXPECT_LT(r.dir_err_deg, 5.0);
 }
 
+// The field scene (synth --scene field: low-contrast walls, 400 tilted boxes) along V2_02
+// from 26 s: the snap's and the re-check's 26 restarts used to be compared on the
+// whole-frame energy, whose constant out-of-view penalty (8 x outlier_cutoff^2 per point)
+// is several times what a mismatched in-view point costs on these dark, low-contrast
+// images, so a wrong direction that keeps more points in the image won: 130 deg off,
+// parallax 1.86x the truth (compare_common_points false). Compared on the points in view
+// in both solutions: 0.8 deg, 1.05x.
+TEST(InitializerReplayTest, FieldSceneStartKeepsTheTrueDirection) {
+  DVIO_REQUIRE_DATA(gt, "euroc/groundtruth/V2_02_medium.txt");
+  const ReplayStart r = RunReplayStart(gt, 26.0, {}, synth::SceneKind::kField);
+  ASSERT_TRUE(r.success);
+  EXPECT_NEAR(r.parallax_ratio, 1.0, 0.2);
+  EXPECT_NEAR(r.scale_ratio, 1.0, 0.2);
+  EXPECT_LT(r.dir_err_deg, 5.0);
+}
+
 // Diagnosis of any replay start: DVIO_INIT_GT=<ground truth> DVIO_INIT_START=<s>
 // [DVIO_INIT_SCENE=hall] [DVIO_INIT_NO_CV=1] [DVIO_INIT_COUPLING=w] [DVIO_INIT_TRACE=1].
 TEST(InitializerReplayTest, DISABLED_AnyStart) {
@@ -169,9 +192,57 @@ TEST(InitializerReplayTest, DISABLED_AnyStart) {
   MonocularInitializerOptions o;
   if (std::getenv("DVIO_INIT_COUPLING")) o.coupling_weight = std::atof(std::getenv("DVIO_INIT_COUPLING"));
   if (std::getenv("DVIO_INIT_NO_CV")) o.constant_velocity_from_first = false;
+  if (std::getenv("DVIO_INIT_WHOLE_FRAME")) o.compare_common_points = false;
   const char* scene = std::getenv("DVIO_INIT_SCENE");
   RunReplayStart(gt, std::atof(std::getenv("DVIO_INIT_START")), o,
                  scene ? synth::ParseSceneKind(scene) : synth::SceneKind::kRoom);
+}
+
+// Diagnosis of an initialization on a rendered (or real) EuRoC-layout sequence, with the
+// frames `dvio run` sees (vignette-corrected when cam0/vignette.png exists, undistorted to
+// the 640x480 pinhole): DVIO_INIT_DATASET=<mav0> [DVIO_INIT_SKIP=<frames>]
+// [DVIO_INIT_NO_RECHECK=1] [DVIO_INIT_NO_CV=1]. Prints per frame the initializer's message,
+// its translation direction and rotation errors against the ground truth.
+TEST(InitializerReplayTest, DISABLED_DatasetStart) {
+  const char* mav0_env = std::getenv("DVIO_INIT_DATASET");
+  if (!mav0_env) GTEST_SKIP() << "set DVIO_INIT_DATASET";
+  const std::string mav0 = mav0_env;
+  const int skip = std::getenv("DVIO_INIT_SKIP") ? std::atoi(std::getenv("DVIO_INIT_SKIP")) : 0;
+  MonocularInitializerOptions o;
+  if (std::getenv("DVIO_INIT_NO_RECHECK")) o.recheck_directions = false;
+  if (std::getenv("DVIO_INIT_NO_CV")) o.constant_velocity_from_first = false;
+  if (std::getenv("DVIO_INIT_COUPLING")) o.coupling_weight = std::atof(std::getenv("DVIO_INIT_COUPLING"));
+  if (std::getenv("DVIO_INIT_WHOLE_FRAME")) o.compare_common_points = false;
+  const CameraCalibration calib = LoadEurocCameraYaml(mav0 + "/cam0/sensor.yaml");
+  const std::unique_ptr<CameraModel> source = MakeCameraModel(calib);
+  const std::string vignette = mav0 + "/cam0/vignette.png";
+  const PhotometricCalibration photometric =
+      std::filesystem::exists(vignette) ? PhotometricCalibration::Load("", vignette) : PhotometricCalibration();
+  const ImagePreprocessor pre(*source, 640, 480, photometric);
+  const Trajectory gt = ReadTrajectory(mav0 + "/state_groundtruth_estimate0/data.csv");
+  std::vector<std::string> files;
+  for (const auto& e : std::filesystem::directory_iterator(mav0 + "/cam0/data")) files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  auto t_of = [&](size_t i) { return std::stoll(std::filesystem::path(files[i]).stem().string()); };
+  auto T_w_c = [&](size_t i) { return Nearest(gt, t_of(i)).T_w_b * calib.T_b_c; };
+  auto load = [&](size_t i) { return ImagePyramid(pre.Process(cv::imread(files[i], cv::IMREAD_GRAYSCALE)), 5); };
+  MonocularInitializer init(o);
+  const size_t first = static_cast<size_t>(skip);
+  ASSERT_TRUE(init.SetFirstFrame(load(first), pre.target()));
+  for (size_t k = first + 1; k < files.size() && init.state() == MonocularInitializer::State::kNeedMore; ++k) {
+    init.AddFrame(load(k));
+    const SE3 tr = T_w_c(k).inverse() * T_w_c(first);
+    const double de = std::acos(std::clamp(init.T_cur_first().translation().normalized().dot(tr.translation().normalized()),
+                                           -1.0, 1.0)) * 180 / M_PI;
+    const double re = (init.T_cur_first().rotation().inverse() * tr.rotation()).Log().norm() * 180 / M_PI;
+    std::vector<double> id = init.candidate_idepths();
+    std::nth_element(id.begin(), id.begin() + static_cast<std::ptrdiff_t>(id.size() / 2), id.end());
+    std::printf("  frame %zu: %s; dir err %.1f deg, rot err %.2f deg (true rot %.2f deg, |t| %.3f m), rmse %.2f, "
+                "|t| est %.4f, median idepth %.3f, in view %.2f\n",
+                k - first, init.message().c_str(), de, re, tr.rotation().Log().norm() * 180 / M_PI,
+                tr.translation().norm(), init.last_rmse(), init.T_cur_first().translation().norm(),
+                id[id.size() / 2], init.last_in_view_fraction());
+  }
 }
 
 }  // namespace
