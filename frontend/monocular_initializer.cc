@@ -349,7 +349,8 @@ double MonocularInitializer::Optimize(const ImagePyramid& frame, SE3* T, AffineB
 }
 
 bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthRegularizer& reg_start, SE3* T_io,
-                                         AffineBrightness* ab_io, std::vector<double>* idepths_io) {
+                                         AffineBrightness* ab_io, std::vector<double>* idepths_io,
+                                         double* common_ratio) {
   // The snap decides the translation direction: the fit with free inverse depths has
   // mirrored local minima (reversed translation with inverted depth order, the
   // bas-relief ambiguity of small baselines), and the basin of the true direction from
@@ -378,6 +379,7 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
   };
   std::vector<double> e_best, e_h;
   double best = point_energies(T, ab, idepths, &e_best);
+  const std::vector<double> e_start = e_best;
   const double len = std::max(T.translation().norm(), 2.0 * std::sqrt(options_.alpha_cap / std::max(options_.alpha_weight, 1e-12)));
   for (int d = 0; d < 27; ++d) {
     const Eigen::Vector3d grid(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1);
@@ -414,6 +416,16 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
       reg_ = std::move(reg_h);
       replaced = true;
     }
+  }
+  if (replaced && common_ratio) {
+    // The winner against the solution it replaces, on the points in view in both.
+    double s_w = 0.0, s_0 = 0.0;
+    for (size_t i = 0; i < points_.size(); ++i) {
+      if (e_best[i] < 0.0 || e_start[i] < 0.0) continue;
+      s_w += e_best[i];
+      s_0 += e_start[i];
+    }
+    *common_ratio = s_0 > 0.0 ? s_w / s_0 : 0.0;
   }
   return replaced;
 }
@@ -487,7 +499,8 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
     std::vector<double> idepths_r = idepths;
     DepthRegularizer reg_keep = reg_;
     const DepthRegularizer reg_fresh{false, std::vector<double>(points_.size(), 1.0)};
-    if (TryDirections(frame, reg_fresh, &T_r, &ab_r, &idepths_r)) {
+    double ratio = 1.0;
+    if (TryDirections(frame, reg_fresh, &T_r, &ab_r, &idepths_r, &ratio)) {
       const double cosang = T_r.translation().normalized().dot(T.translation().normalized());
       const double angle_deg = std::acos(std::clamp(cosang, -1.0, 1.0)) * 180.0 / M_PI;
       if (angle_deg > options_.recheck_min_angle_deg) {
@@ -502,7 +515,8 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
         T_cur_first_ = poses_.back() = T_r;
         brightness_ = brightnesses_.back() = ab_r;
         snapped_at_ = static_cast<int>(poses_.size());
-        message_ = "waiting for parallax (direction re-checked: moved " + std::to_string(angle_deg) + " deg)";
+        message_ = "waiting for parallax (direction re-checked: moved " + std::to_string(angle_deg) +
+                   " deg, common-point energy ratio " + std::to_string(ratio) + ")";
         return state_;
       }
     }

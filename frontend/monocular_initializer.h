@@ -201,8 +201,10 @@ class MonocularInitializer {
                      double* h) const;
   // The snap's 26 direction restarts from (T, ab, idepths) on `frame` (regularizers start
   // from reg_start); replaces them and reg_ with the lowest energy one, true if replaced.
+  // common_ratio (if given and replaced): the winner's data energy over the kept one's, on
+  // the points in view in both.
   bool TryDirections(const ImagePyramid& frame, const DepthRegularizer& reg_start, SE3* T, AffineBrightness* ab,
-                     std::vector<double>* idepths);
+                     std::vector<double>* idepths, double* common_ratio = nullptr);
   // DSO optReg: iR from the current inverse depths and the neighbours' iR.
   void UpdateRegularizer(const std::vector<double>& idepths, DepthRegularizer* reg) const;
   double Evaluate(const ImagePyramid& frame, int level, const SE3& T, const AffineBrightness& ab,
