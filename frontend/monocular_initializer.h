@@ -85,7 +85,8 @@ struct MonocularInitializerOptions {
   bool compare_common_points = true;
   double min_parallax = 0.05;       // |t| * median idepth needed to succeed (dimensionless)
   // A larger parallax before success is a diverged solution: restart on a new frame 0 (<= 0:
-  // off). Correct starts end at 0.05-0.16 (field-scene V2_02-replay, 14 starts).
+  // off). Correct starts ended at 0.05-0.23 (field-scene V2_02-replay, 14 starts; the ten
+  // EuRoC-replay starts).
   double max_parallax = 1.0;        // (dimensionless)
   int min_frames = 3;               // frames after frame 0 before success is allowed
   int max_frames = 80;              // give up (restart on a new frame 0) after this many
