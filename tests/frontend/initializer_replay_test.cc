@@ -232,8 +232,8 @@ TEST(InitializerReplayTest, DISABLED_DatasetStart) {
   for (size_t k = first + 1; k < files.size() && init.state() == MonocularInitializer::State::kNeedMore; ++k) {
     init.AddFrame(load(k));
     const SE3 tr = T_w_c(k).inverse() * T_w_c(first);
-    const double de = std::acos(std::clamp(init.T_cur_first().translation().normalized().dot(tr.translation().normalized()),
-                                           -1.0, 1.0)) * 180 / M_PI;
+    const double cos_dir = init.T_cur_first().translation().normalized().dot(tr.translation().normalized());
+    const double de = std::acos(std::clamp(cos_dir, -1.0, 1.0)) * 180 / M_PI;
     const double re = (init.T_cur_first().rotation().inverse() * tr.rotation()).Log().norm() * 180 / M_PI;
     std::vector<double> id = init.candidate_idepths();
     std::nth_element(id.begin(), id.begin() + static_cast<std::ptrdiff_t>(id.size() / 2), id.end());
