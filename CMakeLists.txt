@@ -51,6 +51,8 @@ if(NOT DVIO_OPENCV_FOUND)
                       "libopencv-imgproc-dev libopencv-imgcodecs-dev; scripts/install_deps.sh)")
 endif()
 find_package(urdfdom REQUIRED)
+# zlib: io/png_decoder's inflate (libpng, which OpenCV uses, needs it anyway).
+find_package(ZLIB REQUIRED)
 if(DVIO_BUILD_APP)
   find_package(CLI11 CONFIG REQUIRED)
 endif()

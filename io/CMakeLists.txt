@@ -18,4 +18,4 @@ target_include_directories(dvio_rosbag SYSTEM INTERFACE ${dvio_rosbag_includes})
 target_link_libraries(dvio_rosbag INTERFACE ${DVIO_ROSBAG_STORAGE_LIBRARY} ${DVIO_ROSCPP_SERIALIZATION_LIBRARY}
                       ${DVIO_ROSTIME_LIBRARY} ${DVIO_CPP_COMMON_LIBRARY} ${DVIO_ROSLZ4_LIBRARY})
 dvio_add_library(dvio_io io DEPS dvio_config dvio_factors dvio_graph yaml-cpp urdfdom::urdfdom_model opencv_core opencv_imgcodecs
-                 opencv_imgproc dvio_rosbag)
+                 opencv_imgproc dvio_rosbag ZLIB::ZLIB)

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "dvio/io/png_decoder.h"
+
 namespace fs = std::filesystem;
 
 namespace dvio {
@@ -144,7 +146,7 @@ cv::Mat EurocDataset::LoadImage(size_t index, const std::string& camera) const {
   const ImageEntry& image = list[index];
   cv::Mat pixels;
   try {
-    pixels = cv::imread(image.path, cv::IMREAD_UNCHANGED);
+    pixels = ReadImageUnchanged(image.path);  // imread's result, 8-bit grey PNG decoded faster
   } catch (const cv::Exception&) {
     pixels.release();  // reported below like any undecodable file
   }

@@ -74,7 +74,8 @@ class EurocDataset {
   const ReadReport& report() const { return report_; }
   const EurocOptions& options() const { return options_; }
 
-  // Decodes image `index` of `camera` (cv::IMREAD_UNCHANGED: EuRoC is 8-bit mono).
+  // Decodes image `index` of `camera` (cv::IMREAD_UNCHANGED: EuRoC is 8-bit mono; through
+  // png_decoder.h's fast path, same pixels).
   // Throws ParseError naming data.csv:line and the image path if it cannot be decoded.
   cv::Mat LoadImage(size_t index, const std::string& camera = "cam0") const;
 

@@ -17,7 +17,7 @@ set -euo pipefail
 runs="${1:-1000000}"
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="${DVIO_FUZZ_DIR:-$root/build-fuzz}"
-all="number imu_csv trajectory image_list g2o calibration urdf dso_camera nist optimizer_options vo_options
+all="number imu_csv trajectory image_list g2o calibration urdf png_decoder dso_camera nist optimizer_options vo_options
      backend_options system_options synth_options"
 targets="${DVIO_FUZZ_TARGETS:-$all}"
 launcher=()
