@@ -30,6 +30,8 @@ class PhotometricCalibration {
   bool has_response() const { return has_response_; }
   bool has_vignette() const { return !vignette_.empty(); }
   const std::array<float, 256>& inverse_response() const { return inverse_response_; }
+  // CV_32FC1, maximum 1, floor 1e-3; empty when there is none.
+  const cv::Mat& vignette() const { return vignette_; }
 
   // CV_8UC1 image -> CV_32FC1 corrected energy in [0, 255]-ish units. A vignette of another
   // size than the image throws std::invalid_argument.

@@ -58,7 +58,7 @@ System::System(const SystemOptions& options, const CameraCalibration& camera,
   if (!sink_) throw std::invalid_argument("System: no sink");
   source_camera_ = MakeCameraModel(calibration_);
   preprocessor_ = std::make_unique<ImagePreprocessor>(*source_camera_, options_.pinhole_width,
-                                                      options_.pinhole_height, photometric);
+                                                      options_.pinhole_height, photometric, options_.preprocess);
   vo_ = std::make_unique<VisualOdometry>(preprocessor_->target(), options_.frontend);
   T_b_c_ = calibration_.T_b_c;
   T_c_b_ = T_b_c_.inverse();

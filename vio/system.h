@@ -63,6 +63,7 @@ struct SystemOptions {
   std::string mode = "vo";  // "vo": monocular direct visual odometry; "vio": + IMU (see above)
   int pinhole_width = 640;  // undistorted pinhole target size [px]
   int pinhole_height = 480;
+  ImagePreprocessorOptions preprocess;  // photometric correction + undistortion kernel
   VisualOdometryOptions frontend;
   // vio only. backend.T_b_c is replaced by the camera calibration's; backend.imu's noise
   // comes from the caller (dvio run: the dataset's imu0/sensor.yaml);
@@ -128,6 +129,7 @@ struct SystemOptions {
     v.Skip(pinhole_width);
     v.Skip(pinhole_height);
     v.Inline(frontend);
+    v.Section("preprocess", preprocess, "photometric correction + undistortion (frontend/image_preprocessor.h)");
     v.Section("backend", backend, "the backend window (backend/options_yaml.h), vio only");
     v.Group("vio", "the system layer (vio/system.h), vio only", [&](auto& g) {
       g("imu_prediction", imu_prediction, "", "IMU-predicted pose as the tracker's start");

@@ -1,0 +1,112 @@
+// frontend/image_preprocessor.h: the fused kernel (one correction pass + exact bilinear
+// undistortion) against a double-precision reference of I' = G^-1(I) / V resampled through
+// the undistortion map, and against the original kernel (Apply + cv::remap, which OpenCV
+// quantizes to 1/32 pixel).
+#include "dvio/frontend/image_preprocessor.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "tests/frontend/test_scene.h"
+#include "tests/support/temp_dir.h"
+
+namespace dvio {
+namespace {
+
+struct Errors {
+  double max_abs = 0.0, mean_abs = 0.0;
+};
+
+Errors Compare(const cv::Mat& a, const cv::Mat& b) {
+  Errors e;
+  for (int y = 0; y < a.rows; ++y) {
+    for (int x = 0; x < a.cols; ++x) {
+      const double d = std::abs(static_cast<double>(a.at<float>(y, x)) - b.at<float>(y, x));
+      e.max_abs = std::max(e.max_abs, d);
+      e.mean_abs += d;
+    }
+  }
+  e.mean_abs /= static_cast<double>(a.total());
+  return e;
+}
+
+// Bilinear in double of the corrected source at every map position.
+cv::Mat Reference(const cv::Mat& raw, const PhotometricCalibration& calib, const Undistorter& u) {
+  auto corrected = [&](int x, int y) {
+    double v = calib.inverse_response()[raw.at<uint8_t>(y, x)];
+    if (calib.has_vignette()) v /= calib.vignette().at<float>(y, x);
+    return v;
+  };
+  cv::Mat out(u.map_x().size(), CV_32F);
+  for (int y = 0; y < out.rows; ++y) {
+    for (int x = 0; x < out.cols; ++x) {
+      const double sx = u.map_x().at<float>(y, x), sy = u.map_y().at<float>(y, x);
+      const int x0 = static_cast<int>(std::floor(sx)), y0 = static_cast<int>(std::floor(sy));
+      const double fx = sx - x0, fy = sy - y0;
+      out.at<float>(y, x) = static_cast<float>(
+          (1 - fy) * ((1 - fx) * corrected(x0, y0) + fx * corrected(x0 + 1, y0)) +
+          fy * ((1 - fx) * corrected(x0, y0 + 1) + fx * corrected(x0 + 1, y0 + 1)));
+    }
+  }
+  return out;
+}
+
+TEST(ImagePreprocessorTest, FusedKernelIsTheExactBilinearValue) {
+  const PinholeRadtanCamera src(752, 480, 458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907,
+                                0.00019359, 1.76187114e-05);
+  const testing::TestRoom room(5, 0.3);
+  cv::Mat raw;
+  room.Render(src, SE3(SO3(), Eigen::Vector3d(0.2, 0.1, 0.0))).convertTo(raw, CV_8U);
+  const testing::TempDir temp;
+  const std::filesystem::path dir = temp.Path();
+  {  // gamma-like inverse response; a radial vignette falling to 0.45 in the corners
+    std::ofstream f(dir / "pcalib.txt");
+    for (int i = 0; i < 256; ++i) f << 255.0 * std::pow(i / 255.0, 1.5) << " ";
+    cv::Mat v(480, 752, CV_16U);
+    for (int y = 0; y < v.rows; ++y) {
+      for (int x = 0; x < v.cols; ++x) {
+        const double r2 = (std::pow(x - 376.0, 2) + std::pow(y - 240.0, 2)) / (450.0 * 450.0);
+        v.at<uint16_t>(y, x) = static_cast<uint16_t>(65535.0 / std::pow(1.0 + 0.3 * r2, 2));
+      }
+    }
+    cv::imwrite((dir / "vignette.png").string(), v);
+  }
+  // Vignette only (the EuRoC-replay case: no response file), response + vignette, neither.
+  const std::vector<PhotometricCalibration> calibs = {
+      PhotometricCalibration::Load("", (dir / "vignette.png").string()),
+      PhotometricCalibration::Load((dir / "pcalib.txt").string(), (dir / "vignette.png").string()),
+      PhotometricCalibration()};
+  for (size_t c = 0; c < calibs.size(); ++c) {
+    ImagePreprocessorOptions fused, original;
+    original.kernel = PreprocessKernel::kOpenCv;
+    const ImagePreprocessor a(src, 640, 480, calibs[c], fused), b(src, 640, 480, calibs[c], original);
+    const cv::Mat out_fused = a.Process(raw), out_original = b.Process(raw);
+    ASSERT_EQ(out_fused.type(), CV_32FC1);
+    ASSERT_EQ(out_fused.size(), cv::Size(640, 480));
+    const cv::Mat ref = Reference(raw, calibs[c], Undistorter(src, a.target()));
+    const Errors ef = Compare(out_fused, ref), eo = Compare(out_original, ref), d = Compare(out_fused, out_original);
+    // Float rounding of values up to ~570 (255 / 0.45).
+    EXPECT_LT(ef.max_abs, 2e-3) << "calibration " << c;
+    // The original's 1/32-pixel weights: up to gradient / 64 per pixel, so clearly larger.
+    EXPECT_GT(eo.mean_abs, 10.0 * ef.mean_abs) << "calibration " << c;
+    EXPECT_LT(d.mean_abs, 0.5) << "calibration " << c;
+    EXPECT_LT(d.max_abs, 10.0) << "calibration " << c;
+  }
+  // A vignette of another size is reported by Process in both kernels, as before.
+  cv::imwrite((dir / "small.png").string(), cv::Mat(10, 10, CV_16U, cv::Scalar(1000)));
+  const PhotometricCalibration small = PhotometricCalibration::Load("", (dir / "small.png").string());
+  for (const PreprocessKernel k : {PreprocessKernel::kFused, PreprocessKernel::kOpenCv}) {
+    ImagePreprocessorOptions o;
+    o.kernel = k;
+    const ImagePreprocessor p(src, 640, 480, small, o);
+    EXPECT_THROW(p.Process(raw), std::invalid_argument);
+    EXPECT_THROW(p.Process(cv::Mat(480, 752, CV_8UC3)), std::invalid_argument);
+  }
+}
+
+}  // namespace
+}  // namespace dvio
