@@ -21,6 +21,7 @@ TrustRegionOptions TrackerTrustRegionOptions(const CoarseTrackerOptions& options
                                                   .max_lambda = options.lambda_max});
   o.step_norm_tolerance = options.convergence_step;
   o.function_tolerance = options.min_relative_decrease;  // < 0: off
+  o.max_consecutive_rejections = options.max_consecutive_rejections;  // 0: off
   return o;
 }
 

@@ -48,6 +48,15 @@ struct CoarseTrackerOptions {
   // constant-velocity or IMU prediction gives; frontend_bench), about 40 were that tail. A
   // good prediction converges in 2-4 accepted steps per level and stops here.
   double min_relative_decrease = 1e-4;
+  // Stop a level after this many rejected steps in a row (0: off, the loop above alone).
+  // Near a level's minimum the mean energy is not smooth at the scale of the remaining
+  // step (residuals crossing the outlier cutoff, points entering or leaving the valid set),
+  // so the accept test rejects step after step while lambda grows x lambda_increase, until
+  // |increment| < convergence_step: on V1_01-replay (vio) 60 % of the tracker's iterations
+  // were such chains (up to 12 per level), and a step accepted after one gained < 1e-5 of
+  // the energy. With it > 0, max_iterations counts accepted steps (the core's rule,
+  // solvers/trust_region.h max_consecutive_rejections).
+  int max_consecutive_rejections = 2;
   bool estimate_a = true;            // optimize exp(a); else keep the initial a
   bool estimate_b = true;            // optimize b; else keep the initial b
   double brightness_prior = 0.0;     // weight on (a - a0)^2 + (b - b0)^2 (0: none)
@@ -77,6 +86,9 @@ struct CoarseTrackerOptions {
     v("convergence_step", convergence_step, "rad, m, -", "stop when |increment| falls below it", opt::Min(0));
     v("min_relative_decrease", min_relative_decrease, "-",
       "stop a level after an accepted step gaining less than this fraction of the mean energy (< 0: off)");
+    v("max_consecutive_rejections", max_consecutive_rejections, "steps",
+      "stop a level after this many rejected steps in a row (0: off; > 0: max_iterations counts accepted steps)",
+      opt::Min(0));
     v("estimate_a", estimate_a, "", "optimize exp(a); else keep the initial a");
     v("estimate_b", estimate_b, "", "optimize b; else keep the initial b");
     v("brightness_prior", brightness_prior, "intensity^2", "weight on (a - a0)^2 + (b - b0)^2, 0: none", opt::Min(0));

@@ -174,13 +174,24 @@ TEST_F(CoarseTrackerTest, RelativeDecreaseStopCutsTheRejectedTail) {
   const SE3 T_w_cur = T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.015, 0.02)), Eigen::Vector3d(0.03, -0.02, 0.04));
   const SE3 truth = T_w_cur.inverse() * T_w_ref_;
   const SE3 start = SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.001, 0.0)), Eigen::Vector3d(0.001, 0.0, 0.0)) * truth;
-  CoarseTrackerOptions full;
+  CoarseTrackerOptions full, relative;
   full.min_relative_decrease = -1;
-  const TrackingResult a = TrackTo(T_w_cur, start, 1.0, 0.0, full), b = TrackTo(T_w_cur, start);
+  full.max_consecutive_rejections = 0;
+  relative.max_consecutive_rejections = 0;
+  const TrackingResult a = TrackTo(T_w_cur, start, 1.0, 0.0, full), b = TrackTo(T_w_cur, start, 1.0, 0.0, relative);
   EXPECT_EQ(b.status, TrackingStatus::kOk);
   EXPECT_LT(b.iterations, 0.7 * a.iterations) << a.iterations;
   EXPECT_LT(PoseError(b.T_cur_ref, truth).trans_m, 1e-3);
   EXPECT_LT(PoseError(b.T_cur_ref, a.T_cur_ref).trans_m, 1e-4);
+  // max_consecutive_rejections (the default) also ends the chains of rejected steps at a
+  // level's minimum: fewer iterations again, the same pose to well under the precision.
+  const TrackingResult c = TrackTo(T_w_cur, start);
+  EXPECT_EQ(c.status, TrackingStatus::kOk);
+  EXPECT_LT(c.iterations, b.iterations) << b.iterations;
+  EXPECT_LT(PoseError(c.T_cur_ref, truth).trans_m, 1e-3);
+  EXPECT_LT(PoseError(c.T_cur_ref, b.T_cur_ref).trans_m, 1e-4);
+  std::cout << "iterations: full " << a.iterations << ", relative stop " << b.iterations << ", + rejection stop "
+            << c.iterations << "; |dt| vs relative " << PoseError(c.T_cur_ref, b.T_cur_ref).trans_m << " m\n";
 }
 
 TEST(ConstantVelocityTest, ExtrapolatesUniformMotion) {
@@ -205,7 +216,9 @@ TEST(CoarseTrackerOptionsTest, TrustRegionOptionsCarryTheTrackerConstants) {
   o.lambda_decrease = 1.5;
   o.convergence_step = 1e-4;
   o.min_relative_decrease = 3e-5;
+  o.max_consecutive_rejections = 4;
   const TrustRegionOptions t = TrackerTrustRegionOptions(o, 17);
+  EXPECT_EQ(t.max_consecutive_rejections, 4);
   EXPECT_EQ(t.max_iterations, 17);
   EXPECT_EQ(t.initial_lambda, 0.02);
   EXPECT_EQ(t.min_lambda, 1e-5);
