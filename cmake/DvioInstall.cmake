@@ -81,7 +81,8 @@ foreach(lib ${link_order})
 endforeach()
 string(STRIP "${DVIO_PC_LIBS}" DVIO_PC_LIBS)
 # Dependencies without a pkg-config file on Debian 12: Ceres, CHOLMOD, OpenCV's modules.
-set(dvio_pc_external "-lceres -lgflags -lcholmod -lopencv_imgcodecs -lopencv_imgproc -lopencv_core -lz -pthread")
+get_property(dvio_pc_extra GLOBAL PROPERTY DVIO_PC_EXTRA_LIBS)  # -ldeflate when io/ found it
+set(dvio_pc_external "-lceres -lgflags -lcholmod -lopencv_imgcodecs -lopencv_imgproc -lopencv_core -lz ${dvio_pc_extra} -pthread")
 string(APPEND dvio_pc_external "${dvio_pc_helper_libs}")
 get_target_property(dvio_opencv_includes opencv_core INTERFACE_INCLUDE_DIRECTORIES)
 set(DVIO_PC_CFLAGS "")

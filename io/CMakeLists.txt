@@ -19,3 +19,19 @@ target_link_libraries(dvio_rosbag INTERFACE ${DVIO_ROSBAG_STORAGE_LIBRARY} ${DVI
                       ${DVIO_ROSTIME_LIBRARY} ${DVIO_CPP_COMMON_LIBRARY} ${DVIO_ROSLZ4_LIBRARY})
 dvio_add_library(dvio_io io DEPS dvio_config dvio_factors dvio_graph yaml-cpp urdfdom::urdfdom_model opencv_core opencv_imgcodecs
                  opencv_imgproc dvio_rosbag ZLIB::ZLIB)
+# Optional: libdeflate (Debian libdeflate-dev) for the PNG fast path's inflate (~2.5x zlib's
+# speed, the same bytes); without it zlib inflates. DVIO_USE_LIBDEFLATE=OFF skips the search.
+option(DVIO_USE_LIBDEFLATE "inflate PNG images with libdeflate when it is found" ON)
+if(DVIO_USE_LIBDEFLATE)
+  find_library(DVIO_LIBDEFLATE_LIBRARY deflate)
+  find_path(DVIO_LIBDEFLATE_INCLUDE_DIR libdeflate.h)
+endif()
+if(DVIO_USE_LIBDEFLATE AND DVIO_LIBDEFLATE_LIBRARY AND DVIO_LIBDEFLATE_INCLUDE_DIR)
+  message(STATUS "dvio: PNG inflate with libdeflate (${DVIO_LIBDEFLATE_LIBRARY})")
+  target_compile_definitions(dvio_io PRIVATE DVIO_HAVE_LIBDEFLATE)
+  target_include_directories(dvio_io SYSTEM PRIVATE ${DVIO_LIBDEFLATE_INCLUDE_DIR})
+  target_link_libraries(dvio_io PUBLIC ${DVIO_LIBDEFLATE_LIBRARY})
+  set_property(GLOBAL PROPERTY DVIO_PC_EXTRA_LIBS "-ldeflate")
+else()
+  message(STATUS "dvio: PNG inflate with zlib (libdeflate-dev not found or DVIO_USE_LIBDEFLATE=OFF)")
+endif()

@@ -7,10 +7,14 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <utility>
 #include <opencv2/imgcodecs.hpp>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#endif
+#if defined(DVIO_HAVE_LIBDEFLATE)
+#include <libdeflate.h>
 #endif
 
 namespace dvio {
@@ -92,24 +96,78 @@ bool Unfilter(uint8_t type, const uint8_t* in, const uint8_t* prev, uint8_t* out
   }
 }
 
+#if !defined(DVIO_HAVE_LIBDEFLATE)
 struct InflateEnd {
   void operator()(z_stream* z) const {
     inflateEnd(z);
     delete z;
   }
 };
+#endif
 
 }  // namespace
+
+PngGreyDecoder::PngGreyDecoder() = default;
+PngGreyDecoder::~PngGreyDecoder() {
+#if defined(DVIO_HAVE_LIBDEFLATE)
+  if (deflate_) libdeflate_free_decompressor(static_cast<libdeflate_decompressor*>(deflate_));
+#endif
+}
+
+bool PngGreyDecoder::Inflate(const std::vector<std::pair<const uint8_t*, uint32_t>>& idat, size_t expected) {
+  if (filtered_.size() < expected) filtered_.resize(expected);
+#if defined(DVIO_HAVE_LIBDEFLATE)
+  // Whole-buffer inflate (libdeflate: ~2.5x zlib's speed here), the IDAT payloads joined.
+  const uint8_t* in = idat.front().first;
+  size_t in_size = idat.front().second;
+  if (idat.size() > 1) {
+    idat_.clear();
+    for (const auto& [p, n] : idat) idat_.insert(idat_.end(), p, p + n);
+    in = idat_.data();
+    in_size = idat_.size();
+  }
+  if (!deflate_) deflate_ = libdeflate_alloc_decompressor();
+  if (!deflate_) return false;
+  size_t used = 0, produced = 0;
+  const libdeflate_result rc = libdeflate_zlib_decompress_ex(static_cast<libdeflate_decompressor*>(deflate_), in,
+                                                             in_size, filtered_.data(), expected, &used, &produced);
+  // Success checks the Adler-32; the stream must fill the image exactly and end the data.
+  return rc == LIBDEFLATE_SUCCESS && used == in_size && produced == expected;
+#else
+  std::unique_ptr<z_stream, InflateEnd> z(new z_stream{});
+  if (inflateInit(z.get()) != Z_OK) {
+    delete z.release();
+    return false;
+  }
+  z->next_out = filtered_.data();
+  z->avail_out = static_cast<uInt>(expected);
+  bool stream_end = false;
+  for (const auto& [p, n] : idat) {
+    if (stream_end) {
+      if (n > 0) return false;  // data after the zlib stream's end
+      continue;
+    }
+    z->next_in = const_cast<Bytef*>(p);
+    z->avail_in = n;
+    const int rc = inflate(z.get(), Z_NO_FLUSH);
+    if (rc == Z_STREAM_END) {
+      stream_end = true;
+      if (z->avail_in != 0) return false;
+    } else if (rc != Z_OK && !(rc == Z_BUF_ERROR && n == 0)) {
+      return false;  // corrupt stream, bad Adler-32, or more pixels than the header says
+    }
+  }
+  return stream_end && z->total_out == expected;
+#endif
+}
 
 bool PngGreyDecoder::Decode(const uint8_t* data, size_t size, cv::Mat* out) {
   if (size < 8 + 25 || std::memcmp(data, kSignature, 8) != 0) return false;
   size_t pos = 8;
   uint32_t width = 0, height = 0;
-  size_t expected = 0;
-  bool have_header = false, ended = false, in_idat = false, idat_done = false;
-  // zlib state, made on the first IDAT (one per call: inflateInit costs ~1 us).
-  std::unique_ptr<z_stream, InflateEnd> z;
-  bool stream_end = false;
+  bool have_header = false, ended = false, idat_done = false;
+  std::vector<std::pair<const uint8_t*, uint32_t>>& idat = idat_chunks_;
+  idat.clear();
   while (pos < size) {
     if (ended) return false;  // bytes after IEND
     if (size - pos < 12) return false;
@@ -129,38 +187,14 @@ bool PngGreyDecoder::Decode(const uint8_t* data, size_t size, cv::Mat* out) {
       if (width == 0 || height == 0 || width > kMaxSide || height > kMaxSide) return false;
       if (body[8] != 8 || body[9] != 0 || body[10] != 0 || body[11] != 0 || body[12] != 0) return false;
       have_header = true;
-      expected = static_cast<size_t>(height) * (width + 1);
-      if (filtered_.size() < expected) filtered_.resize(expected);
       continue;
     }
     if (TypeIs(type, "IDAT")) {
       if (idat_done) return false;  // IDAT chunks must be consecutive
-      if (!z) {
-        z.reset(new z_stream{});
-        if (inflateInit(z.get()) != Z_OK) {
-          delete z.release();
-          return false;
-        }
-        z->next_out = filtered_.data();
-        z->avail_out = static_cast<uInt>(expected);
-      }
-      in_idat = true;
-      if (stream_end) {
-        if (length > 0) return false;  // data after the zlib stream's end
-        continue;
-      }
-      z->next_in = const_cast<Bytef*>(body);
-      z->avail_in = length;
-      const int rc = inflate(z.get(), Z_NO_FLUSH);
-      if (rc == Z_STREAM_END) {
-        stream_end = true;
-        if (z->avail_in != 0) return false;
-      } else if (rc != Z_OK && !(rc == Z_BUF_ERROR && length == 0)) {
-        return false;  // corrupt stream, bad Adler-32, or more pixels than the header says
-      }
+      idat.emplace_back(body, length);
       continue;
     }
-    if (in_idat) idat_done = true;
+    if (!idat.empty()) idat_done = true;
     if (TypeIs(type, "IEND")) {
       if (length != 0) return false;
       ended = true;
@@ -168,7 +202,9 @@ bool PngGreyDecoder::Decode(const uint8_t* data, size_t size, cv::Mat* out) {
     }
     if (!HarmlessAncillary(type)) return false;
   }
-  if (!ended || !stream_end || z->total_out != expected) return false;
+  if (!ended || idat.empty()) return false;
+  const size_t expected = static_cast<size_t>(height) * (width + 1);
+  if (!Inflate(idat, expected)) return false;
   if (out->rows != static_cast<int>(height) || out->cols != static_cast<int>(width) || out->type() != CV_8UC1 ||
       !out->isContinuous()) {
     out->create(static_cast<int>(height), static_cast<int>(width), CV_8UC1);

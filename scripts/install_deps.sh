@@ -15,6 +15,7 @@ PACKAGES=(
   libcli11-dev             # dvio command line
   libgtest-dev libgmock-dev libbenchmark-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+  libdeflate-dev           # optional: faster PNG inflate (io/png_decoder.h); zlib without it
   opencv-doc               # real photographs used as synthetic-scene textures
   python3-numpy python3-matplotlib   # scripts/plot_*.py (run with /usr/bin/python3)
   python3-dev pybind11-dev python3-pybind11   # the Python module (python/)
