@@ -39,8 +39,8 @@ ImagePyramid::ImagePyramid(const cv::Mat& image, int num_levels) {
   if (image.empty() || image.channels() != 1 || num_levels < 1) {
     throw std::invalid_argument("ImagePyramid: need a non-empty single-channel image and >= 1 level");
   }
-  cv::Mat img;
-  image.convertTo(img, CV_32F);
+  cv::Mat img = image;  // the preprocessor's CV_32F image is read in place (no copy)
+  if (image.type() != CV_32FC1) image.convertTo(img, CV_32F);
   PyramidLevel l0;
   l0.width = img.cols;
   l0.height = img.rows;
