@@ -13,11 +13,17 @@
 #include <memory>
 #include <new>
 
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+
+#include "dvio/camera/reference_cameras.h"
 #include "dvio/frontend/coarse_tracker.h"
+#include "dvio/frontend/image_preprocessor.h"
 #include "dvio/frontend/immature_point.h"
 #include "dvio/frontend/monocular_initializer.h"
 #include "dvio/frontend/photometric_ba.h"
 #include "dvio/frontend/pixel_selector.h"
+#include "dvio/io/png_decoder.h"
 #include "dvio/synth/renderer.h"
 
 // Heap allocations, counted by the replaced global operator new (the "allocs" counters:
@@ -45,11 +51,13 @@ long Allocations() { return g_num_allocations.load(std::memory_order_relaxed); }
 // state.range(0) of the before/after pairs: 0 = simd off (the original code), 1 = auto.
 SimdMode ModeArg(const benchmark::State& state) { return state.range(0) == 0 ? SimdMode::kOff : SimdMode::kAuto; }
 // The tracker of the before/after pairs: 0 = the original (simd off, no relative-decrease
-// stop), 1 = the batched kernel only, 2 = the defaults (batched + the stop).
+// stop), 1 = the batched kernel only, 2 = batched + the relative-decrease stop (the defaults
+// before max_consecutive_rejections), 3 = the defaults (+ the rejected-steps stop).
 CoarseTrackerOptions TrackerArg(const benchmark::State& state) {
   CoarseTrackerOptions o;
   o.simd = ModeArg(state);
   if (state.range(0) < 2) o.min_relative_decrease = -1;
+  if (state.range(0) < 3) o.max_consecutive_rejections = 0;
   return o;
 }
 
@@ -124,11 +132,60 @@ void TrackFrame(benchmark::State& state, const SE3& start) {
   state.counters["allocs"] = static_cast<double>(allocs);
 }
 void BM_TrackFrame(benchmark::State& state) { TrackFrame(state, SE3()); }
-BENCHMARK(BM_TrackFrame)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrackFrame)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond);
 void BM_TrackFramePredicted(benchmark::State& state) {
   TrackFrame(state, SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.001, 0.0)), Eigen::Vector3d(0.001, 0.0, 0.0)) * F().T_cur_ref);
 }
-BENCHMARK(BM_TrackFramePredicted)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrackFramePredicted)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond);
+
+// Reading a frame: the rendered reference as an 8-bit PNG the way dvio synth writes it
+// (cv::imwrite defaults), decoded from memory. Arg 0: cv::imdecode (libpng + zlib, what
+// cv::imread does), 1: io/png_decoder.h's fast path (same pixels).
+void BM_DecodePng(benchmark::State& state) {
+  const Fixture& f = F();
+  cv::Mat image8;
+  f.ref_image.convertTo(image8, CV_8U);
+  std::vector<uint8_t> png;
+  cv::imencode(".png", image8, png);
+  PngGreyDecoder decoder;
+  cv::Mat out;
+  for (auto _ : state) {
+    if (state.range(0) == 0) {
+      out = cv::imdecode(png, cv::IMREAD_UNCHANGED);
+    } else if (!decoder.Decode(png.data(), png.size(), &out)) {
+      state.SkipWithError("fast path refused the file");
+      break;
+    }
+    benchmark::DoNotOptimize(out.data);
+  }
+  state.counters["max_abs_diff"] = cv::norm(out, image8, cv::NORM_INF);
+}
+BENCHMARK(BM_DecodePng)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// Photometric correction + undistortion of one 752x480 EuRoC cam0 (radtan) frame to the
+// 640x480 pinhole, with a vignette as dvio synth writes one. Arg 0: preprocess.kernel opencv
+// (Apply + cv::remap, the original), 1: fused (the default).
+void BM_Preprocess(benchmark::State& state) {
+  const Fixture& f = F();
+  cv::Mat raw;
+  f.ref_image.convertTo(raw, CV_8U);
+  const std::string vignette = (std::filesystem::temp_directory_path() / "dvio_frontend_bench_vignette.png").string();
+  cv::Mat v(raw.rows, raw.cols, CV_16U);
+  for (int y = 0; y < v.rows; ++y) {
+    for (int x = 0; x < v.cols; ++x) {
+      const double r2 = ((x - 376.0) * (x - 376.0) + (y - 240.0) * (y - 240.0)) / (450.0 * 450.0);
+      v.at<uint16_t>(y, x) = static_cast<uint16_t>(65535.0 / ((1.0 + 0.3 * r2) * (1.0 + 0.3 * r2)));
+    }
+  }
+  cv::imwrite(vignette, v);
+  const PhotometricCalibration calib = PhotometricCalibration::Load("", vignette);
+  std::filesystem::remove(vignette);
+  ImagePreprocessorOptions options;
+  options.kernel = state.range(0) == 0 ? PreprocessKernel::kOpenCv : PreprocessKernel::kFused;
+  const ImagePreprocessor pre(*MakeEuRoCCam0(), 640, 480, calib, options);
+  for (auto _ : state) benchmark::DoNotOptimize(pre.Process(raw));
+}
+BENCHMARK(BM_Preprocess)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // One Linearize of level 0 (the tracker's inner loop alone) at the true pose.
 void BM_TrackerLinearizeL0(benchmark::State& state) {
