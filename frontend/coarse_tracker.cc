@@ -479,7 +479,7 @@ double CoarseTracker::LinearizeOriginal(const ImagePyramid& current, int level_i
 }
 
 TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cur_ref_init,
-                                    const AffineBrightness& brightness_init) const {
+                                    const AffineBrightness& brightness_init, int coarsest_level) const {
   TrackingResult result;
   result.T_cur_ref = T_cur_ref_init;
   result.brightness = brightness_init;
@@ -503,7 +503,8 @@ TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cu
   Eigen::Matrix<double, 8, 1> g;
   int n = 0, n_out = 0;
   double cutoff = options_.outlier_cutoff;
-  for (int level = num_levels - 1; level >= 0; --level) {
+  const int first_level = coarsest_level < 0 ? num_levels - 1 : std::min(coarsest_level, num_levels - 1);
+  for (int level = first_level; level >= 0; --level) {
     cutoff = options_.outlier_cutoff;
     double E = Linearize(current, level, T, ab, cutoff, &H, &g, &n, &n_out);
     for (int tries = 0; tries < 3 && n > 0 && n_out > options_.max_outlier_fraction * n; ++tries) {

@@ -153,9 +153,10 @@ class CoarseTracker {
   bool has_reference() const { return !levels_.empty(); }
   int num_reference_points(int level) const { return static_cast<int>(levels_.at(level).points.size()); }
 
-  // Aligns `current` (same camera) starting at T_cur_ref_init and brightness_init.
+  // Aligns `current` (same camera) starting at T_cur_ref_init and brightness_init, coarse
+  // to fine from level min(coarsest_level, levels - 1) (< 0: the coarsest).
   TrackingResult Track(const ImagePyramid& current, const SE3& T_cur_ref_init,
-                       const AffineBrightness& brightness_init = {}) const;
+                       const AffineBrightness& brightness_init = {}, int coarsest_level = -1) const;
 
   // Gauss-Newton system at one level (8x8, order [dtheta, dp, a, b], frontend tangent),
   // for tests and for the photometric BA's reuse. Returns the huber energy.

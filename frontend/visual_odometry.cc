@@ -381,7 +381,20 @@ void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::
     }
   }
   const int num_reference = tracker_.has_reference() ? tracker_.num_reference_points(0) : 0;
-  TrackingResult res = tracker_.Track(pyramid, guess.inverse() * ref.T_w_c, last_brightness_rel_);
+  // A prediction on a reference that has tracked a frame: from a finer level first, all
+  // levels again if that result is not ok or its RMSE is well above the reference's first.
+  const bool from_fine = prediction && options_.predicted_coarsest_level >= 0 && first_rmse_on_reference_ > 0.0;
+  TrackingResult res = tracker_.Track(pyramid, guess.inverse() * ref.T_w_c, last_brightness_rel_,
+                                      from_fine ? options_.predicted_coarsest_level : -1);
+  if (from_fine && (res.status != TrackingStatus::kOk ||
+                    res.rmse > options_.predicted_recheck_rmse * first_rmse_on_reference_)) {
+    const TrackingResult all = tracker_.Track(pyramid, guess.inverse() * ref.T_w_c, last_brightness_rel_);
+    if ((all.status == TrackingStatus::kOk) > (res.status == TrackingStatus::kOk) ||
+        ((all.status == TrackingStatus::kOk) == (res.status == TrackingStatus::kOk) && all.rmse < res.rmse)) {
+      res = all;
+    }
+    ++num_full_retracks_;
+  }
   if (num_reference < options_.min_reference_points) res.status = TrackingStatus::kTooFewPoints;
   if (res.status != TrackingStatus::kOk && num_reference >= options_.min_reference_points) {
     const TrackingResult second = tracker_.Track(pyramid, T_w_last_.inverse() * ref.T_w_c, last_brightness_rel_);

@@ -78,6 +78,15 @@ struct VisualOdometryOptions {
   double refine_photometric_sigma = 6.0;  // intensity noise in the depth refinement
   double refine_outlier_energy = 2.0 * 9.0 * 9.0;  // per-pixel energy: drop the point
   int min_reference_points = 150;    // fewer projected points: tracking is declared lost
+  // With an external (IMU) prediction the tracker starts at this pyramid level instead of
+  // the coarsest (-1: the coarsest, as without one): the coarse levels exist to pull a poor
+  // start into the fine levels' basin, a good prediction is in it already, and each level
+  // costs about the same (the coarse levels keep ~20-90 % of the points). Only on a
+  // reference that has tracked a frame: a result that is not ok or whose RMSE exceeds
+  // predicted_recheck_rmse x the reference's first RMSE is tracked again over all levels
+  // from the prediction (the better one kept).
+  int predicted_coarsest_level = -1;  // [level]
+  double predicted_recheck_rmse = 1.5;  // [-]
   double starved_interval_factor = 2.5;  // with < max_active_points / 2 active points,
                                          // immature.max_relative_interval is multiplied by it
   // Activation interval test relative to the window's median inverse depth (true) or to
@@ -120,6 +129,10 @@ struct VisualOdometryOptions {
         opt::Above(0));
       g("min_reference_points", min_reference_points, "points", "fewer projected points: tracking lost",
         opt::Min(0));
+      g("predicted_coarsest_level", predicted_coarsest_level, "level",
+        "with an IMU prediction the tracker starts at this level (-1: the coarsest)", opt::Min(-1));
+      g("predicted_recheck_rmse", predicted_recheck_rmse, "-",
+        "a predicted track above this x the reference's first RMSE is redone over all levels", opt::Above(0));
       g("starved_interval_factor", starved_interval_factor, "-",
         "with < max_active_points / 2 active, max_relative_interval x this", opt::Above(0));
       g("activation_reference_median", activation_reference_median, "",
@@ -267,6 +280,8 @@ class VisualOdometry {
     return ids;
   }
   int num_losses() const { return num_losses_; }
+  // Predicted tracks from predicted_coarsest_level redone over all levels.
+  int num_full_retracks() const { return num_full_retracks_; }
   int num_marginalized_points() const { return num_marginalized_points_; }
   // Marginalizations whose information was not finite: the prior was dropped (the window
   // forgot) instead of carrying NaN (PhotometricMarginalization::non_finite).
@@ -396,7 +411,7 @@ class VisualOdometry {
   std::shared_ptr<MarginalPriorFactor> prior_;
   int num_marginalized_points_ = 0, num_dropped_points_ = 0;
   int num_prior_resets_ = 0;
-  int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0;
+  int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0, num_full_retracks_ = 0;
   SE3 T_w_last_, T_w_prev_;
   int64_t t_last_ns_ = 0, t_prev_ns_ = 0;  // their frames' times (constant-velocity model)
   bool have_prev_ = false;

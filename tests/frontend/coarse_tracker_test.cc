@@ -33,11 +33,11 @@ class CoarseTrackerTest : public ::testing::Test {
     }
   }
   TrackingResult TrackTo(const SE3& T_w_cur, const SE3& T_cur_ref_init, double gain = 1.0,
-                         double offset = 0.0, CoarseTrackerOptions opt = {}) {
+                         double offset = 0.0, CoarseTrackerOptions opt = {}, int coarsest_level = -1) {
     cv::Mat cur = room_.Render(cam_, T_w_cur) * gain + offset;
     CoarseTracker tracker(opt);
     tracker.SetReference(ref_, cam_, points_);
-    return tracker.Track(ImagePyramid(cur, 5), T_cur_ref_init);
+    return tracker.Track(ImagePyramid(cur, 5), T_cur_ref_init, {}, coarsest_level);
   }
 
   testing::TestRoom room_;
@@ -192,6 +192,24 @@ TEST_F(CoarseTrackerTest, RelativeDecreaseStopCutsTheRejectedTail) {
   EXPECT_LT(PoseError(c.T_cur_ref, b.T_cur_ref).trans_m, 1e-4);
   std::cout << "iterations: full " << a.iterations << ", relative stop " << b.iterations << ", + rejection stop "
             << c.iterations << "; |dt| vs relative " << PoseError(c.T_cur_ref, b.T_cur_ref).trans_m << " m\n";
+}
+
+// A start from a finer level (what a good IMU prediction allows): the same pose from a
+// prediction 1 mm / 0.06 deg off, with fewer iterations; from a poor start it is the coarse
+// levels that converge (the test can fail: from the finer level alone it does not).
+TEST_F(CoarseTrackerTest, FinerCoarsestLevelFromAGoodPrediction) {
+  const SE3 T_w_cur = T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.015, 0.02)), Eigen::Vector3d(0.03, -0.02, 0.04));
+  const SE3 truth = T_w_cur.inverse() * T_w_ref_;
+  const SE3 good = SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.001, 0.0)), Eigen::Vector3d(0.001, 0.0, 0.0)) * truth;
+  const TrackingResult all = TrackTo(T_w_cur, good), fine = TrackTo(T_w_cur, good, 1.0, 0.0, {}, 1);
+  EXPECT_EQ(fine.status, TrackingStatus::kOk);
+  EXPECT_LT(fine.iterations, all.iterations);
+  EXPECT_LT(PoseError(fine.T_cur_ref, truth).trans_m, 1e-3);
+  EXPECT_LT(PoseError(fine.T_cur_ref, all.T_cur_ref).trans_m, 2e-4);
+  EXPECT_DOUBLE_EQ(fine.level_rmse[4], 0.0);  // the skipped levels report nothing
+  const TrackingResult poor_all = TrackTo(T_w_cur, SE3()), poor_fine = TrackTo(T_w_cur, SE3(), 1.0, 0.0, {}, 0);
+  EXPECT_LT(PoseError(poor_all.T_cur_ref, truth).trans_m, 1e-3);
+  EXPECT_GT(PoseError(poor_fine.T_cur_ref, truth).trans_m, PoseError(poor_all.T_cur_ref, truth).trans_m);
 }
 
 TEST(ConstantVelocityTest, ExtrapolatesUniformMotion) {
