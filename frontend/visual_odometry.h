@@ -84,8 +84,9 @@ struct VisualOdometryOptions {
   // costs about the same (the coarse levels keep ~20-90 % of the points). Only on a
   // reference that has tracked a frame: a result that is not ok or whose RMSE exceeds
   // predicted_recheck_rmse x the reference's first RMSE is tracked again over all levels
-  // from the prediction (the better one kept).
-  int predicted_coarsest_level = -1;  // [level]
+  // from the prediction (the better one kept). Measured (vio, V1_01_s35, MH_01_s47.5,
+  // V1_02_s40): tracking stage -40 %, ATE unchanged to 0.1 mm (docs/DESIGN.md).
+  int predicted_coarsest_level = 1;  // [level]
   double predicted_recheck_rmse = 1.5;  // [-]
   double starved_interval_factor = 2.5;  // with < max_active_points / 2 active points,
                                          // immature.max_relative_interval is multiplied by it
