@@ -200,7 +200,10 @@ TEST(VioSystemTest, DISABLED_CameraBlackoutOf1sIsBridgedByTheImu) {
 // Scale refresh (SystemOptions::scale_refresh_*) on 30 s of EuRoC-replay V1_01 (from 4 s; the
 // standard segment V1_01_s4, at a third of the resolution): the first alignment's few
 // seconds leave the metric scale off and without the refresh the error stays (the backend
-// keeps the tracking factor's scale); re-solving it over the last 10 s corrects it.
+// keeps the tracking factor's scale); re-solving it over the last 10 s corrects it. The first
+// alignment gets a 2 s window: with 3 s it came out at 0.42 % once the preprocessing became
+// the exact bilinear resampling (preprocess.kernel fused; 1.52 % before), too good for the
+// refresh to halve; with 2 s it is 3.6 % -> 0.47 % with the refresh (SE(3) 49 -> 15 mm).
 TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
   DVIO_REQUIRE_DATA(gt_path, "euroc/groundtruth/V1_01_easy.txt");
   testing::TempDir dir;
@@ -213,7 +216,7 @@ TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
   const std::string mav0 = synth::GenerateSequence(so, dir.Path("v101")).mav0_path;
   auto run = [&](double interval_s, double* scale_error_pct, double* se3_m) {
     SystemOptions o = SmallVioOptions();
-    o.init.min_window_s = 3.0;
+    o.init.min_window_s = 2.0;
     o.scale_refresh_interval_s = interval_s;
     EurocSource source(mav0);
     ApplySourceCalibration(source, &o);
