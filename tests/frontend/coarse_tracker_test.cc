@@ -33,11 +33,11 @@ class CoarseTrackerTest : public ::testing::Test {
     }
   }
   TrackingResult TrackTo(const SE3& T_w_cur, const SE3& T_cur_ref_init, double gain = 1.0,
-                         double offset = 0.0, CoarseTrackerOptions opt = {}) {
+                         double offset = 0.0, CoarseTrackerOptions opt = {}, int coarsest_level = -1) {
     cv::Mat cur = room_.Render(cam_, T_w_cur) * gain + offset;
     CoarseTracker tracker(opt);
     tracker.SetReference(ref_, cam_, points_);
-    return tracker.Track(ImagePyramid(cur, 5), T_cur_ref_init);
+    return tracker.Track(ImagePyramid(cur, 5), T_cur_ref_init, {}, coarsest_level);
   }
 
   testing::TestRoom room_;
@@ -174,13 +174,42 @@ TEST_F(CoarseTrackerTest, RelativeDecreaseStopCutsTheRejectedTail) {
   const SE3 T_w_cur = T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.015, 0.02)), Eigen::Vector3d(0.03, -0.02, 0.04));
   const SE3 truth = T_w_cur.inverse() * T_w_ref_;
   const SE3 start = SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.001, 0.0)), Eigen::Vector3d(0.001, 0.0, 0.0)) * truth;
-  CoarseTrackerOptions full;
+  CoarseTrackerOptions full, relative;
   full.min_relative_decrease = -1;
-  const TrackingResult a = TrackTo(T_w_cur, start, 1.0, 0.0, full), b = TrackTo(T_w_cur, start);
+  full.max_consecutive_rejections = 0;
+  relative.max_consecutive_rejections = 0;
+  const TrackingResult a = TrackTo(T_w_cur, start, 1.0, 0.0, full), b = TrackTo(T_w_cur, start, 1.0, 0.0, relative);
   EXPECT_EQ(b.status, TrackingStatus::kOk);
   EXPECT_LT(b.iterations, 0.7 * a.iterations) << a.iterations;
   EXPECT_LT(PoseError(b.T_cur_ref, truth).trans_m, 1e-3);
   EXPECT_LT(PoseError(b.T_cur_ref, a.T_cur_ref).trans_m, 1e-4);
+  // max_consecutive_rejections (the default) also ends the chains of rejected steps at a
+  // level's minimum: fewer iterations again, the same pose to well under the precision.
+  const TrackingResult c = TrackTo(T_w_cur, start);
+  EXPECT_EQ(c.status, TrackingStatus::kOk);
+  EXPECT_LT(c.iterations, b.iterations) << b.iterations;
+  EXPECT_LT(PoseError(c.T_cur_ref, truth).trans_m, 1e-3);
+  EXPECT_LT(PoseError(c.T_cur_ref, b.T_cur_ref).trans_m, 1e-4);
+  std::cout << "iterations: full " << a.iterations << ", relative stop " << b.iterations << ", + rejection stop "
+            << c.iterations << "; |dt| vs relative " << PoseError(c.T_cur_ref, b.T_cur_ref).trans_m << " m\n";
+}
+
+// A start from a finer level (what a good IMU prediction allows): the same pose from a
+// prediction 1 mm / 0.06 deg off, with fewer iterations; from a poor start it is the coarse
+// levels that converge (the test can fail: from the finer level alone it does not).
+TEST_F(CoarseTrackerTest, FinerCoarsestLevelFromAGoodPrediction) {
+  const SE3 T_w_cur = T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.015, 0.02)), Eigen::Vector3d(0.03, -0.02, 0.04));
+  const SE3 truth = T_w_cur.inverse() * T_w_ref_;
+  const SE3 good = SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.001, 0.0)), Eigen::Vector3d(0.001, 0.0, 0.0)) * truth;
+  const TrackingResult all = TrackTo(T_w_cur, good), fine = TrackTo(T_w_cur, good, 1.0, 0.0, {}, 1);
+  EXPECT_EQ(fine.status, TrackingStatus::kOk);
+  EXPECT_LT(fine.iterations, all.iterations);
+  EXPECT_LT(PoseError(fine.T_cur_ref, truth).trans_m, 1e-3);
+  EXPECT_LT(PoseError(fine.T_cur_ref, all.T_cur_ref).trans_m, 2e-4);
+  EXPECT_DOUBLE_EQ(fine.level_rmse[4], 0.0);  // the skipped levels report nothing
+  const TrackingResult poor_all = TrackTo(T_w_cur, SE3()), poor_fine = TrackTo(T_w_cur, SE3(), 1.0, 0.0, {}, 0);
+  EXPECT_LT(PoseError(poor_all.T_cur_ref, truth).trans_m, 1e-3);
+  EXPECT_GT(PoseError(poor_fine.T_cur_ref, truth).trans_m, PoseError(poor_all.T_cur_ref, truth).trans_m);
 }
 
 TEST(ConstantVelocityTest, ExtrapolatesUniformMotion) {
@@ -205,7 +234,9 @@ TEST(CoarseTrackerOptionsTest, TrustRegionOptionsCarryTheTrackerConstants) {
   o.lambda_decrease = 1.5;
   o.convergence_step = 1e-4;
   o.min_relative_decrease = 3e-5;
+  o.max_consecutive_rejections = 4;
   const TrustRegionOptions t = TrackerTrustRegionOptions(o, 17);
+  EXPECT_EQ(t.max_consecutive_rejections, 4);
   EXPECT_EQ(t.max_iterations, 17);
   EXPECT_EQ(t.initial_lambda, 0.02);
   EXPECT_EQ(t.min_lambda, 1e-5);
