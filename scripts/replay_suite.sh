@@ -5,7 +5,8 @@
 # marker is not rendered again), then runs `dvio bench` over them in each mode and writes
 # OUT_DIR/bench.md (both tables) with OUT_DIR/<mode>/bench.{md,csv,yaml}. Every later
 # change to accuracy or speed is measured with it, so the numbers of different issues
-# compare. Needs the ground truth of ../shared/data/euroc/groundtruth (or DVIO_DATA_DIR).
+# compare. Suites may share OUT_DIR/data (a lock per segment: each is rendered once).
+# Needs the ground truth of ../shared/data/euroc/groundtruth (or DVIO_DATA_DIR).
 #
 #   scripts/replay_suite.sh OUT_DIR [--full] [--modes "vo vio"] [--only "V1_01_s4 MH_03_s20"]
 #                           [--repeats N] [--render-threads N]
@@ -15,7 +16,7 @@
 # (DVIO_BIN overrides); builds it if missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit "${1:-1}"; }
+usage() { sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit "${1:-1}"; }
 [ $# -ge 1 ] || usage
 case "$1" in -h|--help) usage 0 ;; esac
 OUT=$1; shift
@@ -47,6 +48,15 @@ mkdir -p "$OUT/data"
 render() {  # render NAME SEQUENCE START DURATION(empty: to the end)
   local name=$1 seq=$2 start=$3 duration=$4 dir="$OUT/data/$1"
   [ -f "$dir/.complete" ] && return 0
+  # One renderer per segment: several suites (the lead's, helpers') may share OUT_DIR/data;
+  # without the lock a second one would delete the first one's $dir.tmp and render it again.
+  local lock
+  exec {lock}>"$dir.lock"
+  if ! flock -n "$lock"; then
+    echo "== waiting for another replay_suite rendering $name"
+    flock "$lock"
+  fi
+  if [ -f "$dir/.complete" ]; then exec {lock}>&-; return 0; fi
   local traj; traj=$(ls "$GT/${seq}"_*.txt | grep -v vicon | head -1)
   echo "== rendering $name ($seq from ${start} s${duration:+, $duration s})"
   rm -rf "$dir.tmp" "$dir"
@@ -55,6 +65,7 @@ render() {  # render NAME SEQUENCE START DURATION(empty: to the end)
     || { echo "replay_suite: rendering $name failed (see $OUT/data/$name.synth.log)" >&2; exit 1; }
   touch "$dir.tmp/.complete"
   mv "$dir.tmp" "$dir"
+  exec {lock}>&-
 }
 selected=()
 for spec in $SEGMENTS; do
@@ -77,12 +88,12 @@ fi
   echo "# dvio EuRoC-replay suite"
   echo
   echo "dvio $("$DVIO" --version 2>/dev/null | tail -1), $(date -u +%Y-%m-%dT%H:%M:%SZ), ${#selected[@]} sequences, modes: $MODES, repeats $REPEATS"
-} > "$OUT/bench.md.tmp"
+} > "$OUT/bench.md.tmp.$$"
 for mode in $MODES; do
   echo "== dvio bench --mode $mode"
   "$DVIO" bench --dataset "${selected[@]}" --run-arg=--mode="$mode" --repeats "$REPEATS" --out "$OUT/$mode" \
     --no-published --no-progress
-  { echo; echo "## mode $mode"; echo; cat "$OUT/$mode/bench.md"; } >> "$OUT/bench.md.tmp"
+  { echo; echo "## mode $mode"; echo; cat "$OUT/$mode/bench.md"; } >> "$OUT/bench.md.tmp.$$"
 done
-mv "$OUT/bench.md.tmp" "$OUT/bench.md"
+mv "$OUT/bench.md.tmp.$$" "$OUT/bench.md"
 echo "wrote: $OUT/bench.md"
