@@ -508,8 +508,44 @@ void System::TryAlignment(size_t index) {
   aligned_t_ns_ = t_ns;
   aligned_frame_ = index;
   map_ = FrontendToWorld{res.scale, res.R_w_wf, Eigen::Vector3d::Zero()};
+  // Frames before the window: posed only back to the first whose rotation to the window's
+  // first frame disagrees with the gyro's (options_.pre_alignment_max_rotation_deg).
+  size_t pose_from = 0;
+  if (options_.pre_alignment_max_rotation_deg > 0.0) {
+    SO3 R_imu_b;  // body rotation from frame k to frame `first`, by the gyro
+    bool imu_ok = true;
+    for (size_t k = first; k-- > 0;) {
+      try {
+        const int64_t ta = frames[k].t_ns, tb = frames[k + 1].t_ns;
+        R_imu_b = ImuPreintegration::Integrate(options_.backend.imu, res.bias, ImuCovering(ta, tb), ta, tb)
+                      .delta_R() *
+                  R_imu_b;
+      } catch (const std::exception&) {
+        imu_ok = false;
+      }
+      if (!frames[k].has_pose || vio_frames_[k].has_state) continue;
+      double deg = std::numeric_limits<double>::infinity();  // another frontend segment, or no IMU
+      if (imu_ok && frames[k].segment == frames[first].segment) {
+        const SO3 R_imu = T_c_b_.rotation() * R_imu_b * T_b_c_.rotation();
+        const SO3 R_vis = frames[k].T_w_c.rotation().inverse() * frames[first].T_w_c.rotation();
+        deg = (R_imu.inverse() * R_vis).Log().norm() * 180.0 / M_PI;
+      }
+      if (!(deg <= options_.pre_alignment_max_rotation_deg)) {
+        pose_from = k + 1;
+        int unposed = 0;
+        for (size_t j = 0; j <= k; ++j) unposed += frames[j].has_pose && !vio_frames_[j].has_state ? 1 : 0;
+        sink_->OnEvent("t_ns " + std::to_string(t_ns) + ": " + std::to_string(unposed) +
+                           " frontend poses before the alignment window left without pose: frame " +
+                           std::to_string(k) + "'s rotation is " + std::to_string(deg) +
+                           " deg from the gyro's (limit " + std::to_string(options_.pre_alignment_max_rotation_deg) +
+                           ")",
+                       true);
+        break;
+      }
+    }
+  }
   // Frames so far get metric poses (the aligned segment's with its velocities).
-  for (size_t k = 0; k <= index; ++k) {
+  for (size_t k = pose_from; k <= index; ++k) {
     if (!frames[k].has_pose || vio_frames_[k].has_state || vio_frames_[k].in_backend) continue;
     VioFrame& v = vio_frames_[k];
     v.has_state = true;

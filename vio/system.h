@@ -94,6 +94,12 @@ struct SystemOptions {
   // Measured (V1_01_s4 replay, 5 noise frames / 1 s blackout, simulated and real IMU): a map
   // initialized on a noise frame 61-80 deg, good re-initializations 0.16-0.24 deg. 0: off.
   double reinit_max_rotation_deg = 3.0;
+  // The first alignment checks only its window (init.max_window_s); the segment's earlier
+  // frames get poses through its Sim(3) only back to the first frame whose rotation to the
+  // window's first frame differs from the gyro's by more than this [deg] (earlier ones get
+  // no pose). Measured: MH_02_full's initializer (rmse 10, 20 rejected alignments) left
+  // 314 such frames 74 deg rms off (SE(3) ATE 0.67 m on them). 0: off (all are posed).
+  double pre_alignment_max_rotation_deg = 3.0;
   // Health (issue 17): at each keyframe, the backend's camera path over the last
   // imu_scale_keyframes keyframe intervals divided by the tracker's (visual) path over the
   // same intervals (in metres through the alignment scale): FrameHealth::imu_scale, flagged
@@ -158,6 +164,9 @@ struct SystemOptions {
         opt::Min(0));
       g("reinit_max_rotation_deg", reinit_max_rotation_deg, "deg",
         "reject a re-initialization whose rotation is this far from the gyro's, 0: off", opt::Min(0));
+      g("pre_alignment_max_rotation_deg", pre_alignment_max_rotation_deg, "deg",
+        "pose frames before the alignment window while their rotation is this close to the gyro's, 0: all",
+        opt::Min(0));
       g("imu_scale_keyframes", imu_scale_keyframes, "keyframes", "summed in the visual-vs-IMU scale check",
         opt::Min(1));
       g("imu_scale_min_path_m", imu_scale_min_path_m, "m", "the scale check needs this much visual path",
