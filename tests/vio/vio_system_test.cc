@@ -289,6 +289,35 @@ TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
   EXPECT_LT(err_on, 0.5 * err_off);
   EXPECT_LT(se3_on, se3_off);
 }
+// Frames before the first alignment's window get their pose through its Sim(3) only while
+// their rotation to the window's first frame agrees with the gyro's
+// (SystemOptions::pre_alignment_max_rotation_deg; MH_02_full-replay: a bad monocular start
+// gave 314 frames 74 deg rms off, SE(3) 0.25 -> 0.049 m with the check). Here on the flight
+// with a short alignment window: a limit no real pose meets cuts every pre-window frame, the
+// default 3 deg cuts none of a good start, and 0 (off) poses them all.
+TEST(VioSystemTest, PreAlignmentFramesArePosedOnlyWhileTheyAgreeWithTheGyro) {
+  auto posed = [](double limit_deg, int* events) {
+    SystemOptions o = SmallVioOptions();
+    o.init.min_window_s = 1.0;
+    o.init.max_window_s = 1.0;
+    o.pre_alignment_max_rotation_deg = limit_deg;
+    const auto run = RunVio(o);
+    int n = 0;
+    for (const FrameRecord& f : run->sink.frames) n += f.has_pose ? 1 : 0;
+    *events = 0;
+    for (const std::string& e : run->sink.events) *events += e.find("left without pose") != std::string::npos ? 1 : 0;
+    return n;
+  };
+  int ev_off = 0, ev_default = 0, ev_tiny = 0;
+  const int off = posed(0.0, &ev_off), by_default = posed(3.0, &ev_default), tiny = posed(1e-9, &ev_tiny);
+  std::printf("pre-alignment frames: posed %d (off), %d (3 deg), %d (1e-9 deg); cut events %d / %d / %d\n", off,
+              by_default, tiny, ev_off, ev_default, ev_tiny);
+  EXPECT_EQ(ev_off, 0);
+  EXPECT_EQ(by_default, off);
+  EXPECT_EQ(ev_tiny, 1);
+  EXPECT_LT(tiny, off);
+}
+
 // The dataset's imu0 densities replace the options' densities only: a --config's inflation
 // factors (real EuRoC data needs them, factors/imu_params.h) survive.
 TEST(VioSystemTest, SourceCalibrationKeepsTheOptionsImuInflation) {
