@@ -3,11 +3,15 @@
 // the pinhole target (undistorter.h).
 //
 // Two kernels (ImagePreprocessorOptions::kernel), both bilinear on the corrected image:
-//   fused  (default) one pass G^-1(I) * (1 / V) over the source into a float image, then the
+//   fused  one pass G^-1(I) * (1 / V) over the source into a float image, then the
 //          undistortion with per-target-pixel source offsets and exact float fractions
 //          precomputed at construction (no per-frame map conversion);
-//   opencv the original: PhotometricCalibration::Apply, then cv::remap with the float maps
-//          (which OpenCV quantizes to 1/32 pixel: INTER_TAB_SIZE).
+//   opencv (default) the original: PhotometricCalibration::Apply, then cv::remap with the float
+//          maps (which OpenCV quantizes to 1/32 pixel: INTER_TAB_SIZE).
+// opencv stays the default: on the ten EuRoC-replay segments with fused, MH_02_s80's
+// monocular start came out wrong (rmse 7.8 against 3.9), vo lost tracking once and vio
+// aligned only after 24 s (completion 0.40, before 0.998); opencv: 0.0112 m, no loss. The
+// fused kernel is 0.8 ms per frame faster; it waits for a more robust initializer (issue 13).
 // They differ by that quantization (the fused one is the exact bilinear value; measured on
 // EuRoC-replay frames: docs/DESIGN.md "Preprocessing") and by the reciprocal vignette (1 ulp).
 #pragma once
@@ -27,12 +31,12 @@ namespace dvio {
 enum class PreprocessKernel { kFused, kOpenCv };
 
 struct ImagePreprocessorOptions {
-  PreprocessKernel kernel = PreprocessKernel::kFused;
+  PreprocessKernel kernel = PreprocessKernel::kOpenCv;
 
   template <typename V>
   void VisitFields(V& v) {
     v("kernel", kernel, "",
-      "fused = one correction pass + exact bilinear undistortion (default), opencv = Apply + cv::remap (original)",
+      "fused = one correction pass + exact bilinear undistortion, opencv = Apply + cv::remap (original, default)",
       opt::Names<PreprocessKernel>{{{"fused", PreprocessKernel::kFused}, {"opencv", PreprocessKernel::kOpenCv}}});
   }
 };
