@@ -82,6 +82,7 @@ TEST(ImagePreprocessorTest, FusedKernelIsTheExactBilinearValue) {
       PhotometricCalibration()};
   for (size_t c = 0; c < calibs.size(); ++c) {
     ImagePreprocessorOptions fused, original;
+    fused.kernel = PreprocessKernel::kFused;
     original.kernel = PreprocessKernel::kOpenCv;
     const ImagePreprocessor a(src, 640, 480, calibs[c], fused), b(src, 640, 480, calibs[c], original);
     const cv::Mat out_fused = a.Process(raw), out_original = b.Process(raw);
