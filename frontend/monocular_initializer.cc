@@ -377,6 +377,15 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
     for (size_t i = 0; i < points_.size(); ++i) (*e)[i] = points_[i].residuals > 0 ? points_[i].energy : -1.0;
     return E;
   };
+  // Sums of two solutions' point energies over the points in view in both.
+  auto common_sums = [&](const std::vector<double>& a, const std::vector<double>& b, double* s_a, double* s_b) {
+    *s_a = *s_b = 0.0;
+    for (size_t i = 0; i < points_.size(); ++i) {
+      if (a[i] < 0.0 || b[i] < 0.0) continue;
+      *s_a += a[i];
+      *s_b += b[i];
+    }
+  };
   std::vector<double> e_best, e_h;
   double best = point_energies(T, ab, idepths, &e_best);
   const std::vector<double> e_start = e_best;
@@ -400,11 +409,7 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
     bool better = E_h < best;
     if (options_.compare_common_points) {
       double s_h = 0.0, s_best = 0.0;
-      for (size_t i = 0; i < points_.size(); ++i) {
-        if (e_h[i] < 0.0 || e_best[i] < 0.0) continue;
-        s_h += e_h[i];
-        s_best += e_best[i];
-      }
+      common_sums(e_h, e_best, &s_h, &s_best);
       better = s_h < s_best;
     }
     if (better) {
@@ -420,11 +425,7 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
   if (replaced && common_ratio) {
     // The winner against the solution it replaces, on the points in view in both.
     double s_w = 0.0, s_0 = 0.0;
-    for (size_t i = 0; i < points_.size(); ++i) {
-      if (e_best[i] < 0.0 || e_start[i] < 0.0) continue;
-      s_w += e_best[i];
-      s_0 += e_start[i];
-    }
+    common_sums(e_best, e_start, &s_w, &s_0);
     *common_ratio = s_0 > 0.0 ? s_w / s_0 : 0.0;
   }
   return replaced;

@@ -241,7 +241,7 @@ class MonocularInitializer {
     double inlier_energy = 0.0;
   };
   EvalStats eval_;           // of the last Evaluate call
-  double last_in_view_ = 0.0;  // number of frames added when the alpha prior first switched off
+  double last_in_view_ = 0.0;  // last_in_view_fraction()
 };
 
 }  // namespace dvio

@@ -27,7 +27,7 @@ while [ $# -gt 0 ]; do
   shift
 done
 command -v heaptrack > /dev/null && command -v heaptrack_print > /dev/null \
-  || { echo "alloc_profile: needs heaptrack (apt-get install heaptrack)" >&2; exit 1; }
+  || { echo "alloc_profile: needs heaptrack (scripts/install_deps.sh installs it)" >&2; exit 1; }
 DVIO=${DVIO_BIN:-build/bin/dvio}
 [ -x "$DVIO" ] || { echo "alloc_profile: no $DVIO (build first)" >&2; exit 1; }
 read -r S1 S2 <<< "$SECONDS_PAIR"

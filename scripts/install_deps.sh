@@ -15,12 +15,14 @@ PACKAGES=(
   libcli11-dev             # dvio command line
   libgtest-dev libgmock-dev libbenchmark-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+  zlib1g-dev               # PNG inflate (io/png_decoder.h; a declared dependency of dvio)
   libdeflate-dev           # optional: faster PNG inflate (io/png_decoder.h); zlib without it
   opencv-doc               # real photographs used as synthetic-scene textures
   python3-numpy python3-matplotlib   # scripts/plot_*.py (run with /usr/bin/python3)
   python3-dev pybind11-dev python3-pybind11   # the Python module (python/)
   python3-pytest                     # its tests (python/tests, run by CTest)
   curl unzip zip           # scripts/download_euroc.sh (zip: its file:// mirror test)
+  heaptrack                # scripts/alloc_profile.sh (allocations per frame)
   parallel                 # GNU parallel: dvio bench --emit-jobs sweeps on one machine (and their test)
   librosbag-storage-dev libroslz4-dev   # EuRoC ROS1 .bag files without a ROS install
   libjs-three              # three.js r111 (Debian), inlined into `dvio view` pages

@@ -252,6 +252,12 @@ std::optional<SE3> System::OnTracked(size_t index, const FrameOutput& tracked) {
   return T_wf_ref * SE3(T_ref_cur_m.rotation(), T_ref_cur_m.translation() / map_.scale);
 }
 
+double System::VisualVsGyroDeg(const SO3& R_ba_bb_gyro, const SO3& R_ca_cb_visual) const {
+  // The gyro's body rotation a -> b in camera frames: R_ca_cb = R_c_b R_ba_bb R_b_c.
+  const SO3 R_ca_cb_gyro = T_c_b_.rotation() * R_ba_bb_gyro * T_b_c_.rotation();
+  return (R_ca_cb_gyro.inverse() * R_ca_cb_visual).Log().norm() * 180.0 / M_PI;
+}
+
 System::ImuConsistency System::TrackedVsImu(size_t reference_index, const FrameOutput& tracked) const {
   ImuConsistency c;
   const int64_t t_ref = records_.at(reference_index).t_ns;
@@ -259,10 +265,8 @@ System::ImuConsistency System::TrackedVsImu(size_t reference_index, const FrameO
   try {
     const ImuPreintegration pim = ImuPreintegration::Integrate(options_.backend.imu, backend_->Newest().bias,
                                                                ImuCovering(t_ref, tracked.t_ns), t_ref, tracked.t_ns);
-    // Body rotation ref -> cur from the gyro, in camera frames: R_cref_ccur = R_c_b dR R_b_c.
     const SE3 T_ref_cur_trk = tracked.tracking.T_cur_ref.inverse();
-    const SO3 R_cref_ccur_imu = T_c_b_.rotation() * pim.delta_R() * T_b_c_.rotation();
-    c.rotation_deg = (R_cref_ccur_imu.inverse() * T_ref_cur_trk.rotation()).Log().norm() * 180.0 / M_PI;
+    c.rotation_deg = VisualVsGyroDeg(pim.delta_R(), T_ref_cur_trk.rotation());
     // Translation: the IMU's prediction from the backend's state of the reference keyframe
     // (when the window holds it) against the tracked one in metres (alignment scale).
     const BackendState& ref = backend_->window().front();
@@ -370,9 +374,7 @@ bool System::JoinReinitializedSegment(size_t index, int64_t t_ns) {
       const int64_t ta = records_[j0].t_ns, tb = records_[index].t_ns;
       const ImuPreintegration pim = ImuPreintegration::Integrate(
           options_.backend.imu, backend_->Newest().bias, ImuCovering(ta, tb), ta, tb);
-      const SO3 R_imu = T_c_b_.rotation() * pim.delta_R() * T_b_c_.rotation();
-      const SO3 R_vis = fr[j0].T_w_c.rotation().inverse() * T_wf_c.rotation();
-      init_rotation_deg = (R_imu.inverse() * R_vis).Log().norm() * 180.0 / M_PI;
+      init_rotation_deg = VisualVsGyroDeg(pim.delta_R(), fr[j0].T_w_c.rotation().inverse() * T_wf_c.rotation());
     } catch (const std::exception&) {
     }
   }
@@ -382,7 +384,6 @@ bool System::JoinReinitializedSegment(size_t index, int64_t t_ns) {
       init_rotation_deg > options_.reinit_max_rotation_deg) {
     // A map initialized on garbage (noise frames, a blinded camera) tracks "well" against
     // itself; its measurements would pull the backend. The IMU keeps bridging.
-    ++rejected_reinitializations_;
     vo_->Reinitialize();
     sink_->OnEvent("t_ns " + std::to_string(t_ns) + ": frontend re-initialization rejected (" +
                        how + ", limit " + std::to_string(options_.reinit_max_rotation_deg) +
@@ -526,9 +527,7 @@ void System::TryAlignment(size_t index) {
       if (!frames[k].has_pose || vio_frames_[k].has_state) continue;
       double deg = std::numeric_limits<double>::infinity();  // another frontend segment, or no IMU
       if (imu_ok && frames[k].segment == frames[first].segment) {
-        const SO3 R_imu = T_c_b_.rotation() * R_imu_b * T_b_c_.rotation();
-        const SO3 R_vis = frames[k].T_w_c.rotation().inverse() * frames[first].T_w_c.rotation();
-        deg = (R_imu.inverse() * R_vis).Log().norm() * 180.0 / M_PI;
+        deg = VisualVsGyroDeg(R_imu_b, frames[k].T_w_c.rotation().inverse() * frames[first].T_w_c.rotation());
       }
       if (!(deg <= options_.pre_alignment_max_rotation_deg)) {
         pose_from = k + 1;
@@ -702,6 +701,7 @@ RunSummary System::Finish(const std::string& ended_early) {
   s.counts["keyframes"] = vo_->num_keyframes();
   s.counts["initializations"] = vo_->num_initializations();
   s.counts["tracking_losses"] = vo_->num_losses();
+  s.counts["tracker_full_retracks"] = vo_->num_full_retracks();
   s.counts["map_points"] = static_cast<int64_t>(map.size());
   std::string losses;
   for (const FrameOutput& f : frames) {
@@ -783,7 +783,7 @@ void System::WriteVioSummary(RunSummary* s) const {
   s->counts["backend_restarts"] = backend_restarts_;
   s->counts["reference_mismatches"] = reference_mismatches_;
   s->counts["tracking_gated"] = tracking_gated_;
-  s->counts["rejected_reinitializations"] = rejected_reinitializations_;
+  s->counts["rejected_reinitializations"] = vo_->num_rejected_initializations();
   s->results["static_start"] = static_checked_ ? static_start_.message : "not checked (no alignment attempt)";
   if (static_start_.detected) {
     s->results["static_start_gravity_b"] = Vec(static_start_.gravity_b);

@@ -259,7 +259,7 @@ class System {
   std::optional<SE3> OnTracked(size_t index, const FrameOutput& tracked);
   void AddBackendFrame(size_t index, int64_t t_ns, const std::optional<RelativePoseMeasurement>& m);
   void TryAlignment(size_t index);
-  void UpdateImuScaleCheck(size_t index);
+  void UpdateImuScaleCheck(size_t index);  // a new keyframe: FrameHealth::imu_scale
   // The frontend re-initialized (frame index is its new keyframe): maps its segment onto the
   // backend's pose of the frame, or rejects it (false: vo_->Reinitialize()) when its rotation
   // disagrees with the gyro's (reinit_max_rotation_deg).
@@ -271,7 +271,10 @@ class System {
     double translation_m = std::numeric_limits<double>::quiet_NaN();      // |tracked - predicted|
     double imu_translation_m = std::numeric_limits<double>::quiet_NaN();  // |predicted|
   };
-  ImuConsistency TrackedVsImu(size_t reference_index, const FrameOutput& tracked) const;  // a new keyframe: FrameHealth::imu_scale
+  ImuConsistency TrackedVsImu(size_t reference_index, const FrameOutput& tracked) const;
+  // Angle [deg] between a visual camera rotation a -> b and the gyro's body rotation a -> b
+  // seen in camera frames (the three IMU-consistency checks' statistic).
+  double VisualVsGyroDeg(const SO3& R_ba_bb_gyro, const SO3& R_ca_cb_visual) const;
   void RefreshScale(size_t index);         // a new tracked keyframe: SystemOptions::scale_refresh_*
   // First frame of the frontend segment of frame `index` within window_s before it (the
   // alignment's and the refresh's frames).
@@ -316,7 +319,7 @@ class System {
   int64_t aligned_t_ns_ = 0;
   uint64_t aligned_frame_ = 0;
   int imu_only_frames_ = 0, unposed_frames_ = 0, reference_mismatches_ = 0, backend_restarts_ = 0;
-  int tracking_gated_ = 0, rejected_reinitializations_ = 0;
+  int tracking_gated_ = 0;
   double sum_backend_ms_ = 0.0, sum_init_ms_ = 0.0;
   bool vio_failed_emitted_vo_ = false;
   int64_t last_refresh_t_ns_ = 0;
