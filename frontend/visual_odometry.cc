@@ -551,7 +551,11 @@ int VisualOdometry::LeavingKeyframe(const SE3& T_w_new, const std::vector<int>& 
   const size_t candidates = window_.size() - 1;  // not window_.back()
   for (size_t i = 0; i < candidates; ++i) {
     const Keyframe& h = window_[i];
-    if (h.active.empty()) continue;  // its candidates have not been activated yet
+    // A keyframe with candidates not activated yet stays; one with nothing left (no active
+    // and no immature points) leaves first: kept, it holds a window slot for nothing (on
+    // long runs up to three of six slots, active points 2400 -> 1500).
+    if (h.active.empty() && !h.immature.empty()) continue;
+    if (h.active.empty()) return static_cast<int>(i);
     if (visible[i] < options_.min_visible_fraction * static_cast<double>(h.active.size())) return static_cast<int>(i);
   }
   std::vector<Eigen::Vector3d> c;
