@@ -8,6 +8,9 @@
 #pragma once
 
 #include <string>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "dvio/config/options.h"
 #include "dvio/frontend/coarse_tracker.h"
@@ -37,5 +40,25 @@ struct KeyframePolicyOptions {
 bool NeedKeyframe(const TrackingResult& tracking, double seconds_since_keyframe,
                   double first_rmse_on_reference, const KeyframePolicyOptions& options,
                   std::string* reason);
+
+// Which keyframe leaves a full window (DSO TPAMI 2018 sec. IV-C "Keyframe Marginalization"),
+// given the window oldest first (the last entry is the newest keyframe, which always stays)
+// and the new keyframe's camera centre:
+//  1. the oldest keyframe that has neither active nor immature points (it holds a slot for
+//     nothing; kept, up to three of six slots stayed empty on long runs) or of which fewer
+//     than min_visible_fraction of its active points are in view of the new keyframe (one
+//     whose candidates are not activated yet, no active but immature points, is skipped);
+//  2. else the largest distance score s(i) = sqrt(d(i, new)) * sum_{j != i} 1 / (d(i, j) + eps)
+//     (d: distance between camera centres, eps = 1e-3 x the window's extent: the monocular
+//     scale is arbitrary), which keeps the window spread around the newest keyframe.
+// Returns the index into `window` (-1 if it has fewer than 2 entries).
+struct WindowKeyframeInfo {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();  // camera centre in the frontend world
+  int num_active = 0;
+  int num_immature = 0;
+  int num_active_visible = 0;  // active points in view of the new keyframe
+};
+int DsoLeavingKeyframe(const std::vector<WindowKeyframeInfo>& window, const Eigen::Vector3d& new_center,
+                       double min_visible_fraction);
 
 }  // namespace dvio

@@ -542,42 +542,15 @@ std::vector<int> VisualOdometry::VisibleActivePoints(const SE3& T_w_new) const {
 int VisualOdometry::LeavingKeyframe(const SE3& T_w_new, const std::vector<int>& visible) const {
   if (static_cast<int>(window_.size()) + 1 <= options_.window_keyframes || window_.empty()) return -1;
   if (!options_.dso_keyframe_dropping || window_.size() < 2) return 0;
-  // DSO (TPAMI 2018 sec. IV-C "Keyframe Marginalization"): the newest keyframe stays; a
-  // keyframe of which few active points are still in view of the new one leaves first
-  // (the oldest such); otherwise the one with the largest distance score
-  //   s(i) = sqrt(d(i, new)) * sum_{j != i} 1 / (d(i, j) + eps)
-  // (d: distance between camera centres), which keeps the window spread out around the
-  // newest keyframe rather than FIFO.
-  const size_t candidates = window_.size() - 1;  // not window_.back()
-  for (size_t i = 0; i < candidates; ++i) {
-    const Keyframe& h = window_[i];
-    // A keyframe with candidates not activated yet stays; one with nothing left (no active
-    // and no immature points) leaves first: kept, it holds a window slot for nothing (on
-    // long runs up to three of six slots, active points 2400 -> 1500).
-    if (h.active.empty() && !h.immature.empty()) continue;
-    if (h.active.empty()) return static_cast<int>(i);
-    if (visible[i] < options_.min_visible_fraction * static_cast<double>(h.active.size())) return static_cast<int>(i);
+  // DSO's rule, with empty keyframes leaving first (frontend/keyframe_policy.h).
+  std::vector<WindowKeyframeInfo> info(window_.size());
+  for (size_t i = 0; i < window_.size(); ++i) {
+    info[i].center = window_[i].T_w_c.translation();
+    info[i].num_active = static_cast<int>(window_[i].active.size());
+    info[i].num_immature = static_cast<int>(window_[i].immature.size());
+    info[i].num_active_visible = visible[i];
   }
-  std::vector<Eigen::Vector3d> c;
-  for (const Keyframe& k : window_) c.push_back(k.T_w_c.translation());
-  c.push_back(T_w_new.translation());
-  double scale = 0.0;  // eps relative to the window's extent (monocular scale is arbitrary)
-  for (size_t i = 0; i + 1 < c.size(); ++i) scale = std::max(scale, (c[i] - c.back()).norm());
-  const double eps = 1e-3 * std::max(scale, 1e-9);
-  int best = 0;
-  double best_score = -1.0;
-  for (size_t i = 0; i < candidates; ++i) {
-    double sum = 0.0;
-    for (size_t j = 0; j + 1 < c.size(); ++j) {  // the other window keyframes
-      if (j != i) sum += 1.0 / ((c[i] - c[j]).norm() + eps);
-    }
-    const double score = std::sqrt((c[i] - c.back()).norm() + eps) * sum;
-    if (score > best_score) {
-      best_score = score;
-      best = static_cast<int>(i);
-    }
-  }
-  return best;
+  return DsoLeavingKeyframe(info, T_w_new.translation(), options_.min_visible_fraction);
 }
 
 void VisualOdometry::AdoptNewestKeyframePose(FrameOutput* out) {
