@@ -66,7 +66,11 @@ struct ViInitOptions {
   // more acceleration signal per unit of IMU noise).
   double pair_interval_s = 0.2;
   double max_gravity_norm_error = 0.1;  // [-] relative
-  double max_scale_rel_sigma = 0.02;    // [-]
+  // 0.01, the refresh's acceptance (SystemOptions::scale_refresh_max_rel_sigma): with 0.02 the
+  // first scale was 1.5-3.5 % off on 4 of the ten replay segments (MH_01_s90 4.5 %, 1.6 % at
+  // the end); with 0.01 at most 2.2 % (0.9 % rms), one more second of frames (mean SE(3)
+  // 0.120 -> 0.070 % of path, every scale error <= 0.6 %).
+  double max_scale_rel_sigma = 0.01;    // [-]
   // The accelerometer bias in the refinement: without it a EuRoC-size bias (0.1 m/s^2)
   // costs 1-8% of scale over 1.5-3 s windows (ground-truth poses of the default rendered
   // flight); with it < 1%, but the system is worse conditioned, hence max_condition_number.

@@ -21,6 +21,10 @@ inline SystemOptions SmallSystemOptions(const std::string& mode) {
   o.pinhole_width = 250;
   o.pinhole_height = 160;
   o.init.min_window_s = 2.0;  // a 5-10 s flight
+  // The default (0.01) waits about a second longer for the first alignment: on a 6 s flight
+  // most frames would come before it (RenderedFlightIsMetricWithinTwoPercent: 65 alignment-
+  // posed frames vs 55 backend ones, vi init at 3.25 s).
+  o.init.max_scale_rel_sigma = 0.02;
   o.frontend.pyramid_levels = 4;
   o.frontend.candidates_per_keyframe = 800;
   o.frontend.tracker.num_levels = 4;
