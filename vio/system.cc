@@ -488,6 +488,7 @@ void System::TryAlignment(size_t index) {
     return;
   }
   last_attempt_t_ns_ = t_ns;
+  if (first_attempt_t_ns_ == 0) first_attempt_t_ns_ = t_ns;
   if (!static_checked_) {
     static_checked_ = true;
     static_start_ = DetectStaticStart(imu_, options_.backend.imu, options_.init);
@@ -497,7 +498,11 @@ void System::TryAlignment(size_t index) {
   for (size_t k = first; k <= index; ++k) af.push_back({k, frames[k].t_ns, frames[k].T_w_c});
   ++alignment_attempts_;
   const Eigen::Vector3d bg0 = static_start_.detected ? static_start_.gyro_bias : Eigen::Vector3d::Zero();
-  AlignmentResult res = AlignVisualInertial(af, imu_, T_b_c_, options_.backend.imu, options_.init, bg0);
+  ViInitOptions init = options_.init;
+  const bool relaxed = 1e-9 * static_cast<double>(t_ns - first_attempt_t_ns_) >= init.relax_after_s;
+  if (relaxed) init.max_scale_rel_sigma = std::max(init.max_scale_rel_sigma, init.relaxed_scale_rel_sigma);
+  AlignmentResult res = AlignVisualInertial(af, imu_, T_b_c_, options_.backend.imu, init, bg0);
+  if (relaxed) res.message += " (relaxed acceptance: rel. sigma below " + std::to_string(init.max_scale_rel_sigma) + ")";
   sink_->OnEvent("t_ns " + std::to_string(t_ns) + ": visual-inertial alignment attempt " +
                      std::to_string(alignment_attempts_) + ": " + res.message,
                  res.success);

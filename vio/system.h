@@ -311,6 +311,7 @@ class System {
   int64_t current_t_ns_ = 0;
   int64_t last_measured_t_ns_ = 0;  // last frame with a visual measurement in the backend
   int64_t last_attempt_t_ns_ = 0;
+  int64_t first_attempt_t_ns_ = 0;
   int alignment_attempts_ = 0;
   std::vector<std::string> alignment_rejections_;
   AlignmentResult alignment_;

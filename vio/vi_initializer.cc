@@ -26,12 +26,14 @@ void ValidateViInitOptions(const ViInitOptions& o) {
   const double positive[] = {o.static_window_s,  o.static_accel_std,       o.static_gyro_std,
                              o.static_mean_accel_change, o.static_mean_gyro_change,
                              o.static_gravity_tolerance, o.min_window_s,  o.retry_interval_s,
-                             o.pair_interval_s,  o.max_gravity_norm_error, o.max_scale_rel_sigma, o.max_condition_number};
+                             o.pair_interval_s,  o.max_gravity_norm_error, o.max_scale_rel_sigma, o.max_condition_number,
+                             o.relaxed_scale_rel_sigma};
   for (double v : positive) {
     if (!(v > 0) || !std::isfinite(v)) {
       throw std::invalid_argument("ViInitOptions: windows, thresholds and sigmas must be finite and > 0");
     }
   }
+  if (!(o.relax_after_s >= 0)) throw std::invalid_argument("ViInitOptions: relax_after_s must be >= 0");
   if (!(o.static_min_duration_s >= 0)) throw std::invalid_argument("ViInitOptions: static_min_duration_s must be >= 0");
   if (!(o.max_window_s >= o.min_window_s)) {
     throw std::invalid_argument("ViInitOptions: max_window_s must be >= min_window_s");

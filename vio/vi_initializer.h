@@ -71,6 +71,13 @@ struct ViInitOptions {
   // the end); with 0.01 at most 2.2 % (0.9 % rms), one more second of frames (mean SE(3)
   // 0.120 -> 0.070 % of path, every scale error <= 0.6 %).
   double max_scale_rel_sigma = 0.01;    // [-]
+  // ... relaxed to relaxed_scale_rel_sigma [-] once attempts have been rejected for
+  // relax_after_s [s] (from the first attempt): with the real EuRoC IMU on rendered frames
+  // (V1_01_s4, `dvio synth --real-imu`) the relative sigma stays at 1.0-2.0 % for the whole
+  // 30 s, so 0.01 alone never initializes there (0.02 did, at 9.5 s). The system layer
+  // (vio/system.cc TryAlignment) applies it; AlignVisualInertial itself uses max_scale_rel_sigma.
+  double relaxed_scale_rel_sigma = 0.02;  // [-]
+  double relax_after_s = 8.0;             // [s]
   // The accelerometer bias in the refinement: without it a EuRoC-size bias (0.1 m/s^2)
   // costs 1-8% of scale over 1.5-3 s windows (ground-truth poses of the default rendered
   // flight); with it < 1%, but the system is worse conditioned, hence max_condition_number.
@@ -94,7 +101,10 @@ struct ViInitOptions {
     v("pair_interval_s", pair_interval_s, "s", "frame pairs of the alignment at least this far apart",
       opt::Above(0));
     v("max_gravity_norm_error", max_gravity_norm_error, "-", "relative", opt::Above(0));
-    v("max_scale_rel_sigma", max_scale_rel_sigma, "-", "", opt::Above(0));
+    v("max_scale_rel_sigma", max_scale_rel_sigma, "-", "accept the first alignment below this", opt::Above(0));
+    v("relaxed_scale_rel_sigma", relaxed_scale_rel_sigma, "-", "... or below this after relax_after_s of attempts",
+      opt::Above(0));
+    v("relax_after_s", relax_after_s, "s", "of rejected attempts, from the first", opt::Min(0));
     v("estimate_accel_bias", estimate_accel_bias, "", "accel bias in the alignment");
     v("max_condition_number", max_condition_number, "-", "of the column-normalized final system", opt::Above(0));
   }

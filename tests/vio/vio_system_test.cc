@@ -318,6 +318,31 @@ TEST(VioSystemTest, PreAlignmentFramesArePosedOnlyWhileTheyAgreeWithTheGyro) {
   EXPECT_LT(tiny, off);
 }
 
+// The first alignment's acceptance relaxes after init.relax_after_s of rejected attempts (a
+// sensor whose alignment residuals never reach max_scale_rel_sigma, e.g. the real EuRoC IMU on
+// rendered frames, still initializes), and only then.
+TEST(VioSystemTest, FirstAlignmentAcceptanceRelaxesAfterRejectedAttempts) {
+  auto run_with = [](double relax_after_s) {
+    SystemOptions o = SmallVioOptions();
+    o.init.max_scale_rel_sigma = 1e-6;  // never reached
+    o.init.relaxed_scale_rel_sigma = 0.02;
+    o.init.relax_after_s = relax_after_s;
+    return RunVio(o);
+  };
+  const auto strict = run_with(1e9);
+  EXPECT_EQ(strict->summary.results.at("vi_initialized"), "false");
+  const auto relaxed = run_with(0.5);
+  ASSERT_EQ(relaxed->summary.results.at("vi_initialized"), "true") << relaxed->summary.results.at("vi_init_rejections");
+  bool logged = false;
+  for (const std::string& e : relaxed->sink.events) logged = logged || e.find("relaxed acceptance") != std::string::npos;
+  EXPECT_TRUE(logged);
+  // Not before relax_after_s of attempts: the first attempt comes min_window_s after the start.
+  const double t_init = std::stod(relaxed->summary.results.at("vi_init_time_after_start_s"));
+  EXPECT_GE(t_init, SmallVioOptions().init.min_window_s + 0.5 - 1e-6);
+  const EvaluationResult sim3 = Evaluate(relaxed->sink.frames, AlignMode::kSim3);
+  EXPECT_LT(std::abs(sim3.alignment.scale - 1.0), 0.05) << "Sim(3) scale " << sim3.alignment.scale;
+}
+
 // The dataset's imu0 densities replace the options' densities only: a --config's inflation
 // factors (real EuRoC data needs them, factors/imu_params.h) survive.
 TEST(VioSystemTest, SourceCalibrationKeepsTheOptionsImuInflation) {
