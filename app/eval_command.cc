@@ -12,13 +12,14 @@
 #include "dvio/benchmarks/harness/eval_report.h"
 #include "dvio/benchmarks/harness/evaluation.h"
 #include "dvio/benchmarks/harness/run_outputs.h"
+#include "dvio/io/calibration.h"
 #include "dvio/io/ground_truth.h"
 
 namespace dvio::app {
 namespace {
 
 struct EvalArgs {
-  std::string gt, est, align = "se3", plot, json, segments;
+  std::string gt, est, align = "se3", plot, json, segments, sensor_frame;
   bool per_segment = false;
   double max_dt_s = 0.01;
   int align_first_n = -1;
@@ -34,8 +35,14 @@ void RunEval(const EvalArgs& args) {
   options.align_num_poses = args.align_first_n;
   options.completion_max_gap_s = args.completion_gap_s;
   options.rpe_segment_lengths_m = args.rpe_lengths_m;
-  const Trajectory gt = ReadTrajectory(args.gt);
-  const Trajectory est = ReadTrajectory(args.est);
+  Trajectory gt = ReadTrajectory(args.gt);
+  Trajectory est = ReadTrajectory(args.est);
+  if (!args.sensor_frame.empty()) {  // both moved from the body to the sensor (T_w_b T_b_s)
+    const SE3 T_b_s = LoadEurocCameraYaml(args.sensor_frame).T_b_c;
+    gt = ToSensorFrame(gt, T_b_s);
+    est = ToSensorFrame(est, T_b_s);
+    std::cout << "frame: sensor of " << args.sensor_frame << " (T_w_b T_b_s)\n";
+  }
   std::string segments_path = args.segments;
   if (args.per_segment && segments_path.empty()) {
     segments_path = (std::filesystem::path(args.est).parent_path() / "segments.csv").string();
@@ -108,6 +115,11 @@ void RegisterEvalCommand(CLI::App& app) {
                "align each trajectory segment (a run's segments.csv: re-initializations after a loss) on its own; "
                "the ATE is over all evaluated segments' poses, completion counts evaluated segments only");
   cmd->add_option("--segments", args->segments, "segments.csv to use with --per-segment (default: next to --est)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--sensor-frame", args->sensor_frame,
+                  "evaluate the pose of this sensor (a EuRoC sensor.yaml with T_BS, e.g. mav0/cam0/sensor.yaml): both "
+                  "trajectories are moved from the body to it first; score monocular VO so (its body poses carry the "
+                  "metric lever arm under an arbitrary scale, which a Sim(3) of body positions cannot fit)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--plot", args->plot, "write a PNG: top view, 3D, error over time, per axis");
   cmd->add_option("--json", args->json, "write all statistics as JSON");

@@ -270,4 +270,17 @@ SegmentedEvaluation EvaluatePerSegment(const Trajectory& gt, const Trajectory& e
   return out;
 }
 
+Trajectory ToSensorFrame(const Trajectory& body, const SE3& T_b_s) {
+  Trajectory out;
+  out.format = body.format;
+  out.states.reserve(body.states.size());
+  for (const TrajectoryState& b : body.states) {
+    TrajectoryState s;
+    s.t_ns = b.t_ns;
+    s.T_w_b = b.T_w_b * T_b_s;
+    out.states.push_back(s);
+  }
+  return out;
+}
+
 }  // namespace dvio

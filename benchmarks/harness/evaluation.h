@@ -86,6 +86,14 @@ struct EvaluationResult {
 EvaluationResult EvaluateTrajectory(const Trajectory& gt, const Trajectory& est,
                                     const EvaluationOptions& options = {});
 
+// Moves a body trajectory to a sensor rigidly mounted on the body: every pose T_w_b becomes
+// T_w_b * T_b_s (velocity and biases are dropped: they belong to the body). Evaluate a
+// monocular VO in the camera frame (both trajectories moved with the camera's T_BS): its body
+// poses carry the metric lever arm T_b_c under the VO's arbitrary scale, which no Sim(3)
+// alignment of body positions can fit (docs/DESIGN.md, issue 13), while DSO and the
+// literature score the camera.
+Trajectory ToSensorFrame(const Trajectory& body, const SE3& T_b_s);
+
 // ---- Per-segment evaluation (a run's segments.csv, vio/run_folder_sink.h) ----
 // After a tracking loss and re-initialization, monocular VO continues in a new segment
 // with its own scale (and frame); one alignment over all segments would score the
