@@ -6,6 +6,8 @@
 #include <array>
 #include <cmath>
 
+#include "dvio/frontend/pattern_energy.h"
+
 namespace dvio {
 
 const char* ToString(ImmatureStatus status) {
@@ -19,57 +21,6 @@ const char* ToString(ImmatureStatus status) {
   }
   return "unknown";
 }
-
-namespace {
-
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-#define DVIO_TRACE_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define DVIO_TRACE_CLONES
-#endif
-
-struct PatternEnergyInput {
-  const float* image;  // (I, dI/dx, dI/dy) per pixel
-  int width, height;
-  const double* pattern_x;  // rotated pattern offsets (pixels)
-  const double* pattern_y;
-  const double* host_ref;   // exp(a) I_host + b per pattern pixel
-  double huber;
-};
-
-// The trace's pattern energy at u (immature.simd = auto): the 8 pattern pixels as lanes,
-// each doing exactly the original's operations (Inside with border 0, bilinear intensity as
-// PyramidLevel::InterpolateIntensity, Huber), then summed in pattern order as the original
-// loop did, so the result has the same bits; 1e10 if a pattern pixel is outside.
-DVIO_TRACE_CLONES
-double PatternEnergy(const PatternEnergyInput& in, double ux, double uy) {
-  float x[kPatternSize], y[kPatternSize];
-  int outside = 0;
-  const float x_hi = static_cast<float>(in.width - 1), y_hi = static_cast<float>(in.height - 1);
-  for (int k = 0; k < kPatternSize; ++k) {
-    x[k] = static_cast<float>(ux + in.pattern_x[k]);
-    y[k] = static_cast<float>(uy + in.pattern_y[k]);
-    outside |= !(x[k] >= 0.f && y[k] >= 0.f && x[k] < x_hi && y[k] < y_hi);
-  }
-  if (outside) return 1e10;
-  double e[kPatternSize];
-  for (int k = 0; k < kPatternSize; ++k) {
-    const int ix = static_cast<int>(x[k]), iy = static_cast<int>(y[k]);
-    const float dx = x[k] - ix, dy = y[k] - iy;
-    const float* p = in.image + 3 * (static_cast<ptrdiff_t>(iy) * in.width + ix);
-    const float* q = p + 3 * in.width;
-    const float I = (1 - dx) * (1 - dy) * p[0] + dx * (1 - dy) * p[3] + (1 - dx) * dy * q[0] + dx * dy * q[3];
-    const double r = I - in.host_ref[k];
-    const double ar = std::abs(r);
-    const double m = std::min(ar, in.huber);
-    e[k] = m * (2.0 * ar - m);  // r^2 (|r| <= k) or k (2 |r| - k), as the original's branch
-  }
-  double sum = 0.0;
-  for (int k = 0; k < kPatternSize; ++k) sum += e[k];
-  return sum;
-}
-
-}  // namespace
 
 ImmaturePoint::ImmaturePoint(const PyramidLevel& host, const Eigen::Vector2d& pixel) : pixel_(pixel) {
   gradient_outer_.setZero();
@@ -163,11 +114,20 @@ ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const PinholeCa
     pattern_y[k] = pattern[k].y();
     host_ref[k] = ea * host_intensity_[k] + ab.b;
   }
-  const PatternEnergyInput batch{frame.data.empty() ? nullptr : frame.data[0].data(), frame.width, frame.height,
-                                 pattern_x, pattern_y, host_ref, kh};
+  // The search energy (immature.simd = auto): pattern_energy.h's kernel, the 8 pattern pixels
+  // as lanes doing the original's operations (Inside with border 0, bilinear intensity as
+  // PyramidLevel::InterpolateIntensity, Huber) summed in pattern order: the same bits.
+  PatternEnergyArgs batch;
+  batch.image = frame.data.empty() ? nullptr : frame.data[0].data();
+  batch.width = frame.width;
+  batch.height = frame.height;
+  batch.ox = pattern_x;
+  batch.oy = pattern_y;
+  batch.ref = host_ref;
+  batch.huber = kh;
   const bool batched = o.simd != SimdMode::kOff;
   auto energy_at = [&](const Eigen::Vector2d& u) {
-    if (batched) return PatternEnergy(batch, u.x(), u.y());
+    if (batched) return PatternHuberEnergy(batch, u.x(), u.y());
     double e = 0.0;
     for (int k = 0; k < kPatternSize; ++k) {
       const Eigen::Vector2d p = u + pattern[k];

@@ -10,6 +10,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "dvio/frontend/pattern_energy.h"
 #include "dvio/solvers/schur_complement.h"
 
 namespace dvio {
@@ -32,38 +33,13 @@ double HuberEnergy(double r, double k) {
   return a <= k ? r * r : k * (2.0 * a - k);
 }
 
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-#define DVIO_BA_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define DVIO_BA_CLONES
-#endif
-
-// The pattern's Huber energy around the projected centre (u, v): the 8 pattern pixels as
-// lanes, each doing the original's operations (bilinear intensity at float(u + o_k) as
-// PyramidLevel::InterpolateIntensity, r = I - (ea (I_h - b_h) + b_t), Huber with
-// m = min(|r|, k): m (2 |r| - m)), summed in pattern order: the same bits as the loop over
-// EvaluatePhotometricBAPattern's residuals.
-DVIO_BA_CLONES
-double PatternEnergyLanes(const float* image, int width, double u, double v, const float* host_pattern, double b_h,
-                          double ea, double b_t, double huber) {
-  double e[kPatternSize];
-  for (int k = 0; k < kPatternSize; ++k) {
-    const float x = static_cast<float>(u + kResidualPattern[k][0]), y = static_cast<float>(v + kResidualPattern[k][1]);
-    const int ix = static_cast<int>(x), iy = static_cast<int>(y);
-    const float dx = x - ix, dy = y - iy;
-    const float* p = image + 3 * (static_cast<ptrdiff_t>(iy) * width + ix);
-    const float* q = p + 3 * width;
-    const float I = (1 - dx) * (1 - dy) * p[0] + dx * (1 - dy) * p[3] + (1 - dx) * dy * q[0] + dx * dy * q[3];
-    const double ih = host_pattern[k] - b_h;
-    const double r = I - (ea * ih + b_t);
-    const double ar = std::abs(r);
-    const double m = std::min(ar, huber);
-    e[k] = m * (2.0 * ar - m);
-  }
-  double sum = 0.0;
-  for (int k = 0; k < kPatternSize; ++k) sum += e[k];
-  return sum;
+// The pattern's integer offsets as the kernel's double offsets.
+constexpr std::array<double, kPatternSize> PatternOffsets(int axis) {
+  std::array<double, kPatternSize> o{};
+  for (int k = 0; k < kPatternSize; ++k) o[k] = kResidualPattern[k][axis];
+  return o;
 }
+constexpr std::array<double, kPatternSize> kPatternX = PatternOffsets(0), kPatternY = PatternOffsets(1);
 
 // The Huber energy of one point's pattern in one target (what EvaluatePhotometricBAPattern's
 // residuals give, with the same bits), sampling intensities only: the candidate energies of
@@ -75,8 +51,24 @@ bool PatternEnergy(const PinholeCamera& cam, const PhotometricBAFramePair& fp, c
   Eigen::Vector2d u;
   if (!ProjectReferencePoint(cam, fp.T_t_h, ray, rho, &u)) return false;
   if (!target.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), kPatternRadius + 1.0f)) return false;
-  *energy = PatternEnergyLanes(target.data[0].data(), target.width, u.x(), u.y(), host_pattern.data(), fp.b_h, fp.ea,
-                               fp.b_t, huber);
+  // pattern_energy.h's kernel: the 8 pattern pixels as lanes doing the original's operations
+  // (bilinear intensity at float(u + o_k) as PyramidLevel::InterpolateIntensity,
+  // r = I - (ea (I_h - b_h) + b_t), Huber m (2 |r| - m)), summed in pattern order.
+  double ref[kPatternSize];
+  for (int k = 0; k < kPatternSize; ++k) {
+    const double ih = host_pattern[k] - fp.b_h;
+    ref[k] = fp.ea * ih + fp.b_t;
+  }
+  PatternEnergyArgs a;
+  a.image = target.data[0].data();
+  a.width = target.width;
+  a.height = target.height;
+  a.ox = kPatternX.data();
+  a.oy = kPatternY.data();
+  a.ref = ref;
+  a.huber = huber;
+  a.check_inside = false;  // the footprint is inside (checked above with border radius + 1)
+  *energy = PatternHuberEnergy(a, u.x(), u.y());
   return true;
 }
 

@@ -1,0 +1,130 @@
+// The pattern's Huber energy kernel (see pattern_energy.h).
+#include "dvio/frontend/pattern_energy.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__)
+#define DVIO_PATTERN_AVX2 1
+#include <immintrin.h>
+#else
+#define DVIO_PATTERN_AVX2 0
+#endif
+
+namespace dvio {
+
+double PatternHuberEnergyPortable(const PatternEnergyArgs& a, double ux, double uy) {
+  float x[kPatternSize], y[kPatternSize];
+  int outside = 0;
+  const float x_hi = static_cast<float>(a.width - 1), y_hi = static_cast<float>(a.height - 1);
+  for (int k = 0; k < kPatternSize; ++k) {
+    x[k] = static_cast<float>(ux + a.ox[k]);
+    y[k] = static_cast<float>(uy + a.oy[k]);
+    outside |= !(x[k] >= 0.f && y[k] >= 0.f && x[k] < x_hi && y[k] < y_hi);
+  }
+  if (a.check_inside && outside) return kPatternOutsideEnergy;
+  double e[kPatternSize];
+  for (int k = 0; k < kPatternSize; ++k) {
+    const int ix = static_cast<int>(x[k]), iy = static_cast<int>(y[k]);
+    const float dx = x[k] - ix, dy = y[k] - iy;
+    const float* p = a.image + 3 * (static_cast<ptrdiff_t>(iy) * a.width + ix);
+    const float* q = p + 3 * a.width;
+    const float I = (1 - dx) * (1 - dy) * p[0] + dx * (1 - dy) * p[3] + (1 - dx) * dy * q[0] + dx * dy * q[3];
+    const double r = I - a.ref[k];
+    const double ar = std::abs(r);
+    const double m = std::min(ar, a.huber);
+    e[k] = m * (2.0 * ar - m);
+  }
+  double sum = 0.0;
+  for (int k = 0; k < kPatternSize; ++k) sum += e[k];
+  return sum;
+}
+
+#if DVIO_PATTERN_AVX2
+namespace {
+
+// Lane k of every register is pattern pixel k; each step is the portable loop's operation
+// (same rounding: no FMA is enabled, conversions round to nearest, truncation as the cast).
+__attribute__((target("avx2"))) double EnergyAvx2(const PatternEnergyArgs& a, double ux, double uy) {
+  const __m256d x_lo = _mm256_add_pd(_mm256_set1_pd(ux), _mm256_loadu_pd(a.ox));
+  const __m256d x_hi4 = _mm256_add_pd(_mm256_set1_pd(ux), _mm256_loadu_pd(a.ox + 4));
+  const __m256d y_lo = _mm256_add_pd(_mm256_set1_pd(uy), _mm256_loadu_pd(a.oy));
+  const __m256d y_hi4 = _mm256_add_pd(_mm256_set1_pd(uy), _mm256_loadu_pd(a.oy + 4));
+  const __m256 x = _mm256_set_m128(_mm256_cvtpd_ps(x_hi4), _mm256_cvtpd_ps(x_lo));
+  const __m256 y = _mm256_set_m128(_mm256_cvtpd_ps(y_hi4), _mm256_cvtpd_ps(y_lo));
+  if (a.check_inside) {
+    const __m256 zero = _mm256_setzero_ps();
+    const __m256 in = _mm256_and_ps(
+        _mm256_and_ps(_mm256_cmp_ps(x, zero, _CMP_GE_OQ), _mm256_cmp_ps(y, zero, _CMP_GE_OQ)),
+        _mm256_and_ps(_mm256_cmp_ps(x, _mm256_set1_ps(static_cast<float>(a.width - 1)), _CMP_LT_OQ),
+                      _mm256_cmp_ps(y, _mm256_set1_ps(static_cast<float>(a.height - 1)), _CMP_LT_OQ)));
+    if (_mm256_movemask_ps(in) != 0xFF) return kPatternOutsideEnergy;
+  }
+  const __m256i ix = _mm256_cvttps_epi32(x), iy = _mm256_cvttps_epi32(y);
+  const __m256 dx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), dy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
+  const __m256 one = _mm256_set1_ps(1.0f);
+  const __m256 mdx = _mm256_sub_ps(one, dx), mdy = _mm256_sub_ps(one, dy);
+  // Float index of the top-left corner's intensity: 3 (iy w + ix) (< 2^31, checked).
+  const __m256i w = _mm256_set1_epi32(a.width);
+  const __m256i pix = _mm256_add_epi32(_mm256_mullo_epi32(iy, w), ix);
+  const __m256i i00 = _mm256_add_epi32(pix, _mm256_add_epi32(pix, pix));
+  const __m256i i10 = _mm256_add_epi32(i00, _mm256_set1_epi32(3));
+  const __m256i i01 = _mm256_add_epi32(i00, _mm256_set1_epi32(3 * a.width));
+  const __m256i i11 = _mm256_add_epi32(i01, _mm256_set1_epi32(3));
+  const __m256 p0 = _mm256_i32gather_ps(a.image, i00, 4), p3 = _mm256_i32gather_ps(a.image, i10, 4);
+  const __m256 q0 = _mm256_i32gather_ps(a.image, i01, 4), q3 = _mm256_i32gather_ps(a.image, i11, 4);
+  // (1 - dx) (1 - dy) p0 + dx (1 - dy) p3 + (1 - dx) dy q0 + dx dy q3, left to right.
+  __m256 I = _mm256_mul_ps(_mm256_mul_ps(mdx, mdy), p0);
+  I = _mm256_add_ps(I, _mm256_mul_ps(_mm256_mul_ps(dx, mdy), p3));
+  I = _mm256_add_ps(I, _mm256_mul_ps(_mm256_mul_ps(mdx, dy), q0));
+  I = _mm256_add_ps(I, _mm256_mul_ps(_mm256_mul_ps(dx, dy), q3));
+  const __m256d huber = _mm256_set1_pd(a.huber), two = _mm256_set1_pd(2.0);
+  const __m256d sign = _mm256_set1_pd(-0.0);
+  double e[kPatternSize];
+  for (int h = 0; h < 2; ++h) {
+    const __m256d Id = _mm256_cvtps_pd(h == 0 ? _mm256_castps256_ps128(I) : _mm256_extractf128_ps(I, 1));
+    const __m256d r = _mm256_sub_pd(Id, _mm256_loadu_pd(a.ref + 4 * h));
+    const __m256d ar = _mm256_andnot_pd(sign, r);
+    const __m256d m = _mm256_min_pd(huber, ar);  // (huber < ar) ? huber : ar = std::min(ar, huber)
+    _mm256_storeu_pd(e + 4 * h, _mm256_mul_pd(m, _mm256_sub_pd(_mm256_mul_pd(two, ar), m)));
+  }
+  double sum = 0.0;
+  for (int k = 0; k < kPatternSize; ++k) sum += e[k];
+  return sum;
+}
+
+bool CpuHasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+
+bool Avx2Usable(const PatternEnergyArgs& a) {
+  return static_cast<long long>(a.width) * a.height * 3 < (1LL << 31) - 8LL * a.width;
+}
+
+}  // namespace
+
+bool PatternEnergyAvx2Available() { return CpuHasAvx2(); }
+
+double PatternHuberEnergyAvx2(const PatternEnergyArgs& a, double ux, double uy) {
+  return CpuHasAvx2() && Avx2Usable(a) ? EnergyAvx2(a, ux, uy) : PatternHuberEnergyPortable(a, ux, uy);
+}
+
+double PatternHuberEnergy(const PatternEnergyArgs& a, double ux, double uy) {
+  return CpuHasAvx2() && Avx2Usable(a) ? EnergyAvx2(a, ux, uy) : PatternHuberEnergyPortable(a, ux, uy);
+}
+
+#else
+
+bool PatternEnergyAvx2Available() { return false; }
+double PatternHuberEnergyAvx2(const PatternEnergyArgs& a, double ux, double uy) {
+  return PatternHuberEnergyPortable(a, ux, uy);
+}
+double PatternHuberEnergy(const PatternEnergyArgs& a, double ux, double uy) {
+  return PatternHuberEnergyPortable(a, ux, uy);
+}
+
+#endif
+
+}  // namespace dvio

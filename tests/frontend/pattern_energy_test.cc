@@ -1,0 +1,79 @@
+// The pattern energy kernel (frontend/pattern_energy.h): the AVX2 lanes and the portable
+// lanes give the same bits as the original per-pixel loop (PyramidLevel::Inside with border
+// 0, InterpolateIntensity, the branch form of the Huber energy, summed in pattern order), on
+// random images, sub-pixel centres, rotated pattern offsets, both Huber branches and
+// footprints that leave the image.
+#include "dvio/frontend/pattern_energy.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <vector>
+
+namespace dvio {
+namespace {
+
+double OriginalLoop(const PyramidLevel& level, double ux, double uy, const double* ox, const double* oy,
+                    const double* ref, double kh) {
+  double e = 0.0;
+  for (int k = 0; k < kPatternSize; ++k) {
+    const double px = ux + ox[k], py = uy + oy[k];
+    if (!level.Inside(static_cast<float>(px), static_cast<float>(py), 0.f)) return kPatternOutsideEnergy;
+    const double r = level.InterpolateIntensity(static_cast<float>(px), static_cast<float>(py)) - ref[k];
+    const double ar = std::abs(r);
+    e += ar <= kh ? r * r : kh * (2 * ar - kh);
+  }
+  return e;
+}
+
+TEST(PatternEnergyTest, LanesEqualTheOriginalLoopBitForBit) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> intensity(0.f, 255.f);
+  PyramidLevel level;
+  level.width = 97;
+  level.height = 61;
+  level.data.resize(static_cast<size_t>(level.width) * level.height);
+  for (Eigen::Vector3f& v : level.data) v = Eigen::Vector3f(intensity(rng), intensity(rng), intensity(rng));
+  std::uniform_real_distribution<double> centre_x(-3.0, level.width + 2.0), centre_y(-3.0, level.height + 2.0);
+  std::uniform_real_distribution<double> angle(-0.4, 0.4), scale(0.8, 1.25), ref_noise(-40.0, 40.0);
+  int outside = 0, inside = 0, huber_linear = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const double c = std::cos(angle(rng)) * scale(rng), s = std::sin(angle(rng)) * scale(rng);
+    double ox[kPatternSize], oy[kPatternSize], ref[kPatternSize];
+    const double ux = centre_x(rng), uy = centre_y(rng);
+    for (int k = 0; k < kPatternSize; ++k) {
+      ox[k] = c * kResidualPattern[k][0] - s * kResidualPattern[k][1];
+      oy[k] = s * kResidualPattern[k][0] + c * kResidualPattern[k][1];
+      ref[k] = 127.0 + ref_noise(rng);
+    }
+    PatternEnergyArgs a;
+    a.image = level.data[0].data();
+    a.width = level.width;
+    a.height = level.height;
+    a.ox = ox;
+    a.oy = oy;
+    a.ref = ref;
+    a.huber = trial % 2 ? 9.0 : 60.0;
+    const double expected = OriginalLoop(level, ux, uy, ox, oy, ref, a.huber);
+    ASSERT_EQ(PatternHuberEnergyPortable(a, ux, uy), expected) << "trial " << trial;
+    ASSERT_EQ(PatternHuberEnergyAvx2(a, ux, uy), expected) << "trial " << trial;
+    ASSERT_EQ(PatternHuberEnergy(a, ux, uy), expected) << "trial " << trial;
+    if (expected == kPatternOutsideEnergy) {
+      ++outside;
+      continue;
+    }
+    ++inside;
+    huber_linear += expected > 8 * a.huber * a.huber / 2;
+    // Without the inside test (the caller checked the footprint) the value is the same.
+    a.check_inside = false;
+    ASSERT_EQ(PatternHuberEnergyAvx2(a, ux, uy), expected) << "trial " << trial;
+    ASSERT_EQ(PatternHuberEnergyPortable(a, ux, uy), expected) << "trial " << trial;
+  }
+  EXPECT_GT(outside, 1000);
+  EXPECT_GT(inside, 10000);
+  EXPECT_GT(huber_linear, 1000);
+  if (!PatternEnergyAvx2Available()) GTEST_SKIP() << "no AVX2 on this CPU: only the portable kernel was checked";
+}
+
+}  // namespace
+}  // namespace dvio
