@@ -56,25 +56,103 @@ void PixelSelector::ComputeThresholds(const PyramidLevel& l0) const {
   }
 }
 
+void PixelSelector::BuildCandidateLists(const ImagePyramid& pyramid) const {
+  const PyramidLevel& l0 = pyramid.level(0);
+  const int w = l0.width, h = l0.height, border = options_.border;
+  const float factors[3] = {1.f, static_cast<float>(options_.coarse_factor),
+                            static_cast<float>(options_.coarse_factor * options_.coarse_factor)};
+  for (int level = 0; level < std::min(3, pyramid.num_levels()); ++level) {
+    const PyramidLevel& lv = pyramid.level(level);
+    std::vector<Candidate>& c = candidates_[level];
+    std::vector<int>& rows = row_start_[level];
+    c.clear();
+    rows.assign(static_cast<size_t>(lv.height) + 1, 0);
+    // Level-l pixel (lx, ly) is the original scan's level-0 pixel (lx << l, ly << l): every
+    // cell origin is a multiple of 2^l (cells of 2^l d at level l), its step 2^l.
+    for (int ly = 0; ly < lv.height; ++ly) {
+      rows[ly] = static_cast<int>(c.size());
+      const int y = ly << level;
+      if (y < border || y >= h - border || ly >= lv.height - 1) continue;
+      const float* t_row = &thresholds_[static_cast<size_t>(block_of_y_[y]) * blocks_x_];
+      for (int lx = 0; lx < lv.width - 1; ++lx) {
+        const int x = lx << level;
+        if (x >= w - border) break;
+        if (x < border) continue;
+        const float t = t_row[block_of_x_[x]] * factors[level];
+        const float g2 = lv.grad_sq[ly * lv.width + lx];
+        if (g2 <= t * t) continue;
+        const Eigen::Vector3f& v = lv.data[ly * lv.width + lx];
+        c.push_back({lx, v[1], v[2], 1e-3f * std::sqrt(g2)});
+      }
+    }
+    rows[lv.height] = static_cast<int>(c.size());
+  }
+}
+
 std::vector<SelectedPixel> PixelSelector::SelectWithPotential(const ImagePyramid& pyramid,
                                                               int d) const {
   const PyramidLevel& l0 = pyramid.level(0);
-  const int w = l0.width, h = l0.height, bs = options_.histogram_block;
-  std::mt19937 rng(options_.seed);
-  std::uniform_real_distribution<float> angle(0.f, 2.f * static_cast<float>(M_PI));
-  // Block index of every column and row (no division per pixel).
-  block_of_x_.resize(w);
-  block_of_y_.resize(h);
-  for (int x = 0; x < w; ++x) block_of_x_[x] = std::min(blocks_x_ - 1, x / bs);
-  for (int y = 0; y < h; ++y) block_of_y_[y] = std::min(blocks_y_ - 1, y / bs);
+  const int w = l0.width, h = l0.height;
+  // The cells' random directions: every call draws the same sequence from options_.seed
+  // (cell by cell in visiting order), so (cos, sin) of draw i is computed once per selector.
+  int draws = 0;
+  auto next_direction = [&]() -> const Eigen::Vector2f& {
+    if (directions_.empty()) direction_rng_.seed(options_.seed);
+    while (static_cast<int>(directions_.size()) <= draws) {
+      const float a = std::uniform_real_distribution<float>(0.f, 2.f * static_cast<float>(M_PI))(direction_rng_);
+      directions_.emplace_back(std::cos(a), std::sin(a));
+    }
+    return directions_[draws++];
+  };
+  // Block index of every column and row (block_of_x_, block_of_y_: Select fills them once).
   auto threshold_at = [&](int x, int y) { return thresholds_[block_of_y_[y] * blocks_x_ + block_of_x_[x]]; };
   const float f1 = static_cast<float>(options_.coarse_factor),
               f2 = static_cast<float>(options_.coarse_factor * options_.coarse_factor);
   std::vector<SelectedPixel> out;
   const int border = options_.border;
   // Best candidate of one cell at level 0 (cell [x0, x0 + d) x [y0, y0 + d)).
+  // The same cell from the candidate lists: the same pixels in the same order, the same score.
+  // The cells visit every row with increasing x (4d blocks, then their 2d blocks, then their
+  // d cells, each row major), so one cursor per row only moves forward: it skips what the
+  // cell's left edge passed (pixels of cells not scanned at this level) and stops at its right
+  // edge.
+  for (int level = 0; level < 3 && options_.candidate_lists; ++level) {
+    const int n = std::max(0, static_cast<int>(row_start_[level].size()) - 1);
+    cursor_[level].assign(row_start_[level].begin(), row_start_[level].begin() + n);
+  }
+  auto best_in_list = [&](int level, int x0, int y0, int side, const Eigen::Vector2f& dir, SelectedPixel* best) {
+    const Candidate* c = candidates_[level].data();
+    const std::vector<int>& rows = row_start_[level];
+    std::vector<int>& cursor = cursor_[level];
+    const int lx0 = x0 >> level, lx1 = (std::min(x0 + side, w) + (1 << level) - 1) >> level;
+    const int ly0 = y0 >> level, ly1 = std::min((std::min(y0 + side, h) + (1 << level) - 1) >> level,
+                                                static_cast<int>(cursor.size()));
+    float best_score = 0.f;
+    int best_index = -1, best_ly = 0;
+    for (int ly = ly0; ly < ly1; ++ly) {
+      int i = cursor[ly];
+      const int end = rows[ly + 1];
+      while (i < end && c[i].lx < lx0) ++i;
+      for (; i < end && c[i].lx < lx1; ++i) {
+        const float score = std::abs(c[i].gx * dir.x() + c[i].gy * dir.y()) + c[i].g_term;
+        if (score > best_score) {
+          best_score = score;
+          best_index = i;
+          best_ly = ly;
+        }
+      }
+      cursor[ly] = i;
+    }
+    if (best_index < 0) return false;
+    best->x = c[best_index].lx << level;
+    best->y = best_ly << level;
+    best->level = level;
+    best->grad_norm = std::sqrt(l0.grad_sq[best->y * w + best->x]);
+    return true;
+  };
   auto best_in_cell = [&](int level, int x0, int y0, int side, float factor, const Eigen::Vector2f& dir,
                           SelectedPixel* best) {
+    if (options_.candidate_lists) return best_in_list(level, x0, y0, side, dir, best);
     const PyramidLevel& lv = pyramid.level(level);
     float best_score = 0.f;
     bool found = false;
@@ -113,18 +191,18 @@ std::vector<SelectedPixel> PixelSelector::SelectWithPotential(const ImagePyramid
           bool any2 = false;
           for (int y1 = y2; y1 < std::min(h, y2 + 2 * d); y1 += d) {
             for (int x1 = x2; x1 < std::min(w, x2 + 2 * d); x1 += d) {
-              const float a = angle(rng);
+              const Eigen::Vector2f& dir = next_direction();
               SelectedPixel p;
-              if (best_in_cell(0, x1, y1, d, 1.f, Eigen::Vector2f(std::cos(a), std::sin(a)), &p)) {
+              if (best_in_cell(0, x1, y1, d, 1.f, dir, &p)) {
                 out.push_back(p);
                 any2 = true;
               }
             }
           }
           if (!any2 && num_levels > 1) {
-            const float a = angle(rng);
+            const Eigen::Vector2f& dir = next_direction();
             SelectedPixel p;
-            if (best_in_cell(1, x2, y2, 2 * d, f1, Eigen::Vector2f(std::cos(a), std::sin(a)), &p)) {
+            if (best_in_cell(1, x2, y2, 2 * d, f1, dir, &p)) {
               out.push_back(p);
               any2 = true;
             }
@@ -133,9 +211,9 @@ std::vector<SelectedPixel> PixelSelector::SelectWithPotential(const ImagePyramid
         }
       }
       if (!any4 && num_levels > 2) {
-        const float a = angle(rng);
+        const Eigen::Vector2f& dir = next_direction();
         SelectedPixel p;
-        if (best_in_cell(2, x4, y4, 4 * d, f2, Eigen::Vector2f(std::cos(a), std::sin(a)), &p)) {
+        if (best_in_cell(2, x4, y4, 4 * d, f2, dir, &p)) {
           out.push_back(p);
         }
       }
@@ -147,6 +225,12 @@ std::vector<SelectedPixel> PixelSelector::SelectWithPotential(const ImagePyramid
 std::vector<SelectedPixel> PixelSelector::Select(const ImagePyramid& pyramid, int target) const {
   if (target <= 0) target = options_.target_points;
   ComputeThresholds(pyramid.level(0));
+  const PyramidLevel& l0 = pyramid.level(0);
+  block_of_x_.resize(l0.width);
+  block_of_y_.resize(l0.height);
+  for (int x = 0; x < l0.width; ++x) block_of_x_[x] = std::min(blocks_x_ - 1, x / options_.histogram_block);
+  for (int y = 0; y < l0.height; ++y) block_of_y_[y] = std::min(blocks_y_ - 1, y / options_.histogram_block);
+  if (options_.candidate_lists) BuildCandidateLists(pyramid);
   double d = options_.initial_potential;
   std::vector<SelectedPixel> pts = SelectWithPotential(pyramid, static_cast<int>(d));
   for (int r = 0; r < options_.max_recursions; ++r) {

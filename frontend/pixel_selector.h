@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <random>
 #include <vector>
 
 #include "dvio/config/options.h"
@@ -29,6 +30,10 @@ struct PixelSelectorOptions {
   int max_recursions = 2;          // density-control iterations
   int border = 4;                  // pixels kept free at the image border
   uint32_t seed = 1;               // random directions and thinning (deterministic)
+  // true: the pixels above each level's threshold are listed once per Select (per row, with
+  // their score terms) and every potential's cells scan those lists; false: the original
+  // scan of every cell's pixels at every potential. The same selection either way (tested).
+  bool candidate_lists = true;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -41,6 +46,7 @@ struct PixelSelectorOptions {
     v("max_recursions", max_recursions, "iterations", "density-control iterations", opt::Min(0));
     v("border", border, "px", "kept free at the image border", opt::Min(0));
     v("seed", seed, "", "random directions and thinning (deterministic)");
+    v("candidate_lists", candidate_lists, "", "scan per-level lists of above-threshold pixels (same selection)");
   }
 };
 
@@ -64,6 +70,7 @@ class PixelSelector {
 
  private:
   void ComputeThresholds(const PyramidLevel& level0) const;
+  void BuildCandidateLists(const ImagePyramid& pyramid) const;
   std::vector<SelectedPixel> SelectWithPotential(const ImagePyramid& pyramid, int potential) const;
 
   PixelSelectorOptions options_;
@@ -71,6 +78,19 @@ class PixelSelector {
   mutable int blocks_x_ = 0, blocks_y_ = 0;
   mutable int last_potential_ = 0;
   mutable std::vector<int> block_of_x_, block_of_y_;  // threshold block per column / row (scratch)
+  // Candidate lists (candidate_lists): per level, the pixels that pass every test of the
+  // original scan, row by row in x order (row_start_[l][ly] .. row_start_[l][ly + 1]).
+  struct Candidate {
+    int lx;         // level-l column
+    float gx, gy;   // level-l gradient
+    float g_term;   // 1e-3 |grad| (the score's tie-breaker)
+  };
+  mutable std::vector<Candidate> candidates_[3];
+  mutable std::vector<int> row_start_[3];
+  mutable std::vector<int> cursor_[3];
+  // (cos, sin) of the cells' random directions, draw by draw from options_.seed.
+  mutable std::vector<Eigen::Vector2f> directions_;
+  mutable std::mt19937 direction_rng_;  // per row: the next candidate a cell will look at
 };
 
 }  // namespace dvio

@@ -67,6 +67,47 @@ TEST(PixelSelectorTest, ReachesTargetSpreadAndDeterministic) {
   EXPECT_TRUE(selector.Select(ImagePyramid(cv::Mat(480, 752, CV_32F, cv::Scalar(100)), 5)).empty());
 }
 
+// The candidate lists (selector.candidate_lists, default) select exactly what the original
+// scan of every cell selects: same pixels, levels and gradient norms in the same order, for
+// targets that need coarse-level picks (few points: large cells, empty fine cells), odd and
+// even cell sides and several borders, on a rendered room and on a sparse image.
+TEST(PixelSelectorTest, CandidateListsSelectWhatTheFullScanSelects) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  cv::Mat sparse(480, 752, CV_32F, cv::Scalar(100));
+  for (int k = 0; k < 300; ++k) {
+    const int x = 8 + (k * 37) % 730, y = 8 + (k * 53) % 460;
+    sparse(cv::Rect(x, y, 3 + k % 4, 2 + k % 3)) = 100 + 20 * (k % 7);
+  }
+  const std::vector<ImagePyramid> pyramids = {
+      ImagePyramid(room.Render(cam, SE3(SO3::Exp(Eigen::Vector3d(0.1, -0.2, 0.05)), Eigen::Vector3d(0.3, 0.2, 0.5))),
+                   5),
+      ImagePyramid(sparse, 5), ImagePyramid(sparse, 2)};
+  int compared = 0, coarse = 0;
+  for (const ImagePyramid& pyr : pyramids) {
+    for (int border : {0, 4, 7}) {
+      for (int target : {150, 800, 2000, 4000}) {
+        PixelSelectorOptions lists, scan;
+        lists.border = scan.border = border;
+        scan.candidate_lists = false;
+        const std::vector<SelectedPixel> a = PixelSelector(lists).Select(pyr, target);
+        const std::vector<SelectedPixel> b = PixelSelector(scan).Select(pyr, target);
+        ASSERT_EQ(a.size(), b.size()) << "border " << border << " target " << target;
+        for (size_t i = 0; i < a.size(); ++i) {
+          ASSERT_EQ(a[i].x, b[i].x) << i;
+          ASSERT_EQ(a[i].y, b[i].y) << i;
+          ASSERT_EQ(a[i].level, b[i].level) << i;
+          ASSERT_EQ(a[i].grad_norm, b[i].grad_norm) << i;
+          coarse += a[i].level > 0;
+        }
+        compared += static_cast<int>(a.size());
+      }
+    }
+  }
+  EXPECT_GT(compared, 20000);
+  EXPECT_GT(coarse, 100);  // the level-1/2 paths were compared too
+}
+
 // A target the image cannot give at cell side 3 and barely at side 1 (a sparse image: few
 // gradient pixels) once drove the density control's "one step smaller" from side 1.43 to
 // 0.43, a cell side of 0 whose loops never advanced (a field-scene replay run hung in
