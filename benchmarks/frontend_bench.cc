@@ -297,13 +297,14 @@ struct BaFixture {
   }
 };
 
-// Arg 0: ba.simd off and no prefetch (the original), 1: simd auto, no prefetch, 2: the
-// defaults (simd auto, prefetch).
+// Arg 0: ba.simd off, no prefetch, no fused candidates (the original), 1: simd auto, 2: simd
+// auto and prefetch (the previous defaults), 3: the defaults (2 + fused_candidates).
 void BM_WindowBA(benchmark::State& state) {
   static const BaFixture f;
   PhotometricBAOptions opt;
   opt.simd = state.range(0) == 0 ? SimdMode::kOff : SimdMode::kAuto;
-  opt.prefetch = state.range(0) == 2;
+  opt.prefetch = state.range(0) >= 2;
+  opt.fused_candidates = state.range(0) == 3;
   PhotometricBASummary s;
   for (auto _ : state) {
     state.PauseTiming();
@@ -318,7 +319,7 @@ void BM_WindowBA(benchmark::State& state) {
   state.counters["iterations"] = s.iterations;
   state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_WindowBA)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WindowBA)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond);
 
 // The same BA with the old gauge (oldest keyframe fixed, no gauge projection).
 void BM_WindowBAFixedGauge(benchmark::State& state) {

@@ -137,12 +137,58 @@ std::vector<std::array<float, kPatternSize>> HostPatterns(const std::vector<Phot
 using Matrix8d = Eigen::Matrix<double, 8, 8>;
 using Vector8d = Eigen::Matrix<double, 8, 1>;
 
+// One point projected into every target (its host excluded): in view with the pattern's
+// footprint inside (EvaluatePhotometricBAPattern's test), the centre and its Jacobians.
+struct TargetProjection {
+  bool in = false;
+  Eigen::Vector2d u;
+  Matrix26 d_u_d_xi;
+  Eigen::Vector2d d_u_d_rho;
+};
+
+// Projects point p (inverse depth rho) into every target of the frame pairs `fps` (current
+// estimate); with `prefetch`, the footprint rows of every in-view target are prefetched
+// (PrefetchPattern's rows). Linearize projects one point ahead and keeps the result.
+void ProjectIntoTargets(const PinholeCamera& cam, const std::vector<PhotometricBAFramePair>& fps,
+                        const std::vector<PhotometricBAKeyframe>& kfs, const PhotometricBAPoint& p, double rho,
+                        bool prefetch, TargetProjection* out) {
+  const int nk = static_cast<int>(kfs.size());
+  const Eigen::Vector3d ray((p.pixel.x() - cam.cx()) / cam.fx(), (p.pixel.y() - cam.cy()) / cam.fy(), 1.0);
+  for (int t = 0; t < nk; ++t) {
+    if (t == p.host) continue;
+    TargetProjection& o = out[t];
+    const PyramidLevel& img = *kfs[t].image;
+    o.in = ProjectReferencePoint(cam, fps[p.host * nk + t].T_t_h, ray, rho, &o.u, &o.d_u_d_xi, &o.d_u_d_rho) &&
+           img.Inside(static_cast<float>(o.u.x()), static_cast<float>(o.u.y()), kPatternRadius + 1.0f);
+#if defined(__GNUC__) || defined(__clang__)
+    if (!o.in || !prefetch) continue;
+    constexpr int r = static_cast<int>(kPatternRadius);
+    const int ix = static_cast<int>(o.u.x()), iy = static_cast<int>(o.u.y());
+    for (int dy = -r; dy <= r + 1; ++dy) {
+      const Eigen::Vector3f* row = img.data.data() + static_cast<ptrdiff_t>(iy + dy) * img.width + ix;
+      __builtin_prefetch(row - r);
+      __builtin_prefetch(reinterpret_cast<const char*>(row + r + 2) - 1);
+    }
+#endif
+  }
+}
+
+// Optional parts of a linearization: inverse depths other than the points' own (a candidate
+// step's), and the pairs over which to sum the candidate's energy as the intensity-only pass
+// does (pair state 1 of the current linearization; a pair out of view costs outlier_energy),
+// in the same (point, target) order.
+struct LinearizeExtras {
+  const std::vector<double>* rho = nullptr;
+  const std::vector<uint8_t>* energy_pairs = nullptr;
+  double energy_over_pairs = 0.0;  // output (with energy_pairs)
+};
+
 // The factored accumulation of the window's normal equations (see
 // LinearizePhotometricWindow).
 void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
                const std::vector<PhotometricBAKeyframe>& kfs, const std::vector<PhotometricBAPoint>& pts,
                const std::vector<std::array<float, kPatternSize>>& host_pattern, const std::vector<uint8_t>& use,
-               PhotometricWindowSystem* sys) {
+               PhotometricWindowSystem* sys, LinearizeExtras* extras = nullptr) {
   const int nk = static_cast<int>(kfs.size());
   const int dim = kKf * nk;
   const size_t np = pts.size();
@@ -161,12 +207,27 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
   const std::vector<PhotometricBAFramePair> fls = fej ? FramePairs(kfs, true, true) : fps;
   std::vector<Matrix8d> M_pair(static_cast<size_t>(nk * nk), Matrix8d::Zero());
   std::vector<Vector8d> v_pair(static_cast<size_t>(nk * nk), Vector8d::Zero());
+  auto rho_of = [&](size_t i) { return extras && extras->rho ? (*extras->rho)[i] : pts[i].idepth; };
+  const std::vector<uint8_t>* energy_pairs = extras ? extras->energy_pairs : nullptr;
+  double e_pairs = 0.0;
+  // The projections of point i (cur) and of the next point (next, computed one point ahead
+  // while its rows are prefetched).
+  std::vector<TargetProjection> cur(nk), next(nk);
+  size_t next_for = np;  // the point `next` holds (np: none)
   for (size_t i = 0; i < np; ++i) {
     if (!use.empty() && !use[i]) continue;
-    if (options.prefetch && i + 1 < np) {
-      PrefetchPattern(camera, fps, kfs, pts[i + 1], pts[i + 1].idepth, [](int) { return true; });
+    if (next_for == i) {
+      cur.swap(next);
+    } else {
+      ProjectIntoTargets(camera, fps, kfs, pts[i], rho_of(i), false, cur.data());
+    }
+    next_for = np;
+    if (i + 1 < np && (use.empty() || use[i + 1])) {
+      ProjectIntoTargets(camera, fps, kfs, pts[i + 1], rho_of(i + 1), options.prefetch, next.data());
+      next_for = i + 1;
     }
     const PhotometricBAPoint& p = pts[i];
+    const double rho = rho_of(i);
     const Eigen::Vector3d ray((p.pixel.x() - camera.cx()) / camera.fx(), (p.pixel.y() - camera.cy()) / camera.fy(),
                               1.0);
     double hrr = 0.0, grr = 0.0, e_point = 0.0;
@@ -181,37 +242,41 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
       // gradient space and mapped through D once per (point, target). With first-estimate
       // Jacobians D, d u / d rho, Adj, ea and ih come from the linearization points, the
       // residual and the image gradient from the current estimate.
-      Matrix26 D;
-      Eigen::Vector2d e_rho;
+      const TargetProjection& proj = cur[t];
+      Matrix26 D = proj.d_u_d_xi;
+      Eigen::Vector2d e_rho = proj.d_u_d_rho;
       Eigen::Matrix2d gg = Eigen::Matrix2d::Zero();
       Eigen::Vector2d gI = Eigen::Vector2d::Zero(), g1 = Eigen::Vector2d::Zero(), g_res = Eigen::Vector2d::Zero();
       double II = 0.0, I1 = 0.0, S1 = 0.0, Ir = 0.0, r1 = 0.0, ep = 0.0;
       const double db_h = fp.b_h - fl.b_h;
-      const bool in = EvaluatePhotometricBAPattern(
-          camera, fp, *kfs[t].image, p.pixel, p.idepth, host_pattern[i], &D, &e_rho,
-          [&](int, double r, const Eigen::Vector2d& grad, double ih) {
-            const double a = std::abs(r);
-            const double w = a <= k_huber ? 1.0 : k_huber / a;
-            ep += HuberEnergy(r, k_huber);
-            const double eih = fl.ea * (ih + db_h);
-            const Eigen::Vector2d wg = w * grad;
-            gg.noalias() += wg * grad.transpose();
-            gI += wg * eih;
-            g1 += wg;
-            g_res += wg * r;
-            II += w * eih * eih;
-            I1 += w * eih;
-            S1 += w;
-            Ir += w * r * eih;
-            r1 += w * r;
-          });
+      const bool in = proj.in;
+      if (in) {
+        SamplePhotometricBAPattern(
+            fp, *kfs[t].image, proj.u, host_pattern[i], [&](int, double r, const Eigen::Vector2d& grad, double ih) {
+              const double a = std::abs(r);
+              const double w = a <= k_huber ? 1.0 : k_huber / a;
+              ep += HuberEnergy(r, k_huber);
+              const double eih = fl.ea * (ih + db_h);
+              const Eigen::Vector2d wg = w * grad;
+              gg.noalias() += wg * grad.transpose();
+              gI += wg * eih;
+              g1 += wg;
+              g_res += wg * r;
+              II += w * eih * eih;
+              I1 += w * eih;
+              S1 += w;
+              Ir += w * r * eih;
+              r1 += w * r;
+            });
+      }
+      if (energy_pairs && (*energy_pairs)[i * nk + t] == 1) e_pairs += in ? ep : options.outlier_energy;
       state = !in ? 0 : (ep > options.outlier_energy ? 2 : 1);
       if (state != 1) continue;
       if (fej && (kfs[p.host].has_lin || kfs[t].has_lin)) {
         Eigen::Vector2d u_lin;
         Matrix26 D_lin;
         Eigen::Vector2d e_lin;
-        if (ProjectReferencePoint(camera, fl.T_t_h, ray, p.idepth, &u_lin, &D_lin, &e_lin)) {
+        if (ProjectReferencePoint(camera, fl.T_t_h, ray, rho, &u_lin, &D_lin, &e_lin)) {
           D = D_lin;
           e_rho = e_lin;
         }
@@ -252,6 +317,7 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
     sys->point_energy[i] = e_point;
     sys->energy += e_point;
   }
+  if (extras) extras->energy_over_pairs = e_pairs;
   // Keyframe blocks, once per (host, target): H_hh += P M P^T, H_ht += -P M, H_tt += M.
   for (int h = 0; h < nk; ++h) {
     for (int t = 0; t < nk; ++t) {
@@ -350,7 +416,9 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
     int fixed, dim, off;
     bool project_gauge;
     std::function<double()> linearize;
-    std::function<double(const std::vector<PhotometricBAKeyframe>&, const std::vector<double>&)> energy_of;
+    // The candidate's energy (slot: the minimizer's candidate slot, 0 or 1).
+    std::function<double(const std::vector<PhotometricBAKeyframe>&, const std::vector<double>&, int slot)> energy_of;
+    std::function<void(int slot)> accepted;  // before the next `linearize`
   };
   explicit PhotometricWindowProblem(Context ctx) : c_(std::move(ctx)), np_(c_.pts.size()) {}
   double last_accepted_energy() const { return accepted_energy_; }
@@ -422,9 +490,10 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
       rho[i] = std::clamp(c_.pts[i].idepth + step(c_.dim + static_cast<Eigen::Index>(i)), c_.options.min_idepth,
                           c_.options.max_idepth);
     }
-    return energy_[slot] = c_.energy_of(trial, rho);
+    return energy_[slot] = c_.energy_of(trial, rho, slot);
   }
   void AcceptCandidate(int slot) override {
+    c_.accepted(slot);
     c_.kfs.swap(trial_[slot]);
     for (size_t i = 0; i < np_; ++i) c_.pts[i].idepth = rho_[slot][i];
     accepted_energy_ = energy_[slot];
@@ -542,8 +611,19 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
     return e;
   };
   PhotometricWindowSystem sys;
+  // fused_candidates: each candidate slot's linearization, and the slot whose candidate was
+  // accepted (its linearization is the next one; -1: none).
+  PhotometricWindowSystem candidate_sys[2];
+  int accepted_slot = -1;
   // Energy over the pairs of the last linearization (leaving the image costs outlier_energy).
-  auto energy_of = [&](const std::vector<PhotometricBAKeyframe>& k, const std::vector<double>& rho) {
+  auto energy_of = [&](const std::vector<PhotometricBAKeyframe>& k, const std::vector<double>& rho, int slot) {
+    if (options.fused_candidates) {
+      LinearizeExtras extras;
+      extras.rho = &rho;
+      extras.energy_pairs = &sys.pair;
+      Linearize(camera, options, k, pts, host_pattern, {}, &candidate_sys[slot], &extras);
+      return extras.energy_over_pairs + prior_energy(k);
+    }
     const std::vector<PhotometricBAFramePair> fps = FramePairs(k);
     double e = 0.0;
     for (size_t i = 0; i < pts.size(); ++i) {
@@ -574,7 +654,13 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   // re-evaluates its residuals' in/outlier state at every linearization); returns the
   // energy over the used pairs plus the priors.
   auto linearize = [&]() {
-    Linearize(camera, options, kfs, pts, host_pattern, {}, &sys);
+    if (accepted_slot >= 0) {
+      // The accepted candidate was linearized at exactly these keyframes and inverse depths.
+      std::swap(sys, candidate_sys[accepted_slot]);
+      accepted_slot = -1;
+    } else {
+      Linearize(camera, options, kfs, pts, host_pattern, {}, &sys);
+    }
     if (prior) AddPhotometricPrior(*prior, kfs, &sys.H, &sys.g);
     H = sys.H.bottomRightCorner(dim, dim);
     g = sys.g.tail(dim);
@@ -615,7 +701,8 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   double E = 0.0;
   const size_t np = pts.size();
   PhotometricWindowProblem::Context ctx{options, kfs, pts, sys, H, g, Hcr, N, A, Arows,
-                                        fixed, dim, off, project_gauge, linearize, energy_of};
+                                        fixed, dim, off, project_gauge, linearize, energy_of,
+                                        [&](int slot) { accepted_slot = options.fused_candidates ? slot : -1; }};
   PhotometricWindowProblem problem(ctx);
   const TrustRegionSummary s = TrustRegionMinimizer(PhotometricBATrustRegionOptions(options)).Minimize(&problem);
   summary.initial_energy = s.initial_cost;

@@ -107,6 +107,12 @@ struct PhotometricBAOptions {
   // Software prefetch of the next point's target pixels in Linearize and the candidate
   // energies (changes no value; frontend_bench BM_WindowBA 19.8 -> 17.6 ms CPU).
   bool prefetch = true;
+  // true: a candidate step is evaluated by linearizing at it (its energy over the current
+  // linearization's pairs summed in the same order, so the same value), and an accepted
+  // candidate's linearization is the next one (no second pass over the images); false: an
+  // intensity-only energy pass per candidate, then a linearization after acceptance. The same
+  // values either way (tested); a rejected candidate costs a linearization instead.
+  bool fused_candidates = true;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -142,6 +148,8 @@ struct PhotometricBAOptions {
     v("simd", simd, "", "candidate energy kernel: auto = intensity-only lanes (same bits), off = the original loop",
       opt::Names<SimdMode>{{{"auto", SimdMode::kAuto}, {"off", SimdMode::kOff}}});
     v("prefetch", prefetch, "", "prefetch the next point's target pixels (same values either way)");
+    v("fused_candidates", fused_candidates, "",
+      "candidates evaluated by a linearization kept if accepted (same values either way)");
   }
 };
 
@@ -261,6 +269,19 @@ struct PhotometricBAFramePair {
         b_t(ab_t.b) {}
 };
 
+// The pattern's samples around a projected centre u (inside with border kPatternRadius + 1):
+// f(k, r_k, grad_k, ih_k) for every pattern pixel, as EvaluatePhotometricBAPattern.
+template <typename Sampler, typename F>
+void SamplePhotometricBAPattern(const PhotometricBAFramePair& fp, const Sampler& target, const Eigen::Vector2d& u,
+                                const std::array<float, kPatternSize>& host_pattern, F&& f) {
+  for (int k = 0; k < kPatternSize; ++k) {
+    const Eigen::Vector3f s = target.Interpolate(static_cast<float>(u.x() + kResidualPattern[k][0]),
+                                                 static_cast<float>(u.y() + kResidualPattern[k][1]));
+    const double ih = host_pattern[k] - fp.b_h;
+    f(k, s[0] - (fp.ea * ih + fp.b_t), Eigen::Vector2d(s[1], s[2]), ih);
+  }
+}
+
 // The pattern of one point in one target: calls f(k, r_k, grad_k, ih_k) for every pattern
 // pixel k (grad_k: target image gradient at the warped pixel, ih_k = I_h - b_h), after
 // projecting the centre once (d_u_d_xi / d_u_d_rho: its Jacobians w.r.t. the left tangent
@@ -276,12 +297,7 @@ bool EvaluatePhotometricBAPattern(const PinholeCamera& cam, const PhotometricBAF
   Eigen::Vector2d u;
   if (!ProjectReferencePoint(cam, fp.T_t_h, ray, rho, &u, d_u_d_xi, d_u_d_rho)) return false;
   if (!target.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), kPatternRadius + 1.0f)) return false;
-  for (int k = 0; k < kPatternSize; ++k) {
-    const Eigen::Vector3f s = target.Interpolate(static_cast<float>(u.x() + kResidualPattern[k][0]),
-                                                 static_cast<float>(u.y() + kResidualPattern[k][1]));
-    const double ih = host_pattern[k] - fp.b_h;
-    f(k, s[0] - (fp.ea * ih + fp.b_t), Eigen::Vector2d(s[1], s[2]), ih);
-  }
+  SamplePhotometricBAPattern(fp, target, u, host_pattern, f);
   return true;
 }
 

@@ -263,8 +263,10 @@ TEST(PhotometricBATest, ConvergesToTruthOnRenderedFrames) {
   EXPECT_LT(rel[rel.size() * 9 / 10], 0.05);
 }
 
-// ba.simd = auto (intensity-only candidate energies, pattern pixels as lanes) against off
-// (the original loop over EvaluatePhotometricBAPattern): the same bits in every output, with
+// ba.simd = auto (intensity-only candidate energies, pattern pixels as lanes) with
+// ba.fused_candidates (candidates evaluated by a linearization, kept when accepted) against
+// simd off without fusion (the original loop over EvaluatePhotometricBAPattern, an energy pass
+// per candidate, a linearization after each acceptance): the same bits in every output, with
 // the marginalization gauge (free after a prior) and with fixed keyframes.
 TEST(PhotometricBATest, BatchedCandidateEnergyGivesTheOriginalBits) {
   const Window w(600);
@@ -281,6 +283,7 @@ TEST(PhotometricBATest, BatchedCandidateEnergyGivesTheOriginalBits) {
     PhotometricBAOptions on, off;
     on.marginalize = off.marginalize = marginalize;
     off.simd = SimdMode::kOff;
+    off.fused_candidates = false;
     on.prefetch = prefetch;
     off.prefetch = !prefetch;
     std::vector<PhotometricBAKeyframe> ka = w.Keyframes(T), kb = w.Keyframes(T);
@@ -296,7 +299,12 @@ TEST(PhotometricBATest, BatchedCandidateEnergyGivesTheOriginalBits) {
       EXPECT_EQ(ka[k].T_w_c.translation(), kb[k].T_w_c.translation()) << "keyframe " << k;
       EXPECT_EQ(ka[k].brightness.b, kb[k].brightness.b) << "keyframe " << k;
     }
-    for (size_t i = 0; i < pa.size(); ++i) ASSERT_EQ(pa[i].idepth, pb[i].idepth) << "point " << i;
+    for (size_t i = 0; i < pa.size(); ++i) {
+      ASSERT_EQ(pa[i].idepth, pb[i].idepth) << "point " << i;
+      ASSERT_EQ(pa[i].hessian, pb[i].hessian) << "point " << i;
+      ASSERT_EQ(pa[i].energy, pb[i].energy) << "point " << i;
+      ASSERT_EQ(pa[i].num_pairs, pb[i].num_pairs) << "point " << i;
+    }
   }
 }
 
