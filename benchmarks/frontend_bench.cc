@@ -243,7 +243,8 @@ void BM_TraceImmature1500(benchmark::State& state) {
     std::vector<ImmaturePoint> pts = base;
     state.ResumeTiming();
     const long a0 = Allocations();
-    for (ImmaturePoint& p : pts) p.TraceOn(f.cur.level(0), f.camera, f.T_cur_ref, {}, options);
+    const ImmatureTraceGeometry geometry(f.camera, f.T_cur_ref, {});
+    for (ImmaturePoint& p : pts) p.TraceOn(f.cur.level(0), geometry, options);
     allocs = Allocations() - a0;
     benchmark::DoNotOptimize(pts);
   }

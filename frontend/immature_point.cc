@@ -51,12 +51,29 @@ bool ImmaturePoint::CanActivate(const ImmaturePointOptions& o, double reference_
          (idepth_max_ - idepth_min_) <= o.max_relative_interval * mid;
 }
 
+ImmatureTraceGeometry::ImmatureTraceGeometry(const PinholeCamera& cam, const SE3& T_frame_host,
+                                             const AffineBrightness& ab) {
+  const Eigen::Matrix3d K = cam.K();
+  KRKi = K * T_frame_host.rotation().matrix() * K.inverse();
+  Kt = K * T_frame_host.translation();
+  KRKi2_inverse = KRKi.topLeftCorner<2, 2>().inverse();
+  for (int k = 0; k < kPatternSize; ++k) {
+    pattern[k] = KRKi.topLeftCorner<2, 2>() * Eigen::Vector2d(kResidualPattern[k][0], kResidualPattern[k][1]);
+  }
+  ea = std::exp(ab.a);
+  b = ab.b;
+}
+
 ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const PinholeCamera& cam,
                                       const SE3& T_frame_host, const AffineBrightness& ab,
                                       const ImmaturePointOptions& o) {
-  const Eigen::Matrix3d K = cam.K();
-  const Eigen::Matrix3d KRKi = K * T_frame_host.rotation().matrix() * K.inverse();
-  const Eigen::Vector3d Kt = K * T_frame_host.translation();
+  return TraceOn(frame, ImmatureTraceGeometry(cam, T_frame_host, ab), o);
+}
+
+ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const ImmatureTraceGeometry& geo,
+                                      const ImmaturePointOptions& o) {
+  const Eigen::Matrix3d& KRKi = geo.KRKi;
+  const Eigen::Vector3d& Kt = geo.Kt;
   const Eigen::Vector3d pr = KRKi * Eigen::Vector3d(pixel_.x(), pixel_.y(), 1.0);
   const double border = o.border;
   auto inside = [&](const Eigen::Vector2d& u) {
@@ -91,7 +108,7 @@ ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const PinholeCa
   if (dist <= 0) return last_status_ = ImmatureStatus::kOutOfBounds;
 
   // Pixel error bound from the gradient structure along/across the epipolar line.
-  const Eigen::Vector2d dir_host = (KRKi.topLeftCorner<2, 2>().inverse() * dir).normalized();
+  const Eigen::Vector2d dir_host = (geo.KRKi2_inverse * dir).normalized();
   const double a_along = dir_host.transpose() * gradient_outer_ * dir_host;
   const Eigen::Vector2d perp(-dir_host.y(), dir_host.x());
   const double b_across = perp.transpose() * gradient_outer_ * perp;
@@ -103,16 +120,13 @@ ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const PinholeCa
   err_px = std::min(err_px, 10.0);
 
   // Pattern rotated by the homography's linear part.
-  std::array<Eigen::Vector2d, kPatternSize> pattern;
-  for (int k = 0; k < kPatternSize; ++k) {
-    pattern[k] = KRKi.topLeftCorner<2, 2>() * Eigen::Vector2d(kResidualPattern[k][0], kResidualPattern[k][1]);
-  }
-  const double ea = std::exp(ab.a), kh = o.huber_threshold;
+  const std::array<Eigen::Vector2d, kPatternSize>& pattern = geo.pattern;
+  const double ea = geo.ea, kh = o.huber_threshold;
   double pattern_x[kPatternSize], pattern_y[kPatternSize], host_ref[kPatternSize];
   for (int k = 0; k < kPatternSize; ++k) {
     pattern_x[k] = pattern[k].x();
     pattern_y[k] = pattern[k].y();
-    host_ref[k] = ea * host_intensity_[k] + ab.b;
+    host_ref[k] = ea * host_intensity_[k] + geo.b;
   }
   // The search energy (immature.simd = auto): pattern_energy.h's kernel, the 8 pattern pixels
   // as lanes doing the original's operations (Inside with border 0, bilinear intensity as
@@ -133,7 +147,7 @@ ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const PinholeCa
       const Eigen::Vector2d p = u + pattern[k];
       if (!frame.Inside(static_cast<float>(p.x()), static_cast<float>(p.y()), 0.f)) return 1e10;
       const double r = frame.InterpolateIntensity(static_cast<float>(p.x()), static_cast<float>(p.y())) -
-                       (ea * host_intensity_[k] + ab.b);
+                       (ea * host_intensity_[k] + geo.b);
       const double ar = std::abs(r);
       e += ar <= kh ? r * r : kh * (2 * ar - kh);
     }
@@ -166,7 +180,7 @@ ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const PinholeCa
         break;
       }
       const Eigen::Vector3f v = frame.Interpolate(static_cast<float>(p.x()), static_cast<float>(p.y()));
-      const double r = v[0] - (ea * host_intensity_[k] + ab.b);
+      const double r = v[0] - (ea * host_intensity_[k] + geo.b);
       const double ar = std::abs(r);
       const double w = ar <= kh ? 1.0 : kh / ar;
       const double j = v[1] * dir.x() + v[2] * dir.y();

@@ -63,6 +63,18 @@ struct ImmaturePointOptions {
 };
 
 enum class ImmatureStatus { kUninitialized, kGood, kOutOfBounds, kOutlier, kSkipped, kBadCondition };
+
+// What every trace of one host's points on one frame shares (computed once per host and frame
+// instead of per point): the homography K R K^-1 and K t of T_frame_host, the inverse of its
+// linear part, the pattern rotated by it, exp(a) and b of frame_host.
+struct ImmatureTraceGeometry {
+  ImmatureTraceGeometry(const PinholeCamera& camera, const SE3& T_frame_host, const AffineBrightness& frame_host);
+  Eigen::Matrix3d KRKi;
+  Eigen::Vector3d Kt;
+  Eigen::Matrix2d KRKi2_inverse;  // (top-left 2x2 of KRKi)^-1
+  std::array<Eigen::Vector2d, kPatternSize> pattern;  // KRKi's 2x2 times the pattern offsets
+  double ea = 1.0, b = 0.0;      // exp(a), b
+};
 const char* ToString(ImmatureStatus status);
 
 class ImmaturePoint {
@@ -76,6 +88,9 @@ class ImmaturePoint {
   // of this trace (also kept in last_status()).
   ImmatureStatus TraceOn(const PyramidLevel& frame, const PinholeCamera& camera,
                          const SE3& T_frame_host, const AffineBrightness& frame_host,
+                         const ImmaturePointOptions& options);
+  // The same trace with the host-and-frame part computed once (same bits).
+  ImmatureStatus TraceOn(const PyramidLevel& frame, const ImmatureTraceGeometry& geometry,
                          const ImmaturePointOptions& options);
 
   const Eigen::Vector2d& pixel() const { return pixel_; }

@@ -590,8 +590,9 @@ void VisualOdometry::TraceImmature(const ImagePyramid& pyramid, const SE3& T_w_c
   for (Keyframe& host : window_) {
     const SE3 T_c_h = T_c_w * host.T_w_c;
     const AffineBrightness ab_c_h = AffineBrightness::Compose(ab, host.brightness.Inverse());
+    const ImmatureTraceGeometry geometry(camera_, T_c_h, ab_c_h);  // once per host
     for (ImmaturePoint& p : host.immature) {
-      if (!p.ShouldDelete()) p.TraceOn(pyramid.level(0), camera_, T_c_h, ab_c_h, options_.immature);
+      if (!p.ShouldDelete()) p.TraceOn(pyramid.level(0), geometry, options_.immature);
     }
   }
 }
