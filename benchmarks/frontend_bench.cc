@@ -344,9 +344,11 @@ BENCHMARK(BM_WindowBAFixedGauge)->Unit(benchmark::kMillisecond);
 // What a keyframe costs with marginalization: the oldest keyframe (400 points) leaves
 // (MarginalizePhotometricKeyframe), then the BA of the remaining five with the new prior
 // and first-estimate Jacobians.
+// Arg 0: ba.tiled_schur off (Eigen's rank update per point), 1: the defaults.
 void BM_MarginalizeAndWindowBA(benchmark::State& state) {
   static const BaFixture f;
   PhotometricBAOptions opt;
+  opt.tiled_schur = state.range(0) == 1;
   PhotometricBASummary s;
   double rank = 0;
   for (auto _ : state) {
@@ -371,7 +373,7 @@ void BM_MarginalizeAndWindowBA(benchmark::State& state) {
   state.counters["iterations"] = s.iterations;
   state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_MarginalizeAndWindowBA)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MarginalizeAndWindowBA)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace dvio

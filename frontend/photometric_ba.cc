@@ -33,6 +33,12 @@ double HuberEnergy(double r, double k) {
   return a <= k ? r * r : k * (2.0 * a - k);
 }
 
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define DVIO_BA_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define DVIO_BA_CLONES
+#endif
+
 // The pattern's integer offsets as the kernel's double offsets.
 constexpr std::array<double, kPatternSize> PatternOffsets(int axis) {
   std::array<double, kPatternSize> o{};
@@ -395,6 +401,35 @@ Eigen::Matrix<double, 6, 1> PoseDelta(const SE3& initial, const SE3& current) {
   return x;
 }
 
+// S += sum_e alpha_e u_e u_e^T on the lower triangle of the n x n column-major S (n % 4 == 0;
+// u_e = column idx[e] of the n-row column-major U), exactly as Eigen's rankUpdate point by
+// point computes it: every element (r, c), r >= c, adds (alpha_e u_e[c]) u_e[r] for e in
+// order, without FMA. The elements are updated in 4 x 4 tiles held in registers over all the
+// points instead of a pass over the triangle per point (the strictly upper elements of the
+// diagonal tiles get the same sums; the caller mirrors the lower triangle over them).
+DVIO_BA_CLONES
+void LowerRankUpdates(double* S, int n, const double* U, const int* idx, const double* alpha, int m) {
+  for (int c0 = 0; c0 < n; c0 += 4) {
+    for (int r0 = c0; r0 < n; r0 += 4) {
+      double acc[4][4];
+      for (int j = 0; j < 4; ++j) {
+        for (int q = 0; q < 4; ++q) acc[j][q] = S[static_cast<ptrdiff_t>(c0 + j) * n + r0 + q];
+      }
+      for (int e = 0; e < m; ++e) {
+        const double* u = U + static_cast<ptrdiff_t>(idx[e]) * n;
+        const double a = alpha[e];
+        for (int j = 0; j < 4; ++j) {
+          const double s = a * u[c0 + j];
+          for (int q = 0; q < 4; ++q) acc[j][q] += s * u[r0 + q];
+        }
+      }
+      for (int j = 0; j < 4; ++j) {
+        for (int q = 0; q < 4; ++q) S[static_cast<ptrdiff_t>(c0 + j) * n + r0 + q] = acc[j][q];
+      }
+    }
+  }
+}
+
 // The window BA as a trust-region problem over [the free keyframes' dtheta, dp, a, b (right
 // increment T <- T (Exp(dtheta), dp)); the point inverse depths (clamped to [min_idepth,
 // max_idepth] after the step)]. Its linear solve is the Schur-reduced system: the inverse
@@ -448,13 +483,25 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
     Eigen::VectorXd bs = rhs.head(dim);
     for (int d = 0; d < dim; ++d) S_(d, d) *= f;
     hrr_d_.resize(np_);
+    const bool tiled = c_.options.tiled_schur && dim % 4 == 0;
+    schur_points_.clear();
+    schur_alpha_.clear();
     for (size_t i = 0; i < np_; ++i) {
       const Eigen::Index k = dim + static_cast<Eigen::Index>(i);
       hrr_d_[i] = sys.Hrr[i] * f + c_.options.idepth_hessian_offset;
       if (sys.Hrr[i] <= 0.0) continue;
       const auto col = c_.Hcr.col(static_cast<Eigen::Index>(i));
-      S_.selfadjointView<Eigen::Lower>().rankUpdate(col, -1.0 / hrr_d_[i]);
+      if (tiled) {
+        schur_points_.push_back(static_cast<int>(i));
+        schur_alpha_.push_back(-1.0 / hrr_d_[i]);
+      } else {
+        S_.selfadjointView<Eigen::Lower>().rankUpdate(col, -1.0 / hrr_d_[i]);
+      }
       bs -= col * (rhs(k) / hrr_d_[i]);
+    }
+    if (tiled) {
+      LowerRankUpdates(S_.data(), dim, c_.Hcr.data(), schur_points_.data(), schur_alpha_.data(),
+                       static_cast<int>(schur_points_.size()));
     }
     S_ = S_.selfadjointView<Eigen::Lower>();
     Eigen::VectorXd x = Eigen::VectorXd::Zero(dim);
@@ -506,6 +553,8 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
   Eigen::VectorXd b_;
   Eigen::MatrixXd S_;
   std::vector<double> hrr_d_;
+  std::vector<int> schur_points_;  // tiled_schur: the points eliminated, in order
+  std::vector<double> schur_alpha_;  // and their -1 / (damped H_rr)
   std::vector<PhotometricBAKeyframe> trial_[2];
   std::vector<double> rho_[2];
   double energy_[2] = {0.0, 0.0};

@@ -113,6 +113,10 @@ struct PhotometricBAOptions {
   // intensity-only energy pass per candidate, then a linearization after acceptance. The same
   // values either way (tested); a rejected candidate costs a linearization instead.
   bool fused_candidates = true;
+  // true: the Schur complement's point updates S -= Hcr_i Hcr_i^T / H_rr,i in 4 x 4 register
+  // tiles over all points (each element still sums its points in order: the same bits as the
+  // per-point rank updates of false).
+  bool tiled_schur = true;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -150,6 +154,7 @@ struct PhotometricBAOptions {
     v("prefetch", prefetch, "", "prefetch the next point's target pixels (same values either way)");
     v("fused_candidates", fused_candidates, "",
       "candidates evaluated by a linearization kept if accepted (same values either way)");
+    v("tiled_schur", tiled_schur, "", "Schur point updates in register tiles (same values either way)");
   }
 };
 

@@ -264,9 +264,10 @@ TEST(PhotometricBATest, ConvergesToTruthOnRenderedFrames) {
 }
 
 // ba.simd = auto (intensity-only candidate energies, pattern pixels as lanes) with
-// ba.fused_candidates (candidates evaluated by a linearization, kept when accepted) against
-// simd off without fusion (the original loop over EvaluatePhotometricBAPattern, an energy pass
-// per candidate, a linearization after each acceptance): the same bits in every output, with
+// ba.fused_candidates (candidates evaluated by a linearization, kept when accepted) and
+// ba.tiled_schur against simd off without fusion or tiles (the original loop over
+// EvaluatePhotometricBAPattern, an energy pass per candidate, a linearization after each
+// acceptance, Eigen's rank update per point): the same bits in every output, with
 // the marginalization gauge (free after a prior) and with fixed keyframes.
 TEST(PhotometricBATest, BatchedCandidateEnergyGivesTheOriginalBits) {
   const Window w(600);
@@ -284,6 +285,7 @@ TEST(PhotometricBATest, BatchedCandidateEnergyGivesTheOriginalBits) {
     on.marginalize = off.marginalize = marginalize;
     off.simd = SimdMode::kOff;
     off.fused_candidates = false;
+    off.tiled_schur = false;
     on.prefetch = prefetch;
     off.prefetch = !prefetch;
     std::vector<PhotometricBAKeyframe> ka = w.Keyframes(T), kb = w.Keyframes(T);
