@@ -243,7 +243,8 @@ void BM_TraceImmature1500(benchmark::State& state) {
     std::vector<ImmaturePoint> pts = base;
     state.ResumeTiming();
     const long a0 = Allocations();
-    for (ImmaturePoint& p : pts) p.TraceOn(f.cur.level(0), f.camera, f.T_cur_ref, {}, options);
+    const ImmatureTraceGeometry geometry(f.camera, f.T_cur_ref, {});
+    for (ImmaturePoint& p : pts) p.TraceOn(f.cur.level(0), geometry, options);
     allocs = Allocations() - a0;
     benchmark::DoNotOptimize(pts);
   }
@@ -297,13 +298,14 @@ struct BaFixture {
   }
 };
 
-// Arg 0: ba.simd off and no prefetch (the original), 1: simd auto, no prefetch, 2: the
-// defaults (simd auto, prefetch).
+// Arg 0: ba.simd off, no prefetch, no fused candidates (the original), 1: simd auto, 2: simd
+// auto and prefetch (the previous defaults), 3: the defaults (2 + fused_candidates).
 void BM_WindowBA(benchmark::State& state) {
   static const BaFixture f;
   PhotometricBAOptions opt;
   opt.simd = state.range(0) == 0 ? SimdMode::kOff : SimdMode::kAuto;
-  opt.prefetch = state.range(0) == 2;
+  opt.prefetch = state.range(0) >= 2;
+  opt.fused_candidates = state.range(0) == 3;
   PhotometricBASummary s;
   for (auto _ : state) {
     state.PauseTiming();
@@ -318,7 +320,7 @@ void BM_WindowBA(benchmark::State& state) {
   state.counters["iterations"] = s.iterations;
   state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_WindowBA)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WindowBA)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond);
 
 // The same BA with the old gauge (oldest keyframe fixed, no gauge projection).
 void BM_WindowBAFixedGauge(benchmark::State& state) {
@@ -342,9 +344,11 @@ BENCHMARK(BM_WindowBAFixedGauge)->Unit(benchmark::kMillisecond);
 // What a keyframe costs with marginalization: the oldest keyframe (400 points) leaves
 // (MarginalizePhotometricKeyframe), then the BA of the remaining five with the new prior
 // and first-estimate Jacobians.
+// Arg 0: ba.tiled_schur off (Eigen's rank update per point), 1: the defaults.
 void BM_MarginalizeAndWindowBA(benchmark::State& state) {
   static const BaFixture f;
   PhotometricBAOptions opt;
+  opt.tiled_schur = state.range(0) == 1;
   PhotometricBASummary s;
   double rank = 0;
   for (auto _ : state) {
@@ -369,7 +373,7 @@ void BM_MarginalizeAndWindowBA(benchmark::State& state) {
   state.counters["iterations"] = s.iterations;
   state.counters["energy_ratio"] = s.final_energy / std::max(1e-12, s.initial_energy);
 }
-BENCHMARK(BM_MarginalizeAndWindowBA)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MarginalizeAndWindowBA)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace dvio

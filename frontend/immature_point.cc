@@ -6,6 +6,8 @@
 #include <array>
 #include <cmath>
 
+#include "dvio/frontend/pattern_energy.h"
+
 namespace dvio {
 
 const char* ToString(ImmatureStatus status) {
@@ -19,57 +21,6 @@ const char* ToString(ImmatureStatus status) {
   }
   return "unknown";
 }
-
-namespace {
-
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-#define DVIO_TRACE_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define DVIO_TRACE_CLONES
-#endif
-
-struct PatternEnergyInput {
-  const float* image;  // (I, dI/dx, dI/dy) per pixel
-  int width, height;
-  const double* pattern_x;  // rotated pattern offsets (pixels)
-  const double* pattern_y;
-  const double* host_ref;   // exp(a) I_host + b per pattern pixel
-  double huber;
-};
-
-// The trace's pattern energy at u (immature.simd = auto): the 8 pattern pixels as lanes,
-// each doing exactly the original's operations (Inside with border 0, bilinear intensity as
-// PyramidLevel::InterpolateIntensity, Huber), then summed in pattern order as the original
-// loop did, so the result has the same bits; 1e10 if a pattern pixel is outside.
-DVIO_TRACE_CLONES
-double PatternEnergy(const PatternEnergyInput& in, double ux, double uy) {
-  float x[kPatternSize], y[kPatternSize];
-  int outside = 0;
-  const float x_hi = static_cast<float>(in.width - 1), y_hi = static_cast<float>(in.height - 1);
-  for (int k = 0; k < kPatternSize; ++k) {
-    x[k] = static_cast<float>(ux + in.pattern_x[k]);
-    y[k] = static_cast<float>(uy + in.pattern_y[k]);
-    outside |= !(x[k] >= 0.f && y[k] >= 0.f && x[k] < x_hi && y[k] < y_hi);
-  }
-  if (outside) return 1e10;
-  double e[kPatternSize];
-  for (int k = 0; k < kPatternSize; ++k) {
-    const int ix = static_cast<int>(x[k]), iy = static_cast<int>(y[k]);
-    const float dx = x[k] - ix, dy = y[k] - iy;
-    const float* p = in.image + 3 * (static_cast<ptrdiff_t>(iy) * in.width + ix);
-    const float* q = p + 3 * in.width;
-    const float I = (1 - dx) * (1 - dy) * p[0] + dx * (1 - dy) * p[3] + (1 - dx) * dy * q[0] + dx * dy * q[3];
-    const double r = I - in.host_ref[k];
-    const double ar = std::abs(r);
-    const double m = std::min(ar, in.huber);
-    e[k] = m * (2.0 * ar - m);  // r^2 (|r| <= k) or k (2 |r| - k), as the original's branch
-  }
-  double sum = 0.0;
-  for (int k = 0; k < kPatternSize; ++k) sum += e[k];
-  return sum;
-}
-
-}  // namespace
 
 ImmaturePoint::ImmaturePoint(const PyramidLevel& host, const Eigen::Vector2d& pixel) : pixel_(pixel) {
   gradient_outer_.setZero();
@@ -100,12 +51,29 @@ bool ImmaturePoint::CanActivate(const ImmaturePointOptions& o, double reference_
          (idepth_max_ - idepth_min_) <= o.max_relative_interval * mid;
 }
 
+ImmatureTraceGeometry::ImmatureTraceGeometry(const PinholeCamera& cam, const SE3& T_frame_host,
+                                             const AffineBrightness& ab) {
+  const Eigen::Matrix3d K = cam.K();
+  KRKi = K * T_frame_host.rotation().matrix() * K.inverse();
+  Kt = K * T_frame_host.translation();
+  KRKi2_inverse = KRKi.topLeftCorner<2, 2>().inverse();
+  for (int k = 0; k < kPatternSize; ++k) {
+    pattern[k] = KRKi.topLeftCorner<2, 2>() * Eigen::Vector2d(kResidualPattern[k][0], kResidualPattern[k][1]);
+  }
+  ea = std::exp(ab.a);
+  b = ab.b;
+}
+
 ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const PinholeCamera& cam,
                                       const SE3& T_frame_host, const AffineBrightness& ab,
                                       const ImmaturePointOptions& o) {
-  const Eigen::Matrix3d K = cam.K();
-  const Eigen::Matrix3d KRKi = K * T_frame_host.rotation().matrix() * K.inverse();
-  const Eigen::Vector3d Kt = K * T_frame_host.translation();
+  return TraceOn(frame, ImmatureTraceGeometry(cam, T_frame_host, ab), o);
+}
+
+ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const ImmatureTraceGeometry& geo,
+                                      const ImmaturePointOptions& o) {
+  const Eigen::Matrix3d& KRKi = geo.KRKi;
+  const Eigen::Vector3d& Kt = geo.Kt;
   const Eigen::Vector3d pr = KRKi * Eigen::Vector3d(pixel_.x(), pixel_.y(), 1.0);
   const double border = o.border;
   auto inside = [&](const Eigen::Vector2d& u) {
@@ -140,7 +108,7 @@ ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const PinholeCa
   if (dist <= 0) return last_status_ = ImmatureStatus::kOutOfBounds;
 
   // Pixel error bound from the gradient structure along/across the epipolar line.
-  const Eigen::Vector2d dir_host = (KRKi.topLeftCorner<2, 2>().inverse() * dir).normalized();
+  const Eigen::Vector2d dir_host = (geo.KRKi2_inverse * dir).normalized();
   const double a_along = dir_host.transpose() * gradient_outer_ * dir_host;
   const Eigen::Vector2d perp(-dir_host.y(), dir_host.x());
   const double b_across = perp.transpose() * gradient_outer_ * perp;
@@ -152,28 +120,34 @@ ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const PinholeCa
   err_px = std::min(err_px, 10.0);
 
   // Pattern rotated by the homography's linear part.
-  std::array<Eigen::Vector2d, kPatternSize> pattern;
-  for (int k = 0; k < kPatternSize; ++k) {
-    pattern[k] = KRKi.topLeftCorner<2, 2>() * Eigen::Vector2d(kResidualPattern[k][0], kResidualPattern[k][1]);
-  }
-  const double ea = std::exp(ab.a), kh = o.huber_threshold;
+  const std::array<Eigen::Vector2d, kPatternSize>& pattern = geo.pattern;
+  const double ea = geo.ea, kh = o.huber_threshold;
   double pattern_x[kPatternSize], pattern_y[kPatternSize], host_ref[kPatternSize];
   for (int k = 0; k < kPatternSize; ++k) {
     pattern_x[k] = pattern[k].x();
     pattern_y[k] = pattern[k].y();
-    host_ref[k] = ea * host_intensity_[k] + ab.b;
+    host_ref[k] = ea * host_intensity_[k] + geo.b;
   }
-  const PatternEnergyInput batch{frame.data.empty() ? nullptr : frame.data[0].data(), frame.width, frame.height,
-                                 pattern_x, pattern_y, host_ref, kh};
+  // The search energy (immature.simd = auto): pattern_energy.h's kernel, the 8 pattern pixels
+  // as lanes doing the original's operations (Inside with border 0, bilinear intensity as
+  // PyramidLevel::InterpolateIntensity, Huber) summed in pattern order: the same bits.
+  PatternEnergyArgs batch;
+  batch.image = frame.data.empty() ? nullptr : frame.data[0].data();
+  batch.width = frame.width;
+  batch.height = frame.height;
+  batch.ox = pattern_x;
+  batch.oy = pattern_y;
+  batch.ref = host_ref;
+  batch.huber = kh;
   const bool batched = o.simd != SimdMode::kOff;
   auto energy_at = [&](const Eigen::Vector2d& u) {
-    if (batched) return PatternEnergy(batch, u.x(), u.y());
+    if (batched) return PatternHuberEnergy(batch, u.x(), u.y());
     double e = 0.0;
     for (int k = 0; k < kPatternSize; ++k) {
       const Eigen::Vector2d p = u + pattern[k];
       if (!frame.Inside(static_cast<float>(p.x()), static_cast<float>(p.y()), 0.f)) return 1e10;
       const double r = frame.InterpolateIntensity(static_cast<float>(p.x()), static_cast<float>(p.y())) -
-                       (ea * host_intensity_[k] + ab.b);
+                       (ea * host_intensity_[k] + geo.b);
       const double ar = std::abs(r);
       e += ar <= kh ? r * r : kh * (2 * ar - kh);
     }
@@ -206,7 +180,7 @@ ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const PinholeCa
         break;
       }
       const Eigen::Vector3f v = frame.Interpolate(static_cast<float>(p.x()), static_cast<float>(p.y()));
-      const double r = v[0] - (ea * host_intensity_[k] + ab.b);
+      const double r = v[0] - (ea * host_intensity_[k] + geo.b);
       const double ar = std::abs(r);
       const double w = ar <= kh ? 1.0 : kh / ar;
       const double j = v[1] * dir.x() + v[2] * dir.y();
