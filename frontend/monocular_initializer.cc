@@ -20,6 +20,10 @@ bool MonocularInitializer::SetFirstFrame(const ImagePyramid& first, const Pinhol
   T_cur_first_ = SE3();
   brightness_ = {};
   snapped_at_ = -1;
+  views_.clear();
+  recheck_note_.clear();
+  view_stride_ = 1;
+  views_skipped_ = 0;
   const int border = (kPatternRadius + 2) << std::max(0, options_.num_levels - 1);
   for (const SelectedPixel& p : selector_.Select(first, options_.num_points)) {
     if (p.x < border || p.y < border || p.x >= camera.width() - border || p.y >= camera.height() - border) continue;
@@ -431,6 +435,105 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
   return replaced;
 }
 
+void MonocularInitializer::FitView(const ImagePyramid& frame, const std::vector<double>& idepths, SE3* T_io,
+                                   AffineBrightness* ab_io, std::vector<double>* e) {
+  // The alpha prior (a pull of the translation to zero) must not act on a refit: off here.
+  const double alpha_weight = options_.alpha_weight;
+  options_.alpha_weight = 0.0;
+  const DepthRegularizer plain{false, std::vector<double>(points_.size(), 1.0)};
+  const int levels = std::min(options_.num_levels, std::min(first_.num_levels(), frame.num_levels()));
+  Eigen::Matrix<double, 8, 8> H;
+  Eigen::Matrix<double, 8, 1> g;
+  std::vector<Eigen::Matrix<double, 8, 1>> H_xr;
+  std::vector<double> H_rr, g_r;
+  int n = 0, n_out = 0;
+  double prior = 0.0;
+  bool on = false;
+  SE3 T = *T_io;
+  AffineBrightness ab = *ab_io;
+  for (int level = levels - 1; level >= 0; --level) {
+    double lambda = options_.lambda_initial;
+    double E = Evaluate(frame, level, T, ab, idepths, &H, &g, &H_xr, &H_rr, &g_r, &n, &n_out, &prior, &on, plain);
+    for (int it = 0; it < options_.iterations_per_level; ++it) {
+      Eigen::Matrix<double, 8, 8> A = H;
+      for (int d = 0; d < 8; ++d) A(d, d) *= 1.0 + lambda;
+      const Eigen::Matrix<double, 8, 1> dx = A.ldlt().solve(-g);
+      if (!dx.allFinite()) break;
+      const SE3 T_c = ApplyLeftIncrement(T, dx.head<6>());
+      const AffineBrightness ab_c{ab.a + dx[6], ab.b + dx[7]};
+      Eigen::Matrix<double, 8, 8> H_c;
+      Eigen::Matrix<double, 8, 1> g_c;
+      const double E_c =
+          Evaluate(frame, level, T_c, ab_c, idepths, &H_c, &g_c, &H_xr, &H_rr, &g_r, &n, &n_out, &prior, &on, plain);
+      if (E_c < E) {
+        T = T_c;
+        ab = ab_c;
+        E = E_c;
+        H = H_c;
+        g = g_c;
+        lambda = std::max(lambda / options_.lambda_decrease, options_.lambda_min);
+      } else {
+        lambda *= options_.lambda_increase;
+        if (lambda > options_.lambda_max) break;
+      }
+      if (dx.norm() < options_.convergence_step) break;
+    }
+  }
+  Evaluate(frame, 0, T, ab, idepths, nullptr, nullptr, nullptr, nullptr, nullptr, &n, &n_out, &prior, &on, plain);
+  options_.alpha_weight = alpha_weight;
+  e->resize(points_.size());
+  for (size_t i = 0; i < points_.size(); ++i) (*e)[i] = points_[i].residuals > 0 ? points_[i].energy : -1.0;
+  *T_io = T;
+  *ab_io = ab;
+}
+
+bool MonocularInitializer::CompareOnEarlierViews(const SE3& T, const std::vector<double>& idepths, const SE3& T_r,
+                                                 const std::vector<double>& idepths_r, double* s_kept,
+                                                 double* s_repl, int* views) {
+  *s_kept = *s_repl = 0.0;
+  *views = 0;
+  const size_t current = poses_.size() - 1;
+  const double len = T.translation().norm();
+  const int want = options_.recheck_views;
+  std::vector<size_t> picked;
+  for (int j = 1; j <= want; ++j) {
+    // The kept view whose path share is nearest j / (want + 1) of the current one's.
+    const double target = len * j / (want + 1);
+    size_t best = views_.size();
+    double best_d = 1e300;
+    for (size_t v = 0; v < views_.size(); ++v) {
+      if (views_[v].pose >= current) continue;
+      if (std::find(picked.begin(), picked.end(), v) != picked.end()) continue;
+      const double d = std::abs(poses_[views_[v].pose].translation().norm() - target);
+      if (d < best_d) {
+        best_d = d;
+        best = v;
+      }
+    }
+    if (best == views_.size()) break;
+    picked.push_back(best);
+  }
+  std::vector<double> e_k, e_r;
+  for (size_t v : picked) {
+    const View& view = views_[v];
+    const SE3& P = poses_[view.pose];
+    SE3 T_k = P;
+    AffineBrightness ab_k = brightnesses_[view.pose], ab_r = ab_k;
+    // The replacement's start: the view's rotation and its share of the path, along T_r.
+    const double f = len > 0.0 ? P.translation().norm() / len : 0.0;
+    SE3 T_rv(P.rotation(), f * T_r.translation());
+    FitView(view.pyramid, idepths, &T_k, &ab_k, &e_k);
+    FitView(view.pyramid, idepths_r, &T_rv, &ab_r, &e_r);
+    for (size_t i = 0; i < points_.size(); ++i) {
+      if (e_k[i] < 0.0 || e_r[i] < 0.0) continue;
+      *s_kept += e_k[i];
+      *s_repl += e_r[i];
+    }
+    ++*views;
+  }
+  return *views > 0;
+}
+
 MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& frame) {
   if (state_ == State::kNoFirstFrame) return state_;
   if (state_ == State::kSuccess || state_ == State::kFailed) return state_;
@@ -471,6 +574,20 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
   last_rmse_ = eval_.inliers > 0 ? std::sqrt(eval_.inlier_energy / eval_.inliers) : 1e9;
   last_in_view_ = n > 0 ? static_cast<double>(eval_.in_view) / n : 0.0;
   if (!alpha_on && snapped_at_ < 0) snapped_at_ = static_cast<int>(poses_.size());
+  if (snapped_at_ >= 0 && options_.recheck_views > 0 && options_.recheck_directions && options_.snap_hypotheses) {
+    // Kept for the re-check's earlier views: every view_stride_-th frame after the snap; when
+    // the buffer is full every other one goes and the stride doubles (the views stay spread).
+    if (++views_skipped_ >= view_stride_) {
+      views_skipped_ = 0;
+      views_.push_back({poses_.size() - 1, frame});
+      if (static_cast<int>(views_.size()) > options_.recheck_view_buffer) {
+        std::vector<View> kept;
+        for (size_t v = 0; v < views_.size(); v += 2) kept.push_back(std::move(views_[v]));
+        views_.swap(kept);
+        view_stride_ *= 2;
+      }
+    }
+  }
   std::vector<double> sorted = idepths;
   std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
   const double median = sorted[sorted.size() / 2];
@@ -504,7 +621,20 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
     if (TryDirections(frame, reg_fresh, &T_r, &ab_r, &idepths_r, &ratio)) {
       const double cosang = T_r.translation().normalized().dot(T.translation().normalized());
       const double angle_deg = std::acos(std::clamp(cosang, -1.0, 1.0)) * 180.0 / M_PI;
-      if (angle_deg > options_.recheck_min_angle_deg) {
+      double s_kept = 0.0, s_repl = 0.0;
+      int views = 0;
+      const bool rejected = angle_deg > options_.recheck_min_angle_deg && options_.recheck_views > 0 &&
+                            CompareOnEarlierViews(T, idepths, T_r, idepths_r, &s_kept, &s_repl, &views) &&
+                            s_repl >= s_kept;
+      if (rejected) {
+        recheck_note_ = "; a re-checked direction " + std::to_string(angle_deg) + " deg away (ratio " +
+                        std::to_string(ratio) + ") fit " + std::to_string(views) +
+                        " earlier views worse (ratio " + std::to_string(s_kept > 0.0 ? s_repl / s_kept : 0.0) +
+                        "), kept";
+      }
+      if (angle_deg > options_.recheck_min_angle_deg && !rejected) {
+        const std::string views_note =
+            views > 0 ? ", earlier views' ratio " + std::to_string(s_kept > 0.0 ? s_repl / s_kept : 0.0) : "";
         for (size_t i = 0; i < points_.size(); ++i) points_[i].idepth = idepths_r[i];
         // The earlier frames' translations followed the old direction: they keep their
         // rotation and their share of the path length, along the new translation.
@@ -517,7 +647,7 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
         brightness_ = brightnesses_.back() = ab_r;
         snapped_at_ = static_cast<int>(poses_.size());
         message_ = "waiting for parallax (direction re-checked: moved " + std::to_string(angle_deg) +
-                   " deg, common-point energy ratio " + std::to_string(ratio) + ")";
+                   " deg, common-point energy ratio " + std::to_string(ratio) + views_note + ")";
         return state_;
       }
     }
@@ -536,7 +666,7 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
     T_cur_first_ = poses_.back();
     state_ = State::kSuccess;
     message_ = "initialized after " + std::to_string(poses_.size()) + " frames, parallax " +
-               std::to_string(last_parallax_) + ", rmse " + std::to_string(last_rmse_);
+               std::to_string(last_parallax_) + ", rmse " + std::to_string(last_rmse_) + recheck_note_;
     return state_;
   }
   if (static_cast<int>(poses_.size()) >= options_.max_frames) {

@@ -83,6 +83,16 @@ struct MonocularInitializerOptions {
   // energy of the points in view in both (true) or on the whole-frame energy with its
   // out-of-view penalty (false).
   bool compare_common_points = true;
+  // A third view for the re-check: a wrong direction with free inverse depths can fit two
+  // views (each depth slides along its epipolar line to some match on low-contrast texture)
+  // but not a third. A re-checked replacement must also fit up to recheck_views earlier
+  // frames after the snap better than the kept solution: each view's pose and affine
+  // brightness are refitted with each solution's inverse depths held fixed, and the data
+  // energies are compared on the points in view in both (summed over the views). 0: off
+  // (the current frame alone decides). The frames after the snap are kept for it, thinned
+  // to at most recheck_view_buffer (every other one dropped when full).
+  int recheck_views = 2;            // (frames)
+  int recheck_view_buffer = 8;      // (frames)
   double min_parallax = 0.05;       // |t| * median idepth needed to succeed (dimensionless)
   // A larger parallax before success is a diverged solution: restart on a new frame 0 (<= 0:
   // off). Correct starts ended at 0.05-0.23 (field-scene V2_02-replay, 14 starts; the ten
@@ -122,6 +132,10 @@ struct MonocularInitializerOptions {
       opt::Min(0));
     v("compare_common_points", compare_common_points, "",
       "restarts compared on the points in view in both (false: whole-frame energy)");
+    v("recheck_views", recheck_views, "frames",
+      "a re-checked replacement must also fit this many earlier frames better (0: off)", opt::Min(0));
+    v("recheck_view_buffer", recheck_view_buffer, "frames", "frames after the snap kept for it (thinned)",
+      opt::Min(1));
     v("min_parallax", min_parallax, "-", "|t| x median idepth needed to succeed", opt::Min(0));
     v("max_parallax", max_parallax, "-", "a larger parallax before success: diverged, restart (<= 0: off)");
     v("min_frames", min_frames, "frames", "frames after frame 0 before success is allowed", opt::Min(1));
@@ -206,6 +220,16 @@ class MonocularInitializer {
   // the points in view in both.
   bool TryDirections(const ImagePyramid& frame, const DepthRegularizer& reg_start, SE3* T, AffineBrightness* ab,
                      std::vector<double>* idepths, double* common_ratio = nullptr);
+  // The pose and affine brightness of `frame` fitted (coarse-to-fine LM over the 8 frame
+  // unknowns) with the inverse depths held fixed, from (T, ab); returns the level-0 data
+  // energy per point (-1: out of view) in *e.
+  void FitView(const ImagePyramid& frame, const std::vector<double>& idepths, SE3* T, AffineBrightness* ab,
+               std::vector<double>* e);
+  // Sums over the kept earlier views (up to recheck_views, spread over the path so far) of
+  // the data energy of the points in view in both solutions, each view refitted with the kept
+  // solution (T, idepths) and with the replacement (T_r, idepths_r); false when no view.
+  bool CompareOnEarlierViews(const SE3& T, const std::vector<double>& idepths, const SE3& T_r,
+                             const std::vector<double>& idepths_r, double* s_kept, double* s_repl, int* views);
   // DSO optReg: iR from the current inverse depths and the neighbours' iR.
   void UpdateRegularizer(const std::vector<double>& idepths, DepthRegularizer* reg) const;
   double Evaluate(const ImagePyramid& frame, int level, const SE3& T, const AffineBrightness& ab,
@@ -241,6 +265,15 @@ class MonocularInitializer {
     double inlier_energy = 0.0;
   };
   EvalStats eval_;           // of the last Evaluate call
+  // Frames after the snap for the re-check's earlier views: index into poses_, pyramid.
+  struct View {
+    size_t pose = 0;
+    ImagePyramid pyramid;
+  };
+  std::vector<View> views_;
+  int view_stride_ = 1;      // keep every view_stride_-th frame (doubles when thinned)
+  int views_skipped_ = 0;
+  std::string recheck_note_;  // a replacement the earlier views rejected (success message)
   double last_in_view_ = 0.0;  // last_in_view_fraction()
 };
 

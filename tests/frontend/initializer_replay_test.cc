@@ -185,7 +185,8 @@ TEST(InitializerReplayTest, FieldSceneStartKeepsTheTrueDirection) {
 }
 
 // Diagnosis of any replay start: DVIO_INIT_GT=<ground truth> DVIO_INIT_START=<s>
-// [DVIO_INIT_SCENE=hall] [DVIO_INIT_NO_CV=1] [DVIO_INIT_COUPLING=w] [DVIO_INIT_TRACE=1].
+// [DVIO_INIT_SCENE=hall] [DVIO_INIT_NO_CV=1] [DVIO_INIT_COUPLING=w] [DVIO_INIT_TRACE=1]
+// [DVIO_INIT_VIEWS=n] (recheck_views).
 TEST(InitializerReplayTest, DISABLED_AnyStart) {
   const char* gt = std::getenv("DVIO_INIT_GT");
   if (!gt) GTEST_SKIP() << "set DVIO_INIT_GT and DVIO_INIT_START";
@@ -193,6 +194,7 @@ TEST(InitializerReplayTest, DISABLED_AnyStart) {
   if (std::getenv("DVIO_INIT_COUPLING")) o.coupling_weight = std::atof(std::getenv("DVIO_INIT_COUPLING"));
   if (std::getenv("DVIO_INIT_NO_CV")) o.constant_velocity_from_first = false;
   if (std::getenv("DVIO_INIT_WHOLE_FRAME")) o.compare_common_points = false;
+  if (std::getenv("DVIO_INIT_VIEWS")) o.recheck_views = std::atoi(std::getenv("DVIO_INIT_VIEWS"));
   const char* scene = std::getenv("DVIO_INIT_SCENE");
   RunReplayStart(gt, std::atof(std::getenv("DVIO_INIT_START")), o,
                  scene ? synth::ParseSceneKind(scene) : synth::SceneKind::kRoom);
@@ -201,7 +203,7 @@ TEST(InitializerReplayTest, DISABLED_AnyStart) {
 // Diagnosis of an initialization on a rendered (or real) EuRoC-layout sequence, with the
 // frames `dvio run` sees (vignette-corrected when cam0/vignette.png exists, undistorted to
 // the 640x480 pinhole): DVIO_INIT_DATASET=<mav0> [DVIO_INIT_SKIP=<frames>]
-// [DVIO_INIT_NO_RECHECK=1] [DVIO_INIT_NO_CV=1]. Prints per frame the initializer's message,
+// [DVIO_INIT_NO_RECHECK=1] [DVIO_INIT_NO_CV=1] [DVIO_INIT_VIEWS=n]. Prints per frame the initializer's message,
 // its translation direction and rotation errors against the ground truth.
 TEST(InitializerReplayTest, DISABLED_DatasetStart) {
   const char* mav0_env = std::getenv("DVIO_INIT_DATASET");
@@ -213,6 +215,7 @@ TEST(InitializerReplayTest, DISABLED_DatasetStart) {
   if (std::getenv("DVIO_INIT_NO_CV")) o.constant_velocity_from_first = false;
   if (std::getenv("DVIO_INIT_COUPLING")) o.coupling_weight = std::atof(std::getenv("DVIO_INIT_COUPLING"));
   if (std::getenv("DVIO_INIT_WHOLE_FRAME")) o.compare_common_points = false;
+  if (std::getenv("DVIO_INIT_VIEWS")) o.recheck_views = std::atoi(std::getenv("DVIO_INIT_VIEWS"));
   const CameraCalibration calib = LoadEurocCameraYaml(mav0 + "/cam0/sensor.yaml");
   const std::unique_ptr<CameraModel> source = MakeCameraModel(calib);
   const std::string vignette = mav0 + "/cam0/vignette.png";
