@@ -184,9 +184,37 @@ TEST(InitializerReplayTest, FieldSceneStartKeepsTheTrueDirection) {
   EXPECT_LT(r.dir_err_deg, 5.0);
 }
 
+// The re-check's replacement must also fit earlier frames (recheck_views): along V2_02 from
+// 40 s (field scene) the restarts at the frame that would end the initialization found a
+// direction 131 deg from the kept one (0.9 deg off) at 0.54x its energy on the current frame
+// (the points in view in both; the dataset's MH_03 s20 hall repair: 0.52x), so a margin on that ratio
+// cannot tell them apart. Refitted on the two kept frames nearest 1/3 and 2/3 of the path
+// with each solution's depths fixed, the replacement costs 2.2x: kept. With recheck_views 0
+// it replaced, and the start diverged (parallax 1.14 after 11 frames).
+TEST(InitializerReplayTest, FieldSceneRecheckKeepsADirectionThatFitsEarlierViews) {
+  DVIO_REQUIRE_DATA(gt, "euroc/groundtruth/V2_02_medium.txt");
+  const ReplayStart r = RunReplayStart(gt, 40.0, {}, synth::SceneKind::kField);
+  ASSERT_TRUE(r.success);
+  EXPECT_NEAR(r.parallax_ratio, 1.0, 0.2);
+  EXPECT_NEAR(r.scale_ratio, 1.0, 0.2);
+  EXPECT_LT(r.dir_err_deg, 5.0);
+}
+
+// The re-check's reason to exist still works with the earlier views: along MH_03 from 20 s
+// (hall scene) the snap's direction is 43 deg off; the re-check's replacement (0.36x on the
+// current frame, 0.48x on the earlier views) repairs it: 0.2 deg. Without the re-check
+// (recheck_directions false) the start ends 42.8 deg off at 1.55x the true parallax.
+TEST(InitializerReplayTest, HallStartIsRepairedByTheRecheck) {
+  DVIO_REQUIRE_DATA(gt, "euroc/groundtruth/MH_03_medium.txt");
+  const ReplayStart r = RunReplayStart(gt, 20.0, {}, synth::SceneKind::kHall);
+  ASSERT_TRUE(r.success);
+  EXPECT_NEAR(r.parallax_ratio, 1.0, 0.2);
+  EXPECT_LT(r.dir_err_deg, 5.0);
+}
+
 // Diagnosis of any replay start: DVIO_INIT_GT=<ground truth> DVIO_INIT_START=<s>
 // [DVIO_INIT_SCENE=hall] [DVIO_INIT_NO_CV=1] [DVIO_INIT_COUPLING=w] [DVIO_INIT_TRACE=1]
-// [DVIO_INIT_VIEWS=n] (recheck_views).
+// [DVIO_INIT_VIEWS=n] (recheck_views) [DVIO_INIT_NO_RECHECK=1].
 TEST(InitializerReplayTest, DISABLED_AnyStart) {
   const char* gt = std::getenv("DVIO_INIT_GT");
   if (!gt) GTEST_SKIP() << "set DVIO_INIT_GT and DVIO_INIT_START";
@@ -195,6 +223,7 @@ TEST(InitializerReplayTest, DISABLED_AnyStart) {
   if (std::getenv("DVIO_INIT_NO_CV")) o.constant_velocity_from_first = false;
   if (std::getenv("DVIO_INIT_WHOLE_FRAME")) o.compare_common_points = false;
   if (std::getenv("DVIO_INIT_VIEWS")) o.recheck_views = std::atoi(std::getenv("DVIO_INIT_VIEWS"));
+  if (std::getenv("DVIO_INIT_NO_RECHECK")) o.recheck_directions = false;
   const char* scene = std::getenv("DVIO_INIT_SCENE");
   RunReplayStart(gt, std::atof(std::getenv("DVIO_INIT_START")), o,
                  scene ? synth::ParseSceneKind(scene) : synth::SceneKind::kRoom);
