@@ -354,7 +354,7 @@ double MonocularInitializer::Optimize(const ImagePyramid& frame, SE3* T, AffineB
 
 bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthRegularizer& reg_start, SE3* T_io,
                                          AffineBrightness* ab_io, std::vector<double>* idepths_io,
-                                         double* common_ratio) {
+                                         double* common_ratio, const SO3* R_seed) {
   // The snap decides the translation direction: the fit with free inverse depths has
   // mirrored local minima (reversed translation with inverted depth order, the
   // bas-relief ambiguity of small baselines), and the basin of the true direction from
@@ -394,10 +394,12 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
   double best = point_energies(T, ab, idepths, &e_best);
   const std::vector<double> e_start = e_best;
   const double len = std::max(T.translation().norm(), 2.0 * std::sqrt(options_.alpha_cap / std::max(options_.alpha_weight, 1e-12)));
-  for (int d = 0; d < 27; ++d) {
-    const Eigen::Vector3d grid(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1);
+  const SO3 R_solution = T.rotation();
+  const int seeds = R_seed ? 2 : 1;
+  for (int d = 0; d < 27 * seeds; ++d) {
+    const Eigen::Vector3d grid(d % 3 - 1, (d / 3) % 3 - 1, (d / 9) % 3 - 1);
     if (grid.isZero()) continue;
-    SE3 T_h(T.rotation(), len * grid.normalized());
+    SE3 T_h(d < 27 ? R_solution : *R_seed, len * grid.normalized());
     AffineBrightness ab_h = ab;
     std::vector<double> idepths_h(points_.size(), 1.0);
     bool on_h = false;
@@ -436,7 +438,7 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
 }
 
 void MonocularInitializer::FitView(const ImagePyramid& frame, const std::vector<double>& idepths, SE3* T_io,
-                                   AffineBrightness* ab_io, std::vector<double>* e) {
+                                   AffineBrightness* ab_io, std::vector<double>* e, bool rotation_only) {
   // The alpha prior (a pull of the translation to zero) must not act on a refit: off here.
   const double alpha_weight = options_.alpha_weight;
   options_.alpha_weight = 0.0;
@@ -457,7 +459,16 @@ void MonocularInitializer::FitView(const ImagePyramid& frame, const std::vector<
     for (int it = 0; it < options_.iterations_per_level; ++it) {
       Eigen::Matrix<double, 8, 8> A = H;
       for (int d = 0; d < 8; ++d) A(d, d) *= 1.0 + lambda;
-      const Eigen::Matrix<double, 8, 1> dx = A.ldlt().solve(-g);
+      if (rotation_only) {
+        for (int d = 3; d < 6; ++d) {
+          A.row(d).setZero();
+          A.col(d).setZero();
+          A(d, d) = 1.0;
+        }
+      }
+      Eigen::Matrix<double, 8, 1> rhs = -g;
+      if (rotation_only) rhs.segment<3>(3).setZero();
+      const Eigen::Matrix<double, 8, 1> dx = A.ldlt().solve(rhs);
       if (!dx.allFinite()) break;
       const SE3 T_c = ApplyLeftIncrement(T, dx.head<6>());
       const AffineBrightness ab_c{ab.a + dx[6], ab.b + dx[7]};
@@ -557,10 +568,22 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
   }
   std::vector<double> idepths(points_.size());
   for (size_t i = 0; i < points_.size(); ++i) idepths[i] = points_[i].idepth;
+  const SE3 T_start = T;
+  const AffineBrightness ab_start = ab;
   bool alpha_on = true;
   const DepthRegularizer reg_start = reg_;
   Optimize(frame, &T, &ab, &idepths, &alpha_on, &reg_);
-  if (!alpha_on && snapped_at_ < 0 && options_.snap_hypotheses) TryDirections(frame, reg_start, &T, &ab, &idepths);
+  if (!alpha_on && snapped_at_ < 0 && options_.snap_hypotheses) {
+    SO3 R_seed;
+    if (options_.snap_rotation_seed) {
+      SE3 T_rot(T_start.rotation(), Eigen::Vector3d::Zero());
+      AffineBrightness ab_rot = ab_start;
+      std::vector<double> e_rot;
+      FitView(frame, std::vector<double>(points_.size(), 1.0), &T_rot, &ab_rot, &e_rot, true);
+      R_seed = T_rot.rotation();
+    }
+    TryDirections(frame, reg_start, &T, &ab, &idepths, nullptr, options_.snap_rotation_seed ? &R_seed : nullptr);
+  }
   int n = 0, n_out = 0;
   double prior = 0.0;
   for (size_t i = 0; i < points_.size(); ++i) points_[i].idepth = idepths[i];

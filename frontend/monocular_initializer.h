@@ -73,6 +73,14 @@ struct MonocularInitializerOptions {
   bool constant_velocity_from_first = true;
   int frames_after_snap = 5;            // success no sooner than this many frames after the snap
   bool snap_hypotheses = true;          // at the snap, also try 26 translation directions
+  // At the snap the 26 restarts also start from the rotation of a rotation-only fit of the
+  // frame (translation zero), not only from the solution's. A snap at frame 1 can leave the
+  // rotation near zero and explain the motion by translation (MH_01-replay from 90 s: 59 deg
+  // off, the energy at the truth 2.7x lower); with the seed 0.4 deg, and on the ten EuRoC-
+  // replay segments MH_01_s90's vio scale error 1.63 -> 0.47 %. Off: V1_02_s7.5 got worse
+  // (vio 17.0 -> 22.6 mm; its start 3.6 -> 9.8 deg) and two field segments drifted more
+  // (docs/DESIGN.md).
+  bool snap_rotation_seed = false;
   // Before success, try the 26 directions again; a lower-energy solution more than
   // recheck_min_angle_deg from the kept one replaces it and restarts the settling. On
   // MH_03-replay from 20 s the snap (parallax 0.011) chose a direction 68 deg off that later
@@ -127,6 +135,7 @@ struct MonocularInitializerOptions {
     v("num_neighbours", num_neighbours, "points", "nearest candidates per point for iR", opt::Min(0));
     v("constant_velocity_from_first", constant_velocity_from_first, "", "frame 2 starts from the velocity of frames 0 -> 1");
     v("snap_hypotheses", snap_hypotheses, "", "at the snap, also try 26 translation directions");
+    v("snap_rotation_seed", snap_rotation_seed, "", "the snap's restarts also from a rotation-only fit's rotation");
     v("recheck_directions", recheck_directions, "", "before success, try the 26 directions again");
     v("recheck_min_angle_deg", recheck_min_angle_deg, "deg", "a re-checked direction replaces the kept one beyond it",
       opt::Min(0));
@@ -218,13 +227,15 @@ class MonocularInitializer {
   // from reg_start); replaces them and reg_ with the lowest energy one, true if replaced.
   // common_ratio (if given and replaced): the winner's data energy over the kept one's, on
   // the points in view in both.
+  // R_seed (if given): every direction is also restarted from this rotation.
   bool TryDirections(const ImagePyramid& frame, const DepthRegularizer& reg_start, SE3* T, AffineBrightness* ab,
-                     std::vector<double>* idepths, double* common_ratio = nullptr);
+                     std::vector<double>* idepths, double* common_ratio = nullptr, const SO3* R_seed = nullptr);
   // The pose and affine brightness of `frame` fitted (coarse-to-fine LM over the 8 frame
   // unknowns) with the inverse depths held fixed, from (T, ab); returns the level-0 data
   // energy per point (-1: out of view) in *e.
+  // rotation_only: the translation stays as given (zero: a rotation-only fit).
   void FitView(const ImagePyramid& frame, const std::vector<double>& idepths, SE3* T, AffineBrightness* ab,
-               std::vector<double>* e);
+               std::vector<double>* e, bool rotation_only = false);
   // Sums over the kept earlier views (up to recheck_views, spread over the path so far) of
   // the data energy of the points in view in both solutions, each view refitted with the kept
   // solution (T, idepths) and with the replacement (T_r, idepths_r); false when no view.

@@ -212,6 +212,22 @@ TEST(InitializerReplayTest, HallStartIsRepairedByTheRecheck) {
   EXPECT_LT(r.dir_err_deg, 5.0);
 }
 
+// A fast start along MH_01 from 90 s (hall): the snap comes at frame 1 with the rotation
+// left near zero and the motion explained by translation, 65 deg off; the error grows with
+// the true rotation (the energy at the truth is 2.7x lower: a search failure) and the 26
+// restarts, all from that rotation, do not leave it (58 deg at success, parallax 1.50x). With
+// snap_rotation_seed the restarts also start from a rotation-only fit: 0.75 deg, 1.01x.
+// Off by default (V1_02-replay from 7.5 s: 3.6 -> 9.8 deg; docs/DESIGN.md).
+TEST(InitializerReplayTest, FastHallStartWithTheRotationSeed) {
+  DVIO_REQUIRE_DATA(gt, "euroc/groundtruth/MH_01_easy.txt");
+  MonocularInitializerOptions o;
+  o.snap_rotation_seed = true;
+  const ReplayStart r = RunReplayStart(gt, 90.0, o, synth::SceneKind::kHall);
+  ASSERT_TRUE(r.success);
+  EXPECT_NEAR(r.parallax_ratio, 1.0, 0.2);
+  EXPECT_LT(r.dir_err_deg, 5.0);
+}
+
 // Diagnosis of any replay start: DVIO_INIT_GT=<ground truth> DVIO_INIT_START=<s>
 // [DVIO_INIT_SCENE=hall] [DVIO_INIT_NO_CV=1] [DVIO_INIT_COUPLING=w] [DVIO_INIT_TRACE=1]
 // [DVIO_INIT_VIEWS=n] (recheck_views) [DVIO_INIT_NO_RECHECK=1].
@@ -224,6 +240,7 @@ TEST(InitializerReplayTest, DISABLED_AnyStart) {
   if (std::getenv("DVIO_INIT_WHOLE_FRAME")) o.compare_common_points = false;
   if (std::getenv("DVIO_INIT_VIEWS")) o.recheck_views = std::atoi(std::getenv("DVIO_INIT_VIEWS"));
   if (std::getenv("DVIO_INIT_NO_RECHECK")) o.recheck_directions = false;
+  if (std::getenv("DVIO_INIT_ROT_SEED")) o.snap_rotation_seed = true;
   const char* scene = std::getenv("DVIO_INIT_SCENE");
   RunReplayStart(gt, std::atof(std::getenv("DVIO_INIT_START")), o,
                  scene ? synth::ParseSceneKind(scene) : synth::SceneKind::kRoom);
@@ -245,6 +262,7 @@ TEST(InitializerReplayTest, DISABLED_DatasetStart) {
   if (std::getenv("DVIO_INIT_COUPLING")) o.coupling_weight = std::atof(std::getenv("DVIO_INIT_COUPLING"));
   if (std::getenv("DVIO_INIT_WHOLE_FRAME")) o.compare_common_points = false;
   if (std::getenv("DVIO_INIT_VIEWS")) o.recheck_views = std::atoi(std::getenv("DVIO_INIT_VIEWS"));
+  if (std::getenv("DVIO_INIT_ROT_SEED")) o.snap_rotation_seed = true;
   const CameraCalibration calib = LoadEurocCameraYaml(mav0 + "/cam0/sensor.yaml");
   const std::unique_ptr<CameraModel> source = MakeCameraModel(calib);
   const std::string vignette = mav0 + "/cam0/vignette.png";
