@@ -73,6 +73,14 @@ struct MonocularInitializerOptions {
   bool constant_velocity_from_first = true;
   int frames_after_snap = 5;            // success no sooner than this many frames after the snap
   bool snap_hypotheses = true;          // at the snap, also try 26 translation directions
+  // At the snap the 26 restarts also start from the rotation of a rotation-only fit of the
+  // frame (translation zero), not only from the solution's. A snap at frame 1 can leave the
+  // rotation near zero and explain the motion by translation (MH_01-replay from 90 s: 59 deg
+  // off, the energy at the truth 2.7x lower); with the seed 0.4 deg, and on the ten EuRoC-
+  // replay segments MH_01_s90's vio scale error 1.63 -> 0.47 %. Off: V1_02_s7.5 got worse
+  // (vio 17.0 -> 22.6 mm; its start 3.6 -> 9.8 deg) and two field segments drifted more
+  // (docs/DESIGN.md).
+  bool snap_rotation_seed = false;
   // Before success, try the 26 directions again; a lower-energy solution more than
   // recheck_min_angle_deg from the kept one replaces it and restarts the settling. On
   // MH_03-replay from 20 s the snap (parallax 0.011) chose a direction 68 deg off that later
@@ -83,6 +91,16 @@ struct MonocularInitializerOptions {
   // energy of the points in view in both (true) or on the whole-frame energy with its
   // out-of-view penalty (false).
   bool compare_common_points = true;
+  // A third view for the re-check: a wrong direction with free inverse depths can fit two
+  // views (each depth slides along its epipolar line to some match on low-contrast texture)
+  // but not a third. A re-checked replacement must also fit up to recheck_views earlier
+  // frames after the snap better than the kept solution: each view's pose and affine
+  // brightness are refitted with each solution's inverse depths held fixed, and the data
+  // energies are compared on the points in view in both (summed over the views). 0: off
+  // (the current frame alone decides). The frames after the snap are kept for it, thinned
+  // to at most recheck_view_buffer (every other one dropped when full).
+  int recheck_views = 2;            // (frames)
+  int recheck_view_buffer = 8;      // (frames)
   double min_parallax = 0.05;       // |t| * median idepth needed to succeed (dimensionless)
   // A larger parallax before success is a diverged solution: restart on a new frame 0 (<= 0:
   // off). Correct starts ended at 0.05-0.23 (field-scene V2_02-replay, 14 starts; the ten
@@ -117,11 +135,16 @@ struct MonocularInitializerOptions {
     v("num_neighbours", num_neighbours, "points", "nearest candidates per point for iR", opt::Min(0));
     v("constant_velocity_from_first", constant_velocity_from_first, "", "frame 2 starts from the velocity of frames 0 -> 1");
     v("snap_hypotheses", snap_hypotheses, "", "at the snap, also try 26 translation directions");
+    v("snap_rotation_seed", snap_rotation_seed, "", "the snap's restarts also from a rotation-only fit's rotation");
     v("recheck_directions", recheck_directions, "", "before success, try the 26 directions again");
     v("recheck_min_angle_deg", recheck_min_angle_deg, "deg", "a re-checked direction replaces the kept one beyond it",
       opt::Min(0));
     v("compare_common_points", compare_common_points, "",
       "restarts compared on the points in view in both (false: whole-frame energy)");
+    v("recheck_views", recheck_views, "frames",
+      "a re-checked replacement must also fit this many earlier frames better (0: off)", opt::Min(0));
+    v("recheck_view_buffer", recheck_view_buffer, "frames", "frames after the snap kept for it (thinned)",
+      opt::Min(1));
     v("min_parallax", min_parallax, "-", "|t| x median idepth needed to succeed", opt::Min(0));
     v("max_parallax", max_parallax, "-", "a larger parallax before success: diverged, restart (<= 0: off)");
     v("min_frames", min_frames, "frames", "frames after frame 0 before success is allowed", opt::Min(1));
@@ -204,8 +227,20 @@ class MonocularInitializer {
   // from reg_start); replaces them and reg_ with the lowest energy one, true if replaced.
   // common_ratio (if given and replaced): the winner's data energy over the kept one's, on
   // the points in view in both.
+  // R_seed (if given): every direction is also restarted from this rotation.
   bool TryDirections(const ImagePyramid& frame, const DepthRegularizer& reg_start, SE3* T, AffineBrightness* ab,
-                     std::vector<double>* idepths, double* common_ratio = nullptr);
+                     std::vector<double>* idepths, double* common_ratio = nullptr, const SO3* R_seed = nullptr);
+  // The pose and affine brightness of `frame` fitted (coarse-to-fine LM over the 8 frame
+  // unknowns) with the inverse depths held fixed, from (T, ab); returns the level-0 data
+  // energy per point (-1: out of view) in *e.
+  // rotation_only: the translation stays as given (zero: a rotation-only fit).
+  void FitView(const ImagePyramid& frame, const std::vector<double>& idepths, SE3* T, AffineBrightness* ab,
+               std::vector<double>* e, bool rotation_only = false);
+  // Sums over the kept earlier views (up to recheck_views, spread over the path so far) of
+  // the data energy of the points in view in both solutions, each view refitted with the kept
+  // solution (T, idepths) and with the replacement (T_r, idepths_r); false when no view.
+  bool CompareOnEarlierViews(const SE3& T, const std::vector<double>& idepths, const SE3& T_r,
+                             const std::vector<double>& idepths_r, double* s_kept, double* s_repl, int* views);
   // DSO optReg: iR from the current inverse depths and the neighbours' iR.
   void UpdateRegularizer(const std::vector<double>& idepths, DepthRegularizer* reg) const;
   double Evaluate(const ImagePyramid& frame, int level, const SE3& T, const AffineBrightness& ab,
@@ -241,6 +276,15 @@ class MonocularInitializer {
     double inlier_energy = 0.0;
   };
   EvalStats eval_;           // of the last Evaluate call
+  // Frames after the snap for the re-check's earlier views: index into poses_, pyramid.
+  struct View {
+    size_t pose = 0;
+    ImagePyramid pyramid;
+  };
+  std::vector<View> views_;
+  int view_stride_ = 1;      // keep every view_stride_-th frame (doubles when thinned)
+  int views_skipped_ = 0;
+  std::string recheck_note_;  // a replacement the earlier views rejected (success message)
   double last_in_view_ = 0.0;  // last_in_view_fraction()
 };
 
