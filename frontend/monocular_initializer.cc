@@ -399,7 +399,11 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
   for (int d = 0; d < 27 * seeds; ++d) {
     const Eigen::Vector3d grid(d % 3 - 1, (d / 3) % 3 - 1, (d / 9) % 3 - 1);
     if (grid.isZero()) continue;
-    SE3 T_h(d < 27 ? R_solution : *R_seed, len * grid.normalized());
+    // Without a seed each restart starts from the current best's rotation (T may have been
+    // replaced by an earlier restart), as before snap_rotation_seed existed; with it, the
+    // first pass starts from the solution's rotation before the loop and the second from the
+    // seed (what snap_rotation_seed was measured with).
+    SE3 T_h(d < 27 ? (R_seed ? R_solution : T.rotation()) : *R_seed, len * grid.normalized());
     AffineBrightness ab_h = ab;
     std::vector<double> idepths_h(points_.size(), 1.0);
     bool on_h = false;
