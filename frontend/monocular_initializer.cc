@@ -394,16 +394,12 @@ bool MonocularInitializer::TryDirections(const ImagePyramid& frame, const DepthR
   double best = point_energies(T, ab, idepths, &e_best);
   const std::vector<double> e_start = e_best;
   const double len = std::max(T.translation().norm(), 2.0 * std::sqrt(options_.alpha_cap / std::max(options_.alpha_weight, 1e-12)));
-  const SO3 R_solution = T.rotation();
   const int seeds = R_seed ? 2 : 1;
   for (int d = 0; d < 27 * seeds; ++d) {
     const Eigen::Vector3d grid(d % 3 - 1, (d / 3) % 3 - 1, (d / 9) % 3 - 1);
     if (grid.isZero()) continue;
-    // Without a seed each restart starts from the current best's rotation (T may have been
-    // replaced by an earlier restart), as before snap_rotation_seed existed; with it, the
-    // first pass starts from the solution's rotation before the loop and the second from the
-    // seed (what snap_rotation_seed was measured with).
-    SE3 T_h(d < 27 ? (R_seed ? R_solution : T.rotation()) : *R_seed, len * grid.normalized());
+    // From the best solution so far's rotation (as before the seed), then from the seed's.
+    SE3 T_h(d < 27 ? T.rotation() : *R_seed, len * grid.normalized());
     AffineBrightness ab_h = ab;
     std::vector<double> idepths_h(points_.size(), 1.0);
     bool on_h = false;
@@ -579,14 +575,16 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
   Optimize(frame, &T, &ab, &idepths, &alpha_on, &reg_);
   if (!alpha_on && snapped_at_ < 0 && options_.snap_hypotheses) {
     SO3 R_seed;
-    if (options_.snap_rotation_seed) {
+    // Only a snap at frame 1: later snaps follow rotation-only fits of the frames before.
+    const bool seed = options_.snap_rotation_seed && poses_.empty();
+    if (seed) {
       SE3 T_rot(T_start.rotation(), Eigen::Vector3d::Zero());
       AffineBrightness ab_rot = ab_start;
       std::vector<double> e_rot;
       FitView(frame, std::vector<double>(points_.size(), 1.0), &T_rot, &ab_rot, &e_rot, true);
       R_seed = T_rot.rotation();
     }
-    TryDirections(frame, reg_start, &T, &ab, &idepths, nullptr, options_.snap_rotation_seed ? &R_seed : nullptr);
+    TryDirections(frame, reg_start, &T, &ab, &idepths, nullptr, seed ? &R_seed : nullptr);
   }
   int n = 0, n_out = 0;
   double prior = 0.0;
@@ -625,6 +623,7 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
   // view, inlier RMSE 0.2): give up and restart on a new frame 0.
   if (options_.max_parallax > 0.0 && last_parallax_ > options_.max_parallax) {
     state_ = State::kFailed;
+    views_ = {};  // the re-check's frames are not needed any more
     message_ = "diverged: parallax " + std::to_string(last_parallax_) + " above " +
                std::to_string(options_.max_parallax) + " after " + std::to_string(poses_.size()) + " frames";
     return state_;
@@ -692,12 +691,14 @@ MonocularInitializer::State MonocularInitializer::AddFrame(const ImagePyramid& f
     for (SE3& P : poses_) P = SE3(P.rotation(), P.translation() * median);
     T_cur_first_ = poses_.back();
     state_ = State::kSuccess;
+    views_ = {};  // the re-check's frames are not needed any more
     message_ = "initialized after " + std::to_string(poses_.size()) + " frames, parallax " +
                std::to_string(last_parallax_) + ", rmse " + std::to_string(last_rmse_) + recheck_note_;
     return state_;
   }
   if (static_cast<int>(poses_.size()) >= options_.max_frames) {
     state_ = State::kFailed;
+    views_ = {};  // the re-check's frames are not needed any more
     message_ = "no sufficient parallax after " + std::to_string(poses_.size()) + " frames (parallax " +
                std::to_string(last_parallax_) + ", need " + std::to_string(options_.min_parallax) +
                "; rmse " + std::to_string(last_rmse_) + ")";

@@ -73,13 +73,12 @@ struct MonocularInitializerOptions {
   bool constant_velocity_from_first = true;
   int frames_after_snap = 5;            // success no sooner than this many frames after the snap
   bool snap_hypotheses = true;          // at the snap, also try 26 translation directions
-  // At the snap the 26 restarts also start from the rotation of a rotation-only fit of the
-  // frame (translation zero), not only from the solution's. A snap at frame 1 can leave the
-  // rotation near zero and explain the motion by translation (MH_01-replay from 90 s: 59 deg
-  // off, the energy at the truth 2.7x lower); with the seed 0.4 deg, and on the ten EuRoC-
-  // replay segments MH_01_s90's vio scale error 1.63 -> 0.47 %. Off: V1_02_s7.5 got worse
-  // (vio 17.0 -> 22.6 mm; its start 3.6 -> 9.8 deg) and two field segments drifted more
-  // (docs/DESIGN.md).
+  // A snap at frame 1 (no rotation-only frame before it) also restarts the 26 directions from
+  // the rotation of a rotation-only fit of the frame (translation held at zero), not only from
+  // the solution's: such a snap can leave the rotation near zero and explain the motion by
+  // translation (MH_01-replay from 90 s: 59 deg off, the energy at the truth 2.7x lower); with
+  // the seed 0.4 deg. Off by default: on the held-out MH_05 field segment the VO drifted far
+  // more from a start 0.9 instead of 0.7 deg off (docs/DESIGN.md, the numbers).
   bool snap_rotation_seed = false;
   // Before success, try the 26 directions again; a lower-energy solution more than
   // recheck_min_angle_deg from the kept one replaces it and restarts the settling. On

@@ -217,7 +217,7 @@ TEST(InitializerReplayTest, HallStartIsRepairedByTheRecheck) {
 // the true rotation (the energy at the truth is 2.7x lower: a search failure) and the 26
 // restarts, all from that rotation, do not leave it (58 deg at success, parallax 1.50x). With
 // snap_rotation_seed the restarts also start from a rotation-only fit: 0.75 deg, 1.01x.
-// Off by default (V1_02-replay from 7.5 s: 3.6 -> 9.8 deg; docs/DESIGN.md).
+// Off by default (docs/DESIGN.md).
 TEST(InitializerReplayTest, FastHallStartWithTheRotationSeed) {
   DVIO_REQUIRE_DATA(gt, "euroc/groundtruth/MH_01_easy.txt");
   MonocularInitializerOptions o;
