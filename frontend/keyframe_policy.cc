@@ -27,13 +27,13 @@ bool NeedKeyframe(const TrackingResult& t, double dt_s, double first_rmse,
 }
 
 int DsoLeavingKeyframe(const std::vector<WindowKeyframeInfo>& window, const Eigen::Vector3d& new_center,
-                       double min_visible_fraction) {
+                       double min_visible_fraction, bool evict_empty) {
   if (window.size() < 2) return -1;
   const size_t candidates = window.size() - 1;  // not the newest
   for (size_t i = 0; i < candidates; ++i) {
     const WindowKeyframeInfo& h = window[i];
-    if (h.num_active == 0 && h.num_immature > 0) continue;  // its candidates are not activated yet
-    if (h.num_active == 0) return static_cast<int>(i);        // nothing left to hold or activate
+    if (h.num_active == 0 && (h.num_immature > 0 || !evict_empty)) continue;  // candidates not activated yet
+    if (h.num_active == 0) return static_cast<int>(i);  // nothing left to hold or activate
     if (h.num_active_visible < min_visible_fraction * static_cast<double>(h.num_active)) return static_cast<int>(i);
   }
   double extent = 0.0;

@@ -542,7 +542,7 @@ std::vector<int> VisualOdometry::VisibleActivePoints(const SE3& T_w_new) const {
 int VisualOdometry::LeavingKeyframe(const SE3& T_w_new, const std::vector<int>& visible) const {
   if (static_cast<int>(window_.size()) + 1 <= options_.window_keyframes || window_.empty()) return -1;
   if (!options_.dso_keyframe_dropping || window_.size() < 2) return 0;
-  // DSO's rule, with empty keyframes leaving first (frontend/keyframe_policy.h).
+  // DSO's rule, optionally with empty keyframes leaving first (frontend/keyframe_policy.h).
   std::vector<WindowKeyframeInfo> info(window_.size());
   for (size_t i = 0; i < window_.size(); ++i) {
     info[i].center = window_[i].T_w_c.translation();
@@ -550,7 +550,8 @@ int VisualOdometry::LeavingKeyframe(const SE3& T_w_new, const std::vector<int>& 
     info[i].num_immature = static_cast<int>(window_[i].immature.size());
     info[i].num_active_visible = visible[i];
   }
-  return DsoLeavingKeyframe(info, T_w_new.translation(), options_.min_visible_fraction);
+  return DsoLeavingKeyframe(info, T_w_new.translation(), options_.min_visible_fraction,
+                            options_.evict_empty_keyframes);
 }
 
 void VisualOdometry::AdoptNewestKeyframePose(FrameOutput* out) {

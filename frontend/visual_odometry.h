@@ -98,6 +98,13 @@ struct VisualOdometryOptions {
   // one with the largest DSO distance score) or the oldest (false).
   bool dso_keyframe_dropping = true;
   double min_visible_fraction = 0.05;  // fraction of a keyframe's active points (0..1)
+  // With DSO's rule: a keyframe with neither active nor immature points leaves first (kept,
+  // it holds a window slot for nothing: up to 3 of 6 slots on full-length replays, active
+  // points 2400 -> 1500, V2_01's loss after landing). Off by default: on the held-out field
+  // segments of issue 13 it turned MH_03_s40_field_seed2 into a catastrophic scale drift
+  // (local scale 1.4 .. 7143, no loss reported) and MH_05_s30_field's into 3.9 (0.54 without);
+  // docs/DESIGN.md "Frontend".
+  bool evict_empty_keyframes = false;
   // Keyframes, BA, marginalization and immature tracing on a mapping thread (real-time mode,
   // see the header comment; not deterministic). Meant for input at its real rate (`dvio run
   // --realtime`, a live camera): fed faster, the tracker outruns the mapping thread and the
@@ -139,6 +146,8 @@ struct VisualOdometryOptions {
       g("activation_reference_median", activation_reference_median, "",
         "activation interval relative to the window's median inverse depth (false: the candidate's)");
       g("dso_keyframe_dropping", dso_keyframe_dropping, "", "DSO's rule for the keyframe that leaves (false: oldest)");
+      g("evict_empty_keyframes", evict_empty_keyframes, "",
+        "with DSO's rule, a keyframe without active and immature points leaves first");
       g("min_visible_fraction", min_visible_fraction, "-", "of a keyframe's active points in view", opt::Min(0),
         opt::Max(1));
       g("mapping_thread", mapping_thread, "",

@@ -59,6 +59,11 @@ TEST(KeyframeDroppingTest, AnEmptyKeyframeLeavesFirst) {
   // The oldest of several.
   w[4] = Kf(3.0, 0, 0, 0);
   EXPECT_EQ(DsoLeavingKeyframe(w, Eigen::Vector3d(3.6, 0, 0), kMinVisible), 3);
+  // Off (vo.evict_empty_keyframes false, the default): DSO's rule as is, the empty ones are
+  // skipped and the distance score decides among the others.
+  const int off = DsoLeavingKeyframe(w, Eigen::Vector3d(3.6, 0, 0), kMinVisible, false);
+  EXPECT_NE(off, 3);
+  EXPECT_NE(off, 4);
 }
 
 TEST(KeyframeDroppingTest, AKeyframeWhoseCandidatesAreNotActivatedYetStays) {
