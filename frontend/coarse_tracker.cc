@@ -10,6 +10,10 @@
 
 #include "dvio/solvers/trust_region.h"
 
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 namespace dvio {
 
 TrustRegionOptions TrackerTrustRegionOptions(const CoarseTrackerOptions& options, int max_iterations) {
@@ -340,7 +344,159 @@ void AccumulateTrackerLevel(const TrackerKernelInput& in, TrackerLanes* out) {
   *out = lanes;
 }
 
+#if defined(__GNUC__) && defined(__x86_64__)
+#define DVIO_TRACKER_AVX2 1
+// AccumulateTrackerLevel written with AVX2 intrinsics (tracker.avx2_kernel): the 8 pattern
+// pixels are the 8 float lanes (4 + 4 double lanes for the residual and Huber), and every
+// lane does the operations of the loop above in the same order, without FMA: the bilinear
+// sum ((w00 A + w10 B) + w01 C) + w11 D per (I, dI/dx, dI/dy) packet, the residual and
+// weight in double (k / max(|r|, k) with the same selects), the Jacobian rows, and the
+// float block / double total sums. So its output has the lane loop's bits (GCC's "avx2"
+// clone of that loop leaves the double Huber part and the packet transposes scalar).
+// Block sums into the double totals (t += double(b)), then the block is cleared.
+__attribute__((target("avx2"))) inline void FlushTrackerRowAvx2(float* b, double* t) {
+  const __m256 v = _mm256_load_ps(b);
+  _mm256_store_pd(t, _mm256_add_pd(_mm256_load_pd(t), _mm256_cvtps_pd(_mm256_castps256_ps128(v))));
+  _mm256_store_pd(t + 4, _mm256_add_pd(_mm256_load_pd(t + 4), _mm256_cvtps_pd(_mm256_extractf128_ps(v, 1))));
+  _mm256_store_ps(b, _mm256_setzero_ps());
+}
+__attribute__((target("avx2"))) inline void FlushTrackerBlockAvx2(float (*bh)[kL], float (*bg)[kL], double (*h)[kL],
+                                                                   double (*g)[kL]) {
+  for (int j = 0; j < kNumH; ++j) FlushTrackerRowAvx2(bh[j], h[j]);
+  for (int j = 0; j < kL; ++j) FlushTrackerRowAvx2(bg[j], g[j]);
+}
+
+__attribute__((target("avx2"))) void AccumulateTrackerLevelAvx2(const TrackerKernelInput& in, TrackerLanes* out) {
+  alignas(32) float bh[kNumH][kL], bg[kL][kL];
+  alignas(32) double h[kNumH][kL], g[kL][kL];
+  std::fill(&h[0][0], &h[0][0] + kNumH * kL, 0.0);
+  std::fill(&g[0][0], &g[0][0] + kL * kL, 0.0);
+  std::fill(&bh[0][0], &bh[0][0] + kNumH * kL, 0.0f);
+  std::fill(&bg[0][0], &bg[0][0] + kL * kL, 0.0f);
+  size_t n_points = 0;
+  int in_block = 0;
+  const int w = in.width;
+  const float x_hi = static_cast<float>(in.width - 1) - in.border, y_hi = static_cast<float>(in.height - 1) - in.border;
+  const float ja_scale = in.est_a ? static_cast<float>(-in.ea) : 0.0f, jb = in.est_b ? -1.0f : 0.0f;
+  const float fx = static_cast<float>(in.fx), fy = static_cast<float>(in.fy);
+  const double cutoff_sq = in.cutoff * in.cutoff, k = in.huber;
+  ptrdiff_t offset[kL];
+  for (int p = 0; p < kL; ++p) offset[p] = 3 * (static_cast<ptrdiff_t>(kResidualPattern[p][1]) * w + kResidualPattern[p][0]);
+  const __m256d v_ea = _mm256_set1_pd(in.ea), v_b = _mm256_set1_pd(in.b), v_k = _mm256_set1_pd(k);
+  const __m256d v_cut = _mm256_set1_pd(in.cutoff), v_cut_sq = _mm256_set1_pd(cutoff_sq);
+  const __m256d v_two = _mm256_set1_pd(2.0), v_one_d = _mm256_set1_pd(1.0), v_zero_d = _mm256_setzero_pd();
+  const __m256d sign_d = _mm256_set1_pd(-0.0);
+  const __m256 sign_f = _mm256_set1_ps(-0.0f);
+  const __m256 v_fx = _mm256_set1_ps(fx), v_fy = _mm256_set1_ps(fy), v_ja = _mm256_set1_ps(ja_scale);
+  const __m256 v_jb = _mm256_set1_ps(jb);
+  __m256d e_lo = v_zero_d, e_hi = v_zero_d, o_lo = v_zero_d, o_hi = v_zero_d;
+  for (size_t i = 0; i < in.n; ++i) {
+    const double rx = in.ray_x[i], ry = in.ray_y[i], rho = in.idepth[i];
+    const double X0 = in.R[0] * rx + in.R[1] * ry + in.R[2] + rho * in.t[0];
+    const double X1 = in.R[3] * rx + in.R[4] * ry + in.R[5] + rho * in.t[1];
+    const double X2 = in.R[6] * rx + in.R[7] * ry + in.R[8] + rho * in.t[2];
+    if (!(X2 > 1e-9)) continue;
+    const double iz = 1.0 / X2, mx = X0 * iz, my = X1 * iz;
+    const double u = in.fx * mx + in.cx, v = in.fy * my + in.cy;
+    const float uf = static_cast<float>(u), vf = static_cast<float>(v);
+    if (!(uf >= in.border && vf >= in.border && uf < x_hi && vf < y_hi)) continue;
+    ++n_points;
+    const int ix = static_cast<int>(uf), iy = static_cast<int>(vf);
+    const float dx = uf - ix, dy = vf - iy;
+    const __m128 w00 = _mm_set1_ps((1 - dx) * (1 - dy)), w10 = _mm_set1_ps(dx * (1 - dy));
+    const __m128 w01 = _mm_set1_ps((1 - dx) * dy), w11 = _mm_set1_ps(dx * dy);
+    const float* centre = in.image + 3 * (static_cast<ptrdiff_t>(iy) * w + ix);
+    __m128 S[kL];
+    for (int p = 0; p < kL; ++p) {
+      const float* q0 = centre + offset[p];
+      const float* q1 = q0 + 3 * w;
+      __m128 s = _mm_mul_ps(w00, _mm_loadu_ps(q0));
+      s = _mm_add_ps(s, _mm_mul_ps(w10, _mm_loadu_ps(q0 + 3)));
+      s = _mm_add_ps(s, _mm_mul_ps(w01, _mm_loadu_ps(q1)));
+      S[p] = _mm_add_ps(s, _mm_mul_ps(w11, _mm_loadu_ps(q1 + 3)));
+    }
+    _MM_TRANSPOSE4_PS(S[0], S[1], S[2], S[3]);
+    _MM_TRANSPOSE4_PS(S[4], S[5], S[6], S[7]);
+    // S[0] | S[4]: I of pixels 0-3 | 4-7; S[1] | S[5]: dI/dx; S[2] | S[6]: dI/dy.
+    const __m256 ref = _mm256_loadu_ps(in.ref[i].data());
+    __m128 r_half[2], wt_half[2];
+    for (int hh = 0; hh < 2; ++hh) {
+      const __m256d Id = _mm256_cvtps_pd(S[4 * hh]);
+      const __m256d refd = _mm256_cvtps_pd(hh == 0 ? _mm256_castps256_ps128(ref) : _mm256_extractf128_ps(ref, 1));
+      const __m256d rd = _mm256_sub_pd(Id, _mm256_add_pd(_mm256_mul_pd(v_ea, refd), v_b));
+      const __m256d ar = _mm256_andnot_pd(sign_d, rd);
+      const __m256d m = _mm256_min_pd(v_k, ar);  // (k < ar) ? k : ar = std::min(ar, k)
+      const __m256d inlier = _mm256_cmp_pd(ar, v_cut, _CMP_LE_OQ);
+      const __m256d e = _mm256_blendv_pd(v_cut_sq, _mm256_mul_pd(m, _mm256_sub_pd(_mm256_mul_pd(v_two, ar), m)), inlier);
+      const __m256d o = _mm256_blendv_pd(v_one_d, v_zero_d, inlier);
+      // (ar < k) ? k : ar = std::max(ar, k)
+      const __m256d wt = _mm256_blendv_pd(v_zero_d, _mm256_div_pd(v_k, _mm256_max_pd(v_k, ar)), inlier);
+      if (hh == 0) {
+        e_lo = _mm256_add_pd(e_lo, e);
+        o_lo = _mm256_add_pd(o_lo, o);
+      } else {
+        e_hi = _mm256_add_pd(e_hi, e);
+        o_hi = _mm256_add_pd(o_hi, o);
+      }
+      wt_half[hh] = _mm256_cvtpd_ps(wt);
+      r_half[hh] = _mm256_cvtpd_ps(rd);
+    }
+    const __m256 r = _mm256_set_m128(r_half[1], r_half[0]), wt = _mm256_set_m128(wt_half[1], wt_half[0]);
+    const float qs = static_cast<float>(rho * iz), mxs = static_cast<float>(mx), mys = static_cast<float>(my);
+    const __m256 q = _mm256_set1_ps(qs), mxf = _mm256_set1_ps(mxs), myf = _mm256_set1_ps(mys);
+    const __m256 mxmy = _mm256_set1_ps(mxs * mys), mx2 = _mm256_set1_ps(1.0f + mxs * mxs);
+    const __m256 my2 = _mm256_set1_ps(1.0f + mys * mys);
+    const __m256 gx = _mm256_mul_ps(v_fx, _mm256_set_m128(S[5], S[1]));
+    const __m256 gy = _mm256_mul_ps(v_fy, _mm256_set_m128(S[6], S[2]));
+    __m256 J[kL];
+    J[0] = _mm256_sub_ps(_mm256_mul_ps(_mm256_xor_ps(gx, sign_f), mxmy), _mm256_mul_ps(gy, my2));
+    J[1] = _mm256_add_ps(_mm256_mul_ps(gx, mx2), _mm256_mul_ps(gy, mxmy));
+    J[2] = _mm256_sub_ps(_mm256_mul_ps(gy, mxf), _mm256_mul_ps(gx, myf));
+    J[3] = _mm256_mul_ps(q, gx);
+    J[4] = _mm256_mul_ps(q, gy);
+    J[5] = _mm256_mul_ps(_mm256_xor_ps(q, sign_f), _mm256_add_ps(_mm256_mul_ps(gx, mxf), _mm256_mul_ps(gy, myf)));
+    J[6] = _mm256_mul_ps(v_ja, ref);
+    J[7] = v_jb;
+    int idx = 0;
+    for (int a = 0; a < kL; ++a) {
+      const __m256 wJa = _mm256_mul_ps(wt, J[a]);
+      for (int c = a; c < kL; ++c, ++idx) {
+        _mm256_store_ps(bh[idx], _mm256_add_ps(_mm256_load_ps(bh[idx]), _mm256_mul_ps(wJa, J[c])));
+      }
+      _mm256_store_ps(bg[a], _mm256_add_ps(_mm256_load_ps(bg[a]), _mm256_mul_ps(wJa, r)));
+    }
+    if (++in_block == kBlock) {
+      FlushTrackerBlockAvx2(bh, bg, h, g);
+      in_block = 0;
+    }
+  }
+  if (in_block > 0) FlushTrackerBlockAvx2(bh, bg, h, g);
+  std::copy(&h[0][0], &h[0][0] + kNumH * kL, &out->h[0][0]);
+  std::copy(&g[0][0], &g[0][0] + kL * kL, &out->g[0][0]);
+  _mm256_storeu_pd(out->e, e_lo);
+  _mm256_storeu_pd(out->e + 4, e_hi);
+  _mm256_storeu_pd(out->n_out, o_lo);
+  _mm256_storeu_pd(out->n_out + 4, o_hi);
+  out->n_points = n_points;
+}
+
+bool TrackerCpuHasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+#else
+#define DVIO_TRACKER_AVX2 0
+#endif
+
 }  // namespace
+
+bool CoarseTrackerAvx2KernelAvailable() {
+#if DVIO_TRACKER_AVX2
+  return TrackerCpuHasAvx2();
+#else
+  return false;
+#endif
+}
 
 double CoarseTracker::Linearize(const ImagePyramid& current, int level_index, const SE3& T_cur_ref,
                                 const AffineBrightness& ab, double cutoff, Eigen::Matrix<double, 8, 8>* H,
@@ -381,7 +537,15 @@ double CoarseTracker::LinearizeBatched(const ImagePyramid& current, int level_in
   in.est_a = options_.estimate_a;
   in.est_b = options_.estimate_b;
   TrackerLanes acc;
+#if DVIO_TRACKER_AVX2
+  if (options_.avx2_kernel && TrackerCpuHasAvx2()) {
+    AccumulateTrackerLevelAvx2(in, &acc);
+  } else {
+    AccumulateTrackerLevel(in, &acc);
+  }
+#else
   AccumulateTrackerLevel(in, &acc);
+#endif
   H->setZero();
   g->setZero();
   double energy = 0.0, n_out = 0.0;

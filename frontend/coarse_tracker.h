@@ -69,6 +69,9 @@ struct CoarseTrackerOptions {
   // per pattern pixel, full 8-vector Jacobians accumulated per lane; equal to the original to
   // rounding), off = the original per-point factored accumulation.
   SimdMode simd = SimdMode::kAuto;
+  // With simd = auto: the batched kernel written with AVX2 intrinsics where the CPU has AVX2
+  // (the lane loop's operations in the same order, so the same bits); false: the lane loop.
+  bool avx2_kernel = true;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -100,8 +103,13 @@ struct CoarseTrackerOptions {
     v("max_abs_log_gain", max_abs_log_gain, "-", "|a| above it: diverged", opt::Above(0));
     v("simd", simd, "", "Linearize kernel: auto = batched lanes (runtime AVX2 on x86-64), off = the original loop",
       opt::Names<SimdMode>{{{"auto", SimdMode::kAuto}, {"off", SimdMode::kOff}}});
+    v("avx2_kernel", avx2_kernel, "",
+      "with simd auto: the AVX2-intrinsics kernel where the CPU has AVX2 (same bits as the lane loop)");
   }
 };
+
+// Whether CoarseTrackerOptions::avx2_kernel can take effect on this CPU and build.
+bool CoarseTrackerAvx2KernelAvailable();
 
 // The trust-region core's options for one pyramid level of the tracker (max_iterations:
 // that level's).

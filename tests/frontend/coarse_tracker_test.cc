@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <cstring>
 #include <iostream>
 
 #include "dvio/frontend/pixel_selector.h"
@@ -166,6 +167,57 @@ TEST_F(CoarseTrackerTest, BatchedKernelEqualsTheOriginalLoop) {
   EXPECT_EQ(a.status, TrackingStatus::kOk);
   EXPECT_LT(PoseError(b.T_cur_ref, a.T_cur_ref).trans_m, 1e-6);
   EXPECT_LT(PoseError(b.T_cur_ref, a.T_cur_ref).rot_deg, 1e-4);
+}
+
+// tracker.avx2_kernel (the intrinsics kernel) against the lane loop it rewrites: the same
+// bits in H, g, the energy and the counts on rendered frames, every level, off-truth poses,
+// outliers, a brightness change and without brightness estimation; and whole tracks equal.
+TEST_F(CoarseTrackerTest, Avx2KernelGivesTheLaneLoopsBits) {
+  if (!CoarseTrackerAvx2KernelAvailable()) GTEST_SKIP() << "no AVX2 on this CPU / build";
+  const SE3 T_w_cur = T_w_ref_ * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.015, 0.02)), Eigen::Vector3d(0.03, -0.02, 0.04));
+  const cv::Mat cur_img = room_.Render(cam_, T_w_cur) * 1.1 - 4.0;
+  const ImagePyramid cur(cur_img, 5);
+  const SE3 truth = T_w_cur.inverse() * T_w_ref_;
+  const SE3 off = SE3(SO3::Exp(Eigen::Vector3d(0.004, 0.002, -0.003)), Eigen::Vector3d(0.01, 0.0, -0.02)) * truth;
+  const SE3 far = SE3(SO3::Exp(Eigen::Vector3d(0.05, -0.04, 0.03)), Eigen::Vector3d(0.2, 0.1, -0.1)) * truth;
+  int cases = 0, with_outliers = 0;
+  for (const bool estimate_ab : {true, false}) {
+    CoarseTrackerOptions o_lane, o_avx;
+    o_lane.avx2_kernel = false;
+    o_lane.estimate_a = o_lane.estimate_b = o_avx.estimate_a = o_avx.estimate_b = estimate_ab;
+    CoarseTracker t_lane(o_lane), t_avx(o_avx);
+    t_lane.SetReference(ref_, cam_, points_);
+    t_avx.SetReference(ref_, cam_, points_);
+    for (int level = 0; level < 5; ++level) {
+      for (const SE3& T : {truth, off, far, SE3()}) {
+        for (const double cutoff : {20.0, 4.0}) {
+          for (const AffineBrightness ab : {AffineBrightness{0.09, -3.5}, AffineBrightness{-0.2, 7.25}}) {
+            Eigen::Matrix<double, 8, 8> H0, H1;
+            Eigen::Matrix<double, 8, 1> g0, g1;
+            int n0 = 0, n1 = 0, o0 = 0, o1 = 0;
+            const double E0 = t_lane.Linearize(cur, level, T, ab, cutoff, &H0, &g0, &n0, &o0);
+            const double E1 = t_avx.Linearize(cur, level, T, ab, cutoff, &H1, &g1, &n1, &o1);
+            ASSERT_GT(n0, 0);
+            EXPECT_EQ(n1, n0) << "level " << level;
+            EXPECT_EQ(o1, o0) << "level " << level;
+            EXPECT_EQ(std::memcmp(&E0, &E1, sizeof(double)), 0) << "level " << level << ": " << E0 << " " << E1;
+            EXPECT_EQ(std::memcmp(H0.data(), H1.data(), sizeof(double) * 64), 0) << "level " << level;
+            EXPECT_EQ(std::memcmp(g0.data(), g1.data(), sizeof(double) * 8), 0) << "level " << level;
+            ++cases;
+            with_outliers += o0 > 0;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_EQ(cases, 160);
+  EXPECT_GT(with_outliers, 40);  // the outlier branch is exercised
+  CoarseTrackerOptions o_lane;
+  o_lane.avx2_kernel = false;
+  const TrackingResult a = TrackTo(T_w_cur, SE3(), 1.1, -4.0, o_lane), b = TrackTo(T_w_cur, SE3(), 1.1, -4.0);
+  EXPECT_EQ(a.status, TrackingStatus::kOk);
+  EXPECT_EQ(a.iterations, b.iterations);
+  EXPECT_EQ(std::memcmp(a.T_cur_ref.matrix().data(), b.T_cur_ref.matrix().data(), sizeof(double) * 16), 0);
 }
 
 // min_relative_decrease ends each level after its last useful step: far fewer iterations,
