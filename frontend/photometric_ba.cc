@@ -13,6 +13,10 @@
 #include "dvio/frontend/pattern_energy.h"
 #include "dvio/solvers/schur_complement.h"
 
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 namespace dvio {
 namespace {
 
@@ -189,6 +193,86 @@ struct LinearizeExtras {
   double energy_over_pairs = 0.0;  // output (with energy_pairs)
 };
 
+// One (point, target)'s pattern sums of the factored accumulation (Linearize's callback):
+// out[0..3] gg (column-major), [4..5] gI, [6..7] g1, [8..9] g_res, [10] II, [11] I1, [12] S1,
+// [13] Ir, [14] r1, [15] the Huber energy.
+struct PatternSumArgs {
+  const float* image;  // (I, dI/dx, dI/dy) per pixel
+  int width;
+  double ux, uy;
+  const float* host;  // the 8 host intensities
+  double ea, b_h, b_t;  // residual: current estimate
+  double ea_lin, db_h;  // eih = ea_lin (ih + db_h)
+  double huber;
+};
+
+#if defined(__GNUC__) && defined(__x86_64__)
+#define DVIO_BA_SUMS_AVX2 1
+// The callback's operations with the pattern pixels as lanes (bilinear per pixel in float as
+// PyramidLevel::Interpolate, each at its own float(u + o_k); residual, weight, Huber and the
+// 16 products in double, no FMA), then each sum added in pattern order from 0, as the
+// callback's += do (4 x 4 transposes give one pixel's 4 products per register).
+__attribute__((target("avx2"))) void PatternSumsAvx2(const PatternSumArgs& a, double out[16]) {
+  __m128 S[kPatternSize];
+  const int w = a.width;
+  for (int k = 0; k < kPatternSize; ++k) {
+    const float x = static_cast<float>(a.ux + kPatternX[k]), y = static_cast<float>(a.uy + kPatternY[k]);
+    const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+    const float dx = x - ix, dy = y - iy;
+    const float* p = a.image + 3 * (static_cast<ptrdiff_t>(iy) * w + ix);
+    const float* q = p + 3 * w;
+    // Four floats from a 3-float pixel: the fourth (the next pixel's I) is unused; the
+    // border (kPatternRadius + 1) keeps every read inside the image.
+    __m128 v = _mm_mul_ps(_mm_set1_ps((1 - dx) * (1 - dy)), _mm_loadu_ps(p));
+    v = _mm_add_ps(v, _mm_mul_ps(_mm_set1_ps(dx * (1 - dy)), _mm_loadu_ps(p + 3)));
+    v = _mm_add_ps(v, _mm_mul_ps(_mm_set1_ps((1 - dx) * dy), _mm_loadu_ps(q)));
+    S[k] = _mm_add_ps(v, _mm_mul_ps(_mm_set1_ps(dx * dy), _mm_loadu_ps(q + 3)));
+  }
+  _MM_TRANSPOSE4_PS(S[0], S[1], S[2], S[3]);
+  _MM_TRANSPOSE4_PS(S[4], S[5], S[6], S[7]);
+  const __m256d v_k = _mm256_set1_pd(a.huber), one = _mm256_set1_pd(1.0), two = _mm256_set1_pd(2.0);
+  const __m256d sign = _mm256_set1_pd(-0.0);
+  __m256d acc[4] = {_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd()};
+  for (int h = 0; h < 2; ++h) {
+    const __m256d I = _mm256_cvtps_pd(S[4 * h]), gx = _mm256_cvtps_pd(S[4 * h + 1]), gy = _mm256_cvtps_pd(S[4 * h + 2]);
+    const __m256d ih = _mm256_sub_pd(_mm256_cvtps_pd(_mm_loadu_ps(a.host + 4 * h)), _mm256_set1_pd(a.b_h));
+    const __m256d r =
+        _mm256_sub_pd(I, _mm256_add_pd(_mm256_mul_pd(_mm256_set1_pd(a.ea), ih), _mm256_set1_pd(a.b_t)));
+    const __m256d ar = _mm256_andnot_pd(sign, r);
+    const __m256d small = _mm256_cmp_pd(ar, v_k, _CMP_LE_OQ);
+    const __m256d wt = _mm256_blendv_pd(_mm256_div_pd(v_k, ar), one, small);
+    const __m256d ep = _mm256_blendv_pd(_mm256_mul_pd(v_k, _mm256_sub_pd(_mm256_mul_pd(two, ar), v_k)),
+                                        _mm256_mul_pd(r, r), small);
+    const __m256d eih = _mm256_mul_pd(_mm256_set1_pd(a.ea_lin), _mm256_add_pd(ih, _mm256_set1_pd(a.db_h)));
+    const __m256d wg0 = _mm256_mul_pd(wt, gx), wg1 = _mm256_mul_pd(wt, gy);
+    const __m256d weih = _mm256_mul_pd(wt, eih), wr = _mm256_mul_pd(wt, r);
+    __m256d Q[16] = {_mm256_mul_pd(wg0, gx),  _mm256_mul_pd(wg1, gx),   _mm256_mul_pd(wg0, gy),
+                     _mm256_mul_pd(wg1, gy),  _mm256_mul_pd(wg0, eih),  _mm256_mul_pd(wg1, eih),
+                     wg0,                     wg1,                      _mm256_mul_pd(wg0, r),
+                     _mm256_mul_pd(wg1, r),   _mm256_mul_pd(weih, eih), weih,
+                     wt,                      _mm256_mul_pd(wr, eih),   wr,
+                     ep};
+    for (int g = 0; g < 4; ++g) {
+      // 4 x 4 transpose: T[j] = (Q[4g][j], Q[4g+1][j], Q[4g+2][j], Q[4g+3][j]) for pixel 4h + j.
+      const __m256d t0 = _mm256_unpacklo_pd(Q[4 * g], Q[4 * g + 1]), t1 = _mm256_unpackhi_pd(Q[4 * g], Q[4 * g + 1]);
+      const __m256d t2 = _mm256_unpacklo_pd(Q[4 * g + 2], Q[4 * g + 3]);
+      const __m256d t3 = _mm256_unpackhi_pd(Q[4 * g + 2], Q[4 * g + 3]);
+      const __m256d T0 = _mm256_permute2f128_pd(t0, t2, 0x20), T1 = _mm256_permute2f128_pd(t1, t3, 0x20);
+      const __m256d T2 = _mm256_permute2f128_pd(t0, t2, 0x31), T3 = _mm256_permute2f128_pd(t1, t3, 0x31);
+      acc[g] = _mm256_add_pd(_mm256_add_pd(_mm256_add_pd(_mm256_add_pd(acc[g], T0), T1), T2), T3);
+    }
+  }
+  for (int g = 0; g < 4; ++g) _mm256_storeu_pd(out + 4 * g, acc[g]);
+}
+
+bool BaCpuHasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+#else
+#define DVIO_BA_SUMS_AVX2 0
+#endif
+
 // The factored accumulation of the window's normal equations (see
 // LinearizePhotometricWindow).
 void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
@@ -216,6 +300,11 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
   auto rho_of = [&](size_t i) { return extras && extras->rho ? (*extras->rho)[i] : pts[i].idepth; };
   const std::vector<uint8_t>* energy_pairs = extras ? extras->energy_pairs : nullptr;
   double e_pairs = 0.0;
+#if DVIO_BA_SUMS_AVX2
+  const bool use_avx2 = options.simd != SimdMode::kOff && BaCpuHasAvx2();
+#else
+  const bool use_avx2 = false;
+#endif
   // The projections of point i (cur) and of the next point (next, computed one point ahead
   // while its rows are prefetched).
   std::vector<TargetProjection> cur(nk), next(nk);
@@ -256,7 +345,34 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
       double II = 0.0, I1 = 0.0, S1 = 0.0, Ir = 0.0, r1 = 0.0, ep = 0.0;
       const double db_h = fp.b_h - fl.b_h;
       const bool in = proj.in;
-      if (in) {
+      if (in && use_avx2) {
+        PatternSumArgs sa;
+        sa.image = kfs[t].image->data[0].data();
+        sa.width = kfs[t].image->width;
+        sa.ux = proj.u.x();
+        sa.uy = proj.u.y();
+        sa.host = host_pattern[i].data();
+        sa.ea = fp.ea;
+        sa.b_h = fp.b_h;
+        sa.b_t = fp.b_t;
+        sa.ea_lin = fl.ea;
+        sa.db_h = db_h;
+        sa.huber = k_huber;
+        double q[16];
+#if DVIO_BA_SUMS_AVX2
+        PatternSumsAvx2(sa, q);
+#endif
+        gg << q[0], q[2], q[1], q[3];
+        gI << q[4], q[5];
+        g1 << q[6], q[7];
+        g_res << q[8], q[9];
+        II = q[10];
+        I1 = q[11];
+        S1 = q[12];
+        Ir = q[13];
+        r1 = q[14];
+        ep = q[15];
+      } else if (in) {
         SamplePhotometricBAPattern(
             fp, *kfs[t].image, proj.u, host_pattern[i], [&](int, double r, const Eigen::Vector2d& grad, double ih) {
               const double a = std::abs(r);
