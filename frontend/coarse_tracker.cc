@@ -8,6 +8,7 @@
 #include <functional>
 #include <map>
 
+#include "dvio/frontend/cpu_features.h"
 #include "dvio/solvers/trust_region.h"
 
 #if defined(__GNUC__) && defined(__x86_64__)
@@ -218,6 +219,26 @@ struct TrackerKernelInput {
   bool est_a, est_b;
 };
 
+// A point's projection into the current frame, shared by the lane kernel and the AVX2 kernel
+// (the same operations, so the same bits): false behind the camera or outside the border.
+struct TrackerProjection {
+  float u, v;       // pixel coordinates at the level
+  float q, mx, my;  // inverse depth / z and the normalized coordinates (the Jacobian's)
+};
+inline bool ProjectTrackerPoint(const TrackerKernelInput& in, size_t i, float x_hi, float y_hi,
+                                TrackerProjection* out) {
+  const double rx = in.ray_x[i], ry = in.ray_y[i], rho = in.idepth[i];
+  const double X0 = in.R[0] * rx + in.R[1] * ry + in.R[2] + rho * in.t[0];
+  const double X1 = in.R[3] * rx + in.R[4] * ry + in.R[5] + rho * in.t[1];
+  const double X2 = in.R[6] * rx + in.R[7] * ry + in.R[8] + rho * in.t[2];
+  if (!(X2 > 1e-9)) return false;
+  const double iz = 1.0 / X2, mx = X0 * iz, my = X1 * iz;
+  const float uf = static_cast<float>(in.fx * mx + in.cx), vf = static_cast<float>(in.fy * my + in.cy);
+  if (!(uf >= in.border && vf >= in.border && uf < x_hi && vf < y_hi)) return false;
+  *out = {uf, vf, static_cast<float>(rho * iz), static_cast<float>(mx), static_cast<float>(my)};
+  return true;
+}
+
 struct TrackerLanes {
   double h[kNumH][kL];
   double g[kL][kL];  // g[j][lane]
@@ -265,15 +286,9 @@ void AccumulateTrackerLevel(const TrackerKernelInput& in, TrackerLanes* out) {
   ptrdiff_t offset[kL];
   for (int p = 0; p < kL; ++p) offset[p] = 3 * (static_cast<ptrdiff_t>(kResidualPattern[p][1]) * w + kResidualPattern[p][0]);
   for (size_t i = 0; i < in.n; ++i) {
-    const double rx = in.ray_x[i], ry = in.ray_y[i], rho = in.idepth[i];
-    const double X0 = in.R[0] * rx + in.R[1] * ry + in.R[2] + rho * in.t[0];
-    const double X1 = in.R[3] * rx + in.R[4] * ry + in.R[5] + rho * in.t[1];
-    const double X2 = in.R[6] * rx + in.R[7] * ry + in.R[8] + rho * in.t[2];
-    if (!(X2 > 1e-9)) continue;
-    const double iz = 1.0 / X2, mx = X0 * iz, my = X1 * iz;
-    const double u = in.fx * mx + in.cx, v = in.fy * my + in.cy;
-    const float uf = static_cast<float>(u), vf = static_cast<float>(v);
-    if (!(uf >= in.border && vf >= in.border && uf < x_hi && vf < y_hi)) continue;
+    TrackerProjection pr;
+    if (!ProjectTrackerPoint(in, i, x_hi, y_hi, &pr)) continue;
+    const float uf = pr.u, vf = pr.v;
     ++acc->n_points;
     // Bilinear samples: the pattern's offsets are whole pixels, so all 8 share the centre's
     // weights (PyramidLevel::Interpolate at float(u + o_k) differs only where u + o_k
@@ -309,7 +324,7 @@ void AccumulateTrackerLevel(const TrackerKernelInput& in, TrackerLanes* out) {
       wt[p] = static_cast<float>(inlier ? k / std::max(ar, k) : 0.0);
       r[p] = static_cast<float>(rd);
     }
-    const float q = static_cast<float>(rho * iz), mxf = static_cast<float>(mx), myf = static_cast<float>(my);
+    const float q = pr.q, mxf = pr.mx, myf = pr.my;
     const float mxmy = mxf * myf, mx2 = 1.0f + mxf * mxf, my2 = 1.0f + myf * myf;
     alignas(32) float J[kL][kL], wJ[kL][kL];
     for (int p = 0; p < kL; ++p) {
@@ -391,15 +406,9 @@ __attribute__((target("avx2"))) void AccumulateTrackerLevelAvx2(const TrackerKer
   const __m256 v_jb = _mm256_set1_ps(jb);
   __m256d e_lo = v_zero_d, e_hi = v_zero_d, o_lo = v_zero_d, o_hi = v_zero_d;
   for (size_t i = 0; i < in.n; ++i) {
-    const double rx = in.ray_x[i], ry = in.ray_y[i], rho = in.idepth[i];
-    const double X0 = in.R[0] * rx + in.R[1] * ry + in.R[2] + rho * in.t[0];
-    const double X1 = in.R[3] * rx + in.R[4] * ry + in.R[5] + rho * in.t[1];
-    const double X2 = in.R[6] * rx + in.R[7] * ry + in.R[8] + rho * in.t[2];
-    if (!(X2 > 1e-9)) continue;
-    const double iz = 1.0 / X2, mx = X0 * iz, my = X1 * iz;
-    const double u = in.fx * mx + in.cx, v = in.fy * my + in.cy;
-    const float uf = static_cast<float>(u), vf = static_cast<float>(v);
-    if (!(uf >= in.border && vf >= in.border && uf < x_hi && vf < y_hi)) continue;
+    TrackerProjection pr;
+    if (!ProjectTrackerPoint(in, i, x_hi, y_hi, &pr)) continue;
+    const float uf = pr.u, vf = pr.v;
     ++n_points;
     const int ix = static_cast<int>(uf), iy = static_cast<int>(vf);
     const float dx = uf - ix, dy = vf - iy;
@@ -442,7 +451,7 @@ __attribute__((target("avx2"))) void AccumulateTrackerLevelAvx2(const TrackerKer
       r_half[hh] = _mm256_cvtpd_ps(rd);
     }
     const __m256 r = _mm256_set_m128(r_half[1], r_half[0]), wt = _mm256_set_m128(wt_half[1], wt_half[0]);
-    const float qs = static_cast<float>(rho * iz), mxs = static_cast<float>(mx), mys = static_cast<float>(my);
+    const float qs = pr.q, mxs = pr.mx, mys = pr.my;
     const __m256 q = _mm256_set1_ps(qs), mxf = _mm256_set1_ps(mxs), myf = _mm256_set1_ps(mys);
     const __m256 mxmy = _mm256_set1_ps(mxs * mys), mx2 = _mm256_set1_ps(1.0f + mxs * mxs);
     const __m256 my2 = _mm256_set1_ps(1.0f + mys * mys);
@@ -480,10 +489,6 @@ __attribute__((target("avx2"))) void AccumulateTrackerLevelAvx2(const TrackerKer
   out->n_points = n_points;
 }
 
-bool TrackerCpuHasAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
-}
 #else
 #define DVIO_TRACKER_AVX2 0
 #endif
@@ -492,7 +497,7 @@ bool TrackerCpuHasAvx2() {
 
 bool CoarseTrackerAvx2KernelAvailable() {
 #if DVIO_TRACKER_AVX2
-  return TrackerCpuHasAvx2();
+  return CpuHasAvx2();
 #else
   return false;
 #endif
@@ -538,7 +543,7 @@ double CoarseTracker::LinearizeBatched(const ImagePyramid& current, int level_in
   in.est_b = options_.estimate_b;
   TrackerLanes acc;
 #if DVIO_TRACKER_AVX2
-  if (options_.avx2_kernel && TrackerCpuHasAvx2()) {
+  if (options_.avx2_kernel && CpuHasAvx2()) {
     AccumulateTrackerLevelAvx2(in, &acc);
   } else {
     AccumulateTrackerLevel(in, &acc);

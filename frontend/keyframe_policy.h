@@ -58,9 +58,10 @@ struct WindowKeyframeInfo {
   int num_immature = 0;
   int num_active_visible = 0;  // active points in view of the new keyframe
 };
-// evict_empty = false: rule 1 without its "no points at all" part (an empty keyframe is
-// skipped like one whose candidates are not activated yet: DSO's rule as is).
+// evict_empty (VisualOdometryOptions::evict_empty_keyframes) false: rule 1 without its "no
+// points at all" part (an empty keyframe is skipped like one whose candidates are not
+// activated yet: DSO's rule as is).
 int DsoLeavingKeyframe(const std::vector<WindowKeyframeInfo>& window, const Eigen::Vector3d& new_center,
-                       double min_visible_fraction, bool evict_empty = true);
+                       double min_visible_fraction, bool evict_empty);
 
 }  // namespace dvio

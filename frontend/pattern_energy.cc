@@ -1,6 +1,8 @@
 // The pattern's Huber energy kernel (see pattern_energy.h).
 #include "dvio/frontend/pattern_energy.h"
 
+#include "dvio/frontend/cpu_features.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -92,11 +94,6 @@ __attribute__((target("avx2"))) double EnergyAvx2(const PatternEnergyArgs& a, do
   double sum = 0.0;
   for (int k = 0; k < kPatternSize; ++k) sum += e[k];
   return sum;
-}
-
-bool CpuHasAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
 }
 
 bool Avx2Usable(const PatternEnergyArgs& a) {

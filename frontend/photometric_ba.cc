@@ -10,6 +10,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "dvio/frontend/cpu_features.h"
 #include "dvio/frontend/pattern_energy.h"
 #include "dvio/solvers/schur_complement.h"
 
@@ -265,10 +266,6 @@ __attribute__((target("avx2"))) void PatternSumsAvx2(const PatternSumArgs& a, do
   for (int g = 0; g < 4; ++g) _mm256_storeu_pd(out + 4 * g, acc[g]);
 }
 
-bool BaCpuHasAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
-}
 #else
 #define DVIO_BA_SUMS_AVX2 0
 #endif
@@ -301,7 +298,7 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
   const std::vector<uint8_t>* energy_pairs = extras ? extras->energy_pairs : nullptr;
   double e_pairs = 0.0;
 #if DVIO_BA_SUMS_AVX2
-  const bool use_avx2 = options.simd != SimdMode::kOff && BaCpuHasAvx2();
+  const bool use_avx2 = options.simd != SimdMode::kOff && CpuHasAvx2();
 #else
   const bool use_avx2 = false;
 #endif
