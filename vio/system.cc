@@ -447,12 +447,18 @@ void System::RefreshScale(size_t index) {
   if (1e-9 * static_cast<double>(t_ns - frames[first].t_ns) < options_.init.min_window_s) return;
   std::vector<AlignmentFrame> af;
   for (size_t k = first; k <= index; ++k) af.push_back({k, frames[k].t_ns, frames[k].T_w_c});
-  const AlignmentResult res =
-      AlignVisualInertial(af, imu_, T_b_c_, options_.backend.imu, options_.init, backend_->Newest().bias.gyro);
+  // A provisional scale has no quality measure: a refresh at the relaxed sigma is better.
+  const double max_rel_sigma = scale_provisional_ ? std::max(options_.scale_refresh_max_rel_sigma,
+                                                             options_.scale_refresh_provisional_max_rel_sigma)
+                                                  : options_.scale_refresh_max_rel_sigma;
+  ViInitOptions init = options_.init;
+  init.max_scale_rel_sigma = std::max(init.max_scale_rel_sigma, max_rel_sigma);
+  const AlignmentResult res = AlignVisualInertial(af, imu_, T_b_c_, options_.backend.imu, init, backend_->Newest().bias.gyro);
   const double change = res.success ? res.scale / map_.scale - 1.0 : 0.0;
   std::string what = "t_ns " + std::to_string(t_ns) + ": scale refresh over " +
-                     std::to_string(1e-9 * static_cast<double>(t_ns - frames[first].t_ns)) + " s: ";
-  if (!res.success || !(res.scale_rel_sigma < options_.scale_refresh_max_rel_sigma)) {
+                     std::to_string(1e-9 * static_cast<double>(t_ns - frames[first].t_ns)) + " s" +
+                     (scale_provisional_ ? " (provisional scale)" : "") + ": ";
+  if (!res.success || !(res.scale_rel_sigma < max_rel_sigma)) {
     sink_->OnEvent(what + "kept " + std::to_string(map_.scale) + " (" + res.message + ")", false);
     return;
   }

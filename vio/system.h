@@ -138,6 +138,14 @@ struct SystemOptions {
   double scale_refresh_window_s = 10.0;
   double scale_refresh_max_rel_sigma = 0.01;
   double scale_refresh_max_change = 0.1;
+  // A provisional scale (a re-initialization's, from the IMU-propagated baseline over the
+  // initializer's frames: no quality measure) is replaced by a refresh below this relative
+  // sigma [-] instead (the first alignment's relaxed acceptance, init.relaxed_scale_rel_sigma,
+  // by default). Measured (field scene, MH_05 from 30 s, `--mode vio`, held out): after the
+  // loss at 17 s the re-initialization's scale was 4.3 % off and the refreshes, at rel. sigma
+  // 0.010-0.013 for 8.6 s, were rejected at 0.01, so the 4 % stayed until 10 s of frames had
+  // accumulated.
+  double scale_refresh_provisional_max_rel_sigma = 0.02;
   // Fraction of the (log) change applied per refresh: 1 replaces the scale, smaller values
   // smooth successive estimates (each re-anchoring bends the trajectory's shape a little).
   double scale_refresh_gain = 1.0;
@@ -186,6 +194,8 @@ struct SystemOptions {
       g("scale_refresh_window_s", scale_refresh_window_s, "s", "over the frontend's poses of this long", opt::Above(0));
       g("scale_refresh_max_rel_sigma", scale_refresh_max_rel_sigma, "-", "accept a refreshed scale below this",
         opt::Above(0));
+      g("scale_refresh_provisional_max_rel_sigma", scale_refresh_provisional_max_rel_sigma, "-",
+        "replace a re-initialization's scale by a refresh below this", opt::Above(0));
       g("scale_refresh_max_change", scale_refresh_max_change, "-", "refuse a relative change above this",
         opt::Above(0));
       g("scale_refresh_gain", scale_refresh_gain, "-", "fraction of the log change applied per refresh",
