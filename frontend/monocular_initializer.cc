@@ -15,6 +15,7 @@ bool MonocularInitializer::SetFirstFrame(const ImagePyramid& first, const Pinhol
   first_ = first;
   camera_ = camera;
   points_.clear();
+  level_cache_.clear();
   poses_.clear();
   brightnesses_.clear();
   T_cur_first_ = SE3();
@@ -47,9 +48,59 @@ bool MonocularInitializer::SetFirstFrame(const ImagePyramid& first, const Pinhol
     for (size_t k = 0; k < k_nn; ++k) points_[i].neighbours.push_back(d[k].second);
   }
   reg_ = {false, std::vector<double>(points_.size(), 1.0)};
+  BuildLevelCache();
   state_ = State::kNeedMore;
   message_ = "waiting for parallax";
   return true;
+}
+
+namespace {
+
+// Frame 0's point and pattern geometry at one level (Evaluate's reference side).
+Eigen::Vector2d ReferencePixel(const Eigen::Vector2d& pixel, double s) {
+  return {(pixel.x() + 0.5) * s - 0.5, (pixel.y() + 0.5) * s - 0.5};
+}
+
+Eigen::Vector3d ReferenceRay(const PinholeCamera& cam, const Eigen::Vector2d& u_ref) {
+  return {(u_ref.x() - cam.cx()) / cam.fx(), (u_ref.y() - cam.cy()) / cam.fy(), 1.0};
+}
+
+float ReferenceIntensity(const PyramidLevel& ref, const Eigen::Vector2d& u_ref, int kk) {
+  const float ox = static_cast<float>(kResidualPattern[kk][0]), oy = static_cast<float>(kResidualPattern[kk][1]);
+  return ref.InterpolateIntensity(static_cast<float>(u_ref.x()) + ox, static_cast<float>(u_ref.y()) + oy);
+}
+
+// H += w J J^T on the upper triangle, element by element as Eigen's selfadjoint rank-1
+// update does it (column i: H(j, i) += (w J_i) J_j, j <= i), so the same bits.
+void RankUpdateUpper(const Eigen::Matrix<double, 8, 1>& J, double w, Eigen::Matrix<double, 8, 8>* H) {
+  double* h = H->data();
+  for (int i = 0; i < 8; ++i) {
+    const double t = w * J[i];
+    for (int j = 0; j <= i; ++j) h[8 * i + j] += t * J[j];
+  }
+}
+
+}  // namespace
+
+void MonocularInitializer::BuildLevelCache() {
+  level_cache_.clear();
+  if (!options_.cached_evaluate) return;
+  // SetFirstFrame's border keeps every pattern pixel inside these levels.
+  const int levels = std::min(options_.num_levels, first_.num_levels());
+  level_cache_.resize(static_cast<size_t>(std::max(levels, 0)));
+  for (int level = 0; level < levels; ++level) {
+    const PinholeCamera cam = camera_.AtLevel(level);
+    const PyramidLevel& ref = first_.level(level);
+    const double s = std::ldexp(1.0, -level);
+    LevelCache& c = level_cache_[static_cast<size_t>(level)];
+    c.rays.resize(points_.size());
+    c.intensities.resize(points_.size() * kPatternSize);
+    for (size_t i = 0; i < points_.size(); ++i) {
+      const Eigen::Vector2d u_ref = ReferencePixel(points_[i].pixel, s);
+      c.rays[i] = ReferenceRay(cam, u_ref);
+      for (int kk = 0; kk < kPatternSize; ++kk) c.intensities[i * kPatternSize + kk] = ReferenceIntensity(ref, u_ref, kk);
+    }
+  }
 }
 
 double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, const SE3& T,
@@ -64,6 +115,8 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
   const PyramidLevel& ref = first_.level(level);
   const double s = std::ldexp(1.0, -level), ea = std::exp(ab.a), k = options_.huber_threshold;
   const double cutoff = options_.outlier_cutoff;
+  const LevelCache* cache =
+      level < static_cast<int>(level_cache_.size()) && options_.cached_evaluate ? &level_cache_[static_cast<size_t>(level)] : nullptr;
   if (H_xx) {
     H_xx->setZero();
     g_x->setZero();
@@ -98,8 +151,9 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
       (*H_rr)[i] += h_prior;
       (*g_r)[i] += g_prior;
     }
-    const Eigen::Vector2d u_ref((p.pixel.x() + 0.5) * s - 0.5, (p.pixel.y() + 0.5) * s - 0.5);
-    const Eigen::Vector3d ray((u_ref.x() - cam.cx()) / cam.fx(), (u_ref.y() - cam.cy()) / cam.fy(), 1.0);
+    const Eigen::Vector2d u_ref = ReferencePixel(p.pixel, s);
+    const Eigen::Vector3d ray = cache ? cache->rays[i] : ReferenceRay(cam, u_ref);
+    const float* iref_cached = cache ? &cache->intensities[i * kPatternSize] : nullptr;
     Eigen::Vector2d u;
     Matrix26 d_u_d_xi;
     Eigen::Vector2d d_u_d_rho;
@@ -118,7 +172,7 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
     }
     for (int kk = 0; kk < kPatternSize; ++kk) {
       const float ox = static_cast<float>(kResidualPattern[kk][0]), oy = static_cast<float>(kResidualPattern[kk][1]);
-      const float Iref = ref.InterpolateIntensity(static_cast<float>(u_ref.x()) + ox, static_cast<float>(u_ref.y()) + oy);
+      const float Iref = iref_cached ? iref_cached[kk] : ReferenceIntensity(ref, u_ref, kk);
       const Eigen::Vector3f c = cur.Interpolate(static_cast<float>(u.x()) + ox, static_cast<float>(u.y()) + oy);
       const double r = c[0] - (ea * Iref + ab.b);
       const double ar = std::abs(r);
@@ -145,7 +199,11 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
         J.head<6>() = (grad * d_u_d_xi).transpose();
         J[6] = -ea * Iref;
         J[7] = -1.0;
-        H_xx->selfadjointView<Eigen::Upper>().rankUpdate(J, w);
+        if (cache) {
+          RankUpdateUpper(J, w, H_xx);
+        } else {
+          H_xx->selfadjointView<Eigen::Upper>().rankUpdate(J, w);
+        }
         *g_x += (w * r) * J;
         (*H_xr)[i] += (w * j_rho) * J;
         (*H_rr)[i] += w * j_rho * j_rho;

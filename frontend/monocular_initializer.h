@@ -109,6 +109,12 @@ struct MonocularInitializerOptions {
   int max_frames = 80;              // give up (restart on a new frame 0) after this many
   double max_rmse = 12.0;           // success needs the inlier RMSE below it (intensity units)
   double min_inlier_fraction = 0.8; // and at least this inlier fraction (of in-view residuals)
+  // Evaluate's per-frame-0 terms (each point's ray and its 8 pattern intensities in frame 0,
+  // per level) computed once per frame 0 instead of at every evaluation, and the 8x8 rank
+  // update written out (true); false: the original per-evaluation interpolation and Eigen's
+  // rankUpdate. The same operations either way, so the same bits (issue 14: the 26
+  // restarts x levels x iterations made Evaluate ~12 % of a vio run).
+  bool cached_evaluate = true;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -151,6 +157,8 @@ struct MonocularInitializerOptions {
     v("max_rmse", max_rmse, "intensity", "success needs the inlier RMSE below it", opt::Above(0));
     v("min_inlier_fraction", min_inlier_fraction, "-", "... and at least this inlier fraction", opt::Min(0),
       opt::Max(1));
+    v("cached_evaluate", cached_evaluate, "",
+      "frame 0's rays and pattern intensities cached per level (false: recomputed per evaluation; same bits)");
   }
 };
 
@@ -261,6 +269,14 @@ class MonocularInitializer {
   ImagePyramid first_;
   PinholeCamera camera_{1, 1, 1, 1, 0, 0};
   std::vector<Point> points_;
+  // Per level (below min(num_levels, frame 0's levels)), with cached_evaluate: each point's
+  // ray in frame 0 and its kPatternSize frame-0 intensities (point-major).
+  struct LevelCache {
+    std::vector<Eigen::Vector3d> rays;
+    std::vector<float> intensities;
+  };
+  std::vector<LevelCache> level_cache_;
+  void BuildLevelCache();
   DepthRegularizer reg_;
   SE3 T_cur_first_;
   AffineBrightness brightness_;
