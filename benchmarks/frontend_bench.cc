@@ -164,7 +164,8 @@ BENCHMARK(BM_DecodePng)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // Photometric correction + undistortion of one 752x480 EuRoC cam0 (radtan) frame to the
 // 640x480 pinhole, with a vignette as dvio synth writes one. Arg 0: preprocess.kernel opencv
-// (Apply + cv::remap, the original), 1: fused (the default).
+// (the default: Apply + UndistortTables), 1: fused, 2: opencv with remap_tables false (Apply +
+// cv::remap, the original; the same bits as 0).
 void BM_Preprocess(benchmark::State& state) {
   const Fixture& f = F();
   cv::Mat raw;
@@ -181,11 +182,12 @@ void BM_Preprocess(benchmark::State& state) {
   const PhotometricCalibration calib = PhotometricCalibration::Load("", vignette);
   std::filesystem::remove(vignette);
   ImagePreprocessorOptions options;
-  options.kernel = state.range(0) == 0 ? PreprocessKernel::kOpenCv : PreprocessKernel::kFused;
+  options.kernel = state.range(0) == 1 ? PreprocessKernel::kFused : PreprocessKernel::kOpenCv;
+  options.remap_tables = state.range(0) != 2;
   const ImagePreprocessor pre(*MakeEuRoCCam0(), 640, 480, calib, options);
   for (auto _ : state) benchmark::DoNotOptimize(pre.Process(raw));
 }
-BENCHMARK(BM_Preprocess)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Preprocess)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 // One Linearize of level 0 (the tracker's inner loop alone) at the true pose.
 void BM_TrackerLinearizeL0(benchmark::State& state) {

@@ -32,12 +32,17 @@ enum class PreprocessKernel { kFused, kOpenCv };
 
 struct ImagePreprocessorOptions {
   PreprocessKernel kernel = PreprocessKernel::kOpenCv;
+  // opencv kernel: the undistortion by Undistorter::UndistortTables (cv::remap's bits from
+  // tables built once, issue 14) instead of cv::remap itself (false). The same output.
+  bool remap_tables = true;
 
   template <typename V>
   void VisitFields(V& v) {
     v("kernel", kernel, "",
       "fused = one correction pass + exact bilinear undistortion, opencv = Apply + cv::remap (original, default)",
       opt::Names<PreprocessKernel>{{{"fused", PreprocessKernel::kFused}, {"opencv", PreprocessKernel::kOpenCv}}});
+    v("remap_tables", remap_tables, "",
+      "opencv kernel: cv::remap's bits from tables built once (false: cv::remap itself; same output)");
   }
 };
 

@@ -91,11 +91,12 @@ cv::Mat PhotometricCalibration::Apply(const cv::Mat& image_8u) const {
   for (int y = 0; y < image_8u.rows; ++y) {
     const uint8_t* in = image_8u.ptr<uint8_t>(y);
     float* o = out.ptr<float>(y);
-    const float* vig = vignette_.empty() ? nullptr : vignette_.ptr<float>(y);
-    for (int x = 0; x < image_8u.cols; ++x) {
-      o[x] = inverse_response_[in[x]];
-      if (vig) o[x] /= vig[x];
-    }
+    for (int x = 0; x < image_8u.cols; ++x) o[x] = inverse_response_[in[x]];
+    // A separate pass so that the (correctly rounded, so per element the same) divisions
+    // vectorize.
+    if (vignette_.empty()) continue;
+    const float* vig = vignette_.ptr<float>(y);
+    for (int x = 0; x < image_8u.cols; ++x) o[x] /= vig[x];
   }
   return out;
 }

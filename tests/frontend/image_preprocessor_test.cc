@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -106,6 +107,76 @@ TEST(ImagePreprocessorTest, FusedKernelIsTheExactBilinearValue) {
     const ImagePreprocessor p(src, 640, 480, small, o);
     EXPECT_THROW(p.Process(raw), std::invalid_argument);
     EXPECT_THROW(p.Process(cv::Mat(480, 752, CV_8UC3)), std::invalid_argument);
+  }
+}
+
+// Undistorter::UndistortTables (the default opencv kernel's undistortion) against cv::remap
+// itself, bit for bit: the cropped EuRoC cam0 target (every pixel inside), a wider target
+// whose map leaves the source (the constant-0 border, partly outside 2x2 blocks), random
+// values over a large range and the rendered room; and the whole opencv kernel with
+// remap_tables on and off for three photometric calibrations.
+TEST(ImagePreprocessorTest, RemapTablesGiveCvRemapsBits) {
+  const PinholeRadtanCamera src(752, 480, 458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907,
+                                0.00019359, 1.76187114e-05);
+  const PinholeCamera crop = MakeCroppedPinhole(src, 640, 480);
+  const PinholeCamera wide(700, 500, 0.6 * crop.fx(), 0.6 * crop.fy(), 349.5, 249.5);
+  const testing::TestRoom room(5, 0.3);
+  cv::Mat rendered;
+  room.Render(src, SE3(SO3(), Eigen::Vector3d(0.2, 0.1, 0.0))).convertTo(rendered, CV_32F);
+  cv::Mat noise(480, 752, CV_32F);
+  cv::RNG rng(7);
+  rng.fill(noise, cv::RNG::UNIFORM, -300.0, 900.0);
+  int compared = 0, border_pixels = 0;
+  for (const PinholeCamera& target : {crop, wide}) {
+    const Undistorter u(src, target);
+    for (const cv::Mat& image : {rendered, noise}) {
+      const cv::Mat a = u.UndistortTables(image), b = u.Undistort(image);
+      ASSERT_EQ(a.type(), CV_32FC1);
+      ASSERT_EQ(a.size(), b.size());
+      ASSERT_TRUE(a.isContinuous() && b.isContinuous());
+      int differ = 0;
+      for (size_t i = 0; i < a.total(); ++i) differ += std::memcmp(a.ptr<float>(0) + i, b.ptr<float>(0) + i, 4) != 0;
+      EXPECT_EQ(differ, 0) << target.width() << "x" << target.height();
+      ++compared;
+    }
+    if (&target == &crop) continue;
+    for (int y = 0; y < u.map_x().rows; ++y) {
+      for (int x = 0; x < u.map_x().cols; ++x) {
+        const float mx = u.map_x().at<float>(y, x);
+        border_pixels += mx > -5.0f && (mx < 0.0f || mx > 750.0f);
+      }
+    }
+  }
+  EXPECT_EQ(compared, 4);
+  EXPECT_GT(border_pixels, 50);  // the wide target reaches the source's edge columns
+  // Another type or size falls back to cv::remap.
+  const Undistorter u(src, crop);
+  cv::Mat raw8;
+  rendered.convertTo(raw8, CV_8U);
+  EXPECT_EQ(cv::norm(u.UndistortTables(raw8), u.Undistort(raw8), cv::NORM_INF), 0.0);
+  const testing::TempDir temp;
+  const std::filesystem::path dir = temp.Path();
+  {
+    std::ofstream f(dir / "pcalib.txt");
+    for (int i = 0; i < 256; ++i) f << 255.0 * std::pow(i / 255.0, 1.5) << " ";
+    cv::Mat v(480, 752, CV_16U);
+    for (int y = 0; y < v.rows; ++y) {
+      for (int x = 0; x < v.cols; ++x) v.at<uint16_t>(y, x) = static_cast<uint16_t>(30000 + 20 * x + 7 * y);
+    }
+    cv::imwrite((dir / "vignette.png").string(), v);
+  }
+  const std::vector<PhotometricCalibration> calibs = {
+      PhotometricCalibration::Load("", (dir / "vignette.png").string()),
+      PhotometricCalibration::Load((dir / "pcalib.txt").string(), (dir / "vignette.png").string()),
+      PhotometricCalibration()};
+  for (size_t c = 0; c < calibs.size(); ++c) {
+    ImagePreprocessorOptions tables, remap;
+    remap.remap_tables = false;
+    ASSERT_TRUE(tables.remap_tables && tables.kernel == PreprocessKernel::kOpenCv);  // the defaults
+    const ImagePreprocessor a(src, 640, 480, calibs[c], tables), b(src, 640, 480, calibs[c], remap);
+    const cv::Mat oa = a.Process(raw8), ob = b.Process(raw8);
+    ASSERT_EQ(oa.size(), ob.size());
+    EXPECT_EQ(std::memcmp(oa.ptr<float>(0), ob.ptr<float>(0), oa.total() * sizeof(float)), 0) << "calibration " << c;
   }
 }
 
