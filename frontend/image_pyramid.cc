@@ -6,30 +6,40 @@
 namespace dvio {
 namespace {
 
-void ComputeGradients(PyramidLevel* level) {
-  const int w = level->width, h = level->height;
-  level->grad_sq.assign(static_cast<size_t>(w) * h, 0.0f);
-  Eigen::Vector3f* d = level->data.data();
-  float* g2 = level->grad_sq.data();
-  // Border rows and columns: zero gradient (grad_sq already zero).
-  for (int x = 0; x < w; ++x) {
-    d[x][1] = d[x][2] = 0.0f;
-    d[(h - 1) * w + x][1] = d[(h - 1) * w + x][2] = 0.0f;
-  }
-  for (int y = 1; y < h - 1; ++y) {
-    Eigen::Vector3f* row = d + y * w;
-    row[0][1] = row[0][2] = 0.0f;
-    row[w - 1][1] = row[w - 1][2] = 0.0f;
-    const Eigen::Vector3f* up = row - w;
-    const Eigen::Vector3f* down = row + w;
-    float* g2row = g2 + y * w;
-    for (int x = 1; x < w - 1; ++x) {
-      const float gx = 0.5f * (row[x + 1][0] - row[x - 1][0]);
-      const float gy = 0.5f * (down[x][0] - up[x][0]);
-      row[x][1] = gx;
-      row[x][2] = gy;
-      g2row[x] = gx * gx + gy * gy;
+// One level from planar intensities (rows `stride` floats apart): (I, dI/dx, dI/dy)
+// interleaved and |grad I|^2 in one pass. Central differences 0.5 (right - left), zero on
+// the one-pixel border.
+void FillLevel(const float* intensity, size_t stride, int w, int h, PyramidLevel* level) {
+  level->width = w;
+  level->height = h;
+  level->data.resize(static_cast<size_t>(w) * h);
+  level->grad_sq.resize(static_cast<size_t>(w) * h);
+  for (int y = 0; y < h; ++y) {
+    const float* row = intensity + y * stride;
+    Eigen::Vector3f* d = level->data.data() + static_cast<size_t>(y) * w;
+    float* g2 = level->grad_sq.data() + static_cast<size_t>(y) * w;
+    if (y == 0 || y == h - 1 || w < 3) {
+      for (int x = 0; x < w; ++x) {
+        d[x] = Eigen::Vector3f(row[x], 0.0f, 0.0f);
+        g2[x] = 0.0f;
+      }
+      continue;
     }
+    const float* up = row - stride;
+    const float* down = row + stride;
+    d[0] = Eigen::Vector3f(row[0], 0.0f, 0.0f);
+    g2[0] = 0.0f;
+    for (int x = 1; x < w - 1; ++x) {
+      const float gx = 0.5f * (row[x + 1] - row[x - 1]);
+      const float gy = 0.5f * (down[x] - up[x]);
+      float* p = d[x].data();
+      p[0] = row[x];
+      p[1] = gx;
+      p[2] = gy;
+      g2[x] = gx * gx + gy * gy;
+    }
+    d[w - 1] = Eigen::Vector3f(row[w - 1], 0.0f, 0.0f);
+    g2[w - 1] = 0.0f;
   }
 }
 
@@ -41,33 +51,29 @@ ImagePyramid::ImagePyramid(const cv::Mat& image, int num_levels) {
   }
   cv::Mat img = image;  // the preprocessor's CV_32F image is read in place (no copy)
   if (image.type() != CV_32FC1) image.convertTo(img, CV_32F);
+  if (!img.isContinuous()) img = img.clone();
   PyramidLevel l0;
-  l0.width = img.cols;
-  l0.height = img.rows;
-  l0.data.resize(static_cast<size_t>(l0.width) * l0.height);
-  for (int y = 0; y < l0.height; ++y) {
-    const float* row = img.ptr<float>(y);
-    for (int x = 0; x < l0.width; ++x) l0.data[y * l0.width + x] = Eigen::Vector3f(row[x], 0, 0);
-  }
-  ComputeGradients(&l0);
+  FillLevel(img.ptr<float>(0), static_cast<size_t>(img.cols), img.cols, img.rows, &l0);
   levels_.push_back(std::move(l0));
+  // The current level's intensities, planar (level 0: the image itself).
+  std::vector<float> planar, next_planar;
+  const float* prev_i = img.ptr<float>(0);
   while (static_cast<int>(levels_.size()) < num_levels) {
-    const PyramidLevel& prev = levels_.back();
-    if (prev.width / 2 < 8 || prev.height / 2 < 8) break;
-    PyramidLevel next;
-    next.width = prev.width / 2;
-    next.height = prev.height / 2;
-    next.data.resize(static_cast<size_t>(next.width) * next.height);
-    for (int y = 0; y < next.height; ++y) {
-      for (int x = 0; x < next.width; ++x) {
-        const int i = 2 * y * prev.width + 2 * x;
-        const float v = 0.25f * (prev.data[i][0] + prev.data[i + 1][0] + prev.data[i + prev.width][0] +
-                                 prev.data[i + prev.width + 1][0]);
-        next.data[y * next.width + x] = Eigen::Vector3f(v, 0, 0);
-      }
+    const int pw = levels_.back().width, ph = levels_.back().height;
+    if (pw / 2 < 8 || ph / 2 < 8) break;
+    const int nw = pw / 2, nh = ph / 2;
+    next_planar.resize(static_cast<size_t>(nw) * nh);
+    for (int y = 0; y < nh; ++y) {
+      const float* r0 = prev_i + static_cast<size_t>(2 * y) * pw;
+      const float* r1 = r0 + pw;
+      float* out = next_planar.data() + static_cast<size_t>(y) * nw;
+      for (int x = 0; x < nw; ++x) out[x] = 0.25f * (r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1]);
     }
-    ComputeGradients(&next);
+    PyramidLevel next;
+    FillLevel(next_planar.data(), static_cast<size_t>(nw), nw, nh, &next);
     levels_.push_back(std::move(next));
+    planar.swap(next_planar);
+    prev_i = planar.data();
   }
 }
 

@@ -2,6 +2,7 @@
 // undistorter.h.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <sstream>
 
 #include <filesystem>
@@ -37,6 +38,91 @@ TEST(ImagePyramidTest, SizesGradientsAndInterpolationOfARamp) {
     EXPECT_NEAR(v[0], 2.0f * x0 + 0.5f * y0, 1e-3) << l;
   }
   EXPECT_THROW(ImagePyramid(cv::Mat(), 3), std::invalid_argument);
+}
+
+// The one-pass pyramid (planar intensities, FillLevel) against the original construction
+// (interleaved levels, then ComputeGradients over them), kept here as the reference: every
+// level's (I, dI/dx, dI/dy) and |grad I|^2 bit for bit, on random values, a non-continuous
+// ROI, odd sizes and an 8-bit input.
+std::vector<PyramidLevel> ReferencePyramid(const cv::Mat& image, int num_levels) {
+  cv::Mat img = image;
+  if (image.type() != CV_32FC1) image.convertTo(img, CV_32F);
+  auto gradients = [](PyramidLevel* level) {
+    const int w = level->width, h = level->height;
+    level->grad_sq.assign(static_cast<size_t>(w) * h, 0.0f);
+    Eigen::Vector3f* d = level->data.data();
+    for (int x = 0; x < w; ++x) {
+      d[x][1] = d[x][2] = 0.0f;
+      d[(h - 1) * w + x][1] = d[(h - 1) * w + x][2] = 0.0f;
+    }
+    for (int y = 1; y < h - 1; ++y) {
+      Eigen::Vector3f* row = d + y * w;
+      row[0][1] = row[0][2] = 0.0f;
+      row[w - 1][1] = row[w - 1][2] = 0.0f;
+      for (int x = 1; x < w - 1; ++x) {
+        const float gx = 0.5f * (row[x + 1][0] - row[x - 1][0]);
+        const float gy = 0.5f * (row[x + w][0] - row[x - w][0]);
+        row[x][1] = gx;
+        row[x][2] = gy;
+        level->grad_sq[static_cast<size_t>(y) * w + x] = gx * gx + gy * gy;
+      }
+    }
+  };
+  std::vector<PyramidLevel> levels(1);
+  levels[0].width = img.cols;
+  levels[0].height = img.rows;
+  levels[0].data.resize(img.total());
+  for (int y = 0; y < img.rows; ++y) {
+    for (int x = 0; x < img.cols; ++x) levels[0].data[y * img.cols + x] = Eigen::Vector3f(img.at<float>(y, x), 0, 0);
+  }
+  gradients(&levels[0]);
+  while (static_cast<int>(levels.size()) < num_levels) {
+    const PyramidLevel prev = levels.back();
+    if (prev.width / 2 < 8 || prev.height / 2 < 8) break;
+    PyramidLevel next;
+    next.width = prev.width / 2;
+    next.height = prev.height / 2;
+    next.data.resize(static_cast<size_t>(next.width) * next.height);
+    for (int y = 0; y < next.height; ++y) {
+      for (int x = 0; x < next.width; ++x) {
+        const int i = 2 * y * prev.width + 2 * x;
+        next.data[y * next.width + x] = Eigen::Vector3f(
+            0.25f * (prev.data[i][0] + prev.data[i + 1][0] + prev.data[i + prev.width][0] + prev.data[i + prev.width + 1][0]),
+            0, 0);
+      }
+    }
+    gradients(&next);
+    levels.push_back(std::move(next));
+  }
+  return levels;
+}
+
+TEST(ImagePyramidTest, OnePassEqualsTheOriginalConstructionBitForBit) {
+  cv::RNG rng(3);
+  cv::Mat big(480, 640, CV_32F), odd(37, 53, CV_32F), tiny(2, 5, CV_32F), row(1, 9, CV_32F);
+  for (cv::Mat* m : {&big, &odd, &tiny, &row}) rng.fill(*m, cv::RNG::UNIFORM, -50.0, 300.0);
+  cv::Mat bytes(120, 97, CV_8U);
+  rng.fill(bytes, cv::RNG::UNIFORM, 0, 256);
+  const cv::Mat roi = big(cv::Rect(3, 5, 301, 203));  // not continuous
+  int levels_compared = 0;
+  for (const cv::Mat& image : {big, odd, tiny, row, bytes, roi}) {
+    const ImagePyramid pyr(image, 5);
+    const std::vector<PyramidLevel> ref = ReferencePyramid(image, 5);
+    ASSERT_EQ(pyr.num_levels(), static_cast<int>(ref.size()));
+    for (int l = 0; l < pyr.num_levels(); ++l) {
+      const PyramidLevel& a = pyr.level(l);
+      const PyramidLevel& b = ref[static_cast<size_t>(l)];
+      ASSERT_EQ(a.width, b.width);
+      ASSERT_EQ(a.height, b.height);
+      ASSERT_EQ(a.data.size(), b.data.size());
+      EXPECT_EQ(std::memcmp(a.data.data(), b.data.data(), sizeof(Eigen::Vector3f) * a.data.size()), 0)
+          << image.cols << "x" << image.rows << " level " << l;
+      EXPECT_EQ(std::memcmp(a.grad_sq.data(), b.grad_sq.data(), sizeof(float) * a.grad_sq.size()), 0)
+          << image.cols << "x" << image.rows << " level " << l;
+      ++levels_compared;
+    }
+  }
+  EXPECT_EQ(levels_compared, 5 + 3 + 1 + 1 + 4 + 5);
 }
 
 TEST(PixelSelectorTest, ReachesTargetSpreadAndDeterministic) {
