@@ -70,14 +70,12 @@ float ReferenceIntensity(const PyramidLevel& ref, const Eigen::Vector2d& u_ref, 
   return ref.InterpolateIntensity(static_cast<float>(u_ref.x()) + ox, static_cast<float>(u_ref.y()) + oy);
 }
 
-// H += w J J^T on the upper triangle, element by element as Eigen's selfadjoint rank-1
-// update does it (column i: H(j, i) += (w J_i) J_j, j <= i), so the same bits.
+// H += w J J^T with the upper triangle's elements computed as Eigen's selfadjoint rank-1
+// update computes them (column i: H(j, i) += (w J_i) J_j, j <= i), so the same bits there.
+// Whole columns (packet operations): the strict lower triangle, which the rank update left
+// alone, is overwritten from the upper one at the end of Evaluate.
 void RankUpdateUpper(const Eigen::Matrix<double, 8, 1>& J, double w, Eigen::Matrix<double, 8, 8>* H) {
-  double* h = H->data();
-  for (int i = 0; i < 8; ++i) {
-    const double t = w * J[i];
-    for (int j = 0; j <= i; ++j) h[8 * i + j] += t * J[j];
-  }
+  for (int i = 0; i < 8; ++i) H->col(i) += (w * J[i]) * J;
 }
 
 }  // namespace
