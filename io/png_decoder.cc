@@ -105,6 +105,17 @@ struct InflateEnd {
 };
 #endif
 
+// CRC-32 of a chunk's type and data (PNG's, the same polynomial as zlib's crc32):
+// libdeflate's folding implementation when the build has it (zlib's crc32_z took ~0.4 % of
+// a vio run), zlib's otherwise.
+uint32_t ChunkCrc(const uint8_t* p, size_t n) {
+#if defined(DVIO_HAVE_LIBDEFLATE)
+  return libdeflate_crc32(0, p, n);
+#else
+  return static_cast<uint32_t>(crc32(crc32(0L, Z_NULL, 0), p, static_cast<uInt>(n)));
+#endif
+}
+
 }  // namespace
 
 PngGreyDecoder::PngGreyDecoder() = default;
@@ -176,7 +187,7 @@ bool PngGreyDecoder::Decode(const uint8_t* data, size_t size, cv::Mat* out) {
     if (length > 0x7fffffffu || size - pos - 12 < length) return false;
     const uint8_t* body = data + pos + 8;
     const uint32_t crc = ReadBigEndian32(body + length);
-    if (static_cast<uint32_t>(crc32(crc32(0L, Z_NULL, 0), type, length + 4)) != crc) return false;
+    if (ChunkCrc(type, length + 4) != crc) return false;
     pos += 12 + static_cast<size_t>(length);
     if (!have_header) {
       // IHDR first: width, height, bit depth 8, colour type 0 (grey), compression 0,
