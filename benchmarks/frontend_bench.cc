@@ -211,9 +211,11 @@ BENCHMARK(BM_TrackerLinearizeL0)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // The monocular initializer's alignment of its second frame (the tracking pair: 2 cm,
 // 0.6 deg; rotation-only so far, no snap): coarse-to-fine LM over 8 + ~1500 unknowns.
+// Arg 0: initializer.cached_evaluate false (the original Evaluate), 1: the default (same bits).
 void BM_InitializerAddFrame(benchmark::State& state) {
   const Fixture& f = F();
   MonocularInitializerOptions options;
+  options.cached_evaluate = state.range(0) != 0;
   MonocularInitializer base(options);
   base.SetFirstFrame(f.ref, f.camera);
   MonocularInitializer init = base;
@@ -228,7 +230,7 @@ void BM_InitializerAddFrame(benchmark::State& state) {
   state.counters["rmse"] = init.last_rmse();
   state.counters["t_x1e3"] = 1e3 * init.T_cur_first().translation().x();
 }
-BENCHMARK(BM_InitializerAddFrame)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_InitializerAddFrame)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_TraceImmature1500(benchmark::State& state) {
   const Fixture& f = F();

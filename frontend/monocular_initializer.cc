@@ -3,6 +3,9 @@
 #include "dvio/frontend/monocular_initializer.h"
 
 #include <Eigen/Cholesky>
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -68,6 +71,35 @@ Eigen::Vector3d ReferenceRay(const PinholeCamera& cam, const Eigen::Vector2d& u_
 float ReferenceIntensity(const PyramidLevel& ref, const Eigen::Vector2d& u_ref, int kk) {
   const float ox = static_cast<float>(kResidualPattern[kk][0]), oy = static_cast<float>(kResidualPattern[kk][1]);
   return ref.InterpolateIntensity(static_cast<float>(u_ref.x()) + ox, static_cast<float>(u_ref.y()) + oy);
+}
+
+// (I, dI/dx, dI/dy) at the 8 pattern pixels around u, PyramidLevel::Interpolate's
+// operations (the four weights, then w00 p00 + w10 p10 + w01 p01 + w11 p11 per channel in
+// that order) with the three channels in one 4-float register (the fourth lane, the next
+// pixel's I, is ignored). The caller's Inside(u, kPatternRadius + 1) keeps every read inside.
+void InterpolatePattern(const PyramidLevel& level, const Eigen::Vector2d& u, float out[kPatternSize][4]) {
+  static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float), "PyramidLevel::data is packed (I, gx, gy)");
+  const int width = level.width;
+  const float* data = level.data[0].data();
+  const float ux = static_cast<float>(u.x()), uy = static_cast<float>(u.y());
+  for (int kk = 0; kk < kPatternSize; ++kk) {
+    const float x = ux + static_cast<float>(kResidualPattern[kk][0]);
+    const float y = uy + static_cast<float>(kResidualPattern[kk][1]);
+    const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+    const float dx = x - ix, dy = y - iy;
+    const float* p = data + 3 * (static_cast<ptrdiff_t>(iy) * width + ix);
+    const float* q = p + 3 * static_cast<ptrdiff_t>(width);
+#if defined(__SSE__)
+    __m128 v = _mm_mul_ps(_mm_set1_ps((1 - dx) * (1 - dy)), _mm_loadu_ps(p));
+    v = _mm_add_ps(v, _mm_mul_ps(_mm_set1_ps(dx * (1 - dy)), _mm_loadu_ps(p + 3)));
+    v = _mm_add_ps(v, _mm_mul_ps(_mm_set1_ps((1 - dx) * dy), _mm_loadu_ps(q)));
+    v = _mm_add_ps(v, _mm_mul_ps(_mm_set1_ps(dx * dy), _mm_loadu_ps(q + 3)));
+    _mm_store_ps(out[kk], v);
+#else
+    const float w00 = (1 - dx) * (1 - dy), w10 = dx * (1 - dy), w01 = (1 - dx) * dy, w11 = dx * dy;
+    for (int c = 0; c < 3; ++c) out[kk][c] = w00 * p[c] + w10 * p[3 + c] + w01 * q[c] + w11 * q[3 + c];
+#endif
+  }
 }
 
 // H += w J J^T with the upper triangle's elements computed as Eigen's selfadjoint rank-1
@@ -168,10 +200,13 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
       if (level == 0) p.hessian = p.energy = p.residuals = 0;  // no stale statistics (points())
       continue;
     }
+    alignas(16) float samples[kPatternSize][4];
+    if (cache) InterpolatePattern(cur, u, samples);
     for (int kk = 0; kk < kPatternSize; ++kk) {
       const float ox = static_cast<float>(kResidualPattern[kk][0]), oy = static_cast<float>(kResidualPattern[kk][1]);
       const float Iref = iref_cached ? iref_cached[kk] : ReferenceIntensity(ref, u_ref, kk);
-      const Eigen::Vector3f c = cur.Interpolate(static_cast<float>(u.x()) + ox, static_cast<float>(u.y()) + oy);
+      const Eigen::Vector3f c = cache ? Eigen::Vector3f(samples[kk][0], samples[kk][1], samples[kk][2])
+                                      : cur.Interpolate(static_cast<float>(u.x()) + ox, static_cast<float>(u.y()) + oy);
       const double r = c[0] - (ea * Iref + ab.b);
       const double ar = std::abs(r);
       ++*n;
