@@ -91,7 +91,11 @@ cv::Mat PhotometricCalibration::Apply(const cv::Mat& image_8u) const {
   for (int y = 0; y < image_8u.rows; ++y) {
     const uint8_t* in = image_8u.ptr<uint8_t>(y);
     float* o = out.ptr<float>(y);
-    for (int x = 0; x < image_8u.cols; ++x) o[x] = inverse_response_[in[x]];
+    if (has_response_) {
+      for (int x = 0; x < image_8u.cols; ++x) o[x] = inverse_response_[in[x]];
+    } else {  // the identity table (float(i) at i): the same values, as a vectorizable conversion
+      for (int x = 0; x < image_8u.cols; ++x) o[x] = static_cast<float>(in[x]);
+    }
     // A separate pass so that the (correctly rounded, so per element the same) divisions
     // vectorize.
     if (vignette_.empty()) continue;

@@ -3,6 +3,9 @@
 
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace dvio {
 
@@ -74,7 +77,23 @@ cv::Mat Undistorter::UndistortTables(const cv::Mat& image) const {
   const int32_t* off = table_offset_.data();
   const uint16_t* wi = table_weight_.data();
   const float* wt = weights_.data();
-  for (size_t i = 0; i < n; ++i) {
+  size_t i = 0;
+#if defined(__SSE2__)
+  // Four target pixels at a time: each pixel's (S00, S01, S10, S11) times its weights in one
+  // register, a 4 x 4 transpose, then the same left-to-right sum for the four at once.
+  for (; i + 4 <= n; i += 4) {
+    __m128 m[4];
+    for (int j = 0; j < 4; ++j) {
+      const float* p = src + off[i + j];
+      const __m128d top = _mm_load_sd(reinterpret_cast<const double*>(p));
+      const __m128 v = _mm_castpd_ps(_mm_loadh_pd(top, reinterpret_cast<const double*>(p + sw)));
+      m[j] = _mm_mul_ps(v, _mm_loadu_ps(wt + 4 * static_cast<size_t>(wi[i + j])));
+    }
+    _MM_TRANSPOSE4_PS(m[0], m[1], m[2], m[3]);
+    _mm_storeu_ps(dst + i, _mm_add_ps(_mm_add_ps(_mm_add_ps(m[0], m[1]), m[2]), m[3]));
+  }
+#endif
+  for (; i < n; ++i) {
     const float* p = src + off[i];
     const float* w = wt + 4 * static_cast<size_t>(wi[i]);
     dst[i] = p[0] * w[0] + p[1] * w[1] + p[sw] * w[2] + p[sw + 1] * w[3];
