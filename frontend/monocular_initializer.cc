@@ -348,12 +348,24 @@ class MonocularInitializerProblem final : public TrustRegionProblem {
     Vector8d bs = rhs.head<8>();
     for (int d = 0; d < 8; ++d) S(d, d) *= f;
     hrr_.resize(np_);
+    const bool symmetric = init_.options_.cached_evaluate;
     for (size_t i = 0; i < np_; ++i) {
       const Eigen::Index k = 8 + static_cast<Eigen::Index>(i);
       hrr_[i] = s.H_rr[i] * f;
-      S -= s.H_xr[i] * s.H_xr[i].transpose() / hrr_[i];
+      if (symmetric) {
+        // The lower triangle only (S is symmetric, and (a_r a_c) / h = (a_c a_r) / h):
+        // 36 divisions instead of 64, the same values; the upper one is mirrored below.
+        const Vector8d& a = s.H_xr[i];
+        const double h = hrr_[i];
+        for (int c = 0; c < 8; ++c) {
+          for (int r = c; r < 8; ++r) S(r, c) -= (a[r] * a[c]) / h;
+        }
+      } else {
+        S -= s.H_xr[i] * s.H_xr[i].transpose() / hrr_[i];
+      }
       bs -= s.H_xr[i] * (rhs(k) / hrr_[i]);
     }
+    if (symmetric) S.triangularView<Eigen::StrictlyUpper>() = S.transpose();
     const Vector8d x = S.ldlt().solve(bs);
     *residual_dot = 0;
     if (!x.allFinite()) return false;

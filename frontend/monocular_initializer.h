@@ -112,7 +112,8 @@ struct MonocularInitializerOptions {
   // Evaluate's per-frame-0 terms (each point's ray and its 8 pattern intensities in frame 0,
   // per level) computed once per frame 0 instead of at every evaluation, and the 8x8 rank
   // update written out (true); false: the original per-evaluation interpolation and Eigen's
-  // rankUpdate. The same operations either way, so the same bits (issue 14: the 26
+  // rankUpdate; and SolveDamped's Schur update on S's lower triangle only (mirrored). The
+  // same operations per element either way, so the same bits (issue 14: the 26
   // restarts x levels x iterations made Evaluate ~12 % of a vio run).
   bool cached_evaluate = true;
 
@@ -158,7 +159,7 @@ struct MonocularInitializerOptions {
     v("min_inlier_fraction", min_inlier_fraction, "-", "... and at least this inlier fraction", opt::Min(0),
       opt::Max(1));
     v("cached_evaluate", cached_evaluate, "",
-      "frame 0's rays and pattern intensities cached per level (false: recomputed per evaluation; same bits)");
+      "frame 0's rays and pattern intensities cached per level, symmetric Schur update (false: the original; same bits)");
   }
 };
 
