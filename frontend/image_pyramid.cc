@@ -2,6 +2,9 @@
 #include "dvio/frontend/image_pyramid.h"
 
 #include <stdexcept>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace dvio {
 namespace {
@@ -29,7 +32,29 @@ void FillLevel(const float* intensity, size_t stride, int w, int h, PyramidLevel
     const float* down = row + stride;
     d[0] = Eigen::Vector3f(row[0], 0.0f, 0.0f);
     g2[0] = 0.0f;
-    for (int x = 1; x < w - 1; ++x) {
+    int x = 1;
+#if defined(__SSE2__)
+    // Four pixels at a time: the same float operations in lanes, then (I, gx, gy) x 4
+    // interleaved by shuffles into three stores.
+    const __m128 half = _mm_set1_ps(0.5f);
+    for (; x + 4 <= w - 1; x += 4) {
+      const __m128 I = _mm_loadu_ps(row + x);
+      const __m128 gx = _mm_mul_ps(half, _mm_sub_ps(_mm_loadu_ps(row + x + 1), _mm_loadu_ps(row + x - 1)));
+      const __m128 gy = _mm_mul_ps(half, _mm_sub_ps(_mm_loadu_ps(down + x), _mm_loadu_ps(up + x)));
+      _mm_storeu_ps(g2 + x, _mm_add_ps(_mm_mul_ps(gx, gx), _mm_mul_ps(gy, gy)));
+      const __m128 lo = _mm_unpacklo_ps(I, gx);  // I0 x0 I1 x1
+      const __m128 hi = _mm_unpackhi_ps(I, gx);  // I2 x2 I3 x3
+      const __m128 t0 = _mm_shuffle_ps(gy, lo, _MM_SHUFFLE(2, 2, 0, 0));  // y0 y0 I1 I1
+      const __m128 t1 = _mm_shuffle_ps(lo, gy, _MM_SHUFFLE(1, 1, 3, 3));  // x1 x1 y1 y1
+      const __m128 t2 = _mm_shuffle_ps(gy, hi, _MM_SHUFFLE(2, 2, 2, 2));  // y2 y2 I3 I3
+      const __m128 t3 = _mm_shuffle_ps(hi, gy, _MM_SHUFFLE(3, 3, 3, 3));  // x3 x3 y3 y3
+      float* out = d[x].data();
+      _mm_storeu_ps(out, _mm_shuffle_ps(lo, t0, _MM_SHUFFLE(2, 0, 1, 0)));      // I0 x0 y0 I1
+      _mm_storeu_ps(out + 4, _mm_shuffle_ps(t1, hi, _MM_SHUFFLE(1, 0, 2, 0)));  // x1 y1 I2 x2
+      _mm_storeu_ps(out + 8, _mm_shuffle_ps(t2, t3, _MM_SHUFFLE(2, 0, 2, 0)));  // y2 I3 x3 y3
+    }
+#endif
+    for (; x < w - 1; ++x) {
       const float gx = 0.5f * (row[x + 1] - row[x - 1]);
       const float gy = 0.5f * (down[x] - up[x]);
       float* p = d[x].data();
