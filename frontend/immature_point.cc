@@ -155,9 +155,13 @@ ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const ImmatureT
   };
   const int steps = std::min(100, static_cast<int>(1.9999 + dist / o.step_px));
   std::array<double, 100> energies{};  // steps <= 100: no allocation per trace
+  if (batched) {  // the same centres and energies, the kernel called once for all of them
+    PatternHuberEnergiesOnLine(batch, u_min.x(), u_min.y(), dir.x(), dir.y(), o.step_px, dist, steps, energies.data());
+  } else {
+    for (int i = 0; i < steps; ++i) energies[i] = energy_at(u_min + std::min(i * o.step_px, dist) * dir);
+  }
   int best = 0;
   for (int i = 0; i < steps; ++i) {
-    energies[i] = energy_at(u_min + std::min(i * o.step_px, dist) * dir);
     if (energies[i] < energies[best]) best = i;
   }
   double second = 1e10;

@@ -96,6 +96,15 @@ __attribute__((target("avx2"))) double EnergyAvx2(const PatternEnergyArgs& a, do
   return sum;
 }
 
+__attribute__((target("avx2"))) void EnergiesOnLineAvx2(const PatternEnergyArgs& a, double u0x, double u0y,
+                                                         double dir_x, double dir_y, double step, double max_t, int n,
+                                                         double* out) {
+  for (int i = 0; i < n; ++i) {
+    const double t = std::min(i * step, max_t);
+    out[i] = EnergyAvx2(a, u0x + t * dir_x, u0y + t * dir_y);
+  }
+}
+
 bool Avx2Usable(const PatternEnergyArgs& a) {
   return static_cast<long long>(a.width) * a.height * 3 < (1LL << 31) - 8LL * a.width;
 }
@@ -112,6 +121,18 @@ double PatternHuberEnergy(const PatternEnergyArgs& a, double ux, double uy) {
   return CpuHasAvx2() && Avx2Usable(a) ? EnergyAvx2(a, ux, uy) : PatternHuberEnergyPortable(a, ux, uy);
 }
 
+void PatternHuberEnergiesOnLine(const PatternEnergyArgs& a, double u0x, double u0y, double dir_x, double dir_y,
+                                double step, double max_t, int n, double* out) {
+  if (CpuHasAvx2() && Avx2Usable(a)) {
+    EnergiesOnLineAvx2(a, u0x, u0y, dir_x, dir_y, step, max_t, n, out);
+    return;
+  }
+  for (int i = 0; i < n; ++i) {
+    const double t = std::min(i * step, max_t);
+    out[i] = PatternHuberEnergyPortable(a, u0x + t * dir_x, u0y + t * dir_y);
+  }
+}
+
 #else
 
 bool PatternEnergyAvx2Available() { return false; }
@@ -120,6 +141,13 @@ double PatternHuberEnergyAvx2(const PatternEnergyArgs& a, double ux, double uy) 
 }
 double PatternHuberEnergy(const PatternEnergyArgs& a, double ux, double uy) {
   return PatternHuberEnergyPortable(a, ux, uy);
+}
+void PatternHuberEnergiesOnLine(const PatternEnergyArgs& a, double u0x, double u0y, double dir_x, double dir_y,
+                                double step, double max_t, int n, double* out) {
+  for (int i = 0; i < n; ++i) {
+    const double t = std::min(i * step, max_t);
+    out[i] = PatternHuberEnergyPortable(a, u0x + t * dir_x, u0y + t * dir_y);
+  }
 }
 
 #endif

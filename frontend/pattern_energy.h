@@ -35,6 +35,11 @@ struct PatternEnergyArgs {
 inline constexpr double kPatternOutsideEnergy = 1e10;
 
 double PatternHuberEnergy(const PatternEnergyArgs& a, double ux, double uy);
+// PatternHuberEnergy at the n centres u_i = u0 + min(i step, max_t) dir (each coordinate
+// u0 + t dir, as Eigen's u0 + t * dir) into out[i]: the same values, the dispatch and the
+// kernel's set-up once per line (the trace's discrete search: up to 100 centres per point).
+void PatternHuberEnergiesOnLine(const PatternEnergyArgs& a, double u0x, double u0y, double dir_x, double dir_y,
+                                double step, double max_t, int n, double* out);
 double PatternHuberEnergyPortable(const PatternEnergyArgs& a, double ux, double uy);
 // The AVX2 kernel (falls back to the portable one when not compiled in or the image has
 // 2^31 / 3 pixels or more); PatternEnergyAvx2Available() says whether it runs.

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 #include <vector>
 
@@ -58,6 +59,18 @@ TEST(PatternEnergyTest, LanesEqualTheOriginalLoopBitForBit) {
     ASSERT_EQ(PatternHuberEnergyPortable(a, ux, uy), expected) << "trial " << trial;
     ASSERT_EQ(PatternHuberEnergyAvx2(a, ux, uy), expected) << "trial " << trial;
     ASSERT_EQ(PatternHuberEnergy(a, ux, uy), expected) << "trial " << trial;
+    // The line entry point (the trace's search): each centre's value, in order, the last
+    // ones clamped to the line's end (as the trace's u_min + min(i step, dist) dir).
+    {
+      const Eigen::Vector2d u0(ux, uy), dir = Eigen::Vector2d(c, s).normalized();
+      const double step = 0.7, dist = 2.3;
+      double be[5] = {-1.0, -1.0, -1.0, -1.0, -1.0};
+      PatternHuberEnergiesOnLine(a, u0.x(), u0.y(), dir.x(), dir.y(), step, dist, 5, be);
+      for (int j = 0; j < 5; ++j) {
+        const Eigen::Vector2d u = u0 + std::min(j * step, dist) * dir;
+        ASSERT_EQ(be[j], OriginalLoop(level, u.x(), u.y(), ox, oy, ref, a.huber)) << "trial " << trial << " centre " << j;
+      }
+    }
     if (expected == kPatternOutsideEnergy) {
       ++outside;
       continue;
