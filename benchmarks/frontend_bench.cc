@@ -164,7 +164,8 @@ BENCHMARK(BM_DecodePng)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // Photometric correction + undistortion of one 752x480 EuRoC cam0 (radtan) frame to the
 // 640x480 pinhole, with a vignette as dvio synth writes one. Arg 0: preprocess.kernel opencv
-// (Apply + cv::remap, the original), 1: fused (the default).
+// (the default: Apply + UndistortTables), 1: fused, 2: opencv with remap_tables false (Apply +
+// cv::remap, the original; the same bits as 0).
 void BM_Preprocess(benchmark::State& state) {
   const Fixture& f = F();
   cv::Mat raw;
@@ -181,11 +182,12 @@ void BM_Preprocess(benchmark::State& state) {
   const PhotometricCalibration calib = PhotometricCalibration::Load("", vignette);
   std::filesystem::remove(vignette);
   ImagePreprocessorOptions options;
-  options.kernel = state.range(0) == 0 ? PreprocessKernel::kOpenCv : PreprocessKernel::kFused;
+  options.kernel = state.range(0) == 1 ? PreprocessKernel::kFused : PreprocessKernel::kOpenCv;
+  options.remap_tables = state.range(0) != 2;
   const ImagePreprocessor pre(*MakeEuRoCCam0(), 640, 480, calib, options);
   for (auto _ : state) benchmark::DoNotOptimize(pre.Process(raw));
 }
-BENCHMARK(BM_Preprocess)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Preprocess)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 // One Linearize of level 0 (the tracker's inner loop alone) at the true pose.
 void BM_TrackerLinearizeL0(benchmark::State& state) {
@@ -209,9 +211,11 @@ BENCHMARK(BM_TrackerLinearizeL0)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // The monocular initializer's alignment of its second frame (the tracking pair: 2 cm,
 // 0.6 deg; rotation-only so far, no snap): coarse-to-fine LM over 8 + ~1500 unknowns.
+// Arg 0: initializer.cached_evaluate false (the original Evaluate), 1: the default (same bits).
 void BM_InitializerAddFrame(benchmark::State& state) {
   const Fixture& f = F();
   MonocularInitializerOptions options;
+  options.cached_evaluate = state.range(0) != 0;
   MonocularInitializer base(options);
   base.SetFirstFrame(f.ref, f.camera);
   MonocularInitializer init = base;
@@ -226,7 +230,7 @@ void BM_InitializerAddFrame(benchmark::State& state) {
   state.counters["rmse"] = init.last_rmse();
   state.counters["t_x1e3"] = 1e3 * init.T_cur_first().translation().x();
 }
-BENCHMARK(BM_InitializerAddFrame)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_InitializerAddFrame)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_TraceImmature1500(benchmark::State& state) {
   const Fixture& f = F();

@@ -3,6 +3,9 @@
 #include "dvio/frontend/monocular_initializer.h"
 
 #include <Eigen/Cholesky>
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -15,6 +18,7 @@ bool MonocularInitializer::SetFirstFrame(const ImagePyramid& first, const Pinhol
   first_ = first;
   camera_ = camera;
   points_.clear();
+  level_cache_.clear();
   poses_.clear();
   brightnesses_.clear();
   T_cur_first_ = SE3();
@@ -47,9 +51,86 @@ bool MonocularInitializer::SetFirstFrame(const ImagePyramid& first, const Pinhol
     for (size_t k = 0; k < k_nn; ++k) points_[i].neighbours.push_back(d[k].second);
   }
   reg_ = {false, std::vector<double>(points_.size(), 1.0)};
+  BuildLevelCache();
   state_ = State::kNeedMore;
   message_ = "waiting for parallax";
   return true;
+}
+
+namespace {
+
+// Frame 0's point and pattern geometry at one level (Evaluate's reference side).
+Eigen::Vector2d ReferencePixel(const Eigen::Vector2d& pixel, double s) {
+  return {(pixel.x() + 0.5) * s - 0.5, (pixel.y() + 0.5) * s - 0.5};
+}
+
+Eigen::Vector3d ReferenceRay(const PinholeCamera& cam, const Eigen::Vector2d& u_ref) {
+  return {(u_ref.x() - cam.cx()) / cam.fx(), (u_ref.y() - cam.cy()) / cam.fy(), 1.0};
+}
+
+float ReferenceIntensity(const PyramidLevel& ref, const Eigen::Vector2d& u_ref, int kk) {
+  const float ox = static_cast<float>(kResidualPattern[kk][0]), oy = static_cast<float>(kResidualPattern[kk][1]);
+  return ref.InterpolateIntensity(static_cast<float>(u_ref.x()) + ox, static_cast<float>(u_ref.y()) + oy);
+}
+
+// (I, dI/dx, dI/dy) at the 8 pattern pixels around u, PyramidLevel::Interpolate's
+// operations (the four weights, then w00 p00 + w10 p10 + w01 p01 + w11 p11 per channel in
+// that order) with the three channels in one 4-float register (the fourth lane, the next
+// pixel's I, is ignored). The caller's Inside(u, kPatternRadius + 1) keeps every read inside.
+void InterpolatePattern(const PyramidLevel& level, const Eigen::Vector2d& u, float out[kPatternSize][4]) {
+  static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float), "PyramidLevel::data is packed (I, gx, gy)");
+  const int width = level.width;
+  const float* data = level.data[0].data();
+  const float ux = static_cast<float>(u.x()), uy = static_cast<float>(u.y());
+  for (int kk = 0; kk < kPatternSize; ++kk) {
+    const float x = ux + static_cast<float>(kResidualPattern[kk][0]);
+    const float y = uy + static_cast<float>(kResidualPattern[kk][1]);
+    const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+    const float dx = x - ix, dy = y - iy;
+    const float* p = data + 3 * (static_cast<ptrdiff_t>(iy) * width + ix);
+    const float* q = p + 3 * static_cast<ptrdiff_t>(width);
+#if defined(__SSE__)
+    __m128 v = _mm_mul_ps(_mm_set1_ps((1 - dx) * (1 - dy)), _mm_loadu_ps(p));
+    v = _mm_add_ps(v, _mm_mul_ps(_mm_set1_ps(dx * (1 - dy)), _mm_loadu_ps(p + 3)));
+    v = _mm_add_ps(v, _mm_mul_ps(_mm_set1_ps((1 - dx) * dy), _mm_loadu_ps(q)));
+    v = _mm_add_ps(v, _mm_mul_ps(_mm_set1_ps(dx * dy), _mm_loadu_ps(q + 3)));
+    _mm_store_ps(out[kk], v);
+#else
+    const float w00 = (1 - dx) * (1 - dy), w10 = dx * (1 - dy), w01 = (1 - dx) * dy, w11 = dx * dy;
+    for (int c = 0; c < 3; ++c) out[kk][c] = w00 * p[c] + w10 * p[3 + c] + w01 * q[c] + w11 * q[3 + c];
+#endif
+  }
+}
+
+// H += w J J^T with the upper triangle's elements computed as Eigen's selfadjoint rank-1
+// update computes them (column i: H(j, i) += (w J_i) J_j, j <= i), so the same bits there.
+// Whole columns (packet operations): the strict lower triangle, which the rank update left
+// alone, is overwritten from the upper one at the end of Evaluate.
+void RankUpdateUpper(const Eigen::Matrix<double, 8, 1>& J, double w, Eigen::Matrix<double, 8, 8>* H) {
+  for (int i = 0; i < 8; ++i) H->col(i) += (w * J[i]) * J;
+}
+
+}  // namespace
+
+void MonocularInitializer::BuildLevelCache() {
+  level_cache_.clear();
+  if (!options_.cached_evaluate) return;
+  // SetFirstFrame's border keeps every pattern pixel inside these levels.
+  const int levels = std::min(options_.num_levels, first_.num_levels());
+  level_cache_.resize(static_cast<size_t>(std::max(levels, 0)));
+  for (int level = 0; level < levels; ++level) {
+    const PinholeCamera cam = camera_.AtLevel(level);
+    const PyramidLevel& ref = first_.level(level);
+    const double s = std::ldexp(1.0, -level);
+    LevelCache& c = level_cache_[static_cast<size_t>(level)];
+    c.rays.resize(points_.size());
+    c.intensities.resize(points_.size() * kPatternSize);
+    for (size_t i = 0; i < points_.size(); ++i) {
+      const Eigen::Vector2d u_ref = ReferencePixel(points_[i].pixel, s);
+      c.rays[i] = ReferenceRay(cam, u_ref);
+      for (int kk = 0; kk < kPatternSize; ++kk) c.intensities[i * kPatternSize + kk] = ReferenceIntensity(ref, u_ref, kk);
+    }
+  }
 }
 
 double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, const SE3& T,
@@ -64,6 +145,8 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
   const PyramidLevel& ref = first_.level(level);
   const double s = std::ldexp(1.0, -level), ea = std::exp(ab.a), k = options_.huber_threshold;
   const double cutoff = options_.outlier_cutoff;
+  const LevelCache* cache =
+      level < static_cast<int>(level_cache_.size()) && options_.cached_evaluate ? &level_cache_[static_cast<size_t>(level)] : nullptr;
   if (H_xx) {
     H_xx->setZero();
     g_x->setZero();
@@ -98,8 +181,9 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
       (*H_rr)[i] += h_prior;
       (*g_r)[i] += g_prior;
     }
-    const Eigen::Vector2d u_ref((p.pixel.x() + 0.5) * s - 0.5, (p.pixel.y() + 0.5) * s - 0.5);
-    const Eigen::Vector3d ray((u_ref.x() - cam.cx()) / cam.fx(), (u_ref.y() - cam.cy()) / cam.fy(), 1.0);
+    const Eigen::Vector2d u_ref = ReferencePixel(p.pixel, s);
+    const Eigen::Vector3d ray = cache ? cache->rays[i] : ReferenceRay(cam, u_ref);
+    const float* iref_cached = cache ? &cache->intensities[i * kPatternSize] : nullptr;
     Eigen::Vector2d u;
     Matrix26 d_u_d_xi;
     Eigen::Vector2d d_u_d_rho;
@@ -116,10 +200,13 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
       if (level == 0) p.hessian = p.energy = p.residuals = 0;  // no stale statistics (points())
       continue;
     }
+    alignas(16) float samples[kPatternSize][4];
+    if (cache) InterpolatePattern(cur, u, samples);
     for (int kk = 0; kk < kPatternSize; ++kk) {
       const float ox = static_cast<float>(kResidualPattern[kk][0]), oy = static_cast<float>(kResidualPattern[kk][1]);
-      const float Iref = ref.InterpolateIntensity(static_cast<float>(u_ref.x()) + ox, static_cast<float>(u_ref.y()) + oy);
-      const Eigen::Vector3f c = cur.Interpolate(static_cast<float>(u.x()) + ox, static_cast<float>(u.y()) + oy);
+      const float Iref = iref_cached ? iref_cached[kk] : ReferenceIntensity(ref, u_ref, kk);
+      const Eigen::Vector3f c = cache ? Eigen::Vector3f(samples[kk][0], samples[kk][1], samples[kk][2])
+                                      : cur.Interpolate(static_cast<float>(u.x()) + ox, static_cast<float>(u.y()) + oy);
       const double r = c[0] - (ea * Iref + ab.b);
       const double ar = std::abs(r);
       ++*n;
@@ -145,7 +232,11 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
         J.head<6>() = (grad * d_u_d_xi).transpose();
         J[6] = -ea * Iref;
         J[7] = -1.0;
-        H_xx->selfadjointView<Eigen::Upper>().rankUpdate(J, w);
+        if (cache) {
+          RankUpdateUpper(J, w, H_xx);
+        } else {
+          H_xx->selfadjointView<Eigen::Upper>().rankUpdate(J, w);
+        }
         *g_x += (w * r) * J;
         (*H_xr)[i] += (w * j_rho) * J;
         (*H_rr)[i] += w * j_rho * j_rho;
@@ -257,12 +348,24 @@ class MonocularInitializerProblem final : public TrustRegionProblem {
     Vector8d bs = rhs.head<8>();
     for (int d = 0; d < 8; ++d) S(d, d) *= f;
     hrr_.resize(np_);
+    const bool symmetric = init_.options_.cached_evaluate;
     for (size_t i = 0; i < np_; ++i) {
       const Eigen::Index k = 8 + static_cast<Eigen::Index>(i);
       hrr_[i] = s.H_rr[i] * f;
-      S -= s.H_xr[i] * s.H_xr[i].transpose() / hrr_[i];
+      if (symmetric) {
+        // The lower triangle only (S is symmetric, and (a_r a_c) / h = (a_c a_r) / h):
+        // 36 divisions instead of 64, the same values; the upper one is mirrored below.
+        const Vector8d& a = s.H_xr[i];
+        const double h = hrr_[i];
+        for (int c = 0; c < 8; ++c) {
+          for (int r = c; r < 8; ++r) S(r, c) -= (a[r] * a[c]) / h;
+        }
+      } else {
+        S -= s.H_xr[i] * s.H_xr[i].transpose() / hrr_[i];
+      }
       bs -= s.H_xr[i] * (rhs(k) / hrr_[i]);
     }
+    if (symmetric) S.triangularView<Eigen::StrictlyUpper>() = S.transpose();
     const Vector8d x = S.ldlt().solve(bs);
     *residual_dot = 0;
     if (!x.allFinite()) return false;
