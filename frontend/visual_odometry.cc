@@ -439,6 +439,30 @@ void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::
       out.T_w_c = T_w_cur;
     }
   }
+  // Jump frame (VisualOdometryOptions::jump_rmse_ratio): VO only, the tracked pose as is.
+  bool jump = false;
+  if (!prediction && !tracked_pose_hook_ && options_.jump_rmse_ratio > 0.0 && options_.jump_rotation_deg > 0.0 &&
+      have_prev_ && last_rmse_ > 0.0 && consecutive_jumps_ < options_.jump_max_frames &&
+      res.rmse > options_.jump_rmse_ratio * last_rmse_) {
+    const double deviation_deg = (guess.rotation().inverse() * T_w_cur.rotation()).Log().norm() * 180.0 / M_PI;
+    if (deviation_deg > options_.jump_rotation_deg) {
+      jump = true;
+      out.detail = "jump: rmse " + std::to_string(res.rmse) + " (previous " + std::to_string(last_rmse_) +
+                   "), rotation " + std::to_string(deviation_deg) +
+                   " deg from the constant-velocity guess: no keyframe, not traced";
+      out.health.AddFlag("jump");
+    }
+  }
+  consecutive_jumps_ = jump ? consecutive_jumps_ + 1 : 0;
+  if (jump) {
+    ++num_jump_frames_;
+    T_w_prev_ = T_w_last_;
+    T_w_last_ = guess;
+    t_prev_ns_ = t_last_ns_;
+    t_last_ns_ = out.t_ns;
+    return;
+  }
+  last_rmse_ = res.rmse;
   last_brightness_rel_ = res.brightness;
   T_w_prev_ = T_w_last_;
   T_w_last_ = T_w_cur;
@@ -870,6 +894,8 @@ void VisualOdometry::StartReinitialization() {
   }
   keyframe_pending_ = false;
   tracking_ = false;
+  last_rmse_ = 0.0;
+  consecutive_jumps_ = 0;
   T_w_origin_ = T_w_last_;
   std::vector<double> idepths;
   if (!window_.empty()) {

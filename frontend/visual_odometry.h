@@ -105,6 +105,19 @@ struct VisualOdometryOptions {
   // (local scale 1.4 .. 7143, no loss reported) and MH_05_s30_field's into 3.9 (0.54 without);
   // docs/DESIGN.md "Frontend".
   bool evict_empty_keyframes = false;
+  // Jump frames (issue 13, VO only: no external prediction and no tracked-pose hook). A
+  // track whose RMSE exceeds jump_rmse_ratio x the previous tracked frame's RMSE (DSO's
+  // re-track test, setting_reTrackThreshold 1.5) and whose rotation is more than
+  // jump_rotation_deg from the constant-velocity guess is taken as a wrong track accepted as
+  // ok (MH_05-field: 8.8 deg against a true 0.4 deg, then a keyframe): the frame keeps its
+  // tracked pose in the output (flag "jump") but never becomes a keyframe, is not traced
+  // into the immature points, and the motion model continues from the guess. At most
+  // jump_max_frames frames in a row (a real rotation step is then accepted). Measured on the
+  // ten replay segments (vo): healthy frames with RMSE ratio > 1.5 deviate <= 0.84 deg from
+  // the guess; any deviation <= 2.08 deg. 0 (either): off.
+  double jump_rmse_ratio = 0.0;     // [-] x the previous frame's RMSE
+  double jump_rotation_deg = 0.0;   // [deg] from the constant-velocity guess
+  int jump_max_frames = 1;          // [frames] in a row
   // Keyframes, BA, marginalization and immature tracing on a mapping thread (real-time mode,
   // see the header comment; not deterministic). Meant for input at its real rate (`dvio run
   // --realtime`, a live camera): fed faster, the tracker outruns the mapping thread and the
@@ -148,6 +161,11 @@ struct VisualOdometryOptions {
       g("dso_keyframe_dropping", dso_keyframe_dropping, "", "DSO's rule for the keyframe that leaves (false: oldest)");
       g("evict_empty_keyframes", evict_empty_keyframes, "",
         "with DSO's rule, a keyframe without active and immature points leaves first");
+      g("jump_rmse_ratio", jump_rmse_ratio, "-",
+        "jump frame: RMSE above this x the previous frame's (and the rotation test; 0: off)", opt::Min(0));
+      g("jump_rotation_deg", jump_rotation_deg, "deg",
+        "jump frame: rotation from the constant-velocity guess above this (0: off)", opt::Min(0));
+      g("jump_max_frames", jump_max_frames, "frames", "jump frames in a row at most (then accepted)", opt::Min(1));
       g("min_visible_fraction", min_visible_fraction, "-", "of a keyframe's active points in view", opt::Min(0),
         opt::Max(1));
       g("mapping_thread", mapping_thread, "",
@@ -298,6 +316,8 @@ class VisualOdometry {
   int num_rejected_initializations() const { return num_rejected_initializations_; }  // Reinitialize()
   // Predicted tracks from predicted_coarsest_level redone over all levels.
   int num_full_retracks() const { return num_full_retracks_; }
+  // Frames taken as jumps (VisualOdometryOptions::jump_rmse_ratio): not keyframes, not traced.
+  int num_jump_frames() const { return num_jump_frames_; }
   int num_marginalized_points() const { return num_marginalized_points_; }
   // Marginalizations whose information was not finite: the prior was dropped (the window
   // forgot) instead of carrying NaN (PhotometricMarginalization::non_finite).
@@ -429,6 +449,9 @@ class VisualOdometry {
   int num_prior_resets_ = 0;
   int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0, num_rejected_initializations_ = 0;
   int num_full_retracks_ = 0;
+  int num_jump_frames_ = 0;
+  int consecutive_jumps_ = 0;
+  double last_rmse_ = 0.0;  // the previous tracked frame's RMSE (0: none in this segment)
   SE3 T_w_last_, T_w_prev_;
   int64_t t_last_ns_ = 0, t_prev_ns_ = 0;  // their frames' times (constant-velocity model)
   bool have_prev_ = false;

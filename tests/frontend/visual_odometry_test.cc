@@ -188,6 +188,58 @@ TEST(VisualOdometryTest, ExternalPredictionBridgesAJump) {
   }
 }
 
+TEST(VisualOdometryTest, JumpFrameIsNeverAKeyframeAndTheNextFrameTracks) {
+  // Frame kLossFrame is seen 3 deg rotated off the smooth path and with strong noise (RMSE
+  // well above the previous frame's): with the jump rule it keeps its tracked pose but is
+  // flagged "jump", is not a keyframe, and the next frames (back on the path) track from
+  // the constant-velocity guess. Off: no frame is a jump.
+  const testing::TestRoom room;
+  const SE3 step(SO3::Exp(Eigen::Vector3d(0.0, 3.0 * M_PI / 180.0, 0.0)), Eigen::Vector3d::Zero());
+  cv::Mat bad = room.Render(SmallCamera(), TruePose(kLossFrame) * step);
+  cv::Mat noise(bad.size(), bad.type());
+  cv::RNG rng(7);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 12.0);
+  bad += noise;
+  for (const bool on : {false, true}) {
+    VisualOdometryOptions opt = SmallOptions();
+    if (on) {
+      opt.jump_rmse_ratio = 1.5;
+      opt.jump_rotation_deg = 2.0;
+    }
+    VisualOdometry vo(SmallCamera(), opt);
+    const std::vector<cv::Mat>& frames = RoomFrames();
+    for (size_t k = 0; k < frames.size(); ++k) {
+      vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, static_cast<int>(k) == kLossFrame ? bad : frames[k]);
+    }
+    const std::vector<FrameOutput>& f = vo.frames();
+    const FrameOutput& j = f[kLossFrame];
+    std::printf("jump rule %s: frame %d %s keyframe %d rmse %.2f (before %.2f) flags '%s' %s\n", on ? "on" : "off",
+                kLossFrame, ToString(j.state), j.is_keyframe, j.tracking.rmse, f[kLossFrame - 1].tracking.rmse,
+                j.health.flags.c_str(), j.detail.c_str());
+    ASSERT_EQ(j.state, FrameState::kTracked) << j.detail;
+    EXPECT_EQ(vo.num_losses(), 0);
+    if (!on) {
+      EXPECT_EQ(vo.num_jump_frames(), 0);
+      EXPECT_EQ(j.health.flags.find("jump"), std::string::npos);
+      EXPECT_TRUE(j.is_keyframe) << "without the rule the rotated view is a flow keyframe";
+      continue;
+    }
+    EXPECT_EQ(vo.num_jump_frames(), 1);
+    EXPECT_NE(j.health.flags.find("jump"), std::string::npos) << j.health.flags;
+    EXPECT_FALSE(j.is_keyframe);
+    for (size_t k = kLossFrame + 1; k < f.size(); ++k) {
+      EXPECT_EQ(f[k].state, FrameState::kTracked) << k;
+      EXPECT_EQ(f[k].health.flags.find("jump"), std::string::npos) << k;
+    }
+    // The next frame's rotation relative to the frame before the jump matches the truth.
+    const SO3 est = f[kLossFrame - 1].T_w_c.rotation().inverse() * f[kLossFrame + 1].T_w_c.rotation();
+    const SO3 tru = TruePose(kLossFrame - 1).rotation().inverse() * TruePose(kLossFrame + 1).rotation();
+    const double err_deg = (tru.inverse() * est).Log().norm() * 180.0 / M_PI;
+    std::printf("frame %d rotation error %.3f deg\n", kLossFrame + 1, err_deg);
+    EXPECT_LT(err_deg, 0.3);
+  }
+}
+
 }  // namespace
 }  // namespace dvio
 
