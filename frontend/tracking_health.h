@@ -45,6 +45,13 @@ struct TrackingHealthOptions {
   int scale_window_keyframes = 10;     // keyframes summed in window_scale [keyframes]
   double max_window_scale = 0.25;      // |window_scale| above this: flag "window_scale" [log units]
   double max_depth_ratio = 4.0;        // depth_ratio above this or below its inverse: flag "depth" [-]
+  // Acting on the scale check (VO only, no IMU: VisualOdometry; 0: off, report only): a
+  // keyframe whose |window_scale| exceeds this is a scale collapse: the frame is reported lost
+  // ("scale check"), the segment ends and the system re-initializes. Measured (issue 13):
+  // healthy runs (ten replay segments, both modes; field tuning segments) reach at most 0.44
+  // (MH_02_s80 vo), a moderate field drift (MH_05_s60_field_seed3, 0.23) 0.73, the
+  // catastrophic MH_03_s80_field_seed3 (local scale x140, no loss) 1.3-2.2 from 17 s on.
+  double loss_window_scale = 1.0;      // [log units]
 
   template <typename V>
   void VisitFields(V& v) {
@@ -60,6 +67,8 @@ struct TrackingHealthOptions {
       opt::Min(1));
     v("max_window_scale", max_window_scale, "log units", "|window_scale| above this: flag window_scale",
       opt::Above(0));
+    v("loss_window_scale", loss_window_scale, "log units",
+      "VO: |window_scale| above this at a keyframe: lost (scale check), re-initialize (0: off)", opt::Min(0));
     v("max_depth_ratio", max_depth_ratio, "-", "depth_ratio above this or below its inverse: flag depth",
       opt::Above(1));
   }

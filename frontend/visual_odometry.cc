@@ -276,6 +276,19 @@ FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
     if (pending_health_.valid) {
       health_.OnKeyframe(pending_health_.baseline_before, pending_health_.baseline_after, pending_health_.median_depth,
                          &done.health);
+      const double bound = options_.health.loss_window_scale;
+      if (bound > 0.0 && !prediction && !tracked_pose_hook_ && std::isfinite(done.health.window_scale) &&
+          std::abs(done.health.window_scale) > bound) {
+        // Scale collapse (TrackingHealthOptions::loss_window_scale): a loss at this frame.
+        done.state = FrameState::kLost;
+        done.has_pose = false;
+        done.is_keyframe = false;
+        done.detail = "scale check: |window_scale| " + std::to_string(std::abs(done.health.window_scale)) +
+                      " above " + std::to_string(bound) + " (the window rescaled the tracked baselines)";
+        ++num_losses_;
+        ++num_scale_losses_;
+        StartReinitialization();
+      }
     }
   }
   pending_health_ = {};

@@ -109,14 +109,20 @@ struct VisualOdometryOptions {
   // track whose RMSE exceeds jump_rmse_ratio x the previous tracked frame's RMSE (DSO's
   // re-track test, setting_reTrackThreshold 1.5) and whose rotation is more than
   // jump_rotation_deg from the constant-velocity guess is taken as a wrong track accepted as
-  // ok (MH_05-field: 8.8 deg against a true 0.4 deg, then a keyframe): the frame keeps its
-  // tracked pose in the output (flag "jump") but never becomes a keyframe, is not traced
-  // into the immature points, and the motion model continues from the guess. At most
-  // jump_max_frames frames in a row (a real rotation step is then accepted). Measured on the
-  // ten replay segments (vo): healthy frames with RMSE ratio > 1.5 deviate <= 0.84 deg from
-  // the guess; any deviation <= 2.08 deg. 0 (either): off.
-  double jump_rmse_ratio = 0.0;     // [-] x the previous frame's RMSE
-  double jump_rotation_deg = 0.0;   // [deg] from the constant-velocity guess
+  // ok: the frame keeps its tracked pose in the output (flag "jump") but never becomes a
+  // keyframe, is not traced into the immature points, and the motion model continues from
+  // the guess. At most jump_max_frames frames in a row (a real rotation step is then
+  // accepted). Set on tuning data (docs/DESIGN.md "Frontend", jump frames): the wrong track
+  // of MH_03_s80_field_seed3 at 9.75 s (est 2.80 deg, true 0.38: 2.90 deg from the guess, RMSE
+  // x1.48) is caught; correct tracks with RMSE ratio > 1.4 deviate at most 2.07 deg (a true
+  // rotation jerk, V2_02_s50_field_seed3 6.30 s) and at most 1.25 deg on the ten replay
+  // segments, where the rule never fires (trajectories bit-identical). 0 (either): off, the
+  // default: with 1.4 / 2.5 the tuning MH_03_s80_field_seed3 changed from local-scale drift
+  // 1.54 / 0.16 (two segments, the scale check below) to 1.00 / 0.29, and the held-out
+  // MH_05_s30_field from 0.54 / 0.40 to 17.6 (it caught the known wrong track at 3.10 s, and
+  // two more at 5.6-5.75 s, but the run drifted anyway); docs/DESIGN.md.
+  double jump_rmse_ratio = 0.0;     // [-] x the previous frame's RMSE (tested: 1.4)
+  double jump_rotation_deg = 0.0;   // [deg] from the constant-velocity guess (tested: 2.5)
   int jump_max_frames = 1;          // [frames] in a row
   // Keyframes, BA, marginalization and immature tracing on a mapping thread (real-time mode,
   // see the header comment; not deterministic). Meant for input at its real rate (`dvio run
@@ -318,6 +324,8 @@ class VisualOdometry {
   int num_full_retracks() const { return num_full_retracks_; }
   // Frames taken as jumps (VisualOdometryOptions::jump_rmse_ratio): not keyframes, not traced.
   int num_jump_frames() const { return num_jump_frames_; }
+  // Losses declared by the scale check (TrackingHealthOptions::loss_window_scale).
+  int num_scale_losses() const { return num_scale_losses_; }
   int num_marginalized_points() const { return num_marginalized_points_; }
   // Marginalizations whose information was not finite: the prior was dropped (the window
   // forgot) instead of carrying NaN (PhotometricMarginalization::non_finite).
@@ -450,6 +458,7 @@ class VisualOdometry {
   int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0, num_rejected_initializations_ = 0;
   int num_full_retracks_ = 0;
   int num_jump_frames_ = 0;
+  int num_scale_losses_ = 0;
   int consecutive_jumps_ = 0;
   double last_rmse_ = 0.0;  // the previous tracked frame's RMSE (0: none in this segment)
   SE3 T_w_last_, T_w_prev_;

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <functional>
 
 #include "tests/frontend/test_scene.h"
@@ -188,6 +189,42 @@ TEST(VisualOdometryTest, ExternalPredictionBridgesAJump) {
   }
 }
 
+TEST(VisualOdometryTest, ScaleCheckDeclaresALossAndReinitializes) {
+  // health.loss_window_scale: a keyframe whose window_scale exceeds the bound is a loss
+  // ("scale check") and the system re-initializes. A bound of 1e-9 fires at the first keyframe
+  // the BA moves at all; 0 (off) never; the default-like bound 1.0 never on this clean room.
+  for (const double bound : {0.0, 1e-9, 1.0}) {
+    VisualOdometryOptions opt = SmallOptions();
+    opt.health.loss_window_scale = bound;
+    VisualOdometry vo(SmallCamera(), opt);
+    const std::vector<cv::Mat>& frames = RoomFrames();
+    for (size_t k = 0; k < frames.size(); ++k) vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, frames[k]);
+    int first_loss = -1;
+    double max_scale = 0.0;
+    for (size_t k = 0; k < vo.frames().size(); ++k) {
+      const FrameOutput& f = vo.frames()[k];
+      if (std::isfinite(f.health.window_scale)) max_scale = std::max(max_scale, std::abs(f.health.window_scale));
+      if (f.state == FrameState::kLost && first_loss < 0) first_loss = static_cast<int>(k);
+    }
+    std::printf("loss_window_scale %g: losses %d (scale %d), first at %d, max |window_scale| %.4f\n", bound,
+                vo.num_losses(), vo.num_scale_losses(), first_loss, max_scale);
+    if (bound == 1e-9) {
+      ASSERT_GE(first_loss, 0);
+      const FrameOutput& f = vo.frames()[first_loss];
+      EXPECT_NE(f.detail.find("scale check"), std::string::npos) << f.detail;
+      EXPECT_FALSE(f.has_pose);
+      EXPECT_GE(vo.num_scale_losses(), 1);
+      EXPECT_EQ(vo.num_scale_losses(), vo.num_losses());
+      EXPECT_GE(vo.num_initializations(), 2) << "re-initialized after the scale check";
+      for (int k = 0; k < first_loss; ++k) EXPECT_TRUE(vo.frames()[k].has_pose) << k;
+    } else {
+      EXPECT_EQ(vo.num_losses(), 0);
+      EXPECT_EQ(vo.num_scale_losses(), 0);
+      EXPECT_LT(max_scale, 1.0);
+    }
+  }
+}
+
 TEST(VisualOdometryTest, JumpFrameIsNeverAKeyframeAndTheNextFrameTracks) {
   // Frame kLossFrame is seen 3 deg rotated off the smooth path and with strong noise (RMSE
   // well above the previous frame's): with the jump rule it keeps its tracked pose but is
@@ -201,10 +238,10 @@ TEST(VisualOdometryTest, JumpFrameIsNeverAKeyframeAndTheNextFrameTracks) {
   rng.fill(noise, cv::RNG::NORMAL, 0.0, 12.0);
   bad += noise;
   for (const bool on : {false, true}) {
-    VisualOdometryOptions opt = SmallOptions();
+    VisualOdometryOptions opt = SmallOptions();  // off: the defaults (0)
     if (on) {
-      opt.jump_rmse_ratio = 1.5;
-      opt.jump_rotation_deg = 2.0;
+      opt.jump_rmse_ratio = 1.4;
+      opt.jump_rotation_deg = 2.5;
     }
     VisualOdometry vo(SmallCamera(), opt);
     const std::vector<cv::Mat>& frames = RoomFrames();
