@@ -41,8 +41,8 @@
 // finish before re-initializing. Accessors of the map (MapPoints, KeyframePoses, counts)
 // need Flush() first.
 //
-// Tracking loss (the tracker fails from both starts: black or frozen frame, jump) is
-// reported per frame; the system re-initializes from the next frames, anchoring the new
+// Tracking loss (the tracker fails from both starts: black or frozen frame, jump; or, VO
+// only, the scale check: health.loss_window_scale) is reported per frame; the system re-initializes from the next frames, anchoring the new
 // segment at the last good pose (monocular scale of the new segment is arbitrary; it is
 // set so that the new median depth equals the old keyframe's).
 #pragma once
