@@ -276,6 +276,19 @@ FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
     if (pending_health_.valid) {
       health_.OnKeyframe(pending_health_.baseline_before, pending_health_.baseline_after, pending_health_.median_depth,
                          &done.health);
+      const double bound = options_.health.loss_window_scale;
+      if (bound > 0.0 && !prediction && !tracked_pose_hook_ && std::isfinite(done.health.window_scale) &&
+          std::abs(done.health.window_scale) > bound) {
+        // Scale collapse (TrackingHealthOptions::loss_window_scale): a loss at this frame.
+        done.state = FrameState::kLost;
+        done.has_pose = false;
+        done.is_keyframe = false;
+        done.detail = "scale check: |window_scale| " + std::to_string(std::abs(done.health.window_scale)) +
+                      " above " + std::to_string(bound) + " (the window rescaled the tracked baselines)";
+        ++num_losses_;
+        ++num_scale_losses_;
+        StartReinitialization();
+      }
     }
   }
   pending_health_ = {};
@@ -439,6 +452,30 @@ void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::
       out.T_w_c = T_w_cur;
     }
   }
+  // Jump frame (VisualOdometryOptions::jump_rmse_ratio): VO only, the tracked pose as is.
+  bool jump = false;
+  if (!prediction && !tracked_pose_hook_ && options_.jump_rmse_ratio > 0.0 && options_.jump_rotation_deg > 0.0 &&
+      have_prev_ && last_rmse_ > 0.0 && consecutive_jumps_ < options_.jump_max_frames &&
+      res.rmse > options_.jump_rmse_ratio * last_rmse_) {
+    const double deviation_deg = (guess.rotation().inverse() * T_w_cur.rotation()).Log().norm() * 180.0 / M_PI;
+    if (deviation_deg > options_.jump_rotation_deg) {
+      jump = true;
+      out.detail = "jump: rmse " + std::to_string(res.rmse) + " (previous " + std::to_string(last_rmse_) +
+                   "), rotation " + std::to_string(deviation_deg) +
+                   " deg from the constant-velocity guess: no keyframe, not traced";
+      out.health.AddFlag("jump");
+    }
+  }
+  consecutive_jumps_ = jump ? consecutive_jumps_ + 1 : 0;
+  if (jump) {
+    ++num_jump_frames_;
+    T_w_prev_ = T_w_last_;
+    T_w_last_ = guess;
+    t_prev_ns_ = t_last_ns_;
+    t_last_ns_ = out.t_ns;
+    return;
+  }
+  last_rmse_ = res.rmse;
   last_brightness_rel_ = res.brightness;
   T_w_prev_ = T_w_last_;
   T_w_last_ = T_w_cur;
@@ -870,6 +907,8 @@ void VisualOdometry::StartReinitialization() {
   }
   keyframe_pending_ = false;
   tracking_ = false;
+  last_rmse_ = 0.0;
+  consecutive_jumps_ = 0;
   T_w_origin_ = T_w_last_;
   std::vector<double> idepths;
   if (!window_.empty()) {

@@ -41,8 +41,8 @@
 // finish before re-initializing. Accessors of the map (MapPoints, KeyframePoses, counts)
 // need Flush() first.
 //
-// Tracking loss (the tracker fails from both starts: black or frozen frame, jump) is
-// reported per frame; the system re-initializes from the next frames, anchoring the new
+// Tracking loss (the tracker fails from both starts: black or frozen frame, jump; or, VO
+// only, the scale check: health.loss_window_scale) is reported per frame; the system re-initializes from the next frames, anchoring the new
 // segment at the last good pose (monocular scale of the new segment is arbitrary; it is
 // set so that the new median depth equals the old keyframe's).
 #pragma once
@@ -105,6 +105,25 @@ struct VisualOdometryOptions {
   // (local scale 1.4 .. 7143, no loss reported) and MH_05_s30_field's into 3.9 (0.54 without);
   // docs/DESIGN.md "Frontend".
   bool evict_empty_keyframes = false;
+  // Jump frames (issue 13, VO only: no external prediction and no tracked-pose hook). A
+  // track whose RMSE exceeds jump_rmse_ratio x the previous tracked frame's RMSE (DSO's
+  // re-track test, setting_reTrackThreshold 1.5) and whose rotation is more than
+  // jump_rotation_deg from the constant-velocity guess is taken as a wrong track accepted as
+  // ok: the frame keeps its tracked pose in the output (flag "jump") but never becomes a
+  // keyframe, is not traced into the immature points, and the motion model continues from
+  // the guess. At most jump_max_frames frames in a row (a real rotation step is then
+  // accepted). Set on tuning data (docs/DESIGN.md "Frontend", jump frames): the wrong track
+  // of MH_03_s80_field_seed3 at 9.75 s (est 2.80 deg, true 0.38: 2.90 deg from the guess, RMSE
+  // x1.48) is caught; correct tracks with RMSE ratio > 1.4 deviate at most 2.07 deg (a true
+  // rotation jerk, V2_02_s50_field_seed3 6.30 s) and at most 1.25 deg on the ten replay
+  // segments, where the rule never fires (trajectories bit-identical). 0 (either): off, the
+  // default: with 1.4 / 2.5 the tuning MH_03_s80_field_seed3 changed from local-scale drift
+  // 1.54 / 0.16 (two segments, the scale check below) to 1.00 / 0.29, and the held-out
+  // MH_05_s30_field from 0.54 / 0.40 to 17.6 (it caught the known wrong track at 3.10 s, and
+  // two more at 5.6-5.75 s, but the run drifted anyway); docs/DESIGN.md.
+  double jump_rmse_ratio = 0.0;     // [-] x the previous frame's RMSE (tested: 1.4)
+  double jump_rotation_deg = 0.0;   // [deg] from the constant-velocity guess (tested: 2.5)
+  int jump_max_frames = 1;          // [frames] in a row
   // Keyframes, BA, marginalization and immature tracing on a mapping thread (real-time mode,
   // see the header comment; not deterministic). Meant for input at its real rate (`dvio run
   // --realtime`, a live camera): fed faster, the tracker outruns the mapping thread and the
@@ -148,6 +167,11 @@ struct VisualOdometryOptions {
       g("dso_keyframe_dropping", dso_keyframe_dropping, "", "DSO's rule for the keyframe that leaves (false: oldest)");
       g("evict_empty_keyframes", evict_empty_keyframes, "",
         "with DSO's rule, a keyframe without active and immature points leaves first");
+      g("jump_rmse_ratio", jump_rmse_ratio, "-",
+        "jump frame: RMSE above this x the previous frame's (and the rotation test; 0: off)", opt::Min(0));
+      g("jump_rotation_deg", jump_rotation_deg, "deg",
+        "jump frame: rotation from the constant-velocity guess above this (0: off)", opt::Min(0));
+      g("jump_max_frames", jump_max_frames, "frames", "jump frames in a row at most (then accepted)", opt::Min(1));
       g("min_visible_fraction", min_visible_fraction, "-", "of a keyframe's active points in view", opt::Min(0),
         opt::Max(1));
       g("mapping_thread", mapping_thread, "",
@@ -298,6 +322,10 @@ class VisualOdometry {
   int num_rejected_initializations() const { return num_rejected_initializations_; }  // Reinitialize()
   // Predicted tracks from predicted_coarsest_level redone over all levels.
   int num_full_retracks() const { return num_full_retracks_; }
+  // Frames taken as jumps (VisualOdometryOptions::jump_rmse_ratio): not keyframes, not traced.
+  int num_jump_frames() const { return num_jump_frames_; }
+  // Losses declared by the scale check (TrackingHealthOptions::loss_window_scale).
+  int num_scale_losses() const { return num_scale_losses_; }
   int num_marginalized_points() const { return num_marginalized_points_; }
   // Marginalizations whose information was not finite: the prior was dropped (the window
   // forgot) instead of carrying NaN (PhotometricMarginalization::non_finite).
@@ -429,6 +457,10 @@ class VisualOdometry {
   int num_prior_resets_ = 0;
   int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0, num_rejected_initializations_ = 0;
   int num_full_retracks_ = 0;
+  int num_jump_frames_ = 0;
+  int num_scale_losses_ = 0;
+  int consecutive_jumps_ = 0;
+  double last_rmse_ = 0.0;  // the previous tracked frame's RMSE (0: none in this segment)
   SE3 T_w_last_, T_w_prev_;
   int64_t t_last_ns_ = 0, t_prev_ns_ = 0;  // their frames' times (constant-velocity model)
   bool have_prev_ = false;
