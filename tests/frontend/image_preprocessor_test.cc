@@ -56,31 +56,35 @@ cv::Mat Reference(const cv::Mat& raw, const PhotometricCalibration& calib, const
   return out;
 }
 
+// Vignette only (the EuRoC-replay case: no response file), a gamma-like inverse response +
+// vignette, neither; the files are written into dir.
+std::vector<PhotometricCalibration> ThreeCalibrations(const std::filesystem::path& dir, const cv::Mat& vignette16) {
+  {
+    std::ofstream f(dir / "pcalib.txt");
+    for (int i = 0; i < 256; ++i) f << 255.0 * std::pow(i / 255.0, 1.5) << " ";
+  }
+  cv::imwrite((dir / "vignette.png").string(), vignette16);
+  return {PhotometricCalibration::Load("", (dir / "vignette.png").string()),
+          PhotometricCalibration::Load((dir / "pcalib.txt").string(), (dir / "vignette.png").string()),
+          PhotometricCalibration()};
+}
+
 TEST(ImagePreprocessorTest, FusedKernelIsTheExactBilinearValue) {
   const PinholeRadtanCamera src(752, 480, 458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907,
                                 0.00019359, 1.76187114e-05);
   const testing::TestRoom room(5, 0.3);
   cv::Mat raw;
   room.Render(src, SE3(SO3(), Eigen::Vector3d(0.2, 0.1, 0.0))).convertTo(raw, CV_8U);
-  const testing::TempDir temp;
-  const std::filesystem::path dir = temp.Path();
-  {  // gamma-like inverse response; a radial vignette falling to 0.45 in the corners
-    std::ofstream f(dir / "pcalib.txt");
-    for (int i = 0; i < 256; ++i) f << 255.0 * std::pow(i / 255.0, 1.5) << " ";
-    cv::Mat v(480, 752, CV_16U);
-    for (int y = 0; y < v.rows; ++y) {
-      for (int x = 0; x < v.cols; ++x) {
-        const double r2 = (std::pow(x - 376.0, 2) + std::pow(y - 240.0, 2)) / (450.0 * 450.0);
-        v.at<uint16_t>(y, x) = static_cast<uint16_t>(65535.0 / std::pow(1.0 + 0.3 * r2, 2));
-      }
+  // A radial vignette falling to 0.45 in the corners.
+  cv::Mat v(480, 752, CV_16U);
+  for (int y = 0; y < v.rows; ++y) {
+    for (int x = 0; x < v.cols; ++x) {
+      const double r2 = (std::pow(x - 376.0, 2) + std::pow(y - 240.0, 2)) / (450.0 * 450.0);
+      v.at<uint16_t>(y, x) = static_cast<uint16_t>(65535.0 / std::pow(1.0 + 0.3 * r2, 2));
     }
-    cv::imwrite((dir / "vignette.png").string(), v);
   }
-  // Vignette only (the EuRoC-replay case: no response file), response + vignette, neither.
-  const std::vector<PhotometricCalibration> calibs = {
-      PhotometricCalibration::Load("", (dir / "vignette.png").string()),
-      PhotometricCalibration::Load((dir / "pcalib.txt").string(), (dir / "vignette.png").string()),
-      PhotometricCalibration()};
+  const testing::TempDir temp;
+  const std::vector<PhotometricCalibration> calibs = ThreeCalibrations(temp.Path(), v);
   for (size_t c = 0; c < calibs.size(); ++c) {
     ImagePreprocessorOptions fused, original;
     fused.kernel = PreprocessKernel::kFused;
@@ -99,8 +103,8 @@ TEST(ImagePreprocessorTest, FusedKernelIsTheExactBilinearValue) {
     EXPECT_LT(d.max_abs, 10.0) << "calibration " << c;
   }
   // A vignette of another size is reported by Process in both kernels, as before.
-  cv::imwrite((dir / "small.png").string(), cv::Mat(10, 10, CV_16U, cv::Scalar(1000)));
-  const PhotometricCalibration small = PhotometricCalibration::Load("", (dir / "small.png").string());
+  cv::imwrite((std::filesystem::path(temp.Path()) / "small.png").string(), cv::Mat(10, 10, CV_16U, cv::Scalar(1000)));
+  const PhotometricCalibration small = PhotometricCalibration::Load("", (std::filesystem::path(temp.Path()) / "small.png").string());
   for (const PreprocessKernel k : {PreprocessKernel::kFused, PreprocessKernel::kOpenCv}) {
     ImagePreprocessorOptions o;
     o.kernel = k;
@@ -154,21 +158,12 @@ TEST(ImagePreprocessorTest, RemapTablesGiveCvRemapsBits) {
   cv::Mat raw8;
   rendered.convertTo(raw8, CV_8U);
   EXPECT_EQ(cv::norm(u.UndistortTables(raw8), u.Undistort(raw8), cv::NORM_INF), 0.0);
-  const testing::TempDir temp;
-  const std::filesystem::path dir = temp.Path();
-  {
-    std::ofstream f(dir / "pcalib.txt");
-    for (int i = 0; i < 256; ++i) f << 255.0 * std::pow(i / 255.0, 1.5) << " ";
-    cv::Mat v(480, 752, CV_16U);
-    for (int y = 0; y < v.rows; ++y) {
-      for (int x = 0; x < v.cols; ++x) v.at<uint16_t>(y, x) = static_cast<uint16_t>(30000 + 20 * x + 7 * y);
-    }
-    cv::imwrite((dir / "vignette.png").string(), v);
+  cv::Mat v(480, 752, CV_16U);
+  for (int y = 0; y < v.rows; ++y) {
+    for (int x = 0; x < v.cols; ++x) v.at<uint16_t>(y, x) = static_cast<uint16_t>(30000 + 20 * x + 7 * y);
   }
-  const std::vector<PhotometricCalibration> calibs = {
-      PhotometricCalibration::Load("", (dir / "vignette.png").string()),
-      PhotometricCalibration::Load((dir / "pcalib.txt").string(), (dir / "vignette.png").string()),
-      PhotometricCalibration()};
+  const testing::TempDir temp;
+  const std::vector<PhotometricCalibration> calibs = ThreeCalibrations(temp.Path(), v);
   for (size_t c = 0; c < calibs.size(); ++c) {
     ImagePreprocessorOptions tables, remap;
     remap.remap_tables = false;
