@@ -19,6 +19,7 @@
 
 #include "dvio/benchmarks/harness/eval_report.h"
 #include "dvio/benchmarks/harness/run_outputs.h"
+#include "dvio/io/calibration.h"
 #include "dvio/io/ground_truth.h"
 #include "dvio/io/text_parsing.h"
 
@@ -352,6 +353,19 @@ BenchRow EvaluateRun(const BenchOptions& options, const BenchJob& job, const Seq
         row.completion = r.completion;
         row.path_length_m = r.gt_path_length_m;
         row.ate_pct_of_path = r.gt_path_length_m > 0 ? 100.0 * r.ate_m.rmse / r.gt_path_length_m : -1;
+        const fs::path sensor_yaml = Mav0(job.dataset) / "cam0" / "sensor.yaml";
+        if (fs::exists(sensor_yaml)) {
+          try {
+            const SE3 T_b_c = LoadEurocCameraYaml(sensor_yaml.string()).T_b_c;
+            EvaluationOptions camera_eval = eval;
+            camera_eval.align = AlignMode::kSim3;
+            const EvaluationResult c = EvaluateTrajectory(ToSensorFrame(ReadTrajectory(gt_path), T_b_c),
+                                                          ToSensorFrame(est, T_b_c), camera_eval);
+            if (c.gt_path_length_m > 0) row.cam_sim3_pct_of_path = 100.0 * c.ate_m.rmse / c.gt_path_length_m;
+          } catch (const std::exception& e) {
+            row.message += (row.message.empty() ? "" : "; ") + std::string("camera-frame Sim(3): ") + e.what();
+          }
+        }
         fs::create_directories(out);
         WriteEvaluationJson(out + "/eval.json", r, eval, gt_path, report.trajectory_path);
         if (options.plots) {
@@ -404,7 +418,7 @@ std::vector<BenchSummary> SummarizeRuns(const std::vector<BenchRow>& rows) {
   }
   for (size_t g = 0; g < out.size(); ++g) {
     BenchSummary& s = out[g];
-    std::vector<double> ate, rot, rpe, seg, scale, completion, ms, rtf, path, pct;
+    std::vector<double> ate, rot, rpe, seg, scale, completion, ms, rtf, path, pct, cam_pct;
     std::vector<std::string> aligns;
     for (const BenchRow* r : groups[g]) {
       ++s.runs;
@@ -426,6 +440,7 @@ std::vector<BenchSummary> SummarizeRuns(const std::vector<BenchRow>& rows) {
         completion.push_back(r->completion);
         path.push_back(r->path_length_m);
         pct.push_back(r->ate_pct_of_path);
+        cam_pct.push_back(r->cam_sim3_pct_of_path);
       } else {
         if (r->status == "no poses") completion.push_back(0.0);
         s.failures += (s.failures.empty() ? "" : "; ") + std::string("run") + std::to_string(r->repeat) + ": " +
@@ -443,6 +458,7 @@ std::vector<BenchSummary> SummarizeRuns(const std::vector<BenchRow>& rows) {
     s.realtime_factor = SummarizeValues(rtf);
     s.path_length_m = SummarizeValues(path);
     s.ate_pct_of_path = SummarizeValues(pct);
+    s.cam_sim3_pct_of_path = SummarizeValues(cam_pct);
   }
   return out;
 }
@@ -544,8 +560,8 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
      << "; spread = min–max over the runs that finished)\n\n"
      << "| sequence | config | runs ok | align | ATE median [m] | ATE spread [m] | ATE rot median [deg] | "
         "RPE/frame [m] | RPE segments [%] | scale error [%] | completion [%] | ms/frame | real-time factor | "
-        "path [m] | ATE [% of path] |\n"
-     << "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        "path [m] | ATE [% of path] | camera Sim(3) [% of path] |\n"
+     << "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   // The average row: the mean over sequences of each median (DM-VIO's "avg" column).
   auto average = [&](auto member, double scale, const char* format) {
     double sum = 0;
@@ -565,7 +581,8 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
        << Median(s.ate_rot_deg, "%.3f") << " | " << Median(s.rpe_frame_m) << " | " << Median(s.rpe_segment_pct, "%.2f")
        << " | " << Median(s.scale_error_pct, "%.2f") << " | " << Median(s.completion, "%.1f", 100.0) << " | "
        << Median(s.ms_per_frame, "%.2f") << " | " << Median(s.realtime_factor, "%.2f") << " | "
-       << Median(s.path_length_m, "%.2f") << " | " << Median(s.ate_pct_of_path, "%.2f") << " |\n";
+       << Median(s.path_length_m, "%.2f") << " | " << Median(s.ate_pct_of_path, "%.2f") << " | "
+       << Median(s.cam_sim3_pct_of_path, "%.4f") << " |\n";
   }
   if (summaries.size() > 1) {
     int runs_ok = 0, runs = 0;
@@ -580,7 +597,8 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
        << average(&BenchSummary::completion, 100, "%.1f") << " | " << average(&BenchSummary::ms_per_frame, 1, "%.2f")
        << " | " << average(&BenchSummary::realtime_factor, 1, "%.2f") << " | "
        << average(&BenchSummary::path_length_m, 1, "%.2f") << " | "
-       << average(&BenchSummary::ate_pct_of_path, 1, "%.2f") << " |\n";
+       << average(&BenchSummary::ate_pct_of_path, 1, "%.2f") << " | "
+       << average(&BenchSummary::cam_sim3_pct_of_path, 1, "%.4f") << " |\n";
     md << "\nAverage = mean over sequences of the medians; * = over the sequences with a value only.\n";
   }
   bool any_failure = false;
@@ -637,15 +655,15 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
   md << "\n## Runs\n\n"
      << "| sequence | config | run | status | align | frames | ATE rmse [m] | ATE rot [deg] | RPE/frame rmse [m] | "
         "RPE segments [%] | scale error [%] | completion [%] | ms/frame | real-time factor | path [m] | "
-        "ATE [% of path] |\n"
-     << "|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        "ATE [% of path] | camera Sim(3) [% of path] |\n"
+     << "|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const BenchRow& r : rows) {
     md << "| " << r.sequence << " | " << r.config << " | " << r.repeat << " | " << r.status << " | "
        << (r.align.empty() ? "-" : r.align) << " | " << r.frames << " | " << G(r.ate_rmse_m) << " | "
        << G(r.ate_rot_deg, "%.3f") << " | " << G(r.rpe_frame_rmse_m) << " | " << G(r.rpe_segment_pct, "%.2f") << " | "
        << G(r.scale_error_pct, "%.2f") << " | " << G(r.completion < 0 ? -1 : 100 * r.completion, "%.1f") << " | "
        << G(r.ms_per_frame, "%.2f") << " | " << G(r.realtime_factor, "%.2f") << " | " << G(r.path_length_m, "%.2f")
-       << " | " << G(r.ate_pct_of_path, "%.2f") << " |\n";
+       << " | " << G(r.ate_pct_of_path, "%.2f") << " | " << G(r.cam_sim3_pct_of_path, "%.4f") << " |\n";
   }
   bool any_message = false;
   for (const BenchRow& r : rows) any_message |= !r.message.empty();
@@ -661,14 +679,14 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
 std::string BenchCsv(const std::vector<BenchRow>& rows) {
   std::ostringstream csv;
   csv << "sequence,config,repeat,status,align,frames,ate_rmse_m,ate_rot_deg,rpe_frame_rmse_m,rpe_segment_pct,"
-         "scale_error_pct,completion,ms_per_frame,realtime_factor,path_length_m,ate_pct_of_path\n";
+         "scale_error_pct,completion,ms_per_frame,realtime_factor,path_length_m,ate_pct_of_path,cam_sim3_pct_of_path\n";
   auto num = [](double v) { return v < 0 ? std::string() : G(v, "%.9g"); };
   for (const BenchRow& r : rows) {
     csv << r.sequence << ',' << r.config << ',' << r.repeat << ',' << r.status << ',' << r.align << ',' << r.frames
         << ',' << num(r.ate_rmse_m) << ',' << num(r.ate_rot_deg) << ',' << num(r.rpe_frame_rmse_m) << ','
         << num(r.rpe_segment_pct) << ',' << num(r.scale_error_pct) << ',' << num(r.completion) << ','
         << num(r.ms_per_frame) << ',' << num(r.realtime_factor) << ',' << num(r.path_length_m) << ','
-        << num(r.ate_pct_of_path) << '\n';
+        << num(r.ate_pct_of_path) << ',' << num(r.cam_sim3_pct_of_path) << '\n';
   }
   return csv.str();
 }
@@ -677,7 +695,7 @@ std::string BenchSummaryCsv(const std::vector<BenchSummary>& summaries) {
   std::ostringstream csv;
   csv << "sequence,config,runs,runs_ok,align,ate_median_m,ate_min_m,ate_max_m,ate_std_m,ate_rot_median_deg,"
          "rpe_frame_median_m,rpe_segment_median_pct,scale_error_median_pct,completion_median,ms_per_frame_median,"
-         "realtime_factor_median,path_length_median_m,ate_pct_of_path_median\n";
+         "realtime_factor_median,path_length_median_m,ate_pct_of_path_median,cam_sim3_pct_of_path_median\n";
   auto num = [](double v) { return v < 0 ? std::string() : G(v, "%.9g"); };
   auto med = [&](const MetricSummary& m) { return m.count > 0 ? num(m.median) : std::string(); };
   for (const BenchSummary& s : summaries) {
@@ -686,7 +704,7 @@ std::string BenchSummaryCsv(const std::vector<BenchSummary>& summaries) {
         << (s.ate_m.count ? num(s.ate_m.std) : "") << ',' << med(s.ate_rot_deg) << ',' << med(s.rpe_frame_m) << ','
         << med(s.rpe_segment_pct) << ',' << med(s.scale_error_pct) << ',' << med(s.completion) << ','
         << med(s.ms_per_frame) << ',' << med(s.realtime_factor) << ',' << med(s.path_length_m) << ','
-        << med(s.ate_pct_of_path) << '\n';
+        << med(s.ate_pct_of_path) << ',' << med(s.cam_sim3_pct_of_path) << '\n';
   }
   return csv.str();
 }

@@ -154,6 +154,12 @@ struct BenchRow {
   double ms_per_frame = -1, realtime_factor = -1;  // -1: unknown
   double path_length_m = -1;  // ground-truth path length over the associated poses
   double ate_pct_of_path = -1;  // 100 * ate_rmse_m / path_length_m
+  // Sim(3) ATE of the CAMERA (estimate and truth moved by T_w_b T_b_c, T_b_c from the
+  // dataset's mav0/cam0/sensor.yaml), % of the camera's ground-truth path, whatever `align`
+  // is: the comparison with DSO-style monocular results (a VO's body pose carries the metric
+  // lever arm under its arbitrary scale, which a body-frame Sim(3) cannot fit); -1 when the
+  // dataset has no cam0/sensor.yaml or the row was not evaluated.
+  double cam_sim3_pct_of_path = -1;
 };
 
 // Evaluates one finished run (writes eval.json and the plot into job.out_dir).
@@ -170,7 +176,7 @@ struct BenchSummary {
   int runs = 0, runs_ok = 0;
   std::string align;  // alignment(s) used, e.g. "sim3"
   MetricSummary ate_m, ate_rot_deg, rpe_frame_m, rpe_segment_pct, scale_error_pct, completion, ms_per_frame,
-      realtime_factor, path_length_m, ate_pct_of_path;
+      realtime_factor, path_length_m, ate_pct_of_path, cam_sim3_pct_of_path;
   std::string failures;  // "run2: failed: ..." lines joined with "; "
 };
 // Summaries in the order the (sequence, configuration) pairs first appear in `rows`.

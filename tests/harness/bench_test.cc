@@ -90,6 +90,86 @@ class KilledRunner : public SequenceRunner {
   }
 };
 
+// A monocular run: the true camera poses at half scale in a rotated world, written as body
+// poses T_w_c T_c_b with the metric lever arm (what `dvio run --mode vo` writes).
+SE3 CameraInBody() {
+  return SE3(SO3::Exp(Eigen::Vector3d(0.02, -0.01, 1.57)), Eigen::Vector3d(-0.0216, -0.0647, 0.0098));
+}
+std::vector<TrajectoryState> Wobble(int n) {
+  std::vector<TrajectoryState> states;
+  for (int i = 0; i < n; ++i) {
+    const double t = 0.05 * i;
+    TrajectoryState st;
+    st.t_ns = 1'000'000'000LL + i * 50'000'000LL;
+    st.T_w_b = SE3(SO3::Exp(Eigen::Vector3d(0.3 * std::sin(t), 0.4 * std::cos(0.7 * t), 0.5 * t)),
+                   Eigen::Vector3d(2 * std::sin(0.5 * t), std::cos(0.3 * t), 0.2 * t));
+    states.push_back(st);
+  }
+  return states;
+}
+class MonocularRunner : public SequenceRunner {
+ public:
+  std::string Name() const override { return "monocular"; }
+  SequenceRunReport Run(const SequenceRunRequest& request) override {
+    RunOutputs outputs(request.out_dir, RunInfo{"fake", "0", "x", request.dataset, {}});
+    const SE3 T_b_c = CameraInBody();
+    const SO3 R_vo_w = SO3::Exp(Eigen::Vector3d(0.3, -0.2, 1.0));
+    for (const auto& g : Wobble(200)) {
+      const SE3 T_w_c = g.T_w_b * T_b_c;
+      const SE3 T_vo_c(R_vo_w * T_w_c.rotation(), 0.5 * (R_vo_w * T_w_c.translation()));
+      outputs.WriteFrame(g.t_ns, T_vo_c * T_b_c.inverse());
+    }
+    outputs.Finish("ok");
+    SequenceRunReport report;
+    report.trajectory_path = outputs.Path("trajectory.txt");
+    report.wall_s = 1.0;
+    return report;
+  }
+};
+
+// The camera-frame Sim(3) column: with cam0/sensor.yaml it fits the monocular run exactly while
+// the body-frame Sim(3) cannot (the lever arm under the run's scale); without one it is unknown.
+TEST(Bench, CameraFrameSim3ColumnFitsAMonocularRun) {
+  testing::TempDir dir;
+  fs::create_directories(dir.Path("gt"));
+  WriteTumTrajectory(dir.Path("gt/seqC.txt"), Wobble(200));
+  WriteTumTrajectory(dir.Path("gt/seqD.txt"), Wobble(200));
+  fs::create_directories(dir.Path("data/seqC/mav0/cam0"));
+  fs::create_directories(dir.Path("data/seqD/mav0/cam0"));
+  const Eigen::Matrix4d T = CameraInBody().matrix();
+  std::ostringstream yaml;
+  yaml.precision(17);
+  yaml << "%YAML:1.0\nT_BS:\n  cols: 4\n  rows: 4\n  data: [";
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) yaml << T(r, c) << (r == 3 && c == 3 ? "" : ", ");
+  }
+  yaml << "]\nrate_hz: 20\nresolution: [752, 480]\ncamera_model: pinhole\n"
+          "intrinsics: [458.654, 457.296, 367.215, 248.375]\n"
+          "distortion_model: radial-tangential\ndistortion_coefficients: [0.1, 0.2, 0.3, 0.4]\n";
+  dir.Write("data/seqC/mav0/cam0/sensor.yaml", yaml.str());
+  BenchOptions options;
+  options.datasets = {dir.Path("data/seqC"), dir.Path("data/seqD")};
+  options.out_dir = dir.Path("out");
+  options.gt_dir = dir.Path("gt");
+  options.plots = false;
+  options.auto_align = false;
+  options.eval.align = AlignMode::kSim3;
+  std::ostringstream progress;
+  MonocularRunner runner;
+  const std::vector<BenchRow> rows = RunBench(options, runner, "test", progress);
+  ASSERT_EQ(rows.size(), 2u);
+  ASSERT_EQ(rows[0].status, "ok") << rows[0].message;
+  EXPECT_LT(rows[0].cam_sim3_pct_of_path, 1e-6);
+  EXPECT_GE(rows[0].cam_sim3_pct_of_path, 0.0);
+  EXPECT_GT(rows[0].ate_pct_of_path, 100 * 1e-3 / rows[0].path_length_m);  // body frame: > 1 mm
+  EXPECT_EQ(rows[1].status, "ok");
+  EXPECT_LT(rows[1].cam_sim3_pct_of_path, 0);  // no cam0/sensor.yaml
+  const std::string md = ReadFile(dir.Path("out/bench.md"));
+  EXPECT_NE(md.find("camera Sim(3) [% of path]"), std::string::npos);
+  const std::string csv = ReadFile(dir.Path("out/bench.csv"));
+  EXPECT_NE(csv.find(",cam_sim3_pct_of_path\n"), std::string::npos);
+}
+
 // Issue 19: a folder whose run was killed is reported as such, not scored as a good run.
 TEST(Bench, KilledRunIsReportedNotScored) {
   testing::TempDir dir;
