@@ -520,15 +520,16 @@ Eigen::Matrix<double, 6, 1> PoseDelta(const SE3& initial, const SE3& current) {
 // order, without FMA. The elements are updated in 4 x 4 tiles held in registers over all the
 // points instead of a pass over the triangle per point (the strictly upper elements of the
 // diagonal tiles get the same sums; the caller mirrors the lower triangle over them).
+// LowerRankUpdates over the points e0 <= e < e1.
 DVIO_BA_CLONES
-void LowerRankUpdates(double* S, int n, const double* U, const int* idx, const double* alpha, int m) {
+void LowerRankUpdatesRange(double* S, int n, const double* U, const int* idx, const double* alpha, int e0, int e1) {
   for (int c0 = 0; c0 < n; c0 += 4) {
     for (int r0 = c0; r0 < n; r0 += 4) {
       double acc[4][4];
       for (int j = 0; j < 4; ++j) {
         for (int q = 0; q < 4; ++q) acc[j][q] = S[static_cast<ptrdiff_t>(c0 + j) * n + r0 + q];
       }
-      for (int e = 0; e < m; ++e) {
+      for (int e = e0; e < e1; ++e) {
         const double* u = U + static_cast<ptrdiff_t>(idx[e]) * n;
         const double a = alpha[e];
         for (int j = 0; j < 4; ++j) {
@@ -540,6 +541,84 @@ void LowerRankUpdates(double* S, int n, const double* U, const int* idx, const d
         for (int q = 0; q < 4; ++q) S[static_cast<ptrdiff_t>(c0 + j) * n + r0 + q] = acc[j][q];
       }
     }
+  }
+}
+
+#if DVIO_BA_SUMS_AVX2
+// LowerRankUpdatesRange's element operations as AVX2 intrinsics (no FMA): tiles of 4
+// columns x 8 rows (4 where the triangle has only 4 rows left); s = alpha_e u_e[c0 .. c0 + 3]
+// as one product, each s_j broadcast and times the tile's rows of u_e, added in point order.
+// The tiles cover the same elements as the 4 x 4 tiles (and nothing else).
+__attribute__((target("avx2"))) void LowerRankUpdatesRangeAvx2(double* S, int n, const double* U, const int* idx,
+                                                               const double* alpha, int e0, int e1) {
+  for (int c0 = 0; c0 < n; c0 += 4) {
+    double* col[4] = {S + static_cast<ptrdiff_t>(c0) * n, S + static_cast<ptrdiff_t>(c0 + 1) * n,
+                      S + static_cast<ptrdiff_t>(c0 + 2) * n, S + static_cast<ptrdiff_t>(c0 + 3) * n};
+    int r0 = c0;
+    for (; r0 + 8 <= n; r0 += 8) {
+      __m256d a0[4], a1[4];
+      for (int j = 0; j < 4; ++j) {
+        a0[j] = _mm256_loadu_pd(col[j] + r0);
+        a1[j] = _mm256_loadu_pd(col[j] + r0 + 4);
+      }
+      for (int e = e0; e < e1; ++e) {
+        const double* u = U + static_cast<ptrdiff_t>(idx[e]) * n;
+        const __m256d sc = _mm256_mul_pd(_mm256_set1_pd(alpha[e]), _mm256_loadu_pd(u + c0));
+        const __m256d x0 = _mm256_loadu_pd(u + r0), x1 = _mm256_loadu_pd(u + r0 + 4);
+        const __m256d s0 = _mm256_permute4x64_pd(sc, 0x00), s1 = _mm256_permute4x64_pd(sc, 0x55);
+        const __m256d s2 = _mm256_permute4x64_pd(sc, 0xAA), s3 = _mm256_permute4x64_pd(sc, 0xFF);
+        a0[0] = _mm256_add_pd(a0[0], _mm256_mul_pd(s0, x0));
+        a1[0] = _mm256_add_pd(a1[0], _mm256_mul_pd(s0, x1));
+        a0[1] = _mm256_add_pd(a0[1], _mm256_mul_pd(s1, x0));
+        a1[1] = _mm256_add_pd(a1[1], _mm256_mul_pd(s1, x1));
+        a0[2] = _mm256_add_pd(a0[2], _mm256_mul_pd(s2, x0));
+        a1[2] = _mm256_add_pd(a1[2], _mm256_mul_pd(s2, x1));
+        a0[3] = _mm256_add_pd(a0[3], _mm256_mul_pd(s3, x0));
+        a1[3] = _mm256_add_pd(a1[3], _mm256_mul_pd(s3, x1));
+      }
+      for (int j = 0; j < 4; ++j) {
+        _mm256_storeu_pd(col[j] + r0, a0[j]);
+        _mm256_storeu_pd(col[j] + r0 + 4, a1[j]);
+      }
+    }
+    if (r0 < n) {  // 4 rows left
+      __m256d a0[4];
+      for (int j = 0; j < 4; ++j) a0[j] = _mm256_loadu_pd(col[j] + r0);
+      for (int e = e0; e < e1; ++e) {
+        const double* u = U + static_cast<ptrdiff_t>(idx[e]) * n;
+        const __m256d sc = _mm256_mul_pd(_mm256_set1_pd(alpha[e]), _mm256_loadu_pd(u + c0));
+        const __m256d x0 = _mm256_loadu_pd(u + r0);
+        a0[0] = _mm256_add_pd(a0[0], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0x00), x0));
+        a0[1] = _mm256_add_pd(a0[1], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0x55), x0));
+        a0[2] = _mm256_add_pd(a0[2], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0xAA), x0));
+        a0[3] = _mm256_add_pd(a0[3], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0xFF), x0));
+      }
+      for (int j = 0; j < 4; ++j) _mm256_storeu_pd(col[j] + r0, a0[j]);
+    }
+  }
+}
+#endif
+
+// The points are taken in chunks of `chunk` (0: all in one), every tile updated over a chunk
+// before the next chunk (its columns stay in cache across the tiles); each element still
+// adds its points in order. `avx2`: LowerRankUpdatesRangeAvx2 (when the CPU has it).
+void LowerRankUpdates(double* S, int n, const double* U, const int* idx, const double* alpha, int m, int chunk,
+                      bool avx2) {
+  if (chunk <= 0) chunk = std::max(m, 1);
+#if DVIO_BA_SUMS_AVX2
+  avx2 = avx2 && CpuHasAvx2();
+#else
+  avx2 = false;
+#endif
+  for (int e0 = 0; e0 < m; e0 += chunk) {
+    const int e1 = std::min(m, e0 + chunk);
+#if DVIO_BA_SUMS_AVX2
+    if (avx2) {
+      LowerRankUpdatesRangeAvx2(S, n, U, idx, alpha, e0, e1);
+      continue;
+    }
+#endif
+    LowerRankUpdatesRange(S, n, U, idx, alpha, e0, e1);
   }
 }
 
@@ -614,7 +693,8 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
     }
     if (tiled) {
       LowerRankUpdates(S_.data(), dim, c_.Hcr.data(), schur_points_.data(), schur_alpha_.data(),
-                       static_cast<int>(schur_points_.size()));
+                       static_cast<int>(schur_points_.size()), c_.options.schur_chunk_points,
+                       c_.options.simd != SimdMode::kOff);
     }
     S_ = S_.selfadjointView<Eigen::Lower>();
     Eigen::VectorXd x = Eigen::VectorXd::Zero(dim);

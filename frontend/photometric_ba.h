@@ -117,6 +117,13 @@ struct PhotometricBAOptions {
   // tiles over all points (each element still sums its points in order: the same bits as the
   // per-point rank updates of false).
   bool tiled_schur = true;
+  // With tiled_schur: the points are taken in chunks of this many, every tile of the
+  // triangle updated over one chunk before the next (the chunk's Hcr columns stay in L1
+  // instead of one pass over all columns per tile). Each element still adds its points in
+  // order: the same bits for every value. 0: one chunk of all points (the earlier loop
+  // order). On V1_02_s7.5: 48 x 48 triangle, ~2500 points (1 MB of columns). With simd auto
+  // on an AVX2 CPU the tiles' updates are AVX2 intrinsics (the same operations).
+  int schur_chunk_points = 64;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -155,6 +162,8 @@ struct PhotometricBAOptions {
     v("fused_candidates", fused_candidates, "",
       "candidates evaluated by a linearization kept if accepted (same values either way)");
     v("tiled_schur", tiled_schur, "", "Schur point updates in register tiles (same values either way)");
+    v("schur_chunk_points", schur_chunk_points, "points",
+      "tiled_schur: points per pass over the tiles, 0 = all (same values either way)", opt::Min(0));
   }
 };
 

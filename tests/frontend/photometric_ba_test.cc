@@ -310,6 +310,60 @@ TEST(PhotometricBATest, BatchedCandidateEnergyGivesTheOriginalBits) {
   }
 }
 
+// ba.schur_chunk_points (the Schur point updates over chunks of points) and the AVX2 tile
+// kernel of ba.simd auto against the scalar tiles over all points at once (the earlier loop
+// order) and against Eigen's per-point rank update: the same bits in every output, with the
+// marginalization gauge and with fixed keyframes. Chunks of 7 and 64 points (the default)
+// split the ~600 points unevenly; a window of 4 keyframes gives a 16 or 24 row triangle
+// (the AVX2 kernel's 8-row tiles and its 4-row remainder).
+TEST(PhotometricBATest, ChunkedAvx2SchurUpdatesGiveTheOriginalBits) {
+  const Window w(600);
+  std::vector<SE3> T = w.T_true;
+  T[2] = T[2] * SE3(SO3::Exp(Eigen::Vector3d(0.003, -0.004, 0.002)), Eigen::Vector3d(0.005, -0.003, 0.004));
+  T[3] = T[3] * SE3(SO3::Exp(Eigen::Vector3d(-0.004, 0.002, 0.001)), Eigen::Vector3d(-0.004, 0.006, -0.003));
+  std::vector<PhotometricBAPoint> start = w.points_true;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (PhotometricBAPoint& p : start) p.idepth *= 1.0 + 0.05 * u(rng);
+  struct Variant {
+    bool tiled;
+    SimdMode simd;
+    int chunk;
+  };
+  const Variant variants[] = {{false, SimdMode::kAuto, 64}, {true, SimdMode::kOff, 64}, {true, SimdMode::kAuto, 7},
+                              {true, SimdMode::kAuto, 64}, {true, SimdMode::kAuto, 100000}};
+  for (int c = 0; c < 2; ++c) {
+    PhotometricBAOptions ref_opt;
+    ref_opt.marginalize = c == 0;
+    ref_opt.simd = SimdMode::kOff;
+    ref_opt.schur_chunk_points = 0;  // the scalar tiles, all points in one pass
+    std::vector<PhotometricBAKeyframe> ka = w.Keyframes(T);
+    std::vector<PhotometricBAPoint> pa = start;
+    const PhotometricBASummary a = RunPhotometricBA(w.cam, ref_opt, &ka, &pa);
+    EXPECT_GT(a.accepted, 0);
+    for (const Variant& v : variants) {
+      PhotometricBAOptions opt = ref_opt;
+      opt.tiled_schur = v.tiled;
+      opt.simd = v.simd;
+      opt.schur_chunk_points = v.chunk;
+      std::vector<PhotometricBAKeyframe> kb = w.Keyframes(T);
+      std::vector<PhotometricBAPoint> pb = start;
+      const PhotometricBASummary b = RunPhotometricBA(w.cam, opt, &kb, &pb);
+      SCOPED_TRACE("marginalize " + std::to_string(ref_opt.marginalize) + " tiled " + std::to_string(v.tiled) +
+                   " simd " + std::to_string(static_cast<int>(v.simd)) + " chunk " + std::to_string(v.chunk));
+      EXPECT_EQ(a.iterations, b.iterations);
+      EXPECT_EQ(a.accepted, b.accepted);
+      EXPECT_EQ(a.final_energy, b.final_energy);
+      for (size_t k = 0; k < ka.size(); ++k) {
+        EXPECT_EQ(ka[k].T_w_c.translation(), kb[k].T_w_c.translation()) << "keyframe " << k;
+        EXPECT_EQ(ka[k].T_w_c.rotation().quaternion().coeffs(), kb[k].T_w_c.rotation().quaternion().coeffs());
+        EXPECT_EQ(ka[k].brightness.a, kb[k].brightness.a) << "keyframe " << k;
+      }
+      for (size_t i = 0; i < pa.size(); ++i) ASSERT_EQ(pa[i].idepth, pb[i].idepth) << "point " << i;
+    }
+  }
+}
+
 // Host intensities of a point's pattern (as the BA samples them).
 std::array<float, kPatternSize> HostPatternOf(const PhotometricBAKeyframe& host, const PhotometricBAPoint& p) {
   std::array<float, kPatternSize> hp;
