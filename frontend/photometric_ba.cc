@@ -971,6 +971,69 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   return summary;
 }
 
+namespace {
+
+#if DVIO_BA_SUMS_AVX2
+// H(r, c) -= (u_r u_c) / h over the keyframe blocks (8 rows) of u that have a nonzero entry
+// (nz), four rows per AVX2 step: the products, the division and the subtraction of Eigen's
+// H -= u u^T / h per element (see SubtractPointOuterProducts for the skipped blocks).
+__attribute__((target("avx2"))) void SubtractOuterOverAvx2(double* H, int n, const double* u, double h,
+                                                           const uint8_t* nz) {
+  const __m256d vh = _mm256_set1_pd(h);
+  for (int bc = 0; bc < n / kKf; ++bc) {
+    if (!nz[bc]) continue;
+    for (int c = kKf * bc; c < kKf * bc + kKf; ++c) {
+      const __m256d uc = _mm256_set1_pd(u[c]);
+      double* col = H + static_cast<ptrdiff_t>(c) * n;
+      for (int br = 0; br < n / kKf; ++br) {
+        if (!nz[br]) continue;
+        for (int r = kKf * br; r < kKf * br + kKf; r += 4) {
+          const __m256d q = _mm256_div_pd(_mm256_mul_pd(_mm256_loadu_pd(u + r), uc), vh);
+          _mm256_storeu_pd(col + r, _mm256_sub_pd(_mm256_loadu_pd(col + r), q));
+        }
+      }
+    }
+  }
+}
+#endif
+
+// The marginalized points out of the keyframe system: H -= u u^T / H_rr, g -= u (g_r / H_rr)
+// per point (u its Hcr column) in point order, as Eigen's expressions compute them
+// (element (r, c): H - (u_r u_c) / H_rr). With `fast` (simd auto on an AVX2 CPU) the H update
+// is SubtractOuterOverAvx2 and skips the keyframe blocks where u is zero: there u_r u_c /
+// H_rr is +-0 and H - (+-0) = H for every H that is not -0 (checked once: sums started from
+// +0 never give -0, and the subtraction keeps it so); points with a non-finite u or H_rr take
+// Eigen's update (0 inf would be NaN).
+void SubtractPointOuterProducts(const PhotometricWindowSystem& sys, const std::vector<uint8_t>& marg, bool fast,
+                                Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+  const int n = static_cast<int>(H->rows());
+#if DVIO_BA_SUMS_AVX2
+  fast = fast && CpuHasAvx2() && n % kKf == 0 && H->cols() == n;
+  for (Eigen::Index k = 0; fast && k < H->size(); ++k) fast = !(H->data()[k] == 0.0 && std::signbit(H->data()[k]));
+#else
+  fast = false;
+#endif
+  std::vector<uint8_t> nz(static_cast<size_t>(n / kKf));
+  for (size_t i = 0; i < marg.size(); ++i) {
+    if (!marg[i]) continue;
+    const auto c = sys.Hcr.col(static_cast<Eigen::Index>(i));
+    const double h = sys.Hrr[i];
+#if DVIO_BA_SUMS_AVX2
+    if (fast && std::isfinite(h) && c.allFinite()) {
+      for (int b = 0; b < n / kKf; ++b) nz[b] = !c.segment<kKf>(kKf * b).isZero(0.0);
+      SubtractOuterOverAvx2(H->data(), n, c.data(), h, nz.data());
+    } else {
+      H->noalias() -= c * c.transpose() / h;
+    }
+#else
+    H->noalias() -= c * c.transpose() / h;
+#endif
+    g->noalias() -= c * (sys.gr[i] / h);
+  }
+}
+
+}  // namespace
+
 PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& camera,
                                                           const PhotometricBAOptions& options, int leaving,
                                                           std::vector<PhotometricBAKeyframe>* keyframes_io,
@@ -994,7 +1057,8 @@ PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& c
     leaves[i] = pts[i].host == leaving || (options.marginalize_out_of_view && !out_of_view.empty() && out_of_view[i]);
   }
   PhotometricWindowSystem sys;
-  Linearize(camera, options, kfs, pts, HostPatterns(kfs, pts), leaves, &sys);
+  const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts);
+  Linearize(camera, options, kfs, pts, host_pattern, leaves, &sys);
   // Fates: enough used pairs (DSO's isInlierNew) -> marginalized, else dropped.
   std::vector<uint8_t> marg(pts.size(), 0);
   for (size_t i = 0; i < pts.size(); ++i) {
@@ -1007,16 +1071,11 @@ PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& c
     ++(ok ? out.num_marginalized : out.num_dropped);
   }
   // The marginalized points' residuals (dropped points' residuals are discarded).
-  if (out.num_dropped > 0) Linearize(camera, options, kfs, pts, HostPatterns(kfs, pts), marg, &sys);
+  if (out.num_dropped > 0) Linearize(camera, options, kfs, pts, host_pattern, marg, &sys);
   // Points out: H -= Hcr Hrr^-1 Hcr^T (the point block is diagonal).
   Eigen::MatrixXd H = sys.H;
   Eigen::VectorXd g = sys.g;
-  for (size_t i = 0; i < pts.size(); ++i) {
-    if (!marg[i]) continue;
-    const auto c = sys.Hcr.col(static_cast<Eigen::Index>(i));
-    H.noalias() -= c * c.transpose() / sys.Hrr[i];
-    g.noalias() -= c * (sys.gr[i] / sys.Hrr[i]);
-  }
+  SubtractPointOuterProducts(sys, marg, options.simd != SimdMode::kOff, &H, &g);
   if (prior) AddPhotometricPrior(*prior, kfs, &H, &g);
   // Keyframe out: leaving first, then the others in window order.
   const int dim = kKf * nk;

@@ -510,6 +510,45 @@ double GaugeLeak(const PinholeCamera& cam, const PhotometricBAOptions& opt,
   return leak;
 }
 
+// The marginalization's point updates (H -= u u^T / H_rr) with simd auto (AVX2, the zero
+// keyframe blocks skipped) against simd off (Eigen's expression per point): the same prior
+// bits over two marginalizations (the second with the first's prior folded in and a BA in
+// between, so first-estimate Jacobians and nonzero gradients), default robust options.
+TEST(PhotometricBATest, MarginalizationPointUpdatesGiveTheOriginalBits) {
+  const Window w(300);
+  std::vector<SE3> T = w.T_true;
+  T[3] = T[3] * SE3(SO3::Exp(Eigen::Vector3d(-0.004, 0.002, 0.001)), Eigen::Vector3d(-0.004, 0.006, -0.003));
+  std::vector<PhotometricBAKeyframe> kfs = w.Keyframes(T);
+  for (size_t k = 0; k < kfs.size(); ++k) kfs[k].brightness = {0.04 * k - 0.05, 3.0 * k - 2.0};
+  std::vector<PhotometricBAPoint> pts = w.points_true;
+  for (size_t i = 0; i < pts.size(); ++i) pts[i].idepth *= 1.0 + 0.02 * ((i % 5) - 2.0) / 2.0;
+  PhotometricBAOptions on, off;
+  off.simd = SimdMode::kOff;
+  std::vector<PhotometricBAKeyframe> ka = kfs, kb = kfs;
+  const PhotometricMarginalization a1 = MarginalizePhotometricKeyframe(w.cam, off, 0, &ka, pts, {}, nullptr);
+  const PhotometricMarginalization b1 = MarginalizePhotometricKeyframe(w.cam, on, 0, &kb, pts, {}, nullptr);
+  ASSERT_TRUE(a1.prior && b1.prior);
+  ASSERT_GT(a1.num_marginalized, 40);
+  EXPECT_EQ(a1.num_marginalized, b1.num_marginalized);
+  EXPECT_EQ(a1.fate, b1.fate);
+  ASSERT_EQ(a1.prior->CachedHessian().size(), b1.prior->CachedHessian().size());
+  EXPECT_EQ(a1.prior->CachedHessian(), b1.prior->CachedHessian());
+  EXPECT_EQ(a1.prior->Gradient(), b1.prior->Gradient());
+  std::vector<PhotometricBAPoint> pa = pts, pb = pts;
+  ApplyMarginalization(a1, 0, &ka, &pa);
+  ApplyMarginalization(b1, 0, &kb, &pb);
+  RunPhotometricBA(w.cam, off, &ka, &pa, a1.prior.get());
+  RunPhotometricBA(w.cam, on, &kb, &pb, b1.prior.get());
+  const PhotometricMarginalization a2 = MarginalizePhotometricKeyframe(w.cam, off, 0, &ka, pa, {}, a1.prior.get());
+  const PhotometricMarginalization b2 = MarginalizePhotometricKeyframe(w.cam, on, 0, &kb, pb, {}, b1.prior.get());
+  ASSERT_TRUE(a2.prior && b2.prior);
+  ASSERT_GT(a2.num_marginalized, 10);
+  EXPECT_EQ(a2.fate, b2.fate);
+  EXPECT_EQ(a2.prior->CachedHessian(), b2.prior->CachedHessian());
+  EXPECT_EQ(a2.prior->Gradient(), b2.prior->Gradient());
+  EXPECT_EQ(a2.prior->r0(), b2.prior->r0());
+}
+
 TEST(PhotometricBATest, GaugeDirectionsStayNullInPriorPlusFactorsWithFirstEstimateJacobians) {
   const Window w(60);
   std::vector<double> leaks;
