@@ -139,9 +139,32 @@ std::vector<PhotometricBAFramePair> FramePairs(const std::vector<PhotometricBAKe
 }
 
 std::vector<std::array<float, kPatternSize>> HostPatterns(const std::vector<PhotometricBAKeyframe>& kfs,
-                                                          const std::vector<PhotometricBAPoint>& pts) {
+                                                          const std::vector<PhotometricBAPoint>& pts,
+                                                          bool prefetch = false) {
   std::vector<std::array<float, kPatternSize>> out(pts.size());
-  for (size_t i = 0; i < pts.size(); ++i) out[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
+  // With `prefetch` (ba.prefetch) the host rows of the point kAhead later are prefetched (the
+  // level-0 images do not stay in cache; perf on V1_02_s7.5 vio: 2.1 % -> 0.9 % of the run).
+  // It changes no value.
+  constexpr size_t kAhead = 8;
+  for (size_t i = 0; i < pts.size(); ++i) {
+#if defined(__GNUC__) || defined(__clang__)
+    if (prefetch && i + kAhead < pts.size()) {
+      const PhotometricBAPoint& q = pts[i + kAhead];
+      const PyramidLevel& img = *kfs[q.host].image;
+      const float qx = static_cast<float>(q.pixel.x()), qy = static_cast<float>(q.pixel.y());
+      if (img.Inside(qx, qy, kPatternRadius + 1.0f)) {
+        constexpr int r = static_cast<int>(kPatternRadius);
+        const int ix = static_cast<int>(qx), iy = static_cast<int>(qy);
+        for (int dy = -r; dy <= r + 1; ++dy) {
+          const Eigen::Vector3f* row = img.data.data() + static_cast<ptrdiff_t>(iy + dy) * img.width + ix;
+          __builtin_prefetch(row - r);
+          __builtin_prefetch(reinterpret_cast<const char*>(row + r + 2) - 1);
+        }
+      }
+    }
+#endif
+    out[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
+  }
   return out;
 }
 
@@ -832,7 +855,7 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   const int nfree = nk - fixed;
   const int dim = kKf * nfree, off = kKf * fixed;
   const bool project_gauge = free_gauge && options.project_gauge;
-  const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts);
+  const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts, options.prefetch);
   std::vector<int> prior_blocks;
   if (prior) prior_blocks = PriorBlocks(*prior, kfs);
 
@@ -1057,7 +1080,7 @@ PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& c
     leaves[i] = pts[i].host == leaving || (options.marginalize_out_of_view && !out_of_view.empty() && out_of_view[i]);
   }
   PhotometricWindowSystem sys;
-  const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts);
+  const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts, options.prefetch);
   Linearize(camera, options, kfs, pts, host_pattern, leaves, &sys);
   // Fates: enough used pairs (DSO's isInlierNew) -> marginalized, else dropped.
   std::vector<uint8_t> marg(pts.size(), 0);

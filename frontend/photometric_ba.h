@@ -103,9 +103,12 @@ struct PhotometricBAOptions {
   double prior_rank_tolerance = 1e-12;   // eigenvalues of the prior dropped below this x max
   // The LM candidates' energy (photometric_residual.h SimdMode): auto = intensity-only
   // sampling with the pattern pixels as lanes (same bits as off), off = the original loop.
+  // auto also runs the Schur point updates (tiled_schur) and the marginalization's point
+  // updates as AVX2 intrinsics where the CPU has AVX2 (the same operations: same bits).
   SimdMode simd = SimdMode::kAuto;
   // Software prefetch of the next point's target pixels in Linearize and the candidate
-  // energies (changes no value; frontend_bench BM_WindowBA 19.8 -> 17.6 ms CPU).
+  // energies, and of the host rows the host patterns sample (changes no value; frontend_bench
+  // BM_WindowBA 19.8 -> 17.6 ms CPU).
   bool prefetch = true;
   // true: a candidate step is evaluated by linearizing at it (its energy over the current
   // linearization's pairs summed in the same order, so the same value), and an accepted
