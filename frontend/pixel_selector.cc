@@ -5,7 +5,40 @@
 #include <cmath>
 #include <random>
 
+#include "dvio/frontend/cpu_features.h"
+
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#define DVIO_SELECTOR_AVX2 1
+#else
+#define DVIO_SELECTOR_AVX2 0
+#endif
+
 namespace dvio {
+namespace {
+
+#if DVIO_SELECTOR_AVX2
+// The columns lx0 <= lx < lx1 with !(g2[lx] <= t2[lx]) (the scalar loop's test: a NaN
+// passes), in increasing lx, into out; returns their number.
+__attribute__((target("avx2"))) int PassingColumnsAvx2(const float* g2, const float* t2, int lx0, int lx1,
+                                                       int* out) {
+  int n = 0, lx = lx0;
+  for (; lx + 8 <= lx1; lx += 8) {
+    const __m256 pass = _mm256_cmp_ps(_mm256_loadu_ps(g2 + lx), _mm256_loadu_ps(t2 + lx), _CMP_NLE_UQ);
+    unsigned bits = static_cast<unsigned>(_mm256_movemask_ps(pass));
+    while (bits != 0) {
+      out[n++] = lx + __builtin_ctz(bits);
+      bits &= bits - 1;
+    }
+  }
+  for (; lx < lx1; ++lx) {
+    if (!(g2[lx] <= t2[lx])) out[n++] = lx;
+  }
+  return n;
+}
+#endif
+
+}  // namespace
 
 void PixelSelector::ComputeThresholds(const PyramidLevel& l0) const {
   const int b = options_.histogram_block;
@@ -61,12 +94,50 @@ void PixelSelector::BuildCandidateLists(const ImagePyramid& pyramid) const {
   const int w = l0.width, h = l0.height, border = options_.border;
   const float factors[3] = {1.f, static_cast<float>(options_.coarse_factor),
                             static_cast<float>(options_.coarse_factor * options_.coarse_factor)};
+#if DVIO_SELECTOR_AVX2
+  const bool avx2 = options_.avx2_lists && CpuHasAvx2();
+#else
+  const bool avx2 = false;
+#endif
   for (int level = 0; level < std::min(3, pyramid.num_levels()); ++level) {
     const PyramidLevel& lv = pyramid.level(level);
     std::vector<Candidate>& c = candidates_[level];
     std::vector<int>& rows = row_start_[level];
     c.clear();
     rows.assign(static_cast<size_t>(lv.height) + 1, 0);
+#if DVIO_SELECTOR_AVX2
+    if (avx2) {
+      // The scalar loop's columns: x = lx << level in [border, w - border), lx < width - 1.
+      const int step = 1 << level;
+      const int lx0 = (border + step - 1) >> level;
+      const int lx1 = std::min(lv.width - 1, (std::max(0, w - border) + step - 1) >> level);
+      column_t2_.assign(static_cast<size_t>(std::max(lv.width, 1)), 0.f);
+      passing_.resize(static_cast<size_t>(std::max(lv.width, 1)));
+      const float* t_row_of_columns = nullptr;
+      for (int ly = 0; ly < lv.height; ++ly) {
+        rows[ly] = static_cast<int>(c.size());
+        const int y = ly << level;
+        if (y < border || y >= h - border || ly >= lv.height - 1 || lx0 >= lx1) continue;
+        const float* t_row = &thresholds_[static_cast<size_t>(block_of_y_[y]) * blocks_x_];
+        if (t_row != t_row_of_columns) {  // a new block row: t^2 per column as the loop computes it
+          for (int lx = lx0; lx < lx1; ++lx) {
+            const float t = t_row[block_of_x_[lx << level]] * factors[level];
+            column_t2_[lx] = t * t;
+          }
+          t_row_of_columns = t_row;
+        }
+        const float* g2 = &lv.grad_sq[static_cast<size_t>(ly) * lv.width];
+        const int n = PassingColumnsAvx2(g2, column_t2_.data(), lx0, lx1, passing_.data());
+        for (int k = 0; k < n; ++k) {
+          const int lx = passing_[k];
+          const Eigen::Vector3f& v = lv.data[ly * lv.width + lx];
+          c.push_back({lx, v[1], v[2], 1e-3f * std::sqrt(g2[lx])});
+        }
+      }
+      rows[lv.height] = static_cast<int>(c.size());
+      continue;
+    }
+#endif
     // Level-l pixel (lx, ly) is the original scan's level-0 pixel (lx << l, ly << l): every
     // cell origin is a multiple of 2^l (cells of 2^l d at level l), its step 2^l.
     for (int ly = 0; ly < lv.height; ++ly) {

@@ -34,6 +34,11 @@ struct PixelSelectorOptions {
   // their score terms) and every potential's cells scan those lists; false: the original
   // scan of every cell's pixels at every potential. The same selection either way (tested).
   bool candidate_lists = true;
+  // With candidate_lists: each row's threshold test g^2 > t^2 done 8 columns per AVX2 compare
+  // (where the CPU has AVX2; t^2 per column computed once per threshold block row as the
+  // scalar loop computes it), the passing columns taken from the compare mask in x order.
+  // The same lists either way (tested).
+  bool avx2_lists = true;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -47,6 +52,7 @@ struct PixelSelectorOptions {
     v("border", border, "px", "kept free at the image border", opt::Min(0));
     v("seed", seed, "", "random directions and thinning (deterministic)");
     v("candidate_lists", candidate_lists, "", "scan per-level lists of above-threshold pixels (same selection)");
+    v("avx2_lists", avx2_lists, "", "candidate lists' threshold test by AVX2 compares (same lists)");
   }
 };
 
@@ -88,6 +94,8 @@ class PixelSelector {
   mutable std::vector<Candidate> candidates_[3];
   mutable std::vector<int> row_start_[3];
   mutable std::vector<int> cursor_[3];
+  mutable std::vector<float> column_t2_;  // avx2_lists: t^2 per column of one level and block row
+  mutable std::vector<int> passing_;      // avx2_lists: one row's passing columns
   // (cos, sin) of the cells' random directions, draw by draw from options_.seed.
   mutable std::vector<Eigen::Vector2f> directions_;
   mutable std::mt19937 direction_rng_;  // per row: the next candidate a cell will look at

@@ -173,24 +173,28 @@ TEST(PixelSelectorTest, CandidateListsSelectWhatTheFullScanSelects) {
   for (const ImagePyramid& pyr : pyramids) {
     for (int border : {0, 4, 7}) {
       for (int target : {150, 800, 2000, 4000}) {
-        PixelSelectorOptions lists, scan;
-        lists.border = scan.border = border;
-        scan.candidate_lists = false;
-        const std::vector<SelectedPixel> a = PixelSelector(lists).Select(pyr, target);
-        const std::vector<SelectedPixel> b = PixelSelector(scan).Select(pyr, target);
-        ASSERT_EQ(a.size(), b.size()) << "border " << border << " target " << target;
-        for (size_t i = 0; i < a.size(); ++i) {
-          ASSERT_EQ(a[i].x, b[i].x) << i;
-          ASSERT_EQ(a[i].y, b[i].y) << i;
-          ASSERT_EQ(a[i].level, b[i].level) << i;
-          ASSERT_EQ(a[i].grad_norm, b[i].grad_norm) << i;
-          coarse += a[i].level > 0;
+        // The lists' threshold test by AVX2 compares (selector.avx2_lists) and by the scalar loop.
+        for (bool avx2 : {true, false}) {
+          PixelSelectorOptions lists, scan;
+          lists.border = scan.border = border;
+          lists.avx2_lists = avx2;
+          scan.candidate_lists = false;
+          const std::vector<SelectedPixel> a = PixelSelector(lists).Select(pyr, target);
+          const std::vector<SelectedPixel> b = PixelSelector(scan).Select(pyr, target);
+          ASSERT_EQ(a.size(), b.size()) << "border " << border << " target " << target << " avx2 " << avx2;
+          for (size_t i = 0; i < a.size(); ++i) {
+            ASSERT_EQ(a[i].x, b[i].x) << i;
+            ASSERT_EQ(a[i].y, b[i].y) << i;
+            ASSERT_EQ(a[i].level, b[i].level) << i;
+            ASSERT_EQ(a[i].grad_norm, b[i].grad_norm) << i;
+            coarse += a[i].level > 0;
+          }
+          compared += static_cast<int>(a.size());
         }
-        compared += static_cast<int>(a.size());
       }
     }
   }
-  EXPECT_GT(compared, 20000);
+  EXPECT_GT(compared, 40000);
   EXPECT_GT(coarse, 100);  // the level-1/2 paths were compared too
 }
 
