@@ -159,7 +159,8 @@ struct PhotometricBAOptions {
     v("marginalize_out_of_view", marginalize_out_of_view, "", "points the incoming keyframe does not see leave too");
     v("prior_rank_tolerance", prior_rank_tolerance, "-", "prior eigenvalues below this x max are dropped",
       opt::Min(0));
-    v("simd", simd, "", "candidate energy kernel: auto = intensity-only lanes (same bits), off = the original loop",
+    v("simd", simd, "",
+      "candidate energies, Schur and marginalization updates: auto = SIMD lanes (same bits), off = the original loops",
       opt::Names<SimdMode>{{{"auto", SimdMode::kAuto}, {"off", SimdMode::kOff}}});
     v("prefetch", prefetch, "", "prefetch the next point's target pixels (same values either way)");
     v("fused_candidates", fused_candidates, "",
