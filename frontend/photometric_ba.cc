@@ -139,9 +139,32 @@ std::vector<PhotometricBAFramePair> FramePairs(const std::vector<PhotometricBAKe
 }
 
 std::vector<std::array<float, kPatternSize>> HostPatterns(const std::vector<PhotometricBAKeyframe>& kfs,
-                                                          const std::vector<PhotometricBAPoint>& pts) {
+                                                          const std::vector<PhotometricBAPoint>& pts,
+                                                          bool prefetch = false) {
   std::vector<std::array<float, kPatternSize>> out(pts.size());
-  for (size_t i = 0; i < pts.size(); ++i) out[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
+  // With `prefetch` (ba.prefetch) the host rows of the point kAhead later are prefetched (the
+  // level-0 images do not stay in cache; perf on V1_02_s7.5 vio: 2.1 % -> 0.9 % of the run).
+  // It changes no value.
+  constexpr size_t kAhead = 8;
+  for (size_t i = 0; i < pts.size(); ++i) {
+#if defined(__GNUC__) || defined(__clang__)
+    if (prefetch && i + kAhead < pts.size()) {
+      const PhotometricBAPoint& q = pts[i + kAhead];
+      const PyramidLevel& img = *kfs[q.host].image;
+      const float qx = static_cast<float>(q.pixel.x()), qy = static_cast<float>(q.pixel.y());
+      if (img.Inside(qx, qy, kPatternRadius + 1.0f)) {
+        constexpr int r = static_cast<int>(kPatternRadius);
+        const int ix = static_cast<int>(qx), iy = static_cast<int>(qy);
+        for (int dy = -r; dy <= r + 1; ++dy) {
+          const Eigen::Vector3f* row = img.data.data() + static_cast<ptrdiff_t>(iy + dy) * img.width + ix;
+          __builtin_prefetch(row - r);
+          __builtin_prefetch(reinterpret_cast<const char*>(row + r + 2) - 1);
+        }
+      }
+    }
+#endif
+    out[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
+  }
   return out;
 }
 
@@ -520,15 +543,16 @@ Eigen::Matrix<double, 6, 1> PoseDelta(const SE3& initial, const SE3& current) {
 // order, without FMA. The elements are updated in 4 x 4 tiles held in registers over all the
 // points instead of a pass over the triangle per point (the strictly upper elements of the
 // diagonal tiles get the same sums; the caller mirrors the lower triangle over them).
+// LowerRankUpdates over the points e0 <= e < e1.
 DVIO_BA_CLONES
-void LowerRankUpdates(double* S, int n, const double* U, const int* idx, const double* alpha, int m) {
+void LowerRankUpdatesRange(double* S, int n, const double* U, const int* idx, const double* alpha, int e0, int e1) {
   for (int c0 = 0; c0 < n; c0 += 4) {
     for (int r0 = c0; r0 < n; r0 += 4) {
       double acc[4][4];
       for (int j = 0; j < 4; ++j) {
         for (int q = 0; q < 4; ++q) acc[j][q] = S[static_cast<ptrdiff_t>(c0 + j) * n + r0 + q];
       }
-      for (int e = 0; e < m; ++e) {
+      for (int e = e0; e < e1; ++e) {
         const double* u = U + static_cast<ptrdiff_t>(idx[e]) * n;
         const double a = alpha[e];
         for (int j = 0; j < 4; ++j) {
@@ -540,6 +564,84 @@ void LowerRankUpdates(double* S, int n, const double* U, const int* idx, const d
         for (int q = 0; q < 4; ++q) S[static_cast<ptrdiff_t>(c0 + j) * n + r0 + q] = acc[j][q];
       }
     }
+  }
+}
+
+#if DVIO_BA_SUMS_AVX2
+// LowerRankUpdatesRange's element operations as AVX2 intrinsics (no FMA): tiles of 4
+// columns x 8 rows (4 where the triangle has only 4 rows left); s = alpha_e u_e[c0 .. c0 + 3]
+// as one product, each s_j broadcast and times the tile's rows of u_e, added in point order.
+// The tiles cover the same elements as the 4 x 4 tiles (and nothing else).
+__attribute__((target("avx2"))) void LowerRankUpdatesRangeAvx2(double* S, int n, const double* U, const int* idx,
+                                                               const double* alpha, int e0, int e1) {
+  for (int c0 = 0; c0 < n; c0 += 4) {
+    double* col[4] = {S + static_cast<ptrdiff_t>(c0) * n, S + static_cast<ptrdiff_t>(c0 + 1) * n,
+                      S + static_cast<ptrdiff_t>(c0 + 2) * n, S + static_cast<ptrdiff_t>(c0 + 3) * n};
+    int r0 = c0;
+    for (; r0 + 8 <= n; r0 += 8) {
+      __m256d a0[4], a1[4];
+      for (int j = 0; j < 4; ++j) {
+        a0[j] = _mm256_loadu_pd(col[j] + r0);
+        a1[j] = _mm256_loadu_pd(col[j] + r0 + 4);
+      }
+      for (int e = e0; e < e1; ++e) {
+        const double* u = U + static_cast<ptrdiff_t>(idx[e]) * n;
+        const __m256d sc = _mm256_mul_pd(_mm256_set1_pd(alpha[e]), _mm256_loadu_pd(u + c0));
+        const __m256d x0 = _mm256_loadu_pd(u + r0), x1 = _mm256_loadu_pd(u + r0 + 4);
+        const __m256d s0 = _mm256_permute4x64_pd(sc, 0x00), s1 = _mm256_permute4x64_pd(sc, 0x55);
+        const __m256d s2 = _mm256_permute4x64_pd(sc, 0xAA), s3 = _mm256_permute4x64_pd(sc, 0xFF);
+        a0[0] = _mm256_add_pd(a0[0], _mm256_mul_pd(s0, x0));
+        a1[0] = _mm256_add_pd(a1[0], _mm256_mul_pd(s0, x1));
+        a0[1] = _mm256_add_pd(a0[1], _mm256_mul_pd(s1, x0));
+        a1[1] = _mm256_add_pd(a1[1], _mm256_mul_pd(s1, x1));
+        a0[2] = _mm256_add_pd(a0[2], _mm256_mul_pd(s2, x0));
+        a1[2] = _mm256_add_pd(a1[2], _mm256_mul_pd(s2, x1));
+        a0[3] = _mm256_add_pd(a0[3], _mm256_mul_pd(s3, x0));
+        a1[3] = _mm256_add_pd(a1[3], _mm256_mul_pd(s3, x1));
+      }
+      for (int j = 0; j < 4; ++j) {
+        _mm256_storeu_pd(col[j] + r0, a0[j]);
+        _mm256_storeu_pd(col[j] + r0 + 4, a1[j]);
+      }
+    }
+    if (r0 < n) {  // 4 rows left
+      __m256d a0[4];
+      for (int j = 0; j < 4; ++j) a0[j] = _mm256_loadu_pd(col[j] + r0);
+      for (int e = e0; e < e1; ++e) {
+        const double* u = U + static_cast<ptrdiff_t>(idx[e]) * n;
+        const __m256d sc = _mm256_mul_pd(_mm256_set1_pd(alpha[e]), _mm256_loadu_pd(u + c0));
+        const __m256d x0 = _mm256_loadu_pd(u + r0);
+        a0[0] = _mm256_add_pd(a0[0], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0x00), x0));
+        a0[1] = _mm256_add_pd(a0[1], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0x55), x0));
+        a0[2] = _mm256_add_pd(a0[2], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0xAA), x0));
+        a0[3] = _mm256_add_pd(a0[3], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0xFF), x0));
+      }
+      for (int j = 0; j < 4; ++j) _mm256_storeu_pd(col[j] + r0, a0[j]);
+    }
+  }
+}
+#endif
+
+// The points are taken in chunks of `chunk` (0: all in one), every tile updated over a chunk
+// before the next chunk (its columns stay in cache across the tiles); each element still
+// adds its points in order. `avx2`: LowerRankUpdatesRangeAvx2 (when the CPU has it).
+void LowerRankUpdates(double* S, int n, const double* U, const int* idx, const double* alpha, int m, int chunk,
+                      bool avx2) {
+  if (chunk <= 0) chunk = std::max(m, 1);
+#if DVIO_BA_SUMS_AVX2
+  avx2 = avx2 && CpuHasAvx2();
+#else
+  avx2 = false;
+#endif
+  for (int e0 = 0; e0 < m; e0 += chunk) {
+    const int e1 = std::min(m, e0 + chunk);
+#if DVIO_BA_SUMS_AVX2
+    if (avx2) {
+      LowerRankUpdatesRangeAvx2(S, n, U, idx, alpha, e0, e1);
+      continue;
+    }
+#endif
+    LowerRankUpdatesRange(S, n, U, idx, alpha, e0, e1);
   }
 }
 
@@ -614,7 +716,8 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
     }
     if (tiled) {
       LowerRankUpdates(S_.data(), dim, c_.Hcr.data(), schur_points_.data(), schur_alpha_.data(),
-                       static_cast<int>(schur_points_.size()));
+                       static_cast<int>(schur_points_.size()), c_.options.schur_chunk_points,
+                       c_.options.simd != SimdMode::kOff);
     }
     S_ = S_.selfadjointView<Eigen::Lower>();
     Eigen::VectorXd x = Eigen::VectorXd::Zero(dim);
@@ -752,7 +855,7 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   const int nfree = nk - fixed;
   const int dim = kKf * nfree, off = kKf * fixed;
   const bool project_gauge = free_gauge && options.project_gauge;
-  const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts);
+  const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts, options.prefetch);
   std::vector<int> prior_blocks;
   if (prior) prior_blocks = PriorBlocks(*prior, kfs);
 
@@ -891,6 +994,69 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   return summary;
 }
 
+namespace {
+
+#if DVIO_BA_SUMS_AVX2
+// H(r, c) -= (u_r u_c) / h over the keyframe blocks (8 rows) of u that have a nonzero entry
+// (nz), four rows per AVX2 step: the products, the division and the subtraction of Eigen's
+// H -= u u^T / h per element (see SubtractPointOuterProducts for the skipped blocks).
+__attribute__((target("avx2"))) void SubtractOuterOverAvx2(double* H, int n, const double* u, double h,
+                                                           const uint8_t* nz) {
+  const __m256d vh = _mm256_set1_pd(h);
+  for (int bc = 0; bc < n / kKf; ++bc) {
+    if (!nz[bc]) continue;
+    for (int c = kKf * bc; c < kKf * bc + kKf; ++c) {
+      const __m256d uc = _mm256_set1_pd(u[c]);
+      double* col = H + static_cast<ptrdiff_t>(c) * n;
+      for (int br = 0; br < n / kKf; ++br) {
+        if (!nz[br]) continue;
+        for (int r = kKf * br; r < kKf * br + kKf; r += 4) {
+          const __m256d q = _mm256_div_pd(_mm256_mul_pd(_mm256_loadu_pd(u + r), uc), vh);
+          _mm256_storeu_pd(col + r, _mm256_sub_pd(_mm256_loadu_pd(col + r), q));
+        }
+      }
+    }
+  }
+}
+#endif
+
+// The marginalized points out of the keyframe system: H -= u u^T / H_rr, g -= u (g_r / H_rr)
+// per point (u its Hcr column) in point order, as Eigen's expressions compute them
+// (element (r, c): H - (u_r u_c) / H_rr). With `fast` (simd auto on an AVX2 CPU) the H update
+// is SubtractOuterOverAvx2 and skips the keyframe blocks where u is zero: there u_r u_c /
+// H_rr is +-0 and H - (+-0) = H for every H that is not -0 (checked once: sums started from
+// +0 never give -0, and the subtraction keeps it so); points with a non-finite u or H_rr take
+// Eigen's update (0 inf would be NaN).
+void SubtractPointOuterProducts(const PhotometricWindowSystem& sys, const std::vector<uint8_t>& marg, bool fast,
+                                Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+  const int n = static_cast<int>(H->rows());
+#if DVIO_BA_SUMS_AVX2
+  fast = fast && CpuHasAvx2() && n % kKf == 0 && H->cols() == n;
+  for (Eigen::Index k = 0; fast && k < H->size(); ++k) fast = !(H->data()[k] == 0.0 && std::signbit(H->data()[k]));
+#else
+  fast = false;
+#endif
+  std::vector<uint8_t> nz(static_cast<size_t>(n / kKf));
+  for (size_t i = 0; i < marg.size(); ++i) {
+    if (!marg[i]) continue;
+    const auto c = sys.Hcr.col(static_cast<Eigen::Index>(i));
+    const double h = sys.Hrr[i];
+#if DVIO_BA_SUMS_AVX2
+    if (fast && std::isfinite(h) && c.allFinite()) {
+      for (int b = 0; b < n / kKf; ++b) nz[b] = !c.segment<kKf>(kKf * b).isZero(0.0);
+      SubtractOuterOverAvx2(H->data(), n, c.data(), h, nz.data());
+    } else {
+      H->noalias() -= c * c.transpose() / h;
+    }
+#else
+    H->noalias() -= c * c.transpose() / h;
+#endif
+    g->noalias() -= c * (sys.gr[i] / h);
+  }
+}
+
+}  // namespace
+
 PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& camera,
                                                           const PhotometricBAOptions& options, int leaving,
                                                           std::vector<PhotometricBAKeyframe>* keyframes_io,
@@ -914,7 +1080,8 @@ PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& c
     leaves[i] = pts[i].host == leaving || (options.marginalize_out_of_view && !out_of_view.empty() && out_of_view[i]);
   }
   PhotometricWindowSystem sys;
-  Linearize(camera, options, kfs, pts, HostPatterns(kfs, pts), leaves, &sys);
+  const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts, options.prefetch);
+  Linearize(camera, options, kfs, pts, host_pattern, leaves, &sys);
   // Fates: enough used pairs (DSO's isInlierNew) -> marginalized, else dropped.
   std::vector<uint8_t> marg(pts.size(), 0);
   for (size_t i = 0; i < pts.size(); ++i) {
@@ -927,16 +1094,11 @@ PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& c
     ++(ok ? out.num_marginalized : out.num_dropped);
   }
   // The marginalized points' residuals (dropped points' residuals are discarded).
-  if (out.num_dropped > 0) Linearize(camera, options, kfs, pts, HostPatterns(kfs, pts), marg, &sys);
+  if (out.num_dropped > 0) Linearize(camera, options, kfs, pts, host_pattern, marg, &sys);
   // Points out: H -= Hcr Hrr^-1 Hcr^T (the point block is diagonal).
   Eigen::MatrixXd H = sys.H;
   Eigen::VectorXd g = sys.g;
-  for (size_t i = 0; i < pts.size(); ++i) {
-    if (!marg[i]) continue;
-    const auto c = sys.Hcr.col(static_cast<Eigen::Index>(i));
-    H.noalias() -= c * c.transpose() / sys.Hrr[i];
-    g.noalias() -= c * (sys.gr[i] / sys.Hrr[i]);
-  }
+  SubtractPointOuterProducts(sys, marg, options.simd != SimdMode::kOff, &H, &g);
   if (prior) AddPhotometricPrior(*prior, kfs, &H, &g);
   // Keyframe out: leaving first, then the others in window order.
   const int dim = kKf * nk;

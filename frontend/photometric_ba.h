@@ -103,9 +103,12 @@ struct PhotometricBAOptions {
   double prior_rank_tolerance = 1e-12;   // eigenvalues of the prior dropped below this x max
   // The LM candidates' energy (photometric_residual.h SimdMode): auto = intensity-only
   // sampling with the pattern pixels as lanes (same bits as off), off = the original loop.
+  // auto also runs the Schur point updates (tiled_schur) and the marginalization's point
+  // updates as AVX2 intrinsics where the CPU has AVX2 (the same operations: same bits).
   SimdMode simd = SimdMode::kAuto;
   // Software prefetch of the next point's target pixels in Linearize and the candidate
-  // energies (changes no value; frontend_bench BM_WindowBA 19.8 -> 17.6 ms CPU).
+  // energies, and of the host rows the host patterns sample (changes no value; frontend_bench
+  // BM_WindowBA 19.8 -> 17.6 ms CPU).
   bool prefetch = true;
   // true: a candidate step is evaluated by linearizing at it (its energy over the current
   // linearization's pairs summed in the same order, so the same value), and an accepted
@@ -117,6 +120,13 @@ struct PhotometricBAOptions {
   // tiles over all points (each element still sums its points in order: the same bits as the
   // per-point rank updates of false).
   bool tiled_schur = true;
+  // With tiled_schur: the points are taken in chunks of this many, every tile of the
+  // triangle updated over one chunk before the next (the chunk's Hcr columns stay in L1
+  // instead of one pass over all columns per tile). Each element still adds its points in
+  // order: the same bits for every value. 0: one chunk of all points (the earlier loop
+  // order). On V1_02_s7.5: 48 x 48 triangle, ~2500 points (1 MB of columns). With simd auto
+  // on an AVX2 CPU the tiles' updates are AVX2 intrinsics (the same operations).
+  int schur_chunk_points = 64;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -149,12 +159,15 @@ struct PhotometricBAOptions {
     v("marginalize_out_of_view", marginalize_out_of_view, "", "points the incoming keyframe does not see leave too");
     v("prior_rank_tolerance", prior_rank_tolerance, "-", "prior eigenvalues below this x max are dropped",
       opt::Min(0));
-    v("simd", simd, "", "candidate energy kernel: auto = intensity-only lanes (same bits), off = the original loop",
+    v("simd", simd, "",
+      "candidate energies, Schur and marginalization updates: auto = SIMD lanes (same bits), off = the original loops",
       opt::Names<SimdMode>{{{"auto", SimdMode::kAuto}, {"off", SimdMode::kOff}}});
     v("prefetch", prefetch, "", "prefetch the next point's target pixels (same values either way)");
     v("fused_candidates", fused_candidates, "",
       "candidates evaluated by a linearization kept if accepted (same values either way)");
     v("tiled_schur", tiled_schur, "", "Schur point updates in register tiles (same values either way)");
+    v("schur_chunk_points", schur_chunk_points, "points",
+      "tiled_schur: points per pass over the tiles, 0 = all (same values either way)", opt::Min(0));
   }
 };
 

@@ -310,6 +310,60 @@ TEST(PhotometricBATest, BatchedCandidateEnergyGivesTheOriginalBits) {
   }
 }
 
+// ba.schur_chunk_points (the Schur point updates over chunks of points) and the AVX2 tile
+// kernel of ba.simd auto against the scalar tiles over all points at once (the earlier loop
+// order) and against Eigen's per-point rank update: the same bits in every output, with the
+// marginalization gauge and with fixed keyframes. Chunks of 7 and 64 points (the default)
+// split the ~600 points unevenly; a window of 4 keyframes gives a 16 or 24 row triangle
+// (the AVX2 kernel's 8-row tiles and its 4-row remainder).
+TEST(PhotometricBATest, ChunkedAvx2SchurUpdatesGiveTheOriginalBits) {
+  const Window w(600);
+  std::vector<SE3> T = w.T_true;
+  T[2] = T[2] * SE3(SO3::Exp(Eigen::Vector3d(0.003, -0.004, 0.002)), Eigen::Vector3d(0.005, -0.003, 0.004));
+  T[3] = T[3] * SE3(SO3::Exp(Eigen::Vector3d(-0.004, 0.002, 0.001)), Eigen::Vector3d(-0.004, 0.006, -0.003));
+  std::vector<PhotometricBAPoint> start = w.points_true;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (PhotometricBAPoint& p : start) p.idepth *= 1.0 + 0.05 * u(rng);
+  struct Variant {
+    bool tiled;
+    SimdMode simd;
+    int chunk;
+  };
+  const Variant variants[] = {{false, SimdMode::kAuto, 64}, {true, SimdMode::kOff, 64}, {true, SimdMode::kAuto, 7},
+                              {true, SimdMode::kAuto, 64}, {true, SimdMode::kAuto, 100000}};
+  for (int c = 0; c < 2; ++c) {
+    PhotometricBAOptions ref_opt;
+    ref_opt.marginalize = c == 0;
+    ref_opt.simd = SimdMode::kOff;
+    ref_opt.schur_chunk_points = 0;  // the scalar tiles, all points in one pass
+    std::vector<PhotometricBAKeyframe> ka = w.Keyframes(T);
+    std::vector<PhotometricBAPoint> pa = start;
+    const PhotometricBASummary a = RunPhotometricBA(w.cam, ref_opt, &ka, &pa);
+    EXPECT_GT(a.accepted, 0);
+    for (const Variant& v : variants) {
+      PhotometricBAOptions opt = ref_opt;
+      opt.tiled_schur = v.tiled;
+      opt.simd = v.simd;
+      opt.schur_chunk_points = v.chunk;
+      std::vector<PhotometricBAKeyframe> kb = w.Keyframes(T);
+      std::vector<PhotometricBAPoint> pb = start;
+      const PhotometricBASummary b = RunPhotometricBA(w.cam, opt, &kb, &pb);
+      SCOPED_TRACE("marginalize " + std::to_string(ref_opt.marginalize) + " tiled " + std::to_string(v.tiled) +
+                   " simd " + std::to_string(static_cast<int>(v.simd)) + " chunk " + std::to_string(v.chunk));
+      EXPECT_EQ(a.iterations, b.iterations);
+      EXPECT_EQ(a.accepted, b.accepted);
+      EXPECT_EQ(a.final_energy, b.final_energy);
+      for (size_t k = 0; k < ka.size(); ++k) {
+        EXPECT_EQ(ka[k].T_w_c.translation(), kb[k].T_w_c.translation()) << "keyframe " << k;
+        EXPECT_EQ(ka[k].T_w_c.rotation().quaternion().coeffs(), kb[k].T_w_c.rotation().quaternion().coeffs());
+        EXPECT_EQ(ka[k].brightness.a, kb[k].brightness.a) << "keyframe " << k;
+      }
+      for (size_t i = 0; i < pa.size(); ++i) ASSERT_EQ(pa[i].idepth, pb[i].idepth) << "point " << i;
+    }
+  }
+}
+
 // Host intensities of a point's pattern (as the BA samples them).
 std::array<float, kPatternSize> HostPatternOf(const PhotometricBAKeyframe& host, const PhotometricBAPoint& p) {
   std::array<float, kPatternSize> hp;
@@ -454,6 +508,45 @@ double GaugeLeak(const PinholeCamera& cam, const PhotometricBAOptions& opt,
     *prior_leak = std::max(*prior_leak, (Hp * nk_j).norm() / (Hp.norm() * nk_j.norm()));
   }
   return leak;
+}
+
+// The marginalization's point updates (H -= u u^T / H_rr) with simd auto (AVX2, the zero
+// keyframe blocks skipped) against simd off (Eigen's expression per point): the same prior
+// bits over two marginalizations (the second with the first's prior folded in and a BA in
+// between, so first-estimate Jacobians and nonzero gradients), default robust options.
+TEST(PhotometricBATest, MarginalizationPointUpdatesGiveTheOriginalBits) {
+  const Window w(300);
+  std::vector<SE3> T = w.T_true;
+  T[3] = T[3] * SE3(SO3::Exp(Eigen::Vector3d(-0.004, 0.002, 0.001)), Eigen::Vector3d(-0.004, 0.006, -0.003));
+  std::vector<PhotometricBAKeyframe> kfs = w.Keyframes(T);
+  for (size_t k = 0; k < kfs.size(); ++k) kfs[k].brightness = {0.04 * k - 0.05, 3.0 * k - 2.0};
+  std::vector<PhotometricBAPoint> pts = w.points_true;
+  for (size_t i = 0; i < pts.size(); ++i) pts[i].idepth *= 1.0 + 0.02 * ((i % 5) - 2.0) / 2.0;
+  PhotometricBAOptions on, off;
+  off.simd = SimdMode::kOff;
+  std::vector<PhotometricBAKeyframe> ka = kfs, kb = kfs;
+  const PhotometricMarginalization a1 = MarginalizePhotometricKeyframe(w.cam, off, 0, &ka, pts, {}, nullptr);
+  const PhotometricMarginalization b1 = MarginalizePhotometricKeyframe(w.cam, on, 0, &kb, pts, {}, nullptr);
+  ASSERT_TRUE(a1.prior && b1.prior);
+  ASSERT_GT(a1.num_marginalized, 40);
+  EXPECT_EQ(a1.num_marginalized, b1.num_marginalized);
+  EXPECT_EQ(a1.fate, b1.fate);
+  ASSERT_EQ(a1.prior->CachedHessian().size(), b1.prior->CachedHessian().size());
+  EXPECT_EQ(a1.prior->CachedHessian(), b1.prior->CachedHessian());
+  EXPECT_EQ(a1.prior->Gradient(), b1.prior->Gradient());
+  std::vector<PhotometricBAPoint> pa = pts, pb = pts;
+  ApplyMarginalization(a1, 0, &ka, &pa);
+  ApplyMarginalization(b1, 0, &kb, &pb);
+  RunPhotometricBA(w.cam, off, &ka, &pa, a1.prior.get());
+  RunPhotometricBA(w.cam, on, &kb, &pb, b1.prior.get());
+  const PhotometricMarginalization a2 = MarginalizePhotometricKeyframe(w.cam, off, 0, &ka, pa, {}, a1.prior.get());
+  const PhotometricMarginalization b2 = MarginalizePhotometricKeyframe(w.cam, on, 0, &kb, pb, {}, b1.prior.get());
+  ASSERT_TRUE(a2.prior && b2.prior);
+  ASSERT_GT(a2.num_marginalized, 10);
+  EXPECT_EQ(a2.fate, b2.fate);
+  EXPECT_EQ(a2.prior->CachedHessian(), b2.prior->CachedHessian());
+  EXPECT_EQ(a2.prior->Gradient(), b2.prior->Gradient());
+  EXPECT_EQ(a2.prior->r0(), b2.prior->r0());
 }
 
 TEST(PhotometricBATest, GaugeDirectionsStayNullInPriorPlusFactorsWithFirstEstimateJacobians) {
