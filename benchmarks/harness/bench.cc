@@ -679,14 +679,14 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
 std::string BenchCsv(const std::vector<BenchRow>& rows) {
   std::ostringstream csv;
   csv << "sequence,config,repeat,status,align,frames,ate_rmse_m,ate_rot_deg,rpe_frame_rmse_m,rpe_segment_pct,"
-         "scale_error_pct,completion,ms_per_frame,realtime_factor,path_length_m,ate_pct_of_path,cam_sim3_pct_of_path\n";
+         "scale_error_pct,completion,ms_per_frame,realtime_factor,path_length_m,ate_pct_of_path\n";
   auto num = [](double v) { return v < 0 ? std::string() : G(v, "%.9g"); };
   for (const BenchRow& r : rows) {
     csv << r.sequence << ',' << r.config << ',' << r.repeat << ',' << r.status << ',' << r.align << ',' << r.frames
         << ',' << num(r.ate_rmse_m) << ',' << num(r.ate_rot_deg) << ',' << num(r.rpe_frame_rmse_m) << ','
         << num(r.rpe_segment_pct) << ',' << num(r.scale_error_pct) << ',' << num(r.completion) << ','
         << num(r.ms_per_frame) << ',' << num(r.realtime_factor) << ',' << num(r.path_length_m) << ','
-        << num(r.ate_pct_of_path) << ',' << num(r.cam_sim3_pct_of_path) << '\n';
+        << num(r.ate_pct_of_path) << '\n';
   }
   return csv.str();
 }
@@ -695,7 +695,7 @@ std::string BenchSummaryCsv(const std::vector<BenchSummary>& summaries) {
   std::ostringstream csv;
   csv << "sequence,config,runs,runs_ok,align,ate_median_m,ate_min_m,ate_max_m,ate_std_m,ate_rot_median_deg,"
          "rpe_frame_median_m,rpe_segment_median_pct,scale_error_median_pct,completion_median,ms_per_frame_median,"
-         "realtime_factor_median,path_length_median_m,ate_pct_of_path_median,cam_sim3_pct_of_path_median\n";
+         "realtime_factor_median,path_length_median_m,ate_pct_of_path_median\n";
   auto num = [](double v) { return v < 0 ? std::string() : G(v, "%.9g"); };
   auto med = [&](const MetricSummary& m) { return m.count > 0 ? num(m.median) : std::string(); };
   for (const BenchSummary& s : summaries) {
@@ -704,7 +704,7 @@ std::string BenchSummaryCsv(const std::vector<BenchSummary>& summaries) {
         << (s.ate_m.count ? num(s.ate_m.std) : "") << ',' << med(s.ate_rot_deg) << ',' << med(s.rpe_frame_m) << ','
         << med(s.rpe_segment_pct) << ',' << med(s.scale_error_pct) << ',' << med(s.completion) << ','
         << med(s.ms_per_frame) << ',' << med(s.realtime_factor) << ',' << med(s.path_length_m) << ','
-        << med(s.ate_pct_of_path) << ',' << med(s.cam_sim3_pct_of_path) << '\n';
+        << med(s.ate_pct_of_path) << '\n';
   }
   return csv.str();
 }

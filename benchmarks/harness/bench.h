@@ -158,7 +158,9 @@ struct BenchRow {
   // dataset's mav0/cam0/sensor.yaml), % of the camera's ground-truth path, whatever `align`
   // is: the comparison with DSO-style monocular results (a VO's body pose carries the metric
   // lever arm under its arbitrary scale, which a body-frame Sim(3) cannot fit); -1 when the
-  // dataset has no cam0/sensor.yaml or the row was not evaluated.
+  // dataset has no cam0/sensor.yaml or the row was not evaluated. In bench.md (last column of
+  // both tables); bench.csv and bench_summary.csv keep their columns (readers take the last
+  // one as ate_pct_of_path).
   double cam_sim3_pct_of_path = -1;
 };
 

@@ -166,8 +166,10 @@ TEST(Bench, CameraFrameSim3ColumnFitsAMonocularRun) {
   EXPECT_LT(rows[1].cam_sim3_pct_of_path, 0);  // no cam0/sensor.yaml
   const std::string md = ReadFile(dir.Path("out/bench.md"));
   EXPECT_NE(md.find("camera Sim(3) [% of path]"), std::string::npos);
+  // bench.csv keeps its columns: the last one is still ate_pct_of_path.
   const std::string csv = ReadFile(dir.Path("out/bench.csv"));
-  EXPECT_NE(csv.find(",cam_sim3_pct_of_path\n"), std::string::npos);
+  EXPECT_NE(csv.find(",ate_pct_of_path\n"), std::string::npos);
+  EXPECT_EQ(csv.find("cam_sim3"), std::string::npos);
 }
 
 // Issue 19: a folder whose run was killed is reported as such, not scored as a good run.
