@@ -253,16 +253,23 @@ TEST(VioSystemTest, NoiseFramesAreBridgedAndAGarbageReinitializationIsRejected) 
 // alignment gets a 2 s window: with 3 s it came out at 0.42 % once the preprocessing became
 // the exact bilinear resampling (preprocess.kernel fused; 1.52 % before), too good for the
 // refresh to halve; with 2 s it is 3.6 % -> 0.47 % with the refresh (SE(3) 49 -> 15 mm).
+// V1_01 from 4 s, 30 s, at a third of the resolution, rendered once per binary.
+const std::string& V101Replay(const std::string& gt_path) {
+  static const std::string mav0 = [&] {
+    synth::SequenceOptions so;
+    so.trajectory_path = gt_path;
+    so.start_s = 4.0;
+    so.duration_s = 30.0;
+    so.camera.downscale = 3;
+    so.num_threads = 2;
+    return synth::GenerateSequence(so, FlightDir().Path("v101")).mav0_path;
+  }();
+  return mav0;
+}
+
 TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
   DVIO_REQUIRE_DATA(gt_path, "euroc/groundtruth/V1_01_easy.txt");
-  testing::TempDir dir;
-  synth::SequenceOptions so;
-  so.trajectory_path = gt_path;
-  so.start_s = 4.0;
-  so.duration_s = 30.0;
-  so.camera.downscale = 3;
-  so.num_threads = 2;
-  const std::string mav0 = synth::GenerateSequence(so, dir.Path("v101")).mav0_path;
+  const std::string mav0 = V101Replay(gt_path);
   auto run = [&](double interval_s, double* scale_error_pct, double* se3_m) {
     SystemOptions o = SmallVioOptions();
     o.init.min_window_s = 2.0;
@@ -289,6 +296,34 @@ TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
   EXPECT_LT(err_on, 0.5 * err_off);
   EXPECT_LT(se3_on, se3_off);
 }
+// A re-initialization's scale (from the IMU-propagated baseline over the initializer's frames,
+// no quality measure) is replaced by a refresh below scale_refresh_provisional_max_rel_sigma
+// although the refreshes' own acceptance is never met, and only then: V1_01 replay with a 1 s
+// camera blackout at 12 s. Measured: the first refresh after the re-initialization has rel.
+// sigma 0.0126 (between the normal 0.01 and the provisional 0.02) and replaces 3.118 by 3.135.
+TEST(VioSystemTest, ProvisionalScaleAfterReinitializationTakesARelaxedRefresh) {
+  DVIO_REQUIRE_DATA(gt_path, "euroc/groundtruth/V1_01_easy.txt");
+  const std::string mav0 = V101Replay(gt_path);
+  auto refreshes = [&](double provisional_max_rel_sigma) {
+    SystemOptions o = SmallVioOptions();
+    o.init.min_window_s = 2.0;
+    o.scale_refresh_max_rel_sigma = 1e-9;  // never met by an alignment
+    o.scale_refresh_provisional_max_rel_sigma = provisional_max_rel_sigma;
+    const auto run = RunVio(o, -1, -1, 12.0, 13.0, mav0);
+    EXPECT_EQ(run->summary.results.at("vi_initialized"), "true");
+    int provisional_attempts = 0;
+    for (const std::string& e : run->sink.events) {
+      provisional_attempts += e.find("(provisional scale)") != std::string::npos ? 1 : 0;
+    }
+    EXPECT_GT(provisional_attempts, 0) << "no refresh after a re-initialization";
+    return run->summary.counts.at("scale_refreshes");
+  };
+  const int64_t strict = refreshes(1e-9), relaxed = refreshes(0.02);
+  std::printf("refreshes accepted: %ld strict, %ld relaxed\n", strict, relaxed);
+  EXPECT_EQ(strict, 0);
+  EXPECT_GE(relaxed, 1);
+}
+
 // Frames before the first alignment's window get their pose through its Sim(3) only while
 // their rotation to the window's first frame agrees with the gyro's
 // (SystemOptions::pre_alignment_max_rotation_deg; MH_02_full-replay: a bad monocular start
