@@ -239,6 +239,28 @@ inline bool ProjectTrackerPoint(const TrackerKernelInput& in, size_t i, float x_
   return true;
 }
 
+// The per-call constants of both kernels (the lane kernel and the AVX2 one must use the same).
+struct TrackerKernelConstants {
+  explicit TrackerKernelConstants(const TrackerKernelInput& in)
+      : w(in.width),
+        x_hi(static_cast<float>(in.width - 1) - in.border),
+        y_hi(static_cast<float>(in.height - 1) - in.border),
+        ja_scale(in.est_a ? static_cast<float>(-in.ea) : 0.0f),
+        jb(in.est_b ? -1.0f : 0.0f),
+        fx(static_cast<float>(in.fx)),
+        fy(static_cast<float>(in.fy)),
+        cutoff_sq(in.cutoff * in.cutoff),
+        k(in.huber) {
+    for (int p = 0; p < kL; ++p) offset[p] = 3 * (static_cast<ptrdiff_t>(kResidualPattern[p][1]) * w + kResidualPattern[p][0]);
+  }
+  int w;
+  float x_hi, y_hi;
+  float ja_scale, jb;  // the affine Jacobians' factors (0 where a / b is not estimated)
+  float fx, fy;
+  double cutoff_sq, k;  // outlier cutoff^2, Huber threshold
+  ptrdiff_t offset[kL];  // pattern offsets in floats of the (I, dI/dx, dI/dy) image
+};
+
 struct TrackerLanes {
   double h[kNumH][kL];
   double g[kL][kL];  // g[j][lane]
@@ -277,14 +299,7 @@ void AccumulateTrackerLevel(const TrackerKernelInput& in, TrackerLanes* out) {
   };
   clear_block();
   int in_block = 0;
-  const int w = in.width;
-  const float x_hi = static_cast<float>(in.width - 1) - in.border, y_hi = static_cast<float>(in.height - 1) - in.border;
-  const float ja_scale = in.est_a ? static_cast<float>(-in.ea) : 0.0f, jb = in.est_b ? -1.0f : 0.0f;
-  const float fx = static_cast<float>(in.fx), fy = static_cast<float>(in.fy);
-  const double cutoff_sq = in.cutoff * in.cutoff, k = in.huber;
-  // Pattern offsets in floats of the (I, dI/dx, dI/dy) image.
-  ptrdiff_t offset[kL];
-  for (int p = 0; p < kL; ++p) offset[p] = 3 * (static_cast<ptrdiff_t>(kResidualPattern[p][1]) * w + kResidualPattern[p][0]);
+  const auto& [w, x_hi, y_hi, ja_scale, jb, fx, fy, cutoff_sq, k, offset] = TrackerKernelConstants(in);
   for (size_t i = 0; i < in.n; ++i) {
     TrackerProjection pr;
     if (!ProjectTrackerPoint(in, i, x_hi, y_hi, &pr)) continue;
@@ -390,13 +405,7 @@ __attribute__((target("avx2"))) void AccumulateTrackerLevelAvx2(const TrackerKer
   std::fill(&bg[0][0], &bg[0][0] + kL * kL, 0.0f);
   size_t n_points = 0;
   int in_block = 0;
-  const int w = in.width;
-  const float x_hi = static_cast<float>(in.width - 1) - in.border, y_hi = static_cast<float>(in.height - 1) - in.border;
-  const float ja_scale = in.est_a ? static_cast<float>(-in.ea) : 0.0f, jb = in.est_b ? -1.0f : 0.0f;
-  const float fx = static_cast<float>(in.fx), fy = static_cast<float>(in.fy);
-  const double cutoff_sq = in.cutoff * in.cutoff, k = in.huber;
-  ptrdiff_t offset[kL];
-  for (int p = 0; p < kL; ++p) offset[p] = 3 * (static_cast<ptrdiff_t>(kResidualPattern[p][1]) * w + kResidualPattern[p][0]);
+  const auto& [w, x_hi, y_hi, ja_scale, jb, fx, fy, cutoff_sq, k, offset] = TrackerKernelConstants(in);
   const __m256d v_ea = _mm256_set1_pd(in.ea), v_b = _mm256_set1_pd(in.b), v_k = _mm256_set1_pd(k);
   const __m256d v_cut = _mm256_set1_pd(in.cutoff), v_cut_sq = _mm256_set1_pd(cutoff_sq);
   const __m256d v_two = _mm256_set1_pd(2.0), v_one_d = _mm256_set1_pd(1.0), v_zero_d = _mm256_setzero_pd();

@@ -1041,16 +1041,15 @@ void SubtractPointOuterProducts(const PhotometricWindowSystem& sys, const std::v
     if (!marg[i]) continue;
     const auto c = sys.Hcr.col(static_cast<Eigen::Index>(i));
     const double h = sys.Hrr[i];
+    bool done = false;
 #if DVIO_BA_SUMS_AVX2
     if (fast && std::isfinite(h) && c.allFinite()) {
       for (int b = 0; b < n / kKf; ++b) nz[b] = !c.segment<kKf>(kKf * b).isZero(0.0);
       SubtractOuterOverAvx2(H->data(), n, c.data(), h, nz.data());
-    } else {
-      H->noalias() -= c * c.transpose() / h;
+      done = true;
     }
-#else
-    H->noalias() -= c * c.transpose() / h;
 #endif
+    if (!done) H->noalias() -= c * c.transpose() / h;
     g->noalias() -= c * (sys.gr[i] / h);
   }
 }

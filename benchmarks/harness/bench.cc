@@ -336,7 +336,8 @@ BenchRow EvaluateRun(const BenchOptions& options, const BenchJob& job, const Seq
         if (row.status == "ok") row.status = "no poses";
         row.completion = 0.0;
       } else {
-        const EvaluationResult r = EvaluateTrajectory(ReadTrajectory(gt_path), est, eval);
+        const Trajectory gt = ReadTrajectory(gt_path);
+        const EvaluationResult r = EvaluateTrajectory(gt, est, eval);
         row.ate_rmse_m = r.ate_m.rmse;
         row.ate_rot_deg = r.ate_rot_deg.rmse;
         row.rpe_frame_rmse_m = r.rpe_frame_m.rmse;
@@ -359,8 +360,8 @@ BenchRow EvaluateRun(const BenchOptions& options, const BenchJob& job, const Seq
             const SE3 T_b_c = LoadEurocCameraYaml(sensor_yaml.string()).T_b_c;
             EvaluationOptions camera_eval = eval;
             camera_eval.align = AlignMode::kSim3;
-            const EvaluationResult c = EvaluateTrajectory(ToSensorFrame(ReadTrajectory(gt_path), T_b_c),
-                                                          ToSensorFrame(est, T_b_c), camera_eval);
+            const EvaluationResult c =
+                EvaluateTrajectory(ToSensorFrame(gt, T_b_c), ToSensorFrame(est, T_b_c), camera_eval);
             if (c.gt_path_length_m > 0) row.cam_sim3_pct_of_path = 100.0 * c.ate_m.rmse / c.gt_path_length_m;
           } catch (const std::exception& e) {
             row.message += (row.message.empty() ? "" : "; ") + std::string("camera-frame Sim(3): ") + e.what();
