@@ -10,6 +10,11 @@
 namespace dvio {
 namespace {
 
+// Stack buffers of EvaluateUnwhitened, for priors up to this total dimension (a window of
+// 4 VIO states is 60).
+constexpr int kStackDim = 96;
+using StackVector = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kStackDim, 1>;
+
 // d Local(from, x) / d delta at x (right perturbation of x), a d x d matrix.
 Eigen::MatrixXd LocalJacobian(const Variable& from, const Variable& x) {
   return std::visit(
@@ -39,13 +44,14 @@ Eigen::MatrixXd LocalJacobian(const Variable& from, const Variable& x) {
 
 MarginalPriorFactor::MarginalPriorFactor(std::vector<Key> keys, const Values& linearization_point,
                                          Eigen::MatrixXd sqrt_information, Eigen::VectorXd r0)
-    : Factor(keys, NoiseModel::Unit(static_cast<int>(r0.size()))),
+    : Factor(std::move(keys), NoiseModel::Unit(static_cast<int>(r0.size()))),
       S_(std::move(sqrt_information)),
       r0_(std::move(r0)) {
   int offset = 0;
-  for (Key key : keys) {
+  offsets_.reserve(size());
+  dims_.reserve(size());
+  for (Key key : this->keys()) {
     const Variable& v = linearization_point.variable(key);
-    x0_.Insert(key, v);
     offsets_.push_back(offset);
     dims_.push_back(TangentDim(v));
     offset += dims_.back();
@@ -60,7 +66,8 @@ MarginalPriorFactor::MarginalPriorFactor(std::vector<Key> keys, const Values& li
     throw std::invalid_argument("MarginalPriorFactor: non-finite sqrt information or r0");
   }
   H_ = S_.transpose() * S_;
-  FixLinearizationPoint(x0_);
+  // x0: these keys' values (Factor keeps them; linearization_point() returns them).
+  FixLinearizationPoint(linearization_point);
 }
 
 std::shared_ptr<MarginalPriorFactor> MarginalPriorFactor::FromHessian(
@@ -78,13 +85,13 @@ std::shared_ptr<MarginalPriorFactor> MarginalPriorFactor::FromHessian(
   {
     const Eigen::LLT<Eigen::MatrixXd> llt(sym);
     if (llt.info() == Eigen::Success && sym.rows() > 0) {
-      const Eigen::MatrixXd U = llt.matrixU();
+      Eigen::MatrixXd U = llt.matrixU();
       const Eigen::VectorXd pivots = U.diagonal().cwiseAbs2();
       const double max_diag = sym.diagonal().maxCoeff();
       if (pivots.minCoeff() > std::max(1e3 * rank_tolerance * max_diag, absolute_tolerance)) {
         Eigen::VectorXd r0 = U.transpose().triangularView<Eigen::Lower>().solve(b);
-        return std::make_shared<MarginalPriorFactor>(std::move(keys), linearization_point, U,
-                                                     std::move(r0));
+        return std::make_shared<MarginalPriorFactor>(std::move(keys), linearization_point,
+                                                     std::move(U), std::move(r0));
       }
     }
   }
@@ -121,25 +128,46 @@ std::shared_ptr<MarginalPriorFactor> MarginalPriorFactor::FromHessian(
 void MarginalPriorFactor::EvaluateUnwhitened(const Values& values, double* residual,
                                              double* const* jacobians) const {
   const int m = static_cast<int>(r0_.size());
-  Eigen::VectorXd dx(S_.cols());
+  const int n = static_cast<int>(S_.cols());
+  // dx and S dx in stack buffers for a window's priors (the residual is evaluated on every
+  // linearization and cost evaluation); the same products as S_ * dx + r0_ into heap
+  // temporaries, so the same numbers.
+  StackVector dx_stack, sdx_stack;
+  Eigen::VectorXd dx_heap, sdx_heap;
+  double* dx_data = nullptr;
+  double* sdx_data = nullptr;
+  if (n <= kStackDim && m <= kStackDim) {
+    dx_stack.resize(n);
+    sdx_stack.resize(m);
+    dx_data = dx_stack.data();
+    sdx_data = sdx_stack.data();
+  } else {
+    dx_heap.resize(n);
+    sdx_heap.resize(m);
+    dx_data = dx_heap.data();
+    sdx_data = sdx_heap.data();
+  }
   for (size_t i = 0; i < keys().size(); ++i) {
     const Key key = keys()[i];
     const Variable& x = values.variable(key);
-    const Variable& x0 = x0_.variable(key);
+    const Variable& x0 = linearization_point().variable(key);
     if (x.index() != x0.index() || TangentDim(x) != dims_[i]) {
       throw std::invalid_argument("MarginalPriorFactor: " + key.ToString() + " holds " +
                                   TypeName(x) + ", the prior was built on " + TypeName(x0));
     }
-    dx.segment(offsets_[i], dims_[i]) = Local(x0, x);
+    Local(x0, x, dx_data + offsets_[i]);
   }
-  Eigen::Map<Eigen::VectorXd>(residual, m) = S_ * dx + r0_;
+  const Eigen::Map<const Eigen::VectorXd> dx(dx_data, n);
+  Eigen::Map<Eigen::VectorXd> sdx(sdx_data, m);
+  sdx.noalias() = S_ * dx;
+  Eigen::Map<Eigen::VectorXd>(residual, m) = sdx + r0_;
   if (jacobians == nullptr) return;
   for (size_t i = 0; i < keys().size(); ++i) {
     if (jacobians[i] == nullptr) continue;
     const Key key = keys()[i];
     Eigen::Map<Eigen::MatrixXd>(jacobians[i], m, dims_[i]) =
         S_.middleCols(offsets_[i], dims_[i]) *
-        LocalJacobian(x0_.variable(key), values.variable(key));
+        LocalJacobian(linearization_point().variable(key), values.variable(key));
   }
 }
 

@@ -62,7 +62,7 @@ class MarginalPriorFactor final : public Factor {
   void EvaluateUnwhitened(const Values& values, double* residual,
                           double* const* jacobians) const override;
 
-  const Values& linearization_point() const { return x0_; }
+  const Values& linearization_point() const { return fixed_linearization_point(); }
   const Eigen::MatrixXd& sqrt_information() const { return S_; }
   const Eigen::VectorXd& r0() const { return r0_; }
   // H = S^T S and b = S^T r0 of the stored quadratic.
@@ -77,7 +77,6 @@ class MarginalPriorFactor final : public Factor {
   double dropped_gradient_norm() const { return dropped_gradient_norm_; }
 
  private:
-  Values x0_;
   Eigen::MatrixXd S_;
   Eigen::VectorXd r0_;
   Eigen::MatrixXd H_;  // S^T S

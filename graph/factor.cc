@@ -16,11 +16,41 @@ void Factor::FixLinearizationPoint(const Values& values) {
   linearization_point_ = std::move(point);
 }
 
+namespace {
+
+// A residual-sized buffer on the stack for the usual sizes, on the heap beyond (the
+// linearizations and cost evaluations of every iteration allocate nothing). Aligned as a
+// VectorXd's data, so Eigen's reductions over it peel and sum in the same order.
+constexpr int kStackResidualDim = 64;
+using StackResidual =
+    Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kStackResidualDim, 1>;
+
+}  // namespace
+
+void Factor::EvaluateUnwhitenedAt(const Values& primary, const Values& fallback,
+                                  double* residual, double* const* jacobians) const {
+  Values point = primary;
+  for (Key key : keys_) {
+    if (!point.contains(key)) point.Insert(key, fallback.variable(key));
+  }
+  EvaluateUnwhitened(point, residual, jacobians);
+}
+
 double Factor::Linearize(const Values& values, double* residual, double* const* jacobians) const {
   const int m = residual_dim();
   if (linearization_point_ && jacobians != nullptr) {
-    std::vector<double> scratch(m);
-    EvaluateUnwhitened(*linearization_point_, scratch.data(), jacobians);
+    // The residual at the linearization point is not used.
+    StackResidual stack_scratch;
+    std::vector<double> heap_scratch;
+    double* scratch = nullptr;
+    if (m <= kStackResidualDim) {
+      stack_scratch.resize(m);
+      scratch = stack_scratch.data();
+    } else {
+      heap_scratch.resize(static_cast<size_t>(m));
+      scratch = heap_scratch.data();
+    }
+    EvaluateUnwhitened(*linearization_point_, scratch, jacobians);
     EvaluateUnwhitened(values, residual, nullptr);
   } else {
     EvaluateUnwhitened(values, residual, jacobians);
@@ -60,7 +90,17 @@ Eigen::VectorXd Factor::WhitenedResidual(const Values& values) const {
 }
 
 double Factor::Error(const Values& values) const {
-  const double s = WhitenedResidual(values).squaredNorm();
+  // WhitenedResidual(values).squaredNorm(), through a stack buffer for the usual sizes.
+  const int m = residual_dim();
+  double s = 0.0;
+  if (m <= kStackResidualDim) {
+    StackResidual r(m);
+    EvaluateUnwhitened(values, r.data(), nullptr);
+    noise_.WhitenInPlace(r.data());
+    s = r.squaredNorm();
+  } else {
+    s = WhitenedResidual(values).squaredNorm();
+  }
   return kernel_ ? 0.5 * kernel_->Evaluate(s).rho : 0.5 * s;
 }
 

@@ -57,6 +57,12 @@ class Factor {
   // residual_dim() x variable_dim(i) block. Implemented by SizedFactor.
   virtual void EvaluateUnwhitened(const Values& values, double* residual,
                                   double* const* jacobians) const = 0;
+  // The same at the point that takes each key's value from `primary` where it holds the key,
+  // else from `fallback` (a FirstEstimateFactor's mixed point of first and current
+  // estimates). SizedFactor reads the two directly (no allocation); this default builds the
+  // merged Values.
+  virtual void EvaluateUnwhitenedAt(const Values& primary, const Values& fallback,
+                                    double* residual, double* const* jacobians) const;
 
   // Whitened and robustly reweighted residual and Jacobians (same layout), ready for
   // Gauss-Newton: with e = S r and s = |e|^2, both are scaled by sqrt(rho'(s)).
@@ -79,6 +85,9 @@ class Factor {
   // For a derived factor's constructor only (see has_fixed_linearization_point): from then
   // on Jacobians are evaluated at these values of this factor's keys.
   void FixLinearizationPoint(const Values& values);
+  // The point FixLinearizationPoint kept (this factor's keys only); requires
+  // has_fixed_linearization_point().
+  const Values& fixed_linearization_point() const { return *linearization_point_; }
 
  private:
   std::vector<Key> keys_;
@@ -88,11 +97,14 @@ class Factor {
 };
 
 namespace internal {
-// Reads the value a factor declared as type T from a Variable, with a clear error.
+// Reads the value a factor declared as type T from a Variable, with a clear error; with a
+// `fallback`, from it for a key `values` does not hold (Factor::EvaluateUnwhitenedAt).
 template <typename T>
-typename VariableTraits<T>::Value FetchValue(const Values& values, Key key) {
+typename VariableTraits<T>::Value FetchValue(const Values& values, Key key,
+                                             const Values* fallback = nullptr) {
   using Stored = typename VariableTraits<T>::Stored;
-  const Stored& stored = values.at<Stored>(key);
+  const Values& source = fallback != nullptr && !values.contains(key) ? *fallback : values;
+  const Stored& stored = source.at<Stored>(key);
   if constexpr (std::is_same_v<Stored, Eigen::VectorXd> &&
                 !std::is_same_v<typename VariableTraits<T>::Value, Eigen::VectorXd>) {
     if (stored.size() != VariableTraits<T>::kDim) {
@@ -136,16 +148,20 @@ class SizedFactor : public Factor {
 
   void EvaluateUnwhitened(const Values& values, double* residual,
                           double* const* jacobians) const final {
-    EvaluateImpl(values, residual, jacobians, std::index_sequence_for<Types...>{});
+    EvaluateImpl(values, nullptr, residual, jacobians, std::index_sequence_for<Types...>{});
+  }
+  void EvaluateUnwhitenedAt(const Values& primary, const Values& fallback, double* residual,
+                            double* const* jacobians) const final {
+    EvaluateImpl(primary, &fallback, residual, jacobians, std::index_sequence_for<Types...>{});
   }
 
  private:
   template <size_t... I>
-  void EvaluateImpl(const Values& values, double* residual, double* const* jacobians,
-                    std::index_sequence<I...>) const {
+  void EvaluateImpl(const Values& values, const Values* fallback, double* residual,
+                    double* const* jacobians, std::index_sequence<I...>) const {
     std::tuple<Jacobian<Types>...> blocks;
     const bool want[] = {jacobians != nullptr && jacobians[I] != nullptr...};
-    const Residual r = Evaluate(internal::FetchValue<Types>(values, keys()[I])...,
+    const Residual r = Evaluate(internal::FetchValue<Types>(values, keys()[I], fallback)...,
                                 (want[I] ? &std::get<I>(blocks) : nullptr)...);
     Eigen::Map<Residual> residual_out(residual);
     residual_out = r;

@@ -18,6 +18,8 @@ class FactorGraph {
     Add(std::make_shared<F>(std::forward<Args>(args)...));
   }
 
+  // Removes every factor (the list's capacity is kept for a graph rebuilt every frame).
+  void clear() { factors_.clear(); }
   size_t size() const { return factors_.size(); }
   bool empty() const { return factors_.empty(); }
   const FactorPtr& operator[](size_t i) const { return factors_[i]; }

@@ -50,11 +50,8 @@ void FirstEstimateFactor::EvaluateUnwhitened(const Values& values, double* resid
     if (all_keys_fixed_) {
       factor_->EvaluateUnwhitened(first_estimates_, scratch, jacobians);
     } else {
-      Values point = first_estimates_;
-      for (Key key : keys()) {
-        if (!point.contains(key)) point.Insert(key, values.variable(key));
-      }
-      factor_->EvaluateUnwhitened(point, scratch, jacobians);
+      // The first estimates where there is one, else the current values (no merged copy).
+      factor_->EvaluateUnwhitenedAt(first_estimates_, values, scratch, jacobians);
     }
   }
   factor_->EvaluateUnwhitened(values, residual, nullptr);

@@ -23,6 +23,7 @@ class Values {
   // Overwrites an existing key; throws if absent or of another type.
   void Update(Key key, Variable value);
   void Erase(Key key);
+  void swap(Values& other) noexcept { values_.swap(other.values_); }
 
   // Eigen expressions: a 3-vector is stored as Vector3 (velocity, point), any other size as
   // VectorN, so `values.Insert(V(0), Eigen::Vector3d::Zero())` works as written.

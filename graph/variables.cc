@@ -55,6 +55,30 @@ Eigen::VectorXd Local(const Variable& from, const Variable& to) {
       from);
 }
 
+void Local(const Variable& from, const Variable& to, double* out) {
+  if (from.index() != to.index()) {
+    throw std::invalid_argument("Local: variables of different types (" + TypeName(from) +
+                                " vs " + TypeName(to) + ")");
+  }
+  std::visit(
+      [&to, out](const auto& x) {
+        using T = std::decay_t<decltype(x)>;
+        const T& y = std::get<T>(to);
+        if constexpr (std::is_same_v<T, Eigen::VectorXd>) {
+          if (x.size() != y.size()) throw std::invalid_argument("Local: vector sizes differ");
+          Eigen::Map<Eigen::VectorXd> local(out, x.size());
+          local = y - x;
+        } else if constexpr (std::is_same_v<T, Eigen::Vector3d>) {
+          Eigen::Map<Eigen::Vector3d> local(out);
+          local = y - x;
+        } else {
+          Eigen::Map<typename T::Tangent> local(out);
+          local = x.Local(y);
+        }
+      },
+      from);
+}
+
 std::string TypeName(const Variable& v) {
   switch (v.index()) {
     case 0: return "SE3";

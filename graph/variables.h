@@ -60,6 +60,8 @@ int TangentDim(const Variable& v);
 Variable Retract(const Variable& v, const double* delta);
 // Local coordinates of `to` around `from` (the inverse of Retract).
 Eigen::VectorXd Local(const Variable& from, const Variable& to);
+// The same into out[0 .. TangentDim(from)) (no allocation).
+void Local(const Variable& from, const Variable& to, double* out);
 std::string TypeName(const Variable& v);
 
 // Compile-time traits: how a factor's declared type maps onto the stored Variable.
