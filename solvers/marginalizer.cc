@@ -18,9 +18,22 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
                                  const Values& values, const std::vector<Key>& ordering,
                                  bool hold_others_constant) {
   DenseLinearSystem sys;
+  DenseLinearizeScratch scratch;
+  scratch.residual.reserve(64);
+  scratch.jacobians.reserve(64 * 16);
+  LinearizeDense(factors, values, ordering, &sys, &scratch, hold_others_constant);
+  return sys;
+}
+
+void LinearizeDense(const std::vector<std::shared_ptr<const Factor>>& factors,
+                    const Values& values, const std::vector<Key>& ordering,
+                    DenseLinearSystem* sys_out, DenseLinearizeScratch* scratch,
+                    bool hold_others_constant) {
+  DenseLinearSystem& sys = *sys_out;
   sys.keys = ordering;
-  sys.offsets.reserve(ordering.size());
-  sys.dims.reserve(ordering.size());
+  sys.offsets.clear();
+  sys.dims.clear();
+  sys.cost = 0.0;
   int n = 0;
   for (Key key : ordering) {
     sys.offsets.push_back(n);
@@ -30,12 +43,12 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
   sys.H.setZero(n, n);
   sys.b.setZero(n);
   // Scratch for every factor's residual and Jacobian blocks, grown to the largest factor and
-  // reused (one allocation per call instead of one per block per factor).
-  std::vector<double> r_storage, J_storage;
-  std::vector<double*> ptr;
-  std::vector<int> col, jdim;
-  r_storage.reserve(64);
-  J_storage.reserve(64 * 16);
+  // reused (no allocation per block per factor, none at all once the caller keeps it).
+  std::vector<double>& r_storage = scratch->residual;
+  std::vector<double>& J_storage = scratch->jacobians;
+  std::vector<double*>& ptr = scratch->jacobian_ptrs;
+  std::vector<int>& col = scratch->columns;
+  std::vector<int>& jdim = scratch->dims;
   for (const auto& factor : factors) {
     const int m = factor->residual_dim();
     const size_t k = factor->size();
@@ -59,7 +72,8 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
         }
         const Eigen::MatrixXd& S = prior->sqrt_information();
         const Eigen::MatrixXd& Hp = prior->CachedHessian();
-        const Eigen::VectorXd g = S.transpose() * r;
+        Eigen::VectorXd& g = scratch->prior_gradient;
+        g.noalias() = S.transpose() * r;
         int oi = 0;
         for (size_t i = 0; i < k; ++i) {
           const int di = prior->variable_dim(i);
@@ -128,26 +142,40 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
     }
   }
   sys.H.triangularView<Eigen::StrictlyLower>() = sys.H.transpose();
-  return sys;
 }
 
 MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values,
                                   const std::vector<Key>& keys_to_remove,
                                   const MarginalizerOptions& options,
-                                  const Values* prior_linearization_point) {
-  const std::set<Key> removed(keys_to_remove.begin(), keys_to_remove.end());
+                                  const Values* prior_linearization_point,
+                                  MarginalizeWorkspace* workspace) {
+  MarginalizeWorkspace local;
+  MarginalizeWorkspace& ws = workspace != nullptr ? *workspace : local;
+  // Sorted, unique key lists (a std::set's order, without its nodes).
+  const auto sort_unique = [](std::vector<Key>* keys) {
+    std::sort(keys->begin(), keys->end());
+    keys->erase(std::unique(keys->begin(), keys->end()), keys->end());
+  };
+  std::vector<Key>& removed = ws.removed;
+  removed.assign(keys_to_remove.begin(), keys_to_remove.end());
+  sort_unique(&removed);
+  const auto is_removed = [&removed](Key k) {
+    return std::binary_search(removed.begin(), removed.end(), k);
+  };
   for (Key key : removed) {
     if (!values.contains(key)) {
       throw std::invalid_argument("Marginalize: " + key.ToString() + " is not in the values");
     }
   }
   MarginalizationResult out;
-  std::vector<std::shared_ptr<const Factor>> touching;
-  std::set<Key> neighbours;
+  std::vector<std::shared_ptr<const Factor>>& touching = ws.touching;
+  std::vector<Key>& neighbours = ws.neighbours;
+  touching.clear();
+  neighbours.clear();
   for (size_t i = 0; i < graph.size(); ++i) {
     const auto& factor = graph[i];
-    const bool touches = std::any_of(factor->keys().begin(), factor->keys().end(),
-                                     [&](Key k) { return removed.count(k) > 0; });
+    const bool touches =
+        std::any_of(factor->keys().begin(), factor->keys().end(), is_removed);
     if (!touches) {
       out.remaining.Add(factor);
       continue;
@@ -155,13 +183,17 @@ MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values
     out.marginalized_factors.push_back(i);
     touching.push_back(factor);
     for (Key k : factor->keys()) {
-      if (!removed.count(k)) neighbours.insert(k);
+      if (!is_removed(k)) neighbours.push_back(k);
     }
   }
-  std::vector<Key> ordering(removed.begin(), removed.end());
+  sort_unique(&neighbours);
+  std::vector<Key>& ordering = ws.ordering;
+  ordering.assign(removed.begin(), removed.end());
   out.neighbour_keys.assign(neighbours.begin(), neighbours.end());
   ordering.insert(ordering.end(), out.neighbour_keys.begin(), out.neighbour_keys.end());
-  const DenseLinearSystem sys = LinearizeDense(touching, values, ordering);
+  LinearizeDense(touching, values, ordering, &ws.sys, &ws.linearize_scratch);
+  touching.clear();  // the workspace does not keep the marginalized factors alive
+  const DenseLinearSystem& sys = ws.sys;
   int m = 0;
   for (Key key : removed) m += values.Dim(key);
   out.eliminated_dim = m;
@@ -179,7 +211,7 @@ MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values
         if (prior_linearization_point->contains(key)) {
           const Variable& lin = prior_linearization_point->variable(key);
           x0.Insert(key, lin);
-          d.segment(offset, dim) = Local(lin, values.variable(key));
+          Local(lin, values.variable(key), d.data() + offset);
         } else {
           x0.Insert(key, values.variable(key));
         }

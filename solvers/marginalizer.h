@@ -49,6 +49,20 @@ DenseLinearSystem LinearizeDense(const std::vector<std::shared_ptr<const Factor>
                                  const Values& values, const std::vector<Key>& ordering,
                                  bool hold_others_constant = false);
 
+// LinearizeDense's per-factor buffers, kept by a caller that linearizes repeatedly.
+struct DenseLinearizeScratch {
+  std::vector<double> residual, jacobians;
+  std::vector<double*> jacobian_ptrs;
+  std::vector<int> columns, dims;
+  Eigen::VectorXd prior_gradient;
+};
+// The same system into *sys, reusing its storage and the scratch's: no allocation once the
+// ordering's dimension repeats (the backend window's every linearization).
+void LinearizeDense(const std::vector<std::shared_ptr<const Factor>>& factors,
+                    const Values& values, const std::vector<Key>& ordering,
+                    DenseLinearSystem* sys, DenseLinearizeScratch* scratch,
+                    bool hold_others_constant = false);
+
 struct MarginalizerOptions {
   // Relative eigenvalue tolerance for the pseudo-inverse of H_MM and for the rank of the
   // resulting prior (MarginalPriorFactor::FromHessian) [-].
@@ -89,9 +103,18 @@ struct MarginalizationResult {
 // re-expressed about x0: b0 = b - H d with d = [Local(x0_k, x_k)], so that the prior's
 // gradient at `values` is still b. The caller's factors should then be linearized at the
 // same x0 (FirstEstimateFactor) for the nullspace to be preserved.
+// `workspace` (optional): buffers kept by a caller that marginalizes every frame (the
+// touching factors, the ordering, the dense system); the result is the same.
+struct MarginalizeWorkspace {
+  std::vector<Key> removed, neighbours, ordering;
+  std::vector<std::shared_ptr<const Factor>> touching;
+  DenseLinearSystem sys;
+  DenseLinearizeScratch linearize_scratch;
+};
 MarginalizationResult Marginalize(const FactorGraph& graph, const Values& values,
                                   const std::vector<Key>& keys_to_remove,
                                   const MarginalizerOptions& options = {},
-                                  const Values* prior_linearization_point = nullptr);
+                                  const Values* prior_linearization_point = nullptr,
+                                  MarginalizeWorkspace* workspace = nullptr);
 
 }  // namespace dvio

@@ -139,15 +139,40 @@ TrustRegionMinimizer::TrustRegionMinimizer(TrustRegionOptions options)
 }
 
 TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) const {
+  TrustRegionWorkspace workspace;
+  TrustRegionSummary summary;
+  Minimize(problem, &workspace, &summary);
+  return summary;
+}
+
+void TrustRegionMinimizer::Minimize(TrustRegionProblem* problem, TrustRegionWorkspace* workspace,
+                                    TrustRegionSummary* summary_out) const {
   const auto t_start = Clock::now();
   const TrustRegionOptions& o = options_;
   const bool lm = o.algorithm == TrustRegionOptions::Algorithm::kLevenbergMarquardt;
   const bool more = o.scaling == TrustRegionOptions::Scaling::kMore;
   const bool check_stationarity = o.stationarity_tolerance > 0;
-  TrustRegionSummary summary;
+  TrustRegionSummary& summary = *summary_out;
+  summary.iterations.clear();
+  summary.initial_cost = summary.final_cost = 0;
+  summary.num_linearizations = summary.num_factorizations = 0;
+  summary.converged = false;
+  summary.total_time_s = 0;
   const int n = problem->NumParameters();
-  Eigen::VectorXd dx(n), diag(n), damping(n), h_diag(n), running_max = Eigen::VectorXd::Zero(n);
-  Eigen::VectorXd accel, accel_rhs, accel_step, magnitude;
+  Eigen::VectorXd& dx = workspace->dx;
+  Eigen::VectorXd& diag = workspace->diag;
+  Eigen::VectorXd& damping = workspace->damping;
+  Eigen::VectorXd& h_diag = workspace->h_diag;
+  Eigen::VectorXd& running_max = workspace->running_max;
+  Eigen::VectorXd& accel = workspace->accel;
+  Eigen::VectorXd& accel_rhs = workspace->accel_rhs;
+  Eigen::VectorXd& accel_step = workspace->accel_step;
+  Eigen::VectorXd& magnitude = workspace->magnitude;
+  dx.resize(n);
+  diag.resize(n);
+  damping.resize(n);
+  h_diag.resize(n);
+  running_max.setZero(n);
 
   double cost = problem->Linearize();
   summary.num_linearizations = 1;
@@ -346,7 +371,9 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
       if (slope < 0 && curvature > 0) {
         const double alpha = std::min(-slope / (2 * curvature), o.max_step_extension);
         if (alpha > 1.2) {
-          const double extended_cost = problem->EvaluateCandidate(alpha * *step, 1);
+          Eigen::VectorXd& extended = workspace->extended_step;
+          extended = alpha * *step;
+          const double extended_cost = problem->EvaluateCandidate(extended, 1);
           if (std::isfinite(extended_cost) && extended_cost < new_cost) {
             slot = 1;
             it.step_scale = alpha;
@@ -427,7 +454,6 @@ TrustRegionSummary TrustRegionMinimizer::Minimize(TrustRegionProblem* problem) c
   }
   summary.final_cost = cost;
   summary.total_time_s = Seconds(t_start, Clock::now());
-  return summary;
 }
 
 }  // namespace dvio

@@ -330,11 +330,23 @@ class TrustRegionProblem {
   }
 };
 
+// The core's per-run vectors, kept by a caller that minimizes again and again (the backend
+// window every frame): their storage is reused while the problem's dimension repeats.
+struct TrustRegionWorkspace {
+  Eigen::VectorXd dx, diag, damping, h_diag, running_max;
+  Eigen::VectorXd accel, accel_rhs, accel_step, magnitude, extended_step;
+};
+
 class TrustRegionMinimizer {
  public:
   explicit TrustRegionMinimizer(TrustRegionOptions options);
   // Minimizes from the problem's current state (left at the best point found).
   TrustRegionSummary Minimize(TrustRegionProblem* problem) const;
+  // The same run with the workspace's vectors, into *summary (overwritten; its iteration
+  // list and termination string keep their capacity): no allocation of its own once the
+  // dimension and the iteration count have been seen.
+  void Minimize(TrustRegionProblem* problem, TrustRegionWorkspace* workspace,
+                TrustRegionSummary* summary) const;
 
  private:
   TrustRegionOptions options_;
