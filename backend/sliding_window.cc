@@ -8,6 +8,7 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <iostream>
 #include <map>
 #include <set>
@@ -129,9 +130,56 @@ std::shared_ptr<const Factor> SlidingWindowBackend::Linearized(
   return WithFirstEstimates(factor, fej_);
 }
 
+namespace {
+
+// Bit-equal values (a first estimate that did not change).
+bool SameBits(const Variable& a, const Variable& b) {
+  if (a.index() != b.index()) return false;
+  const auto same = [](const auto& x, const auto& y) {
+    return x.size() == y.size() &&
+           std::memcmp(x.data(), y.data(), sizeof(double) * static_cast<size_t>(x.size())) == 0;
+  };
+  if (const auto* x = std::get_if<SE3>(&a)) {
+    const SE3& y = std::get<SE3>(b);
+    return same(x->rotation().quaternion().coeffs(), y.rotation().quaternion().coeffs()) &&
+           same(x->translation(), y.translation());
+  }
+  if (const auto* x = std::get_if<Eigen::Vector3d>(&a)) return same(*x, std::get<Eigen::Vector3d>(b));
+  if (const auto* x = std::get_if<ImuBias>(&a)) {
+    const ImuBias& y = std::get<ImuBias>(b);
+    return same(x->gyro, y.gyro) && same(x->accel, y.accel);
+  }
+  if (const auto* x = std::get_if<Eigen::VectorXd>(&a)) return same(*x, std::get<Eigen::VectorXd>(b));
+  return false;  // other types: never taken as unchanged (re-wrapped)
+}
+
+}  // namespace
+
+bool SlidingWindowBackend::LinearizedIsCurrent(const WindowFactor& entry) const {
+  if (!options_.first_estimate_jacobians || fej_.empty()) return entry.linearized == entry.factor;
+  const auto* fe = dynamic_cast<const FirstEstimateFactor*>(entry.linearized.get());
+  if (fe == nullptr) {
+    // Unwrapped: current while none of its keys has a first estimate.
+    if (entry.linearized != entry.factor) return false;
+    for (Key key : entry.factor->keys()) {
+      if (fej_.contains(key)) return false;
+    }
+    return true;
+  }
+  if (fe->wrapped() != entry.factor) return false;
+  for (Key key : entry.factor->keys()) {
+    const bool has_fej = fej_.contains(key);
+    if (has_fej != fe->first_estimates().contains(key)) return false;
+    if (has_fej && !SameBits(fej_.variable(key), fe->first_estimates().variable(key))) return false;
+  }
+  return true;
+}
+
 void SlidingWindowBackend::RelinearizeAtFirstEstimates() {
+  // A wrapper whose first estimates did not change is kept (the same Jacobians, no new
+  // wrapper per factor per frame).
   for (WindowFactor& entry : factors_) {
-    if (!entry.prior) entry.linearized = Linearized(entry.factor);
+    if (!entry.prior && !LinearizedIsCurrent(entry)) entry.linearized = Linearized(entry.factor);
   }
 }
 
@@ -147,8 +195,17 @@ void SlidingWindowBackend::Warn(const std::string& message, UpdateReport* report
 }
 
 std::vector<Key> SlidingWindowBackend::StateKeys(uint64_t id) const {
-  if (options_.use_imu) return {X(id), V(id), B(id)};
-  return {X(id)};
+  std::vector<Key> keys;
+  AppendStateKeys(id, &keys);
+  return keys;
+}
+
+void SlidingWindowBackend::AppendStateKeys(uint64_t id, std::vector<Key>* keys) const {
+  keys->push_back(X(id));
+  if (options_.use_imu) {
+    keys->push_back(V(id));
+    keys->push_back(B(id));
+  }
 }
 
 void SlidingWindowBackend::AddStateVariables(const BackendState& s) {
@@ -344,21 +401,22 @@ uint64_t SlidingWindowBackend::AddFrame(int64_t t_ns, const std::vector<ImuSampl
 }
 
 void SlidingWindowBackend::Solve(UpdateReport* report) {
-  std::vector<Key> ordering;
-  std::set<Key> active;
-  for (const BackendState& s : states_) {
-    for (Key k : StateKeys(s.frame_id)) {
-      ordering.push_back(k);
-      active.insert(k);
-    }
-  }
-  std::vector<std::shared_ptr<const Factor>> factors;
-  std::vector<size_t> factor_index;
+  // Everything below lives in solve_ (its storage reused frame after frame).
+  SolveWorkspace& ws = solve_;
+  ws.ordering.clear();
+  for (const BackendState& s : states_) AppendStateKeys(s.frame_id, &ws.ordering);
+  ws.active = ws.ordering;
+  std::sort(ws.active.begin(), ws.active.end());
+  const auto is_active = [&ws](Key k) {
+    return std::binary_search(ws.active.begin(), ws.active.end(), k);
+  };
+  ws.factors.clear();
+  ws.factor_index.clear();
   for (size_t i = 0; i < factors_.size(); ++i) {
     const auto& keys = factors_[i].factor->keys();
-    if (std::any_of(keys.begin(), keys.end(), [&](Key k) { return active.count(k) > 0; })) {
-      factors.push_back(factors_[i].linearized);
-      factor_index.push_back(i);
+    if (std::any_of(keys.begin(), keys.end(), is_active)) {
+      ws.factors.push_back(factors_[i].linearized);
+      ws.factor_index.push_back(i);
     }
   }
   // The window on the trust-region core (solvers/trust_region.h): dense linearization with
@@ -367,52 +425,49 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
   // (WindowTrustRegionOptions).
   class WindowProblem final : public TrustRegionProblem {
    public:
-    WindowProblem(SlidingWindowBackend& w, const std::vector<Key>& ordering,
-                  const std::set<Key>& active,
-                  std::vector<std::shared_ptr<const Factor>>& factors,
-                  const std::vector<size_t>& factor_index)
-        : w_(w), ordering_(ordering), active_(active), factors_(factors),
-          factor_index_(factor_index) {
-      for (Key k : ordering_) dim_ += w_.values_.Dim(k);
+    explicit WindowProblem(SlidingWindowBackend& w) : w_(w), ws_(w.solve_) {
+      for (Key k : ws_.ordering) dim_ += w_.values_.Dim(k);
     }
     int NumParameters() const override { return dim_; }
     double Linearize() override {
-      sys_ = LinearizeDense(factors_, w_.values_, ordering_);
-      w_.last_H_ = sys_.H;  // the full system: the covariance is the prior-anchored one
-      w_.last_ordering_ = ordering_;
-      w_.last_dims_ = sys_.dims;
-      rhs_ = -sys_.b;
-      return sys_.cost;
+      LinearizeDense(ws_.factors, w_.values_, ws_.ordering, &ws_.sys, &ws_.linearize_scratch);
+      w_.last_H_ = ws_.sys.H;  // the full system: the covariance is the prior-anchored one
+      w_.last_ordering_ = ws_.ordering;
+      w_.last_dims_ = ws_.sys.dims;
+      ws_.rhs = -ws_.sys.b;
+      return ws_.sys.cost;
     }
-    const Eigen::VectorXd& Rhs() const override { return rhs_; }
-    void HessianDiagonal(Eigen::VectorXd* d) const override { *d = sys_.H.diagonal(); }
+    const Eigen::VectorXd& Rhs() const override { return ws_.rhs; }
+    void HessianDiagonal(Eigen::VectorXd* d) const override { *d = ws_.sys.H.diagonal(); }
     bool SolveDamped(const Eigen::VectorXd* damping, const Eigen::VectorXd& rhs,
                      Eigen::VectorXd* dx, double* residual_dot, IterationSummary* it) override {
-      Eigen::MatrixXd a = sys_.H;
-      if (damping) a.diagonal() += *damping;
-      Eigen::LDLT<Eigen::MatrixXd> ldlt(a);
-      *dx = ldlt.solve(rhs);
+      ws_.damped = ws_.sys.H;
+      if (damping) ws_.damped.diagonal() += *damping;
+      ws_.ldlt.compute(ws_.damped);
+      *dx = ws_.ldlt.solve(rhs);
       *residual_dot = 0;
       it->factorized = true;
-      return ldlt.info() == Eigen::Success && ldlt.isPositive();
+      return ws_.ldlt.info() == Eigen::Success && ws_.ldlt.isPositive();
     }
     double EvaluateCandidate(const Eigen::VectorXd& step, int slot) override {
-      trial_[slot] = w_.values_;
-      for (size_t k = 0; k < ordering_.size(); ++k) {
-        trial_[slot].RetractInPlace(ordering_[k], step.data() + sys_.offsets[k]);
+      Values& trial = ws_.trial[slot];
+      trial = w_.values_;  // the map's nodes are reused (same keys as the last solve's)
+      for (size_t k = 0; k < ws_.ordering.size(); ++k) {
+        trial.RetractInPlace(ws_.ordering[k], step.data() + ws_.sys.offsets[k]);
       }
       double cost = 0.0;
-      for (const auto& f : factors_) cost += f->Error(trial_[slot]);
+      for (const auto& f : ws_.factors) cost += f->Error(trial);
       return cost;
     }
     void AcceptCandidate(int slot) override {
-      w_.values_ = std::move(trial_[slot]);
+      w_.values_.swap(ws_.trial[slot]);  // the old estimate's nodes stay for the next copy
       ReintegrateImu();
     }
     double StateNorm() const override { return 0.0; }  // no relative step test
     // -g^T dx - dx^T H dx / 2 as the window always computed it.
     bool UndampedModelDecrease(const Eigen::VectorXd& dx, double* decrease) const override {
-      *decrease = -sys_.b.dot(dx) - 0.5 * dx.dot(sys_.H * dx);
+      ws_.h_dx.noalias() = ws_.sys.H * dx;
+      *decrease = -ws_.sys.b.dot(dx) - 0.5 * dx.dot(ws_.h_dx);
       return true;
     }
 
@@ -422,31 +477,31 @@ void SlidingWindowBackend::Solve(UpdateReport* report) {
       if (!w_.options_.use_imu) return;
       for (size_t i = 0; i < w_.factors_.size(); ++i) {
         WindowFactor& entry = w_.factors_[i];
-        if (!entry.imu || !active_.count(entry.imu->bias_key())) continue;
+        if (!entry.imu ||
+            !std::binary_search(ws_.active.begin(), ws_.active.end(), entry.imu->bias_key())) {
+          continue;
+        }
         std::shared_ptr<const ImuFactor> re =
             entry.imu->Reintegrated(w_.values_.at<ImuBias>(entry.imu->bias_key()));
         if (!re) continue;
         entry.factor = re;
         entry.imu = std::move(re);
         entry.linearized = w_.Linearized(entry.factor);
-        const auto pos = std::find(factor_index_.begin(), factor_index_.end(), i);
-        if (pos != factor_index_.end()) factors_[pos - factor_index_.begin()] = entry.linearized;
+        const auto pos = std::find(ws_.factor_index.begin(), ws_.factor_index.end(), i);
+        if (pos != ws_.factor_index.end()) {
+          ws_.factors[pos - ws_.factor_index.begin()] = entry.linearized;
+        }
       }
     }
 
     SlidingWindowBackend& w_;
-    const std::vector<Key>& ordering_;
-    const std::set<Key>& active_;
-    std::vector<std::shared_ptr<const Factor>>& factors_;
-    const std::vector<size_t>& factor_index_;
+    SolveWorkspace& ws_;
     int dim_ = 0;
-    DenseLinearSystem sys_;
-    Eigen::VectorXd rhs_;
-    Values trial_[2];
   };
-  WindowProblem problem(*this, ordering, active, factors, factor_index);
-  const TrustRegionSummary summary =
-      TrustRegionMinimizer(WindowTrustRegionOptions(options_)).Minimize(&problem);
+  WindowProblem problem(*this);
+  TrustRegionMinimizer(WindowTrustRegionOptions(options_))
+      .Minimize(&problem, &ws.trust_region, &ws.summary);
+  const TrustRegionSummary& summary = ws.summary;
   report->initial_cost = summary.initial_cost;
   report->final_cost = summary.final_cost;
   for (const IterationSummary& it : summary.iterations) report->iterations += it.step_accepted;
@@ -503,18 +558,26 @@ void SlidingWindowBackend::SetNextFrameId(uint64_t id) {
 
 void SlidingWindowBackend::MarginalizeState(size_t remove, bool front, UpdateReport* report) {
   const uint64_t id = states_[remove].frame_id;
+  MarginalizeStateWorkspace& ws = marginalize_;
   {
-    const std::vector<Key> keys = StateKeys(id);
+    std::vector<Key>& keys = ws.keys;
+    keys.clear();
+    AppendStateKeys(id, &keys);
     // FEJ: the factors on first-estimate variables are linearized at them (their
     // FirstEstimateFactor wrappers), and the new prior is kept at the first estimates of the
     // variables that have one (the others: current values).
-    Values lin = values_;
+    Values& lin = ws.lin;
+    lin = values_;  // the map's nodes are reused
     if (options_.first_estimate_jacobians) {
       for (const auto& [key, value] : fej_) {
         if (lin.contains(key)) lin.Update(key, value);
       }
     }
-    MarginalizationResult res = Marginalize(graph(), values_, keys, options_.marginalizer, &lin);
+    ws.graph.clear();  // graph(), in the kept list
+    for (const WindowFactor& entry : factors_) ws.graph.Add(entry.linearized);
+    MarginalizationResult res =
+        Marginalize(ws.graph, values_, keys, options_.marginalizer, &lin, &ws.marginalize);
+    ws.graph.clear();
     if (res.eliminated_rank < res.eliminated_dim) {
       Warn("marginalizing frame " + std::to_string(id) + ": " +
                std::to_string(res.eliminated_dim - res.eliminated_rank) +
@@ -522,9 +585,11 @@ void SlidingWindowBackend::MarginalizeState(size_t remove, bool front, UpdateRep
            report);
     }
     // The factors left (Marginalize keeps the untouched ones in order, then the prior).
-    std::vector<bool> gone(factors_.size(), false);
+    std::vector<bool>& gone = ws.gone;
+    gone.assign(factors_.size(), false);
     for (size_t index : res.marginalized_factors) gone.at(index) = true;
-    std::vector<WindowFactor> kept;
+    std::vector<WindowFactor>& kept = ws.kept;
+    kept.clear();
     for (size_t i = 0; i < factors_.size(); ++i) {
       if (!gone[i]) kept.push_back(std::move(factors_[i]));
     }
@@ -539,10 +604,22 @@ void SlidingWindowBackend::MarginalizeState(size_t remove, bool front, UpdateRep
                              std::to_string(res.remaining.size()) + " factors, the window " +
                              std::to_string(kept.size()));
     }
-    factors_ = std::move(kept);
+    factors_.swap(kept);
+    kept.clear();  // the marginalized factors are released here, as before
     for (Key k : keys) values_.Erase(k);
-    // First estimates = the priors' x0.
-    fej_ = Values();
+    // First estimates = the priors' x0: the keys no prior holds any more leave, then every
+    // prior's x0 in order (the same map as one rebuilt from empty, without new nodes).
+    const auto in_a_prior = [this](Key key) {
+      for (const WindowFactor& entry : factors_) {
+        if (entry.prior && entry.prior->linearization_point().contains(key)) return true;
+      }
+      return false;
+    };
+    ws.stale.clear();
+    for (const auto& [key, value] : fej_) {
+      if (!in_a_prior(key)) ws.stale.push_back(key);
+    }
+    for (Key key : ws.stale) fej_.Erase(key);
     for (const WindowFactor& entry : factors_) {
       if (!entry.prior) continue;
       for (const auto& [key, value] : entry.prior->linearization_point())

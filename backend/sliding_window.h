@@ -61,6 +61,7 @@
 // velocities and biases.)
 #pragma once
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
@@ -285,10 +286,13 @@ class SlidingWindowBackend {
   // `factor` as the window linearizes it: wrapped with the first estimates fej_ of its keys
   // (the current estimate for the others) if it has any and FEJ is on, else itself.
   std::shared_ptr<const Factor> Linearized(const std::shared_ptr<const Factor>& factor) const;
-  // Re-wraps every factor after fej_ changed.
+  // Re-wraps every factor after fej_ changed (keeps the wrappers that are still current).
   void RelinearizeAtFirstEstimates();
+  // True if entry.linearized is what Linearized(entry.factor) would build now.
+  bool LinearizedIsCurrent(const WindowFactor& entry) const;
   void AddStateVariables(const BackendState& s);
   std::vector<Key> StateKeys(uint64_t id) const;
+  void AppendStateKeys(uint64_t id, std::vector<Key>* keys) const;
   bool AddImuFactors(const BackendState& from, int64_t t_ns, const std::vector<ImuSample>& imu,
                      BackendState* predicted, UpdateReport* report);
   void AddMotionPrior(const BackendState& from, const BackendState& to, UpdateReport* report);
@@ -312,6 +316,36 @@ class SlidingWindowBackend {
   Values values_;
   uint64_t next_id_ = 0;
   int frames_since_keyframe_ = 0;
+  // Solve's buffers, kept across frames so that a steady-state update allocates (nearly)
+  // nothing: the window's ordering and factors, the dense system and its factorization, the
+  // candidate estimates, the trust-region core's vectors and summary.
+  struct SolveWorkspace {
+    std::vector<Key> ordering;
+    std::vector<Key> active;  // `ordering` sorted
+    std::vector<std::shared_ptr<const Factor>> factors;
+    std::vector<size_t> factor_index;  // into factors_
+    DenseLinearSystem sys;
+    DenseLinearizeScratch linearize_scratch;
+    Eigen::VectorXd rhs;
+    Eigen::VectorXd h_dx;
+    Eigen::MatrixXd damped;
+    Eigen::LDLT<Eigen::MatrixXd> ldlt;
+    Values trial[2];
+    TrustRegionWorkspace trust_region;
+    TrustRegionSummary summary;
+  };
+  SolveWorkspace solve_;
+  // MarginalizeState's buffers, kept across frames.
+  struct MarginalizeStateWorkspace {
+    std::vector<Key> keys;   // the removed state's
+    Values lin;              // the prior's linearization point
+    FactorGraph graph;       // the window's factors as linearized (graph())
+    MarginalizeWorkspace marginalize;
+    std::vector<bool> gone;
+    std::vector<WindowFactor> kept;
+    std::vector<Key> stale;  // first estimates no prior holds any more
+  };
+  MarginalizeStateWorkspace marginalize_;
   Eigen::MatrixXd last_H_;  // Hessian of the last solve
   std::vector<Key> last_ordering_;
   std::vector<int> last_dims_;
