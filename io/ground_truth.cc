@@ -215,11 +215,15 @@ Trajectory ReadTrajectoryAs(std::istream& in, const std::string& name, Trajector
 std::string FormatTumLine(int64_t t_ns, const SE3& T_w_b) {
   const Eigen::Vector3d& p = T_w_b.translation();
   const Eigen::Quaterniond& q = T_w_b.rotation().quaternion();
-  std::string line = FormatSeconds(t_ns);
-  for (int i = 0; i < 3; ++i) line += " " + FormatDouble(p[i]);
-  line += " " + FormatDouble(q.x()) + " " + FormatDouble(q.y()) + " " + FormatDouble(q.z()) + " " +
-          FormatDouble(q.w());
-  return line;
+  // One buffer, one string (a line per frame; the piecewise concatenation allocated ~17 times).
+  char buffer[320];  // 48 for the time, at most 25 per double
+  char* const last = buffer + sizeof(buffer);
+  char* end = FormatSecondsTo(buffer, last, t_ns);
+  for (const double v : {p[0], p[1], p[2], q.x(), q.y(), q.z(), q.w()}) {
+    *end++ = ' ';
+    end = FormatDoubleTo(end, last, v);
+  }
+  return std::string(buffer, end);
 }
 
 void WriteTumTrajectory(const std::string& path, const std::vector<TrajectoryState>& states) {

@@ -74,6 +74,8 @@ EurocSource::EurocSource(const std::string& path, const EurocSourceOptions& opti
                              "/sensor.yaml calibration (a TUM-VI/Kalibr folder: pass --calib camchain-imucam.yaml)");
   }
   rig_.Camera(options_.camera);  // throws naming the known cameras if it is not there
+  imu_origin_ = dataset_.mav0() + "/imu0/data.csv";
+  image_origin_prefix_ = dataset_.mav0() + "/" + options_.camera + "/data.csv:";
   const std::vector<ImageEntry>& images = dataset_.Images(options_.camera);
   if (images.empty()) throw std::runtime_error(dataset_.mav0() + "/" + options_.camera + "/data.csv: no images");
   const int64_t t_first = images.front().t_ns;
@@ -122,7 +124,7 @@ bool EurocSource::Next(SourceEvent* event) {
     event->imu = imu[next_imu_];
     event->t_ns = event->imu.t_ns;
     event->image = cv::Mat();
-    event->origin = dataset_.mav0() + "/imu0/data.csv";
+    event->origin = imu_origin_;
     event->read_ms = 0.0;
     ++next_imu_;
     return true;
@@ -131,7 +133,8 @@ bool EurocSource::Next(SourceEvent* event) {
   const ImageEntry& entry = images[index];
   event->kind = SourceEvent::Kind::kImage;
   event->t_ns = entry.t_ns;
-  event->origin = dataset_.mav0() + "/" + options_.camera + "/data.csv:" + std::to_string(entry.csv_line);
+  event->origin = image_origin_prefix_;
+  event->origin += std::to_string(entry.csv_line);
   const auto t0 = std::chrono::steady_clock::now();
   // A bad image is dropped like a dropped frame (unless strict): undecodable, or not the
   // calibration's size, or not 8-bit single-channel (what the frontend takes).

@@ -118,6 +118,10 @@ class EurocSource final : public SensorSource {
   std::vector<size_t> selected_;  // image indices in the window
   size_t next_image_ = 0;         // into selected_
   size_t next_imu_ = 0, imu_end_ = 0;  // IMU indices still to deliver: [next_imu_, imu_end_)
+  // SourceEvent::origin texts built once (Next copies them into the caller's event, whose
+  // string keeps its capacity: no allocation per IMU sample or image).
+  std::string imu_origin_;           // ".../imu0/data.csv"
+  std::string image_origin_prefix_;  // ".../cam0/data.csv:" (the CSV line follows)
 };
 
 }  // namespace dvio

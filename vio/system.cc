@@ -125,14 +125,18 @@ void System::AddImage(int64_t t_ns, const cv::Mat& raw, const std::string& origi
   sum_preprocess_ms_ += ms_pre;
   FrameRecord& r = records_[index];
   r.total_ms = ms_pre + ms_track + ms_backend + ms_init;
-  r.stages_ms = {{"preprocess_ms", ms_pre}, {"frontend_ms", ms_track}};
+  // The frontend's stages (parts of frontend_ms; with the mapping thread only the calling
+  // thread's), after the columns above (kept as they were: scripts read them).
+  const std::vector<std::pair<std::string, double>> named = f.timing.Named();
+  r.stages_ms.clear();
+  r.stages_ms.reserve(4 + named.size());  // one allocation, not one per growth
+  r.stages_ms.emplace_back("preprocess_ms", ms_pre);
+  r.stages_ms.emplace_back("frontend_ms", ms_track);
   if (vio_) {
     r.stages_ms.emplace_back("backend_ms", ms_backend);
     r.stages_ms.emplace_back("init_ms", ms_init);
   }
-  // The frontend's stages (parts of frontend_ms; with the mapping thread only the calling
-  // thread's), after the columns above (kept as they were: scripts read them).
-  for (const auto& [name, ms] : f.timing.Named()) r.stages_ms.emplace_back(name, ms);
+  for (const auto& [name, ms] : named) r.stages_ms.emplace_back(name, ms);
 
   const bool restarted = f.detail.rfind("restarted", 0) == 0;
   if (f.state == FrameState::kLost || f.state == FrameState::kInitialized || restarted ||
@@ -155,29 +159,43 @@ SE3 System::ToMetricCamera(const SE3& T_wf_c) const { return map_.ToWorld(T_wf_c
 
 SE3 System::ToFrontendCamera(const SE3& T_w_c) const { return map_.ToFrontend(T_w_c); }
 
-std::vector<ImuSample> System::ImuCovering(int64_t t_from_ns, int64_t t_to_ns) const {
+namespace {
+void ImuCoveringInto(const std::vector<ImuSample>& imu, int64_t t_from_ns, int64_t t_to_ns,
+                     std::vector<ImuSample>* out_samples) {
   // The samples from the last one at or before t_from to the first at or after t_to; if
   // the stream has not reached t_to yet (a camera stamp between IMU samples), the last
   // sample is held until t_to (zero-order hold, at most one IMU period in practice).
-  auto first = std::upper_bound(imu_.begin(), imu_.end(), t_from_ns,
+  auto first = std::upper_bound(imu.begin(), imu.end(), t_from_ns,
                                 [](int64_t t, const ImuSample& a) { return t < a.t_ns; });
-  if (first != imu_.begin()) --first;
-  auto last = std::lower_bound(imu_.begin(), imu_.end(), t_to_ns,
+  if (first != imu.begin()) --first;
+  auto last = std::lower_bound(imu.begin(), imu.end(), t_to_ns,
                                [](const ImuSample& a, int64_t t) { return a.t_ns < t; });
-  std::vector<ImuSample> out(first, last == imu_.end() ? last : last + 1);
+  std::vector<ImuSample>& out = *out_samples;
+  out.assign(first, last == imu.end() ? last : last + 1);
   if (!out.empty() && out.back().t_ns < t_to_ns) {
     ImuSample held = out.back();
     held.t_ns = t_to_ns;
     out.push_back(held);
   }
+}
+}  // namespace
+
+std::vector<ImuSample> System::ImuCovering(int64_t t_from_ns, int64_t t_to_ns) const {
+  std::vector<ImuSample> out;
+  ImuCoveringInto(imu_, t_from_ns, t_to_ns, &out);
   return out;
 }
 
-std::optional<SE3> System::PredictFrontendCamera(int64_t t_ns) const {
+const std::vector<ImuSample>& System::ImuCoveringScratch(int64_t t_from_ns, int64_t t_to_ns) {
+  ImuCoveringInto(imu_, t_from_ns, t_to_ns, &imu_covering_);
+  return imu_covering_;
+}
+
+std::optional<SE3> System::PredictFrontendCamera(int64_t t_ns) {
   const BackendState& n = backend_->Newest();
   try {
     const ImuPreintegration pim = ImuPreintegration::Integrate(options_.backend.imu, n.bias,
-                                                               ImuCovering(n.t_ns, t_ns), n.t_ns, t_ns);
+                                                               ImuCoveringScratch(n.t_ns, t_ns), n.t_ns, t_ns);
     NavState nav;
     nav.R_w_b = n.T_w_b.rotation();
     nav.p_w_b = n.T_w_b.translation();
@@ -194,7 +212,7 @@ void System::AddBackendFrame(size_t index, int64_t t_ns, const std::optional<Rel
   backend_->SetNextFrameId(index);
   UpdateReport report;
   const BackendState& prev = backend_->Newest();
-  backend_->AddFrame(t_ns, ImuCovering(prev.t_ns, t_ns), m, &report);
+  backend_->AddFrame(t_ns, ImuCoveringScratch(prev.t_ns, t_ns), m, &report);
   VioFrame& v = vio_frames_[index];
   v.in_backend = true;
   v.history_index = backend_->history().size() - 1;
@@ -258,13 +276,13 @@ double System::VisualVsGyroDeg(const SO3& R_ba_bb_gyro, const SO3& R_ca_cb_visua
   return (R_ca_cb_gyro.inverse() * R_ca_cb_visual).Log().norm() * 180.0 / M_PI;
 }
 
-System::ImuConsistency System::TrackedVsImu(size_t reference_index, const FrameOutput& tracked) const {
+System::ImuConsistency System::TrackedVsImu(size_t reference_index, const FrameOutput& tracked) {
   ImuConsistency c;
   const int64_t t_ref = records_.at(reference_index).t_ns;
   if (!(tracked.t_ns > t_ref)) return c;
   try {
     const ImuPreintegration pim = ImuPreintegration::Integrate(options_.backend.imu, backend_->Newest().bias,
-                                                               ImuCovering(t_ref, tracked.t_ns), t_ref, tracked.t_ns);
+                                                               ImuCoveringScratch(t_ref, tracked.t_ns), t_ref, tracked.t_ns);
     const SE3 T_ref_cur_trk = tracked.tracking.T_cur_ref.inverse();
     c.rotation_deg = VisualVsGyroDeg(pim.delta_R(), T_ref_cur_trk.rotation());
     // Translation: the IMU's prediction from the backend's state of the reference keyframe

@@ -265,7 +265,7 @@ class System {
   // vio
   void AddImageVio(size_t index, int64_t t_ns, const cv::Mat& img, double* frontend_ms, double* backend_ms,
                    double* init_ms);
-  std::optional<SE3> PredictFrontendCamera(int64_t t_ns) const;
+  std::optional<SE3> PredictFrontendCamera(int64_t t_ns);
   std::optional<SE3> OnTracked(size_t index, const FrameOutput& tracked);
   void AddBackendFrame(size_t index, int64_t t_ns, const std::optional<RelativePoseMeasurement>& m);
   void TryAlignment(size_t index);
@@ -281,7 +281,7 @@ class System {
     double translation_m = std::numeric_limits<double>::quiet_NaN();      // |tracked - predicted|
     double imu_translation_m = std::numeric_limits<double>::quiet_NaN();  // |predicted|
   };
-  ImuConsistency TrackedVsImu(size_t reference_index, const FrameOutput& tracked) const;
+  ImuConsistency TrackedVsImu(size_t reference_index, const FrameOutput& tracked);
   // Angle [deg] between a visual camera rotation a -> b and the gyro's body rotation a -> b
   // seen in camera frames (the three IMU-consistency checks' statistic).
   double VisualVsGyroDeg(const SO3& R_ba_bb_gyro, const SO3& R_ca_cb_visual) const;
@@ -292,6 +292,9 @@ class System {
   SE3 ToMetricCamera(const SE3& T_wf_c) const;
   SE3 ToFrontendCamera(const SE3& T_w_c) const;
   std::vector<ImuSample> ImuCovering(int64_t t_from_ns, int64_t t_to_ns) const;
+  // The same samples into imu_covering_ (its capacity kept: the per-frame calls allocate
+  // nothing); valid until the next call.
+  const std::vector<ImuSample>& ImuCoveringScratch(int64_t t_from_ns, int64_t t_to_ns);
   size_t EmittableVio() const;
   void WriteVioSummary(RunSummary* s) const;
   std::string ProfileTable() const;  // RunSummary::profile
@@ -313,6 +316,7 @@ class System {
   // vio
   bool vio_ = false;
   std::vector<ImuSample> imu_;
+  std::vector<ImuSample> imu_covering_;  // ImuCoveringScratch's buffer
   std::unique_ptr<SlidingWindowBackend> backend_;
   std::vector<VioFrame> vio_frames_;
   FrontendToWorld map_;  // frontend world -> metric world (Sim(3))
