@@ -14,6 +14,10 @@ first keyframes' buffers). scripts/alloc_profile.sh runs the whole measurement.
 Each allocation's stack is attributed to the innermost frame that names a stage (the table
 below, checked leaf to root), so an allocation inside the window BA's solver counts as
 "window BA", one in a tracker's solver as "tracking".
+
+Stages that run once at the end of a run (END_OF_RUN: the map.ply written after the last
+frame) differ between the two runs only because the longer run's map is larger: they are
+listed below the table, outside the per-frame total.
 """
 import sys
 
@@ -51,6 +55,10 @@ STAGES = [
 ]
 
 
+# Once per run, after the last frame: not part of the per-frame total.
+END_OF_RUN = {"map.ply (once, at the end)"}
+
+
 def by_stage(path):
     totals = {}
     with open(path, encoding="utf-8", errors="replace") as f:
@@ -86,6 +94,8 @@ def main(argv):
     frames = n_long - n_short
     rows = sorted(((b.get(s, 0) - a.get(s, 0)) / frames, s) for s in set(a) | set(b))
     rows.reverse()
+    end_rows = [(r, s) for r, s in rows if s in END_OF_RUN]
+    rows = [(r, s) for r, s in rows if s not in END_OF_RUN]
     total = sum(r for r, _ in rows)
     print(f"| stage | allocation calls per frame | share |")
     print(f"|---|---:|---:|")
@@ -94,6 +104,10 @@ def main(argv):
             continue
         print(f"| {s} | {r:.1f} | {100 * r / total if total else 0:.1f} % |")
     print(f"| **total** | {total:.1f} | 100 % |")
+    for r, s in end_rows:
+        calls = r * frames
+        print(f"not per frame, left out of the total: {s}: {calls:.0f} more calls in the "
+              f"longer run ({r:.1f} per frame of the difference)")
     print(f"frames: {frames} (runs of {n_short} and {n_long} frames)")
     print(f"allocations_per_frame: {total:.1f}")
     return 0

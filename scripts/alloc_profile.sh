@@ -6,7 +6,8 @@
 #
 # Runs `dvio run` twice under heaptrack (Debian package heaptrack), cut at the two durations,
 # and prints the difference per frame by stage (scripts/alloc_profile.py: steady state, start-up
-# excluded), e.g. `| tracking | 55.7 | ...` and a last line `allocations_per_frame: <value>`.
+# excluded), e.g. `| tracking | 55.7 | ...` and a last line `allocations_per_frame: <value>`
+# (the map.ply written once after the last frame is listed apart, not in that total).
 # Heaptrack slows the run 2-3x; the counts do not depend on speed (offline mode is
 # deterministic). Uses build/bin/dvio (DVIO_BIN overrides).
 set -euo pipefail
