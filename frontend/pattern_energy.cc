@@ -46,6 +46,37 @@ double PatternHuberEnergyPortable(const PatternEnergyArgs& a, double ux, double 
 #if DVIO_PATTERN_AVX2
 namespace {
 
+// The four bilinear corners' intensities of the 8 pattern pixels, lane k = pixel k: p0 at
+// image[i00_k], p3 at image[i00_k + 3] (the right neighbour), q0 / q3 the same one row down
+// (row = 3 width floats). The values of four 8-lane gathers, but from 16 unaligned 4-float
+// loads ([I, gx, gy, I_right] of a pixel and the row below) and two 4 x 4 half-transposes:
+// the gathers were ~70 % of the trace kernel's samples (AMD Zen). Reads no float the
+// gathers do not (image[i00 + 3] is the right neighbour's I).
+__attribute__((target("avx2"))) inline void CornerIntensities(const float* image, __m256i i00, int row, __m256* p0,
+                                                              __m256* p3, __m256* q0, __m256* q3) {
+  alignas(32) int idx[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(idx), i00);
+  for (int rw = 0; rw < 2; ++rw) {
+    const float* base = image + (rw == 0 ? 0 : row);
+    // r_j = [pixel j's 4 floats | pixel j + 4's 4 floats], j = 0..3.
+    const __m256 r0 = _mm256_loadu2_m128(base + idx[4], base + idx[0]);
+    const __m256 r1 = _mm256_loadu2_m128(base + idx[5], base + idx[1]);
+    const __m256 r2 = _mm256_loadu2_m128(base + idx[6], base + idx[2]);
+    const __m256 r3 = _mm256_loadu2_m128(base + idx[7], base + idx[3]);
+    const __m256 lo01 = _mm256_unpacklo_ps(r0, r1), lo23 = _mm256_unpacklo_ps(r2, r3);  // elements 0, 1
+    const __m256 hi01 = _mm256_unpackhi_ps(r0, r1), hi23 = _mm256_unpackhi_ps(r2, r3);  // elements 2, 3
+    const __m256 c0 = _mm256_shuffle_ps(lo01, lo23, _MM_SHUFFLE(1, 0, 1, 0));  // element 0 of pixels 0..7
+    const __m256 c3 = _mm256_shuffle_ps(hi01, hi23, _MM_SHUFFLE(3, 2, 3, 2));  // element 3 of pixels 0..7
+    if (rw == 0) {
+      *p0 = c0;
+      *p3 = c3;
+    } else {
+      *q0 = c0;
+      *q3 = c3;
+    }
+  }
+}
+
 // Lane k of every register is pattern pixel k; each step is the portable loop's operation
 // (same rounding: no FMA is enabled, conversions round to nearest, truncation as the cast).
 __attribute__((target("avx2"))) double EnergyAvx2(const PatternEnergyArgs& a, double ux, double uy) {
@@ -71,11 +102,8 @@ __attribute__((target("avx2"))) double EnergyAvx2(const PatternEnergyArgs& a, do
   const __m256i w = _mm256_set1_epi32(a.width);
   const __m256i pix = _mm256_add_epi32(_mm256_mullo_epi32(iy, w), ix);
   const __m256i i00 = _mm256_add_epi32(pix, _mm256_add_epi32(pix, pix));
-  const __m256i i10 = _mm256_add_epi32(i00, _mm256_set1_epi32(3));
-  const __m256i i01 = _mm256_add_epi32(i00, _mm256_set1_epi32(3 * a.width));
-  const __m256i i11 = _mm256_add_epi32(i01, _mm256_set1_epi32(3));
-  const __m256 p0 = _mm256_i32gather_ps(a.image, i00, 4), p3 = _mm256_i32gather_ps(a.image, i10, 4);
-  const __m256 q0 = _mm256_i32gather_ps(a.image, i01, 4), q3 = _mm256_i32gather_ps(a.image, i11, 4);
+  __m256 p0, p3, q0, q3;
+  CornerIntensities(a.image, i00, 3 * a.width, &p0, &p3, &q0, &q3);
   // (1 - dx) (1 - dy) p0 + dx (1 - dy) p3 + (1 - dx) dy q0 + dx dy q3, left to right.
   __m256 I = _mm256_mul_ps(_mm256_mul_ps(mdx, mdy), p0);
   I = _mm256_add_ps(I, _mm256_mul_ps(_mm256_mul_ps(dx, mdy), p3));
