@@ -8,6 +8,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <optional>
 #include <stdexcept>
 
 #include "dvio/frontend/cpu_features.h"
@@ -178,6 +179,36 @@ struct TargetProjection {
   Eigen::Vector2d u;
   Matrix26 d_u_d_xi;
   Eigen::Vector2d d_u_d_rho;
+  // The batched path only (ProjectionLanes with a linearization-point table): the
+  // projection at the linearization points (ProjectReferencePoint's return, its Jacobians).
+  bool lin_ok = false;
+  Matrix26 d_u_d_xi_lin;
+  Eigen::Vector2d d_u_d_rho_lin;
+};
+
+// The frame pairs' poses as AVX2 lanes for the batched projection: per host h, the
+// components qx, qy, qz, qw (T_t_h's unit quaternion), tx, ty, tz of every target t in lanes
+// t = 0 .. nk - 1, padded to a multiple of 4 with the identity (h == t: the identity too;
+// such lanes are computed and ignored).
+struct PairPoseLanes {
+  int nk = 0, stride = 0;
+  std::vector<double> v;  // [h][component][t]
+  PairPoseLanes(const std::vector<PhotometricBAFramePair>& fps, int n) : nk(n), stride((n + 3) / 4 * 4) {
+    v.assign(static_cast<size_t>(nk) * 7 * stride, 0.0);
+    for (int h = 0; h < nk; ++h) {
+      for (int t = 0; t < stride; ++t) {
+        double c[7] = {0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0};
+        if (t < nk && t != h) {
+          const SE3& T = fps[h * nk + t].T_t_h;
+          const Eigen::Quaterniond& q = T.rotation().quaternion();
+          c[0] = q.x(), c[1] = q.y(), c[2] = q.z(), c[3] = q.w();
+          c[4] = T.translation().x(), c[5] = T.translation().y(), c[6] = T.translation().z();
+        }
+        for (int k = 0; k < 7; ++k) v[(static_cast<size_t>(h) * 7 + k) * stride + t] = c[k];
+      }
+    }
+  }
+  const double* At(int h, int k) const { return v.data() + (static_cast<size_t>(h) * 7 + k) * stride; }
 };
 
 // Projects point p (inverse depth rho) into every target of the frame pairs `fps` (current
@@ -206,6 +237,121 @@ void ProjectIntoTargets(const PinholeCamera& cam, const std::vector<PhotometricB
 #endif
   }
 }
+
+#if defined(__GNUC__) && defined(__x86_64__)
+#define DVIO_BA_PROJECT_AVX2 1
+// ProjectReferencePoint (photometric_residual.cc) for the targets t = 4 g .. 4 g + 3 of host
+// h, one per double lane: Eigen's quaternion rotation (uv = q x v, uv += uv, (v + w uv) +
+// q x uv; each cross element a_i b_j - a_j b_i), X = R ray + rho t, the division, the
+// projection, d u / d xi and d u / d rho, each with the scalar function's operations in its
+// order and no FMA, so every lane has the scalar call's bits. ok[j]: X_z > 1e-9.
+// u: [2][4], D: [12][4] (row major 2 x 6, the two zeros included), e: [2][4].
+__attribute__((target("avx2"))) void ProjectLanesAvx2(const PinholeCamera& cam, const PairPoseLanes& poses, int h,
+                                                      int g, const Eigen::Vector3d& ray, double rho, double* u,
+                                                      double* D, double* e, int* ok) {
+  const int o = 4 * g;
+  const __m256d qx = _mm256_loadu_pd(poses.At(h, 0) + o), qy = _mm256_loadu_pd(poses.At(h, 1) + o);
+  const __m256d qz = _mm256_loadu_pd(poses.At(h, 2) + o), qw = _mm256_loadu_pd(poses.At(h, 3) + o);
+  const __m256d tx = _mm256_loadu_pd(poses.At(h, 4) + o), ty = _mm256_loadu_pd(poses.At(h, 5) + o);
+  const __m256d tz = _mm256_loadu_pd(poses.At(h, 6) + o);
+  const __m256d rx = _mm256_set1_pd(ray.x()), ry = _mm256_set1_pd(ray.y()), rz = _mm256_set1_pd(ray.z());
+  const __m256d vr = _mm256_set1_pd(rho);
+  // uv = q x ray, uv += uv
+  __m256d uv0 = _mm256_sub_pd(_mm256_mul_pd(qy, rz), _mm256_mul_pd(qz, ry));
+  __m256d uv1 = _mm256_sub_pd(_mm256_mul_pd(qz, rx), _mm256_mul_pd(qx, rz));
+  __m256d uv2 = _mm256_sub_pd(_mm256_mul_pd(qx, ry), _mm256_mul_pd(qy, rx));
+  uv0 = _mm256_add_pd(uv0, uv0);
+  uv1 = _mm256_add_pd(uv1, uv1);
+  uv2 = _mm256_add_pd(uv2, uv2);
+  // R ray = (ray + w uv) + q x uv
+  const __m256d o0 = _mm256_add_pd(_mm256_add_pd(rx, _mm256_mul_pd(qw, uv0)),
+                                   _mm256_sub_pd(_mm256_mul_pd(qy, uv2), _mm256_mul_pd(qz, uv1)));
+  const __m256d o1 = _mm256_add_pd(_mm256_add_pd(ry, _mm256_mul_pd(qw, uv1)),
+                                   _mm256_sub_pd(_mm256_mul_pd(qz, uv0), _mm256_mul_pd(qx, uv2)));
+  const __m256d o2 = _mm256_add_pd(_mm256_add_pd(rz, _mm256_mul_pd(qw, uv2)),
+                                   _mm256_sub_pd(_mm256_mul_pd(qx, uv1), _mm256_mul_pd(qy, uv0)));
+  const __m256d X0 = _mm256_add_pd(o0, _mm256_mul_pd(vr, tx));
+  const __m256d X1 = _mm256_add_pd(o1, _mm256_mul_pd(vr, ty));
+  const __m256d X2 = _mm256_add_pd(o2, _mm256_mul_pd(vr, tz));
+  const __m256d in_front = _mm256_cmp_pd(X2, _mm256_set1_pd(1e-9), _CMP_GT_OQ);
+  const __m256d iz = _mm256_div_pd(_mm256_set1_pd(1.0), X2);
+  const __m256d mx = _mm256_mul_pd(X0, iz), my = _mm256_mul_pd(X1, iz);
+  const __m256d fx = _mm256_set1_pd(cam.fx()), fy = _mm256_set1_pd(cam.fy());
+  const __m256d nfx = _mm256_set1_pd(-cam.fx()), nfy = _mm256_set1_pd(-cam.fy());
+  const __m256d one = _mm256_set1_pd(1.0), zero = _mm256_setzero_pd();
+  _mm256_storeu_pd(u, _mm256_add_pd(_mm256_mul_pd(fx, mx), _mm256_set1_pd(cam.cx())));
+  _mm256_storeu_pd(u + 4, _mm256_add_pd(_mm256_mul_pd(fy, my), _mm256_set1_pd(cam.cy())));
+  const __m256d q = _mm256_mul_pd(vr, iz);
+  _mm256_storeu_pd(D + 0, _mm256_mul_pd(_mm256_mul_pd(nfx, mx), my));
+  _mm256_storeu_pd(D + 4, _mm256_mul_pd(fx, _mm256_add_pd(one, _mm256_mul_pd(mx, mx))));
+  _mm256_storeu_pd(D + 8, _mm256_mul_pd(nfx, my));
+  _mm256_storeu_pd(D + 12, _mm256_mul_pd(fx, q));
+  _mm256_storeu_pd(D + 16, zero);
+  _mm256_storeu_pd(D + 20, _mm256_mul_pd(_mm256_mul_pd(nfx, q), mx));
+  _mm256_storeu_pd(D + 24, _mm256_mul_pd(nfy, _mm256_add_pd(one, _mm256_mul_pd(my, my))));
+  _mm256_storeu_pd(D + 28, _mm256_mul_pd(_mm256_mul_pd(fy, mx), my));
+  _mm256_storeu_pd(D + 32, _mm256_mul_pd(fy, mx));
+  _mm256_storeu_pd(D + 36, zero);
+  _mm256_storeu_pd(D + 40, _mm256_mul_pd(fy, q));
+  _mm256_storeu_pd(D + 44, _mm256_mul_pd(_mm256_mul_pd(nfy, q), my));
+  _mm256_storeu_pd(e, _mm256_mul_pd(_mm256_mul_pd(fx, iz), _mm256_sub_pd(tx, _mm256_mul_pd(mx, tz))));
+  _mm256_storeu_pd(e + 4, _mm256_mul_pd(_mm256_mul_pd(fy, iz), _mm256_sub_pd(ty, _mm256_mul_pd(my, tz))));
+  const int m = _mm256_movemask_pd(in_front);
+  for (int j = 0; j < 4; ++j) ok[j] = (m >> j) & 1;
+}
+
+// ProjectIntoTargets with ProjectLanesAvx2 (the same TargetProjection values where Linearize
+// reads them: u and `in` for every target, the Jacobians of the targets in view); with `lin`
+// (first-estimate Jacobians) also the projections at the linearization points of the pairs
+// in view whose host or target has one (Linearize's FEJ test), the others' are not written.
+void ProjectIntoTargetsBatched(const PinholeCamera& cam, const PairPoseLanes& poses, const PairPoseLanes* lin,
+                               const std::vector<PhotometricBAKeyframe>& kfs, const PhotometricBAPoint& p,
+                               double rho, bool prefetch, TargetProjection* out) {
+  const int nk = static_cast<int>(kfs.size());
+  const Eigen::Vector3d ray((p.pixel.x() - cam.cx()) / cam.fx(), (p.pixel.y() - cam.cy()) / cam.fy(), 1.0);
+  alignas(32) double u[8], D[48], e[8];
+  alignas(16) int ok[4];
+  auto copy_jacobians = [&](int j, Matrix26* Dt, Eigen::Vector2d* et) {
+    for (int r = 0; r < 2; ++r) {
+      for (int c = 0; c < 6; ++c) (*Dt)(r, c) = D[(6 * r + c) * 4 + j];
+    }
+    *et = Eigen::Vector2d(e[j], e[4 + j]);
+  };
+  for (int g = 0; 4 * g < nk; ++g) {
+    ProjectLanesAvx2(cam, poses, p.host, g, ray, rho, u, D, e, ok);
+    bool need_lin = false;
+    for (int j = 0; j < 4; ++j) {
+      const int t = 4 * g + j;
+      if (t >= nk || t == p.host) continue;
+      TargetProjection& o = out[t];
+      o.u = Eigen::Vector2d(u[j], u[4 + j]);
+      const PyramidLevel& img = *kfs[t].image;
+      o.in = ok[j] && img.Inside(static_cast<float>(o.u.x()), static_cast<float>(o.u.y()), kPatternRadius + 1.0f);
+      if (!o.in) continue;
+      copy_jacobians(j, &o.d_u_d_xi, &o.d_u_d_rho);
+      need_lin = need_lin || (lin && (kfs[p.host].has_lin || kfs[t].has_lin));
+      if (!prefetch) continue;
+      constexpr int r = static_cast<int>(kPatternRadius);
+      const int ix = static_cast<int>(o.u.x()), iy = static_cast<int>(o.u.y());
+      for (int dy = -r; dy <= r + 1; ++dy) {
+        const Eigen::Vector3f* row = img.data.data() + static_cast<ptrdiff_t>(iy + dy) * img.width + ix;
+        __builtin_prefetch(row - r);
+        __builtin_prefetch(reinterpret_cast<const char*>(row + r + 2) - 1);
+      }
+    }
+    if (!need_lin) continue;
+    ProjectLanesAvx2(cam, *lin, p.host, g, ray, rho, u, D, e, ok);
+    for (int j = 0; j < 4; ++j) {
+      const int t = 4 * g + j;
+      if (t >= nk || t == p.host || !out[t].in || !(kfs[p.host].has_lin || kfs[t].has_lin)) continue;
+      out[t].lin_ok = ok[j] != 0;
+      copy_jacobians(j, &out[t].d_u_d_xi_lin, &out[t].d_u_d_rho_lin);
+    }
+  }
+}
+#else
+#define DVIO_BA_PROJECT_AVX2 0
+#endif
 
 // Optional parts of a linearization: inverse depths other than the points' own (a candidate
 // step's), and the pairs over which to sum the candidate's energy as the intensity-only pass
@@ -329,16 +475,36 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
   // while its rows are prefetched).
   std::vector<TargetProjection> cur(nk), next(nk);
   size_t next_for = np;  // the point `next` holds (np: none)
+#if DVIO_BA_PROJECT_AVX2
+  const bool batched = use_avx2 && options.batched_projection;
+#else
+  const bool batched = false;
+#endif
+  std::optional<PairPoseLanes> pose_lanes, lin_lanes;
+  if (batched) {
+    pose_lanes.emplace(fps, nk);
+    if (fej) lin_lanes.emplace(fls, nk);
+  }
+  auto project = [&](size_t j, bool prefetch, TargetProjection* out) {
+#if DVIO_BA_PROJECT_AVX2
+    if (batched) {
+      ProjectIntoTargetsBatched(camera, *pose_lanes, fej ? &*lin_lanes : nullptr, kfs, pts[j], rho_of(j), prefetch,
+                                out);
+      return;
+    }
+#endif
+    ProjectIntoTargets(camera, fps, kfs, pts[j], rho_of(j), prefetch, out);
+  };
   for (size_t i = 0; i < np; ++i) {
     if (!use.empty() && !use[i]) continue;
     if (next_for == i) {
       cur.swap(next);
     } else {
-      ProjectIntoTargets(camera, fps, kfs, pts[i], rho_of(i), false, cur.data());
+      project(i, false, cur.data());
     }
     next_for = np;
     if (i + 1 < np && (use.empty() || use[i + 1])) {
-      ProjectIntoTargets(camera, fps, kfs, pts[i + 1], rho_of(i + 1), options.prefetch, next.data());
+      project(i + 1, options.prefetch, next.data());
       next_for = i + 1;
     }
     const PhotometricBAPoint& p = pts[i];
@@ -415,12 +581,19 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
       state = !in ? 0 : (ep > options.outlier_energy ? 2 : 1);
       if (state != 1) continue;
       if (fej && (kfs[p.host].has_lin || kfs[t].has_lin)) {
-        Eigen::Vector2d u_lin;
-        Matrix26 D_lin;
-        Eigen::Vector2d e_lin;
-        if (ProjectReferencePoint(camera, fl.T_t_h, ray, rho, &u_lin, &D_lin, &e_lin)) {
-          D = D_lin;
-          e_rho = e_lin;
+        if (batched) {
+          if (proj.lin_ok) {
+            D = proj.d_u_d_xi_lin;
+            e_rho = proj.d_u_d_rho_lin;
+          }
+        } else {
+          Eigen::Vector2d u_lin;
+          Matrix26 D_lin;
+          Eigen::Vector2d e_lin;
+          if (ProjectReferencePoint(camera, fl.T_t_h, ray, rho, &u_lin, &D_lin, &e_lin)) {
+            D = D_lin;
+            e_rho = e_lin;
+          }
         }
       }
       e_point += ep;

@@ -127,6 +127,11 @@ struct PhotometricBAOptions {
   // order). On V1_02_s7.5: 48 x 48 triangle, ~2500 points (1 MB of columns). With simd auto
   // on an AVX2 CPU the tiles' updates are AVX2 intrinsics (the same operations).
   int schur_chunk_points = 64;
+  // With simd auto on an AVX2 CPU: Linearize projects each point into its targets four
+  // targets at a time (AVX2 lanes, ProjectReferencePoint's operations per lane: the same
+  // bits), at the current estimate and, with first-estimate Jacobians, at the linearization
+  // points; false: one ProjectReferencePoint call per (point, target) and per FEJ pair.
+  bool batched_projection = true;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -168,6 +173,8 @@ struct PhotometricBAOptions {
     v("tiled_schur", tiled_schur, "", "Schur point updates in register tiles (same values either way)");
     v("schur_chunk_points", schur_chunk_points, "points",
       "tiled_schur: points per pass over the tiles, 0 = all (same values either way)", opt::Min(0));
+    v("batched_projection", batched_projection, "",
+      "simd auto + AVX2: Linearize's projections four targets per AVX2 step (same values either way)");
   }
 };
 

@@ -549,6 +549,78 @@ TEST(PhotometricBATest, MarginalizationPointUpdatesGiveTheOriginalBits) {
   EXPECT_EQ(a2.prior->r0(), b2.prior->r0());
 }
 
+// ba.batched_projection (Linearize's projections four targets per AVX2 step, at the current
+// estimate and at the first-estimate linearization points) against one ProjectReferencePoint
+// call per pair: the same bits in the whole linearized system and in a BA run. Windows of 4
+// keyframes (one lane group) and 7 (two, three padding lanes), with linearization points on
+// some keyframes (FEJ pairs), points out of view and behind the camera.
+TEST(PhotometricBATest, BatchedProjectionGivesTheOriginalBits) {
+  const Window w(300);
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (const int nk : {4, 7}) {
+    std::vector<SE3> T = w.T_true;
+    while (static_cast<int>(T.size()) < nk) {
+      T.push_back(w.T_true[T.size() % 4] * SE3(SO3::Exp(0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
+                                               0.02 * Eigen::Vector3d(u(rng), u(rng), u(rng))));
+    }
+    std::vector<PhotometricBAKeyframe> kfs = w.Keyframes({T.begin(), T.begin() + 4});
+    for (int k = 4; k < nk; ++k) {
+      PhotometricBAKeyframe b = kfs[k % 4];
+      b.T_w_c = T[k];
+      b.id = 10 + k;
+      kfs.push_back(b);
+    }
+    for (size_t k = 0; k < kfs.size(); ++k) {
+      kfs[k].brightness = {0.03 * k - 0.05, 2.0 * k - 3.0};
+      if (k % 3 == 0) continue;
+      kfs[k].has_lin = true;
+      kfs[k].lin_T_w_c = kfs[k].T_w_c * SE3(SO3::Exp(0.003 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
+                                            0.005 * Eigen::Vector3d(u(rng), u(rng), u(rng)));
+      kfs[k].lin_brightness = kfs[k].brightness;
+    }
+    std::vector<PhotometricBAPoint> pts = w.points_true;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      pts[i].idepth *= 1.0 + 0.03 * u(rng);
+      if (i % 97 == 5) pts[i].idepth = -40.0;  // behind some targets
+      if (i % 89 == 7) pts[i].idepth *= 8.0;    // leaves some targets' view
+    }
+    PhotometricBAOptions on, off;
+    off.batched_projection = false;
+    const PhotometricWindowSystem a = LinearizePhotometricWindow(w.cam, off, kfs, pts);
+    const PhotometricWindowSystem b = LinearizePhotometricWindow(w.cam, on, kfs, pts);
+    int in_view = 0, out_of_view = 0;
+    for (uint8_t s : a.pair) (s == 0 ? out_of_view : in_view) += 1;
+    EXPECT_GT(in_view, 1000) << nk;
+    EXPECT_GT(out_of_view, static_cast<int>(pts.size())) << nk;  // the host pairs and more
+    ASSERT_EQ(a.H.rows(), 8 * nk);
+    EXPECT_EQ(a.pair, b.pair) << nk;
+    EXPECT_TRUE(a.H == b.H) << nk;
+    EXPECT_TRUE(a.g == b.g) << nk;
+    EXPECT_TRUE(a.Hcr == b.Hcr) << nk;
+    EXPECT_EQ(a.Hrr, b.Hrr) << nk;
+    EXPECT_EQ(a.gr, b.gr) << nk;
+    EXPECT_EQ(a.point_energy, b.point_energy) << nk;
+    EXPECT_EQ(a.energy, b.energy) << nk;
+    // FEJ mattered: Jacobians at the current estimate give another system.
+    PhotometricBAOptions no_fej = off;
+    no_fej.first_estimate_jacobians = false;
+    EXPECT_FALSE(LinearizePhotometricWindow(w.cam, no_fej, kfs, pts).H == a.H) << nk;
+    std::vector<PhotometricBAKeyframe> ka = kfs, kb = kfs;
+    std::vector<PhotometricBAPoint> pa = pts, pb = pts;
+    const PhotometricBASummary sa = RunPhotometricBA(w.cam, off, &ka, &pa);
+    const PhotometricBASummary sb = RunPhotometricBA(w.cam, on, &kb, &pb);
+    EXPECT_GT(sa.accepted, 0) << nk;
+    EXPECT_EQ(sa.iterations, sb.iterations) << nk;
+    EXPECT_EQ(sa.final_energy, sb.final_energy) << nk;
+    for (size_t k = 0; k < ka.size(); ++k) {
+      EXPECT_EQ(ka[k].T_w_c.translation(), kb[k].T_w_c.translation()) << nk << " keyframe " << k;
+      EXPECT_EQ(ka[k].T_w_c.rotation().quaternion().coeffs(), kb[k].T_w_c.rotation().quaternion().coeffs());
+    }
+    for (size_t i = 0; i < pa.size(); ++i) ASSERT_EQ(pa[i].idepth, pb[i].idepth) << nk << " point " << i;
+  }
+}
+
 TEST(PhotometricBATest, GaugeDirectionsStayNullInPriorPlusFactorsWithFirstEstimateJacobians) {
   const Window w(60);
   std::vector<double> leaks;
