@@ -145,9 +145,7 @@ void CoarseTracker::SetReference(const ImagePyramid& reference, const PinholeCam
                       p.weight * y, p.weight * p.idepth});
     }
     if (l > 0) {
-      std::stable_sort(accs.begin(), accs.end(), [](const CellAccumulator& a, const CellAccumulator& b) {
-        return a.row != b.row ? a.row < b.row : a.col < b.col;
-      });
+      StableSortByRowCol(&accs, &cell_sort_scratch_, &cell_sort_counts_);
       size_t out = 0;
       for (size_t i = 0; i < accs.size();) {
         CellAccumulator c{accs[i].row, accs[i].col, 0.0, 0.0, 0.0, 0.0};

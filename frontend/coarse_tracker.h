@@ -14,6 +14,7 @@
 // guess; the IMU-predicted T_cur_ref goes in the same argument.
 #pragma once
 
+#include <algorithm>
 #include <functional>
 #include <vector>
 
@@ -149,6 +150,37 @@ struct TrackingResult {
 // T_cur_ref for frame k+1 from the last two: T_{k+1,ref} = (T_{k,ref} T_{k-1,ref}^-1) T_{k,ref}.
 SE3 ConstantVelocityStart(const SE3& T_last_ref, const SE3& T_prev_ref);
 
+// Sorts *v by (row, col) keeping the input order of equal keys: what std::stable_sort with
+// that comparison gives (the result is unique), as two stable counting passes (by col, then
+// by row) through *scratch. T has int members row and col. When the key ranges are wide
+// (more than max(4096, 4 v->size()) values of either), std::stable_sort itself runs.
+// SetReference's cell sort (a merge sort of its ~2000-6000 cells per level was ~1 % of a run).
+template <typename T>
+void StableSortByRowCol(std::vector<T>* v, std::vector<T>* scratch, std::vector<int>* counts) {
+  const size_t n = v->size();
+  if (n < 2) return;
+  int r0 = (*v)[0].row, r1 = r0, c0 = (*v)[0].col, c1 = c0;
+  for (const T& e : *v) {
+    r0 = std::min(r0, e.row), r1 = std::max(r1, e.row);
+    c0 = std::min(c0, e.col), c1 = std::max(c1, e.col);
+  }
+  const long long limit = std::max<long long>(4096, 4LL * static_cast<long long>(n));
+  if (static_cast<long long>(r1) - r0 >= limit || static_cast<long long>(c1) - c0 >= limit) {
+    std::stable_sort(v->begin(), v->end(),
+                     [](const T& a, const T& b) { return a.row != b.row ? a.row < b.row : a.col < b.col; });
+    return;
+  }
+  scratch->resize(n);
+  auto pass = [&](const std::vector<T>& from, std::vector<T>* to, auto key, int lo, int hi) {
+    counts->assign(static_cast<size_t>(hi - lo) + 2, 0);
+    for (const T& e : from) ++(*counts)[static_cast<size_t>(key(e) - lo) + 1];
+    for (size_t k = 1; k < counts->size(); ++k) (*counts)[k] += (*counts)[k - 1];
+    for (const T& e : from) (*to)[static_cast<size_t>((*counts)[static_cast<size_t>(key(e) - lo)]++)] = e;
+  };
+  pass(*v, scratch, [](const T& e) { return e.col; }, c0, c1);
+  pass(*scratch, v, [](const T& e) { return e.row; }, r0, r1);
+}
+
 class CoarseTracker {
  public:
   explicit CoarseTracker(const CoarseTrackerOptions& options = {}) : options_(options) {}
@@ -206,6 +238,8 @@ class CoarseTracker {
   CoarseTrackerOptions options_;
   std::vector<Level> levels_;
   std::vector<CellAccumulator> cell_scratch_;  // SetReference's buffer, kept between references
+  std::vector<CellAccumulator> cell_sort_scratch_;  // StableSortByRowCol's buffers
+  std::vector<int> cell_sort_counts_;
 };
 
 }  // namespace dvio

@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 #include <cstring>
 #include <iostream>
+#include <random>
 
 #include "dvio/frontend/pixel_selector.h"
 #include "tests/frontend/test_scene.h"
@@ -303,6 +304,42 @@ TEST(CoarseTrackerOptionsTest, TrustRegionOptionsCarryTheTrackerConstants) {
   EXPECT_NO_THROW(ValidateTrustRegionOptions(t));
   o.lambda_min = 0;  // the clamped update needs a positive floor
   EXPECT_THROW(TrustRegionMinimizer(TrackerTrustRegionOptions(o, 1)), std::invalid_argument);
+}
+
+// SetReference's cell sort: the counting passes give std::stable_sort's order (equal keys in
+// input order), on dense key ranges with many duplicates, negative keys, one element, and
+// ranges wide enough for the fallback.
+TEST(StableSortByRowColTest, EqualsStableSort) {
+  struct Cell {
+    int row, col;
+    int index;
+  };
+  std::mt19937 rng(5);
+  std::vector<Cell> scratch;
+  std::vector<int> counts;
+  int sorted_runs = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const int n = trial == 0 ? 0 : trial == 1 ? 1 : static_cast<int>(rng() % 3000);
+    const int rows = 1 + static_cast<int>(rng() % 300), cols = 1 + static_cast<int>(rng() % 400);
+    const int spread = trial % 10 == 9 ? 1000000 : 1;  // wide keys: the std::stable_sort fallback
+    const int lo = trial % 3 == 0 ? -5 : 0;
+    std::vector<Cell> v(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      v[i] = {lo + static_cast<int>(rng() % rows) * spread, lo + static_cast<int>(rng() % cols), i};
+    }
+    std::vector<Cell> expected = v;
+    std::stable_sort(expected.begin(), expected.end(),
+                     [](const Cell& a, const Cell& b) { return a.row != b.row ? a.row < b.row : a.col < b.col; });
+    StableSortByRowCol(&v, &scratch, &counts);
+    ASSERT_EQ(v.size(), expected.size());
+    for (size_t i = 0; i < v.size(); ++i) {
+      ASSERT_EQ(v[i].index, expected[i].index) << "trial " << trial << " position " << i;
+      ASSERT_EQ(v[i].row, expected[i].row);
+      ASSERT_EQ(v[i].col, expected[i].col);
+    }
+    sorted_runs += n > 1;
+  }
+  EXPECT_GT(sorted_runs, 190);
 }
 
 }  // namespace
