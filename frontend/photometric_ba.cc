@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/QR>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -190,11 +191,23 @@ struct TargetProjection {
 // components qx, qy, qz, qw (T_t_h's unit quaternion), tx, ty, tz of every target t in lanes
 // t = 0 .. nk - 1, padded to a multiple of 4 with the identity (h == t: the identity too;
 // such lanes are computed and ignored).
+// Windows of up to kSmall keyframes keep the table in the object (no heap allocation).
 struct PairPoseLanes {
+  static constexpr int kSmall = 8;
   int nk = 0, stride = 0;
-  std::vector<double> v;  // [h][component][t]
+  std::array<double, kSmall * 7 * kSmall> small;
+  std::vector<double> large;
+  double* v = nullptr;  // [h][component][t]
+  PairPoseLanes(const PairPoseLanes&) = delete;
+  PairPoseLanes& operator=(const PairPoseLanes&) = delete;
   PairPoseLanes(const std::vector<PhotometricBAFramePair>& fps, int n) : nk(n), stride((n + 3) / 4 * 4) {
-    v.assign(static_cast<size_t>(nk) * 7 * stride, 0.0);
+    const size_t size = static_cast<size_t>(nk) * 7 * stride;
+    if (nk <= kSmall) {
+      v = small.data();
+    } else {
+      large.resize(size);
+      v = large.data();
+    }
     for (int h = 0; h < nk; ++h) {
       for (int t = 0; t < stride; ++t) {
         double c[7] = {0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0};
@@ -208,7 +221,7 @@ struct PairPoseLanes {
       }
     }
   }
-  const double* At(int h, int k) const { return v.data() + (static_cast<size_t>(h) * 7 + k) * stride; }
+  const double* At(int h, int k) const { return v + (static_cast<size_t>(h) * 7 + k) * stride; }
 };
 
 // Projects point p (inverse depth rho) into every target of the frame pairs `fps` (current

@@ -552,13 +552,14 @@ TEST(PhotometricBATest, MarginalizationPointUpdatesGiveTheOriginalBits) {
 // ba.batched_projection (Linearize's projections four targets per AVX2 step, at the current
 // estimate and at the first-estimate linearization points) against one ProjectReferencePoint
 // call per pair: the same bits in the whole linearized system and in a BA run. Windows of 4
-// keyframes (one lane group) and 7 (two, three padding lanes), with linearization points on
-// some keyframes (FEJ pairs), points out of view and behind the camera.
+// keyframes (one lane group), 7 (two, three padding lanes) and 10 (the pose table on the
+// heap), with linearization points on some keyframes (FEJ pairs), points out of view and
+// behind the camera.
 TEST(PhotometricBATest, BatchedProjectionGivesTheOriginalBits) {
   const Window w(300);
   std::mt19937 rng(21);
   std::uniform_real_distribution<double> u(-1, 1);
-  for (const int nk : {4, 7}) {
+  for (const int nk : {4, 7, 10}) {
     std::vector<SE3> T = w.T_true;
     while (static_cast<int>(T.size()) < nk) {
       T.push_back(w.T_true[T.size() % 4] * SE3(SO3::Exp(0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
