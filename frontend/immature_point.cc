@@ -177,7 +177,21 @@ ImmatureStatus ImmaturePoint::TraceOn(const PyramidLevel& frame, const ImmatureT
     double H = 0.0, g = 0.0, e = 0.0;
     const Eigen::Vector2d u = u_min + s * dir;
     bool ok = true;
-    for (int k = 0; k < kPatternSize && ok; ++k) {
+    if (batched) {
+      // The same samples from the pattern kernel (Interpolate's bits), then the same sums.
+      float v[kPatternSize][4];
+      ok = PatternSamples(batch, u.x(), u.y(), v);
+      for (int k = 0; k < kPatternSize && ok; ++k) {
+        const double r = v[k][0] - (ea * host_intensity_[k] + geo.b);
+        const double ar = std::abs(r);
+        const double w = ar <= kh ? 1.0 : kh / ar;
+        const double j = v[k][1] * dir.x() + v[k][2] * dir.y();
+        H += w * j * j;
+        g += w * r * j;
+        e += ar <= kh ? r * r : kh * (2 * ar - kh);
+      }
+    }
+    for (int k = 0; k < kPatternSize && ok && !batched; ++k) {
       const Eigen::Vector2d p = u + pattern[k];
       if (!frame.Inside(static_cast<float>(p.x()), static_cast<float>(p.y()), 0.f)) {
         ok = false;

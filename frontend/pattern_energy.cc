@@ -43,6 +43,22 @@ double PatternHuberEnergyPortable(const PatternEnergyArgs& a, double ux, double 
   return sum;
 }
 
+bool PatternSamplesPortable(const PatternEnergyArgs& a, double ux, double uy, float (*out)[4]) {
+  const float x_hi = static_cast<float>(a.width - 1), y_hi = static_cast<float>(a.height - 1);
+  for (int k = 0; k < kPatternSize; ++k) {
+    const float x = static_cast<float>(ux + a.ox[k]), y = static_cast<float>(uy + a.oy[k]);
+    if (a.check_inside && !(x >= 0.f && y >= 0.f && x < x_hi && y < y_hi)) return false;
+    const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+    const float dx = x - ix, dy = y - iy;
+    const float w00 = (1 - dx) * (1 - dy), w10 = dx * (1 - dy), w01 = (1 - dx) * dy, w11 = dx * dy;
+    const float* p = a.image + 3 * (static_cast<ptrdiff_t>(iy) * a.width + ix);
+    const float* q = p + 3 * a.width;
+    for (int c = 0; c < 3; ++c) out[k][c] = w00 * p[c] + w10 * p[3 + c] + w01 * q[c] + w11 * q[3 + c];
+    out[k][3] = 0.f;
+  }
+  return true;
+}
+
 #if DVIO_PATTERN_AVX2
 namespace {
 
@@ -133,6 +149,52 @@ __attribute__((target("avx2"))) void EnergiesOnLineAvx2(const PatternEnergyArgs&
   }
 }
 
+// PatternSamplesPortable with the coordinates, the inside test and the weights as 8 lanes
+// (EnergyAvx2's operations), then per pixel (I, dI/dx, dI/dy) as one 4-float packet: the
+// left corners from [I gx gy I'] at p, the right ones from [gy I' gx' gy'] at p + 2 rotated
+// to [I' gx' gy' gy] (no read past the right neighbour), w00 P + w10 P' + w01 Q + w11 Q'.
+__attribute__((target("avx2"))) bool SamplesAvx2(const PatternEnergyArgs& a, double ux, double uy, float (*out)[4]) {
+  const __m256d x_lo = _mm256_add_pd(_mm256_set1_pd(ux), _mm256_loadu_pd(a.ox));
+  const __m256d x_hi4 = _mm256_add_pd(_mm256_set1_pd(ux), _mm256_loadu_pd(a.ox + 4));
+  const __m256d y_lo = _mm256_add_pd(_mm256_set1_pd(uy), _mm256_loadu_pd(a.oy));
+  const __m256d y_hi4 = _mm256_add_pd(_mm256_set1_pd(uy), _mm256_loadu_pd(a.oy + 4));
+  const __m256 x = _mm256_set_m128(_mm256_cvtpd_ps(x_hi4), _mm256_cvtpd_ps(x_lo));
+  const __m256 y = _mm256_set_m128(_mm256_cvtpd_ps(y_hi4), _mm256_cvtpd_ps(y_lo));
+  if (a.check_inside) {
+    const __m256 zero = _mm256_setzero_ps();
+    const __m256 in = _mm256_and_ps(
+        _mm256_and_ps(_mm256_cmp_ps(x, zero, _CMP_GE_OQ), _mm256_cmp_ps(y, zero, _CMP_GE_OQ)),
+        _mm256_and_ps(_mm256_cmp_ps(x, _mm256_set1_ps(static_cast<float>(a.width - 1)), _CMP_LT_OQ),
+                      _mm256_cmp_ps(y, _mm256_set1_ps(static_cast<float>(a.height - 1)), _CMP_LT_OQ)));
+    if (_mm256_movemask_ps(in) != 0xFF) return false;
+  }
+  const __m256i ix = _mm256_cvttps_epi32(x), iy = _mm256_cvttps_epi32(y);
+  const __m256 dx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), dy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
+  const __m256 one = _mm256_set1_ps(1.0f);
+  const __m256 mdx = _mm256_sub_ps(one, dx), mdy = _mm256_sub_ps(one, dy);
+  alignas(32) float w00[kPatternSize], w10[kPatternSize], w01[kPatternSize], w11[kPatternSize];
+  _mm256_store_ps(w00, _mm256_mul_ps(mdx, mdy));
+  _mm256_store_ps(w10, _mm256_mul_ps(dx, mdy));
+  _mm256_store_ps(w01, _mm256_mul_ps(mdx, dy));
+  _mm256_store_ps(w11, _mm256_mul_ps(dx, dy));
+  const __m256i pix = _mm256_add_epi32(_mm256_mullo_epi32(iy, _mm256_set1_epi32(a.width)), ix);
+  alignas(32) int idx[kPatternSize];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(idx), _mm256_add_epi32(pix, _mm256_add_epi32(pix, pix)));
+  const int row = 3 * a.width;
+  for (int k = 0; k < kPatternSize; ++k) {
+    const float* p = a.image + idx[k];
+    const __m128 P = _mm_loadu_ps(p), Q = _mm_loadu_ps(p + row);
+    const __m128 P1 = _mm_shuffle_ps(_mm_loadu_ps(p + 2), _mm_loadu_ps(p + 2), _MM_SHUFFLE(0, 3, 2, 1));
+    const __m128 Q1 = _mm_shuffle_ps(_mm_loadu_ps(p + row + 2), _mm_loadu_ps(p + row + 2), _MM_SHUFFLE(0, 3, 2, 1));
+    __m128 v = _mm_mul_ps(_mm_broadcast_ss(w00 + k), P);
+    v = _mm_add_ps(v, _mm_mul_ps(_mm_broadcast_ss(w10 + k), P1));
+    v = _mm_add_ps(v, _mm_mul_ps(_mm_broadcast_ss(w01 + k), Q));
+    v = _mm_add_ps(v, _mm_mul_ps(_mm_broadcast_ss(w11 + k), Q1));
+    _mm_storeu_ps(out[k], v);
+  }
+  return true;
+}
+
 bool Avx2Usable(const PatternEnergyArgs& a) {
   return static_cast<long long>(a.width) * a.height * 3 < (1LL << 31) - 8LL * a.width;
 }
@@ -147,6 +209,10 @@ double PatternHuberEnergyAvx2(const PatternEnergyArgs& a, double ux, double uy) 
 
 double PatternHuberEnergy(const PatternEnergyArgs& a, double ux, double uy) {
   return CpuHasAvx2() && Avx2Usable(a) ? EnergyAvx2(a, ux, uy) : PatternHuberEnergyPortable(a, ux, uy);
+}
+
+bool PatternSamples(const PatternEnergyArgs& a, double ux, double uy, float (*out)[4]) {
+  return CpuHasAvx2() && Avx2Usable(a) ? SamplesAvx2(a, ux, uy, out) : PatternSamplesPortable(a, ux, uy, out);
 }
 
 void PatternHuberEnergiesOnLine(const PatternEnergyArgs& a, double u0x, double u0y, double dir_x, double dir_y,
@@ -164,6 +230,9 @@ void PatternHuberEnergiesOnLine(const PatternEnergyArgs& a, double u0x, double u
 #else
 
 bool PatternEnergyAvx2Available() { return false; }
+bool PatternSamples(const PatternEnergyArgs& a, double ux, double uy, float (*out)[4]) {
+  return PatternSamplesPortable(a, ux, uy, out);
+}
 double PatternHuberEnergyAvx2(const PatternEnergyArgs& a, double ux, double uy) {
   return PatternHuberEnergyPortable(a, ux, uy);
 }

@@ -40,6 +40,13 @@ double PatternHuberEnergy(const PatternEnergyArgs& a, double ux, double uy);
 // kernel's set-up once per line (the trace's discrete search: up to 100 centres per point).
 void PatternHuberEnergiesOnLine(const PatternEnergyArgs& a, double u0x, double u0y, double dir_x, double dir_y,
                                 double step, double max_t, int n, double* out);
+// The 8 pattern pixels' bilinear (I, dI/dx, dI/dy) at x_k = float(ux + ox_k), y_k =
+// float(uy + oy_k) into out[k][0..2] (PyramidLevel::Interpolate's operations per channel, so
+// its bits; out[k][3] unspecified); false when a.check_inside and a pixel fails the energy's
+// inside test (out is then unspecified). Only a.image, width, height, ox, oy and check_inside are read. The
+// trace's sub-pixel Gauss-Newton steps. PatternSamplesPortable: the plain C++ loop.
+bool PatternSamples(const PatternEnergyArgs& a, double ux, double uy, float (*out)[4]);
+bool PatternSamplesPortable(const PatternEnergyArgs& a, double ux, double uy, float (*out)[4]);
 double PatternHuberEnergyPortable(const PatternEnergyArgs& a, double ux, double uy);
 // The AVX2 kernel (falls back to the portable one when not compiled in or the image has
 // 2^31 / 3 pixels or more); PatternEnergyAvx2Available() says whether it runs.

@@ -88,5 +88,61 @@ TEST(PatternEnergyTest, LanesEqualTheOriginalLoopBitForBit) {
   if (!PatternEnergyAvx2Available()) GTEST_SKIP() << "no AVX2 on this CPU: only the portable kernel was checked";
 }
 
+// PatternSamples (the trace's Gauss-Newton samples) against PyramidLevel::Interpolate per
+// pattern pixel, bit for bit in all three channels, and the same inside verdict as the
+// original loop's Inside(x, y, 0); the footprints reach the last row and column.
+TEST(PatternEnergyTest, SamplesEqualInterpolateBitForBit) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> intensity(-300.f, 300.f);
+  PyramidLevel level;
+  level.width = 53;
+  level.height = 37;
+  level.data.resize(static_cast<size_t>(level.width) * level.height);
+  for (Eigen::Vector3f& v : level.data) v = Eigen::Vector3f(intensity(rng), intensity(rng), intensity(rng));
+  std::uniform_real_distribution<double> centre_x(-3.0, level.width + 2.0), centre_y(-3.0, level.height + 2.0);
+  std::uniform_real_distribution<double> angle(-0.4, 0.4), scale(0.8, 1.25);
+  int inside = 0, outside = 0, at_far_edge = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const double c = std::cos(angle(rng)) * scale(rng), s = std::sin(angle(rng)) * scale(rng);
+    double ox[kPatternSize], oy[kPatternSize];
+    for (int k = 0; k < kPatternSize; ++k) {
+      ox[k] = c * kResidualPattern[k][0] - s * kResidualPattern[k][1];
+      oy[k] = s * kResidualPattern[k][0] + c * kResidualPattern[k][1];
+    }
+    const double ux = centre_x(rng), uy = centre_y(rng);
+    bool expect_inside = true;
+    for (int k = 0; k < kPatternSize; ++k) {
+      expect_inside = expect_inside && level.Inside(static_cast<float>(ux + ox[k]), static_cast<float>(uy + oy[k]), 0.f);
+    }
+    PatternEnergyArgs a;
+    a.image = level.data[0].data();
+    a.width = level.width;
+    a.height = level.height;
+    a.ox = ox;
+    a.oy = oy;
+    float fast[kPatternSize][4], portable[kPatternSize][4];
+    ASSERT_EQ(PatternSamples(a, ux, uy, fast), expect_inside) << "trial " << trial;
+    ASSERT_EQ(PatternSamplesPortable(a, ux, uy, portable), expect_inside) << "trial " << trial;
+    if (!expect_inside) {
+      ++outside;
+      continue;
+    }
+    ++inside;
+    for (int k = 0; k < kPatternSize; ++k) {
+      const float x = static_cast<float>(ux + ox[k]), y = static_cast<float>(uy + oy[k]);
+      at_far_edge += static_cast<int>(y) == level.height - 2 || static_cast<int>(x) == level.width - 2;
+      const Eigen::Vector3f v = level.Interpolate(x, y);
+      for (int ch = 0; ch < 3; ++ch) {
+        ASSERT_EQ(fast[k][ch], v[ch]) << "trial " << trial << " pixel " << k << " channel " << ch;
+        ASSERT_EQ(portable[k][ch], v[ch]) << "trial " << trial << " pixel " << k << " channel " << ch;
+      }
+    }
+  }
+  EXPECT_GT(inside, 5000);
+  EXPECT_GT(outside, 1000);
+  EXPECT_GT(at_far_edge, 100);
+  if (!PatternEnergyAvx2Available()) GTEST_SKIP() << "no AVX2 on this CPU: only the portable samples were checked";
+}
+
 }  // namespace
 }  // namespace dvio
