@@ -4,6 +4,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -237,25 +238,57 @@ AlignmentResult AlignVisualInertial(const std::vector<AlignmentFrame>& frames, c
         A.block<3, 3>(r + 3, nv + ng + 1) = -Rbi * p.pim.d_v_d_ba();
       }
     }
-    // Column-normalized least squares (SVD), its conditioning, the scale's sigma. BDCSVD (divide
-    // and conquer; Jacobi below 16 columns): with 3 velocity unknowns per frame the 10 s scale
-    // refresh has ~150 columns, where JacobiSVD took ~10 % of a whole vio run's CPU.
+    // Column-normalized least squares, its conditioning, the scale's sigma.
     Eigen::VectorXd col = A.colwise().norm();
     for (int c = 0; c < n; ++c) col(c) = col(c) > 0 ? col(c) : 1.0;
     const Eigen::MatrixXd An = A * col.cwiseInverse().asDiagonal();
-    const Eigen::BDCSVD<Eigen::MatrixXd> svd(An, Eigen::ComputeThinU | Eigen::ComputeThinV);
-    const Eigen::VectorXd sv = svd.singularValues();
-    if (sv(sv.size() - 1) <= 1e-12 * sv(0)) {
-      out.message = "alignment system is singular (no motion?)";
-      return out;
+    Eigen::VectorXd x;
+    double var_s_n = 0.0;  // [(An^T An)^-1]_ss
+    double condition = 0.0;
+    if (options.solver == AlignmentSolver::kSvd) {
+      // BDCSVD (divide and conquer; Jacobi below 16 columns): with 3 velocity unknowns per
+      // frame the 10 s scale refresh has ~150 columns, where JacobiSVD took ~10 % of a whole
+      // vio run's CPU.
+      const Eigen::BDCSVD<Eigen::MatrixXd> svd(An, Eigen::ComputeThinU | Eigen::ComputeThinV);
+      const Eigen::VectorXd sv = svd.singularValues();
+      if (sv(sv.size() - 1) <= 1e-12 * sv(0)) {
+        out.message = "alignment system is singular (no motion?)";
+        return out;
+      }
+      x = svd.solve(y);
+      // (An^T An)^-1 = V S^-2 V^T
+      const Eigen::VectorXd vs = svd.matrixV().row(nv + ng).transpose();
+      var_s_n = (vs.array().square() / sv.array().square()).sum();
+      condition = sv(0) / sv(sv.size() - 1);
+    } else {
+      // The columns have unit norm, so the normal matrix's eigenvalues are the squared
+      // singular values; its condition (<= max_condition_number^2 = 4e6 when accepted) costs
+      // ~6 of double precision's 16 digits.
+      Eigen::MatrixXd N = Eigen::MatrixXd::Zero(n, n);
+      N.selfadjointView<Eigen::Lower>().rankUpdate(An.transpose());
+      N.triangularView<Eigen::StrictlyUpper>() = N.transpose();
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(N);
+      const Eigen::VectorXd d = ldlt.vectorD();
+      if (ldlt.info() != Eigen::Success || !(d.minCoeff() > 1e-24 * d.cwiseAbs().maxCoeff())) {
+        out.message = "alignment system is singular (no motion?)";
+        return out;
+      }
+      x = ldlt.solve(An.transpose() * y);
+      Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
+      e(nv + ng) = 1.0;
+      var_s_n = ldlt.solve(e)(nv + ng);
+      if (stage == 4) {
+        const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(N, Eigen::EigenvaluesOnly);
+        const Eigen::VectorXd ev = eig.eigenvalues();  // ascending
+        condition = ev(0) > 0 ? std::sqrt(ev(ev.size() - 1) / ev(0)) : std::numeric_limits<double>::infinity();
+      }
     }
-    const Eigen::VectorXd x = (svd.solve(y).array() / col.array()).matrix();
+    x = (x.array() / col.array()).matrix();
     const Eigen::VectorXd res = A * x - y;
     const double dof = std::max(1, m - n);
     const double sigma2 = res.squaredNorm() / dof;
-    // cov(x) = sigma2 (A^T A)^-1 = sigma2 D^-1 V S^-2 V^T D^-1
-    const Eigen::VectorXd vs = svd.matrixV().row(nv + ng).transpose();
-    const double var_s = sigma2 * (vs.array().square() / sv.array().square()).sum() / (col(nv + ng) * col(nv + ng));
+    // cov(x) = sigma2 (A^T A)^-1 = sigma2 D^-1 (An^T An)^-1 D^-1
+    const double var_s = sigma2 * var_s_n / (col(nv + ng) * col(nv + ng));
     for (size_t k = 0; k < used.size(); ++k) v_est[k] = x.segment<3>(3 * static_cast<int>(k));
     s_est = x(nv + ng);
     if (free_g) {
@@ -266,7 +299,7 @@ AlignmentResult AlignVisualInertial(const std::vector<AlignmentFrame>& frames, c
       g_est = G * g_est.normalized();
       if (with_ba) ba = x.segment<3>(nv + ng + 1);
     }
-    out.condition_number = sv(0) / sv(sv.size() - 1);
+    out.condition_number = condition;  // the final stage's (the normal-equation path computes only that one)
     out.scale_rel_sigma = s_est != 0.0 ? std::sqrt(var_s) / std::abs(s_est) : 1e9;
     out.rms_residual = std::sqrt(res.squaredNorm() / m);
     if (free_g && !(g_est.norm() > 0.1)) {

@@ -39,6 +39,15 @@
 
 namespace dvio {
 
+// How AlignVisualInertial solves its column-normalized least squares (ViInitOptions::solver).
+//  kNormalEquations: Cholesky (LDLT) of the normal matrix; the condition number from its
+//                    eigenvalues (cond(A) = sqrt(cond(A^T A))) at the final stage only.
+//  kSvd:             the original BDCSVD of the whole system at every stage (kept for
+//                    comparison; the same solution to ~1e-10 relative, 5-10x the cost: on
+//                    V1_02_s7.5-replay `--mode vio` the 10 s scale refreshes took ~11 % of the
+//                    run's CPU, ~90 ms each).
+enum class AlignmentSolver { kNormalEquations, kSvd };
+
 struct ViInitOptions {
   // Static start: consecutive windows of this length [s], each with a spread (RMS
   // deviation from its mean; rotor vibration of a MAV at rest on the ground is large) below
@@ -83,6 +92,7 @@ struct ViInitOptions {
   // flight); with it < 1%, but the system is worse conditioned, hence max_condition_number.
   bool estimate_accel_bias = true;
   double max_condition_number = 2000.0;  // [-] of the column-normalized final system
+  AlignmentSolver solver = AlignmentSolver::kNormalEquations;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -107,6 +117,8 @@ struct ViInitOptions {
     v("relax_after_s", relax_after_s, "s", "of rejected attempts, from the first", opt::Min(0));
     v("estimate_accel_bias", estimate_accel_bias, "", "accel bias in the alignment");
     v("max_condition_number", max_condition_number, "-", "of the column-normalized final system", opt::Above(0));
+    v("alignment_solver", solver, "", "normal (Cholesky of the normal matrix) or svd (the original, 5-10x slower)",
+      opt::Names<AlignmentSolver>{{{"normal", AlignmentSolver::kNormalEquations}, {"svd", AlignmentSolver::kSvd}}});
   }
 };
 

@@ -146,6 +146,35 @@ TEST(ViInitializerTest, AlignmentRecoversScaleGravityAndGyroBias) {
   EXPECT_LT(r.scale_rel_sigma, 0.02);
 }
 
+// The normal-equation solver (the default) against the original SVD path on the same
+// flights (condition numbers 41-145): the same estimates to ~1e-11, the same conditioning
+// measures. The scale's sigma read from the neighbouring row fails it.
+TEST(ViInitializerTest, NormalEquationSolverAgreesWithSvd) {
+  for (uint64_t seed : {5u, 6u, 7u}) {
+    for (double window : {3.0, 6.0}) {
+      const AlignmentCase c = MakeCase(window, 2.3, seed);
+      const ImuParams p;
+      ViInitOptions svd_options;
+      svd_options.solver = AlignmentSolver::kSvd;
+      const AlignmentResult a = AlignVisualInertial(c.frames, c.sc.imu, c.T_b_c, p, svd_options);
+      const AlignmentResult b = AlignVisualInertial(c.frames, c.sc.imu, c.T_b_c, p, ViInitOptions());
+      ASSERT_EQ(a.success, b.success) << a.message << " | " << b.message;
+      std::printf("seed %llu window %.0f: scale %.12g vs %.12g, sigma %.6g vs %.6g, condition %.6g vs %.6g\n",
+                  static_cast<unsigned long long>(seed), window, a.scale, b.scale, a.scale_rel_sigma,
+                  b.scale_rel_sigma, a.condition_number, b.condition_number);
+      EXPECT_NEAR(b.scale / a.scale, 1.0, 1e-9);
+      EXPECT_NEAR(b.scale_rel_sigma / a.scale_rel_sigma, 1.0, 1e-6);
+      EXPECT_NEAR(b.condition_number / a.condition_number, 1.0, 1e-6);
+      EXPECT_LT((b.gravity_wf - a.gravity_wf).norm(), 1e-9 * a.gravity_wf.norm());
+      EXPECT_LT((b.bias.accel - a.bias.accel).norm(), 1e-8);
+      ASSERT_EQ(a.velocities_w.size(), b.velocities_w.size());
+      for (size_t k = 0; k < a.velocities_w.size(); ++k) {
+        EXPECT_LT((b.velocities_w[k] - a.velocities_w[k]).norm(), 1e-8) << k;
+      }
+    }
+  }
+}
+
 TEST(ViInitializerTest, AlignmentRefusesWithoutExcitation) {
   // A constant-velocity camera (no acceleration): scale and gravity are not separable from
   // the velocity; the alignment must not claim success.
