@@ -93,9 +93,15 @@ __attribute__((target("avx2"))) inline void CornerIntensities(const float* image
   }
 }
 
-// Lane k of every register is pattern pixel k; each step is the portable loop's operation
-// (same rounding: no FMA is enabled, conversions round to nearest, truncation as the cast).
-__attribute__((target("avx2"))) double EnergyAvx2(const PatternEnergyArgs& a, double ux, double uy) {
+// The 8 pattern pixels' coordinates (double centre + offset, rounded to float), integer
+// corners and bilinear fractions as lanes, each the portable loop's operation; false when
+// check_inside is set and a pixel is outside [0, w - 1) x [0, h - 1).
+struct PatternLanes {
+  __m256i ix, iy;
+  __m256 dx, dy, mdx, mdy;
+};
+__attribute__((target("avx2"))) inline bool PatternLanesAvx2(const PatternEnergyArgs& a, double ux, double uy,
+                                                              PatternLanes* l) {
   const __m256d x_lo = _mm256_add_pd(_mm256_set1_pd(ux), _mm256_loadu_pd(a.ox));
   const __m256d x_hi4 = _mm256_add_pd(_mm256_set1_pd(ux), _mm256_loadu_pd(a.ox + 4));
   const __m256d y_lo = _mm256_add_pd(_mm256_set1_pd(uy), _mm256_loadu_pd(a.oy));
@@ -108,12 +114,25 @@ __attribute__((target("avx2"))) double EnergyAvx2(const PatternEnergyArgs& a, do
         _mm256_and_ps(_mm256_cmp_ps(x, zero, _CMP_GE_OQ), _mm256_cmp_ps(y, zero, _CMP_GE_OQ)),
         _mm256_and_ps(_mm256_cmp_ps(x, _mm256_set1_ps(static_cast<float>(a.width - 1)), _CMP_LT_OQ),
                       _mm256_cmp_ps(y, _mm256_set1_ps(static_cast<float>(a.height - 1)), _CMP_LT_OQ)));
-    if (_mm256_movemask_ps(in) != 0xFF) return kPatternOutsideEnergy;
+    if (_mm256_movemask_ps(in) != 0xFF) return false;
   }
-  const __m256i ix = _mm256_cvttps_epi32(x), iy = _mm256_cvttps_epi32(y);
-  const __m256 dx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), dy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
+  l->ix = _mm256_cvttps_epi32(x);
+  l->iy = _mm256_cvttps_epi32(y);
+  l->dx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(l->ix));
+  l->dy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(l->iy));
   const __m256 one = _mm256_set1_ps(1.0f);
-  const __m256 mdx = _mm256_sub_ps(one, dx), mdy = _mm256_sub_ps(one, dy);
+  l->mdx = _mm256_sub_ps(one, l->dx);
+  l->mdy = _mm256_sub_ps(one, l->dy);
+  return true;
+}
+
+// Lane k of every register is pattern pixel k; each step is the portable loop's operation
+// (same rounding: no FMA is enabled, conversions round to nearest, truncation as the cast).
+__attribute__((target("avx2"))) double EnergyAvx2(const PatternEnergyArgs& a, double ux, double uy) {
+  PatternLanes l;
+  if (!PatternLanesAvx2(a, ux, uy, &l)) return kPatternOutsideEnergy;
+  const __m256i ix = l.ix, iy = l.iy;
+  const __m256 dx = l.dx, dy = l.dy, mdx = l.mdx, mdy = l.mdy;
   // Float index of the top-left corner's intensity: 3 (iy w + ix) (< 2^31, checked).
   const __m256i w = _mm256_set1_epi32(a.width);
   const __m256i pix = _mm256_add_epi32(_mm256_mullo_epi32(iy, w), ix);
@@ -154,24 +173,10 @@ __attribute__((target("avx2"))) void EnergiesOnLineAvx2(const PatternEnergyArgs&
 // left corners from [I gx gy I'] at p, the right ones from [gy I' gx' gy'] at p + 2 rotated
 // to [I' gx' gy' gy] (no read past the right neighbour), w00 P + w10 P' + w01 Q + w11 Q'.
 __attribute__((target("avx2"))) bool SamplesAvx2(const PatternEnergyArgs& a, double ux, double uy, float (*out)[4]) {
-  const __m256d x_lo = _mm256_add_pd(_mm256_set1_pd(ux), _mm256_loadu_pd(a.ox));
-  const __m256d x_hi4 = _mm256_add_pd(_mm256_set1_pd(ux), _mm256_loadu_pd(a.ox + 4));
-  const __m256d y_lo = _mm256_add_pd(_mm256_set1_pd(uy), _mm256_loadu_pd(a.oy));
-  const __m256d y_hi4 = _mm256_add_pd(_mm256_set1_pd(uy), _mm256_loadu_pd(a.oy + 4));
-  const __m256 x = _mm256_set_m128(_mm256_cvtpd_ps(x_hi4), _mm256_cvtpd_ps(x_lo));
-  const __m256 y = _mm256_set_m128(_mm256_cvtpd_ps(y_hi4), _mm256_cvtpd_ps(y_lo));
-  if (a.check_inside) {
-    const __m256 zero = _mm256_setzero_ps();
-    const __m256 in = _mm256_and_ps(
-        _mm256_and_ps(_mm256_cmp_ps(x, zero, _CMP_GE_OQ), _mm256_cmp_ps(y, zero, _CMP_GE_OQ)),
-        _mm256_and_ps(_mm256_cmp_ps(x, _mm256_set1_ps(static_cast<float>(a.width - 1)), _CMP_LT_OQ),
-                      _mm256_cmp_ps(y, _mm256_set1_ps(static_cast<float>(a.height - 1)), _CMP_LT_OQ)));
-    if (_mm256_movemask_ps(in) != 0xFF) return false;
-  }
-  const __m256i ix = _mm256_cvttps_epi32(x), iy = _mm256_cvttps_epi32(y);
-  const __m256 dx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), dy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
-  const __m256 one = _mm256_set1_ps(1.0f);
-  const __m256 mdx = _mm256_sub_ps(one, dx), mdy = _mm256_sub_ps(one, dy);
+  PatternLanes l;
+  if (!PatternLanesAvx2(a, ux, uy, &l)) return false;
+  const __m256i ix = l.ix, iy = l.iy;
+  const __m256 dx = l.dx, dy = l.dy, mdx = l.mdx, mdy = l.mdy;
   alignas(32) float w00[kPatternSize], w10[kPatternSize], w01[kPatternSize], w11[kPatternSize];
   _mm256_store_ps(w00, _mm256_mul_ps(mdx, mdy));
   _mm256_store_ps(w10, _mm256_mul_ps(dx, mdy));

@@ -85,6 +85,23 @@ bool PatternEnergy(const PinholeCamera& cam, const PhotometricBAFramePair& fp, c
   return true;
 }
 
+// Prefetches the rows of the bilinear footprint of a pattern centred at (x, y) in `img`
+// (rows -r..r+1, columns -r..r+1, the first and last byte of each row); (x, y) inside with
+// border kPatternRadius + 1. Changes no value.
+inline void PrefetchFootprint(const PyramidLevel& img, double x, double y) {
+#if defined(__GNUC__) || defined(__clang__)
+  constexpr int r = static_cast<int>(kPatternRadius);
+  const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+  for (int dy = -r; dy <= r + 1; ++dy) {
+    const Eigen::Vector3f* row = img.data.data() + static_cast<ptrdiff_t>(iy + dy) * img.width + ix;
+    __builtin_prefetch(row - r);
+    __builtin_prefetch(reinterpret_cast<const char*>(row + r + 2) - 1);
+  }
+#else
+  (void)img, (void)x, (void)y;
+#endif
+}
+
 // Software prefetch of the target rows point p's pattern will read in every target t with
 // use(t) (the bilinear footprint, rows -r..r+1 and columns -r..r+1 around the projected
 // centre, first and last byte of each row). The window's six level-0 images (4.3 MB each)
@@ -97,19 +114,13 @@ void PrefetchPattern(const PinholeCamera& cam, const std::vector<PhotometricBAFr
 #if defined(__GNUC__) || defined(__clang__)
   const int nk = static_cast<int>(kfs.size());
   const Eigen::Vector3d ray((p.pixel.x() - cam.cx()) / cam.fx(), (p.pixel.y() - cam.cy()) / cam.fy(), 1.0);
-  constexpr int r = static_cast<int>(kPatternRadius);
   for (int t = 0; t < nk; ++t) {
     if (t == p.host || !use(t)) continue;
     Eigen::Vector2d u;
     if (!ProjectReferencePoint(cam, fps[p.host * nk + t].T_t_h, ray, rho, &u)) continue;
     const PyramidLevel& img = *kfs[t].image;
     if (!img.Inside(static_cast<float>(u.x()), static_cast<float>(u.y()), kPatternRadius + 1.0f)) continue;
-    const int ix = static_cast<int>(u.x()), iy = static_cast<int>(u.y());
-    for (int dy = -r; dy <= r + 1; ++dy) {
-      const Eigen::Vector3f* row = img.data.data() + static_cast<ptrdiff_t>(iy + dy) * img.width + ix;
-      __builtin_prefetch(row - r);
-      __builtin_prefetch(reinterpret_cast<const char*>(row + r + 2) - 1);
-    }
+    PrefetchFootprint(img, u.x(), u.y());
   }
 #else
   (void)cam, (void)fps, (void)kfs, (void)p, (void)rho, (void)use;
@@ -154,15 +165,7 @@ std::vector<std::array<float, kPatternSize>> HostPatterns(const std::vector<Phot
       const PhotometricBAPoint& q = pts[i + kAhead];
       const PyramidLevel& img = *kfs[q.host].image;
       const float qx = static_cast<float>(q.pixel.x()), qy = static_cast<float>(q.pixel.y());
-      if (img.Inside(qx, qy, kPatternRadius + 1.0f)) {
-        constexpr int r = static_cast<int>(kPatternRadius);
-        const int ix = static_cast<int>(qx), iy = static_cast<int>(qy);
-        for (int dy = -r; dy <= r + 1; ++dy) {
-          const Eigen::Vector3f* row = img.data.data() + static_cast<ptrdiff_t>(iy + dy) * img.width + ix;
-          __builtin_prefetch(row - r);
-          __builtin_prefetch(reinterpret_cast<const char*>(row + r + 2) - 1);
-        }
-      }
+      if (img.Inside(qx, qy, kPatternRadius + 1.0f)) PrefetchFootprint(img, qx, qy);
     }
 #endif
     out[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
@@ -240,13 +243,7 @@ void ProjectIntoTargets(const PinholeCamera& cam, const std::vector<PhotometricB
            img.Inside(static_cast<float>(o.u.x()), static_cast<float>(o.u.y()), kPatternRadius + 1.0f);
 #if defined(__GNUC__) || defined(__clang__)
     if (!o.in || !prefetch) continue;
-    constexpr int r = static_cast<int>(kPatternRadius);
-    const int ix = static_cast<int>(o.u.x()), iy = static_cast<int>(o.u.y());
-    for (int dy = -r; dy <= r + 1; ++dy) {
-      const Eigen::Vector3f* row = img.data.data() + static_cast<ptrdiff_t>(iy + dy) * img.width + ix;
-      __builtin_prefetch(row - r);
-      __builtin_prefetch(reinterpret_cast<const char*>(row + r + 2) - 1);
-    }
+    PrefetchFootprint(img, o.u.x(), o.u.y());
 #endif
   }
 }
@@ -344,13 +341,7 @@ void ProjectIntoTargetsBatched(const PinholeCamera& cam, const PairPoseLanes& po
       copy_jacobians(j, &o.d_u_d_xi, &o.d_u_d_rho);
       need_lin = need_lin || (lin && (kfs[p.host].has_lin || kfs[t].has_lin));
       if (!prefetch) continue;
-      constexpr int r = static_cast<int>(kPatternRadius);
-      const int ix = static_cast<int>(o.u.x()), iy = static_cast<int>(o.u.y());
-      for (int dy = -r; dy <= r + 1; ++dy) {
-        const Eigen::Vector3f* row = img.data.data() + static_cast<ptrdiff_t>(iy + dy) * img.width + ix;
-        __builtin_prefetch(row - r);
-        __builtin_prefetch(reinterpret_cast<const char*>(row + r + 2) - 1);
-      }
+      PrefetchFootprint(img, o.u.x(), o.u.y());
     }
     if (!need_lin) continue;
     ProjectLanesAvx2(cam, *lin, p.host, g, ray, rho, u, D, e, ok);

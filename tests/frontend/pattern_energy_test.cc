@@ -14,6 +14,20 @@
 namespace dvio {
 namespace {
 
+// A level of random (I, dI/dx, dI/dy) in [lo, hi), drawn from *rng in pixel order.
+PyramidLevel RandomLevel(int width, int height, float lo, float hi, std::mt19937* rng) {
+  std::uniform_real_distribution<float> intensity(lo, hi);
+  PyramidLevel level;
+  level.width = width;
+  level.height = height;
+  level.data.resize(static_cast<size_t>(width) * height);
+  for (Eigen::Vector3f& v : level.data) {
+    const float i = intensity(*rng), gx = intensity(*rng), gy = intensity(*rng);
+    v = Eigen::Vector3f(i, gx, gy);
+  }
+  return level;
+}
+
 double OriginalLoop(const PyramidLevel& level, double ux, double uy, const double* ox, const double* oy,
                     const double* ref, double kh) {
   double e = 0.0;
@@ -29,12 +43,7 @@ double OriginalLoop(const PyramidLevel& level, double ux, double uy, const doubl
 
 TEST(PatternEnergyTest, LanesEqualTheOriginalLoopBitForBit) {
   std::mt19937 rng(7);
-  std::uniform_real_distribution<float> intensity(0.f, 255.f);
-  PyramidLevel level;
-  level.width = 97;
-  level.height = 61;
-  level.data.resize(static_cast<size_t>(level.width) * level.height);
-  for (Eigen::Vector3f& v : level.data) v = Eigen::Vector3f(intensity(rng), intensity(rng), intensity(rng));
+  const PyramidLevel level = RandomLevel(97, 61, 0.f, 255.f, &rng);
   std::uniform_real_distribution<double> centre_x(-3.0, level.width + 2.0), centre_y(-3.0, level.height + 2.0);
   std::uniform_real_distribution<double> angle(-0.4, 0.4), scale(0.8, 1.25), ref_noise(-40.0, 40.0);
   int outside = 0, inside = 0, huber_linear = 0;
@@ -93,12 +102,7 @@ TEST(PatternEnergyTest, LanesEqualTheOriginalLoopBitForBit) {
 // original loop's Inside(x, y, 0); the footprints reach the last row and column.
 TEST(PatternEnergyTest, SamplesEqualInterpolateBitForBit) {
   std::mt19937 rng(11);
-  std::uniform_real_distribution<float> intensity(-300.f, 300.f);
-  PyramidLevel level;
-  level.width = 53;
-  level.height = 37;
-  level.data.resize(static_cast<size_t>(level.width) * level.height);
-  for (Eigen::Vector3f& v : level.data) v = Eigen::Vector3f(intensity(rng), intensity(rng), intensity(rng));
+  const PyramidLevel level = RandomLevel(53, 37, -300.f, 300.f, &rng);
   std::uniform_real_distribution<double> centre_x(-3.0, level.width + 2.0), centre_y(-3.0, level.height + 2.0);
   std::uniform_real_distribution<double> angle(-0.4, 0.4), scale(0.8, 1.25);
   int inside = 0, outside = 0, at_far_edge = 0;
