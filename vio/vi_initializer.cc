@@ -188,7 +188,8 @@ AlignmentResult AlignVisualInertial(const std::vector<AlignmentFrame>& frames, c
   double s_est = 0.0;
   Eigen::Vector3d ba = Eigen::Vector3d::Zero();
   std::vector<Eigen::Vector3d> v_est(used.size(), Eigen::Vector3d::Zero());
-  for (int stage = 0; stage < 5; ++stage) {
+  constexpr int kStages = 5;  // free gravity, then 4 tangent refinements
+  for (int stage = 0; stage < kStages; ++stage) {
     const bool free_g = stage == 0;
     const bool with_ba = !free_g && options.estimate_accel_bias;
     const int ng = free_g ? 3 : 2;
@@ -277,7 +278,7 @@ AlignmentResult AlignVisualInertial(const std::vector<AlignmentFrame>& frames, c
       Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
       e(nv + ng) = 1.0;
       var_s_n = ldlt.solve(e)(nv + ng);
-      if (stage == 4) {
+      if (stage == kStages - 1) {
         const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(N, Eigen::EigenvaluesOnly);
         const Eigen::VectorXd ev = eig.eigenvalues();  // ascending
         condition = ev(0) > 0 ? std::sqrt(ev(ev.size() - 1) / ev(0)) : std::numeric_limits<double>::infinity();

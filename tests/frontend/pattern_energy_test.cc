@@ -28,6 +28,17 @@ PyramidLevel RandomLevel(int width, int height, float lo, float hi, std::mt19937
   return level;
 }
 
+// Kernel arguments over `level` with pattern offsets (ox, oy); ref and huber left to the caller.
+PatternEnergyArgs ArgsOn(const PyramidLevel& level, const double* ox, const double* oy) {
+  PatternEnergyArgs a;
+  a.image = level.data[0].data();
+  a.width = level.width;
+  a.height = level.height;
+  a.ox = ox;
+  a.oy = oy;
+  return a;
+}
+
 double OriginalLoop(const PyramidLevel& level, double ux, double uy, const double* ox, const double* oy,
                     const double* ref, double kh) {
   double e = 0.0;
@@ -56,12 +67,7 @@ TEST(PatternEnergyTest, LanesEqualTheOriginalLoopBitForBit) {
       oy[k] = s * kResidualPattern[k][0] + c * kResidualPattern[k][1];
       ref[k] = 127.0 + ref_noise(rng);
     }
-    PatternEnergyArgs a;
-    a.image = level.data[0].data();
-    a.width = level.width;
-    a.height = level.height;
-    a.ox = ox;
-    a.oy = oy;
+    PatternEnergyArgs a = ArgsOn(level, ox, oy);
     a.ref = ref;
     a.huber = trial % 2 ? 9.0 : 60.0;
     const double expected = OriginalLoop(level, ux, uy, ox, oy, ref, a.huber);
@@ -118,12 +124,7 @@ TEST(PatternEnergyTest, SamplesEqualInterpolateBitForBit) {
     for (int k = 0; k < kPatternSize; ++k) {
       expect_inside = expect_inside && level.Inside(static_cast<float>(ux + ox[k]), static_cast<float>(uy + oy[k]), 0.f);
     }
-    PatternEnergyArgs a;
-    a.image = level.data[0].data();
-    a.width = level.width;
-    a.height = level.height;
-    a.ox = ox;
-    a.oy = oy;
+    PatternEnergyArgs a = ArgsOn(level, ox, oy);
     float fast[kPatternSize][4], portable[kPatternSize][4];
     ASSERT_EQ(PatternSamples(a, ux, uy, fast), expect_inside) << "trial " << trial;
     ASSERT_EQ(PatternSamplesPortable(a, ux, uy, portable), expect_inside) << "trial " << trial;
