@@ -69,8 +69,8 @@ cv::Mat ImagePreprocessor::Process(const cv::Mat& raw) const {
                                 std::to_string(raw.channels()) + " channel(s)");
   }
   if (options_.kernel == PreprocessKernel::kFused) return ProcessFused(raw);
-  if (options_.remap_tables) return undistorter_.UndistortTables(photometric_.Apply(raw));
-  return undistorter_.Undistort(photometric_.Apply(raw));
+  if (options_.remap_tables) return undistorter_.UndistortTables(photometric_.Apply(raw, options_.avx2_vignette));
+  return undistorter_.Undistort(photometric_.Apply(raw, options_.avx2_vignette));
 }
 
 cv::Mat ImagePreprocessor::ProcessFused(const cv::Mat& raw) const {

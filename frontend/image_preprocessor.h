@@ -35,6 +35,9 @@ struct ImagePreprocessorOptions {
   // opencv kernel: the undistortion by Undistorter::UndistortTables (cv::remap's bits from
   // tables built once, issue 14) instead of cv::remap itself (false). The same output.
   bool remap_tables = true;
+  // opencv kernel: the vignette division 8 pixels per AVX2 division where the CPU has AVX2
+  // (PhotometricCalibration::Apply's avx2; false: 4 per SSE division). The same output.
+  bool avx2_vignette = true;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -43,6 +46,7 @@ struct ImagePreprocessorOptions {
       opt::Names<PreprocessKernel>{{{"fused", PreprocessKernel::kFused}, {"opencv", PreprocessKernel::kOpenCv}}});
     v("remap_tables", remap_tables, "",
       "opencv kernel: cv::remap's bits from tables built once (false: cv::remap itself; same output)");
+    v("avx2_vignette", avx2_vignette, "", "opencv kernel: the vignette division by AVX2 where available (same output)");
   }
 };
 

@@ -6,10 +6,18 @@
 #if defined(__SSE__)
 #include <xmmintrin.h>
 #endif
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#define DVIO_INITIALIZER_AVX2 1
+#else
+#define DVIO_INITIALIZER_AVX2 0
+#endif
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <utility>
+
+#include "dvio/frontend/cpu_features.h"
 
 namespace dvio {
 
@@ -110,6 +118,117 @@ void RankUpdateUpper(const Eigen::Matrix<double, 8, 1>& J, double w, Eigen::Matr
   for (int i = 0; i < 8; ++i) H->col(i) += (w * J[i]) * J;
 }
 
+#if DVIO_INITIALIZER_AVX2
+// One point's m residuals (J[k], w[k], w[k] r[k], w[k] j_rho[k]) added in residual order:
+// H(j, i) += (w J_i) J_j for the upper triangle (column i, rows 0-3 for i < 4, rows 0-7
+// otherwise; H column major), g += (w r) J, h_xr += (w j_rho) J, each element as
+// RankUpdateUpper and Eigen's scaled vector additions compute it (the scalar product, then
+// the lane product and sum; no FMA). H, g and h_xr stay in registers over the residuals.
+__attribute__((target("avx2"))) void AccumulatePointAvx2(const double (*J)[8], const double* w, const double* wr,
+                                                         const double* wj, int m, double* H, double* g,
+                                                         double* h_xr) {
+  __m256d c0 = _mm256_loadu_pd(H), c1 = _mm256_loadu_pd(H + 8), c2 = _mm256_loadu_pd(H + 16),
+          c3 = _mm256_loadu_pd(H + 24);
+  __m256d c4a = _mm256_loadu_pd(H + 32), c4b = _mm256_loadu_pd(H + 36), c5a = _mm256_loadu_pd(H + 40),
+          c5b = _mm256_loadu_pd(H + 44), c6a = _mm256_loadu_pd(H + 48), c6b = _mm256_loadu_pd(H + 52),
+          c7a = _mm256_loadu_pd(H + 56), c7b = _mm256_loadu_pd(H + 60);
+  __m256d ga = _mm256_loadu_pd(g), gb = _mm256_loadu_pd(g + 4), xa = _mm256_loadu_pd(h_xr),
+          xb = _mm256_loadu_pd(h_xr + 4);
+  for (int k = 0; k < m; ++k) {
+    const double* j = J[k];
+    const __m256d lo = _mm256_loadu_pd(j), hi = _mm256_loadu_pd(j + 4);
+    const double wk = w[k];
+    c0 = _mm256_add_pd(c0, _mm256_mul_pd(_mm256_set1_pd(wk * j[0]), lo));
+    c1 = _mm256_add_pd(c1, _mm256_mul_pd(_mm256_set1_pd(wk * j[1]), lo));
+    c2 = _mm256_add_pd(c2, _mm256_mul_pd(_mm256_set1_pd(wk * j[2]), lo));
+    c3 = _mm256_add_pd(c3, _mm256_mul_pd(_mm256_set1_pd(wk * j[3]), lo));
+    const __m256d s4 = _mm256_set1_pd(wk * j[4]), s5 = _mm256_set1_pd(wk * j[5]);
+    const __m256d s6 = _mm256_set1_pd(wk * j[6]), s7 = _mm256_set1_pd(wk * j[7]);
+    c4a = _mm256_add_pd(c4a, _mm256_mul_pd(s4, lo));
+    c4b = _mm256_add_pd(c4b, _mm256_mul_pd(s4, hi));
+    c5a = _mm256_add_pd(c5a, _mm256_mul_pd(s5, lo));
+    c5b = _mm256_add_pd(c5b, _mm256_mul_pd(s5, hi));
+    c6a = _mm256_add_pd(c6a, _mm256_mul_pd(s6, lo));
+    c6b = _mm256_add_pd(c6b, _mm256_mul_pd(s6, hi));
+    c7a = _mm256_add_pd(c7a, _mm256_mul_pd(s7, lo));
+    c7b = _mm256_add_pd(c7b, _mm256_mul_pd(s7, hi));
+    const __m256d sg = _mm256_set1_pd(wr[k]), sx = _mm256_set1_pd(wj[k]);
+    ga = _mm256_add_pd(ga, _mm256_mul_pd(sg, lo));
+    gb = _mm256_add_pd(gb, _mm256_mul_pd(sg, hi));
+    xa = _mm256_add_pd(xa, _mm256_mul_pd(sx, lo));
+    xb = _mm256_add_pd(xb, _mm256_mul_pd(sx, hi));
+  }
+  _mm256_storeu_pd(H, c0);
+  _mm256_storeu_pd(H + 8, c1);
+  _mm256_storeu_pd(H + 16, c2);
+  _mm256_storeu_pd(H + 24, c3);
+  _mm256_storeu_pd(H + 32, c4a);
+  _mm256_storeu_pd(H + 36, c4b);
+  _mm256_storeu_pd(H + 40, c5a);
+  _mm256_storeu_pd(H + 44, c5b);
+  _mm256_storeu_pd(H + 48, c6a);
+  _mm256_storeu_pd(H + 52, c6b);
+  _mm256_storeu_pd(H + 56, c7a);
+  _mm256_storeu_pd(H + 60, c7b);
+  _mm256_storeu_pd(g, ga);
+  _mm256_storeu_pd(g + 4, gb);
+  _mm256_storeu_pd(h_xr, xa);
+  _mm256_storeu_pd(h_xr + 4, xb);
+}
+
+// SolveDamped's Schur update over all points in point order: S(r, c) -= (a_r a_c) / h for
+// the lower triangle (column c, rows 0-7 for c < 4, rows 4-7 otherwise; the strict upper
+// triangle's lanes are overwritten by the mirror afterwards) and bs -= a (rhs_r / h), each
+// element as the scalar loop computes it (the product, then the division; no reciprocal).
+// a: np vectors of 8 (H_xr), h: the damped H_rr, rhs_r: the inverse depths' right-hand side.
+__attribute__((target("avx2"))) void SchurLowerAvx2(const double* a, const double* h, const double* rhs_r, size_t np,
+                                                    double* S, double* bs) {
+  __m256d s0a = _mm256_loadu_pd(S), s0b = _mm256_loadu_pd(S + 4), s1a = _mm256_loadu_pd(S + 8),
+          s1b = _mm256_loadu_pd(S + 12), s2a = _mm256_loadu_pd(S + 16), s2b = _mm256_loadu_pd(S + 20),
+          s3a = _mm256_loadu_pd(S + 24), s3b = _mm256_loadu_pd(S + 28);
+  __m256d s4b = _mm256_loadu_pd(S + 36), s5b = _mm256_loadu_pd(S + 44), s6b = _mm256_loadu_pd(S + 52),
+          s7b = _mm256_loadu_pd(S + 60);
+  __m256d ba = _mm256_loadu_pd(bs), bb = _mm256_loadu_pd(bs + 4);
+  for (size_t i = 0; i < np; ++i) {
+    const double* ai = a + 8 * i;
+    const __m256d lo = _mm256_loadu_pd(ai), hi = _mm256_loadu_pd(ai + 4), hh = _mm256_set1_pd(h[i]);
+    __m256d c = _mm256_set1_pd(ai[0]);
+    s0a = _mm256_sub_pd(s0a, _mm256_div_pd(_mm256_mul_pd(lo, c), hh));
+    s0b = _mm256_sub_pd(s0b, _mm256_div_pd(_mm256_mul_pd(hi, c), hh));
+    c = _mm256_set1_pd(ai[1]);
+    s1a = _mm256_sub_pd(s1a, _mm256_div_pd(_mm256_mul_pd(lo, c), hh));
+    s1b = _mm256_sub_pd(s1b, _mm256_div_pd(_mm256_mul_pd(hi, c), hh));
+    c = _mm256_set1_pd(ai[2]);
+    s2a = _mm256_sub_pd(s2a, _mm256_div_pd(_mm256_mul_pd(lo, c), hh));
+    s2b = _mm256_sub_pd(s2b, _mm256_div_pd(_mm256_mul_pd(hi, c), hh));
+    c = _mm256_set1_pd(ai[3]);
+    s3a = _mm256_sub_pd(s3a, _mm256_div_pd(_mm256_mul_pd(lo, c), hh));
+    s3b = _mm256_sub_pd(s3b, _mm256_div_pd(_mm256_mul_pd(hi, c), hh));
+    s4b = _mm256_sub_pd(s4b, _mm256_div_pd(_mm256_mul_pd(hi, _mm256_set1_pd(ai[4])), hh));
+    s5b = _mm256_sub_pd(s5b, _mm256_div_pd(_mm256_mul_pd(hi, _mm256_set1_pd(ai[5])), hh));
+    s6b = _mm256_sub_pd(s6b, _mm256_div_pd(_mm256_mul_pd(hi, _mm256_set1_pd(ai[6])), hh));
+    s7b = _mm256_sub_pd(s7b, _mm256_div_pd(_mm256_mul_pd(hi, _mm256_set1_pd(ai[7])), hh));
+    const __m256d t = _mm256_set1_pd(rhs_r[i] / h[i]);
+    ba = _mm256_sub_pd(ba, _mm256_mul_pd(lo, t));
+    bb = _mm256_sub_pd(bb, _mm256_mul_pd(hi, t));
+  }
+  _mm256_storeu_pd(S, s0a);
+  _mm256_storeu_pd(S + 4, s0b);
+  _mm256_storeu_pd(S + 8, s1a);
+  _mm256_storeu_pd(S + 12, s1b);
+  _mm256_storeu_pd(S + 16, s2a);
+  _mm256_storeu_pd(S + 20, s2b);
+  _mm256_storeu_pd(S + 24, s3a);
+  _mm256_storeu_pd(S + 28, s3b);
+  _mm256_storeu_pd(S + 36, s4b);
+  _mm256_storeu_pd(S + 44, s5b);
+  _mm256_storeu_pd(S + 52, s6b);
+  _mm256_storeu_pd(S + 60, s7b);
+  _mm256_storeu_pd(bs, ba);
+  _mm256_storeu_pd(bs + 4, bb);
+}
+#endif
+
 }  // namespace
 
 void MonocularInitializer::BuildLevelCache() {
@@ -147,6 +266,13 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
   const double cutoff = options_.outlier_cutoff;
   const LevelCache* cache =
       level < static_cast<int>(level_cache_.size()) && options_.cached_evaluate ? &level_cache_[static_cast<size_t>(level)] : nullptr;
+#if DVIO_INITIALIZER_AVX2
+  const bool lanes = cache && H_xx && options_.avx2_accumulate && CpuHasAvx2();
+#else
+  const bool lanes = false;
+#endif
+  alignas(32) double lane_J[kPatternSize][8];
+  double lane_w[kPatternSize], lane_wr[kPatternSize], lane_wj[kPatternSize];
   if (H_xx) {
     H_xx->setZero();
     g_x->setZero();
@@ -154,8 +280,11 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
     H_rr->assign(points_.size(), 0.0);
     g_r->assign(points_.size(), 0.0);
   }
-  *n = 0;
-  *n_out = 0;
+  // The counts and sums in locals, stored at the end (through the pointers and members they
+  // were chains of loads and stores the compiler could not keep in registers: the double
+  // member and H_rr / g_r might alias); the same additions in the same order.
+  int count = 0, count_out = 0;
+  EvalStats stats;
   eval_ = {};
   double energy = 0.0;
   // Alpha regularizer (DSO CoarseInitializer): alpha_weight * n |t|^2, on while below its
@@ -177,9 +306,11 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
     const double rho = idepths[i];
     double g_prior = 0.0, h_prior = 0.0;
     AddDepthPrior(reg, i, *alpha_on, rho, prior_energy, &g_prior, &h_prior);
+    // This point's H_rr and g_r (from 0, as assigned above), stored after its residuals.
+    double h_rr = 0.0, g_rho = 0.0;
     if (H_xx) {
-      (*H_rr)[i] += h_prior;
-      (*g_r)[i] += g_prior;
+      h_rr += h_prior;
+      g_rho += g_prior;
     }
     const Eigen::Vector2d u_ref = ReferencePixel(p.pixel, s);
     const Eigen::Vector3d ray = cache ? cache->rays[i] : ReferenceRay(cam, u_ref);
@@ -195,12 +326,17 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
     if (!ok) {
       // Out of view: a constant penalty keeps the energy comparable between iterations.
       energy += kPatternSize * cutoff * cutoff;
-      *n += kPatternSize;
-      *n_out += kPatternSize;
+      count += kPatternSize;
+      count_out += kPatternSize;
       if (level == 0) p.hessian = p.energy = p.residuals = 0;  // no stale statistics (points())
+      if (H_xx) {
+        (*H_rr)[i] = h_rr;
+        (*g_r)[i] = g_rho;
+      }
       continue;
     }
     alignas(16) float samples[kPatternSize][4];
+    int lane_count = 0;
     if (cache) InterpolatePattern(cur, u, samples);
     for (int kk = 0; kk < kPatternSize; ++kk) {
       const float ox = static_cast<float>(kResidualPattern[kk][0]), oy = static_cast<float>(kResidualPattern[kk][1]);
@@ -209,19 +345,19 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
                                       : cur.Interpolate(static_cast<float>(u.x()) + ox, static_cast<float>(u.y()) + oy);
       const double r = c[0] - (ea * Iref + ab.b);
       const double ar = std::abs(r);
-      ++*n;
+      ++count;
       ++n_point;
-      ++eval_.in_view;
+      ++stats.in_view;
       if (ar > cutoff) {
-        ++*n_out;
+        ++count_out;
         energy += cutoff * cutoff;
         e_point += cutoff * cutoff;
         continue;
       }
       const double w = ar <= k ? 1.0 : k / ar;
       const double e = ar <= k ? r * r : k * (2 * ar - k);
-      ++eval_.inliers;
-      eval_.inlier_energy += e;
+      ++stats.inliers;
+      stats.inlier_energy += e;
       energy += e;
       e_point += e;
       const Eigen::RowVector2d grad(c[1], c[2]);
@@ -232,6 +368,16 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
         J.head<6>() = (grad * d_u_d_xi).transpose();
         J[6] = -ea * Iref;
         J[7] = -1.0;
+        if (lanes) {  // added after the point's residuals, in this order (AccumulatePointAvx2)
+          for (int e = 0; e < 8; ++e) lane_J[lane_count][e] = J[e];
+          lane_w[lane_count] = w;
+          lane_wr[lane_count] = w * r;
+          lane_wj[lane_count] = w * j_rho;
+          ++lane_count;
+          h_rr += w * j_rho * j_rho;
+          g_rho += w * r * j_rho;
+          continue;
+        }
         if (cache) {
           RankUpdateUpper(J, w, H_xx);
         } else {
@@ -239,16 +385,28 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
         }
         *g_x += (w * r) * J;
         (*H_xr)[i] += (w * j_rho) * J;
-        (*H_rr)[i] += w * j_rho * j_rho;
-        (*g_r)[i] += w * r * j_rho;
+        h_rr += w * j_rho * j_rho;
+        g_rho += w * r * j_rho;
       }
     }
+    if (H_xx) {
+      (*H_rr)[i] = h_rr;
+      (*g_r)[i] = g_rho;
+    }
+#if DVIO_INITIALIZER_AVX2
+    if (lane_count > 0) {
+      AccumulatePointAvx2(lane_J, lane_w, lane_wr, lane_wj, lane_count, H_xx->data(), g_x->data(), (*H_xr)[i].data());
+    }
+#endif
     if (level == 0) {
       p.hessian = h_data;
       p.energy = e_point;
       p.residuals = n_point;
     }
   }
+  *n = count;
+  *n_out = count_out;
+  eval_ = stats;
   if (H_xx) {
     // The rank updates filled the upper triangle; the prior sat on the diagonal.
     *H_xx = H_xx->selfadjointView<Eigen::Upper>();
@@ -349,6 +507,13 @@ class MonocularInitializerProblem final : public TrustRegionProblem {
     for (int d = 0; d < 8; ++d) S(d, d) *= f;
     hrr_.resize(np_);
     const bool symmetric = init_.options_.cached_evaluate;
+#if DVIO_INITIALIZER_AVX2
+    if (symmetric && init_.options_.avx2_accumulate && CpuHasAvx2() && np_ > 0) {
+      static_assert(sizeof(Vector8d) == 8 * sizeof(double), "H_xr is contiguous");
+      for (size_t i = 0; i < np_; ++i) hrr_[i] = s.H_rr[i] * f;
+      SchurLowerAvx2(s.H_xr[0].data(), hrr_.data(), rhs.data() + 8, np_, S.data(), bs.data());
+    } else
+#endif
     for (size_t i = 0; i < np_; ++i) {
       const Eigen::Index k = 8 + static_cast<Eigen::Index>(i);
       hrr_[i] = s.H_rr[i] * f;

@@ -116,6 +116,13 @@ struct MonocularInitializerOptions {
   // same operations per element either way, so the same bits (issue 14: the 26
   // restarts x levels x iterations made Evaluate ~12 % of a vio run).
   bool cached_evaluate = true;
+  // With cached_evaluate, where the CPU has AVX2: a point's residuals' updates of H (its
+  // upper triangle, which Evaluate keeps: columns 0-3 as one 4-double piece, 4-7 as two),
+  // g and H_xr done in 4-double lanes after the point's residuals, each element the same
+  // products added in residual order (no FMA): the same bits as the 2-double columns; and
+  // SolveDamped's Schur update of the lower triangle over all points as 4-double lanes (the
+  // same product, division and subtraction per element, in point order).
+  bool avx2_accumulate = true;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -160,6 +167,8 @@ struct MonocularInitializerOptions {
       opt::Max(1));
     v("cached_evaluate", cached_evaluate, "",
       "frame 0's rays and pattern intensities cached per level, symmetric Schur update (false: the original; same bits)");
+    v("avx2_accumulate", avx2_accumulate, "",
+      "cached_evaluate on AVX2: a point's H, g, H_xr updates and the Schur update in 4-double lanes (same bits)");
   }
 };
 

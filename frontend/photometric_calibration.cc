@@ -9,9 +9,29 @@
 #include <stdexcept>
 #include <vector>
 
+#include "dvio/frontend/cpu_features.h"
 #include "dvio/io/text_parsing.h"
 
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#define DVIO_PHOTOMETRIC_AVX2 1
+#else
+#define DVIO_PHOTOMETRIC_AVX2 0
+#endif
+
 namespace dvio {
+namespace {
+
+#if DVIO_PHOTOMETRIC_AVX2
+// o[x] /= v[x] for x < n, 8 per vdivps (IEEE division per lane: the scalar loop's values).
+__attribute__((target("avx2"))) void DivideAvx2(float* o, const float* v, int n) {
+  int x = 0;
+  for (; x + 8 <= n; x += 8) _mm256_storeu_ps(o + x, _mm256_div_ps(_mm256_loadu_ps(o + x), _mm256_loadu_ps(v + x)));
+  for (; x < n; ++x) o[x] /= v[x];
+}
+#endif
+
+}  // namespace
 
 PhotometricCalibration::PhotometricCalibration() {
   for (int i = 0; i < 256; ++i) inverse_response_[i] = static_cast<float>(i);
@@ -77,7 +97,7 @@ PhotometricCalibration PhotometricCalibration::Load(const std::string& pcalib_pa
   return calib;
 }
 
-cv::Mat PhotometricCalibration::Apply(const cv::Mat& image_8u) const {
+cv::Mat PhotometricCalibration::Apply(const cv::Mat& image_8u, bool avx2) const {
   if (image_8u.type() != CV_8UC1) {
     throw std::invalid_argument("PhotometricCalibration::Apply: expected an 8-bit grey image");
   }
@@ -88,6 +108,12 @@ cv::Mat PhotometricCalibration::Apply(const cv::Mat& image_8u) const {
                                 std::to_string(image_8u.rows));
   }
   cv::Mat out(image_8u.size(), CV_32F);
+#if DVIO_PHOTOMETRIC_AVX2
+  const bool lanes = avx2 && !vignette_.empty() && CpuHasAvx2();
+#else
+  const bool lanes = false;
+  (void)avx2;
+#endif
   for (int y = 0; y < image_8u.rows; ++y) {
     const uint8_t* in = image_8u.ptr<uint8_t>(y);
     float* o = out.ptr<float>(y);
@@ -100,6 +126,12 @@ cv::Mat PhotometricCalibration::Apply(const cv::Mat& image_8u) const {
     // vectorize.
     if (vignette_.empty()) continue;
     const float* vig = vignette_.ptr<float>(y);
+#if DVIO_PHOTOMETRIC_AVX2
+    if (lanes) {
+      DivideAvx2(o, vig, image_8u.cols);
+      continue;
+    }
+#endif
     for (int x = 0; x < image_8u.cols; ++x) o[x] /= vig[x];
   }
   return out;

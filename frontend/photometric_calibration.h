@@ -34,8 +34,10 @@ class PhotometricCalibration {
   const cv::Mat& vignette() const { return vignette_; }
 
   // CV_8UC1 image -> CV_32FC1 corrected energy in [0, 255]-ish units. A vignette of another
-  // size than the image throws std::invalid_argument.
-  cv::Mat Apply(const cv::Mat& image_8u) const;
+  // size than the image throws std::invalid_argument. avx2: the vignette division 8 pixels
+  // per AVX2 division where the CPU has AVX2 (correctly rounded like the scalar one: the same
+  // values); false: 4 per SSE division (the compiler's vectorization).
+  cv::Mat Apply(const cv::Mat& image_8u, bool avx2 = true) const;
 
  private:
   std::array<float, 256> inverse_response_;

@@ -36,17 +36,112 @@ __attribute__((target("avx2"))) int PassingColumnsAvx2(const float* g2, const fl
   }
   return n;
 }
+
+// bins[x] = the histogram bin of g2[x] for x0 <= x < x1: min(sqrt(g2), 49) truncated, a NaN
+// (sqrt of a negative or NaN) 49 (minps returns its second operand then).
+__attribute__((target("avx2"))) void HistogramBinsAvx2(const float* g2, int x0, int x1, int* bins) {
+  const __m256 cap = _mm256_set1_ps(49.0f);
+  int x = x0;
+  for (; x + 8 <= x1; x += 8) {
+    const __m256 s = _mm256_min_ps(_mm256_sqrt_ps(_mm256_loadu_ps(g2 + x)), cap);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(bins + x), _mm256_cvttps_epi32(s));
+  }
+  for (; x < x1; ++x) {
+    const float s = std::sqrt(g2[x]);
+    bins[x] = s < 49.0f ? static_cast<int>(s) : 49;
+  }
+}
 #endif
 
+void HistogramBinsScalar(const float* g2, int x0, int x1, int* bins) {
+  for (int x = x0; x < x1; ++x) {
+    const float s = std::sqrt(g2[x]);
+    bins[x] = s < 49.0f ? static_cast<int>(s) : 49;
+  }
+}
+
+// The original quantile search over one block's histogram.
+int HistogramQuantile(const int* hist, int count, double quantile) {
+  const int wanted = static_cast<int>(count * quantile + 0.5);
+  int acc = 0;
+  for (int i = 0; i < 50; ++i) {
+    acc += hist[i];
+    if (acc > wanted) return i;
+  }
+  return 49;
+}
+
 }  // namespace
+
+void PixelSelector::BlockQuantilesByRows(const PyramidLevel& l0) const {
+  // The blocks' pixel ranges of the original loop: block bx covers [max(1, bx b), x1) with
+  // x1 = (bx + 1) b, the last one to width - 1; together [1, width - 1), and the same for rows.
+  const int b = options_.histogram_block, w = l0.width, h = l0.height;
+  constexpr int kBins = 64, kTables = 4;
+  auto x_range = [&](int bx, int* x0, int* x1) {
+    *x0 = std::max(1, bx * b);
+    *x1 = (bx == blocks_x_ - 1) ? w - 1 : (bx + 1) * b;
+  };
+  row_bins_.resize(static_cast<size_t>(std::max(w, 1)));
+  block_hist_.resize(static_cast<size_t>(kTables) * blocks_x_ * kBins);
+  int* bins = row_bins_.data();
+#if DVIO_SELECTOR_AVX2
+  const bool avx2 = CpuHasAvx2();
+#endif
+  for (int by = 0; by < blocks_y_; ++by) {
+    std::fill(block_hist_.begin(), block_hist_.end(), 0);
+    const int y0 = std::max(1, by * b), y1 = (by == blocks_y_ - 1) ? h - 1 : (by + 1) * b;
+    for (int y = y0; y < y1; ++y) {
+      const float* g2 = &l0.grad_sq[static_cast<size_t>(y) * w];
+#if DVIO_SELECTOR_AVX2
+      if (avx2) {
+        HistogramBinsAvx2(g2, 1, w - 1, bins);
+      } else {
+        HistogramBinsScalar(g2, 1, w - 1, bins);
+      }
+#else
+      HistogramBinsScalar(g2, 1, w - 1, bins);
+#endif
+      for (int bx = 0; bx < blocks_x_; ++bx) {
+        int x0 = 0, x1 = 0;
+        x_range(bx, &x0, &x1);
+        int* t0 = &block_hist_[static_cast<size_t>(bx) * kBins];
+        int* t1 = t0 + static_cast<size_t>(blocks_x_) * kBins;
+        int* t2 = t1 + static_cast<size_t>(blocks_x_) * kBins;
+        int* t3 = t2 + static_cast<size_t>(blocks_x_) * kBins;
+        int x = x0;
+        for (; x + 4 <= x1; x += 4) {
+          ++t0[bins[x]];
+          ++t1[bins[x + 1]];
+          ++t2[bins[x + 2]];
+          ++t3[bins[x + 3]];
+        }
+        for (; x < x1; ++x) ++t0[bins[x]];
+      }
+    }
+    for (int bx = 0; bx < blocks_x_; ++bx) {
+      int x0 = 0, x1 = 0;
+      x_range(bx, &x0, &x1);
+      const int count = std::max(0, x1 - x0) * std::max(0, y1 - y0);
+      int hist[50];
+      const size_t stride = static_cast<size_t>(blocks_x_) * kBins;
+      const int* t = &block_hist_[static_cast<size_t>(bx) * kBins];
+      for (int i = 0; i < 50; ++i) hist[i] = t[i] + t[stride + i] + t[2 * stride + i] + t[3 * stride + i];
+      const int q = HistogramQuantile(hist, count, options_.gradient_quantile);
+      raw_thresholds_[static_cast<size_t>(by) * blocks_x_ + bx] = static_cast<float>(q + options_.gradient_offset);
+    }
+  }
+}
 
 void PixelSelector::ComputeThresholds(const PyramidLevel& l0) const {
   const int b = options_.histogram_block;
   blocks_x_ = std::max(1, l0.width / b);
   blocks_y_ = std::max(1, l0.height / b);
-  std::vector<float> raw(blocks_x_ * blocks_y_);
-  std::vector<int> hist(50);
-  for (int by = 0; by < blocks_y_; ++by) {
+  raw_thresholds_.assign(static_cast<size_t>(blocks_x_) * blocks_y_, 0.f);
+  std::vector<float>& raw = raw_thresholds_;
+  if (options_.fast_thresholds) BlockQuantilesByRows(l0);
+  std::vector<int> hist(options_.fast_thresholds ? 0 : 50);
+  for (int by = 0; by < blocks_y_ && !options_.fast_thresholds; ++by) {
     for (int bx = 0; bx < blocks_x_; ++bx) {
       std::fill(hist.begin(), hist.end(), 0);
       int count = 0;

@@ -39,6 +39,13 @@ struct PixelSelectorOptions {
   // scalar loop computes it), the passing columns taken from the compare mask in x order.
   // The same lists either way (tested).
   bool avx2_lists = true;
+  // The thresholds' |grad| histograms row by row: each row's bins min(49, int(sqrt(g^2)))
+  // computed 8 columns per AVX2 sqrt + truncation where the CPU has AVX2 (the same correctly
+  // rounded sqrt as std::sqrt), counted into every block's histogram (four interleaved tables
+  // per block: no store-forwarding chain); false: the original per-block loop. The same
+  // thresholds either way (tested); a NaN or infinite gradient counts in bin 49 (the
+  // original indexed outside its histogram).
+  bool fast_thresholds = true;
 
   template <typename V>
   void VisitFields(V& v) {
@@ -53,6 +60,7 @@ struct PixelSelectorOptions {
     v("seed", seed, "", "random directions and thinning (deterministic)");
     v("candidate_lists", candidate_lists, "", "scan per-level lists of above-threshold pixels (same selection)");
     v("avx2_lists", avx2_lists, "", "candidate lists' threshold test by AVX2 compares (same lists)");
+    v("fast_thresholds", fast_thresholds, "", "threshold histograms row by row, AVX2 bins (same thresholds)");
   }
 };
 
@@ -76,6 +84,8 @@ class PixelSelector {
 
  private:
   void ComputeThresholds(const PyramidLevel& level0) const;
+  // fast_thresholds: the per-block quantiles into raw_thresholds_ (before the 3x3 smoothing).
+  void BlockQuantilesByRows(const PyramidLevel& level0) const;
   void BuildCandidateLists(const ImagePyramid& pyramid) const;
   std::vector<SelectedPixel> SelectWithPotential(const ImagePyramid& pyramid, int potential) const;
 
@@ -96,6 +106,9 @@ class PixelSelector {
   mutable std::vector<int> cursor_[3];
   mutable std::vector<float> column_t2_;  // avx2_lists: t^2 per column of one level and block row
   mutable std::vector<int> passing_;      // avx2_lists: one row's passing columns
+  mutable std::vector<float> raw_thresholds_;  // per block, before smoothing (scratch)
+  mutable std::vector<int> row_bins_;          // fast_thresholds: one row's histogram bins
+  mutable std::vector<int> block_hist_;        // fast_thresholds: 4 tables x blocks x 64 bins
   // (cos, sin) of the cells' random directions, draw by draw from options_.seed.
   mutable std::vector<Eigen::Vector2f> directions_;
   mutable std::mt19937 direction_rng_;  // per row: the next candidate a cell will look at

@@ -175,5 +175,39 @@ TEST(ImagePreprocessorTest, RemapTablesGiveCvRemapsBits) {
   }
 }
 
+// The vignette division by AVX2 (Apply's avx2, preprocess.avx2_vignette, default) against
+// the SSE loop, bit for bit: a smooth vignette with and without a response on random bytes,
+// an odd-width image (the scalar tail) with a random vignette down to its 1e-3 floor, and the
+// whole default kernel with the option on and off.
+TEST(ImagePreprocessorTest, Avx2VignetteDivisionGivesTheSameBits) {
+  cv::Mat v(480, 752, CV_16U);
+  for (int y = 0; y < v.rows; ++y) {
+    for (int x = 0; x < v.cols; ++x) v.at<uint16_t>(y, x) = static_cast<uint16_t>(30000 + 20 * x + 7 * y);
+  }
+  const testing::TempDir temp;
+  const std::vector<PhotometricCalibration> calibs = ThreeCalibrations(temp.Path(), v);
+  cv::Mat raw(480, 752, CV_8U);
+  cv::RNG rng(3);
+  rng.fill(raw, cv::RNG::UNIFORM, 0, 256);
+  auto same = [](const cv::Mat& a, const cv::Mat& b) {
+    return a.size() == b.size() && a.type() == b.type() && a.isContinuous() && b.isContinuous() &&
+           std::memcmp(a.ptr<float>(0), b.ptr<float>(0), a.total() * sizeof(float)) == 0;
+  };
+  for (size_t c = 0; c < calibs.size(); ++c) EXPECT_TRUE(same(calibs[c].Apply(raw, true), calibs[c].Apply(raw, false))) << c;
+  cv::Mat odd_v(7, 101, CV_16U), odd(7, 101, CV_8U);
+  rng.fill(odd_v, cv::RNG::UNIFORM, 0, 65536);
+  rng.fill(odd, cv::RNG::UNIFORM, 0, 256);
+  cv::imwrite((std::filesystem::path(temp.Path()) / "odd_vignette.png").string(), odd_v);
+  const PhotometricCalibration odd_calib = PhotometricCalibration::Load("", (std::filesystem::path(temp.Path()) / "odd_vignette.png").string());
+  EXPECT_TRUE(same(odd_calib.Apply(odd, true), odd_calib.Apply(odd, false)));
+  const PinholeRadtanCamera src(752, 480, 458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907,
+                                0.00019359, 1.76187114e-05);
+  ImagePreprocessorOptions on, off;
+  off.avx2_vignette = false;
+  ASSERT_TRUE(on.avx2_vignette);  // the default
+  const ImagePreprocessor a(src, 640, 480, calibs[0], on), b(src, 640, 480, calibs[0], off);
+  EXPECT_TRUE(same(a.Process(raw), b.Process(raw)));
+}
+
 }  // namespace
 }  // namespace dvio

@@ -2,7 +2,9 @@
 // undistorter.h.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
+#include <limits>
 #include <sstream>
 
 #include <filesystem>
@@ -196,6 +198,55 @@ TEST(PixelSelectorTest, CandidateListsSelectWhatTheFullScanSelects) {
   }
   EXPECT_GT(compared, 40000);
   EXPECT_GT(coarse, 100);  // the level-1/2 paths were compared too
+}
+
+// The thresholds' histograms row by row (selector.fast_thresholds, default; AVX2 bins where
+// the CPU has them) give the original per-block loop's thresholds bit for bit: a rendered
+// room, random intensities with gradients far above the last bin, odd sizes, an image
+// smaller than one block, blocks of 1, 7, 32 and 100 pixels, quantiles 0, 0.5 and 1. Then a
+// NaN pixel: bin 49, finite thresholds (the original indexed outside its histogram).
+TEST(PixelSelectorTest, FastThresholdsEqualTheOriginalLoop) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  cv::RNG rng(5);
+  auto noise = [&](int w, int h, double hi) {
+    cv::Mat m(h, w, CV_32F);
+    rng.fill(m, cv::RNG::UNIFORM, 0.0, hi);
+    return m;
+  };
+  const std::vector<ImagePyramid> pyramids = {
+      ImagePyramid(room.Render(cam, SE3(SO3::Exp(Eigen::Vector3d(0.1, -0.2, 0.05)), Eigen::Vector3d(0.3, 0.2, 0.5))),
+                   5),
+      ImagePyramid(noise(752, 480, 255.0), 5), ImagePyramid(noise(101, 77, 3000.0), 3),
+      ImagePyramid(noise(20, 15, 255.0), 1), ImagePyramid(noise(640, 480, 40.0), 5)};
+  int compared = 0, differ = 0;
+  for (const ImagePyramid& pyr : pyramids) {
+    for (int block : {32, 7, 1, 100}) {
+      for (double quantile : {0.0, 0.5, 1.0}) {
+        PixelSelectorOptions fast, original;
+        fast.histogram_block = original.histogram_block = block;
+        fast.gradient_quantile = original.gradient_quantile = quantile;
+        original.fast_thresholds = false;
+        ASSERT_TRUE(fast.fast_thresholds);  // the default
+        PixelSelector a(fast), b(original);
+        const std::vector<SelectedPixel> pa = a.Select(pyr, 500), pb = b.Select(pyr, 500);
+        ASSERT_EQ(a.thresholds().size(), b.thresholds().size());
+        for (size_t i = 0; i < a.thresholds().size(); ++i) {
+          differ += std::memcmp(&a.thresholds()[i], &b.thresholds()[i], sizeof(float)) != 0;
+        }
+        compared += static_cast<int>(a.thresholds().size());
+        ASSERT_EQ(pa.size(), pb.size());
+        for (size_t i = 0; i < pa.size(); ++i) ASSERT_TRUE(pa[i].x == pb[i].x && pa[i].y == pb[i].y) << i;
+      }
+    }
+  }
+  EXPECT_EQ(differ, 0);
+  EXPECT_GT(compared, 20000);
+  cv::Mat with_nan = noise(160, 120, 255.0);
+  with_nan.at<float>(40, 50) = std::numeric_limits<float>::quiet_NaN();
+  PixelSelector selector;
+  selector.Select(ImagePyramid(with_nan, 3), 200);
+  for (float t : selector.thresholds()) EXPECT_TRUE(std::isfinite(t));
 }
 
 // A target the image cannot give at cell side 3 and barely at side 1 (a sparse image: few

@@ -91,57 +91,73 @@ TEST(MonocularInitializerTest, CachedEvaluateGivesTheOriginalBits) {
   const testing::TestRoom room;
   const PinholeCamera cam = testing::TestPinhole();
   const SE3 T_w_0(SO3::Exp(Eigen::Vector3d(0.0, 0.1, 0.0)), Eigen::Vector3d(0.0, 0.0, 0.5));
-  MonocularInitializerOptions fast_options, ref_options;
-  ref_options.cached_evaluate = false;
-  ASSERT_TRUE(fast_options.cached_evaluate);  // the default
-  MonocularInitializer fast(fast_options), ref(ref_options);
-  const ImagePyramid first(room.Render(cam, T_w_0), 5);
-  ASSERT_TRUE(fast.SetFirstFrame(first, cam));
-  ASSERT_TRUE(ref.SetFirstFrame(first, cam));
-  auto same_bits = [](const auto& a, const auto& b) {
-    return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(*a.data()) * a.size()) == 0;
-  };
-  // Normal equations at a moved pose with spread inverse depths (some points out of view at
-  // the far pose, Huber and outlier branches both reached on the rendered room).
-  const ImagePyramid moved(room.Render(cam, T_w_0 * SE3(SO3::Exp(Eigen::Vector3d(0.01, 0.02, 0.0)),
-                                                         Eigen::Vector3d(0.06, 0.01, 0.02))), 5);
-  std::vector<double> idepths(fast.candidate_pixels().size());
-  for (size_t i = 0; i < idepths.size(); ++i) idepths[i] = 0.5 + 0.001 * static_cast<double>(i % 997);
-  const std::vector<SE3> poses = {SE3(), SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.01, 0.0)), Eigen::Vector3d(-0.05, 0.0, 0.01)),
-                                  SE3(SO3::Exp(Eigen::Vector3d(0.05, -0.04, 0.02)), Eigen::Vector3d(0.3, 0.1, -0.2))};
-  int compared = 0;
-  for (int level = 0; level < 4; ++level) {
-    for (const SE3& T : poses) {
-      Eigen::Matrix<double, 8, 8> H_f, H_r;
-      Eigen::Matrix<double, 8, 1> g_f, g_r8;
-      std::vector<Eigen::Matrix<double, 8, 1>> xr_f, xr_r;
-      std::vector<double> rr_f, rr_r, gr_f, gr_r;
-      const AffineBrightness ab{0.05, -2.0};
-      const double e_f = fast.LinearizeAt(moved, level, T, ab, idepths, &H_f, &g_f, &xr_f, &rr_f, &gr_f);
-      const double e_r = ref.LinearizeAt(moved, level, T, ab, idepths, &H_r, &g_r8, &xr_r, &rr_r, &gr_r);
-      ASSERT_EQ(std::memcmp(&e_f, &e_r, sizeof(double)), 0) << "level " << level;
-      EXPECT_EQ(std::memcmp(H_f.data(), H_r.data(), sizeof(double) * 64), 0) << "level " << level;
-      EXPECT_EQ(std::memcmp(g_f.data(), g_r8.data(), sizeof(double) * 8), 0) << "level " << level;
-      EXPECT_TRUE(same_bits(xr_f, xr_r) && same_bits(rr_f, rr_r) && same_bits(gr_f, gr_r)) << "level " << level;
-      EXPECT_GT(H_f.norm(), 0.0);
-      ++compared;
+  // The defaults (with initializer.avx2_accumulate: a point's H, g, H_xr updates in AVX2
+  // lanes where the CPU has them) and cached_evaluate with the 2-double columns.
+  for (bool lanes : {true, false}) {
+    SCOPED_TRACE(lanes ? "avx2_accumulate" : "2-double columns");
+    MonocularInitializerOptions fast_options, ref_options;
+    ref_options.cached_evaluate = false;
+    fast_options.avx2_accumulate = lanes;
+    ASSERT_TRUE(MonocularInitializerOptions().cached_evaluate &&
+                MonocularInitializerOptions().avx2_accumulate);
+    MonocularInitializer fast(fast_options), ref(ref_options);
+    const ImagePyramid first(room.Render(cam, T_w_0), 5);
+    ASSERT_TRUE(fast.SetFirstFrame(first, cam));
+    ASSERT_TRUE(ref.SetFirstFrame(first, cam));
+    auto same_bits = [](const auto& a, const auto& b) {
+      return a.size() == b.size() &&
+             std::memcmp(a.data(), b.data(), sizeof(*a.data()) * a.size()) == 0;
+    };
+    // Normal equations at a moved pose with spread inverse depths (some points out of view at
+    // the far pose, Huber and outlier branches both reached on the rendered room).
+    const ImagePyramid moved(
+        room.Render(cam, T_w_0 * SE3(SO3::Exp(Eigen::Vector3d(0.01, 0.02, 0.0)),
+                                     Eigen::Vector3d(0.06, 0.01, 0.02))),
+        5);
+    std::vector<double> idepths(fast.candidate_pixels().size());
+    for (size_t i = 0; i < idepths.size(); ++i)
+      idepths[i] = 0.5 + 0.001 * static_cast<double>(i % 997);
+    const std::vector<SE3> poses = {
+        SE3(), SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.01, 0.0)), Eigen::Vector3d(-0.05, 0.0, 0.01)),
+        SE3(SO3::Exp(Eigen::Vector3d(0.05, -0.04, 0.02)), Eigen::Vector3d(0.3, 0.1, -0.2))};
+    int compared = 0;
+    for (int level = 0; level < 4; ++level) {
+      for (const SE3& T : poses) {
+        Eigen::Matrix<double, 8, 8> H_f, H_r;
+        Eigen::Matrix<double, 8, 1> g_f, g_r8;
+        std::vector<Eigen::Matrix<double, 8, 1>> xr_f, xr_r;
+        std::vector<double> rr_f, rr_r, gr_f, gr_r;
+        const AffineBrightness ab{0.05, -2.0};
+        const double e_f =
+            fast.LinearizeAt(moved, level, T, ab, idepths, &H_f, &g_f, &xr_f, &rr_f, &gr_f);
+        const double e_r =
+            ref.LinearizeAt(moved, level, T, ab, idepths, &H_r, &g_r8, &xr_r, &rr_r, &gr_r);
+        ASSERT_EQ(std::memcmp(&e_f, &e_r, sizeof(double)), 0) << "level " << level;
+        EXPECT_EQ(std::memcmp(H_f.data(), H_r.data(), sizeof(double) * 64), 0) << "level " << level;
+        EXPECT_EQ(std::memcmp(g_f.data(), g_r8.data(), sizeof(double) * 8), 0) << "level " << level;
+        EXPECT_TRUE(same_bits(xr_f, xr_r) && same_bits(rr_f, rr_r) && same_bits(gr_f, gr_r))
+            << "level " << level;
+        EXPECT_GT(H_f.norm(), 0.0);
+        ++compared;
+      }
     }
+    EXPECT_EQ(compared, 12);
+    // A whole initialization: every frame's state and the result.
+    for (int k = 1; k <= 40 && fast.state() == MonocularInitializer::State::kNeedMore; ++k) {
+      const SE3 T_w_k = T_w_0 * SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.002 * k, 0.001 * k)),
+                                    Eigen::Vector3d(0.02 * k, 0.004 * k, 0.005 * k));
+      const ImagePyramid frame(room.Render(cam, T_w_k), 5);
+      ASSERT_EQ(fast.AddFrame(frame), ref.AddFrame(frame)) << "frame " << k;
+      const Eigen::Vector3d t_f = fast.T_cur_first().translation(),
+                            t_r = ref.T_cur_first().translation();
+      ASSERT_EQ(std::memcmp(t_f.data(), t_r.data(), sizeof(double) * 3), 0) << "frame " << k;
+      ASSERT_TRUE(same_bits(fast.candidate_idepths(), ref.candidate_idepths())) << "frame " << k;
+    }
+    ASSERT_EQ(fast.state(), MonocularInitializer::State::kSuccess) << fast.message();
+    const Eigen::Vector4d q_f = fast.T_cur_first().rotation().quaternion().coeffs();
+    const Eigen::Vector4d q_r = ref.T_cur_first().rotation().quaternion().coeffs();
+    EXPECT_EQ(std::memcmp(q_f.data(), q_r.data(), sizeof(double) * 4), 0);
   }
-  EXPECT_EQ(compared, 12);
-  // A whole initialization: every frame's state and the result.
-  for (int k = 1; k <= 40 && fast.state() == MonocularInitializer::State::kNeedMore; ++k) {
-    const SE3 T_w_k = T_w_0 * SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.002 * k, 0.001 * k)),
-                                  Eigen::Vector3d(0.02 * k, 0.004 * k, 0.005 * k));
-    const ImagePyramid frame(room.Render(cam, T_w_k), 5);
-    ASSERT_EQ(fast.AddFrame(frame), ref.AddFrame(frame)) << "frame " << k;
-    const Eigen::Vector3d t_f = fast.T_cur_first().translation(), t_r = ref.T_cur_first().translation();
-    ASSERT_EQ(std::memcmp(t_f.data(), t_r.data(), sizeof(double) * 3), 0) << "frame " << k;
-    ASSERT_TRUE(same_bits(fast.candidate_idepths(), ref.candidate_idepths())) << "frame " << k;
-  }
-  ASSERT_EQ(fast.state(), MonocularInitializer::State::kSuccess) << fast.message();
-  const Eigen::Vector4d q_f = fast.T_cur_first().rotation().quaternion().coeffs();
-  const Eigen::Vector4d q_r = ref.T_cur_first().rotation().quaternion().coeffs();
-  EXPECT_EQ(std::memcmp(q_f.data(), q_r.data(), sizeof(double) * 4), 0);
 }
 
 TEST(MonocularInitializerTest, PureRotationDoesNotInitialize) {
