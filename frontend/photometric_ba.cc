@@ -40,6 +40,27 @@ double HuberEnergy(double r, double k) {
   return a <= k ? r * r : k * (2.0 * a - k);
 }
 
+// The host pattern's intensity variance (population, over the kPatternSize samples; one pass,
+// E[v^2] - E[v]^2 clamped at 0: intensities are 0-255, so the cancellation costs nothing here).
+double PatternVariance(const std::array<float, kPatternSize>& pattern) {
+  double mean = 0.0, mean_sq = 0.0;
+  for (const float v : pattern) {
+    mean += v;
+    mean_sq += static_cast<double>(v) * v;
+  }
+  mean /= kPatternSize;
+  return std::max(0.0, mean_sq / kPatternSize - mean * mean);
+}
+
+// A pair's outlier bound on its pattern energy (PhotometricBAOptions::contrast_outlier_ratio):
+// the fixed outlier_energy, or below it the bound scaled by the host pattern's contrast as
+// the target sees it (ea = exp(a_t - a_h)).
+double PairOutlierEnergy(const PhotometricBAOptions& o, double ea, double host_variance) {
+  if (!(o.contrast_outlier_ratio > 0.0)) return o.outlier_energy;
+  const double scaled = o.contrast_outlier_ratio * kPatternSize * ea * ea * host_variance;
+  return std::min(o.outlier_energy, std::max(o.contrast_outlier_floor, scaled));
+}
+
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
 #define DVIO_BA_CLONES __attribute__((target_clones("avx2", "default")))
 #else
@@ -153,22 +174,26 @@ std::vector<PhotometricBAFramePair> FramePairs(const std::vector<PhotometricBAKe
 
 std::vector<std::array<float, kPatternSize>> HostPatterns(const std::vector<PhotometricBAKeyframe>& kfs,
                                                           const std::vector<PhotometricBAPoint>& pts,
-                                                          bool prefetch = false) {
+                                                          bool prefetch = false,
+                                                          const std::vector<uint8_t>* use = nullptr) {
+  // With `use`, only the points with use[i] are sampled (the others stay zero: a Linearize
+  // with the same `use` does not read them).
   std::vector<std::array<float, kPatternSize>> out(pts.size());
+  auto used = [&](size_t i) { return use == nullptr || (*use)[i] != 0; };
   // With `prefetch` (ba.prefetch) the host rows of the point kAhead later are prefetched (the
   // level-0 images do not stay in cache; perf on V1_02_s7.5 vio: 2.1 % -> 0.9 % of the run).
   // It changes no value.
   constexpr size_t kAhead = 8;
   for (size_t i = 0; i < pts.size(); ++i) {
 #if defined(__GNUC__) || defined(__clang__)
-    if (prefetch && i + kAhead < pts.size()) {
+    if (prefetch && i + kAhead < pts.size() && used(i + kAhead)) {
       const PhotometricBAPoint& q = pts[i + kAhead];
       const PyramidLevel& img = *kfs[q.host].image;
       const float qx = static_cast<float>(q.pixel.x()), qy = static_cast<float>(q.pixel.y());
       if (img.Inside(qx, qy, kPatternRadius + 1.0f)) PrefetchFootprint(img, qx, qy);
     }
 #endif
-    out[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
+    if (used(i)) out[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
   }
   return out;
 }
@@ -439,9 +464,119 @@ __attribute__((target("avx2"))) void PatternSumsAvx2(const PatternSumArgs& a, do
   for (int g = 0; g < 4; ++g) _mm256_storeu_pd(out + 4 * g, acc[g]);
 }
 
+
+// One used (point, target) pair's share of Linearize's sums (ba.pair_kernel), the scalar
+// block's operations as AVX2 lanes, no FMA. Every output element is the same expression as
+// in the Eigen code it replaces, where each inner product of length 2 has a single order
+// (x0 y0 + x1 y1):
+//   tmp = D^T gg, M_66 = tmp D, D^T gI, D^T g1, D^T g_res, gg_e = gg e_rho, c_6 = D^T gg_e,
+//   c6 = gI . e_rho, c7 = g1 . e_rho; M_pair += M, v_pair += v (element by element);
+//   Hcr host += Adj^T c_6 in Eigen's (SSE2 build) order per element i,
+//   (p0 + (p2 + p4)) + (p1 + (p3 + p5)) with p_k = Adj(k, i) c_k (here with lanes over i,
+//   from the rows of Adj: adj_rows = Adj^T column-major); host [6] += c6, [7] += ea c7;
+//   Hcr target -= c; hrr += e_rho . gg_e, grr += g_res . e_rho.
+// D: the 2 x 6 column-major d u / d xi; gg: 2 x 2 column-major.
+struct PairKernelArgs {
+  const double* D;
+  const double* e_rho;
+  const double* gg;
+  const double* gI;
+  const double* g1;
+  const double* g_res;
+  double II, I1, S1, Ir, r1;
+  const double* adj_rows;  // Adj^T, column-major (column k = row k of Adj)
+  double ea_lin;
+};
+
+__attribute__((target("avx2"))) void AccumulatePairAvx2(const PairKernelArgs& a, double* Mp, double* vp, double* col_h,
+                                                        double* col_t, double* hrr, double* grr) {
+  const double* D = a.D;
+  const __m256d l0 = _mm256_loadu_pd(D), l1 = _mm256_loadu_pd(D + 4);
+  const __m256d d0 = _mm256_permute4x64_pd(_mm256_unpacklo_pd(l0, l1), 0xD8);  // D(0, 0..3)
+  const __m256d d1 = _mm256_permute4x64_pd(_mm256_unpackhi_pd(l0, l1), 0xD8);  // D(1, 0..3)
+  const __m128d l2 = _mm_loadu_pd(D + 8), l3 = _mm_loadu_pd(D + 10);
+  const __m128d d0h = _mm_unpacklo_pd(l2, l3), d1h = _mm_unpackhi_pd(l2, l3);  // D(0 / 1, 4..5)
+  // x0 D(0, i) + x1 D(1, i) for i = 0..3 (lo) and 4..5 (hi) (macros: a lambda would not get
+  // the function's target).
+#define DVIO_LIN_LO(x0, x1) _mm256_add_pd(_mm256_mul_pd(d0, _mm256_set1_pd(x0)), _mm256_mul_pd(d1, _mm256_set1_pd(x1)))
+#define DVIO_LIN_HI(x0, x1) _mm_add_pd(_mm_mul_pd(d0h, _mm_set1_pd(x0)), _mm_mul_pd(d1h, _mm_set1_pd(x1)))
+  const double* gg = a.gg;
+  const __m256d t0 = DVIO_LIN_LO(gg[0], gg[1]), t1 = DVIO_LIN_LO(gg[2], gg[3]);  // columns of D^T gg
+  const __m128d t0h = DVIO_LIN_HI(gg[0], gg[1]), t1h = DVIO_LIN_HI(gg[2], gg[3]);
+  const __m256d gI_lo = DVIO_LIN_LO(a.gI[0], a.gI[1]), g1_lo = DVIO_LIN_LO(a.g1[0], a.g1[1]);
+  const __m128d gI_hi = DVIO_LIN_HI(a.gI[0], a.gI[1]), g1_hi = DVIO_LIN_HI(a.g1[0], a.g1[1]);
+  alignas(32) double dgI[8], dg1[8];
+  _mm256_store_pd(dgI, gI_lo);
+  _mm_store_pd(dgI + 4, gI_hi);
+  _mm256_store_pd(dg1, g1_lo);
+  _mm_store_pd(dg1 + 4, g1_hi);
+  for (int j = 0; j < 6; ++j) {
+    const __m256d sj0 = _mm256_set1_pd(D[2 * j]), sj1 = _mm256_set1_pd(D[2 * j + 1]);
+    const __m256d m_lo = _mm256_add_pd(_mm256_mul_pd(t0, sj0), _mm256_mul_pd(t1, sj1));
+    const __m128d m_hi = _mm_add_pd(_mm_mul_pd(t0h, _mm256_castpd256_pd128(sj0)),
+                                    _mm_mul_pd(t1h, _mm256_castpd256_pd128(sj1)));
+    double* m = Mp + 8 * j;
+    _mm256_storeu_pd(m, _mm256_add_pd(_mm256_loadu_pd(m), m_lo));
+    _mm_storeu_pd(m + 4, _mm_add_pd(_mm_loadu_pd(m + 4), m_hi));
+    m[6] += dgI[j];
+    m[7] += dg1[j];
+  }
+  _mm256_storeu_pd(Mp + 48, _mm256_add_pd(_mm256_loadu_pd(Mp + 48), gI_lo));
+  _mm_storeu_pd(Mp + 52, _mm_add_pd(_mm_loadu_pd(Mp + 52), gI_hi));
+  Mp[54] += a.II;
+  Mp[55] += a.I1;
+  _mm256_storeu_pd(Mp + 56, _mm256_add_pd(_mm256_loadu_pd(Mp + 56), g1_lo));
+  _mm_storeu_pd(Mp + 60, _mm_add_pd(_mm_loadu_pd(Mp + 60), g1_hi));
+  Mp[62] += a.I1;
+  Mp[63] += a.S1;
+  _mm256_storeu_pd(vp, _mm256_add_pd(_mm256_loadu_pd(vp), DVIO_LIN_LO(a.g_res[0], a.g_res[1])));
+  _mm_storeu_pd(vp + 4, _mm_add_pd(_mm_loadu_pd(vp + 4), DVIO_LIN_HI(a.g_res[0], a.g_res[1])));
+  vp[6] += a.Ir;
+  vp[7] += a.r1;
+  const double* e = a.e_rho;
+  const double gge0 = gg[0] * e[0] + gg[2] * e[1], gge1 = gg[1] * e[0] + gg[3] * e[1];
+  const __m256d c_lo = DVIO_LIN_LO(gge0, gge1);
+  const __m128d c_hi = DVIO_LIN_HI(gge0, gge1);
+  const double c6 = a.gI[0] * e[0] + a.gI[1] * e[1], c7 = a.g1[0] * e[0] + a.g1[1] * e[1];
+  // c[4..7] as one register built from registers (a 32-byte load over the three smaller
+  // stores of c[4..5], c6, c7 would miss the store forwarding).
+  const __m256d c_47 = _mm256_insertf128_pd(_mm256_castpd128_pd256(c_hi), _mm_set_pd(c7, c6), 1);
+  alignas(32) double c[8];
+  _mm256_store_pd(c, c_lo);
+  _mm256_store_pd(c + 4, c_47);
+  const double* R = a.adj_rows;
+  __m256d P_lo[6];
+  __m128d P_hi[6];
+  for (int k = 0; k < 6; ++k) {
+    P_lo[k] = _mm256_mul_pd(_mm256_loadu_pd(R + 6 * k), _mm256_set1_pd(c[k]));
+    P_hi[k] = _mm_mul_pd(_mm_loadu_pd(R + 6 * k + 4), _mm_set1_pd(c[k]));
+  }
+  const __m256d o_lo = _mm256_add_pd(_mm256_add_pd(P_lo[0], _mm256_add_pd(P_lo[2], P_lo[4])),
+                                     _mm256_add_pd(P_lo[1], _mm256_add_pd(P_lo[3], P_lo[5])));
+  const __m128d o_hi =
+      _mm_add_pd(_mm_add_pd(P_hi[0], _mm_add_pd(P_hi[2], P_hi[4])), _mm_add_pd(P_hi[1], _mm_add_pd(P_hi[3], P_hi[5])));
+  _mm256_storeu_pd(col_h, _mm256_add_pd(_mm256_loadu_pd(col_h), o_lo));
+  _mm_storeu_pd(col_h + 4, _mm_add_pd(_mm_loadu_pd(col_h + 4), o_hi));
+  col_h[6] += c6;
+  col_h[7] += a.ea_lin * c7;
+  _mm256_storeu_pd(col_t, _mm256_sub_pd(_mm256_loadu_pd(col_t), c_lo));
+  _mm256_storeu_pd(col_t + 4, _mm256_sub_pd(_mm256_loadu_pd(col_t + 4), c_47));
+  *hrr += e[0] * gge0 + e[1] * gge1;
+  *grr += a.g_res[0] * e[0] + a.g_res[1] * e[1];
+#undef DVIO_LIN_LO
+#undef DVIO_LIN_HI
+}
+
 #else
 #define DVIO_BA_SUMS_AVX2 0
 #endif
+
+// Prefetches the n doubles at p (a column of Hcr about to be zeroed and summed into) for
+// writing.
+inline void PrefetchColumnForWrite(const double* p, int n) {
+  for (int j = 0; j < n; j += 8) __builtin_prefetch(p + j, 1, 3);
+  if (n > 0) __builtin_prefetch(p + n - 1, 1, 3);
+}
 
 // The factored accumulation of the window's normal equations (see
 // LinearizePhotometricWindow).
@@ -457,7 +592,10 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
   for (const PhotometricBAKeyframe& k : kfs) fej = fej || (options.first_estimate_jacobians && k.has_lin);
   sys->H.setZero(dim, dim);
   sys->g.setZero(dim);
-  sys->Hcr.setZero(dim, static_cast<Eigen::Index>(np));
+  // Hcr's columns are zeroed point by point in the loop below, right before they are summed
+  // into (a setZero of the whole ~1 MB here left the early columns out of cache by the time
+  // their point came; the same zeros either way).
+  sys->Hcr.resize(dim, static_cast<Eigen::Index>(np));
   sys->Hrr.assign(np, 0.0);
   sys->gr.assign(np, 0.0);
   sys->point_energy.assign(np, 0.0);
@@ -484,6 +622,25 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
 #else
   const bool batched = false;
 #endif
+#if DVIO_BA_SUMS_AVX2
+  const bool pair_kernel = use_avx2 && options.pair_kernel;
+#endif
+  // pair_kernel: Adj^T of every (host, target)'s linearization-point pair, column-major (its
+  // columns are the rows of Adj); on the stack for windows of up to 8 keyframes (no heap
+  // allocation), else on the heap.
+  constexpr size_t kLocalPairs = 64;
+  std::array<Matrix6d, kLocalPairs> adj_rows_local;
+  std::vector<Matrix6d> adj_rows_heap;
+  Matrix6d* adj_rows = adj_rows_local.data();
+#if DVIO_BA_SUMS_AVX2
+  if (pair_kernel) {
+    if (fls.size() > kLocalPairs) {
+      adj_rows_heap.resize(fls.size());
+      adj_rows = adj_rows_heap.data();
+    }
+    for (size_t j = 0; j < fls.size(); ++j) adj_rows[j] = fls[j].adj.transpose();
+  }
+#endif
   std::optional<PairPoseLanes> pose_lanes, lin_lanes;
   if (batched) {
     pose_lanes.emplace(fps, nk);
@@ -500,22 +657,29 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
     ProjectIntoTargets(camera, fps, kfs, pts[j], rho_of(j), prefetch, out);
   };
   for (size_t i = 0; i < np; ++i) {
+    sys->Hcr.col(static_cast<Eigen::Index>(i)).setZero();
+    if (i + 1 < np) PrefetchColumnForWrite(sys->Hcr.data() + static_cast<ptrdiff_t>(i + 1) * dim, dim);
     if (!use.empty() && !use[i]) continue;
     if (next_for == i) {
       cur.swap(next);
     } else {
       project(i, false, cur.data());
     }
+    // The next point that is used (with a sparse `use`, as the marginalization's, the
+    // prefetch goes to the point processed next, not to the next index).
+    size_t j = i + 1;
+    while (j < np && !use.empty() && !use[j]) ++j;
     next_for = np;
-    if (i + 1 < np && (use.empty() || use[i + 1])) {
-      project(i + 1, options.prefetch, next.data());
-      next_for = i + 1;
+    if (j < np) {
+      project(j, options.prefetch, next.data());
+      next_for = j;
     }
     const PhotometricBAPoint& p = pts[i];
     const double rho = rho_of(i);
     const Eigen::Vector3d ray((p.pixel.x() - camera.cx()) / camera.fx(), (p.pixel.y() - camera.cy()) / camera.fy(),
                               1.0);
     double hrr = 0.0, grr = 0.0, e_point = 0.0;
+    const double host_variance = options.contrast_outlier_ratio > 0.0 ? PatternVariance(host_pattern[i]) : 0.0;
     for (int t = 0; t < nk; ++t) {
       if (t == p.host) continue;
       uint8_t& state = sys->pair[i * nk + t];
@@ -582,7 +746,7 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
             });
       }
       if (energy_pairs && (*energy_pairs)[i * nk + t] == 1) e_pairs += in ? ep : options.outlier_energy;
-      state = !in ? 0 : (ep > options.outlier_energy ? 2 : 1);
+      state = !in ? 0 : (ep > PairOutlierEnergy(options, fp.ea, host_variance) ? 2 : 1);
       if (state != 1) continue;
       if (fej && (kfs[p.host].has_lin || kfs[t].has_lin)) {
         if (batched) {
@@ -601,6 +765,28 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
         }
       }
       e_point += ep;
+#if DVIO_BA_SUMS_AVX2
+      if (pair_kernel) {
+        PairKernelArgs ka;
+        ka.D = D.data();
+        ka.e_rho = e_rho.data();
+        ka.gg = gg.data();
+        ka.gI = gI.data();
+        ka.g1 = g1.data();
+        ka.g_res = g_res.data();
+        ka.II = II;
+        ka.I1 = I1;
+        ka.S1 = S1;
+        ka.Ir = Ir;
+        ka.r1 = r1;
+        ka.adj_rows = adj_rows[p.host * nk + t].data();
+        ka.ea_lin = fl.ea;
+        double* col = sys->Hcr.data() + static_cast<ptrdiff_t>(i) * dim;
+        AccumulatePairAvx2(ka, M_pair[p.host * nk + t].data(), v_pair[p.host * nk + t].data(), col + kKf * p.host,
+                           col + kKf * t, &hrr, &grr);
+        continue;
+      }
+#endif
       const Eigen::Matrix<double, 6, 2> Dt = D.transpose();
       Matrix8d M;
       M.topLeftCorner<6, 6>().noalias() = Dt * gg * D;
@@ -745,6 +931,35 @@ void LowerRankUpdatesRange(double* S, int n, const double* U, const int* idx, co
 }
 
 #if DVIO_BA_SUMS_AVX2
+// One point's share of a 4-column x 8-row tile (a0: rows r0 .. r0 + 3, a1: r0 + 4 .. r0 + 7 of
+// columns c0 .. c0 + 3): s = alpha u[c0 .. c0 + 3] as one product, a[j] += s_j u[rows], no FMA.
+__attribute__((target("avx2"), always_inline)) inline void AddPointToTile8(const double* u, double alpha, int c0,
+                                                                           int r0, __m256d* a0, __m256d* a1) {
+  const __m256d sc = _mm256_mul_pd(_mm256_set1_pd(alpha), _mm256_loadu_pd(u + c0));
+  const __m256d x0 = _mm256_loadu_pd(u + r0), x1 = _mm256_loadu_pd(u + r0 + 4);
+  const __m256d s0 = _mm256_permute4x64_pd(sc, 0x00), s1 = _mm256_permute4x64_pd(sc, 0x55);
+  const __m256d s2 = _mm256_permute4x64_pd(sc, 0xAA), s3 = _mm256_permute4x64_pd(sc, 0xFF);
+  a0[0] = _mm256_add_pd(a0[0], _mm256_mul_pd(s0, x0));
+  a1[0] = _mm256_add_pd(a1[0], _mm256_mul_pd(s0, x1));
+  a0[1] = _mm256_add_pd(a0[1], _mm256_mul_pd(s1, x0));
+  a1[1] = _mm256_add_pd(a1[1], _mm256_mul_pd(s1, x1));
+  a0[2] = _mm256_add_pd(a0[2], _mm256_mul_pd(s2, x0));
+  a1[2] = _mm256_add_pd(a1[2], _mm256_mul_pd(s2, x1));
+  a0[3] = _mm256_add_pd(a0[3], _mm256_mul_pd(s3, x0));
+  a1[3] = _mm256_add_pd(a1[3], _mm256_mul_pd(s3, x1));
+}
+
+// The same for a 4-column x 4-row tile (rows r0 .. r0 + 3), where the triangle has 4 rows left.
+__attribute__((target("avx2"), always_inline)) inline void AddPointToTile4(const double* u, double alpha, int c0,
+                                                                           int r0, __m256d* a0) {
+  const __m256d sc = _mm256_mul_pd(_mm256_set1_pd(alpha), _mm256_loadu_pd(u + c0));
+  const __m256d x0 = _mm256_loadu_pd(u + r0);
+  a0[0] = _mm256_add_pd(a0[0], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0x00), x0));
+  a0[1] = _mm256_add_pd(a0[1], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0x55), x0));
+  a0[2] = _mm256_add_pd(a0[2], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0xAA), x0));
+  a0[3] = _mm256_add_pd(a0[3], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0xFF), x0));
+}
+
 // LowerRankUpdatesRange's element operations as AVX2 intrinsics (no FMA): tiles of 4
 // columns x 8 rows (4 where the triangle has only 4 rows left); s = alpha_e u_e[c0 .. c0 + 3]
 // as one product, each s_j broadcast and times the tile's rows of u_e, added in point order.
@@ -761,21 +976,7 @@ __attribute__((target("avx2"))) void LowerRankUpdatesRangeAvx2(double* S, int n,
         a0[j] = _mm256_loadu_pd(col[j] + r0);
         a1[j] = _mm256_loadu_pd(col[j] + r0 + 4);
       }
-      for (int e = e0; e < e1; ++e) {
-        const double* u = U + static_cast<ptrdiff_t>(idx[e]) * n;
-        const __m256d sc = _mm256_mul_pd(_mm256_set1_pd(alpha[e]), _mm256_loadu_pd(u + c0));
-        const __m256d x0 = _mm256_loadu_pd(u + r0), x1 = _mm256_loadu_pd(u + r0 + 4);
-        const __m256d s0 = _mm256_permute4x64_pd(sc, 0x00), s1 = _mm256_permute4x64_pd(sc, 0x55);
-        const __m256d s2 = _mm256_permute4x64_pd(sc, 0xAA), s3 = _mm256_permute4x64_pd(sc, 0xFF);
-        a0[0] = _mm256_add_pd(a0[0], _mm256_mul_pd(s0, x0));
-        a1[0] = _mm256_add_pd(a1[0], _mm256_mul_pd(s0, x1));
-        a0[1] = _mm256_add_pd(a0[1], _mm256_mul_pd(s1, x0));
-        a1[1] = _mm256_add_pd(a1[1], _mm256_mul_pd(s1, x1));
-        a0[2] = _mm256_add_pd(a0[2], _mm256_mul_pd(s2, x0));
-        a1[2] = _mm256_add_pd(a1[2], _mm256_mul_pd(s2, x1));
-        a0[3] = _mm256_add_pd(a0[3], _mm256_mul_pd(s3, x0));
-        a1[3] = _mm256_add_pd(a1[3], _mm256_mul_pd(s3, x1));
-      }
+      for (int e = e0; e < e1; ++e) AddPointToTile8(U + static_cast<ptrdiff_t>(idx[e]) * n, alpha[e], c0, r0, a0, a1);
       for (int j = 0; j < 4; ++j) {
         _mm256_storeu_pd(col[j] + r0, a0[j]);
         _mm256_storeu_pd(col[j] + r0 + 4, a1[j]);
@@ -784,16 +985,93 @@ __attribute__((target("avx2"))) void LowerRankUpdatesRangeAvx2(double* S, int n,
     if (r0 < n) {  // 4 rows left
       __m256d a0[4];
       for (int j = 0; j < 4; ++j) a0[j] = _mm256_loadu_pd(col[j] + r0);
+      for (int e = e0; e < e1; ++e) AddPointToTile4(U + static_cast<ptrdiff_t>(idx[e]) * n, alpha[e], c0, r0, a0);
+      for (int j = 0; j < 4; ++j) _mm256_storeu_pd(col[j] + r0, a0[j]);
+    }
+  }
+}
+
+// ba.sparse_schur: LowerRankUpdatesRangeAvx2's updates with the terms that are zero left
+// out. A point's Hcr column u has a zero 8-row block for every keyframe that is neither its
+// host nor a target of a used pair (measured on V1_02_s7.5 vio: 28 % of the blocks, 42 % of
+// the block pairs). For (r, c) with u[c] = 0 or u[r] = 0 (u and alpha finite) the term
+// (alpha u[c]) u[r] is +-0, and acc + (+-0) = acc for every acc but -0; the triangle's
+// elements never are -0 (H and every partial sum start from +0 and are sums of terms: a sum
+// is -0 only when both operands are), so leaving the term out changes no bit. A point with a
+// non-finite entry or alpha keeps every term. Tiles: for each 4-column group its rows in
+// 8-row blocks aligned with the keyframe blocks (a 4-row tile first where the group starts
+// mid-block), each over the list of the chunk's points whose column block and row block are
+// both nonzero, in point order. nb = n / 8 blocks; `lists` holds nb * nb * (e1 - e0) ints.
+__attribute__((target("avx2"))) void LowerRankUpdatesRangeSparseAvx2(double* S, int n, const double* U,
+                                                                     const int* idx, const double* alpha, int e0,
+                                                                     int e1, int* lists) {
+  const int nb = n / 8, cap = e1 - e0;
+  int count[16 * 16];
+  uint32_t mask[256];
+  for (int i = 0; i < nb * nb; ++i) count[i] = 0;
+  for (int e = e0; e < e1; ++e) {
+    const double* u = U + static_cast<ptrdiff_t>(idx[e]) * n;
+    uint32_t m = 0;
+    bool finite = std::isfinite(alpha[e]);
+    for (int b = 0; b < nb; ++b) {
+      const __m256d x0 = _mm256_loadu_pd(u + 8 * b), x1 = _mm256_loadu_pd(u + 8 * b + 4);
+      // Nonzero: any lane != 0 (NaN counts as nonzero); finite: x - x == 0 in every lane.
+      const __m256d z = _mm256_setzero_pd();
+      const int nz = _mm256_movemask_pd(_mm256_cmp_pd(x0, z, _CMP_NEQ_UQ)) |
+                     _mm256_movemask_pd(_mm256_cmp_pd(x1, z, _CMP_NEQ_UQ));
+      const int fin = _mm256_movemask_pd(_mm256_cmp_pd(_mm256_sub_pd(x0, x0), z, _CMP_EQ_OQ)) &
+                      _mm256_movemask_pd(_mm256_cmp_pd(_mm256_sub_pd(x1, x1), z, _CMP_EQ_OQ));
+      finite = finite && fin == 0xF;
+      if (nz != 0) m |= 1u << b;
+    }
+    mask[e - e0] = finite ? m : (1u << nb) - 1;
+  }
+  for (int bc = 0; bc < nb; ++bc) {
+    for (int br = bc; br < nb; ++br) {
+      const uint32_t both = (1u << bc) | (1u << br);
+      int* list = lists + (bc * nb + br) * cap;
+      int k = 0;
       for (int e = e0; e < e1; ++e) {
-        const double* u = U + static_cast<ptrdiff_t>(idx[e]) * n;
-        const __m256d sc = _mm256_mul_pd(_mm256_set1_pd(alpha[e]), _mm256_loadu_pd(u + c0));
-        const __m256d x0 = _mm256_loadu_pd(u + r0);
-        a0[0] = _mm256_add_pd(a0[0], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0x00), x0));
-        a0[1] = _mm256_add_pd(a0[1], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0x55), x0));
-        a0[2] = _mm256_add_pd(a0[2], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0xAA), x0));
-        a0[3] = _mm256_add_pd(a0[3], _mm256_mul_pd(_mm256_permute4x64_pd(sc, 0xFF), x0));
+        list[k] = e;
+        k += (mask[e - e0] & both) == both;
+      }
+      count[bc * nb + br] = k;
+    }
+  }
+  for (int c0 = 0; c0 < n; c0 += 4) {
+    double* col[4] = {S + static_cast<ptrdiff_t>(c0) * n, S + static_cast<ptrdiff_t>(c0 + 1) * n,
+                      S + static_cast<ptrdiff_t>(c0 + 2) * n, S + static_cast<ptrdiff_t>(c0 + 3) * n};
+    const int bc = c0 / 8;
+    int r0 = c0;
+    if (c0 % 8 == 4) {  // the 4 rows left of the column group's own block
+      const int* list = lists + (bc * nb + bc) * cap;
+      const int cnt = count[bc * nb + bc];
+      __m256d a0[4];
+      for (int j = 0; j < 4; ++j) a0[j] = _mm256_loadu_pd(col[j] + r0);
+      for (int k = 0; k < cnt; ++k) {
+        const int e = list[k];
+        AddPointToTile4(U + static_cast<ptrdiff_t>(idx[e]) * n, alpha[e], c0, r0, a0);
       }
       for (int j = 0; j < 4; ++j) _mm256_storeu_pd(col[j] + r0, a0[j]);
+      r0 += 4;
+    }
+    for (; r0 < n; r0 += 8) {
+      const int br = r0 / 8;
+      const int* list = lists + (bc * nb + br) * cap;
+      const int cnt = count[bc * nb + br];
+      __m256d a0[4], a1[4];
+      for (int j = 0; j < 4; ++j) {
+        a0[j] = _mm256_loadu_pd(col[j] + r0);
+        a1[j] = _mm256_loadu_pd(col[j] + r0 + 4);
+      }
+      for (int k = 0; k < cnt; ++k) {
+        const int e = list[k];
+        AddPointToTile8(U + static_cast<ptrdiff_t>(idx[e]) * n, alpha[e], c0, r0, a0, a1);
+      }
+      for (int j = 0; j < 4; ++j) {
+        _mm256_storeu_pd(col[j] + r0, a0[j]);
+        _mm256_storeu_pd(col[j] + r0 + 4, a1[j]);
+      }
     }
   }
 }
@@ -802,23 +1080,45 @@ __attribute__((target("avx2"))) void LowerRankUpdatesRangeAvx2(double* S, int n,
 // The points are taken in chunks of `chunk` (0: all in one), every tile updated over a chunk
 // before the next chunk (its columns stay in cache across the tiles); each element still
 // adds its points in order. `avx2`: LowerRankUpdatesRangeAvx2 (when the CPU has it).
+// With b (n entries): after a chunk's tiles, b -= beta_e u_e for the chunk's points in order
+// (b[r] - u_e[r] beta_e per element, as Eigen's `b -= u * beta`), while their columns are in
+// cache (a separate pass over all columns before).
+// `sparse` (with avx2, n % 8 == 0, n <= 128): LowerRankUpdatesRangeSparseAvx2, its lists in
+// *lists (resized as needed; kept by the caller, no allocation once grown).
 void LowerRankUpdates(double* S, int n, const double* U, const int* idx, const double* alpha, int m, int chunk,
-                      bool avx2) {
+                      bool avx2, double* b = nullptr, const double* beta = nullptr, bool sparse = false,
+                      std::vector<int>* lists = nullptr) {
   if (chunk <= 0) chunk = std::max(m, 1);
 #if DVIO_BA_SUMS_AVX2
   avx2 = avx2 && CpuHasAvx2();
+  sparse = sparse && avx2 && lists != nullptr && n % 8 == 0 && n <= 128 && chunk <= 256;
+  if (sparse) {
+    const size_t need = static_cast<size_t>(n / 8) * (n / 8) * std::min(chunk, std::max(m, 1));
+    if (lists->size() < need) lists->resize(need);
+  }
 #else
   avx2 = false;
+  sparse = false;
 #endif
   for (int e0 = 0; e0 < m; e0 += chunk) {
     const int e1 = std::min(m, e0 + chunk);
 #if DVIO_BA_SUMS_AVX2
-    if (avx2) {
+    if (sparse) {
+      LowerRankUpdatesRangeSparseAvx2(S, n, U, idx, alpha, e0, e1, lists->data());
+    } else if (avx2) {
       LowerRankUpdatesRangeAvx2(S, n, U, idx, alpha, e0, e1);
-      continue;
+    } else {
+      LowerRankUpdatesRange(S, n, U, idx, alpha, e0, e1);
     }
-#endif
+#else
     LowerRankUpdatesRange(S, n, U, idx, alpha, e0, e1);
+#endif
+    if (b == nullptr) continue;
+    for (int e = e0; e < e1; ++e) {
+      const double* u = U + static_cast<ptrdiff_t>(idx[e]) * n;
+      const double be = beta[e];
+      for (int r = 0; r < n; ++r) b[r] -= u[r] * be;
+    }
   }
 }
 
@@ -878,23 +1178,27 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
     const bool tiled = c_.options.tiled_schur && dim % 4 == 0;
     schur_points_.clear();
     schur_alpha_.clear();
+    schur_beta_.clear();
     for (size_t i = 0; i < np_; ++i) {
       const Eigen::Index k = dim + static_cast<Eigen::Index>(i);
       hrr_d_[i] = sys.Hrr[i] * f + c_.options.idepth_hessian_offset;
       if (sys.Hrr[i] <= 0.0) continue;
       const auto col = c_.Hcr.col(static_cast<Eigen::Index>(i));
       if (tiled) {
+        // bs -= col * (rhs(k) / hrr_d) chunk by chunk inside LowerRankUpdates.
         schur_points_.push_back(static_cast<int>(i));
         schur_alpha_.push_back(-1.0 / hrr_d_[i]);
+        schur_beta_.push_back(rhs(k) / hrr_d_[i]);
       } else {
         S_.selfadjointView<Eigen::Lower>().rankUpdate(col, -1.0 / hrr_d_[i]);
+        bs -= col * (rhs(k) / hrr_d_[i]);
       }
-      bs -= col * (rhs(k) / hrr_d_[i]);
     }
     if (tiled) {
       LowerRankUpdates(S_.data(), dim, c_.Hcr.data(), schur_points_.data(), schur_alpha_.data(),
                        static_cast<int>(schur_points_.size()), c_.options.schur_chunk_points,
-                       c_.options.simd != SimdMode::kOff);
+                       c_.options.simd != SimdMode::kOff, bs.data(), schur_beta_.data(), c_.options.sparse_schur,
+                       &schur_lists_);
     }
     S_ = S_.selfadjointView<Eigen::Lower>();
     Eigen::VectorXd x = Eigen::VectorXd::Zero(dim);
@@ -948,6 +1252,8 @@ class PhotometricWindowProblem final : public TrustRegionProblem {
   std::vector<double> hrr_d_;
   std::vector<int> schur_points_;  // tiled_schur: the points eliminated, in order
   std::vector<double> schur_alpha_;  // and their -1 / (damped H_rr)
+  std::vector<double> schur_beta_;   // and their rhs / (damped H_rr)
+  std::vector<int> schur_lists_;     // sparse_schur: the per-block-pair point lists of a chunk
   std::vector<PhotometricBAKeyframe> trial_[2];
   std::vector<double> rho_[2];
   double energy_[2] = {0.0, 0.0};
@@ -1106,7 +1412,14 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
     if (prior) AddPhotometricPrior(*prior, kfs, &sys.H, &sys.g);
     H = sys.H.bottomRightCorner(dim, dim);
     g = sys.g.tail(dim);
-    Hcr = sys.Hcr.bottomRows(dim);
+    if (off == 0) {
+      // All keyframes free: Hcr is the whole of sys.Hcr. Its storage is taken instead of
+      // copied (~1 MB per linearization); sys.Hcr is not read again before the next
+      // Linearize refills it (the same buffers circulate, no allocation).
+      Hcr.swap(sys.Hcr);
+    } else {
+      Hcr = sys.Hcr.bottomRows(dim);
+    }
     // Priors towards the values before this call.
     for (int f = fixed; f < nk; ++f) {
       const int o = kKf * f - off;
@@ -1256,7 +1569,8 @@ PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& c
     leaves[i] = pts[i].host == leaving || (options.marginalize_out_of_view && !out_of_view.empty() && out_of_view[i]);
   }
   PhotometricWindowSystem sys;
-  const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts, options.prefetch);
+  // Only the leaving points are linearized (here and below, marg is a subset of leaves).
+  const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts, options.prefetch, &leaves);
   Linearize(camera, options, kfs, pts, host_pattern, leaves, &sys);
   // Fates: enough used pairs (DSO's isInlierNew) -> marginalized, else dropped.
   std::vector<uint8_t> marg(pts.size(), 0);

@@ -132,6 +132,28 @@ struct PhotometricBAOptions {
   // bits), at the current estimate and, with first-estimate Jacobians, at the linearization
   // points; false: one ProjectReferencePoint call per (point, target) and per FEJ pair.
   bool batched_projection = true;
+  // With simd auto on an AVX2 CPU: Linearize's per-(point, target) products (D^T gg D,
+  // D^T gI, ..., the Hcr column's Adj^T c) and their additions into the pair blocks and the
+  // Hcr column as AVX2 lanes with the same operations per element (each length-2 inner
+  // product has one order; Adj^T c keeps Eigen's order per element): the same bits; false:
+  // the Eigen expressions. Default false: no measurable gain (perf on V1_02_s7.5 vio, the same
+  // binary with it on / off: Linearize + the kernel 1364 / 1340 samples; the pairs wait on
+  // the image loads, not on these products).
+  bool pair_kernel = false;
+  // With tiled_schur and simd auto on an AVX2 CPU: the Schur point updates leave out the
+  // terms of a point's zero keyframe blocks in Hcr (keyframes that are neither its host nor
+  // a target of a used pair; each left-out term is +-0 and adds nothing to an element that
+  // is never -0, so the same bits; a point with a non-finite entry keeps every term).
+  bool sparse_schur = true;
+  // The pair's own contrast as its outlier bound (issue 13, the field scene's gain runaway;
+  // docs/DESIGN.md "The pair's own contrast as the outlier bound"): with ratio > 0 a pair is an
+  // outlier above min(outlier_energy, max(contrast_outlier_floor, ratio x 8 x exp(2 (a_t -
+  // a_h)) x var(host pattern))): a misaligned pair costs about both patches' variances, so on a
+  // low-contrast patch it stays under the fixed bound and, fitted, flattens the gain. 0: off
+  // (the default: on the field renders ratio 2 holds 6 of 9 within 10 % local scale instead of
+  // 5, but the held-out MH_05_s30 drifts 32x before a loss; the ten segments unchanged).
+  double contrast_outlier_ratio = 0.0;
+  double contrast_outlier_floor = 200.0;  // [intensity^2] the bound never below this
 
   template <typename V>
   void VisitFields(V& v) {
@@ -175,6 +197,15 @@ struct PhotometricBAOptions {
       "tiled_schur: points per pass over the tiles, 0 = all (same values either way)", opt::Min(0));
     v("batched_projection", batched_projection, "",
       "simd auto + AVX2: Linearize's projections four targets per AVX2 step (same values either way)");
+    v("pair_kernel", pair_kernel, "",
+      "simd auto + AVX2: Linearize's per-pair products and block sums as AVX2 lanes (same values either way)");
+    v("sparse_schur", sparse_schur, "",
+      "tiled_schur + simd auto + AVX2: Schur point updates skip zero keyframe blocks (same values either way)");
+    v("contrast_outlier_ratio", contrast_outlier_ratio, "-",
+      "pair outlier above min(outlier_energy, max(floor, ratio 8 exp(2 a_th) var(host pattern))); 0: off",
+      opt::Min(0));
+    v("contrast_outlier_floor", contrast_outlier_floor, "intensity^2", "with contrast_outlier_ratio: the bound's floor",
+      opt::Min(0));
   }
 };
 

@@ -315,7 +315,8 @@ TEST(PhotometricBATest, BatchedCandidateEnergyGivesTheOriginalBits) {
 // order) and against Eigen's per-point rank update: the same bits in every output, with the
 // marginalization gauge and with fixed keyframes. Chunks of 7 and 64 points (the default)
 // split the ~600 points unevenly; a window of 4 keyframes gives a 16 or 24 row triangle
-// (the AVX2 kernel's 8-row tiles and its 4-row remainder).
+// (the AVX2 kernel's 8-row tiles and its 4-row remainder). ba.sparse_schur (zero keyframe
+// blocks of Hcr skipped) on and off.
 TEST(PhotometricBATest, ChunkedAvx2SchurUpdatesGiveTheOriginalBits) {
   const Window w(600);
   std::vector<SE3> T = w.T_true;
@@ -325,13 +326,31 @@ TEST(PhotometricBATest, ChunkedAvx2SchurUpdatesGiveTheOriginalBits) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(-1, 1);
   for (PhotometricBAPoint& p : start) p.idepth *= 1.0 + 0.05 * u(rng);
+  // Some points leave some targets' view: their Hcr columns have zero keyframe blocks, which
+  // ba.sparse_schur skips.
+  for (size_t i = 0; i < start.size(); i += 7) start[i].idepth *= 6.0;
+  {
+    PhotometricBAOptions o;
+    o.marginalize = false;
+    const PhotometricWindowSystem sys = LinearizePhotometricWindow(w.cam, o, w.Keyframes(T), start);
+    int zero_blocks = 0;
+    for (Eigen::Index i = 0; i < sys.Hcr.cols(); ++i) {
+      bool used = false;
+      for (int b = 0; b < sys.Hcr.rows() / 8; ++b) used = used || !sys.Hcr.col(i).segment<8>(8 * b).isZero(0.0);
+      if (!used) continue;
+      for (int b = 0; b < sys.Hcr.rows() / 8; ++b) zero_blocks += sys.Hcr.col(i).segment<8>(8 * b).isZero(0.0);
+    }
+    EXPECT_GT(zero_blocks, 30);
+  }
   struct Variant {
     bool tiled;
     SimdMode simd;
     int chunk;
+    bool sparse;
   };
-  const Variant variants[] = {{false, SimdMode::kAuto, 64}, {true, SimdMode::kOff, 64}, {true, SimdMode::kAuto, 7},
-                              {true, SimdMode::kAuto, 64}, {true, SimdMode::kAuto, 100000}};
+  const Variant variants[] = {{false, SimdMode::kAuto, 64, true}, {true, SimdMode::kOff, 64, true},
+                              {true, SimdMode::kAuto, 7, true},   {true, SimdMode::kAuto, 64, true},
+                              {true, SimdMode::kAuto, 64, false}, {true, SimdMode::kAuto, 100000, true}};
   for (int c = 0; c < 2; ++c) {
     PhotometricBAOptions ref_opt;
     ref_opt.marginalize = c == 0;
@@ -346,11 +365,13 @@ TEST(PhotometricBATest, ChunkedAvx2SchurUpdatesGiveTheOriginalBits) {
       opt.tiled_schur = v.tiled;
       opt.simd = v.simd;
       opt.schur_chunk_points = v.chunk;
+      opt.sparse_schur = v.sparse;
       std::vector<PhotometricBAKeyframe> kb = w.Keyframes(T);
       std::vector<PhotometricBAPoint> pb = start;
       const PhotometricBASummary b = RunPhotometricBA(w.cam, opt, &kb, &pb);
       SCOPED_TRACE("marginalize " + std::to_string(ref_opt.marginalize) + " tiled " + std::to_string(v.tiled) +
-                   " simd " + std::to_string(static_cast<int>(v.simd)) + " chunk " + std::to_string(v.chunk));
+                   " simd " + std::to_string(static_cast<int>(v.simd)) + " chunk " + std::to_string(v.chunk) +
+                   " sparse " + std::to_string(v.sparse));
       EXPECT_EQ(a.iterations, b.iterations);
       EXPECT_EQ(a.accepted, b.accepted);
       EXPECT_EQ(a.final_energy, b.final_energy);
@@ -622,6 +643,97 @@ TEST(PhotometricBATest, BatchedProjectionGivesTheOriginalBits) {
   }
 }
 
+// ba.pair_kernel (Linearize's per-pair products and block sums as AVX2 lanes) against the
+// Eigen expressions: the same bits in the whole linearized system (windows of 4, 7 and 10
+// keyframes (10: the Adj table on the heap), first-estimate pairs, points out of view and behind the camera; with and without
+// the batched projections), in a BA run, and in a marginalization followed by a BA with its
+// prior (every keyframe free: Hcr's buffers taken instead of copied).
+TEST(PhotometricBATest, PairKernelGivesTheOriginalBits) {
+  const Window w(300);
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (const int nk : {4, 7, 10}) {
+    std::vector<SE3> T = w.T_true;
+    while (static_cast<int>(T.size()) < nk) {
+      T.push_back(w.T_true[T.size() % 4] * SE3(SO3::Exp(0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
+                                               0.02 * Eigen::Vector3d(u(rng), u(rng), u(rng))));
+    }
+    std::vector<PhotometricBAKeyframe> kfs = w.Keyframes({T.begin(), T.begin() + 4});
+    for (int k = 4; k < nk; ++k) {
+      PhotometricBAKeyframe b = kfs[k % 4];
+      b.T_w_c = T[k];
+      b.id = 10 + k;
+      kfs.push_back(b);
+    }
+    for (size_t k = 0; k < kfs.size(); ++k) {
+      kfs[k].brightness = {0.03 * k - 0.05, 2.0 * k - 3.0};
+      if (k % 3 == 0) continue;
+      kfs[k].has_lin = true;
+      kfs[k].lin_T_w_c = kfs[k].T_w_c * SE3(SO3::Exp(0.003 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
+                                            0.005 * Eigen::Vector3d(u(rng), u(rng), u(rng)));
+      kfs[k].lin_brightness = kfs[k].brightness;
+      kfs[k].lin_brightness.a += 0.01;  // ea at the linearization point differs from the current one
+    }
+    std::vector<PhotometricBAPoint> pts = w.points_true;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      pts[i].idepth *= 1.0 + 0.03 * u(rng);
+      if (i % 97 == 5) pts[i].idepth = -40.0;  // behind some targets
+      if (i % 89 == 7) pts[i].idepth *= 8.0;    // leaves some targets' view
+    }
+    for (const bool batched : {true, false}) {
+      SCOPED_TRACE("nk " + std::to_string(nk) + " batched " + std::to_string(batched));
+      PhotometricBAOptions on, off;
+      on.batched_projection = off.batched_projection = batched;
+      on.pair_kernel = true;
+      off.pair_kernel = false;
+      const PhotometricWindowSystem a = LinearizePhotometricWindow(w.cam, off, kfs, pts);
+      const PhotometricWindowSystem b = LinearizePhotometricWindow(w.cam, on, kfs, pts);
+      int used = 0;
+      for (uint8_t s : a.pair) used += s == 1;
+      EXPECT_GT(used, 1000);
+      EXPECT_EQ(a.pair, b.pair);
+      EXPECT_TRUE(a.H == b.H);
+      EXPECT_TRUE(a.g == b.g);
+      EXPECT_TRUE(a.Hcr == b.Hcr);
+      EXPECT_EQ(a.Hrr, b.Hrr);
+      EXPECT_EQ(a.gr, b.gr);
+      EXPECT_EQ(a.energy, b.energy);
+      std::vector<PhotometricBAKeyframe> ka = kfs, kb = kfs;
+      std::vector<PhotometricBAPoint> pa = pts, pb = pts;
+      const PhotometricBASummary sa = RunPhotometricBA(w.cam, off, &ka, &pa);
+      const PhotometricBASummary sb = RunPhotometricBA(w.cam, on, &kb, &pb);
+      EXPECT_GT(sa.accepted, 0);
+      EXPECT_EQ(sa.iterations, sb.iterations);
+      EXPECT_EQ(sa.final_energy, sb.final_energy);
+      for (size_t k = 0; k < ka.size(); ++k) {
+        EXPECT_EQ(ka[k].T_w_c.translation(), kb[k].T_w_c.translation()) << "keyframe " << k;
+        EXPECT_EQ(ka[k].T_w_c.rotation().quaternion().coeffs(), kb[k].T_w_c.rotation().quaternion().coeffs());
+      }
+      for (size_t i = 0; i < pa.size(); ++i) ASSERT_EQ(pa[i].idepth, pb[i].idepth) << "point " << i;
+      // Marginalize the oldest keyframe, then the BA of the rest with the prior (no fixed
+      // keyframe).
+      const PhotometricMarginalization ma = MarginalizePhotometricKeyframe(w.cam, off, 0, &ka, pa, {}, nullptr);
+      const PhotometricMarginalization mb = MarginalizePhotometricKeyframe(w.cam, on, 0, &kb, pb, {}, nullptr);
+      ASSERT_TRUE(ma.prior && mb.prior);
+      EXPECT_EQ(ma.fate, mb.fate);
+      EXPECT_EQ(ma.prior->CachedHessian(), mb.prior->CachedHessian());
+      EXPECT_EQ(ma.prior->Gradient(), mb.prior->Gradient());
+      ApplyMarginalization(ma, 0, &ka, &pa);
+      ApplyMarginalization(mb, 0, &kb, &pb);
+      const PhotometricBASummary ra = RunPhotometricBA(w.cam, off, &ka, &pa, ma.prior.get());
+      const PhotometricBASummary rb = RunPhotometricBA(w.cam, on, &kb, &pb, mb.prior.get());
+      EXPECT_GT(ra.accepted, 0);
+      EXPECT_EQ(ra.iterations, rb.iterations);
+      EXPECT_EQ(ra.final_energy, rb.final_energy);
+      for (size_t k = 0; k < ka.size(); ++k) {
+        EXPECT_EQ(ka[k].T_w_c.translation(), kb[k].T_w_c.translation()) << "keyframe " << k;
+        EXPECT_EQ(ka[k].brightness.a, kb[k].brightness.a) << "keyframe " << k;
+      }
+      for (size_t i = 0; i < pa.size(); ++i) ASSERT_EQ(pa[i].idepth, pb[i].idepth) << "point " << i;
+    }
+  }
+}
+
 TEST(PhotometricBATest, GaugeDirectionsStayNullInPriorPlusFactorsWithFirstEstimateJacobians) {
   const Window w(60);
   std::vector<double> leaks;
@@ -735,6 +847,72 @@ TEST(PhotometricBATest, PointsOfTheLeavingHostAreMarginalizedOrDroppedNeverKept)
 
 namespace dvio {
 namespace {
+
+// ba.contrast_outlier_ratio on a low-contrast window (the room at 15 % contrast, mean ~40, as
+// dark as the field scene): pairs of points at their true depths stay in, pairs of points
+// whose depth is 3x off (they land on unrelated texture) are mostly under the fixed bound and
+// mostly out with the contrast bound; off, the bound is the fixed one (the original states).
+TEST(PhotometricBATest, ContrastOutlierBoundDropsMisalignedLowContrastPairs) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  const SE3 T0(SO3::Exp(Eigen::Vector3d(0.05, 0.1, 0.0)), Eigen::Vector3d(0.2, -0.1, 0.3));
+  const std::vector<SE3> T = {T0, T0 * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.02, 0.01)), Eigen::Vector3d(0.08, 0.01, 0.03)),
+                              T0 * SE3(SO3::Exp(Eigen::Vector3d(-0.01, -0.04, 0.02)), Eigen::Vector3d(0.16, -0.02, 0.05))};
+  std::vector<ImagePyramid> pyr;
+  cv::Mat depth0;
+  for (size_t k = 0; k < T.size(); ++k) {
+    cv::Mat depth, low;
+    room.Render(cam, T[k], &depth).convertTo(low, CV_32F, 0.15, 20.0);
+    pyr.emplace_back(low, 3);
+    if (k == 0) depth0 = depth;
+  }
+  std::vector<PhotometricBAKeyframe> kfs;
+  for (size_t k = 0; k < T.size(); ++k) {
+    PhotometricBAKeyframe b;
+    b.T_w_c = T[k];
+    b.image = &pyr[k].level(0);
+    b.id = static_cast<int>(k) + 10;
+    kfs.push_back(b);
+  }
+  std::vector<PhotometricBAPoint> pts;
+  std::vector<bool> misaligned;
+  for (const SelectedPixel& p : PixelSelector().Select(pyr[0], 600)) {
+    if (p.x < 8 || p.y < 8 || p.x >= cam.width() - 8 || p.y >= cam.height() - 8) continue;
+    PhotometricBAPoint b;
+    b.host = 0;
+    b.pixel = Eigen::Vector2d(p.x, p.y);
+    b.idepth = 1.0 / depth0.at<float>(p.y, p.x);
+    misaligned.push_back(pts.size() % 2 == 1);
+    if (misaligned.back()) b.idepth *= 3.0;
+    pts.push_back(b);
+  }
+  ASSERT_GT(pts.size(), 200u);
+  auto inliers = [&](const PhotometricBAOptions& o, bool of_misaligned) {
+    const PhotometricWindowSystem sys = LinearizePhotometricWindow(cam, o, kfs, pts);
+    int n = 0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      if (misaligned[i] != of_misaligned) continue;
+      for (int t = 1; t < static_cast<int>(kfs.size()); ++t) n += sys.pair[i * kfs.size() + t] == 1;
+    }
+    return n;
+  };
+  PhotometricBAOptions off, on;
+  on.contrast_outlier_ratio = 2.0;
+  const int aligned_off = inliers(off, false), aligned_on = inliers(on, false);
+  const int wrong_off = inliers(off, true), wrong_on = inliers(on, true);
+  // The fixed bound keeps most wrong pairs at this contrast (that is the problem).
+  EXPECT_GT(wrong_off, aligned_off / 2) << "aligned " << aligned_off << " misaligned " << wrong_off;
+  // The contrast bound drops at least a third of them and keeps the right ones.
+  EXPECT_LT(wrong_on, wrong_off * 2 / 3) << wrong_on << " of " << wrong_off;
+  EXPECT_GE(aligned_on, aligned_off * 95 / 100) << aligned_on << " of " << aligned_off;
+  // Off is the fixed bound: a ratio of 0 gives the original system bit for bit.
+  PhotometricBAOptions zero;
+  zero.contrast_outlier_ratio = 0.0;
+  zero.contrast_outlier_floor = 1e9;  // unused when off
+  const PhotometricWindowSystem a = LinearizePhotometricWindow(cam, off, kfs, pts);
+  const PhotometricWindowSystem b = LinearizePhotometricWindow(cam, zero, kfs, pts);
+  EXPECT_TRUE(a.H == b.H && a.g == b.g && a.pair == b.pair);
+}
 
 }  // namespace
 }  // namespace dvio
