@@ -7,6 +7,8 @@
 #include <limits>
 #include <functional>
 #include <map>
+#include <stdexcept>
+#include <string>
 
 #include "dvio/frontend/cpu_features.h"
 #include "dvio/solvers/trust_region.h"
@@ -51,9 +53,16 @@ class TrackerLevelProblem final : public TrustRegionProblem {
     double E = 0;
     int n = 0, n_out = 0;
   };
+  // rhs: the caller's vector for b = -g (kept between levels and frames).
   TrackerLevelProblem(const CoarseTracker& tracker, const ImagePyramid& current, int level, double cutoff,
-                      const Prior& prior, State start)
-      : tracker_(tracker), current_(current), level_(level), cutoff_(cutoff), prior_(prior), state_(std::move(start)) {}
+                      const Prior& prior, State start, Eigen::VectorXd* rhs)
+      : tracker_(tracker),
+        current_(current),
+        level_(level),
+        cutoff_(cutoff),
+        prior_(prior),
+        state_(std::move(start)),
+        b_(*rhs) {}
   const State& state() const { return state_; }
 
   int NumParameters() const override { return 8; }
@@ -97,7 +106,7 @@ class TrackerLevelProblem final : public TrustRegionProblem {
   const Prior& prior_;
   State state_;
   State candidate_[2];
-  Eigen::VectorXd b_;
+  Eigen::VectorXd& b_;
 };
 
 }  // namespace
@@ -110,6 +119,13 @@ const char* ToString(TrackingStatus status) {
     case TrackingStatus::kDiverged: return "diverged";
   }
   return "unknown";
+}
+
+CoarseTracker::CoarseTracker(const CoarseTrackerOptions& options) : options_(options) {
+  if (options_.num_levels > kMaxTrackerLevels) {
+    throw std::invalid_argument("CoarseTracker: num_levels " + std::to_string(options_.num_levels) + " above " +
+                                std::to_string(kMaxTrackerLevels));
+  }
 }
 
 SE3 ConstantVelocityStart(const SE3& T_last_ref, const SE3& T_prev_ref) {
@@ -656,12 +672,18 @@ double CoarseTracker::LinearizeOriginal(const ImagePyramid& current, int level_i
 
 TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cur_ref_init,
                                     const AffineBrightness& brightness_init, int coarsest_level) const {
+  TrackWorkspace workspace;
+  return Track(current, T_cur_ref_init, brightness_init, coarsest_level, &workspace);
+}
+
+TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cur_ref_init,
+                                    const AffineBrightness& brightness_init, int coarsest_level,
+                                    TrackWorkspace* workspace) const {
   TrackingResult result;
   result.T_cur_ref = T_cur_ref_init;
   result.brightness = brightness_init;
   if (levels_.empty()) return result;
-  const int num_levels = std::min<int>(levels_.size(), current.num_levels());
-  result.level_rmse.assign(num_levels, 0.0);
+  const int num_levels = std::min({static_cast<int>(levels_.size()), current.num_levels(), kMaxTrackerLevels});
   SE3 T = T_cur_ref_init;
   AffineBrightness ab = brightness_init;
   const double wp = options_.brightness_prior;
@@ -691,9 +713,11 @@ TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cu
     const int max_it = level < static_cast<int>(options_.max_iterations.size())
                            ? options_.max_iterations[level] : options_.max_iterations.back();
     if (n >= 6) {
-      TrackerLevelProblem problem(*this, current, level, cutoff, add_prior, {T, ab, H, g, E, n, n_out});
-      const TrustRegionSummary s = TrustRegionMinimizer(TrackerTrustRegionOptions(options_, max_it)).Minimize(&problem);
-      result.iterations += static_cast<int>(s.iterations.size());
+      TrackerLevelProblem problem(*this, current, level, cutoff, add_prior, {T, ab, H, g, E, n, n_out},
+                                  &workspace->rhs);
+      TrustRegionMinimizer(TrackerTrustRegionOptions(options_, max_it))
+          .Minimize(&problem, &workspace->trust_region, &workspace->summary);
+      result.iterations += static_cast<int>(workspace->summary.iterations.size());
       const TrackerLevelProblem::State& st = problem.state();
       T = st.T;
       ab = st.ab;
@@ -710,7 +734,7 @@ TrackingResult CoarseTracker::Track(const ImagePyramid& current, const SE3& T_cu
   result.num_residuals = n;
   result.num_outliers = n_out;
   result.inlier_fraction = n > 0 ? 1.0 - static_cast<double>(n_out) / n : 0.0;
-  result.rmse = result.level_rmse.empty() ? 0.0 : result.level_rmse[0];
+  result.rmse = num_levels > 0 ? result.level_rmse[0] : 0.0;
   // Pose information: Schur complement of the brightness block.
   const Eigen::Matrix<double, 6, 6> Hpp = H.topLeftCorner<6, 6>();
   const Eigen::Matrix<double, 6, 2> Hpb = H.topRightCorner<6, 2>();

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <functional>
 #include <vector>
 
@@ -76,7 +77,8 @@ struct CoarseTrackerOptions {
 
   template <typename V>
   void VisitFields(V& v) {
-    v("num_levels", num_levels, "levels", "pyramid levels used (<= the pyramid's)", opt::Min(1));
+    v("num_levels", num_levels, "levels", "pyramid levels used (<= the pyramid's)", opt::Min(1),
+      opt::Max(12));  // kMaxTrackerLevels
     v("max_iterations", max_iterations, "iterations", "LM iterations per level (index = level)");
     v("huber_threshold", huber_threshold, "intensity", "", opt::Above(0));
     v("outlier_cutoff", outlier_cutoff, "intensity", "|r| above it: outlier", opt::Above(0));
@@ -122,6 +124,10 @@ struct ReferencePoint {
   double weight = 1.0;    // relative weight when averaging to coarse levels
 };
 
+// The most pyramid levels the tracker uses (CoarseTrackerOptions::num_levels' bound): a
+// pyramid stops at sides below 8 pixels, so 12 levels already need a 32768-pixel image.
+inline constexpr int kMaxTrackerLevels = 12;
+
 enum class TrackingStatus { kOk, kNoReference, kTooFewPoints, kDiverged };
 const char* ToString(TrackingStatus status);
 
@@ -139,7 +145,8 @@ struct TrackingResult {
   int num_outliers = 0;            // of those, above the cutoff
   double inlier_fraction = 0.0;
   int iterations = 0;              // summed over levels
-  std::vector<double> level_rmse;  // final RMSE per level (index = level)
+  // Final RMSE per level (index = level; the first num_levels() entries are set, the rest 0).
+  std::array<double, kMaxTrackerLevels> level_rmse{};
   // Flow of the level-0 points from ref to cur (pixels, RMS): full motion, translation
   // only (rotation-compensated, DSO's keyframe criterion), rotation only.
   double flow_full = 0.0;
@@ -183,7 +190,8 @@ void StableSortByRowCol(std::vector<T>* v, std::vector<T>* scratch, std::vector<
 
 class CoarseTracker {
  public:
-  explicit CoarseTracker(const CoarseTrackerOptions& options = {}) : options_(options) {}
+  // Throws std::invalid_argument when options.num_levels exceeds kMaxTrackerLevels.
+  explicit CoarseTracker(const CoarseTrackerOptions& options = {});
 
   const CoarseTrackerOptions& options() const { return options_; }
 
@@ -193,10 +201,23 @@ class CoarseTracker {
   bool has_reference() const { return !levels_.empty(); }
   int num_reference_points(int level) const { return static_cast<int>(levels_.at(level).points.size()); }
 
+  // The per-call buffers of Track, kept by a caller that tracks frame after frame (the
+  // trust-region core's vectors, its summary and the level problem's right-hand side): a
+  // repeat call then allocates nothing.
+  struct TrackWorkspace {
+    TrustRegionWorkspace trust_region;
+    TrustRegionSummary summary;
+    Eigen::VectorXd rhs;
+  };
+
   // Aligns `current` (same camera) starting at T_cur_ref_init and brightness_init, coarse
   // to fine from level min(coarsest_level, levels - 1) (< 0: the coarsest).
   TrackingResult Track(const ImagePyramid& current, const SE3& T_cur_ref_init,
                        const AffineBrightness& brightness_init = {}, int coarsest_level = -1) const;
+  // The same with the caller's workspace (same numbers, bit for bit).
+  TrackingResult Track(const ImagePyramid& current, const SE3& T_cur_ref_init,
+                       const AffineBrightness& brightness_init, int coarsest_level,
+                       TrackWorkspace* workspace) const;
 
   // Gauss-Newton system at one level (8x8, order [dtheta, dp, a, b], frontend tangent),
   // for tests and for the photometric BA's reuse. Returns the huber energy.

@@ -71,22 +71,33 @@ void FillLevel(const float* intensity, size_t stride, int w, int h, PyramidLevel
 }  // namespace
 
 ImagePyramid::ImagePyramid(const cv::Mat& image, int num_levels) {
+  BuildScratch scratch;
+  Build(image, num_levels, &scratch);
+}
+
+void ImagePyramid::Build(const cv::Mat& image, int num_levels, BuildScratch* scratch) {
   if (image.empty() || image.channels() != 1 || num_levels < 1) {
     throw std::invalid_argument("ImagePyramid: need a non-empty single-channel image and >= 1 level");
   }
-  cv::Mat img = image;  // the preprocessor's CV_32F image is read in place (no copy)
-  if (image.type() != CV_32FC1) image.convertTo(img, CV_32F);
-  if (!img.isContinuous()) img = img.clone();
-  PyramidLevel l0;
-  FillLevel(img.ptr<float>(0), static_cast<size_t>(img.cols), img.cols, img.rows, &l0);
-  levels_.push_back(std::move(l0));
+  const cv::Mat* src = &image;  // the preprocessor's CV_32F image is read in place (no copy)
+  if (image.type() != CV_32FC1 || !image.isContinuous()) {
+    image.convertTo(scratch->converted, CV_32F);  // reuses the buffer at the same size
+    if (!scratch->converted.isContinuous()) scratch->converted = scratch->converted.clone();
+    src = &scratch->converted;
+  }
+  const cv::Mat& img = *src;
+  // Levels: halve while both sides stay >= 8 pixels.
+  int count = 1;
+  for (int w = img.cols, h = img.rows; count < num_levels && w / 2 >= 8 && h / 2 >= 8; w /= 2, h /= 2) ++count;
+  levels_.resize(static_cast<size_t>(count));
+  FillLevel(img.ptr<float>(0), static_cast<size_t>(img.cols), img.cols, img.rows, &levels_[0]);
   // The current level's intensities, planar (level 0: the image itself).
-  std::vector<float> planar, next_planar;
+  std::vector<float>& planar = scratch->planar;
+  std::vector<float>& next_planar = scratch->next_planar;
   const float* prev_i = img.ptr<float>(0);
-  while (static_cast<int>(levels_.size()) < num_levels) {
-    const int pw = levels_.back().width, ph = levels_.back().height;
-    if (pw / 2 < 8 || ph / 2 < 8) break;
-    const int nw = pw / 2, nh = ph / 2;
+  for (int l = 1; l < count; ++l) {
+    const int pw = levels_[l - 1].width;
+    const int nw = pw / 2, nh = levels_[l - 1].height / 2;
     next_planar.resize(static_cast<size_t>(nw) * nh);
     for (int y = 0; y < nh; ++y) {
       const float* r0 = prev_i + static_cast<size_t>(2 * y) * pw;
@@ -94,21 +105,25 @@ ImagePyramid::ImagePyramid(const cv::Mat& image, int num_levels) {
       float* out = next_planar.data() + static_cast<size_t>(y) * nw;
       for (int x = 0; x < nw; ++x) out[x] = 0.25f * (r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1]);
     }
-    PyramidLevel next;
-    FillLevel(next_planar.data(), static_cast<size_t>(nw), nw, nh, &next);
-    levels_.push_back(std::move(next));
+    FillLevel(next_planar.data(), static_cast<size_t>(nw), nw, nh, &levels_[l]);
     planar.swap(next_planar);
     prev_i = planar.data();
   }
 }
 
 cv::Mat ImagePyramid::IntensityImage(int l) const {
-  const PyramidLevel& lv = levels_.at(l);
-  cv::Mat out(lv.height, lv.width, CV_32F);
-  for (int y = 0; y < lv.height; ++y) {
-    for (int x = 0; x < lv.width; ++x) out.at<float>(y, x) = lv.data[y * lv.width + x][0];
-  }
+  cv::Mat out;
+  IntensityImageTo(l, &out);
   return out;
+}
+
+void ImagePyramid::IntensityImageTo(int l, cv::Mat* out) const {
+  const PyramidLevel& lv = levels_.at(l);
+  out->create(lv.height, lv.width, CV_32F);
+  for (int y = 0; y < lv.height; ++y) {
+    float* row = out->ptr<float>(y);
+    for (int x = 0; x < lv.width; ++x) row[x] = lv.data[y * lv.width + x][0];
+  }
 }
 
 }  // namespace dvio

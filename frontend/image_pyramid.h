@@ -49,15 +49,28 @@ struct PyramidLevel {
 
 class ImagePyramid {
  public:
+  // Buffers of Build kept by a caller that builds pyramid after pyramid (the planar
+  // intensities of the level being made, the float copy of an 8-bit image).
+  struct BuildScratch {
+    std::vector<float> planar, next_planar;
+    cv::Mat converted;
+  };
+
   ImagePyramid() = default;
   // image: CV_8UC1 or CV_32FC1 (converted to float). num_levels >= 1; levels stop early
   // when a side would fall below 8 pixels.
   ImagePyramid(const cv::Mat& image, int num_levels);
+  // The same pyramid built into this object's storage (its levels' vectors are reused:
+  // rebuilding at the same image size allocates nothing once `scratch` has grown too).
+  // Throws std::invalid_argument as the constructor (the pyramid is then left unchanged).
+  void Build(const cv::Mat& image, int num_levels, BuildScratch* scratch);
 
   int num_levels() const { return static_cast<int>(levels_.size()); }
   const PyramidLevel& level(int l) const { return levels_[l]; }
   // Level l intensities as a CV_32FC1 image (a copy, for debugging and writing).
   cv::Mat IntensityImage(int l) const;
+  // The same into *out (its buffer reused when it already has that size and type).
+  void IntensityImageTo(int l, cv::Mat* out) const;
 
  private:
   std::vector<PyramidLevel> levels_;

@@ -47,6 +47,12 @@ void FrontendStageTimes::Add(const FrontendStageTimes& o) {
   for (const StageField& f : kStageFields) this->*f.ms += o.*f.ms;
 }
 
+static_assert(std::size(kStageFields) == FrontendStageTimes::kNumStages);
+
+const char* FrontendStageTimes::Column(int i) { return kStageFields[i].column; }
+
+double FrontendStageTimes::Ms(int i) const { return this->*kStageFields[i].ms; }
+
 std::vector<std::pair<std::string, double>> FrontendStageTimes::Named() const {
   std::vector<std::pair<std::string, double>> out;
   for (const StageField& f : kStageFields) out.emplace_back(f.column, this->*f.ms);
@@ -250,7 +256,8 @@ FrameOutput VisualOdometry::AddFrame(int64_t t_ns, const cv::Mat& image,
   }
   FrontendStageTimes times;
   const Clock::time_point t0 = Clock::now();
-  ImagePyramid pyramid(image, options_.pyramid_levels);
+  frame_pyramid_.Build(image, options_.pyramid_levels, &pyramid_scratch_);
+  ImagePyramid& pyramid = frame_pyramid_;  // moved into the mapping thread's job, if any
   times.pyramid_ms = MsSince(t0);
   FrameOutput out;
   out.t_ns = t_ns;
@@ -398,10 +405,11 @@ void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::
   // levels again if that result is not ok or its RMSE is well above the reference's first.
   const bool from_fine = prediction && options_.predicted_coarsest_level >= 0 && first_rmse_on_reference_ > 0.0;
   TrackingResult res = tracker_.Track(pyramid, guess.inverse() * ref.T_w_c, last_brightness_rel_,
-                                      from_fine ? options_.predicted_coarsest_level : -1);
+                                      from_fine ? options_.predicted_coarsest_level : -1, &track_workspace_);
   if (from_fine && (res.status != TrackingStatus::kOk ||
                     res.rmse > options_.predicted_recheck_rmse * first_rmse_on_reference_)) {
-    const TrackingResult all = tracker_.Track(pyramid, guess.inverse() * ref.T_w_c, last_brightness_rel_);
+    const TrackingResult all =
+        tracker_.Track(pyramid, guess.inverse() * ref.T_w_c, last_brightness_rel_, -1, &track_workspace_);
     if ((all.status == TrackingStatus::kOk) > (res.status == TrackingStatus::kOk) ||
         ((all.status == TrackingStatus::kOk) == (res.status == TrackingStatus::kOk) && all.rmse < res.rmse)) {
       res = all;
@@ -410,17 +418,18 @@ void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::
   }
   if (num_reference < options_.min_reference_points) res.status = TrackingStatus::kTooFewPoints;
   if (res.status != TrackingStatus::kOk && num_reference >= options_.min_reference_points) {
-    const TrackingResult second = tracker_.Track(pyramid, T_w_last_.inverse() * ref.T_w_c, last_brightness_rel_);
+    const TrackingResult second =
+        tracker_.Track(pyramid, T_w_last_.inverse() * ref.T_w_c, last_brightness_rel_, -1, &track_workspace_);
     if (second.status == TrackingStatus::kOk || second.rmse < res.rmse) res = second;
   }
   out.tracking = res;
   out.reference_frame = static_cast<int>(ref.frame);
   // Frozen frame: the same image again (a stalled driver) tracks "perfectly" with zero
   // motion; it is detected by comparing coarse images.
-  const cv::Mat coarse = pyramid.IntensityImage(std::min(2, pyramid.num_levels() - 1));
-  const bool frozen = !last_coarse_.empty() && coarse.size() == last_coarse_.size() &&
-                      cv::norm(coarse, last_coarse_, cv::NORM_L1) < 1e-3 * coarse.total();
-  last_coarse_ = coarse;
+  pyramid.IntensityImageTo(std::min(2, pyramid.num_levels() - 1), &coarse_);
+  const bool frozen = !last_coarse_.empty() && coarse_.size() == last_coarse_.size() &&
+                      cv::norm(coarse_, last_coarse_, cv::NORM_L1) < 1e-3 * coarse_.total();
+  std::swap(last_coarse_, coarse_);  // coarse_'s buffer is refilled by the next frame
   times->tracking_ms += MsSince(t0);
   if (res.status != TrackingStatus::kOk || frozen) {
     out.state = FrameState::kLost;
@@ -541,6 +550,7 @@ VisualOdometry::PendingKeyframeHealth VisualOdometry::KeyframeHealth(int ref_id,
   // Median depth of the window's active points in the new keyframe (what it will track).
   const SE3 T_new_w = window_.back().T_w_c.inverse();
   std::vector<double> idepths;
+  idepths.reserve(NumWindowActivePoints());
   for (const Keyframe& h2 : window_) {
     const SE3 T_n_h = T_new_w * h2.T_w_c;
     for (const ActivePoint& p : h2.active) {
@@ -620,7 +630,8 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   kf.id = next_keyframe_id_++;
   kf.frame = frame;
   kf.t_ns = t_ns;
-  kf.pyramid = pyramid;
+  std::swap(kf.pyramid, spare_pyramid_);  // a retired keyframe's storage, if any
+  kf.pyramid = pyramid;                   // copied into it (no allocation at the same size)
   kf.T_w_c = T_w_c;
   kf.brightness = ab;
   kf.active = std::move(initial_points);
@@ -656,6 +667,7 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   double reference_idepth = 0.0;
   if (options_.activation_reference_median) {
     std::vector<double> idepths;
+    idepths.reserve(kf.active.size() + NumWindowActivePoints());
     for (const ActivePoint& p : kf.active) idepths.push_back(p.idepth);
     for (const Keyframe& h : window_) {
       for (const ActivePoint& p : h.active) idepths.push_back(p.idepth);
@@ -666,8 +678,11 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   for (size_t hi = 0; hi < window_.size(); ++hi) {
     if (static_cast<int>(hi) == leaving) continue;
     Keyframe& host = window_[hi];
-    std::vector<ImmaturePoint> keep;
-    std::vector<const ImmaturePoint*> ready;
+    // Kept buffers (keyframe bookkeeping): `keep` trades storage with host.immature below.
+    std::vector<ImmaturePoint>& keep = immature_keep_scratch_;
+    std::vector<const ImmaturePoint*>& ready = immature_ready_scratch_;
+    keep.clear();
+    ready.clear();
     for (const ImmaturePoint& p : host.immature) {
       if (p.ShouldDelete()) continue;
       if (p.CanActivate(criteria, reference_idepth)) ready.push_back(&p);
@@ -689,8 +704,9 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
       host.active.push_back(a);
       ++total;
     }
-    host.immature = std::move(keep);
+    host.immature.swap(keep);
   }
+  immature_ready_scratch_.clear();  // no pointers into the window left behind
   times->activation_ms += MsSince(t0);
   t0 = Clock::now();
   if (!options_.ba.enabled) {
@@ -699,7 +715,9 @@ void VisualOdometry::MakeKeyframe(const ImagePyramid& pyramid, int64_t t_ns, con
   times->ba_ms += MsSince(t0);
   t0 = Clock::now();
   const int border = kPatternRadius + 2;
-  for (const SelectedPixel& p : selector_.Select(pyramid, options_.candidates_per_keyframe)) {
+  const std::vector<SelectedPixel> selected = selector_.Select(pyramid, options_.candidates_per_keyframe);
+  kf.immature.reserve(selected.size());
+  for (const SelectedPixel& p : selected) {
     if (p.x < border || p.y < border || p.x >= camera_.width() - border || p.y >= camera_.height() - border) continue;
     kf.immature.emplace_back(pyramid.level(0), Eigen::Vector2d(p.x, p.y));
   }
@@ -779,6 +797,7 @@ void VisualOdometry::RefineActivePoints(Keyframe* host, const Keyframe& target) 
 
 std::vector<PhotometricBAKeyframe> VisualOdometry::WindowKeyframesForBA() const {
   std::vector<PhotometricBAKeyframe> kfs;
+  kfs.reserve(window_.size());
   for (const Keyframe& k : window_) {
     PhotometricBAKeyframe b;
     b.T_w_c = k.T_w_c;
@@ -795,6 +814,7 @@ std::vector<PhotometricBAKeyframe> VisualOdometry::WindowKeyframesForBA() const 
 
 std::vector<PhotometricBAPoint> VisualOdometry::WindowPointsForBA() const {
   std::vector<PhotometricBAPoint> pts;
+  pts.reserve(NumWindowActivePoints());
   for (size_t h = 0; h < window_.size(); ++h) {
     for (const ActivePoint& p : window_[h].active) {
       PhotometricBAPoint b;
@@ -836,6 +856,7 @@ void VisualOdometry::RemoveKeyframe(size_t index, const std::optional<SE3>& T_w_
       kf.lin_T_w_c = kfs[h].lin_T_w_c;
       kf.lin_brightness = kfs[h].lin_brightness;
       std::vector<ActivePoint> keep;
+      keep.reserve(kf.active.size());
       for (const ActivePoint& p : kf.active) {
         const PointFate fate = m.fate[j++];
         if (fate == PointFate::kKept || (h == index && fate == PointFate::kMarginalized)) {
@@ -848,6 +869,7 @@ void VisualOdometry::RemoveKeyframe(size_t index, const std::optional<SE3>& T_w_
     }
   }
   Retire(window_[index]);
+  spare_pyramid_ = std::move(window_[index].pyramid);  // the next keyframe's storage
   window_.erase(window_.begin() + static_cast<std::ptrdiff_t>(index));
 }
 
@@ -880,6 +902,7 @@ void VisualOdometry::SetTrackerReference(CoarseTracker* tracker) const {
   const Keyframe& newest = window_.back();
   const SE3 T_n_w = newest.T_w_c.inverse();
   std::vector<ReferencePoint> pts;
+  pts.reserve(NumWindowActivePoints());
   for (const Keyframe& host : window_) {
     const SE3 T_n_h = T_n_w * host.T_w_c;
     for (const ActivePoint& p : host.active) {
@@ -924,6 +947,12 @@ void VisualOdometry::StartReinitialization() {
   have_prev_ = false;
   last_brightness_rel_ = {};
   last_coarse_ = cv::Mat();
+}
+
+size_t VisualOdometry::NumWindowActivePoints() const {
+  size_t n = 0;
+  for (const Keyframe& kf : window_) n += kf.active.size();
+  return n;
 }
 
 void VisualOdometry::Retire(const Keyframe& kf) {

@@ -206,6 +206,11 @@ struct FrontendStageTimes {
 
   void Add(const FrontendStageTimes& o);
   double Sum() const;
+  // Stage i (0 <= i < kNumStages) in the order below: its timing.csv column name (a static
+  // string) and its time, for callers that must not build Named()'s vector per frame.
+  static constexpr int kNumStages = 10;
+  static const char* Column(int i);
+  double Ms(int i) const;
   // ("pyramid_ms", pyramid_ms), ... in the order above (timing.csv column names).
   std::vector<std::pair<std::string, double>> Named() const;
   // The same with profile.md's labels ("pyramid", ..., "window BA", "tracker reference").
@@ -430,6 +435,7 @@ class VisualOdometry {
   void RemoveKeyframe(size_t index, const std::optional<SE3>& T_w_new);
   void StartReinitialization();
   void Retire(const Keyframe& kf);
+  size_t NumWindowActivePoints() const;  // over the window (a reserve bound)
 
   PinholeCamera camera_;
   VisualOdometryOptions options_;
@@ -465,6 +471,18 @@ class VisualOdometry {
   int64_t t_last_ns_ = 0, t_prev_ns_ = 0;  // their frames' times (constant-velocity model)
   bool have_prev_ = false;
   cv::Mat last_coarse_;  // level-2 image of the last frame (frozen-frame detection)
+  // Kept storage of the per-frame work (issue 14: no allocation per frame once grown): the
+  // frame's pyramid (rebuilt in place; a keyframe copies it into spare_pyramid_'s storage,
+  // which a leaving keyframe's pyramid refills), the build's scratch, the tracker's
+  // workspace and the frozen-frame check's coarse image (swapped with last_coarse_).
+  ImagePyramid frame_pyramid_;
+  ImagePyramid::BuildScratch pyramid_scratch_;
+  ImagePyramid spare_pyramid_;
+  CoarseTracker::TrackWorkspace track_workspace_;
+  cv::Mat coarse_;
+  // MakeKeyframe's activation buffers (the thread that runs MakeKeyframe only).
+  std::vector<ImmaturePoint> immature_keep_scratch_;
+  std::vector<const ImmaturePoint*> immature_ready_scratch_;
   TrackingHealthMonitor health_;
   PendingKeyframeHealth pending_health_;  // set by TrackFrame at a new keyframe
   TrackingReference ref_;                 // the tracker_'s reference keyframe

@@ -9,6 +9,22 @@
 namespace dvio {
 namespace {
 
+// The smallest eigenvalue of a symmetric M (the positive-definiteness check only; no output
+// is computed from it). Up to kStackEigenDim rows the solver works in stack storage: the
+// factors' noise models (IMU 15, relative pose and bias 6) are built per frame, and the
+// heap solver cost ~4 allocations per check.
+constexpr int kStackEigenDim = 16;
+double SmallestEigenvalue(const Eigen::MatrixXd& M) {
+  if (M.rows() <= kStackEigenDim) {
+    using Stack = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kStackEigenDim, kStackEigenDim>;
+    const Stack m = M;
+    Eigen::SelfAdjointEigenSolver<Stack> eig(m, Eigen::EigenvaluesOnly);
+    return eig.eigenvalues().minCoeff();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(M, Eigen::EigenvaluesOnly);
+  return eig.eigenvalues().minCoeff();
+}
+
 void RequireSymmetricPositiveDefinite(const Eigen::MatrixXd& M, const char* what) {
   if (M.rows() != M.cols() || M.rows() == 0) {
     throw std::invalid_argument(std::string("NoiseModel: ") + what + " must be square, non-empty");
@@ -18,8 +34,7 @@ void RequireSymmetricPositiveDefinite(const Eigen::MatrixXd& M, const char* what
   if (asym > 1e-9 * std::max(1.0, M.cwiseAbs().maxCoeff())) {
     throw std::invalid_argument(std::string("NoiseModel: ") + what + " is not symmetric");
   }
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(M, Eigen::EigenvaluesOnly);
-  const double min_ev = eig.eigenvalues().minCoeff();
+  const double min_ev = SmallestEigenvalue(M);
   if (!(min_ev > 0.0)) {
     std::ostringstream os;
     os << "NoiseModel: " << what << " is not positive definite (smallest eigenvalue " << min_ev

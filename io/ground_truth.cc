@@ -212,18 +212,21 @@ Trajectory ReadTrajectoryAs(std::istream& in, const std::string& name, Trajector
   return ReadRows(reader, format, options, report);
 }
 
-std::string FormatTumLine(int64_t t_ns, const SE3& T_w_b) {
+char* FormatTumLineTo(char* first, char* last, int64_t t_ns, const SE3& T_w_b) {
   const Eigen::Vector3d& p = T_w_b.translation();
   const Eigen::Quaterniond& q = T_w_b.rotation().quaternion();
-  // One buffer, one string (a line per frame; the piecewise concatenation allocated ~17 times).
-  char buffer[320];  // 48 for the time, at most 25 per double
-  char* const last = buffer + sizeof(buffer);
-  char* end = FormatSecondsTo(buffer, last, t_ns);
+  char* end = FormatSecondsTo(first, last, t_ns);
   for (const double v : {p[0], p[1], p[2], q.x(), q.y(), q.z(), q.w()}) {
     *end++ = ' ';
     end = FormatDoubleTo(end, last, v);
   }
-  return std::string(buffer, end);
+  return end;
+}
+
+std::string FormatTumLine(int64_t t_ns, const SE3& T_w_b) {
+  // One buffer, one string (a line per frame; the piecewise concatenation allocated ~17 times).
+  char buffer[kTumLineMax];  // 48 for the time, at most 25 per double
+  return std::string(buffer, FormatTumLineTo(buffer, buffer + sizeof(buffer), t_ns, T_w_b));
 }
 
 void WriteTumTrajectory(const std::string& path, const std::vector<TrajectoryState>& states) {

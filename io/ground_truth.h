@@ -77,6 +77,10 @@ Trajectory ReadTrajectoryAs(std::istream& in, const std::string& name, Trajector
 
 // One TUM line (no newline): exact seconds with 9 decimals, round-trip doubles.
 std::string FormatTumLine(int64_t t_ns, const SE3& T_w_b);
+// The same line into [first, last) (no trailing newline); returns its end. kTumLineMax chars
+// always suffice (a per-frame writer's stack buffer: no string built).
+inline constexpr size_t kTumLineMax = 320;
+char* FormatTumLineTo(char* first, char* last, int64_t t_ns, const SE3& T_w_b);
 
 // Writers (header comment line, round-trip precision). Throw std::runtime_error on I/O
 // failure; WriteAslGroundTruth throws std::invalid_argument if a state lacks velocity

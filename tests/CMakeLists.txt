@@ -50,7 +50,7 @@ dvio_add_test_folder(backend dvio_backend dvio_solvers dvio_factors dvio_io dvio
 dvio_add_test_folder(synth dvio_synth dvio_frontend dvio_io dvio_graph)
 dvio_add_test_folder(app dvio_harness dvio_frontend dvio_io dvio_graph)
 # A counting malloc replaces glibc's in this one executable only (steady-state allocations).
-dvio_add_test_folder(alloc dvio_backend dvio_solvers dvio_factors dvio_io dvio_graph)
+dvio_add_test_folder(alloc dvio_frontend dvio_backend dvio_solvers dvio_factors dvio_io dvio_graph)
 dvio_add_test_folder(vio dvio_vio dvio_frontend dvio_backend dvio_harness dvio_synth dvio_solvers dvio_factors dvio_io dvio_graph)
 
 # The examples that check themselves (exit code 0 iff their checks pass) run as tests too.

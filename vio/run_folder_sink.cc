@@ -100,12 +100,18 @@ void RunFolderSink::OnFrame(const FrameRecord& f) {
   frames_csv_ << f.t_ns << "," << ToString(f.state) << "," << (f.is_keyframe ? 1 : 0) << "," << f.tracking.rmse << ","
               << f.tracking.num_residuals << "," << f.tracking.inlier_fraction << ","
               << f.tracking.flow_translation << "," << f.num_active << "," << f.num_immature << ","
-              << f.num_reference << "," << (f.has_pose ? f.segment : -1) << "," << (f.has_pose ? f.pose_source : "")
-              << "," << Num(f.health.energy_ratio) << ","
+              << f.num_reference << "," << (f.has_pose ? f.segment : -1) << ",";
+  // The string columns streamed as they are (a `cond ? string : ""` would copy them per frame).
+  if (f.has_pose) frames_csv_ << f.pose_source;
+  frames_csv_ << "," << Num(f.health.energy_ratio) << ","
               << Num(f.health.active_fraction) << "," << Num(f.health.window_scale) << ","
               << Num(f.health.depth_ratio) << "," << Num(f.health.imu_scale) << ","
-              << Num(f.health.imu_rotation_deg) << "," << Num(f.health.imu_translation_m) << ","
-              << (f.health.flags.empty() ? "ok" : f.health.flags) << "\n";
+              << Num(f.health.imu_rotation_deg) << "," << Num(f.health.imu_translation_m) << ",";
+  if (f.health.flags.empty()) {
+    frames_csv_ << "ok\n";
+  } else {
+    frames_csv_ << f.health.flags << "\n";
+  }
   if (!f.health.flags.empty()) {
     outputs_.AddCount("health_flagged_frames");
     if (!flagged_) {

@@ -55,7 +55,9 @@ struct FrameRecord {
   Eigen::Vector3d v_w = Eigen::Vector3d::Zero();  // [m/s], world
   ImuBias bias;                                   // [rad/s], [m/s^2]
   double total_ms = 0.0;                                  // sum of the stages [ms]
-  std::vector<std::pair<std::string, double>> stages_ms;  // named stages, fixed order [ms]
+  // Named stages, fixed order [ms]; the names are static strings (literals, the frontend's
+  // FrontendStageTimes::Column), so a frame's record builds no string.
+  std::vector<std::pair<const char*, double>> stages_ms;
 };
 
 struct KeyframeRecord {

@@ -127,16 +127,17 @@ void System::AddImage(int64_t t_ns, const cv::Mat& raw, const std::string& origi
   r.total_ms = ms_pre + ms_track + ms_backend + ms_init;
   // The frontend's stages (parts of frontend_ms; with the mapping thread only the calling
   // thread's), after the columns above (kept as they were: scripts read them).
-  const std::vector<std::pair<std::string, double>> named = f.timing.Named();
   r.stages_ms.clear();
-  r.stages_ms.reserve(4 + named.size());  // one allocation, not one per growth
+  r.stages_ms.reserve(4 + FrontendStageTimes::kNumStages);  // one allocation, not one per growth
   r.stages_ms.emplace_back("preprocess_ms", ms_pre);
   r.stages_ms.emplace_back("frontend_ms", ms_track);
   if (vio_) {
     r.stages_ms.emplace_back("backend_ms", ms_backend);
     r.stages_ms.emplace_back("init_ms", ms_init);
   }
-  for (const auto& [name, ms] : named) r.stages_ms.emplace_back(name, ms);
+  for (int i = 0; i < FrontendStageTimes::kNumStages; ++i) {
+    r.stages_ms.emplace_back(FrontendStageTimes::Column(i), f.timing.Ms(i));
+  }
 
   const bool restarted = f.detail.rfind("restarted", 0) == 0;
   if (f.state == FrameState::kLost || f.state == FrameState::kInitialized || restarted ||

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <random>
 #include <stdexcept>
+#include <string_view>
 
 #include "dvio/io/ground_truth.h"
 #include "dvio/io/number_format.h"
@@ -210,25 +211,39 @@ RunOutputs::~RunOutputs() {
   }
 }
 
+namespace {
+// A TUM line and its newline through a stack buffer (a line per frame, no string built).
+void PutTumLine(std::ostream& out, int64_t t_ns, const SE3& T_w_b) {
+  char line[kTumLineMax + 1];
+  char* end = FormatTumLineTo(line, line + kTumLineMax, t_ns, T_w_b);
+  *end++ = '\n';
+  out.write(line, end - line);
+}
+}  // namespace
+
 void RunOutputs::WriteFrame(int64_t t_ns, const SE3& T_w_b) {
-  trajectory_ << FormatTumLine(t_ns, T_w_b) << '\n' << std::flush;
+  PutTumLine(trajectory_, t_ns, T_w_b);
+  trajectory_ << std::flush;
   if (!trajectory_) throw std::runtime_error(Path("trajectory.txt") + ": write failed");
 }
 
 void RunOutputs::WriteKeyframe(int64_t t_ns, const SE3& T_w_b) {
-  keyframes_ << FormatTumLine(t_ns, T_w_b) << '\n' << std::flush;
+  PutTumLine(keyframes_, t_ns, T_w_b);
+  keyframes_ << std::flush;
   if (!keyframes_) throw std::runtime_error(Path("keyframes.txt") + ": write failed");
 }
 
-void RunOutputs::WriteTiming(int64_t t_ns, double total_ms, const std::vector<std::pair<std::string, double>>& stages_ms) {
+void RunOutputs::WriteTiming(int64_t t_ns, double total_ms,
+                             const std::vector<std::pair<const char*, double>>& stages_ms) {
   if (!timing_header_written_) {
     timing_ << "t_ns,total_ms";
-    for (const auto& [name, ms] : stages_ms) {
+    for (const auto& [stage, ms] : stages_ms) {
+      const std::string_view name(stage);
       // The unit suffix once: a stage already named "<x>_ms" keeps its name (issue 16: the
       // columns used to come out as preprocess_ms_ms).
       const bool has_unit = name.size() >= 3 && name.compare(name.size() - 3, 3, "_ms") == 0;
       timing_ << ',' << name << (has_unit ? "" : "_ms");
-      timing_stages_.push_back(name);
+      timing_stages_.emplace_back(name);
     }
     timing_ << '\n';
     timing_header_written_ = true;
@@ -237,8 +252,14 @@ void RunOutputs::WriteTiming(int64_t t_ns, double total_ms, const std::vector<st
     for (size_t i = 0; same && i < stages_ms.size(); ++i) same = stages_ms[i].first == timing_stages_[i];
     if (!same) throw std::invalid_argument("WriteTiming: stage names differ from the first row's");
   }
-  timing_ << t_ns << ',' << FormatDouble(total_ms);
-  for (const auto& [name, ms] : stages_ms) timing_ << ',' << FormatDouble(ms);
+  // The numbers through a stack buffer (FormatDouble's string allocates past 15 characters).
+  char number[32];
+  timing_ << t_ns << ',';
+  timing_.write(number, FormatDoubleTo(number, number + sizeof(number), total_ms) - number);
+  for (const auto& stage : stages_ms) {
+    timing_ << ',';
+    timing_.write(number, FormatDoubleTo(number, number + sizeof(number), stage.second) - number);
+  }
   timing_ << '\n' << std::flush;
 }
 
@@ -246,7 +267,7 @@ void RunOutputs::RewriteKeyframes(const std::vector<std::pair<int64_t, SE3>>& ke
   keyframes_.close();
   keyframes_ = Open(Path("keyframes.txt"));
   keyframes_ << "# timestamp[s] tx ty tz qx qy qz qw (keyframe T_w_b, final)\n";
-  for (const auto& [t_ns, T_w_b] : keyframes) keyframes_ << FormatTumLine(t_ns, T_w_b) << '\n';
+  for (const auto& [t_ns, T_w_b] : keyframes) PutTumLine(keyframes_, t_ns, T_w_b);
   keyframes_.flush();
   if (!keyframes_) throw std::runtime_error(Path("keyframes.txt") + ": write failed");
 }

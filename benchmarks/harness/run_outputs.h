@@ -67,7 +67,8 @@ class RunOutputs {
   void WriteKeyframe(int64_t t_ns, const SE3& T_w_b);
   // One timing row. The stage names of the first call become the header; later calls
   // must give the same names in the same order (std::invalid_argument otherwise).
-  void WriteTiming(int64_t t_ns, double total_ms, const std::vector<std::pair<std::string, double>>& stages_ms = {});
+  // stages_ms: (name, ms) per stage, the names static strings (e.g. literals).
+  void WriteTiming(int64_t t_ns, double total_ms, const std::vector<std::pair<const char*, double>>& stages_ms = {});
   // Replaces keyframes.txt with these lines (same format), e.g. the final keyframe poses
   // of the window (after the last BA / at marginalization) at the end of a run.
   void RewriteKeyframes(const std::vector<std::pair<int64_t, SE3>>& keyframes);

@@ -10,7 +10,10 @@
 // factor's cost and linearization, first-estimate and marginal-prior factors, the dense
 // linearization with its scratch, the trust-region core with its workspace), and the
 // backend window's update stays within a bound per frame in steady state (what is left: the
-// new frame's factors, its variables and the new marginal prior, not the solve).
+// new frame's factors, its variables and the new marginal prior, not the solve); the
+// frontend's per-frame work allocates nothing on a repeat frame: a pyramid rebuilt into kept
+// storage, the coarse image of the frozen-frame check, tracking against a reference with
+// the caller's workspace.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -30,7 +33,11 @@
 #include "dvio/graph/first_estimate_factor.h"
 #include "dvio/graph/key.h"
 #include "dvio/solvers/marginalizer.h"
+#include "dvio/frontend/coarse_tracker.h"
+#include "dvio/frontend/image_pyramid.h"
+#include "dvio/frontend/pixel_selector.h"
 #include "dvio/solvers/trust_region.h"
+#include "tests/frontend/test_scene.h"
 
 #if defined(__GLIBC__)
 #define DVIO_COUNTING_MALLOC 1
@@ -252,6 +259,106 @@ TEST(SteadyStateAllocTest, TrustRegionWithWorkspaceAllocatesNothingTheSecondTime
   EXPECT_EQ(summary.iterations.size(), plain.iterations.size());
   EXPECT_EQ(summary.final_cost, plain.final_cost);
   EXPECT_EQ(summary.termination, plain.termination);
+}
+
+// Bit equality of two pyramids' levels (intensities, gradients, |grad|^2).
+void ExpectSamePyramid(const ImagePyramid& a, const ImagePyramid& b) {
+  ASSERT_EQ(a.num_levels(), b.num_levels());
+  for (int l = 0; l < a.num_levels(); ++l) {
+    const PyramidLevel& la = a.level(l);
+    const PyramidLevel& lb = b.level(l);
+    ASSERT_EQ(la.width, lb.width);
+    ASSERT_EQ(la.height, lb.height);
+    ASSERT_EQ(la.data.size(), lb.data.size());
+    EXPECT_EQ(std::memcmp(la.data.data(), lb.data.data(), la.data.size() * sizeof(la.data[0])), 0) << "level " << l;
+    EXPECT_EQ(std::memcmp(la.grad_sq.data(), lb.grad_sq.data(), la.grad_sq.size() * sizeof(float)), 0)
+        << "level " << l;
+  }
+}
+
+// The frame pyramid of the VisualOdometry loop: rebuilt into the same object and scratch,
+// a frame of the same size allocates nothing (float and 8-bit input), and the levels are
+// those of a pyramid constructed anew. The coarse image of the frozen-frame check reuses its
+// buffer the same way.
+TEST(SteadyStateAllocTest, PyramidRebuiltIntoKeptStorageAllocatesNothing) {
+  SKIP_WITHOUT_COUNTING();
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  const SE3 T_w_a(SO3::Exp(Eigen::Vector3d(0.05, 0.1, 0.0)), Eigen::Vector3d(0.2, -0.1, 0.3));
+  const SE3 T_w_b = T_w_a * SE3(SO3::Exp(Eigen::Vector3d(0.01, 0.0, -0.02)), Eigen::Vector3d(0.05, 0.0, 0.02));
+  const cv::Mat a = room.Render(cam, T_w_a), b = room.Render(cam, T_w_b);
+  ASSERT_EQ(a.type(), CV_32FC1);
+  ImagePyramid pyramid;
+  ImagePyramid::BuildScratch scratch;
+  pyramid.Build(a, 5, &scratch);
+  ASSERT_EQ(pyramid.num_levels(), 5);
+  EXPECT_EQ(AllocationsOf([&] { pyramid.Build(b, 5, &scratch); }), 0);
+  EXPECT_GE(AllocationsOf([&] { ImagePyramid fresh(b, 5); }), 10);  // two vectors per level anew
+  ExpectSamePyramid(pyramid, ImagePyramid(b, 5));
+  // 8-bit frames (converted into the scratch's float image).
+  cv::Mat a8, b8;
+  a.convertTo(a8, CV_8U);
+  b.convertTo(b8, CV_8U);
+  pyramid.Build(a8, 5, &scratch);
+  EXPECT_EQ(AllocationsOf([&] { pyramid.Build(b8, 5, &scratch); }), 0);
+  ExpectSamePyramid(pyramid, ImagePyramid(b8, 5));
+  // Fewer levels, then more again: the kept levels keep their storage.
+  pyramid.Build(b, 3, &scratch);
+  EXPECT_EQ(pyramid.num_levels(), 3);
+  pyramid.Build(a, 5, &scratch);
+  ExpectSamePyramid(pyramid, ImagePyramid(a, 5));
+  cv::Mat coarse;
+  pyramid.IntensityImageTo(2, &coarse);
+  EXPECT_EQ(AllocationsOf([&] { pyramid.IntensityImageTo(2, &coarse); }), 0);
+  EXPECT_EQ(cv::norm(coarse, pyramid.IntensityImage(2), cv::NORM_INF), 0.0);
+  // Bad input: the same error as the constructor, the pyramid unchanged.
+  EXPECT_THROW(pyramid.Build(cv::Mat(), 5, &scratch), std::invalid_argument);
+  EXPECT_THROW(pyramid.Build(a, 0, &scratch), std::invalid_argument);
+  ExpectSamePyramid(pyramid, ImagePyramid(a, 5));
+}
+
+// Tracking a frame against a reference with the caller's workspace: a repeat call
+// allocates nothing (the next frame from the coarsest level; a start from a finer level
+// once its iteration count has been seen), and the result is the allocating Track's bit
+// for bit.
+TEST(SteadyStateAllocTest, TrackingWithWorkspaceAllocatesNothingTheSecondTime) {
+  SKIP_WITHOUT_COUNTING();
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  const SE3 T_w_ref(SO3::Exp(Eigen::Vector3d(0.05, 0.1, 0.0)), Eigen::Vector3d(0.2, -0.1, 0.3));
+  cv::Mat depth;
+  const ImagePyramid ref(room.Render(cam, T_w_ref, &depth), 5);
+  std::vector<ReferencePoint> points;
+  for (const SelectedPixel& p : PixelSelector().Select(ref, 2000)) {
+    points.push_back({Eigen::Vector2d(p.x, p.y), 1.0 / depth.at<float>(p.y, p.x), 1.0});
+  }
+  ASSERT_GT(points.size(), 1000u);
+  CoarseTracker tracker;
+  tracker.SetReference(ref, cam, points);
+  const SE3 T_w_c1 = T_w_ref * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.015, 0.02)), Eigen::Vector3d(0.03, -0.02, 0.04));
+  const SE3 T_w_c2 = T_w_c1 * SE3(SO3::Exp(Eigen::Vector3d(0.0, 0.01, 0.0)), Eigen::Vector3d(0.01, 0.0, 0.01));
+  const ImagePyramid cur1(room.Render(cam, T_w_c1), 5), cur2(room.Render(cam, T_w_c2), 5);
+  CoarseTracker::TrackWorkspace workspace;
+  const TrackingResult first = tracker.Track(cur1, SE3(), {}, -1, &workspace);
+  ASSERT_EQ(first.status, TrackingStatus::kOk);
+  ASSERT_GT(first.iterations, 0);
+  for (const int coarsest : {-1, 2}) {
+    const SE3 start = first.T_cur_ref;  // the next frame from the last one's pose
+    if (coarsest >= 0) tracker.Track(cur2, start, first.brightness, coarsest, &workspace);
+    TrackingResult again;
+    EXPECT_EQ(AllocationsOf([&] { again = tracker.Track(cur2, start, first.brightness, coarsest, &workspace); }), 0)
+        << "coarsest " << coarsest;
+    TrackingResult plain;  // without a workspace: the core's vectors anew (seen by the counter)
+    EXPECT_GT(AllocationsOf([&] { plain = tracker.Track(cur2, start, first.brightness, coarsest); }), 0);
+    EXPECT_EQ(again.status, TrackingStatus::kOk);
+    EXPECT_GT(again.iterations, 0);
+    EXPECT_EQ(again.iterations, plain.iterations);
+    EXPECT_EQ(again.rmse, plain.rmse);
+    EXPECT_EQ(again.level_rmse, plain.level_rmse);
+    EXPECT_EQ(again.num_residuals, plain.num_residuals);
+    EXPECT_EQ(std::memcmp(again.T_cur_ref.matrix().data(), plain.T_cur_ref.matrix().data(), 16 * sizeof(double)), 0);
+    EXPECT_EQ(again.information_right, plain.information_right);
+  }
 }
 
 // The window in the vio System's mode (external keyframes every 7 frames, a relative-pose
