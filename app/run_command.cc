@@ -104,6 +104,8 @@ void Run(RunArgs a, std::string command_line) {
   ApplySourceCalibration(source, &options);
   if (!a.config.empty()) ApplySystemOptionsFile(a.config, &options);
   if (a.realtime) options.frontend.mapping_thread = true;
+  // Before anything large is allocated (the policy of this process; vio/runner.h).
+  const bool retained = options.retain_freed_memory && RetainFreedMemory();
   // Vignette: --vignette, else the sequence's own cam0/vignette.png when present (TUM-mono
   // convention; EuRoC-replay writes one, real EuRoC has none), unless --no-auto-vignette.
   std::string vignette = a.vignette;
@@ -127,6 +129,7 @@ void Run(RunArgs a, std::string command_line) {
   info.options["run"]["strict"] = a.strict;
   info.options["run"]["allow_float_notation"] = a.allow_float_notation;
   info.options["run"]["realtime"] = a.realtime;
+  info.options["run"]["retain_freed_memory_applied"] = retained;
   info.options["frontend"] = YAML::Load(VisualOdometryOptionsToYaml(options.frontend));
   std::ostringstream options_yaml;
   options_yaml << SystemOptionsToYaml(options);

@@ -2,6 +2,10 @@
 
 #include "dvio/io/imu_params_io.h"
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <chrono>
 #include <optional>
 #include <thread>
@@ -9,6 +13,17 @@
 #include <string>
 
 namespace dvio {
+
+bool RetainFreedMemory() {
+#if defined(__GLIBC__)
+  // Setting either turns glibc's dynamic mmap threshold off (it would otherwise rise only
+  // after the first large free, up to the same 32 MiB).
+  return mallopt(M_MMAP_THRESHOLD, kRetainMmapThresholdBytes) == 1 &&
+         mallopt(M_TRIM_THRESHOLD, kRetainTrimThresholdBytes) == 1;
+#else
+  return false;
+#endif
+}
 
 void ApplySourceCalibration(const SensorSource& source, SystemOptions* options) {
   if (options->mode != "vio") return;

@@ -39,6 +39,19 @@ struct RunLoopOptions {
 // ImuParams field (the inflation factors, the scheme, gravity) stays the options'.
 void ApplySourceCalibration(const SensorSource& source, SystemOptions* options);
 
+// The allocator policy of SystemOptions::retain_freed_memory for this process (the caller
+// decides; `dvio run` calls it before the System starts). With glibc: blocks up to
+// kRetainMmapThresholdBytes come from the heap instead of their own mmap, and the heap's free
+// top goes back to the kernel only above kRetainTrimThresholdBytes, so the buffers that come
+// and go with keyframes (pyramids, the window BA's system, the backend's matrices) are reused
+// instead of being unmapped and faulted in again page by page (a fault costs microseconds in
+// a virtual machine). Peak memory is about the same; memory freed after the peak stays with
+// the process. Returns false where it cannot be applied (another C library, or mallopt
+// refused), with nothing changed.
+inline constexpr int kRetainMmapThresholdBytes = 32 << 20;  // glibc's largest (64-bit)
+inline constexpr int kRetainTrimThresholdBytes = 1 << 30;
+bool RetainFreedMemory();
+
 // Runs the whole source through the system and returns System::Finish()'s summary.
 RunSummary RunSource(SensorSource& source, System& system, const RunLoopOptions& options = {});
 

@@ -149,6 +149,12 @@ struct SystemOptions {
   // Fraction of the (log) change applied per refresh: 1 replaces the scale, smaller values
   // smooth successive estimates (each re-anchoring bends the trajectory's shape a little).
   double scale_refresh_gain = 1.0;
+  // The process's allocator policy (issue 14), applied by the program that runs the System
+  // (`dvio run` does, before the System starts: RetainFreedMemory in vio/runner.h; a library
+  // caller decides for its own process; the System itself does not touch it): freed blocks
+  // stay in glibc's heap for reuse instead of going back to the kernel and being faulted in
+  // again. Results are the same either way; measured in docs/DESIGN.md ("Page faults").
+  bool retain_freed_memory = true;
   // Tracker Hessian (photometric, correlated pixels) -> information: see
   // backend.relative_pose.information_scale.
 
@@ -164,6 +170,10 @@ struct SystemOptions {
     v.Inline(frontend);
     v.Section("preprocess", preprocess, "photometric correction + undistortion (frontend/image_preprocessor.h)");
     v.Section("backend", backend, "the backend window (backend/options_yaml.h), vio only");
+    v.Group("process", "the program's runtime (applied by dvio run, not by the System)", [&](auto& g) {
+      g("retain_freed_memory", retain_freed_memory, "",
+        "glibc keeps freed memory for reuse (mmap threshold 32 MiB, trim threshold 1 GiB; same results)");
+    });
     v.Group("vio", "the system layer (vio/system.h), vio only", [&](auto& g) {
       g("imu_prediction", imu_prediction, "", "IMU-predicted pose as the tracker's start");
       g("tracking_factor", tracking_factor, "", "dense-tracking factor into the backend");
