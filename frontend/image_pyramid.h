@@ -12,13 +12,15 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "dvio/frontend/huge_page_allocator.h"
+
 namespace dvio {
 
 struct PyramidLevel {
   int width = 0;
   int height = 0;
-  // (I, dI/dx, dI/dy) per pixel, row major.
-  std::vector<Eigen::Vector3f> data;
+  // (I, dI/dx, dI/dy) per pixel, row major (2 MiB-aligned huge-page blocks when large).
+  std::vector<Eigen::Vector3f, HugePageAllocator<Eigen::Vector3f>> data;
   // |grad I|^2 per pixel.
   std::vector<float> grad_sq;
 
