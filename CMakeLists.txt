@@ -72,6 +72,17 @@ endif()
 if(DVIO_MARCH_NATIVE)
   target_compile_options(dvio_warnings INTERFACE -march=native)
 endif()
+# Link-time optimization of the dvio program (issue 14; GCC Release builds): the libraries
+# are compiled to fat LTO objects (GIMPLE and ordinary code), so only the `dvio` link runs
+# the whole-program optimization; the tests, benchmarks, examples and the Python module link
+# the same objects' ordinary code without it. Same results (GCC keeps IEEE semantics across
+# inlining; no -ffast-math here): the ten segments' outputs are equal with and without it;
+# ~1 % faster (docs/DESIGN.md, "Page faults, huge pages, LTO").
+option(DVIO_LTO "Link the dvio program with link-time optimization (GCC Release builds)" ON)
+set(DVIO_LTO_ACTIVE OFF)
+if(DVIO_LTO AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT DVIO_SANITIZE)
+  set(DVIO_LTO_ACTIVE ON)
+endif()
 
 # Library headers are included as "dvio/<folder>/<file>.h", the path they are installed
 # under. In the build tree, <build>/include/dvio is a symlink to the source root, and that
@@ -110,6 +121,9 @@ function(dvio_add_library name folder)
     # function be interposed at load time, which would stop GCC inlining within a file.
     set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
     target_compile_options(${name} PRIVATE -fno-semantic-interposition)
+    if(DVIO_LTO_ACTIVE)
+      target_compile_options(${name} PRIVATE -flto=auto -ffat-lto-objects)
+    endif()
   endif()
   add_library(dvio::${short} ALIAS ${name})
   set_target_properties(${name} PROPERTIES EXPORT_NAME ${short})
