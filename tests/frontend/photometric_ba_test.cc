@@ -570,6 +570,45 @@ TEST(PhotometricBATest, MarginalizationPointUpdatesGiveTheOriginalBits) {
   EXPECT_EQ(a2.prior->r0(), b2.prior->r0());
 }
 
+// The bitwise tests' window (BatchedProjection..., PairKernel...): w's four keyframes plus
+// nk - 4 perturbed copies, brightness per keyframe, linearization points on two of every
+// three keyframes (FEJ pairs; lin_a_offset added to their a there), inverse depths
+// perturbed, some points behind targets or leaving their view. Draws from rng in one order.
+void BitwiseWindow(const Window& w, int nk, double lin_a_offset, std::mt19937* rng_io,
+                   std::vector<PhotometricBAKeyframe>* kfs_out, std::vector<PhotometricBAPoint>* pts_out) {
+  std::mt19937& rng = *rng_io;
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<SE3> T = w.T_true;
+  while (static_cast<int>(T.size()) < nk) {
+    T.push_back(w.T_true[T.size() % 4] * SE3(SO3::Exp(0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
+                                             0.02 * Eigen::Vector3d(u(rng), u(rng), u(rng))));
+  }
+  std::vector<PhotometricBAKeyframe>& kfs = *kfs_out;
+  kfs = w.Keyframes({T.begin(), T.begin() + 4});
+  for (int k = 4; k < nk; ++k) {
+    PhotometricBAKeyframe b = kfs[k % 4];
+    b.T_w_c = T[k];
+    b.id = 10 + k;
+    kfs.push_back(b);
+  }
+  for (size_t k = 0; k < kfs.size(); ++k) {
+    kfs[k].brightness = {0.03 * k - 0.05, 2.0 * k - 3.0};
+    if (k % 3 == 0) continue;
+    kfs[k].has_lin = true;
+    kfs[k].lin_T_w_c = kfs[k].T_w_c * SE3(SO3::Exp(0.003 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
+                                          0.005 * Eigen::Vector3d(u(rng), u(rng), u(rng)));
+    kfs[k].lin_brightness = kfs[k].brightness;
+    kfs[k].lin_brightness.a += lin_a_offset;
+  }
+  std::vector<PhotometricBAPoint>& pts = *pts_out;
+  pts = w.points_true;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    pts[i].idepth *= 1.0 + 0.03 * u(rng);
+    if (i % 97 == 5) pts[i].idepth = -40.0;  // behind some targets
+    if (i % 89 == 7) pts[i].idepth *= 8.0;    // leaves some targets' view
+  }
+}
+
 // ba.batched_projection (Linearize's projections four targets per AVX2 step, at the current
 // estimate and at the first-estimate linearization points) against one ProjectReferencePoint
 // call per pair: the same bits in the whole linearized system and in a BA run. Windows of 4
@@ -579,34 +618,10 @@ TEST(PhotometricBATest, MarginalizationPointUpdatesGiveTheOriginalBits) {
 TEST(PhotometricBATest, BatchedProjectionGivesTheOriginalBits) {
   const Window w(300);
   std::mt19937 rng(21);
-  std::uniform_real_distribution<double> u(-1, 1);
   for (const int nk : {4, 7, 10}) {
-    std::vector<SE3> T = w.T_true;
-    while (static_cast<int>(T.size()) < nk) {
-      T.push_back(w.T_true[T.size() % 4] * SE3(SO3::Exp(0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
-                                               0.02 * Eigen::Vector3d(u(rng), u(rng), u(rng))));
-    }
-    std::vector<PhotometricBAKeyframe> kfs = w.Keyframes({T.begin(), T.begin() + 4});
-    for (int k = 4; k < nk; ++k) {
-      PhotometricBAKeyframe b = kfs[k % 4];
-      b.T_w_c = T[k];
-      b.id = 10 + k;
-      kfs.push_back(b);
-    }
-    for (size_t k = 0; k < kfs.size(); ++k) {
-      kfs[k].brightness = {0.03 * k - 0.05, 2.0 * k - 3.0};
-      if (k % 3 == 0) continue;
-      kfs[k].has_lin = true;
-      kfs[k].lin_T_w_c = kfs[k].T_w_c * SE3(SO3::Exp(0.003 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
-                                            0.005 * Eigen::Vector3d(u(rng), u(rng), u(rng)));
-      kfs[k].lin_brightness = kfs[k].brightness;
-    }
-    std::vector<PhotometricBAPoint> pts = w.points_true;
-    for (size_t i = 0; i < pts.size(); ++i) {
-      pts[i].idepth *= 1.0 + 0.03 * u(rng);
-      if (i % 97 == 5) pts[i].idepth = -40.0;  // behind some targets
-      if (i % 89 == 7) pts[i].idepth *= 8.0;    // leaves some targets' view
-    }
+    std::vector<PhotometricBAKeyframe> kfs;
+    std::vector<PhotometricBAPoint> pts;
+    BitwiseWindow(w, nk, 0.0, &rng, &kfs, &pts);
     PhotometricBAOptions on, off;
     off.batched_projection = false;
     const PhotometricWindowSystem a = LinearizePhotometricWindow(w.cam, off, kfs, pts);
@@ -651,35 +666,11 @@ TEST(PhotometricBATest, BatchedProjectionGivesTheOriginalBits) {
 TEST(PhotometricBATest, PairKernelGivesTheOriginalBits) {
   const Window w(300);
   std::mt19937 rng(23);
-  std::uniform_real_distribution<double> u(-1, 1);
   for (const int nk : {4, 7, 10}) {
-    std::vector<SE3> T = w.T_true;
-    while (static_cast<int>(T.size()) < nk) {
-      T.push_back(w.T_true[T.size() % 4] * SE3(SO3::Exp(0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
-                                               0.02 * Eigen::Vector3d(u(rng), u(rng), u(rng))));
-    }
-    std::vector<PhotometricBAKeyframe> kfs = w.Keyframes({T.begin(), T.begin() + 4});
-    for (int k = 4; k < nk; ++k) {
-      PhotometricBAKeyframe b = kfs[k % 4];
-      b.T_w_c = T[k];
-      b.id = 10 + k;
-      kfs.push_back(b);
-    }
-    for (size_t k = 0; k < kfs.size(); ++k) {
-      kfs[k].brightness = {0.03 * k - 0.05, 2.0 * k - 3.0};
-      if (k % 3 == 0) continue;
-      kfs[k].has_lin = true;
-      kfs[k].lin_T_w_c = kfs[k].T_w_c * SE3(SO3::Exp(0.003 * Eigen::Vector3d(u(rng), u(rng), u(rng))),
-                                            0.005 * Eigen::Vector3d(u(rng), u(rng), u(rng)));
-      kfs[k].lin_brightness = kfs[k].brightness;
-      kfs[k].lin_brightness.a += 0.01;  // ea at the linearization point differs from the current one
-    }
-    std::vector<PhotometricBAPoint> pts = w.points_true;
-    for (size_t i = 0; i < pts.size(); ++i) {
-      pts[i].idepth *= 1.0 + 0.03 * u(rng);
-      if (i % 97 == 5) pts[i].idepth = -40.0;  // behind some targets
-      if (i % 89 == 7) pts[i].idepth *= 8.0;    // leaves some targets' view
-    }
+    std::vector<PhotometricBAKeyframe> kfs;
+    std::vector<PhotometricBAPoint> pts;
+    // ea at the linearization point differs from the current one
+    BitwiseWindow(w, nk, 0.01, &rng, &kfs, &pts);
     for (const bool batched : {true, false}) {
       SCOPED_TRACE("nk " + std::to_string(nk) + " batched " + std::to_string(batched));
       PhotometricBAOptions on, off;
