@@ -72,16 +72,20 @@ endif()
 if(DVIO_MARCH_NATIVE)
   target_compile_options(dvio_warnings INTERFACE -march=native)
 endif()
-# Link-time optimization of the dvio program (issue 14; GCC Release builds): the libraries
-# are compiled to fat LTO objects (GIMPLE and ordinary code), so only the `dvio` link runs
-# the whole-program optimization; the tests, benchmarks, examples and the Python module link
-# the same objects' ordinary code without it. Same results (GCC keeps IEEE semantics across
-# inlining; no -ffast-math here): the ten segments' outputs are equal with and without it;
-# ~1 % faster (docs/DESIGN.md, "Page faults, huge pages, LTO").
-option(DVIO_LTO "Link the dvio program with link-time optimization (GCC Release builds)" ON)
+# Link-time optimization (issue 14; GCC Release builds): the libraries are compiled to fat
+# LTO objects (GIMPLE and ordinary code). GCC's linker plugin runs the whole-program pass at
+# every GCC link of them (the dvio program, the tests, benchmarks, examples and the Python
+# module, so the tests run the code the program runs); a toolchain without the plugin, or a
+# consumer's link with -fno-lto, uses the ordinary code. Same results (GCC keeps IEEE
+# semantics across inlining; no -ffast-math here): the ten segments' outputs are equal with
+# and without it; ~1 % faster (docs/DESIGN.md, "Page faults, huge pages, LTO").
+option(DVIO_LTO "Compile the libraries for link-time optimization (GCC Release builds)" ON)
 set(DVIO_LTO_ACTIVE OFF)
 if(DVIO_LTO AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT DVIO_SANITIZE)
   set(DVIO_LTO_ACTIVE ON)
+  # At the LTO links GCC 12 repeats its std::string operator+ false positive (the one
+  # -Wno-restrict answers at compile time, GCC bug 105329) as -Wstringop-overflow.
+  target_link_options(dvio_warnings INTERFACE -Wno-stringop-overflow)
 endif()
 
 # Library headers are included as "dvio/<folder>/<file>.h", the path they are installed

@@ -13,11 +13,9 @@ add_custom_target(dvio_revision
 add_dependencies(dvio dvio_revision)
 target_include_directories(dvio PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated ${PROJECT_SOURCE_DIR})
 target_compile_definitions(dvio PRIVATE DVIO_VERSION="${PROJECT_VERSION}")
-if(DVIO_LTO_ACTIVE)  # the one LTO link (CMakeLists.txt, DVIO_LTO)
+if(DVIO_LTO_ACTIVE)  # the program's own files too (CMakeLists.txt, DVIO_LTO)
   target_compile_options(dvio PRIVATE -flto=auto)
-  # At the LTO link GCC 12 repeats its std::string operator+ false positive (the one
-  # -Wno-restrict answers at compile time, GCC bug 105329) as -Wstringop-overflow.
-  target_link_options(dvio PRIVATE -flto=auto -Wno-stringop-overflow)
+  target_link_options(dvio PRIVATE -flto=auto)
 endif()
 
 # Installed layout: <prefix>/bin/dvio, with the files it finds beside itself under

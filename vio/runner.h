@@ -46,8 +46,8 @@ void ApplySourceCalibration(const SensorSource& source, SystemOptions* options);
 // and go with keyframes (pyramids, the window BA's system, the backend's matrices) are reused
 // instead of being unmapped and faulted in again page by page (a fault costs microseconds in
 // a virtual machine). Peak memory is about the same; memory freed after the peak stays with
-// the process. Returns false where it cannot be applied (another C library, or mallopt
-// refused), with nothing changed.
+// the process. Returns false where it cannot be applied: another C library (nothing
+// changed), or mallopt refused a setting (the trim threshold is then not set).
 inline constexpr int kRetainMmapThresholdBytes = 32 << 20;  // glibc's largest (64-bit)
 inline constexpr int kRetainTrimThresholdBytes = 1 << 30;
 bool RetainFreedMemory();
