@@ -5,9 +5,11 @@
 #      procedural flight through the textured room, 752x480 at 20 Hz, IMU at 200 Hz) and
 #      caches it in build/default_sequence (delete it to regenerate),
 #   3. runs the pipeline on it (`dvio run --mode vio`: camera + IMU, metric) into out/default,
-#   4. evaluates the trajectory against the sequence's ground truth (`dvio eval`, SE(3)
-#      alignment: no scale correction; the printed scale_error_pct is from a Sim(3) fit)
-#      with a plot in out/default/eval.png. The last line is `ate_rmse_m: <value>`.
+#   4. evaluates the final trajectory (trajectory_final.txt, every frame from the final
+#      keyframe poses; lines prefixed final_), then the online trajectory (trajectory.txt)
+#      against the sequence's ground truth (`dvio eval`, SE(3) alignment: no scale correction;
+#      the printed scale_error_pct is from a Sim(3) fit) with a plot in out/default/eval.png.
+#      The last line is the online trajectory's `ate_rmse_m: <value>`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${DVIO_BUILD_DIR:-build}
@@ -28,6 +30,11 @@ fi
 OUT=${DVIO_OUT:-out/default}
 echo "== dvio run --mode vio on $SEQ/mav0 -> $OUT"
 "$DVIO" run --dataset "$SEQ/mav0" --mode vio --out "$OUT"
-echo "== dvio eval (SE(3))"
+if [ -f "$OUT/trajectory_final.txt" ]; then
+  echo "== dvio eval (SE(3)) of the final trajectory (trajectory_final.txt: every frame from the final keyframe poses)"
+  "$DVIO" eval --gt "$SEQ/mav0/state_groundtruth_estimate0/data.csv" --est "$OUT/trajectory_final.txt" \
+    --align se3 | sed 's/^/final_/'
+fi
+echo "== dvio eval (SE(3)) of the online trajectory (trajectory.txt)"
 "$DVIO" eval --gt "$SEQ/mav0/state_groundtruth_estimate0/data.csv" --est "$OUT/trajectory.txt" \
   --align se3 --plot "$OUT/eval.png" --json "$OUT/eval.json"

@@ -138,6 +138,13 @@ void RunFolderSink::OnKeyframes(const std::vector<KeyframeRecord>& keyframes) {
   outputs_.RewriteKeyframes(lines);
 }
 
+void RunFolderSink::OnFinalTrajectory(const std::vector<FinalPoseRecord>& poses) {
+  std::vector<std::pair<int64_t, SE3>> lines;
+  lines.reserve(poses.size());
+  for (const FinalPoseRecord& p : poses) lines.emplace_back(p.t_ns, p.T_w_b);
+  outputs_.WriteFinalTrajectory(lines);
+}
+
 void RunFolderSink::OnMap(const std::vector<MapPointRecord>& points) {
   if (points.empty()) return;
   std::vector<Eigen::Vector3d> p_w;

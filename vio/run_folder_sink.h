@@ -13,6 +13,8 @@
 //                frame before it, -1 if none). A segment runs until the next row's
 //                first_t_ns; poses of different segments have different world frames or
 //                scales (`dvio eval --per-segment` aligns each on its own).
+//   trajectory_final.txt  every frame's pose from the final keyframe poses, written at the end
+//                (vio/final_trajectory.h; DSO's and DM-VIO's result file)
 // trajectory.txt / keyframes.txt / timing.csv / map.ply / summary.yaml via RunOutputs.
 // `console` receives the notable events (the command prints them on stderr).
 #pragma once
@@ -40,6 +42,8 @@ class RunFolderSink final : public RunSink {
   void OnEvent(const std::string& line, bool notable) override;
   // Replaces the online keyframes.txt by the final keyframe poses.
   void OnKeyframes(const std::vector<KeyframeRecord>& keyframes) override;
+  // trajectory_final.txt (TUM, like trajectory.txt).
+  void OnFinalTrajectory(const std::vector<FinalPoseRecord>& poses) override;
   // map.ply with grey, host keyframe and depth per point.
   void OnMap(const std::vector<MapPointRecord>& points) override;
   void OnFinish(const RunSummary& summary) override;

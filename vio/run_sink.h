@@ -5,6 +5,8 @@
 //   KeyframeRecord / MapPointRecord  the final keyframe poses and map at the end of a run
 //                 (the photometric window's last estimates: after the last BA, or when the
 //                 keyframe / point left the window).
+//   FinalPoseRecord  every frame's pose from those final keyframe poses (the final
+//                 trajectory, vio/final_trajectory.h), at the end of a run.
 //   RunSummary    counts and results at the end of a run (summary.yaml's counts/results).
 //   RunSink       the receiver. RunFolderSink (run_folder_sink.h) writes the run-outputs
 //                 folder; a test or the Python bindings collect records in memory
@@ -67,6 +69,18 @@ struct KeyframeRecord {
   SE3 T_w_b;             // final body pose in the world
 };
 
+// One frame of the final trajectory (trajectory_final.txt; vio/final_trajectory.h): its pose
+// from the photometric window's final keyframe poses at the end of the run.
+struct FinalPoseRecord {
+  uint64_t id = 0;      // FrameRecord::id
+  int64_t t_ns = 0;
+  SE3 T_w_b;            // body (IMU) pose in the world
+  int segment = 0;      // FrameRecord::segment (the same world frames as the online poses)
+  // true: composed from the final keyframe poses (vio: through its segment's fitted Sim(3));
+  // false: the online pose (no final keyframe pose or no fit for it).
+  bool from_final = false;
+};
+
 struct MapPointRecord {
   Eigen::Vector3d p_w;   // world frame
   uint8_t grey = 0;      // host intensity 0-255
@@ -94,6 +108,9 @@ class RunSink {
   // The final keyframe poses at the end of the run, ordered by id (once, after the last
   // frame, before OnMap).
   virtual void OnKeyframes(const std::vector<KeyframeRecord>& keyframes) = 0;
+  // The final trajectory, frames in id order (once, after the last frame, before
+  // OnKeyframes; not called when SystemOptions::final_trajectory.enabled is false).
+  virtual void OnFinalTrajectory(const std::vector<FinalPoseRecord>& poses) = 0;
   // The map at the end of the run (world frame, final depths).
   virtual void OnMap(const std::vector<MapPointRecord>& points) = 0;
   virtual void OnFinish(const RunSummary& summary) = 0;
@@ -105,6 +122,7 @@ class MemorySink final : public RunSink {
   void OnFrame(const FrameRecord& frame) override { frames.push_back(frame); }
   void OnEvent(const std::string& line, bool /*notable*/) override { events.push_back(line); }
   void OnKeyframes(const std::vector<KeyframeRecord>& k) override { keyframes = k; }
+  void OnFinalTrajectory(const std::vector<FinalPoseRecord>& p) override { final_trajectory = p; }
   void OnMap(const std::vector<MapPointRecord>& points) override {
     map_points = points;
     map.clear();
@@ -115,6 +133,7 @@ class MemorySink final : public RunSink {
   std::vector<FrameRecord> frames;
   std::vector<std::string> events;
   std::vector<KeyframeRecord> keyframes;   // final keyframe poses
+  std::vector<FinalPoseRecord> final_trajectory;  // trajectory_final.txt's poses
   std::vector<Eigen::Vector3d> map;        // map_points' positions
   std::vector<MapPointRecord> map_points;
   RunSummary summary;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -700,28 +701,52 @@ RunSummary System::Finish(const std::string& ended_early) {
   } else if (!frames.empty() && frames.back().state == FrameState::kInitializing) {
     sink_->OnEvent("end of data while re-initializing: " + frames.back().detail, false);
   }
-  // Final keyframe poses (the window's last estimates) and the map with final depths.
+  // The final trajectory, then the final keyframe poses (the window's last estimates) and
+  // the map with final depths.
+  const bool final_on = options_.final_trajectory.enabled;
+  const FinalOutputs fin = final_on ? ComputeFinal() : FinalOutputs{};
+  if (final_on) sink_->OnFinalTrajectory(fin.poses);
+  const std::vector<KeyframePose> keyframe_poses = vo_->KeyframePoses();
   std::vector<KeyframeRecord> keyframes;
-  // vio: the trajectory's (backend) pose of the keyframe's frame, when it has one.
-  for (const KeyframePose& k : vo_->KeyframePoses()) {
+  // vio: the final trajectory's pose of the keyframe's frame (through its segment's Sim(3)),
+  // without it the trajectory's (backend) pose, when the frame has one.
+  for (const KeyframePose& k : keyframe_poses) {
     SE3 T_w_b = BodyPose(k.T_w_c);
     if (vio_) {
       if (k.frame >= records_.size() || !records_[k.frame].has_pose) continue;
-      T_w_b = records_[k.frame].T_w_b;
+      T_w_b = final_on && fin.T_w_b[k.frame] ? *fin.T_w_b[k.frame] : records_[k.frame].T_w_b;
     }
     keyframes.push_back({k.id, k.frame, k.t_ns, T_w_b});
   }
   sink_->OnKeyframes(keyframes);
   const std::vector<MapPoint> map = vo_->MapPoints();
   if (!map.empty()) {
+    std::map<int, size_t> frame_of_keyframe;
+    for (const KeyframePose& k : keyframe_poses) frame_of_keyframe[k.id] = k.frame;
     std::vector<MapPointRecord> pts;
     for (const MapPoint& p : map) {
-      // vo: world = the first body frame; vio: the frontend world through the alignment.
+      // vo: world = the first body frame; vio: the frontend world through the host's segment
+      // Sim(3) of the final trajectory, else through the alignment's last map_.
       const bool metric = vio_ && aligned_t_ns_ > 0;
-      pts.push_back({metric ? Eigen::Vector3d(map_.scale * (map_.R_w_wf * p.p_w) + map_.t_w_wf)
-                            : Eigen::Vector3d(T_b_c_ * p.p_w),
-                     static_cast<uint8_t>(std::clamp(static_cast<int>(p.intensity), 0, 255)), p.host_keyframe,
-                     metric ? map_.scale * p.depth : p.depth});
+      const Sim3Fit* fit = nullptr;
+      if (metric && final_on) {
+        const auto kf = frame_of_keyframe.find(p.host_keyframe);
+        if (kf != frame_of_keyframe.end() && kf->second < fin.group.size()) {
+          const auto g = fin.fits.find(fin.group[kf->second]);
+          if (g != fin.fits.end()) fit = &g->second;
+        }
+      }
+      Eigen::Vector3d p_w = T_b_c_ * p.p_w;
+      double depth = p.depth;
+      if (fit) {
+        p_w = fit->Apply(p.p_w);
+        depth = fit->scale * p.depth;
+      } else if (metric) {
+        p_w = map_.scale * (map_.R_w_wf * p.p_w) + map_.t_w_wf;
+        depth = map_.scale * p.depth;
+      }
+      pts.push_back({p_w, static_cast<uint8_t>(std::clamp(static_cast<int>(p.intensity), 0, 255)), p.host_keyframe,
+                     depth});
     }
     sink_->OnMap(pts);
   }
@@ -753,11 +778,98 @@ RunSummary System::Finish(const std::string& ended_early) {
         std::to_string(offered > 0 ? static_cast<double>(frames.size()) / static_cast<double>(offered) : 0.0);
   }
   if (vio_) WriteVioSummary(&s);
+  if (final_on) WriteFinalSummary(fin, &s);
   s.profile = ProfileTable();
   s.exit_status = "ok";
   s.message = vo_->num_initializations() > 0 ? "" : "not initialized: " + not_initialized;
   sink_->OnFinish(s);
   return s;
+}
+
+System::FinalOutputs System::ComputeFinal() const {
+  const std::vector<FrameOutput>& frames = vo_->frames();
+  const size_t n = std::min(frames.size(), records_.size());
+  std::vector<FinalFrameInput> in(n);
+  std::vector<std::optional<SE3>> keyframe_pose(n);
+  for (const KeyframePose& k : vo_->KeyframePoses()) {
+    if (k.frame < n) keyframe_pose[k.frame] = k.T_w_c;
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const FrameOutput& f = frames[i];
+    in[i].has_pose = f.has_pose;
+    in[i].T_wf_c = f.T_w_c;
+    in[i].is_keyframe = f.is_keyframe;
+    // The tracker's relative pose, unless the IMU gate refused it (vio).
+    in[i].use_tracking = f.state == FrameState::kTracked && f.reference_frame >= 0 &&
+                         !(vio_ && i < vio_frames_.size() && vio_frames_[i].gated);
+    in[i].reference_frame = f.reference_frame;
+    in[i].T_cur_ref = f.tracking.T_cur_ref;
+  }
+  const std::vector<std::optional<SE3>> cam = ComposeFinalCameraPoses(in, keyframe_pose);
+  FinalOutputs out;
+  out.T_w_b.assign(n, std::nullopt);
+  out.group.assign(n, {-1, -1});
+  if (vio_) {
+    // Pairs per (frontend segment, world segment): the final frontend camera pose against the
+    // backend's online camera pose of frames the backend estimated with a visual measurement.
+    std::map<std::pair<int, int>, std::pair<std::vector<SE3>, std::vector<SE3>>> pairs;
+    for (size_t i = 0; i < n; ++i) {
+      const FrameRecord& r = records_[i];
+      if (!cam[i] || !r.has_pose || frames[i].segment < 0) continue;
+      out.group[i] = {frames[i].segment, r.segment};
+      if (r.pose_source != "backend" || vio_frames_[i].gated) continue;
+      auto& [src, ref] = pairs[out.group[i]];
+      src.push_back(*cam[i]);
+      ref.push_back(r.T_w_b * T_b_c_);
+    }
+    for (const auto& [key, pr] : pairs) {
+      if (static_cast<int>(pr.first.size()) < options_.final_trajectory.min_fit_frames) continue;
+      try {
+        out.fits[key] = FitSim3ToReference(pr.first, pr.second);
+      } catch (const std::invalid_argument&) {
+        // Degenerate (no spread, negative scale): this group keeps its online poses.
+      }
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const FrameRecord& r = records_[i];
+    if (!r.has_pose) continue;
+    FinalPoseRecord p;
+    p.id = r.id;
+    p.t_ns = r.t_ns;
+    p.segment = r.segment;
+    p.T_w_b = r.T_w_b;
+    if (cam[i] && !vio_) {
+      p.T_w_b = BodyPose(*cam[i]);
+      p.from_final = true;
+    } else if (cam[i]) {
+      const auto g = out.fits.find(out.group[i]);
+      if (g != out.fits.end()) {
+        p.T_w_b = g->second.Apply(*cam[i]) * T_c_b_;
+        p.from_final = true;
+      }
+    }
+    (p.from_final ? out.composed : out.online) += 1;
+    out.T_w_b[i] = p.T_w_b;
+    out.poses.push_back(p);
+  }
+  return out;
+}
+
+void System::WriteFinalSummary(const FinalOutputs& fin, RunSummary* s) const {
+  s->counts["final_frames_composed"] = fin.composed;
+  s->counts["final_frames_online"] = fin.online;
+  if (!vio_) return;
+  int i = 0;
+  char line[256];
+  for (const auto& [key, fit] : fin.fits) {
+    std::snprintf(line, sizeof(line),
+                  "frontend segment %d, world segment %d: %d frames, scale %.6f m/unit (online map %.6f), "
+                  "position rms %.4f m, rotation rms %.3f deg",
+                  key.first, key.second, fit.num_pairs, fit.scale, map_.scale, fit.position_rms, fit.rotation_rms_deg);
+    s->results["final_fit_" + std::to_string(i++)] = line;
+  }
+  if (fin.fits.empty()) s->results["final_fit"] = "none (no segment with enough backend frames): online poses";
 }
 
 std::string System::ProfileTable() const {

@@ -40,6 +40,7 @@
 #include <cstdint>
 #include <deque>
 #include <limits>
+#include <map>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -53,6 +54,7 @@
 #include "dvio/io/calibration.h"
 #include "dvio/io/imu_data.h"
 #include "dvio/backend/sliding_window.h"
+#include "dvio/vio/final_trajectory.h"
 #include "dvio/vio/run_sink.h"
 #include "dvio/vio/seam.h"
 #include "dvio/vio/vi_initializer.h"
@@ -155,6 +157,10 @@ struct SystemOptions {
   // stay in glibc's heap for reuse instead of going back to the kernel and being faulted in
   // again. Results are the same either way; measured in docs/DESIGN.md ("Page faults").
   bool retain_freed_memory = true;
+  // The final trajectory (trajectory_final.txt; vio/final_trajectory.h): every frame from
+  // the final keyframe poses at the end of the run; in vio also keyframes.txt and map.ply go
+  // through its fitted Sim(3) per segment (else: the backend's online poses, the last map_).
+  FinalTrajectoryOptions final_trajectory;
   // Tracker Hessian (photometric, correlated pixels) -> information: see
   // backend.relative_pose.information_scale.
 
@@ -170,6 +176,7 @@ struct SystemOptions {
     v.Inline(frontend);
     v.Section("preprocess", preprocess, "photometric correction + undistortion (frontend/image_preprocessor.h)");
     v.Section("backend", backend, "the backend window (backend/options_yaml.h), vio only");
+    v.Section("final", final_trajectory, "final trajectory from the final keyframe poses (vio/final_trajectory.h)");
     v.Group("process", "the program's runtime (applied by dvio run, not by the System)", [&](auto& g) {
       g("retain_freed_memory", retain_freed_memory, "",
         "glibc keeps freed memory for reuse (mmap threshold 32 MiB, trim threshold 1 GiB; same results)");
@@ -307,6 +314,18 @@ class System {
   const std::vector<ImuSample>& ImuCoveringScratch(int64_t t_from_ns, int64_t t_to_ns);
   size_t EmittableVio() const;
   void WriteVioSummary(RunSummary* s) const;
+  // The final trajectory (SystemOptions::final_trajectory) at Finish.
+  struct FinalOutputs {
+    std::vector<FinalPoseRecord> poses;     // frames with an online pose, in id order
+    std::vector<std::optional<SE3>> T_w_b;  // per frame index: its final body pose
+    // vio: one Sim(3) (final frontend camera -> metric camera) per (frontend segment, world
+    // segment) with enough frames, and each frame's group (-1, -1: none).
+    std::map<std::pair<int, int>, Sim3Fit> fits;
+    std::vector<std::pair<int, int>> group;
+    int64_t composed = 0, online = 0;  // poses from the final keyframe poses / kept online
+  };
+  FinalOutputs ComputeFinal() const;
+  void WriteFinalSummary(const FinalOutputs& fin, RunSummary* s) const;
   std::string ProfileTable() const;  // RunSummary::profile
 
   SystemOptions options_;

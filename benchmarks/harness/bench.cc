@@ -367,6 +367,26 @@ BenchRow EvaluateRun(const BenchOptions& options, const BenchJob& job, const Seq
             row.message += (row.message.empty() ? "" : "; ") + std::string("camera-frame Sim(3): ") + e.what();
           }
         }
+        // The final trajectory beside the online one (a missing or unreadable file costs
+        // these columns, not the row).
+        const std::string final_path = (fs::path(report.trajectory_path).parent_path() / "trajectory_final.txt").string();
+        if (fs::exists(final_path) && CountDataLines(final_path) > 0) {
+          try {
+            const Trajectory fin = ReadTrajectory(final_path);
+            row.final_ate_rmse_m = EvaluateTrajectory(gt, fin, eval).ate_m.rmse;
+            EvaluationOptions sim3_eval = eval;
+            sim3_eval.align = AlignMode::kSim3;
+            row.final_scale_error_pct = EvaluateTrajectory(gt, fin, sim3_eval).scale_error_pct;
+            if (fs::exists(sensor_yaml)) {
+              const SE3 T_b_c = LoadEurocCameraYaml(sensor_yaml.string()).T_b_c;
+              const EvaluationResult c =
+                  EvaluateTrajectory(ToSensorFrame(gt, T_b_c), ToSensorFrame(fin, T_b_c), sim3_eval);
+              if (c.gt_path_length_m > 0) row.final_cam_sim3_pct_of_path = 100.0 * c.ate_m.rmse / c.gt_path_length_m;
+            }
+          } catch (const std::exception& e) {
+            row.message += (row.message.empty() ? "" : "; ") + std::string("trajectory_final.txt: ") + e.what();
+          }
+        }
         fs::create_directories(out);
         WriteEvaluationJson(out + "/eval.json", r, eval, gt_path, report.trajectory_path);
         if (options.plots) {
@@ -419,7 +439,7 @@ std::vector<BenchSummary> SummarizeRuns(const std::vector<BenchRow>& rows) {
   }
   for (size_t g = 0; g < out.size(); ++g) {
     BenchSummary& s = out[g];
-    std::vector<double> ate, rot, rpe, seg, scale, completion, ms, rtf, path, pct, cam_pct;
+    std::vector<double> ate, rot, rpe, seg, scale, completion, ms, rtf, path, pct, cam_pct, fin_ate, fin_scale, fin_cam;
     std::vector<std::string> aligns;
     for (const BenchRow* r : groups[g]) {
       ++s.runs;
@@ -442,6 +462,9 @@ std::vector<BenchSummary> SummarizeRuns(const std::vector<BenchRow>& rows) {
         path.push_back(r->path_length_m);
         pct.push_back(r->ate_pct_of_path);
         cam_pct.push_back(r->cam_sim3_pct_of_path);
+        fin_ate.push_back(r->final_ate_rmse_m);
+        fin_scale.push_back(r->final_scale_error_pct);
+        fin_cam.push_back(r->final_cam_sim3_pct_of_path);
       } else {
         if (r->status == "no poses") completion.push_back(0.0);
         s.failures += (s.failures.empty() ? "" : "; ") + std::string("run") + std::to_string(r->repeat) + ": " +
@@ -460,6 +483,9 @@ std::vector<BenchSummary> SummarizeRuns(const std::vector<BenchRow>& rows) {
     s.path_length_m = SummarizeValues(path);
     s.ate_pct_of_path = SummarizeValues(pct);
     s.cam_sim3_pct_of_path = SummarizeValues(cam_pct);
+    s.final_ate_m = SummarizeValues(fin_ate);
+    s.final_scale_error_pct = SummarizeValues(fin_scale);
+    s.final_cam_sim3_pct_of_path = SummarizeValues(fin_cam);
   }
   return out;
 }
@@ -561,8 +587,9 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
      << "; spread = min–max over the runs that finished)\n\n"
      << "| sequence | config | runs ok | align | ATE median [m] | ATE spread [m] | ATE rot median [deg] | "
         "RPE/frame [m] | RPE segments [%] | scale error [%] | completion [%] | ms/frame | real-time factor | "
-        "path [m] | ATE [% of path] | camera Sim(3) [% of path] |\n"
-     << "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        "path [m] | ATE [% of path] | camera Sim(3) [% of path] | final ATE [m] | final scale error [%] | "
+        "final camera Sim(3) [% of path] |\n"
+     << "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   // The average row: the mean over sequences of each median (DM-VIO's "avg" column).
   auto average = [&](auto member, double scale, const char* format) {
     double sum = 0;
@@ -583,7 +610,8 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
        << " | " << Median(s.scale_error_pct, "%.2f") << " | " << Median(s.completion, "%.1f", 100.0) << " | "
        << Median(s.ms_per_frame, "%.2f") << " | " << Median(s.realtime_factor, "%.2f") << " | "
        << Median(s.path_length_m, "%.2f") << " | " << Median(s.ate_pct_of_path, "%.2f") << " | "
-       << Median(s.cam_sim3_pct_of_path, "%.4f") << " |\n";
+       << Median(s.cam_sim3_pct_of_path, "%.4f") << " | " << Median(s.final_ate_m) << " | "
+       << Median(s.final_scale_error_pct, "%.2f") << " | " << Median(s.final_cam_sim3_pct_of_path, "%.4f") << " |\n";
   }
   if (summaries.size() > 1) {
     int runs_ok = 0, runs = 0;
@@ -599,7 +627,10 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
        << " | " << average(&BenchSummary::realtime_factor, 1, "%.2f") << " | "
        << average(&BenchSummary::path_length_m, 1, "%.2f") << " | "
        << average(&BenchSummary::ate_pct_of_path, 1, "%.2f") << " | "
-       << average(&BenchSummary::cam_sim3_pct_of_path, 1, "%.4f") << " |\n";
+       << average(&BenchSummary::cam_sim3_pct_of_path, 1, "%.4f") << " | "
+       << average(&BenchSummary::final_ate_m, 1, "%.4f") << " | "
+       << average(&BenchSummary::final_scale_error_pct, 1, "%.2f") << " | "
+       << average(&BenchSummary::final_cam_sim3_pct_of_path, 1, "%.4f") << " |\n";
     md << "\nAverage = mean over sequences of the medians; * = over the sequences with a value only.\n";
   }
   bool any_failure = false;
@@ -656,15 +687,18 @@ std::string BenchMarkdown(const std::vector<BenchRow>& rows, const std::string& 
   md << "\n## Runs\n\n"
      << "| sequence | config | run | status | align | frames | ATE rmse [m] | ATE rot [deg] | RPE/frame rmse [m] | "
         "RPE segments [%] | scale error [%] | completion [%] | ms/frame | real-time factor | path [m] | "
-        "ATE [% of path] | camera Sim(3) [% of path] |\n"
-     << "|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        "ATE [% of path] | camera Sim(3) [% of path] | final ATE [m] | final scale error [%] | "
+        "final camera Sim(3) [% of path] |\n"
+     << "|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const BenchRow& r : rows) {
     md << "| " << r.sequence << " | " << r.config << " | " << r.repeat << " | " << r.status << " | "
        << (r.align.empty() ? "-" : r.align) << " | " << r.frames << " | " << G(r.ate_rmse_m) << " | "
        << G(r.ate_rot_deg, "%.3f") << " | " << G(r.rpe_frame_rmse_m) << " | " << G(r.rpe_segment_pct, "%.2f") << " | "
        << G(r.scale_error_pct, "%.2f") << " | " << G(r.completion < 0 ? -1 : 100 * r.completion, "%.1f") << " | "
        << G(r.ms_per_frame, "%.2f") << " | " << G(r.realtime_factor, "%.2f") << " | " << G(r.path_length_m, "%.2f")
-       << " | " << G(r.ate_pct_of_path, "%.2f") << " | " << G(r.cam_sim3_pct_of_path, "%.4f") << " |\n";
+       << " | " << G(r.ate_pct_of_path, "%.2f") << " | " << G(r.cam_sim3_pct_of_path, "%.4f") << " | "
+       << G(r.final_ate_rmse_m) << " | " << G(r.final_scale_error_pct, "%.2f") << " | "
+       << G(r.final_cam_sim3_pct_of_path, "%.4f") << " |\n";
   }
   bool any_message = false;
   for (const BenchRow& r : rows) any_message |= !r.message.empty();

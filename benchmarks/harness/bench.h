@@ -162,6 +162,11 @@ struct BenchRow {
   // both tables); bench.csv and bench_summary.csv keep their columns (readers take the last
   // one as ate_pct_of_path).
   double cam_sim3_pct_of_path = -1;
+  // The run's final trajectory (trajectory_final.txt, vio/final_trajectory.h: every frame from
+  // the final keyframe poses, DSO's and DM-VIO's result file), when the run wrote one: ATE
+  // with the same alignment as ate_rmse_m, its scale error (Sim(3)) and its camera-frame
+  // Sim(3) ATE [% of path]; -1 otherwise. In bench.md only (after the online columns).
+  double final_ate_rmse_m = -1, final_scale_error_pct = -1, final_cam_sim3_pct_of_path = -1;
 };
 
 // Evaluates one finished run (writes eval.json and the plot into job.out_dir).
@@ -178,7 +183,8 @@ struct BenchSummary {
   int runs = 0, runs_ok = 0;
   std::string align;  // alignment(s) used, e.g. "sim3"
   MetricSummary ate_m, ate_rot_deg, rpe_frame_m, rpe_segment_pct, scale_error_pct, completion, ms_per_frame,
-      realtime_factor, path_length_m, ate_pct_of_path, cam_sim3_pct_of_path;
+      realtime_factor, path_length_m, ate_pct_of_path, cam_sim3_pct_of_path, final_ate_m, final_scale_error_pct,
+      final_cam_sim3_pct_of_path;
   std::string failures;  // "run2: failed: ..." lines joined with "; "
 };
 // Summaries in the order the (sequence, configuration) pairs first appear in `rows`.

@@ -83,7 +83,7 @@ const std::vector<std::string>& RunContractFiles() {
   static const std::vector<std::string> files = {
       "trajectory.txt", "keyframes.txt", "map.ply",   "timing.csv", "summary.yaml", "summary.yaml.tmp",
       "frames.csv",     "log.txt",       "options.yaml", "biases.csv", "velocities.csv", "eval.png", "eval.json",
-      "segments.csv"};
+      "segments.csv",   "trajectory_final.txt"};
   return files;
 }
 
@@ -270,6 +270,15 @@ void RunOutputs::RewriteKeyframes(const std::vector<std::pair<int64_t, SE3>>& ke
   for (const auto& [t_ns, T_w_b] : keyframes) PutTumLine(keyframes_, t_ns, T_w_b);
   keyframes_.flush();
   if (!keyframes_) throw std::runtime_error(Path("keyframes.txt") + ": write failed");
+}
+
+void RunOutputs::WriteFinalTrajectory(const std::vector<std::pair<int64_t, SE3>>& poses) {
+  std::ofstream out = Open(Path("trajectory_final.txt"));
+  out << "# timestamp[s] tx ty tz qx qy qz qw (T_w_b, body = IMU; final: from the final keyframe poses)\n";
+  for (const auto& [t_ns, T_w_b] : poses) PutTumLine(out, t_ns, T_w_b);
+  out.flush();
+  if (!out) throw std::runtime_error(Path("trajectory_final.txt") + ": write failed");
+  RegisterFile("trajectory_final.txt");
 }
 
 void RunOutputs::WriteMap(const std::vector<Eigen::Vector3d>& points_w, const std::vector<uint8_t>& grey,

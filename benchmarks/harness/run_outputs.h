@@ -3,6 +3,8 @@
 //                       frame, flushed as soon as it is written (a crash keeps what ran)
 //   DIR/keyframes.txt   TUM, keyframe body poses (flushed per keyframe; a VO run replaces
 //                       them at its end by the final poses, RewriteKeyframes)
+//   DIR/trajectory_final.txt  TUM, T_w_b per frame from the final keyframe poses, written
+//                       at the end of a run (WriteFinalTrajectory; dvio run, not every command)
 //   DIR/map.ply         ASCII PLY point cloud, only when a map exists (WriteMap; optional
 //                       per-point host keyframe and depth in the host camera)
 //   DIR/timing.csv      per frame: t_ns, total_ms, then the named stage columns [ms]
@@ -72,6 +74,9 @@ class RunOutputs {
   // Replaces keyframes.txt with these lines (same format), e.g. the final keyframe poses
   // of the window (after the last BA / at marginalization) at the end of a run.
   void RewriteKeyframes(const std::vector<std::pair<int64_t, SE3>>& keyframes);
+  // Writes trajectory_final.txt (same format as trajectory.txt, registered in the manifest):
+  // the final trajectory, every frame's pose from the final keyframe poses at the end of a run.
+  void WriteFinalTrajectory(const std::vector<std::pair<int64_t, SE3>>& poses);
   // map.ply with optional per-point grey value (0-255), host keyframe (property int
   // host_keyframe: index into the final keyframes.txt) and depth in the host camera (property
   // float depth, same unit as x y z); each given vector must match points_w in size.

@@ -41,6 +41,10 @@ class TeeSink final : public RunSink {
     memory_->OnKeyframes(k);
     if (folder_) folder_->OnKeyframes(k);
   }
+  void OnFinalTrajectory(const std::vector<FinalPoseRecord>& p) override {
+    memory_->OnFinalTrajectory(p);
+    if (folder_) folder_->OnFinalTrajectory(p);
+  }
   void OnMap(const std::vector<MapPointRecord>& p) override {
     memory_->OnMap(p);
     if (folder_) folder_->OnMap(p);

@@ -8,6 +8,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <map>
 
 #include "dvio/benchmarks/harness/evaluation.h"
 #include "dvio/factors/imu_params.h"
@@ -144,6 +145,46 @@ TEST(VioSystemTest, RenderedFlightIsMetricWithinTwoPercent) {
   EXPECT_GT(backend, alignment);
   EXPECT_EQ(other, 0);
   EXPECT_TRUE(order_ok) << "an 'alignment' pose after the backend started";
+
+  // The final trajectory (vio/final_trajectory.h): one pose per posed frame, in id order,
+  // composed from the final keyframe poses through the segment's fitted Sim(3) (one fit,
+  // from the backend's frames), metric like the online one and not worse in shape.
+  const std::vector<FinalPoseRecord>& fin = run->sink.final_trajectory;
+  std::vector<FrameRecord> fin_frames;
+  size_t posed = 0;
+  for (const FrameRecord& f : run->sink.frames) posed += f.has_pose ? 1 : 0;
+  ASSERT_EQ(fin.size(), posed);
+  int composed = 0;
+  for (const FinalPoseRecord& p : fin) {
+    composed += p.from_final ? 1 : 0;
+    FrameRecord r;
+    r.has_pose = true;
+    r.t_ns = p.t_ns;
+    r.T_w_b = p.T_w_b;
+    EXPECT_EQ(run->sink.frames.at(p.id).t_ns, p.t_ns);
+    fin_frames.push_back(r);
+  }
+  EXPECT_EQ(s.counts.at("final_frames_composed"), composed);
+  EXPECT_GT(composed, static_cast<int>(0.9 * static_cast<double>(fin.size())));
+  ASSERT_TRUE(s.results.count("final_fit_0")) << "no Sim(3) fit";
+  EXPECT_FALSE(s.results.count("final_fit_1"));
+  const EvaluationResult fin_sim3 = Evaluate(fin_frames, AlignMode::kSim3);
+  const EvaluationResult fin_se3 = Evaluate(fin_frames, AlignMode::kSe3);
+  std::printf("vio rendered flight, final trajectory: scale error %.2f %%, SE(3) ATE %.4f m, Sim(3) ATE %.4f m\n",
+              fin_sim3.scale_error_pct, fin_se3.ate_m.rmse, fin_sim3.ate_m.rmse);
+  EXPECT_LT(std::abs(fin_sim3.alignment.scale - 1.0), 0.02) << "final Sim(3) scale " << fin_sim3.alignment.scale;
+  EXPECT_LT(fin_se3.ate_m.rmse, 0.02 * fin_se3.gt_path_length_m);
+  // Measured 2026-12-25: online SE(3) 24.2 / Sim(3) 18.9 mm, final 7.8 / 5.7 mm.
+  EXPECT_LT(fin_se3.ate_m.rmse, se3.ate_m.rmse);
+  EXPECT_LT(fin_sim3.ate_m.rmse, sim3.ate_m.rmse);
+  // keyframes.txt's poses are the final trajectory's at the keyframes' frames.
+  ASSERT_FALSE(run->sink.keyframes.empty());
+  std::map<uint64_t, SE3> by_id;
+  for (const FinalPoseRecord& p : fin) by_id[p.id] = p.T_w_b;
+  for (const KeyframeRecord& k : run->sink.keyframes) {
+    ASSERT_TRUE(by_id.count(k.frame_id)) << "keyframe " << k.id;
+    EXPECT_LT((by_id[k.frame_id].inverse() * k.T_w_b).Log().norm(), 1e-12) << "keyframe " << k.id;
+  }
 }
 
 // A fault at t = 3.3 s (after the alignment at ~2.6 s): the run goes on to the end with poses,
