@@ -246,7 +246,17 @@ void BindSystem(py::module_& m) {
       .def("trajectory", [](const MemorySink& s) { return ToTrajectory(s.frames, false); },
            "Frames with a pose, as a Trajectory (evaluate it with dvio.evaluate).")
       .def("keyframes", &KeyframeTrajectory,
-           "Keyframe poses: the final ones (as keyframes.txt) after the run, else the online ones.");
+           "Keyframe poses: the final ones (as keyframes.txt) after the run, else the online ones.")
+      .def("final_trajectory", [](const MemorySink& s) {
+        Trajectory t;
+        for (const FinalPoseRecord& p : s.final_trajectory) {
+          TrajectoryState st;
+          st.t_ns = p.t_ns;
+          st.T_w_b = p.T_w_b;
+          t.states.push_back(st);
+        }
+        return t;
+      }, "Every frame from the final keyframe poses (as trajectory_final.txt), once the run finished; empty before.");
 
   m.def("run", &Run, py::arg("dataset"), py::arg("mode") = "vo", py::arg("out") = "", py::arg("config") = "",
         py::arg("start_s") = 0.0, py::arg("duration_s") = 0.0, py::arg("width") = 640, py::arg("height") = 480,

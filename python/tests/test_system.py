@@ -49,6 +49,14 @@ def test_run_vo_on_a_folder_and_evaluate(sequence, tmp_path):
     online = {t: p for t, p in zip(traj.t_ns, traj.positions)}
     moved = max(np.linalg.norm(p - online[t]) for t, p in zip(kf.t_ns, kf.positions))
     assert moved > 0, "final keyframe poses equal the online ones: the BA moved nothing?"
+    # final_trajectory(): every posed frame again, from the final keyframe poses (as
+    # trajectory_final.txt); its keyframes sit exactly at the final keyframe poses
+    fin = result.final_trajectory()
+    written_fin = dvio.read_trajectory(str(out / "trajectory_final.txt"))
+    assert np.array_equal(fin.t_ns, traj.t_ns) and np.array_equal(written_fin.t_ns, fin.t_ns)
+    assert np.allclose(written_fin.positions, fin.positions, atol=1e-6)
+    final_at = {t: p for t, p in zip(fin.t_ns, fin.positions)}
+    assert max(np.linalg.norm(p - final_at[t]) for t, p in zip(kf.t_ns, kf.positions)) < 1e-6
     # monocular VO: Sim(3) alignment against the sequence's ground truth
     gt = dvio.read_trajectory(str(sequence / "state_groundtruth_estimate0" / "data.csv"))
     ev = dvio.evaluate(gt, traj, align="sim3")
