@@ -313,6 +313,7 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
     const bool restarted = initializer_.state() == MonocularInitializer::State::kFailed;
     const std::string why = initializer_.message();
     init_frames_.clear();
+    init_pyramids_.clear();
     if (initializer_.SetFirstFrame(pyramid, camera_)) {
       init_frames_.push_back(index);
       out.detail = restarted ? "restarted initialization (" + why + ")" : "first frame";
@@ -325,6 +326,12 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
   const MonocularInitializer::State state = initializer_.AddFrame(pyramid);
   init_frames_.push_back(index);
   out.detail = initializer_.message();
+  if (state == MonocularInitializer::State::kSuccess || state == MonocularInitializer::State::kFailed) {
+    // This frame becomes the keyframe, or the initializer starts over on a later frame.
+  } else if (options_.retrack_max_frames > 0) {
+    if (static_cast<int>(init_pyramids_.size()) >= options_.retrack_max_frames) init_pyramids_.pop_front();
+    init_pyramids_.emplace_back(index, pyramid);
+  }
   times->initializer_ms += MsSince(t0);
   if (state != MonocularInitializer::State::kSuccess) return;
   // The mapping thread is idle here (tracking_ is false: at the start, or after a loss,
@@ -366,6 +373,7 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
   MakeKeyframe(pyramid, out.t_ns, T_w_k.back(), ab_cur, {}, index, times);
   InstallNewestReference(times);
   keyframe_pending_ = false;
+  RetrackInitializerFrames(&T_w_k, times);
   if (options_.mapping_thread) {
     std::lock_guard<std::mutex> lock(mutex_);
     CountWindowPoints(&mapped_active_, &mapped_immature_);
@@ -380,6 +388,28 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
   t_prev_ns_ = have_prev_ ? frames_[init_frames_[init_frames_.size() - 2]].t_ns : out.t_ns;
   AdoptNewestKeyframePose(&out);
   init_frames_.clear();
+  init_pyramids_.clear();
+}
+
+void VisualOdometry::RetrackInitializerFrames(std::vector<SE3>* T_w_k, FrontendStageTimes* times) {
+  // T_w_k: the held frames' poses, init_frames_ order (updated where a track succeeds).
+  const Clock::time_point t0 = Clock::now();
+  const TrackingReference& ref = ref_;
+  for (const auto& [frame, pyramid] : init_pyramids_) {
+    const auto it = std::find(init_frames_.begin(), init_frames_.end(), frame);
+    if (it == init_frames_.end() || *it == ref.frame) continue;
+    FrameOutput& f = frames_[frame];
+    const TrackingResult res =
+        tracker_.Track(pyramid, f.T_w_c.inverse() * ref.T_w_c, {}, -1, &track_workspace_);
+    if (res.status != TrackingStatus::kOk) continue;
+    f.T_w_c = ref.T_w_c * res.T_cur_ref.inverse();
+    f.tracking = res;
+    f.reference_frame = static_cast<int>(ref.frame);
+    (*T_w_k)[static_cast<size_t>(it - init_frames_.begin())] = f.T_w_c;
+    ++num_retracked_;
+  }
+  init_pyramids_.clear();
+  times->tracking_ms += MsSince(t0);
 }
 
 void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::optional<SE3>& prediction,
@@ -944,6 +974,7 @@ void VisualOdometry::StartReinitialization() {
   prior_.reset();  // the new segment has its own gauge and scale
   initializer_ = MonocularInitializer(options_.initializer, options_.selector);
   init_frames_.clear();
+  init_pyramids_.clear();
   have_prev_ = false;
   last_brightness_rel_ = {};
   last_coarse_ = cv::Mat();

@@ -88,6 +88,17 @@ struct VisualOdometryOptions {
   // V1_02_s40): tracking stage -40 %, ATE unchanged to 0.1 mm (docs/DESIGN.md).
   int predicted_coarsest_level = 1;  // [level]
   double predicted_recheck_rmse = 1.5;  // [-]
+  // At a successful initialization the frames the initializer held (between its first frame
+  // and the new keyframe) are tracked again against the new keyframe's reference, from the
+  // initializer's pose, like any later frame: their pose becomes reference x tracking and
+  // FrameOutput::reference_frame / tracking are set (a track that is not ok keeps the
+  // initializer's pose). The initializer estimated each held frame once, with the inverse
+  // depths of that moment (small parallax, far from final): measured on the ten replay
+  // segments (vo, final keyframe poses) those frames were 6-79 mm rms off where the frames
+  // after the second keyframe were 1.2-6.4 mm, and they were most of the non-keyframe error.
+  // At most retrack_max_frames of them (the newest; their pyramids are kept while the
+  // initializer runs) [frames]; 0: off (the initializer's poses as they are).
+  int retrack_max_frames = 40;
   double starved_interval_factor = 2.5;  // with < max_active_points / 2 active points,
                                          // immature.max_relative_interval is multiplied by it
   // Activation interval test relative to the window's median inverse depth (true) or to
@@ -160,6 +171,9 @@ struct VisualOdometryOptions {
         "with an IMU prediction the tracker starts at this level (-1: the coarsest)", opt::Min(-1));
       g("predicted_recheck_rmse", predicted_recheck_rmse, "-",
         "a predicted track above this x the reference's first RMSE is redone over all levels", opt::Above(0));
+      g("retrack_max_frames", retrack_max_frames, "frames",
+        "the initializer's held frames tracked again on the new map at success (newest first kept), 0: off",
+        opt::Min(0));
       g("starved_interval_factor", starved_interval_factor, "-",
         "with < max_active_points / 2 active, max_relative_interval x this", opt::Above(0));
       g("activation_reference_median", activation_reference_median, "",
@@ -327,6 +341,8 @@ class VisualOdometry {
   int num_rejected_initializations() const { return num_rejected_initializations_; }  // Reinitialize()
   // Predicted tracks from predicted_coarsest_level redone over all levels.
   int num_full_retracks() const { return num_full_retracks_; }
+  // Held initializer frames tracked again at initializations (retrack_max_frames).
+  int num_retracked_initializer_frames() const { return num_retracked_; }
   // Frames taken as jumps (VisualOdometryOptions::jump_rmse_ratio): not keyframes, not traced.
   int num_jump_frames() const { return num_jump_frames_; }
   // Losses declared by the scale check (TrackingHealthOptions::loss_window_scale).
@@ -401,6 +417,9 @@ class VisualOdometry {
   };
 
   void HandleInitialization(const ImagePyramid& pyramid, size_t frame_index, FrontendStageTimes* times);
+  // At success, after the new keyframe's reference is installed: init_pyramids_' frames
+  // tracked against it (VisualOdometryOptions::retrack_max_frames); T_w_k follows.
+  void RetrackInitializerFrames(std::vector<SE3>* T_w_k, FrontendStageTimes* times);
   void TrackFrame(ImagePyramid& pyramid, size_t frame_index, const std::optional<SE3>& prediction,
                   FrontendStageTimes* times);
   void TraceImmature(const ImagePyramid& pyramid, const SE3& T_w_c, const AffineBrightness& ab);
@@ -445,6 +464,8 @@ class VisualOdometry {
   MonocularInitializer initializer_;
   bool tracking_ = false;
   std::vector<size_t> init_frames_;  // frames waiting for the initializer's poses
+  // The newest held frames' pyramids (retrack_max_frames), frames() index first.
+  std::deque<std::pair<size_t, ImagePyramid>> init_pyramids_;
   SE3 T_w_origin_;                   // world pose of the next initializer's frame 0
   double origin_median_depth_ = 0.0; // scale hint for re-initialization (0: free)
   std::deque<Keyframe> window_;
@@ -463,6 +484,7 @@ class VisualOdometry {
   int num_prior_resets_ = 0;
   int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0, num_rejected_initializations_ = 0;
   int num_full_retracks_ = 0;
+  int num_retracked_ = 0;
   int num_jump_frames_ = 0;
   int num_scale_losses_ = 0;
   int consecutive_jumps_ = 0;

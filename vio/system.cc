@@ -757,6 +757,7 @@ RunSummary System::Finish(const std::string& ended_early) {
   s.counts["initializations"] = vo_->num_initializations();
   s.counts["tracking_losses"] = vo_->num_losses();
   s.counts["tracker_full_retracks"] = vo_->num_full_retracks();
+  s.counts["initializer_frames_retracked"] = vo_->num_retracked_initializer_frames();
   s.counts["map_points"] = static_cast<int64_t>(map.size());
   std::string losses;
   for (const FrameOutput& f : frames) {
@@ -799,8 +800,10 @@ System::FinalOutputs System::ComputeFinal() const {
     in[i].has_pose = f.has_pose;
     in[i].T_wf_c = f.T_w_c;
     in[i].is_keyframe = f.is_keyframe;
-    // The tracker's relative pose, unless the IMU gate refused it (vio).
-    in[i].use_tracking = f.state == FrameState::kTracked && f.reference_frame >= 0 &&
+    // The tracker's relative pose (tracked frames, and the initializer's frames tracked again
+    // at its success), unless the IMU gate refused it (vio).
+    in[i].use_tracking = f.state != FrameState::kLost && f.reference_frame >= 0 &&
+                         f.tracking.status == TrackingStatus::kOk &&
                          !(vio_ && i < vio_frames_.size() && vio_frames_[i].gated);
     in[i].reference_frame = f.reference_frame;
     in[i].T_cur_ref = f.tracking.T_cur_ref;

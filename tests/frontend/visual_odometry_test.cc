@@ -102,6 +102,47 @@ TEST(VisualOdometryTest, TracksRenderedSequenceAndRecoversFromABlackFrame) {
   }
 }
 
+// The initializer estimates each frame it holds once, with the inverse depths of that moment;
+// at its success they are tracked again against the new keyframe's reference
+// (retrack_max_frames): each held frame gets that keyframe as reference, an ok tracking
+// result, and a pose at least as good as the initializer's (scale-aligned over the frames up
+// to the second keyframe, relative to frame 0). retrack_max_frames = 0 keeps the old poses.
+TEST(VisualOdometryTest, InitializerFramesAreTrackedAgainAtSuccess) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = SmallCamera();
+  auto run = [&](int retrack, int* held, int* retracked) {
+    VisualOdometryOptions o = SmallOptions();
+    o.retrack_max_frames = retrack;
+    VisualOdometry vo(cam, o);
+    for (int k = 0; k < 40; ++k) vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, room.Render(cam, TruePose(k)));
+    const std::vector<FrameOutput>& f = vo.frames();
+    int second = -1;
+    for (size_t k = 1; k < f.size() && second < 0; ++k) {
+      if (f[k].is_keyframe) second = static_cast<int>(k);
+    }
+    EXPECT_GT(second, 2) << "the initializer held frames";
+    *held = 0;
+    *retracked = 0;
+    for (int k = 1; k < second; ++k) {
+      ++*held;
+      EXPECT_TRUE(f[k].has_pose);
+      if (f[k].reference_frame == second && f[k].tracking.status == TrackingStatus::kOk) ++*retracked;
+    }
+    EXPECT_EQ(vo.num_retracked_initializer_frames(), *retracked);
+    double path = 0;
+    return ScaleAlignedError(f, 0, second, &path);
+  };
+  int held_on = 0, retracked_on = 0, held_off = 0, retracked_off = 0;
+  const double err_on = run(40, &held_on, &retracked_on);
+  const double err_off = run(0, &held_off, &retracked_off);
+  std::printf("initializer frames: %d held, %d tracked again; scale-aligned RMS up to the second keyframe "
+              "%.3f%% (initializer's poses %.3f%%)\n", held_on, retracked_on, 100 * err_on, 100 * err_off);
+  EXPECT_EQ(held_on, held_off);
+  EXPECT_EQ(retracked_on, held_on) << "every held frame tracks on the new map";
+  EXPECT_EQ(retracked_off, 0);
+  EXPECT_LT(err_on, err_off);
+}
+
 // Frames 0..n-1 of TruePose, rendered once for all the loss tests.
 const std::vector<cv::Mat>& RoomFrames() {
   static const std::vector<cv::Mat> frames = [] {

@@ -313,7 +313,12 @@ TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
   const std::string mav0 = V101Replay(gt_path);
   auto run = [&](double interval_s, double* scale_error_pct, double* se3_m) {
     SystemOptions o = SmallVioOptions();
-    o.init.min_window_s = 2.0;
+    // A short first window accepted at a loose sigma: a first scale several % off for the
+    // refresh to correct (with the initializer's frames tracked again at its success the
+    // 2 s window of before gave only 0.55 %).
+    o.init.min_window_s = 1.0;
+    o.init.max_window_s = 1.0;
+    o.init.max_scale_rel_sigma = 0.1;
     o.scale_refresh_interval_s = interval_s;
     EurocSource source(mav0);
     ApplySourceCalibration(source, &o);
@@ -332,7 +337,8 @@ TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
   std::printf("V1_01 s4 (1/3 resolution): scale error %.2f %% -> %.2f %% with the refresh; SE(3) ATE %.4f -> %.4f m\n",
               err_off, err_on, se3_off, se3_on);
   // Measured (1/3 resolution, 2 s first window): 3.63 -> 0.47 % with issue 14's preprocessing,
-  // 4.30 -> 1.23 % with issue 13's initializer change too (the start differs).
+  // 4.30 -> 1.23 % with issue 13's initializer change too (the start differs); 1 s window at
+  // sigma 0.1 with the initializer's frames tracked again: 6.29 -> 0.19 %.
   EXPECT_LT(err_on, 1.5);
   EXPECT_LT(err_on, 0.5 * err_off);
   EXPECT_LT(se3_on, se3_off);
