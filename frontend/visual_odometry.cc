@@ -313,7 +313,7 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
     const bool restarted = initializer_.state() == MonocularInitializer::State::kFailed;
     const std::string why = initializer_.message();
     init_frames_.clear();
-    init_pyramids_.clear();
+    init_images_.clear();
     if (initializer_.SetFirstFrame(pyramid, camera_)) {
       init_frames_.push_back(index);
       out.detail = restarted ? "restarted initialization (" + why + ")" : "first frame";
@@ -329,8 +329,8 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
   if (state == MonocularInitializer::State::kSuccess || state == MonocularInitializer::State::kFailed) {
     // This frame becomes the keyframe, or the initializer starts over on a later frame.
   } else if (options_.retrack_max_frames > 0) {
-    if (static_cast<int>(init_pyramids_.size()) >= options_.retrack_max_frames) init_pyramids_.pop_front();
-    init_pyramids_.emplace_back(index, pyramid);
+    if (static_cast<int>(init_images_.size()) >= options_.retrack_max_frames) init_images_.pop_front();
+    init_images_.emplace_back(index, pyramid.IntensityImage(0));
   }
   times->initializer_ms += MsSince(t0);
   if (state != MonocularInitializer::State::kSuccess) return;
@@ -388,17 +388,19 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
   t_prev_ns_ = have_prev_ ? frames_[init_frames_[init_frames_.size() - 2]].t_ns : out.t_ns;
   AdoptNewestKeyframePose(&out);
   init_frames_.clear();
-  init_pyramids_.clear();
+  init_images_.clear();
 }
 
 void VisualOdometry::RetrackInitializerFrames(std::vector<SE3>* T_w_k, FrontendStageTimes* times) {
   // T_w_k: the held frames' poses, init_frames_ order (updated where a track succeeds).
   const Clock::time_point t0 = Clock::now();
   const TrackingReference& ref = ref_;
-  for (const auto& [frame, pyramid] : init_pyramids_) {
+  ImagePyramid pyramid;
+  for (const auto& [frame, image] : init_images_) {
     const auto it = std::find(init_frames_.begin(), init_frames_.end(), frame);
     if (it == init_frames_.end() || *it == ref.frame) continue;
     FrameOutput& f = frames_[frame];
+    pyramid.Build(image, options_.pyramid_levels, &pyramid_scratch_);
     const TrackingResult res =
         tracker_.Track(pyramid, f.T_w_c.inverse() * ref.T_w_c, {}, -1, &track_workspace_);
     if (res.status != TrackingStatus::kOk) continue;
@@ -408,7 +410,7 @@ void VisualOdometry::RetrackInitializerFrames(std::vector<SE3>* T_w_k, FrontendS
     (*T_w_k)[static_cast<size_t>(it - init_frames_.begin())] = f.T_w_c;
     ++num_retracked_;
   }
-  init_pyramids_.clear();
+  init_images_.clear();
   times->tracking_ms += MsSince(t0);
 }
 
@@ -974,7 +976,7 @@ void VisualOdometry::StartReinitialization() {
   prior_.reset();  // the new segment has its own gauge and scale
   initializer_ = MonocularInitializer(options_.initializer, options_.selector);
   init_frames_.clear();
-  init_pyramids_.clear();
+  init_images_.clear();
   have_prev_ = false;
   last_brightness_rel_ = {};
   last_coarse_ = cv::Mat();

@@ -96,8 +96,9 @@ struct VisualOdometryOptions {
   // depths of that moment (small parallax, far from final): measured on the ten replay
   // segments (vo, final keyframe poses) those frames were 6-79 mm rms off where the frames
   // after the second keyframe were 1.2-6.4 mm, and they were most of the non-keyframe error.
-  // At most retrack_max_frames of them (the newest; their pyramids are kept while the
-  // initializer runs) [frames]; 0: off (the initializer's poses as they are).
+  // At most retrack_max_frames of them (the newest; their level-0 images, 1.2 MB each at
+  // 640x480, are kept while the initializer runs and their pyramids rebuilt at success)
+  // [frames]; 0: off (the initializer's poses as they are).
   int retrack_max_frames = 40;
   double starved_interval_factor = 2.5;  // with < max_active_points / 2 active points,
                                          // immature.max_relative_interval is multiplied by it
@@ -417,7 +418,7 @@ class VisualOdometry {
   };
 
   void HandleInitialization(const ImagePyramid& pyramid, size_t frame_index, FrontendStageTimes* times);
-  // At success, after the new keyframe's reference is installed: init_pyramids_' frames
+  // At success, after the new keyframe's reference is installed: init_images_' frames
   // tracked against it (VisualOdometryOptions::retrack_max_frames); T_w_k follows.
   void RetrackInitializerFrames(std::vector<SE3>* T_w_k, FrontendStageTimes* times);
   void TrackFrame(ImagePyramid& pyramid, size_t frame_index, const std::optional<SE3>& prediction,
@@ -464,8 +465,10 @@ class VisualOdometry {
   MonocularInitializer initializer_;
   bool tracking_ = false;
   std::vector<size_t> init_frames_;  // frames waiting for the initializer's poses
-  // The newest held frames' pyramids (retrack_max_frames), frames() index first.
-  std::deque<std::pair<size_t, ImagePyramid>> init_pyramids_;
+  // The newest held frames' level-0 intensities (retrack_max_frames), frames() index first:
+  // their pyramids are rebuilt from them at success (a fourth of a pyramid's memory; the same
+  // pyramid, bit for bit).
+  std::deque<std::pair<size_t, cv::Mat>> init_images_;
   SE3 T_w_origin_;                   // world pose of the next initializer's frame 0
   double origin_median_depth_ = 0.0; // scale hint for re-initialization (0: free)
   std::deque<Keyframe> window_;
