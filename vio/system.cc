@@ -820,7 +820,7 @@ System::FinalOutputs System::ComputeFinal() const {
       const FrameRecord& r = records_[i];
       if (!cam[i] || !r.has_pose || frames[i].segment < 0) continue;
       out.group[i] = {frames[i].segment, r.segment};
-      if (r.pose_source != "backend" || vio_frames_[i].gated) continue;
+      if (r.pose_source != "backend" || i >= vio_frames_.size() || vio_frames_[i].gated) continue;
       auto& [src, ref] = pairs[out.group[i]];
       src.push_back(*cam[i]);
       ref.push_back(r.T_w_b * T_b_c_);
