@@ -326,9 +326,9 @@ void VisualOdometry::HandleInitialization(const ImagePyramid& pyramid, size_t in
   const MonocularInitializer::State state = initializer_.AddFrame(pyramid);
   init_frames_.push_back(index);
   out.detail = initializer_.message();
-  if (state == MonocularInitializer::State::kSuccess || state == MonocularInitializer::State::kFailed) {
-    // This frame becomes the keyframe, or the initializer starts over on a later frame.
-  } else if (options_.retrack_max_frames > 0) {
+  // A held frame (not the new keyframe, nor one the initializer gave up on) keeps its image.
+  const bool held = state != MonocularInitializer::State::kSuccess && state != MonocularInitializer::State::kFailed;
+  if (held && options_.retrack_max_frames > 0) {
     if (static_cast<int>(init_images_.size()) >= options_.retrack_max_frames) init_images_.pop_front();
     init_images_.emplace_back(index, pyramid.IntensityImage(0));
   }
@@ -398,7 +398,7 @@ void VisualOdometry::RetrackInitializerFrames(std::vector<SE3>* T_w_k, FrontendS
   ImagePyramid pyramid;
   for (const auto& [frame, image] : init_images_) {
     const auto it = std::find(init_frames_.begin(), init_frames_.end(), frame);
-    if (it == init_frames_.end() || *it == ref.frame) continue;
+    if (it == init_frames_.end()) continue;
     FrameOutput& f = frames_[frame];
     pyramid.Build(image, options_.pyramid_levels, &pyramid_scratch_);
     const TrackingResult res =

@@ -13,9 +13,9 @@
 //      IMU-fused one), any other frame (initializer frames, frames without a reference) its
 //      online frontend pose.
 //   2. vio only: one Sim(3) per group of frames that share a frontend world and a metric world
-//      (FinalFitGroup: frontend segment x backend segment), fitted to the backend's ONLINE
-//      metric camera poses of the same frames (FitSim3ToReference): the final trajectory has the
-//      photometric window's shape and the backend's (IMU) metric scale, gravity direction and
+//      (frontend segment x backend segment: System::FinalOutputs::fits), fitted to the
+//      backend's ONLINE metric camera poses of the same frames (FitSim3ToReference): the
+//      final trajectory has the photometric window's shape and the backend's (IMU) metric scale, gravity direction and
 //      position on average over the segment, instead of the scale the system layer had when
 //      each frame was settled (vio/system.h scale_refresh_*: every re-anchoring bends the
 //      online trajectory; docs/DESIGN.md "Final trajectory").

@@ -704,9 +704,9 @@ RunSummary System::Finish(const std::string& ended_early) {
   // The final trajectory, then the final keyframe poses (the window's last estimates) and
   // the map with final depths.
   const bool final_on = options_.final_trajectory.enabled;
-  const FinalOutputs fin = final_on ? ComputeFinal() : FinalOutputs{};
-  if (final_on) sink_->OnFinalTrajectory(fin.poses);
   const std::vector<KeyframePose> keyframe_poses = vo_->KeyframePoses();
+  const FinalOutputs fin = final_on ? ComputeFinal(keyframe_poses) : FinalOutputs{};
+  if (final_on) sink_->OnFinalTrajectory(fin.poses);
   std::vector<KeyframeRecord> keyframes;
   // vio: the final trajectory's pose of the keyframe's frame (through its segment's Sim(3)),
   // without it the trajectory's (backend) pose, when the frame has one.
@@ -787,12 +787,12 @@ RunSummary System::Finish(const std::string& ended_early) {
   return s;
 }
 
-System::FinalOutputs System::ComputeFinal() const {
+System::FinalOutputs System::ComputeFinal(const std::vector<KeyframePose>& keyframe_poses) const {
   const std::vector<FrameOutput>& frames = vo_->frames();
   const size_t n = std::min(frames.size(), records_.size());
   std::vector<FinalFrameInput> in(n);
   std::vector<std::optional<SE3>> keyframe_pose(n);
-  for (const KeyframePose& k : vo_->KeyframePoses()) {
+  for (const KeyframePose& k : keyframe_poses) {
     if (k.frame < n) keyframe_pose[k.frame] = k.T_w_c;
   }
   for (size_t i = 0; i < n; ++i) {

@@ -324,7 +324,7 @@ class System {
     std::vector<std::pair<int, int>> group;
     int64_t composed = 0, online = 0;  // poses from the final keyframe poses / kept online
   };
-  FinalOutputs ComputeFinal() const;
+  FinalOutputs ComputeFinal(const std::vector<KeyframePose>& keyframe_poses) const;
   void WriteFinalSummary(const FinalOutputs& fin, RunSummary* s) const;
   std::string ProfileTable() const;  // RunSummary::profile
 

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -354,16 +355,25 @@ BenchRow EvaluateRun(const BenchOptions& options, const BenchJob& job, const Seq
         row.completion = r.completion;
         row.path_length_m = r.gt_path_length_m;
         row.ate_pct_of_path = r.gt_path_length_m > 0 ? 100.0 * r.ate_m.rmse / r.gt_path_length_m : -1;
+        // Camera-frame Sim(3) [% of path] of an estimate (cam_sim3_pct_of_path), T_b_c from the
+        // dataset's cam0/sensor.yaml, read once; -1 without it.
+        EvaluationOptions sim3_eval = eval;
+        sim3_eval.align = AlignMode::kSim3;
+        std::optional<SE3> T_b_c;
+        Trajectory gt_cam;
+        auto camera_sim3_pct = [&](const Trajectory& e) {
+          if (!T_b_c) return -1.0;
+          const EvaluationResult c = EvaluateTrajectory(gt_cam, ToSensorFrame(e, *T_b_c), sim3_eval);
+          return c.gt_path_length_m > 0 ? 100.0 * c.ate_m.rmse / c.gt_path_length_m : -1.0;
+        };
         const fs::path sensor_yaml = Mav0(job.dataset) / "cam0" / "sensor.yaml";
         if (fs::exists(sensor_yaml)) {
           try {
-            const SE3 T_b_c = LoadEurocCameraYaml(sensor_yaml.string()).T_b_c;
-            EvaluationOptions camera_eval = eval;
-            camera_eval.align = AlignMode::kSim3;
-            const EvaluationResult c =
-                EvaluateTrajectory(ToSensorFrame(gt, T_b_c), ToSensorFrame(est, T_b_c), camera_eval);
-            if (c.gt_path_length_m > 0) row.cam_sim3_pct_of_path = 100.0 * c.ate_m.rmse / c.gt_path_length_m;
+            T_b_c = LoadEurocCameraYaml(sensor_yaml.string()).T_b_c;
+            gt_cam = ToSensorFrame(gt, *T_b_c);
+            row.cam_sim3_pct_of_path = camera_sim3_pct(est);
           } catch (const std::exception& e) {
+            T_b_c.reset();
             row.message += (row.message.empty() ? "" : "; ") + std::string("camera-frame Sim(3): ") + e.what();
           }
         }
@@ -374,15 +384,8 @@ BenchRow EvaluateRun(const BenchOptions& options, const BenchJob& job, const Seq
           try {
             const Trajectory fin = ReadTrajectory(final_path);
             row.final_ate_rmse_m = EvaluateTrajectory(gt, fin, eval).ate_m.rmse;
-            EvaluationOptions sim3_eval = eval;
-            sim3_eval.align = AlignMode::kSim3;
             row.final_scale_error_pct = EvaluateTrajectory(gt, fin, sim3_eval).scale_error_pct;
-            if (fs::exists(sensor_yaml)) {
-              const SE3 T_b_c = LoadEurocCameraYaml(sensor_yaml.string()).T_b_c;
-              const EvaluationResult c =
-                  EvaluateTrajectory(ToSensorFrame(gt, T_b_c), ToSensorFrame(fin, T_b_c), sim3_eval);
-              if (c.gt_path_length_m > 0) row.final_cam_sim3_pct_of_path = 100.0 * c.ate_m.rmse / c.gt_path_length_m;
-            }
+            row.final_cam_sim3_pct_of_path = camera_sim3_pct(fin);
           } catch (const std::exception& e) {
             row.message += (row.message.empty() ? "" : "; ") + std::string("trajectory_final.txt: ") + e.what();
           }

@@ -72,18 +72,24 @@ Trajectory ToTrajectory(const std::vector<FrameRecord>& frames, bool keyframes_o
   return t;
 }
 
+// Records with t_ns and T_w_b (KeyframeRecord, FinalPoseRecord) as a Trajectory.
+template <typename Record>
+Trajectory PosesOf(const std::vector<Record>& records) {
+  Trajectory t;
+  for (const Record& r : records) {
+    TrajectoryState s;
+    s.t_ns = r.t_ns;
+    s.T_w_b = r.T_w_b;
+    t.states.push_back(s);
+  }
+  return t;
+}
+
 // The keyframe poses of a run: the final ones (KeyframeRecord, after the last BA, what
 // keyframes.txt holds) once the run finished, else the online poses of the keyframe frames.
 Trajectory KeyframeTrajectory(const MemorySink& sink) {
   if (sink.keyframes.empty()) return ToTrajectory(sink.frames, true);
-  Trajectory t;
-  for (const KeyframeRecord& k : sink.keyframes) {
-    TrajectoryState s;
-    s.t_ns = k.t_ns;
-    s.T_w_b = k.T_w_b;
-    t.states.push_back(s);
-  }
-  return t;
+  return PosesOf(sink.keyframes);
 }
 
 cv::Mat ImageFromNumpy(const py::array& array) {
@@ -247,16 +253,8 @@ void BindSystem(py::module_& m) {
            "Frames with a pose, as a Trajectory (evaluate it with dvio.evaluate).")
       .def("keyframes", &KeyframeTrajectory,
            "Keyframe poses: the final ones (as keyframes.txt) after the run, else the online ones.")
-      .def("final_trajectory", [](const MemorySink& s) {
-        Trajectory t;
-        for (const FinalPoseRecord& p : s.final_trajectory) {
-          TrajectoryState st;
-          st.t_ns = p.t_ns;
-          st.T_w_b = p.T_w_b;
-          t.states.push_back(st);
-        }
-        return t;
-      }, "Every frame from the final keyframe poses (as trajectory_final.txt), once the run finished; empty before.");
+      .def("final_trajectory", [](const MemorySink& s) { return PosesOf(s.final_trajectory); },
+           "Every frame from the final keyframe poses (as trajectory_final.txt), once the run finished; empty before.");
 
   m.def("run", &Run, py::arg("dataset"), py::arg("mode") = "vo", py::arg("out") = "", py::arg("config") = "",
         py::arg("start_s") = 0.0, py::arg("duration_s") = 0.0, py::arg("width") = 640, py::arg("height") = 480,
