@@ -398,7 +398,12 @@ std::vector<SelectedPixel> PixelSelector::Select(const ImagePyramid& pyramid, in
   for (int y = 0; y < l0.height; ++y) block_of_y_[y] = std::min(blocks_y_ - 1, y / options_.histogram_block);
   if (options_.candidate_lists) BuildCandidateLists(pyramid);
   double d = options_.initial_potential;
+  if (options_.warm_start && last_potential_ > 0 && last_target_ > 0) {
+    const double d_max = static_cast<double>(std::max(pyramid.level(0).width, pyramid.level(0).height));
+    d = std::clamp(std::round(last_potential_ * std::sqrt(static_cast<double>(last_target_) / target)), 1.0, d_max);
+  }
   std::vector<SelectedPixel> pts = SelectWithPotential(pyramid, static_cast<int>(d));
+  last_passes_ = 1;
   for (int r = 0; r < options_.max_recursions; ++r) {
     const double have = static_cast<double>(pts.size());
     if (have > 0.8 * target && have < 1.25 * target) break;
@@ -417,8 +422,10 @@ std::vector<SelectedPixel> PixelSelector::Select(const ImagePyramid& pyramid, in
     if (static_cast<int>(std::lround(next)) == static_cast<int>(std::lround(d))) break;
     d = next;
     pts = SelectWithPotential(pyramid, static_cast<int>(std::lround(d)));
+    ++last_passes_;
   }
   last_potential_ = static_cast<int>(std::lround(d));
+  last_target_ = target;
   if (pts.size() > 1.25 * target) {
     // Deterministic thinning that keeps the spatial spread (random subset).
     std::mt19937 rng(options_.seed + 17);

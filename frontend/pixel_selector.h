@@ -8,7 +8,9 @@
 //     a lower threshold, then level 2 on 4d x 4d cells (points on weak edges, spread out).
 //  3. Density control: d is adapted from the obtained count (count ~ 1/d^2) and the
 //     selection repeated, up to `max_recursions` times; if still more than 1.25x the
-//     target, a deterministic random subset is kept.
+//     target, a deterministic random subset is kept. With `warm_start` the first d is the
+//     previous call's final one (DSO keeps its currentPotential between keyframes), scaled
+//     by sqrt(previous target / target); the first call starts from `initial_potential`.
 #pragma once
 
 #include <cstdint>
@@ -28,6 +30,11 @@ struct PixelSelectorOptions {
   double coarse_factor = 0.75;     // threshold factor per coarser level (DSO: 0.75)
   int initial_potential = 3;       // initial cell side d (pixels)
   int max_recursions = 2;          // density-control iterations
+  // Start each call's density control from the previous call's final cell side (DSO's
+  // currentPotential) instead of initial_potential. On the ten EuRoC-replay segments the
+  // keyframes' final d is 10-13 px for 1500 points; from d = 3 every keyframe ran the
+  // selection three times (d = 3, then two corrections), the first the most expensive.
+  bool warm_start = true;
   int border = 4;                  // pixels kept free at the image border
   uint32_t seed = 1;               // random directions and thinning (deterministic)
   // true: the pixels above each level's threshold are listed once per Select (per row, with
@@ -56,6 +63,7 @@ struct PixelSelectorOptions {
     v("coarse_factor", coarse_factor, "-", "threshold factor per coarser level (DSO 0.75)", opt::Above(0));
     v("initial_potential", initial_potential, "px", "initial cell side", opt::Min(1));
     v("max_recursions", max_recursions, "iterations", "density-control iterations", opt::Min(0));
+    v("warm_start", warm_start, "", "start from the previous call's final cell side (DSO's currentPotential)");
     v("border", border, "px", "kept free at the image border", opt::Min(0));
     v("seed", seed, "", "random directions and thinning (deterministic)");
     v("candidate_lists", candidate_lists, "", "scan per-level lists of above-threshold pixels (same selection)");
@@ -75,12 +83,16 @@ class PixelSelector {
  public:
   explicit PixelSelector(const PixelSelectorOptions& options = {}) : options_(options) {}
 
-  // Selects about `target` (<= 0: options.target_points) pixels of pyramid level 0.
+  // Selects about `target` (<= 0: options.target_points) pixels of pyramid level 0. With
+  // options.warm_start the result depends on the previous call's final cell side (the calls'
+  // order matters; the same sequence of calls gives the same results).
   std::vector<SelectedPixel> Select(const ImagePyramid& pyramid, int target = 0) const;
 
   // Per-block smoothed thresholds of the last call (row major, for tests and plots).
   const std::vector<float>& thresholds() const { return thresholds_; }
   int last_potential() const { return last_potential_; }
+  // Selection passes (cell sides tried) of the last call: 1 + the density corrections.
+  int last_passes() const { return last_passes_; }
 
  private:
   void ComputeThresholds(const PyramidLevel& level0) const;
@@ -93,6 +105,8 @@ class PixelSelector {
   mutable std::vector<float> thresholds_;
   mutable int blocks_x_ = 0, blocks_y_ = 0;
   mutable int last_potential_ = 0;
+  mutable int last_target_ = 0;  // the target of the call that left last_potential_
+  mutable int last_passes_ = 0;
   mutable std::vector<int> block_of_x_, block_of_y_;  // threshold block per column / row (scratch)
   // Candidate lists (candidate_lists): per level, the pixels that pass every test of the
   // original scan, row by row in x order (row_start_[l][ly] .. row_start_[l][ly + 1]).

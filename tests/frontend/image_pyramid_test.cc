@@ -155,6 +155,49 @@ TEST(PixelSelectorTest, ReachesTargetSpreadAndDeterministic) {
   EXPECT_TRUE(selector.Select(ImagePyramid(cv::Mat(480, 752, CV_32F, cv::Scalar(100)), 5)).empty());
 }
 
+// selector.warm_start (default): a keyframe's selection starts from the previous one's final
+// cell side (DSO's currentPotential). On a rendered room at a keyframe's target (1500) a
+// fresh selector needs the density corrections from d = 3; the next call on a neighbouring
+// view needs one pass and still lands in the target band, and on the same image it selects
+// exactly what the first call did (the same final d). Without warm_start every call repeats
+// the corrections.
+TEST(PixelSelectorTest, WarmStartBeginsAtThePreviousCellSide) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  const ImagePyramid a(room.Render(cam, SE3(SO3::Exp(Eigen::Vector3d(0.1, -0.2, 0.05)), Eigen::Vector3d(0.3, 0.2, 0.5))),
+                       5);
+  const ImagePyramid b(
+      room.Render(cam, SE3(SO3::Exp(Eigen::Vector3d(0.12, -0.18, 0.05)), Eigen::Vector3d(0.33, 0.2, 0.52))), 5);
+  const int target = 1500;
+  PixelSelector warm;
+  ASSERT_TRUE(PixelSelectorOptions{}.warm_start);
+  const std::vector<SelectedPixel> first = warm.Select(a, target);
+  EXPECT_GE(warm.last_passes(), 2);
+  const int d_first = warm.last_potential();
+  EXPECT_GT(d_first, PixelSelectorOptions{}.initial_potential);
+  const std::vector<SelectedPixel> next = warm.Select(b, target);
+  EXPECT_EQ(warm.last_passes(), 1);
+  EXPECT_GT(next.size(), 0.8 * target);
+  EXPECT_LT(next.size(), 1.25 * target);
+  const std::vector<SelectedPixel> same = warm.Select(a, target);
+  EXPECT_EQ(warm.last_passes(), 1);
+  EXPECT_EQ(warm.last_potential(), d_first);
+  ASSERT_EQ(same.size(), first.size());
+  for (size_t i = 0; i < same.size(); ++i) ASSERT_TRUE(same[i].x == first[i].x && same[i].y == first[i].y) << i;
+  // A target four times smaller starts from twice the cell side (count ~ 1 / d^2).
+  warm.Select(a, target / 4);
+  EXPECT_LE(warm.last_passes(), 2);
+  PixelSelectorOptions cold_options;
+  cold_options.warm_start = false;
+  PixelSelector cold(cold_options);
+  cold.Select(a, target);
+  const int passes = cold.last_passes();
+  cold.Select(b, target);
+  EXPECT_GE(cold.last_passes(), 2);
+  cold.Select(a, target);
+  EXPECT_EQ(cold.last_passes(), passes);
+}
+
 // The candidate lists (selector.candidate_lists, default) select exactly what the original
 // scan of every cell selects: same pixels, levels and gradient norms in the same order, for
 // targets that need coarse-level picks (few points: large cells, empty fine cells), odd and
