@@ -338,31 +338,41 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
     alignas(16) float samples[kPatternSize][4];
     int lane_count = 0;
     if (cache) InterpolatePattern(cur, u, samples);
+    // Two passes over the pattern: the first computes each residual's terms (and the
+    // Jacobian's contributions to H, g and H_xr, in residual order), the second adds the
+    // scalar sums in residual order. The same operations in the same order as one pass;
+    // split, the sums' chains stay in registers instead of being stored and reloaded per
+    // residual (the one-pass loop kept them in memory: ~40 % of Evaluate's samples sat on
+    // those reloads).
+    bool outlier[kPatternSize];
+    double e_k[kPatternSize], wjj_k[kPatternSize], wrj_k[kPatternSize];
     for (int kk = 0; kk < kPatternSize; ++kk) {
       const float ox = static_cast<float>(kResidualPattern[kk][0]), oy = static_cast<float>(kResidualPattern[kk][1]);
       const float Iref = iref_cached ? iref_cached[kk] : ReferenceIntensity(ref, u_ref, kk);
-      const Eigen::Vector3f c = cache ? Eigen::Vector3f(samples[kk][0], samples[kk][1], samples[kk][2])
-                                      : cur.Interpolate(static_cast<float>(u.x()) + ox, static_cast<float>(u.y()) + oy);
-      const double r = c[0] - (ea * Iref + ab.b);
-      const double ar = std::abs(r);
-      ++count;
-      ++n_point;
-      ++stats.in_view;
-      if (ar > cutoff) {
-        ++count_out;
-        energy += cutoff * cutoff;
-        e_point += cutoff * cutoff;
-        continue;
+      // (I, dI/dx, dI/dy) as three floats: a Vector3f built from the samples went through the
+      // stack and its (gx, gy) half was reloaded as one 8-byte load across the 4-byte stores,
+      // which store forwarding cannot serve (perf: 16 % of Evaluate's samples on that load).
+      float c0, c1, c2;
+      if (cache) {
+        c0 = samples[kk][0];
+        c1 = samples[kk][1];
+        c2 = samples[kk][2];
+      } else {
+        const Eigen::Vector3f c = cur.Interpolate(static_cast<float>(u.x()) + ox, static_cast<float>(u.y()) + oy);
+        c0 = c[0];
+        c1 = c[1];
+        c2 = c[2];
       }
+      const double r = c0 - (ea * Iref + ab.b);
+      const double ar = std::abs(r);
+      outlier[kk] = ar > cutoff;
+      if (outlier[kk]) continue;
       const double w = ar <= k ? 1.0 : k / ar;
-      const double e = ar <= k ? r * r : k * (2 * ar - k);
-      ++stats.inliers;
-      stats.inlier_energy += e;
-      energy += e;
-      e_point += e;
-      const Eigen::RowVector2d grad(c[1], c[2]);
+      e_k[kk] = ar <= k ? r * r : k * (2 * ar - k);
+      const Eigen::RowVector2d grad(c1, c2);
       const double j_rho = grad * d_u_d_rho;
-      h_data += w * j_rho * j_rho;
+      wjj_k[kk] = w * j_rho * j_rho;
+      wrj_k[kk] = w * r * j_rho;
       if (H_xx) {
         Eigen::Matrix<double, 8, 1> J;
         J.head<6>() = (grad * d_u_d_xi).transpose();
@@ -374,8 +384,6 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
           lane_wr[lane_count] = w * r;
           lane_wj[lane_count] = w * j_rho;
           ++lane_count;
-          h_rr += w * j_rho * j_rho;
-          g_rho += w * r * j_rho;
           continue;
         }
         if (cache) {
@@ -385,8 +393,26 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
         }
         *g_x += (w * r) * J;
         (*H_xr)[i] += (w * j_rho) * J;
-        h_rr += w * j_rho * j_rho;
-        g_rho += w * r * j_rho;
+      }
+    }
+    count += kPatternSize;
+    n_point += kPatternSize;
+    stats.in_view += kPatternSize;
+    for (int kk = 0; kk < kPatternSize; ++kk) {
+      if (outlier[kk]) {
+        ++count_out;
+        energy += cutoff * cutoff;
+        e_point += cutoff * cutoff;
+        continue;
+      }
+      ++stats.inliers;
+      stats.inlier_energy += e_k[kk];
+      energy += e_k[kk];
+      e_point += e_k[kk];
+      h_data += wjj_k[kk];
+      if (H_xx) {
+        h_rr += wjj_k[kk];
+        g_rho += wrj_k[kk];
       }
     }
     if (H_xx) {
