@@ -227,6 +227,61 @@ __attribute__((target("avx2"))) void SchurLowerAvx2(const double* a, const doubl
   _mm256_storeu_pd(bs, ba);
   _mm256_storeu_pd(bs + 4, bb);
 }
+
+// Evaluate's first pass over one point's residuals (cached path) with the residuals as
+// lanes, two groups of four doubles: r = I - (ea Iref + b), |r|, the outlier test |r| >
+// cutoff, the Huber weight and energy, j_rho = gx d_rho_x + gy d_rho_y, w j_rho j_rho,
+// w r j_rho, w r, w j_rho and (with jac) J_0..5 = gx D(0, j) + gy D(1, j): each lane the
+// scalar loop's operations in its order (products of two terms commute exactly; blends
+// replace its branches; no FMA), so every term has the scalar loop's bits.
+struct ResidualTerms {
+  alignas(32) double e[kPatternSize], wjj[kPatternSize], wrj[kPatternSize];
+  alignas(32) double w[kPatternSize], wr[kPatternSize], wj[kPatternSize];
+  alignas(32) double J[6][kPatternSize];  // J[j][residual]
+  int outliers = 0;                       // bit kk: residual kk above the cutoff
+};
+static_assert(kPatternSize == 8, "ResidualTermsAvx2 works on two groups of four residuals");
+
+__attribute__((target("avx2"))) void ResidualTermsAvx2(const float (*samples)[4], const float* iref, double ea,
+                                                       double b, double k, double cutoff, const double* d_rho,
+                                                       const double* D, bool jac, ResidualTerms* t) {
+  const __m256d v_ea = _mm256_set1_pd(ea), v_b = _mm256_set1_pd(b), v_k = _mm256_set1_pd(k);
+  const __m256d v_cut = _mm256_set1_pd(cutoff), v_one = _mm256_set1_pd(1.0), v_two = _mm256_set1_pd(2.0);
+  const __m256d sign = _mm256_set1_pd(-0.0);
+  const __m256d dr0 = _mm256_set1_pd(d_rho[0]), dr1 = _mm256_set1_pd(d_rho[1]);
+  int outliers = 0;
+  for (int h = 0; h < 2; ++h) {
+    // Rows (I, gx, gy, -) of residuals 4h .. 4h + 3, transposed to I, gx, gy across them.
+    __m128 s0 = _mm_load_ps(samples[4 * h]), s1 = _mm_load_ps(samples[4 * h + 1]);
+    __m128 s2 = _mm_load_ps(samples[4 * h + 2]), s3 = _mm_load_ps(samples[4 * h + 3]);
+    _MM_TRANSPOSE4_PS(s0, s1, s2, s3);
+    const __m256d I = _mm256_cvtps_pd(s0), gx = _mm256_cvtps_pd(s1), gy = _mm256_cvtps_pd(s2);
+    const __m256d Ir = _mm256_cvtps_pd(_mm_loadu_ps(iref + 4 * h));
+    const __m256d r = _mm256_sub_pd(I, _mm256_add_pd(_mm256_mul_pd(v_ea, Ir), v_b));
+    const __m256d ar = _mm256_andnot_pd(sign, r);
+    outliers |= _mm256_movemask_pd(_mm256_cmp_pd(ar, v_cut, _CMP_GT_OQ)) << (4 * h);
+    const __m256d le = _mm256_cmp_pd(ar, v_k, _CMP_LE_OQ);
+    const __m256d w = _mm256_blendv_pd(_mm256_div_pd(v_k, ar), v_one, le);
+    const __m256d e = _mm256_blendv_pd(_mm256_mul_pd(v_k, _mm256_sub_pd(_mm256_mul_pd(v_two, ar), v_k)),
+                                       _mm256_mul_pd(r, r), le);
+    const __m256d j_rho = _mm256_add_pd(_mm256_mul_pd(gx, dr0), _mm256_mul_pd(gy, dr1));
+    const __m256d wj = _mm256_mul_pd(w, j_rho), wr = _mm256_mul_pd(w, r);
+    _mm256_store_pd(t->e + 4 * h, e);
+    _mm256_store_pd(t->w + 4 * h, w);
+    _mm256_store_pd(t->wj + 4 * h, wj);
+    _mm256_store_pd(t->wr + 4 * h, wr);
+    _mm256_store_pd(t->wjj + 4 * h, _mm256_mul_pd(wj, j_rho));
+    _mm256_store_pd(t->wrj + 4 * h, _mm256_mul_pd(wr, j_rho));
+    if (jac) {
+      for (int j = 0; j < 6; ++j) {
+        const __m256d Jj = _mm256_add_pd(_mm256_mul_pd(gx, _mm256_set1_pd(D[2 * j])),
+                                         _mm256_mul_pd(gy, _mm256_set1_pd(D[2 * j + 1])));
+        _mm256_store_pd(t->J[j] + 4 * h, Jj);
+      }
+    }
+  }
+  t->outliers = outliers;
+}
 #endif
 
 }  // namespace
@@ -267,9 +322,10 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
   const LevelCache* cache =
       level < static_cast<int>(level_cache_.size()) && options_.cached_evaluate ? &level_cache_[static_cast<size_t>(level)] : nullptr;
 #if DVIO_INITIALIZER_AVX2
-  const bool lanes = cache && H_xx && options_.avx2_accumulate && CpuHasAvx2();
+  const bool residual_lanes = cache && options_.avx2_accumulate && CpuHasAvx2();
+  const bool lanes = residual_lanes && H_xx;
 #else
-  const bool lanes = false;
+  const bool residual_lanes = false, lanes = false;
 #endif
   alignas(32) double lane_J[kPatternSize][8];
   double lane_w[kPatternSize], lane_wr[kPatternSize], lane_wj[kPatternSize];
@@ -346,7 +402,30 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
     // those reloads).
     bool outlier[kPatternSize];
     double e_k[kPatternSize], wjj_k[kPatternSize], wrj_k[kPatternSize];
-    for (int kk = 0; kk < kPatternSize; ++kk) {
+#if DVIO_INITIALIZER_AVX2
+    if (residual_lanes) {  // the first pass as lanes (ResidualTermsAvx2), the same terms
+      ResidualTerms t;
+      ResidualTermsAvx2(samples, iref_cached, ea, ab.b, k, cutoff, d_u_d_rho.data(), d_u_d_xi.data(), H_xx != nullptr,
+                        &t);
+      for (int kk = 0; kk < kPatternSize; ++kk) {
+        outlier[kk] = (t.outliers >> kk) & 1;
+        if (outlier[kk]) continue;
+        e_k[kk] = t.e[kk];
+        wjj_k[kk] = t.wjj[kk];
+        wrj_k[kk] = t.wrj[kk];
+        if (lanes) {  // added after the point's residuals, in this order (AccumulatePointAvx2)
+          for (int j = 0; j < 6; ++j) lane_J[lane_count][j] = t.J[j][kk];
+          lane_J[lane_count][6] = -ea * iref_cached[kk];
+          lane_J[lane_count][7] = -1.0;
+          lane_w[lane_count] = t.w[kk];
+          lane_wr[lane_count] = t.wr[kk];
+          lane_wj[lane_count] = t.wj[kk];
+          ++lane_count;
+        }
+      }
+    }
+#endif
+    for (int kk = 0; kk < kPatternSize && !residual_lanes; ++kk) {
       const float ox = static_cast<float>(kResidualPattern[kk][0]), oy = static_cast<float>(kResidualPattern[kk][1]);
       const float Iref = iref_cached ? iref_cached[kk] : ReferenceIntensity(ref, u_ref, kk);
       // (I, dI/dx, dI/dy) as three floats: a Vector3f built from the samples went through the

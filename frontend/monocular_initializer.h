@@ -121,7 +121,9 @@ struct MonocularInitializerOptions {
   // g and H_xr done in 4-double lanes after the point's residuals, each element the same
   // products added in residual order (no FMA): the same bits as the 2-double columns; and
   // SolveDamped's Schur update of the lower triangle over all points as 4-double lanes (the
-  // same product, division and subtraction per element, in point order).
+  // same product, division and subtraction per element, in point order); and Evaluate's
+  // per-residual terms (residual, Huber weight and energy, Jacobian) with a point's 8
+  // residuals as two 4-double lanes, branches as blends (ResidualTermsAvx2; the same bits).
   bool avx2_accumulate = true;
 
   template <typename V>
@@ -168,7 +170,8 @@ struct MonocularInitializerOptions {
     v("cached_evaluate", cached_evaluate, "",
       "frame 0's rays and pattern intensities cached per level, symmetric Schur update (false: the original; same bits)");
     v("avx2_accumulate", avx2_accumulate, "",
-      "cached_evaluate on AVX2: a point's H, g, H_xr updates and the Schur update in 4-double lanes (same bits)");
+      "cached_evaluate on AVX2: residual terms, a point's H, g, H_xr updates and the Schur update in 4-double lanes "
+      "(same bits)");
   }
 };
 

@@ -91,8 +91,9 @@ TEST(MonocularInitializerTest, CachedEvaluateGivesTheOriginalBits) {
   const testing::TestRoom room;
   const PinholeCamera cam = testing::TestPinhole();
   const SE3 T_w_0(SO3::Exp(Eigen::Vector3d(0.0, 0.1, 0.0)), Eigen::Vector3d(0.0, 0.0, 0.5));
-  // The defaults (with initializer.avx2_accumulate: a point's H, g, H_xr updates in AVX2
-  // lanes where the CPU has them) and cached_evaluate with the 2-double columns.
+  // The defaults (with initializer.avx2_accumulate: a point's residual terms and its H, g,
+  // H_xr updates in AVX2 lanes where the CPU has them) and cached_evaluate with the scalar
+  // residual loop and the 2-double columns.
   for (bool lanes : {true, false}) {
     SCOPED_TRACE(lanes ? "avx2_accumulate" : "2-double columns");
     MonocularInitializerOptions fast_options, ref_options;
