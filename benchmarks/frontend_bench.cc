@@ -103,12 +103,19 @@ void BM_Pyramid(benchmark::State& state) {
 }
 BENCHMARK(BM_Pyramid)->Unit(benchmark::kMillisecond);
 
+// Arg 0: selector.warm_start false (every call's density control from initial_potential,
+// the original), 1: the default (from the previous call's final cell side; after the first
+// iteration that is the steady state of a keyframe sequence). Counter passes: selection
+// passes of the last call.
 void BM_PixelSelection(benchmark::State& state) {
   const Fixture& f = F();
-  PixelSelector selector;
+  PixelSelectorOptions options;
+  options.warm_start = state.range(0) != 0;
+  PixelSelector selector(options);
   for (auto _ : state) benchmark::DoNotOptimize(selector.Select(f.ref, 2000));
+  state.counters["passes"] = selector.last_passes();
 }
-BENCHMARK(BM_PixelSelection)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PixelSelection)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // Arg: TrackerArg (0 the original, 1 batched kernel, 2 the defaults). From the identity (the default
 // start of the old benchmark) and from a start 1 mm / 0.06 deg off the truth (what a
@@ -211,11 +218,14 @@ BENCHMARK(BM_TrackerLinearizeL0)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // The monocular initializer's alignment of its second frame (the tracking pair: 2 cm,
 // 0.6 deg; rotation-only so far, no snap): coarse-to-fine LM over 8 + ~1500 unknowns.
-// Arg 0: initializer.cached_evaluate false (the original Evaluate), 1: the default (same bits).
+// Arg 0: initializer.cached_evaluate false (the original Evaluate), 1: the default (same bits),
+// 2: cached_evaluate with avx2_accumulate false (the scalar residual loop and 2-double
+// columns; same bits).
 void BM_InitializerAddFrame(benchmark::State& state) {
   const Fixture& f = F();
   MonocularInitializerOptions options;
   options.cached_evaluate = state.range(0) != 0;
+  options.avx2_accumulate = state.range(0) != 2;
   MonocularInitializer base(options);
   base.SetFirstFrame(f.ref, f.camera);
   MonocularInitializer init = base;
@@ -230,7 +240,7 @@ void BM_InitializerAddFrame(benchmark::State& state) {
   state.counters["rmse"] = init.last_rmse();
   state.counters["t_x1e3"] = 1e3 * init.T_cur_first().translation().x();
 }
-BENCHMARK(BM_InitializerAddFrame)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_InitializerAddFrame)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 void BM_TraceImmature1500(benchmark::State& state) {
   const Fixture& f = F();
