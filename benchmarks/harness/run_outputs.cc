@@ -5,12 +5,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cerrno>
 #include <ctime>
 #include <filesystem>
 #include <random>
 #include <stdexcept>
 #include <string_view>
+#include <system_error>
 
 #include "dvio/io/ground_truth.h"
 #include "dvio/io/number_format.h"
@@ -297,13 +299,46 @@ void RunOutputs::WriteMap(const std::vector<Eigen::Vector3d>& points_w, const st
   if (!host_keyframe.empty()) out << "property int host_keyframe\n";
   if (!depth.empty()) out << "property float depth\n";
   out << "end_header\n";
+  // Each line formatted into a buffer (FormatDoubleTo, std::to_chars for the integers) and the
+  // buffer written per 64 KiB: the same bytes as the stream insertions of FormatDouble's
+  // strings, which took ~90 ms for a 217k-point map (1 % of a 30 s run).
+  std::string buffer;
+  buffer.reserve(1 << 17);
+  char line[256];
+  auto put_int = [](char* p, char* end, int v) {
+    const std::to_chars_result r = std::to_chars(p, end, v);
+    if (r.ec != std::errc()) throw std::length_error("WriteMap: line buffer too short");
+    return r.ptr;
+  };
   for (size_t i = 0; i < points_w.size(); ++i) {
-    out << FormatDouble(points_w[i].x()) << ' ' << FormatDouble(points_w[i].y()) << ' ' << FormatDouble(points_w[i].z());
-    if (!grey.empty()) out << ' ' << int{grey[i]} << ' ' << int{grey[i]} << ' ' << int{grey[i]};
-    if (!host_keyframe.empty()) out << ' ' << host_keyframe[i];
-    if (!depth.empty()) out << ' ' << FormatDouble(depth[i]);
-    out << '\n';
+    char* const end = line + sizeof(line);
+    char* p = FormatDoubleTo(line, end, points_w[i].x());
+    *p++ = ' ';
+    p = FormatDoubleTo(p, end, points_w[i].y());
+    *p++ = ' ';
+    p = FormatDoubleTo(p, end, points_w[i].z());
+    if (!grey.empty()) {
+      for (int c = 0; c < 3; ++c) {
+        *p++ = ' ';
+        p = put_int(p, end, int{grey[i]});
+      }
+    }
+    if (!host_keyframe.empty()) {
+      *p++ = ' ';
+      p = put_int(p, end, host_keyframe[i]);
+    }
+    if (!depth.empty()) {
+      *p++ = ' ';
+      p = FormatDoubleTo(p, end, depth[i]);
+    }
+    *p++ = '\n';
+    buffer.append(line, p);
+    if (buffer.size() >= (1 << 16)) {
+      out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+      buffer.clear();
+    }
   }
+  out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
   out.flush();
   if (!out) throw std::runtime_error(Path("map.ply") + ": write failed");
   RegisterFile("map.ply");

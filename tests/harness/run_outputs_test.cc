@@ -6,11 +6,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "dvio/io/ground_truth.h"
+#include "dvio/io/number_format.h"
 #include "tests/support/temp_dir.h"
 
 namespace dvio {
@@ -96,6 +98,56 @@ TEST(RunOutputs, FinalKeyframesReplaceTheOnlineOnesAndTheMapCarriesHostAndDepth)
   const std::string ply = Slurp(out + "/map.ply");
   EXPECT_NE(ply.find("property int host_keyframe\nproperty float depth\nend_header"), std::string::npos) << ply;
   EXPECT_NE(ply.find("4 5 6 200 200 200 1 0.75\n"), std::string::npos) << ply;
+}
+
+// map.ply's vertex lines are formatted into a buffer written per 64 KiB; they must be the
+// bytes of the stream insertions they replaced (FormatDouble's shortest round-trip text, the
+// integers in decimal) for a map larger than one buffer, with negative, tiny and large
+// values and with each optional column left out.
+TEST(RunOutputs, MapLinesAreTheStreamFormattedTextForAMapOfManyBuffers) {
+  const testing::TempDir temp;
+  std::vector<Eigen::Vector3d> p;
+  std::vector<uint8_t> grey;
+  std::vector<int> host;
+  std::vector<double> depth;
+  uint64_t x = 88172645463325252ull;  // xorshift: a fixed sequence
+  auto next = [&]() {
+    x ^= x << 13;
+    x ^= x >> 7;
+    x ^= x << 17;
+    return x;
+  };
+  for (int i = 0; i < 6000; ++i) {
+    const double scale = std::ldexp(1.0, static_cast<int>(next() % 60) - 30);
+    p.emplace_back((static_cast<double>(next() % 2000001) - 1e6) * scale, -1.0 / (1 + i), 1e-300 * i);
+    grey.push_back(static_cast<uint8_t>(next() % 256));
+    host.push_back(static_cast<int>(next() % 3000000) - 1000000);
+    depth.push_back(static_cast<double>(next() % 1000) / 7.0);
+  }
+  for (int columns = 0; columns < 4; ++columns) {
+    const std::string out = temp.Path("run" + std::to_string(columns));
+    std::vector<uint8_t> g = columns >= 1 ? grey : std::vector<uint8_t>{};
+    std::vector<int> h = columns >= 2 ? host : std::vector<int>{};
+    std::vector<double> d = columns >= 3 ? depth : std::vector<double>{};
+    {
+      RunOutputs outputs(out, Info());
+      outputs.WriteMap(p, g, h, d);
+      outputs.Finish("ok");
+    }
+    std::ostringstream want;
+    for (size_t i = 0; i < p.size(); ++i) {
+      want << FormatDouble(p[i].x()) << ' ' << FormatDouble(p[i].y()) << ' ' << FormatDouble(p[i].z());
+      if (!g.empty()) want << ' ' << int{g[i]} << ' ' << int{g[i]} << ' ' << int{g[i]};
+      if (!h.empty()) want << ' ' << h[i];
+      if (!d.empty()) want << ' ' << FormatDouble(d[i]);
+      want << '\n';
+    }
+    const std::string ply = Slurp(out + "/map.ply");
+    const size_t body = ply.find("end_header\n");
+    ASSERT_NE(body, std::string::npos);
+    EXPECT_GT(want.str().size(), 2u * 65536u);
+    EXPECT_EQ(ply.substr(body + 11), want.str()) << "columns " << columns;
+  }
 }
 
 TEST(RunOutputs, SummarySaysAbortedWhenUnwound) {
