@@ -136,10 +136,12 @@ struct PhotometricBAOptions {
   // D^T gI, ..., the Hcr column's Adj^T c) and their additions into the pair blocks and the
   // Hcr column as AVX2 lanes with the same operations per element (each length-2 inner
   // product has one order; Adj^T c keeps Eigen's order per element): the same bits; false:
-  // the Eigen expressions. Default false: no measurable gain (perf on V1_02_s7.5 vio, the same
-  // binary with it on / off: Linearize + the kernel 1364 / 1340 samples; the pairs wait on
-  // the image loads, not on these products).
-  bool pair_kernel = false;
+  // the Eigen expressions. Default true since 2026-12-25: with the Eigen expressions the
+  // program's speed depended on the link's inlining (LTO): a rebuild after an unrelated edit
+  // (run_outputs.cc) left the 6x2 * 2x1 products and the 2x6 copies of this loop as calls
+  // (4 % of a run in them) and V1_02_s7.5 vo took 7.76 s instead of 7.47; with the kernel both
+  // builds took 7.0 s (the earlier measurement, on a build that inlined them, found no gain).
+  bool pair_kernel = true;
   // With tiled_schur and simd auto on an AVX2 CPU: the Schur point updates leave out the
   // terms of a point's zero keyframe blocks in Hcr (keyframes that are neither its host nor
   // a target of a used pair; each left-out term is +-0 and adds nothing to an element that
