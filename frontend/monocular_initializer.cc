@@ -457,14 +457,8 @@ double MonocularInitializer::Evaluate(const ImagePyramid& frame, int level, cons
         J.head<6>() = (grad * d_u_d_xi).transpose();
         J[6] = -ea * Iref;
         J[7] = -1.0;
-        if (lanes) {  // added after the point's residuals, in this order (AccumulatePointAvx2)
-          for (int e = 0; e < 8; ++e) lane_J[lane_count][e] = J[e];
-          lane_w[lane_count] = w;
-          lane_wr[lane_count] = w * r;
-          lane_wj[lane_count] = w * j_rho;
-          ++lane_count;
-          continue;
-        }
+        // (The AVX2 accumulation, lanes, comes with the lane pass above: here H is updated per
+        // residual.)
         if (cache) {
           RankUpdateUpper(J, w, H_xx);
         } else {

@@ -397,9 +397,9 @@ std::vector<SelectedPixel> PixelSelector::Select(const ImagePyramid& pyramid, in
   for (int x = 0; x < l0.width; ++x) block_of_x_[x] = std::min(blocks_x_ - 1, x / options_.histogram_block);
   for (int y = 0; y < l0.height; ++y) block_of_y_[y] = std::min(blocks_y_ - 1, y / options_.histogram_block);
   if (options_.candidate_lists) BuildCandidateLists(pyramid);
+  const double d_max = static_cast<double>(std::max(l0.width, l0.height));
   double d = options_.initial_potential;
   if (options_.warm_start && last_potential_ > 0 && last_target_ > 0) {
-    const double d_max = static_cast<double>(std::max(pyramid.level(0).width, pyramid.level(0).height));
     d = std::clamp(std::round(last_potential_ * std::sqrt(static_cast<double>(last_target_) / target)), 1.0, d_max);
   }
   std::vector<SelectedPixel> pts = SelectWithPotential(pyramid, static_cast<int>(d));
@@ -409,7 +409,6 @@ std::vector<SelectedPixel> PixelSelector::Select(const ImagePyramid& pyramid, in
     if (have > 0.8 * target && have < 1.25 * target) break;
     // count ~ area / d^2  ->  d' = d sqrt(have / target).
     double next = have > 0 ? d * std::sqrt(have / target) : d * 0.5;
-    const double d_max = static_cast<double>(std::max(pyramid.level(0).width, pyramid.level(0).height));
     next = std::clamp(next, 1.0, d_max);
     if (static_cast<int>(std::lround(next)) == static_cast<int>(std::lround(d))) {
       if (have < target && d > 1.0) next = d - 1.0;

@@ -299,19 +299,17 @@ void RunOutputs::WriteMap(const std::vector<Eigen::Vector3d>& points_w, const st
   if (!host_keyframe.empty()) out << "property int host_keyframe\n";
   if (!depth.empty()) out << "property float depth\n";
   out << "end_header\n";
-  // Each line formatted into a buffer (FormatDoubleTo, std::to_chars for the integers) and the
-  // buffer written per 64 KiB: the same bytes as the stream insertions of FormatDouble's
-  // strings, which took ~90 ms for a 217k-point map (1 % of a 30 s run).
-  std::string buffer;
-  buffer.reserve(1 << 17);
-  char line[256];
+  // Each line through a stack buffer (FormatDoubleTo, std::to_chars for the integers), as
+  // PutTumLine: the same bytes as the stream insertions of FormatDouble's strings, which took
+  // ~90 ms for a 217k-point map (1 % of a 30 s run).
   auto put_int = [](char* p, char* end, int v) {
     const std::to_chars_result r = std::to_chars(p, end, v);
     if (r.ec != std::errc()) throw std::length_error("WriteMap: line buffer too short");
     return r.ptr;
   };
+  char line[256];
+  char* const end = line + sizeof(line);
   for (size_t i = 0; i < points_w.size(); ++i) {
-    char* const end = line + sizeof(line);
     char* p = FormatDoubleTo(line, end, points_w[i].x());
     *p++ = ' ';
     p = FormatDoubleTo(p, end, points_w[i].y());
@@ -332,13 +330,8 @@ void RunOutputs::WriteMap(const std::vector<Eigen::Vector3d>& points_w, const st
       p = FormatDoubleTo(p, end, depth[i]);
     }
     *p++ = '\n';
-    buffer.append(line, p);
-    if (buffer.size() >= (1 << 16)) {
-      out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
-      buffer.clear();
-    }
+    out.write(line, p - line);
   }
-  out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
   out.flush();
   if (!out) throw std::runtime_error(Path("map.ply") + ": write failed");
   RegisterFile("map.ply");

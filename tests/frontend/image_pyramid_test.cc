@@ -184,9 +184,18 @@ TEST(PixelSelectorTest, WarmStartBeginsAtThePreviousCellSide) {
   EXPECT_EQ(warm.last_potential(), d_first);
   ASSERT_EQ(same.size(), first.size());
   for (size_t i = 0; i < same.size(); ++i) ASSERT_TRUE(same[i].x == first[i].x && same[i].y == first[i].y) << i;
-  // A target four times smaller starts from twice the cell side (count ~ 1 / d^2).
-  warm.Select(a, target / 4);
-  EXPECT_LE(warm.last_passes(), 2);
+  // A target four times smaller starts from twice the cell side (count ~ 1 / d^2): the same
+  // passes, cell side and pixels as a cold selector whose initial_potential is 2 d_first.
+  const std::vector<SelectedPixel> quarter = warm.Select(a, target / 4);
+  PixelSelectorOptions from_double;
+  from_double.warm_start = false;
+  from_double.initial_potential = 2 * d_first;
+  PixelSelector reference(from_double);
+  const std::vector<SelectedPixel> quarter_ref = reference.Select(a, target / 4);
+  EXPECT_EQ(warm.last_passes(), reference.last_passes());
+  EXPECT_EQ(warm.last_potential(), reference.last_potential());
+  ASSERT_EQ(quarter.size(), quarter_ref.size());
+  for (size_t i = 0; i < quarter.size(); ++i) ASSERT_TRUE(quarter[i].x == quarter_ref[i].x && quarter[i].y == quarter_ref[i].y);
   PixelSelectorOptions cold_options;
   cold_options.warm_start = false;
   PixelSelector cold(cold_options);

@@ -100,11 +100,11 @@ TEST(RunOutputs, FinalKeyframesReplaceTheOnlineOnesAndTheMapCarriesHostAndDepth)
   EXPECT_NE(ply.find("4 5 6 200 200 200 1 0.75\n"), std::string::npos) << ply;
 }
 
-// map.ply's vertex lines are formatted into a buffer written per 64 KiB; they must be the
-// bytes of the stream insertions they replaced (FormatDouble's shortest round-trip text, the
-// integers in decimal) for a map larger than one buffer, with negative, tiny and large
-// values and with each optional column left out.
-TEST(RunOutputs, MapLinesAreTheStreamFormattedTextForAMapOfManyBuffers) {
+// map.ply's vertex lines are formatted through a stack buffer; they must be the bytes of the
+// stream insertions they replaced (FormatDouble's shortest round-trip text, the integers in
+// decimal) for a large map with negative, tiny and large values and with each optional
+// column left out.
+TEST(RunOutputs, MapLinesAreTheStreamFormattedText) {
   const testing::TempDir temp;
   std::vector<Eigen::Vector3d> p;
   std::vector<uint8_t> grey;
