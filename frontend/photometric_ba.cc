@@ -35,6 +35,17 @@ std::array<float, kPatternSize> HostPattern(const PyramidLevel& image, const Eig
   return out;
 }
 
+// Sum over the pattern of the host's squared image gradient (ba.min_target_gradient_ratio).
+double PatternGradientEnergy(const PyramidLevel& image, const Eigen::Vector2d& pixel) {
+  double sum = 0.0;
+  for (int k = 0; k < kPatternSize; ++k) {
+    const Eigen::Vector3f v = image.Interpolate(static_cast<float>(pixel.x() + kResidualPattern[k][0]),
+                                                static_cast<float>(pixel.y() + kResidualPattern[k][1]));
+    sum += static_cast<double>(v[1]) * v[1] + static_cast<double>(v[2]) * v[2];
+  }
+  return sum;
+}
+
 double HuberEnergy(double r, double k) {
   const double a = std::abs(r);
   return a <= k ? r * r : k * (2.0 * a - k);
@@ -194,6 +205,21 @@ std::vector<std::array<float, kPatternSize>> HostPatterns(const std::vector<Phot
     }
 #endif
     if (used(i)) out[i] = HostPattern(*kfs[pts[i].host].image, pts[i].pixel);
+  }
+  return out;
+}
+
+// Each point's host gradient energy (PatternGradientEnergy) for ba.min_target_gradient_ratio,
+// once per call (the hosts' images and pixels do not change in it); empty when the test is
+// off. With `use`, only those points (the others stay 0).
+std::vector<double> HostGradientEnergies(const PhotometricBAOptions& options,
+                                         const std::vector<PhotometricBAKeyframe>& kfs,
+                                         const std::vector<PhotometricBAPoint>& pts,
+                                         const std::vector<uint8_t>* use = nullptr) {
+  if (!(options.min_target_gradient_ratio > 0.0)) return {};
+  std::vector<double> out(pts.size(), 0.0);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (use == nullptr || (*use)[i] != 0) out[i] = PatternGradientEnergy(*kfs[pts[i].host].image, pts[i].pixel);
   }
   return out;
 }
@@ -582,7 +608,8 @@ inline void PrefetchColumnForWrite(const double* p, int n) {
 // LinearizePhotometricWindow).
 void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
                const std::vector<PhotometricBAKeyframe>& kfs, const std::vector<PhotometricBAPoint>& pts,
-               const std::vector<std::array<float, kPatternSize>>& host_pattern, const std::vector<uint8_t>& use,
+               const std::vector<std::array<float, kPatternSize>>& host_pattern,
+               const std::vector<double>& host_gradient, const std::vector<uint8_t>& use,
                PhotometricWindowSystem* sys, LinearizeExtras* extras = nullptr) {
   const int nk = static_cast<int>(kfs.size());
   const int dim = kKf * nk;
@@ -746,7 +773,15 @@ void Linearize(const PinholeCamera& camera, const PhotometricBAOptions& options,
             });
       }
       if (energy_pairs && (*energy_pairs)[i * nk + t] == 1) e_pairs += in ? ep : options.outlier_energy;
-      state = !in ? 0 : (ep > PairOutlierEnergy(options, fp.ea, host_variance) ? 2 : 1);
+      // Outlier: energy above the bound, or a flat target (gg's trace: sum of w |grad|^2).
+      const double target_gradient = gg.trace();
+      state = !in ? 0
+                  : (ep > PairOutlierEnergy(options, fp.ea, host_variance) ||
+                             target_gradient < options.min_target_gradient ||
+                             (!host_gradient.empty() &&
+                              target_gradient < options.min_target_gradient_ratio * fp.ea * fp.ea * host_gradient[i])
+                         ? 2
+                         : 1);
       if (state != 1) continue;
       if (fej && (kfs[p.host].has_lin || kfs[t].has_lin)) {
         if (batched) {
@@ -1279,7 +1314,8 @@ PhotometricWindowSystem LinearizePhotometricWindow(const PinholeCamera& camera, 
                                                    const std::vector<PhotometricBAPoint>& points,
                                                    const std::vector<uint8_t>& use) {
   PhotometricWindowSystem sys;
-  Linearize(camera, options, keyframes, points, HostPatterns(keyframes, points), use, &sys);
+  Linearize(camera, options, keyframes, points, HostPatterns(keyframes, points),
+            HostGradientEnergies(options, keyframes, points, use.empty() ? nullptr : &use), use, &sys);
   return sys;
 }
 
@@ -1339,6 +1375,7 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
   const int dim = kKf * nfree, off = kKf * fixed;
   const bool project_gauge = free_gauge && options.project_gauge;
   const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts, options.prefetch);
+  const std::vector<double> host_gradient = HostGradientEnergies(options, kfs, pts);
   std::vector<int> prior_blocks;
   if (prior) prior_blocks = PriorBlocks(*prior, kfs);
 
@@ -1369,7 +1406,7 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
       LinearizeExtras extras;
       extras.rho = &rho;
       extras.energy_pairs = &sys.pair;
-      Linearize(camera, options, k, pts, host_pattern, {}, &candidate_sys[slot], &extras);
+      Linearize(camera, options, k, pts, host_pattern, host_gradient, {}, &candidate_sys[slot], &extras);
       return extras.energy_over_pairs + prior_energy(k);
     }
     const std::vector<PhotometricBAFramePair> fps = FramePairs(k);
@@ -1407,7 +1444,7 @@ PhotometricBASummary RunPhotometricBA(const PinholeCamera& camera, const Photome
       std::swap(sys, candidate_sys[accepted_slot]);
       accepted_slot = -1;
     } else {
-      Linearize(camera, options, kfs, pts, host_pattern, {}, &sys);
+      Linearize(camera, options, kfs, pts, host_pattern, host_gradient, {}, &sys);
     }
     if (prior) AddPhotometricPrior(*prior, kfs, &sys.H, &sys.g);
     H = sys.H.bottomRightCorner(dim, dim);
@@ -1571,7 +1608,8 @@ PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& c
   PhotometricWindowSystem sys;
   // Only the leaving points are linearized (here and below, marg is a subset of leaves).
   const std::vector<std::array<float, kPatternSize>> host_pattern = HostPatterns(kfs, pts, options.prefetch, &leaves);
-  Linearize(camera, options, kfs, pts, host_pattern, leaves, &sys);
+  const std::vector<double> host_gradient = HostGradientEnergies(options, kfs, pts, &leaves);
+  Linearize(camera, options, kfs, pts, host_pattern, host_gradient, leaves, &sys);
   // Fates: enough used pairs (DSO's isInlierNew) -> marginalized, else dropped.
   std::vector<uint8_t> marg(pts.size(), 0);
   for (size_t i = 0; i < pts.size(); ++i) {
@@ -1584,7 +1622,7 @@ PhotometricMarginalization MarginalizePhotometricKeyframe(const PinholeCamera& c
     ++(ok ? out.num_marginalized : out.num_dropped);
   }
   // The marginalized points' residuals (dropped points' residuals are discarded).
-  if (out.num_dropped > 0) Linearize(camera, options, kfs, pts, host_pattern, marg, &sys);
+  if (out.num_dropped > 0) Linearize(camera, options, kfs, pts, host_pattern, host_gradient, marg, &sys);
   // Points out: H -= Hcr Hrr^-1 Hcr^T (the point block is diagonal).
   Eigen::MatrixXd H = sys.H;
   Eigen::VectorXd g = sys.g;

@@ -156,6 +156,23 @@ struct PhotometricBAOptions {
   // 5, but the held-out MH_05_s30 drifts 32x before a loss; the ten segments unchanged).
   double contrast_outlier_ratio = 0.0;
   double contrast_outlier_floor = 200.0;  // [intensity^2] the bound never below this
+  // Flat targets (issue 13; docs/DESIGN.md "Flat targets"). A point at the wrong depth, above
+  // all on a silhouette, lands on the flat background of the target and matches it well
+  // enough to stay under the energy bound on a dark, low-contrast scene; a correct point
+  // projects onto the gradient it was selected for. With G_t = sum over the pattern of
+  // w |grad I_t|^2 (w the pair's Huber weights, grad the target's image gradient at the
+  // projected pattern pixels), a pair is an outlier when
+  //   G_t < min_target_gradient_ratio x exp(2 (a_t - a_h)) x G_h
+  // (G_h the same sum of |grad I_h|^2 in the host; the affine model scales the target's
+  // gradients by exp(a_t - a_h), so the test does not depend on the scene's contrast), or when
+  //   G_t < min_target_gradient (DSO's absolute wJI2_sum < 2 test, in PointFrameResidual::
+  //   linearize; its bound depends on the contrast: at 32 it drops 2/3 of the correct pairs of
+  //   a room rendered at 15 % contrast).
+  // Default 0.2: field renders within 10 % local scale 5 of 8 instead of 3 (one of the two
+  // it fixed held out), the ten replay segments' VO keyframes 0.1447 -> 0.1490 % of path
+  // summed, each still below DSO's. 0: off (both).
+  double min_target_gradient_ratio = 0.2;  // [-]
+  double min_target_gradient = 0.0;        // [intensity^2 / px^2]
 
   template <typename V>
   void VisitFields(V& v) {
@@ -208,6 +225,12 @@ struct PhotometricBAOptions {
       opt::Min(0));
     v("contrast_outlier_floor", contrast_outlier_floor, "intensity^2", "with contrast_outlier_ratio: the bound's floor",
       opt::Min(0));
+    v("min_target_gradient_ratio", min_target_gradient_ratio, "-",
+      "pair outlier when its Huber-weighted target gradient energy over the pattern is below ratio exp(2 (a_t - "
+      "a_h)) x the host pattern's (0: off)",
+      opt::Min(0));
+    v("min_target_gradient", min_target_gradient, "intensity^2/px^2",
+      "pair outlier when that target gradient energy is below this (DSO: 2; 0: off)", opt::Min(0));
   }
 };
 

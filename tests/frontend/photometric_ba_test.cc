@@ -171,6 +171,7 @@ TEST(PhotometricBATest, OneStepMatchesDenseGaussNewton) {
   opt.fixed_keyframes = 2;
   opt.huber_threshold = 1e9;
   opt.outlier_energy = 1e12;
+  opt.min_target_gradient_ratio = 0.0;  // no outlier test: every in-view pair
   opt.lambda_initial = 1e-12;
   opt.pose_prior_weight = 0.0;
   opt.brightness_prior_weight = 0.0;
@@ -425,6 +426,7 @@ PhotometricBAOptions QuadraticOptions() {
   PhotometricBAOptions opt;
   opt.huber_threshold = 1e9;  // no robust weights, no outliers: a plain quadratic
   opt.outlier_energy = 1e12;
+  opt.min_target_gradient_ratio = 0.0;  // no outlier test: every in-view pair
   opt.marginalize_out_of_view = false;
   return opt;
 }
@@ -903,6 +905,101 @@ TEST(PhotometricBATest, ContrastOutlierBoundDropsMisalignedLowContrastPairs) {
   const PhotometricWindowSystem a = LinearizePhotometricWindow(cam, off, kfs, pts);
   const PhotometricWindowSystem b = LinearizePhotometricWindow(cam, zero, kfs, pts);
   EXPECT_TRUE(a.H == b.H && a.g == b.g && a.pair == b.pair);
+}
+
+}  // namespace
+}  // namespace dvio
+
+namespace dvio {
+namespace {
+
+// ba.min_target_gradient_ratio / min_target_gradient (flat targets, DSO's wJI2_sum test): the
+// targets' left halves are painted flat at the image mean (a point that lands on flat
+// background, as a wrong-depth silhouette point does on the field scene). At this contrast
+// (15 %, as dark as the field) those pairs stay under the energy bound; with the relative
+// test they are outliers and the pairs that land on texture stay in; the absolute bound at
+// 32 drops the flat pairs too but also most textured ones at this contrast (why the relative
+// test is the default).
+TEST(PhotometricBATest, MinTargetGradientDropsPairsLandingOnFlatImage) {
+  const testing::TestRoom room;
+  const PinholeCamera cam = testing::TestPinhole();
+  const SE3 T0(SO3::Exp(Eigen::Vector3d(0.05, 0.1, 0.0)), Eigen::Vector3d(0.2, -0.1, 0.3));
+  const std::vector<SE3> T = {T0, T0 * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.02, 0.01)), Eigen::Vector3d(0.08, 0.01, 0.03)),
+                              T0 * SE3(SO3::Exp(Eigen::Vector3d(-0.01, -0.04, 0.02)), Eigen::Vector3d(0.16, -0.02, 0.05))};
+  const int flat_right = cam.width() / 2;  // targets are flat for x < flat_right
+  std::vector<ImagePyramid> pyr;
+  cv::Mat depth0;
+  for (size_t k = 0; k < T.size(); ++k) {
+    cv::Mat depth, low;
+    room.Render(cam, T[k], &depth).convertTo(low, CV_32F, 0.15, 20.0);
+    if (k == 0) {
+      depth0 = depth;
+    } else {
+      low(cv::Rect(0, 0, flat_right, low.rows)).setTo(cv::mean(low)[0]);
+    }
+    pyr.emplace_back(low, 3);
+  }
+  std::vector<PhotometricBAKeyframe> kfs;
+  for (size_t k = 0; k < T.size(); ++k) {
+    PhotometricBAKeyframe b;
+    b.T_w_c = T[k];
+    b.image = &pyr[k].level(0);
+    b.id = static_cast<int>(k) + 10;
+    kfs.push_back(b);
+  }
+  std::vector<PhotometricBAPoint> pts;
+  for (const SelectedPixel& p : PixelSelector().Select(pyr[0], 600)) {
+    if (p.x < 8 || p.y < 8 || p.x >= cam.width() - 8 || p.y >= cam.height() - 8) continue;
+    PhotometricBAPoint b;
+    b.host = 0;
+    b.pixel = Eigen::Vector2d(p.x, p.y);
+    b.idepth = 1.0 / depth0.at<float>(p.y, p.x);
+    pts.push_back(b);
+  }
+  ASSERT_GT(pts.size(), 200u);
+  // Used pairs landing well inside the flat part / well inside the textured part (a margin
+  // of the pattern radius plus a pixel on each side of the border).
+  auto used = [&](const PhotometricBAOptions& o, bool on_flat) {
+    const PhotometricWindowSystem sys = LinearizePhotometricWindow(cam, o, kfs, pts);
+    int n = 0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const Eigen::Vector3d X0 =
+          Eigen::Vector3d((pts[i].pixel.x() - cam.cx()) / cam.fx(), (pts[i].pixel.y() - cam.cy()) / cam.fy(), 1.0) /
+          pts[i].idepth;
+      for (int t = 1; t < static_cast<int>(kfs.size()); ++t) {
+        Eigen::Vector2d u;
+        if (!cam.Project(kfs[t].T_w_c.inverse() * (kfs[0].T_w_c * X0), &u)) continue;
+        const bool flat = u.x() < flat_right - 4, textured = u.x() > flat_right + 4;
+        if (on_flat ? flat : textured) n += sys.pair[i * kfs.size() + t] == 1;
+      }
+    }
+    return n;
+  };
+  PhotometricBAOptions off, on, absolute;
+  off.min_target_gradient_ratio = 0.0;
+  on.min_target_gradient_ratio = 0.2;
+  absolute.min_target_gradient_ratio = 0.0;
+  absolute.min_target_gradient = 32.0;
+  const int flat_off = used(off, true), flat_on = used(on, true), flat_abs = used(absolute, true);
+  const int textured_off = used(off, false), textured_on = used(on, false), textured_abs = used(absolute, false);
+  // Off, the energy bound keeps most pairs on the flat part (that is the problem).
+  EXPECT_GT(flat_off, 100) << "flat pairs in use without the test";
+  // The relative test: (nearly) none of them is used, and the textured pairs stay.
+  EXPECT_LT(flat_on, flat_off / 20) << flat_on << " of " << flat_off;
+  EXPECT_GE(textured_on, textured_off * 95 / 100) << textured_on << " of " << textured_off;
+  // The absolute bound: the flat pairs go, and so do most textured ones at this contrast.
+  EXPECT_LT(flat_abs, flat_off / 20) << flat_abs << " of " << flat_off;
+  EXPECT_LT(textured_abs, textured_off / 2) << textured_abs << " of " << textured_off;
+  // The test only removes pairs the energy bound had kept (it never brings one in).
+  const PhotometricWindowSystem a = LinearizePhotometricWindow(cam, off, kfs, pts);
+  const PhotometricWindowSystem c = LinearizePhotometricWindow(cam, on, kfs, pts);
+  int removed = 0, added = 0;
+  for (size_t k = 0; k < a.pair.size(); ++k) {
+    removed += a.pair[k] == 1 && c.pair[k] == 2;
+    added += a.pair[k] != 1 && c.pair[k] == 1;
+  }
+  EXPECT_GT(removed, 100);
+  EXPECT_EQ(added, 0);
 }
 
 }  // namespace
