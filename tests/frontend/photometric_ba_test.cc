@@ -841,43 +841,66 @@ TEST(PhotometricBATest, PointsOfTheLeavingHostAreMarginalizedOrDroppedNeverKept)
 namespace dvio {
 namespace {
 
+// The room at 15 % contrast (mean ~40, as dark as the field scene) seen from three keyframes,
+// with the selected points of keyframe 0 at their true inverse depths. With flat_left > 0 the
+// targets' (keyframes 1 and 2) columns left of it are painted flat at the image mean.
+struct LowContrastWindow {
+  testing::TestRoom room;
+  PinholeCamera cam = testing::TestPinhole();
+  std::vector<SE3> T;
+  std::vector<ImagePyramid> pyr;
+  std::vector<PhotometricBAPoint> points;
+
+  explicit LowContrastWindow(int flat_left = 0) {
+    const SE3 T0(SO3::Exp(Eigen::Vector3d(0.05, 0.1, 0.0)), Eigen::Vector3d(0.2, -0.1, 0.3));
+    T = {T0, T0 * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.02, 0.01)), Eigen::Vector3d(0.08, 0.01, 0.03)),
+         T0 * SE3(SO3::Exp(Eigen::Vector3d(-0.01, -0.04, 0.02)), Eigen::Vector3d(0.16, -0.02, 0.05))};
+    cv::Mat depth0;
+    for (size_t k = 0; k < T.size(); ++k) {
+      cv::Mat depth, low;
+      room.Render(cam, T[k], &depth).convertTo(low, CV_32F, 0.15, 20.0);
+      if (k == 0) {
+        depth0 = depth;
+      } else if (flat_left > 0) {
+        low(cv::Rect(0, 0, flat_left, low.rows)).setTo(cv::mean(low)[0]);
+      }
+      pyr.emplace_back(low, 3);
+    }
+    for (const SelectedPixel& p : PixelSelector().Select(pyr[0], 600)) {
+      if (p.x < 8 || p.y < 8 || p.x >= cam.width() - 8 || p.y >= cam.height() - 8) continue;
+      PhotometricBAPoint b;
+      b.host = 0;
+      b.pixel = Eigen::Vector2d(p.x, p.y);
+      b.idepth = 1.0 / depth0.at<float>(p.y, p.x);
+      points.push_back(b);
+    }
+  }
+  std::vector<PhotometricBAKeyframe> Keyframes() const {
+    std::vector<PhotometricBAKeyframe> kfs;
+    for (size_t k = 0; k < T.size(); ++k) {
+      PhotometricBAKeyframe b;
+      b.T_w_c = T[k];
+      b.image = &pyr[k].level(0);
+      b.id = static_cast<int>(k) + 10;
+      kfs.push_back(b);
+    }
+    return kfs;
+  }
+};
+
 // ba.contrast_outlier_ratio on a low-contrast window (the room at 15 % contrast, mean ~40, as
 // dark as the field scene): pairs of points at their true depths stay in, pairs of points
 // whose depth is 3x off (they land on unrelated texture) are mostly under the fixed bound and
 // mostly out with the contrast bound; off, the bound is the fixed one (the original states).
 TEST(PhotometricBATest, ContrastOutlierBoundDropsMisalignedLowContrastPairs) {
-  const testing::TestRoom room;
-  const PinholeCamera cam = testing::TestPinhole();
-  const SE3 T0(SO3::Exp(Eigen::Vector3d(0.05, 0.1, 0.0)), Eigen::Vector3d(0.2, -0.1, 0.3));
-  const std::vector<SE3> T = {T0, T0 * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.02, 0.01)), Eigen::Vector3d(0.08, 0.01, 0.03)),
-                              T0 * SE3(SO3::Exp(Eigen::Vector3d(-0.01, -0.04, 0.02)), Eigen::Vector3d(0.16, -0.02, 0.05))};
-  std::vector<ImagePyramid> pyr;
-  cv::Mat depth0;
-  for (size_t k = 0; k < T.size(); ++k) {
-    cv::Mat depth, low;
-    room.Render(cam, T[k], &depth).convertTo(low, CV_32F, 0.15, 20.0);
-    pyr.emplace_back(low, 3);
-    if (k == 0) depth0 = depth;
-  }
-  std::vector<PhotometricBAKeyframe> kfs;
-  for (size_t k = 0; k < T.size(); ++k) {
-    PhotometricBAKeyframe b;
-    b.T_w_c = T[k];
-    b.image = &pyr[k].level(0);
-    b.id = static_cast<int>(k) + 10;
-    kfs.push_back(b);
-  }
-  std::vector<PhotometricBAPoint> pts;
+  const LowContrastWindow w;
+  const PinholeCamera& cam = w.cam;
+  const std::vector<PhotometricBAKeyframe> kfs = w.Keyframes();
+  std::vector<PhotometricBAPoint> pts = w.points;
   std::vector<bool> misaligned;
-  for (const SelectedPixel& p : PixelSelector().Select(pyr[0], 600)) {
-    if (p.x < 8 || p.y < 8 || p.x >= cam.width() - 8 || p.y >= cam.height() - 8) continue;
-    PhotometricBAPoint b;
-    b.host = 0;
-    b.pixel = Eigen::Vector2d(p.x, p.y);
-    b.idepth = 1.0 / depth0.at<float>(p.y, p.x);
-    misaligned.push_back(pts.size() % 2 == 1);
-    if (misaligned.back()) b.idepth *= 3.0;
-    pts.push_back(b);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    misaligned.push_back(i % 2 == 1);
+    if (misaligned.back()) pts[i].idepth *= 3.0;
   }
   ASSERT_GT(pts.size(), 200u);
   auto inliers = [&](const PhotometricBAOptions& o, bool of_misaligned) {
@@ -907,12 +930,6 @@ TEST(PhotometricBATest, ContrastOutlierBoundDropsMisalignedLowContrastPairs) {
   EXPECT_TRUE(a.H == b.H && a.g == b.g && a.pair == b.pair);
 }
 
-}  // namespace
-}  // namespace dvio
-
-namespace dvio {
-namespace {
-
 // ba.min_target_gradient_ratio / min_target_gradient (flat targets, DSO's wJI2_sum test): the
 // targets' left halves are painted flat at the image mean (a point that lands on flat
 // background, as a wrong-depth silhouette point does on the field scene). At this contrast
@@ -921,41 +938,11 @@ namespace {
 // 32 drops the flat pairs too but also most textured ones at this contrast (why the relative
 // test is the default).
 TEST(PhotometricBATest, MinTargetGradientDropsPairsLandingOnFlatImage) {
-  const testing::TestRoom room;
-  const PinholeCamera cam = testing::TestPinhole();
-  const SE3 T0(SO3::Exp(Eigen::Vector3d(0.05, 0.1, 0.0)), Eigen::Vector3d(0.2, -0.1, 0.3));
-  const std::vector<SE3> T = {T0, T0 * SE3(SO3::Exp(Eigen::Vector3d(0.01, -0.02, 0.01)), Eigen::Vector3d(0.08, 0.01, 0.03)),
-                              T0 * SE3(SO3::Exp(Eigen::Vector3d(-0.01, -0.04, 0.02)), Eigen::Vector3d(0.16, -0.02, 0.05))};
-  const int flat_right = cam.width() / 2;  // targets are flat for x < flat_right
-  std::vector<ImagePyramid> pyr;
-  cv::Mat depth0;
-  for (size_t k = 0; k < T.size(); ++k) {
-    cv::Mat depth, low;
-    room.Render(cam, T[k], &depth).convertTo(low, CV_32F, 0.15, 20.0);
-    if (k == 0) {
-      depth0 = depth;
-    } else {
-      low(cv::Rect(0, 0, flat_right, low.rows)).setTo(cv::mean(low)[0]);
-    }
-    pyr.emplace_back(low, 3);
-  }
-  std::vector<PhotometricBAKeyframe> kfs;
-  for (size_t k = 0; k < T.size(); ++k) {
-    PhotometricBAKeyframe b;
-    b.T_w_c = T[k];
-    b.image = &pyr[k].level(0);
-    b.id = static_cast<int>(k) + 10;
-    kfs.push_back(b);
-  }
-  std::vector<PhotometricBAPoint> pts;
-  for (const SelectedPixel& p : PixelSelector().Select(pyr[0], 600)) {
-    if (p.x < 8 || p.y < 8 || p.x >= cam.width() - 8 || p.y >= cam.height() - 8) continue;
-    PhotometricBAPoint b;
-    b.host = 0;
-    b.pixel = Eigen::Vector2d(p.x, p.y);
-    b.idepth = 1.0 / depth0.at<float>(p.y, p.x);
-    pts.push_back(b);
-  }
+  const int flat_right = testing::TestPinhole().width() / 2;  // targets are flat for x < flat_right
+  const LowContrastWindow w(flat_right);
+  const PinholeCamera& cam = w.cam;
+  const std::vector<PhotometricBAKeyframe> kfs = w.Keyframes();
+  const std::vector<PhotometricBAPoint>& pts = w.points;
   ASSERT_GT(pts.size(), 200u);
   // Used pairs landing well inside the flat part / well inside the textured part (a margin
   // of the pattern radius plus a pixel on each side of the border).
