@@ -111,6 +111,34 @@ TEST(PhotometricBATest, PairJacobianMatchesCentralDifferences) {
   EXPECT_GT(max_residual, 50.0);  // the check covered large residuals
 }
 
+// The keyframes of a test window: poses T on level 0 of pyramids[i], ids from 10 (ids are
+// not window indices).
+std::vector<PhotometricBAKeyframe> TestKeyframes(const std::vector<SE3>& T, const std::vector<ImagePyramid>& pyramids) {
+  std::vector<PhotometricBAKeyframe> k;
+  for (size_t i = 0; i < T.size(); ++i) {
+    PhotometricBAKeyframe b;
+    b.T_w_c = T[i];
+    b.image = &pyramids[i].level(0);
+    b.id = static_cast<int>(i) + 10;
+    k.push_back(b);
+  }
+  return k;
+}
+
+// The pixel selector's `count` points of `pyramid` (keyframe `host`), 8 px inside the image,
+// at the inverse depths of the rendered `depth`, appended to `out`.
+void AppendTruePoints(const PinholeCamera& cam, const ImagePyramid& pyramid, const cv::Mat& depth, int host, int count,
+                      std::vector<PhotometricBAPoint>* out) {
+  for (const SelectedPixel& p : PixelSelector().Select(pyramid, count)) {
+    if (p.x < 8 || p.y < 8 || p.x >= cam.width() - 8 || p.y >= cam.height() - 8) continue;
+    PhotometricBAPoint b;
+    b.host = host;
+    b.pixel = Eigen::Vector2d(p.x, p.y);
+    b.idepth = 1.0 / depth.at<float>(p.y, p.x);
+    out->push_back(b);
+  }
+}
+
 // Three keyframes of the rendered room; points of keyframe 0 and 1 with true inverse depths.
 struct Window {
   testing::TestRoom room;
@@ -127,28 +155,10 @@ struct Window {
     for (int h = 0; h < static_cast<int>(T_true.size()); ++h) {
       cv::Mat depth;
       pyramids.emplace_back(room.Render(cam, T_true[h], &depth), 3);
-      if (h >= 2) continue;
-      for (const SelectedPixel& p : PixelSelector().Select(pyramids.back(), points_per_host)) {
-        if (p.x < 8 || p.y < 8 || p.x >= cam.width() - 8 || p.y >= cam.height() - 8) continue;
-        PhotometricBAPoint b;
-        b.host = h;
-        b.pixel = Eigen::Vector2d(p.x, p.y);
-        b.idepth = 1.0 / depth.at<float>(p.y, p.x);
-        points_true.push_back(b);
-      }
+      if (h < 2) AppendTruePoints(cam, pyramids.back(), depth, h, points_per_host, &points_true);
     }
   }
-  std::vector<PhotometricBAKeyframe> Keyframes(const std::vector<SE3>& T) const {
-    std::vector<PhotometricBAKeyframe> k;
-    for (size_t i = 0; i < T.size(); ++i) {
-      PhotometricBAKeyframe b;
-      b.T_w_c = T[i];
-      b.image = &pyramids[i].level(0);
-      b.id = static_cast<int>(i) + 10;  // ids are not window indices
-      k.push_back(b);
-    }
-    return k;
-  }
+  std::vector<PhotometricBAKeyframe> Keyframes(const std::vector<SE3>& T) const { return TestKeyframes(T, pyramids); }
 };
 
 double RotDeg(const SE3& a, const SE3& b) { return (a.inverse() * b).rotation().Log().norm() * 180.0 / M_PI; }
@@ -866,26 +876,9 @@ struct LowContrastWindow {
       }
       pyr.emplace_back(low, 3);
     }
-    for (const SelectedPixel& p : PixelSelector().Select(pyr[0], 600)) {
-      if (p.x < 8 || p.y < 8 || p.x >= cam.width() - 8 || p.y >= cam.height() - 8) continue;
-      PhotometricBAPoint b;
-      b.host = 0;
-      b.pixel = Eigen::Vector2d(p.x, p.y);
-      b.idepth = 1.0 / depth0.at<float>(p.y, p.x);
-      points.push_back(b);
-    }
+    AppendTruePoints(cam, pyr[0], depth0, 0, 600, &points);
   }
-  std::vector<PhotometricBAKeyframe> Keyframes() const {
-    std::vector<PhotometricBAKeyframe> kfs;
-    for (size_t k = 0; k < T.size(); ++k) {
-      PhotometricBAKeyframe b;
-      b.T_w_c = T[k];
-      b.image = &pyr[k].level(0);
-      b.id = static_cast<int>(k) + 10;
-      kfs.push_back(b);
-    }
-    return kfs;
-  }
+  std::vector<PhotometricBAKeyframe> Keyframes() const { return TestKeyframes(T, pyr); }
 };
 
 // ba.contrast_outlier_ratio on a low-contrast window (the room at 15 % contrast, mean ~40, as
