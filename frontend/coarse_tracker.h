@@ -200,6 +200,11 @@ class CoarseTracker {
                     const std::vector<ReferencePoint>& points);
   bool has_reference() const { return !levels_.empty(); }
   int num_reference_points(int level) const { return static_cast<int>(levels_.at(level).points.size()); }
+  // The levels a Track on `current` uses (its coarsest level is this - 1; 0 without a
+  // reference).
+  int NumLevelsFor(const ImagePyramid& current) const {
+    return std::min({static_cast<int>(levels_.size()), current.num_levels(), kMaxTrackerLevels});
+  }
 
   // The per-call buffers of Track, kept by a caller that tracks frame after frame (the
   // trust-region core's vectors, its summary and the level problem's right-hand side): a

@@ -81,6 +81,20 @@ const char* ToString(FrameState state) {
   return "unknown";
 }
 
+bool PlausibleTrack(const TrackingResult& r, const SE3& T_w_ref, const SE3& T_w_guess, double a_guess,
+                    double max_rotation_deg, double max_gain_step) {
+  if (!(std::abs(r.brightness.a - a_guess) <= max_gain_step)) return false;
+  const SO3 R_w_cur = T_w_ref.rotation() * r.T_cur_ref.rotation().inverse();
+  return (T_w_guess.rotation().inverse() * R_w_cur).Log().norm() * 180.0 / M_PI <= max_rotation_deg;
+}
+
+bool BetterTrack(const TrackingResult& a, bool a_plausible, const TrackingResult& b, bool b_plausible) {
+  const bool a_ok = a.status == TrackingStatus::kOk, b_ok = b.status == TrackingStatus::kOk;
+  if (a_ok != b_ok) return a_ok;
+  if (a_plausible != b_plausible) return a_plausible;
+  return a.rmse < b.rmse;
+}
+
 VisualOdometry::VisualOdometry(const PinholeCamera& camera, const VisualOdometryOptions& options)
     : camera_(camera),
       options_(options),
@@ -447,6 +461,32 @@ void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::
       res = all;
     }
     ++num_full_retracks_;
+  }
+  // Finer starts: a suspect track from the coarsest level is redone from finer levels.
+  if (!from_fine && options_.finer_track_levels > 0 && last_rmse_ > 0.0 &&
+      num_reference >= options_.min_reference_points) {
+    const auto plausible = [&](const TrackingResult& r) {
+      return PlausibleTrack(r, ref.T_w_c, guess, last_brightness_rel_.a, options_.finer_track_max_rotation_deg,
+                            options_.finer_track_max_gain_step);
+    };
+    bool res_plausible = plausible(res);
+    if (res.status != TrackingStatus::kOk || res.rmse > options_.finer_track_rmse_ratio * last_rmse_ ||
+        !res_plausible) {
+      const int coarsest = tracker_.NumLevelsFor(pyramid) - 1;
+      bool replaced = false;
+      for (int c = coarsest - 1; c >= std::max(0, coarsest - options_.finer_track_levels); --c) {
+        TrackingResult finer =
+            tracker_.Track(pyramid, guess.inverse() * ref.T_w_c, last_brightness_rel_, c, &track_workspace_);
+        const bool finer_plausible = plausible(finer);
+        if (BetterTrack(finer, finer_plausible, res, res_plausible)) {
+          res = std::move(finer);
+          res_plausible = finer_plausible;
+          replaced = true;
+        }
+      }
+      ++num_finer_tracks_;
+      num_finer_tracks_kept_ += replaced ? 1 : 0;
+    }
   }
   if (num_reference < options_.min_reference_points) res.status = TrackingStatus::kTooFewPoints;
   if (res.status != TrackingStatus::kOk && num_reference >= options_.min_reference_points) {

@@ -88,6 +88,24 @@ struct VisualOdometryOptions {
   // V1_02_s40): tracking stage -40 %, ATE unchanged to 0.1 mm (docs/DESIGN.md).
   int predicted_coarsest_level = 1;  // [level]
   double predicted_recheck_rmse = 1.5;  // [-]
+  // Finer starts. A track from the coarsest level (no prediction, or the first frame on a
+  // reference) is suspect when it is not ok, its RMSE exceeds finer_track_rmse_ratio x the
+  // previous tracked frame's, it rotates more than finer_track_max_rotation_deg away from
+  // the constant-velocity (or predicted) guess, or its gain a moves more than
+  // finer_track_max_gain_step from the guess's (the previous frame's). A suspect track is
+  // tracked again from the same guess starting 1, ..., finer_track_levels levels below the
+  // coarsest, and the best result is kept (BetterTrack: ok first, then plausible = within
+  // both bounds, then the lower RMSE). The coarsest level (47 x 30 px at 752 x 480) has
+  // minima of its own: on the field renders a frame's all-level track converged 5-20 deg off
+  // the truth, often at a "flattened" gain (a -0.7 .. -2.4, b +10 .. +22: the points moved
+  // onto the dark flat background, e^a scaling the reference's contrast away), sometimes
+  // at a lower RMSE than the true pose, where the track from one or two levels finer found
+  // the true pose (0.02-0.1 deg); docs/DESIGN.md "Frontend", coarsest-level minima.
+  // finer_track_levels 0: off.
+  int finer_track_levels = 2;              // [levels]
+  double finer_track_rmse_ratio = 1.5;     // [-] x the previous tracked frame's RMSE
+  double finer_track_max_rotation_deg = 1.5;  // [deg] from the guess
+  double finer_track_max_gain_step = 0.3;  // [log gain] |a - a of the guess|
   // At a successful initialization the frames the initializer held (between its first frame
   // and the new keyframe) are tracked again against the new keyframe's reference, from the
   // initializer's pose, like any later frame: their pose becomes reference x tracking and
@@ -172,6 +190,15 @@ struct VisualOdometryOptions {
         "with an IMU prediction the tracker starts at this level (-1: the coarsest)", opt::Min(-1));
       g("predicted_recheck_rmse", predicted_recheck_rmse, "-",
         "a predicted track above this x the reference's first RMSE is redone over all levels", opt::Above(0));
+      g("finer_track_levels", finer_track_levels, "levels",
+        "a suspect all-level track is redone from 1..this levels below the coarsest, the best kept (0: off)",
+        opt::Min(0));
+      g("finer_track_rmse_ratio", finer_track_rmse_ratio, "-",
+        "finer starts: an RMSE above this x the previous tracked frame's is suspect", opt::Above(0));
+      g("finer_track_max_rotation_deg", finer_track_max_rotation_deg, "deg",
+        "finer starts: a rotation from the guess above this is suspect and ranks below", opt::Above(0));
+      g("finer_track_max_gain_step", finer_track_max_gain_step, "log gain",
+        "finer starts: a gain step from the guess's above this is suspect and ranks below", opt::Above(0));
       g("retrack_max_frames", retrack_max_frames, "frames",
         "the initializer's held frames tracked again on the new map at success (newest first kept), 0: off",
         opt::Min(0));
@@ -241,6 +268,15 @@ enum class FrameState {
 };
 // "initializing", "initialized", "tracked", "lost".
 const char* ToString(FrameState state);
+
+// Finer starts (VisualOdometryOptions::finer_track_*). Whether track r of a frame against
+// the reference at T_w_ref stays within the bounds around the guess it started from: its
+// rotation within max_rotation_deg of T_w_guess's and its gain a within max_gain_step of
+// a_guess (the relative gain it started from).
+bool PlausibleTrack(const TrackingResult& r, const SE3& T_w_ref, const SE3& T_w_guess, double a_guess,
+                    double max_rotation_deg, double max_gain_step);
+// Whether track a ranks above track b: ok first, then plausible, then the lower RMSE.
+bool BetterTrack(const TrackingResult& a, bool a_plausible, const TrackingResult& b, bool b_plausible);
 
 struct FrameOutput {
   int64_t t_ns = 0;
@@ -342,6 +378,10 @@ class VisualOdometry {
   int num_rejected_initializations() const { return num_rejected_initializations_; }  // Reinitialize()
   // Predicted tracks from predicted_coarsest_level redone over all levels.
   int num_full_retracks() const { return num_full_retracks_; }
+  // Suspect tracks redone from finer levels (VisualOdometryOptions::finer_track_levels), and
+  // how many of them a finer start replaced.
+  int num_finer_tracks() const { return num_finer_tracks_; }
+  int num_finer_tracks_kept() const { return num_finer_tracks_kept_; }
   // Held initializer frames tracked again at initializations (retrack_max_frames).
   int num_retracked_initializer_frames() const { return num_retracked_; }
   // Frames taken as jumps (VisualOdometryOptions::jump_rmse_ratio): not keyframes, not traced.
@@ -487,6 +527,8 @@ class VisualOdometry {
   int num_prior_resets_ = 0;
   int num_keyframes_ = 0, num_losses_ = 0, num_initializations_ = 0, num_rejected_initializations_ = 0;
   int num_full_retracks_ = 0;
+  int num_finer_tracks_ = 0;
+  int num_finer_tracks_kept_ = 0;
   int num_retracked_ = 0;
   int num_jump_frames_ = 0;
   int num_scale_losses_ = 0;

@@ -757,6 +757,8 @@ RunSummary System::Finish(const std::string& ended_early) {
   s.counts["initializations"] = vo_->num_initializations();
   s.counts["tracking_losses"] = vo_->num_losses();
   s.counts["tracker_full_retracks"] = vo_->num_full_retracks();
+  s.counts["tracker_finer_tracks"] = vo_->num_finer_tracks();
+  s.counts["tracker_finer_tracks_kept"] = vo_->num_finer_tracks_kept();
   s.counts["initializer_frames_retracked"] = vo_->num_retracked_initializer_frames();
   s.counts["map_points"] = static_cast<int64_t>(map.size());
   std::string losses;

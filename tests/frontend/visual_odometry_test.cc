@@ -318,6 +318,85 @@ TEST(VisualOdometryTest, JumpFrameIsNeverAKeyframeAndTheNextFrameTracks) {
   }
 }
 
+TEST(VisualOdometryTest, BetterTrackRanksOkThenPlausibleThenRmse) {
+  TrackingResult ok_low, ok_high, bad_low;
+  ok_low.status = ok_high.status = TrackingStatus::kOk;
+  bad_low.status = TrackingStatus::kDiverged;
+  ok_low.rmse = 4.0;
+  ok_high.rmse = 7.0;
+  bad_low.rmse = 2.0;
+  // ok beats not ok whatever the RMSE and plausibility.
+  EXPECT_TRUE(BetterTrack(ok_high, false, bad_low, true));
+  EXPECT_FALSE(BetterTrack(bad_low, true, ok_high, false));
+  // Among ok tracks a plausible one beats an implausible one at a lower RMSE (the coarsest
+  // level's flattened minima had the lower RMSE).
+  EXPECT_TRUE(BetterTrack(ok_high, true, ok_low, false));
+  EXPECT_FALSE(BetterTrack(ok_low, false, ok_high, true));
+  // Same class: the lower RMSE; a tie keeps the first result (not better).
+  EXPECT_TRUE(BetterTrack(ok_low, true, ok_high, true));
+  EXPECT_FALSE(BetterTrack(ok_high, true, ok_low, true));
+  EXPECT_FALSE(BetterTrack(ok_low, true, ok_low, true));
+}
+
+TEST(VisualOdometryTest, PlausibleTrackBoundsRotationFromTheGuessAndGainStep) {
+  // Reference and guess at arbitrary poses; the track's pose T_w_cur = T_w_ref T_cur_ref^-1
+  // is the guess rotated by `deg` about an arbitrary axis.
+  const SE3 T_w_ref(SO3::Exp(Eigen::Vector3d(0.2, -0.4, 0.1)), Eigen::Vector3d(1.0, 2.0, -0.5));
+  const SE3 T_w_guess(SO3::Exp(Eigen::Vector3d(0.25, -0.35, 0.12)), Eigen::Vector3d(1.1, 2.0, -0.4));
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.3, -0.8, 0.5).normalized();
+  auto track = [&](double deg, double a) {
+    TrackingResult r;
+    const SE3 T_w_cur = T_w_guess * SE3(SO3::Exp(axis * deg * M_PI / 180.0), Eigen::Vector3d(0.05, 0.0, 0.0));
+    r.T_cur_ref = T_w_cur.inverse() * T_w_ref;
+    r.brightness.a = a;
+    return r;
+  };
+  const double a_guess = -0.1;
+  EXPECT_TRUE(PlausibleTrack(track(0.0, a_guess), T_w_ref, T_w_guess, a_guess, 1.5, 0.3));
+  EXPECT_TRUE(PlausibleTrack(track(1.4, a_guess + 0.29), T_w_ref, T_w_guess, a_guess, 1.5, 0.3));
+  EXPECT_FALSE(PlausibleTrack(track(1.6, a_guess), T_w_ref, T_w_guess, a_guess, 1.5, 0.3));
+  EXPECT_FALSE(PlausibleTrack(track(0.0, a_guess - 0.31), T_w_ref, T_w_guess, a_guess, 1.5, 0.3));
+  EXPECT_FALSE(PlausibleTrack(track(0.0, a_guess + 0.31), T_w_ref, T_w_guess, a_guess, 1.5, 0.3));
+}
+
+TEST(VisualOdometryTest, FinerStartsKeepABrightnessStepTracked) {
+  // Frame kLossFrame is 1.5x brighter (log gain +0.41, above finer_track_max_gain_step): the
+  // track is suspect and redone from finer starts; whichever is kept, the frame and the rest
+  // of the sequence track without a loss and the flashed frame's pose matches the truth.
+  // Without finer starts nothing is redone.
+  cv::Mat bright;
+  RoomFrames()[kLossFrame].convertTo(bright, -1, 1.5, 0.0);
+  for (const int levels : {0, 2}) {
+    VisualOdometryOptions opt = SmallOptions();
+    opt.finer_track_levels = levels;
+    VisualOdometry vo(SmallCamera(), opt);
+    const std::vector<cv::Mat>& frames = RoomFrames();
+    for (size_t k = 0; k < frames.size(); ++k) {
+      vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, static_cast<int>(k) == kLossFrame ? bright : frames[k]);
+    }
+    const std::vector<FrameOutput>& f = vo.frames();
+    const FrameOutput& j = f[kLossFrame];
+    std::printf("finer_track_levels %d: frame %d %s a %.3f rmse %.2f; finer tracks %d, kept %d\n", levels, kLossFrame,
+                ToString(j.state), j.tracking.brightness.a, j.tracking.rmse, vo.num_finer_tracks(),
+                vo.num_finer_tracks_kept());
+    ASSERT_EQ(j.state, FrameState::kTracked) << j.detail;
+    EXPECT_EQ(vo.num_losses(), 0);
+    EXPECT_GT(j.tracking.brightness.a, 0.3) << "the gain step is tracked, not suppressed";
+    if (levels == 0) {
+      EXPECT_EQ(vo.num_finer_tracks(), 0);
+      continue;
+    }
+    EXPECT_GE(vo.num_finer_tracks(), 1);
+    const SO3 est = f[kLossFrame - 1].T_w_c.rotation().inverse() * j.T_w_c.rotation();
+    const SO3 tru = TruePose(kLossFrame - 1).rotation().inverse() * TruePose(kLossFrame).rotation();
+    const double err_deg = (tru.inverse() * est).Log().norm() * 180.0 / M_PI;
+    std::printf("flashed frame's rotation error %.3f deg\n", err_deg);
+    EXPECT_LT(err_deg, 0.3);
+    double path = 0;
+    EXPECT_LT(ScaleAlignedError(f, 0, static_cast<int>(f.size()) - 1, &path), 0.02);
+  }
+}
+
 }  // namespace
 }  // namespace dvio
 

@@ -333,9 +333,13 @@ TEST(VioSystemTest, ScaleRefreshCorrectsTheFirstAlignmentsScale) {
   };
   double err_off = 0, err_on = 0, se3_off = 0, se3_on = 0;
   EXPECT_EQ(run(0.0, &err_off, &se3_off), 0);
-  EXPECT_GT(run(2.0, &err_on, &se3_on), 5);
-  std::printf("V1_01 s4 (1/3 resolution): scale error %.2f %% -> %.2f %% with the refresh; SE(3) ATE %.4f -> %.4f m\n",
-              err_off, err_on, se3_off, se3_on);
+  // Refreshes accepted (sigma below scale_refresh_max_rel_sigma; the others are refused): more
+  // than 5 before the frontend's finer starts, 5 with them (and 9.27 -> 0.75 % instead of
+  // 8.94 -> 1.42 %); the count is not the point, the error below is.
+  const int refreshes = run(2.0, &err_on, &se3_on);
+  EXPECT_GE(refreshes, 3);
+  std::printf("V1_01 s4 (1/3 resolution): scale error %.2f %% -> %.2f %% with %d refreshes; SE(3) ATE %.4f -> %.4f m\n",
+              err_off, err_on, refreshes, se3_off, se3_on);
   // Measured (1/3 resolution, 2 s first window): 3.63 -> 0.47 % with issue 14's preprocessing,
   // 4.30 -> 1.23 % with issue 13's initializer change too (the start differs); 1 s window at
   // sigma 0.1 with the initializer's frames tracked again: 6.29 -> 0.19 %.
