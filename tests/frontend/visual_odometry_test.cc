@@ -156,15 +156,20 @@ const std::vector<cv::Mat>& RoomFrames() {
 
 constexpr int kLossFrame = 40;
 
+// Feeds RoomFrames() to `vo` (20 Hz), frame kLossFrame replaced by `replacement`.
+void FeedRoomWith(VisualOdometry* vo, const cv::Mat& replacement) {
+  const std::vector<cv::Mat>& frames = RoomFrames();
+  for (size_t k = 0; k < frames.size(); ++k) {
+    vo->AddFrame(static_cast<int64_t>(k) * 50'000'000, static_cast<int>(k) == kLossFrame ? replacement : frames[k]);
+  }
+}
+
 // Runs the VO over RoomFrames() with frame kLossFrame replaced by `bad`; checks the loss is
 // reported at that frame (detail containing `cause`), the poses before it are kept and the
 // system re-initializes afterwards.
 void ExpectLossAndRecovery(const cv::Mat& bad, const std::string& cause) {
   VisualOdometry vo(SmallCamera(), SmallOptions());
-  const std::vector<cv::Mat>& frames = RoomFrames();
-  for (size_t k = 0; k < frames.size(); ++k) {
-    vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, static_cast<int>(k) == kLossFrame ? bad : frames[k]);
-  }
+  FeedRoomWith(&vo, bad);
   const std::vector<FrameOutput>& f = vo.frames();
   for (int k = 0; k < kLossFrame; ++k) EXPECT_TRUE(f[k].has_pose) << "frame " << k << " keeps its pose";
   EXPECT_EQ(f[kLossFrame].state, FrameState::kLost);
@@ -285,10 +290,7 @@ TEST(VisualOdometryTest, JumpFrameIsNeverAKeyframeAndTheNextFrameTracks) {
       opt.jump_rotation_deg = 2.5;
     }
     VisualOdometry vo(SmallCamera(), opt);
-    const std::vector<cv::Mat>& frames = RoomFrames();
-    for (size_t k = 0; k < frames.size(); ++k) {
-      vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, static_cast<int>(k) == kLossFrame ? bad : frames[k]);
-    }
+    FeedRoomWith(&vo, bad);
     const std::vector<FrameOutput>& f = vo.frames();
     const FrameOutput& j = f[kLossFrame];
     std::printf("jump rule %s: frame %d %s keyframe %d rmse %.2f (before %.2f) flags '%s' %s\n", on ? "on" : "off",
@@ -370,10 +372,7 @@ TEST(VisualOdometryTest, FinerStartsKeepABrightnessStepTracked) {
     VisualOdometryOptions opt = SmallOptions();
     opt.finer_track_levels = levels;
     VisualOdometry vo(SmallCamera(), opt);
-    const std::vector<cv::Mat>& frames = RoomFrames();
-    for (size_t k = 0; k < frames.size(); ++k) {
-      vo.AddFrame(static_cast<int64_t>(k) * 50'000'000, static_cast<int>(k) == kLossFrame ? bright : frames[k]);
-    }
+    FeedRoomWith(&vo, bright);
     const std::vector<FrameOutput>& f = vo.frames();
     const FrameOutput& j = f[kLossFrame];
     std::printf("finer_track_levels %d: frame %d %s a %.3f rmse %.2f; finer tracks %d, kept %d\n", levels, kLossFrame,
