@@ -81,11 +81,20 @@ const char* ToString(FrameState state) {
   return "unknown";
 }
 
+namespace {
+
+// Angle between a tracked rotation and the guess's [deg] (the finer starts' and the jump
+// rule's test).
+double DegreesFromGuess(const SE3& T_w_guess, const SO3& R_w_cur) {
+  return (T_w_guess.rotation().inverse() * R_w_cur).Log().norm() * 180.0 / M_PI;
+}
+
+}  // namespace
+
 bool PlausibleTrack(const TrackingResult& r, const SE3& T_w_ref, const SE3& T_w_guess, double a_guess,
                     double max_rotation_deg, double max_gain_step) {
   if (!(std::abs(r.brightness.a - a_guess) <= max_gain_step)) return false;
-  const SO3 R_w_cur = T_w_ref.rotation() * r.T_cur_ref.rotation().inverse();
-  return (T_w_guess.rotation().inverse() * R_w_cur).Log().norm() * 180.0 / M_PI <= max_rotation_deg;
+  return DegreesFromGuess(T_w_guess, T_w_ref.rotation() * r.T_cur_ref.rotation().inverse()) <= max_rotation_deg;
 }
 
 bool BetterTrack(const TrackingResult& a, bool a_plausible, const TrackingResult& b, bool b_plausible) {
@@ -538,7 +547,7 @@ void VisualOdometry::TrackFrame(ImagePyramid& pyramid, size_t index, const std::
   if (!prediction && !tracked_pose_hook_ && options_.jump_rmse_ratio > 0.0 && options_.jump_rotation_deg > 0.0 &&
       have_prev_ && last_rmse_ > 0.0 && consecutive_jumps_ < options_.jump_max_frames &&
       res.rmse > options_.jump_rmse_ratio * last_rmse_) {
-    const double deviation_deg = (guess.rotation().inverse() * T_w_cur.rotation()).Log().norm() * 180.0 / M_PI;
+    const double deviation_deg = DegreesFromGuess(guess, T_w_cur.rotation());
     if (deviation_deg > options_.jump_rotation_deg) {
       jump = true;
       out.detail = "jump: rmse " + std::to_string(res.rmse) + " (previous " + std::to_string(last_rmse_) +
